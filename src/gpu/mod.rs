@@ -1,0 +1,66 @@
+//! GPU side: device setup, the renderer, read-back and the probe.
+
+mod probe;
+mod renderer;
+
+pub use probe::ProbeSample;
+pub use renderer::{FrameUniform, RenderError, Renderer, Target};
+
+/// A device and queue with the adapter they came from.
+pub struct Gpu {
+    pub adapter: wgpu::Adapter,
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum GpuError {
+    #[error(
+        "no GPU adapter found ({0}).\n\
+         punos renders with any wgpu adapter; without a GPU, install a software Vulkan driver:\n\
+         \x20 Debian/Ubuntu: sudo apt-get install mesa-vulkan-drivers   (gives lavapipe, \"llvmpipe\")"
+    )]
+    NoAdapter(String),
+    #[error("the adapter refused to create a device: {0}")]
+    Device(String),
+}
+
+impl Gpu {
+    /// An adapter for offscreen work (CLI, tests, benchmarks). `WGPU_BACKEND` and
+    /// `WGPU_ADAPTER_NAME` select one as wgpu documents.
+    pub fn headless() -> Result<Gpu, GpuError> {
+        pollster::block_on(Self::headless_async())
+    }
+
+    async fn headless_async() -> Result<Gpu, GpuError> {
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let adapter = wgpu::util::initialize_adapter_from_env_or_default(&instance, None)
+            .await
+            .map_err(|e| GpuError::NoAdapter(e.to_string()))?;
+        // Timestamp queries where the adapter has them, for the frame-cost figures.
+        let required_features = adapter.features() & wgpu::Features::TIMESTAMP_QUERY;
+        let (device, queue) = adapter
+            .request_device(&wgpu::DeviceDescriptor {
+                label: Some("punos"),
+                required_features,
+                required_limits: wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
+                ..Default::default()
+            })
+            .await
+            .map_err(|e| GpuError::Device(e.to_string()))?;
+        Ok(Gpu { adapter, device, queue })
+    }
+
+    /// "name (backend, device type)", as the CLI prints it.
+    pub fn describe(&self) -> String {
+        describe_adapter(&self.adapter.get_info())
+    }
+
+    pub fn renderer(&self) -> Renderer {
+        Renderer::new(&self.device, &self.queue)
+    }
+}
+
+pub fn describe_adapter(info: &wgpu::AdapterInfo) -> String {
+    format!("{} ({:?}, {:?}, driver {})", info.name, info.backend, info.device_type, info.driver_info)
+}

@@ -1,0 +1,469 @@
+//! The one renderer: draws a [`Scene`] with the current shader into any colour target, with
+//! a depth buffer, and reads pictures back. The window, screenshots, tests, benchmarks and
+//! the web build all use it.
+
+use crate::mesh::{Mesh, MeshKind, Vertex};
+use crate::scene::Scene;
+use crate::shader::{CompiledShader, Diagnostic};
+use crate::weave;
+use std::collections::HashMap;
+use wgpu::util::DeviceExt;
+
+/// The `Frame` uniform of the shader (checked against it by `shader::FRAME_MEMBERS`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct FrameUniform {
+    pub view_proj: [[f32; 4]; 4],
+    pub eye: [f32; 4],
+    pub light: [f32; 4],
+    pub cycles_x: [f32; 4],
+    pub cycles_y: [f32; 4],
+}
+
+const _: () = assert!(std::mem::size_of::<FrameUniform>() == crate::shader::FRAME_SIZE as usize);
+
+impl FrameUniform {
+    /// The per-frame constants of `scene` at the given aspect ratio. `wrap_x` is the mesh's
+    /// closing length: the warp frequency is snapped to whole cycles over it, so the
+    /// pattern meets itself at the seam.
+    pub fn new(scene: &Scene, shader: &CompiledShader, aspect: f32, wrap_x: Option<f32>) -> Self {
+        let p = scene.weave_params(&shader.layout);
+        let mut kx = weave::cycles_per_unit(p.da_dx());
+        if let Some(w) = wrap_x {
+            let cycles = (kx * w as f64).round().max(1.0);
+            kx = cycles / w as f64;
+        }
+        let ky = weave::cycles_per_unit(p.de_dy());
+        let eye = scene.camera.eye();
+        let l = scene.light.direction();
+        FrameUniform {
+            view_proj: scene.camera.view_proj(aspect).to_cols_array_2d(),
+            eye: [eye.x, eye.y, eye.z, 1.0],
+            light: [l.x, l.y, l.z, scene.light.intensity],
+            cycles_x: weave::cycle_pieces(kx),
+            cycles_y: weave::cycle_pieces(ky),
+        }
+    }
+}
+
+/// Where a frame goes: any texture view with its format and size.
+pub struct Target<'a> {
+    pub view: &'a wgpu::TextureView,
+    pub format: wgpu::TextureFormat,
+    pub width: u32,
+    pub height: u32,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    #[error("no shader has compiled yet")]
+    NoShader,
+    #[error("{}", .0.iter().map(ToString::to_string).collect::<Vec<_>>().join("\n"))]
+    Shader(Vec<Diagnostic>),
+    #[error("GPU error: {0}")]
+    Gpu(String),
+    #[error("{0}")]
+    Size(String),
+}
+
+struct GpuMesh {
+    vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    index_count: u32,
+    wrap_x: Option<f32>,
+}
+
+/// The shader that draws, with everything built from it.
+struct Active {
+    shader: CompiledShader,
+    module: wgpu::ShaderModule,
+    params: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+    /// Render pipelines by colour format.
+    pipelines: HashMap<wgpu::TextureFormat, wgpu::RenderPipeline>,
+    probe: Option<wgpu::ComputePipeline>,
+}
+
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+pub struct Renderer {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    uniforms_layout: wgpu::BindGroupLayout,
+    probe_layout: wgpu::BindGroupLayout,
+    frame: wgpu::Buffer,
+    meshes: HashMap<MeshKind, GpuMesh>,
+    depth: Option<(u32, u32, wgpu::TextureView)>,
+    active: Option<Active>,
+}
+
+fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::VERTEX_FRAGMENT | wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+impl Renderer {
+    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue) -> Self {
+        let uniforms_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("punos uniforms"),
+            entries: &[uniform_entry(0), uniform_entry(1)],
+        });
+        let probe_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("punos probe io"),
+            entries: &[storage_entry(0, true), storage_entry(1, false)],
+        });
+        let frame = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("punos frame"),
+            size: std::mem::size_of::<FrameUniform>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        Renderer {
+            device: device.clone(),
+            queue: queue.clone(),
+            uniforms_layout,
+            probe_layout,
+            frame,
+            meshes: HashMap::new(),
+            depth: None,
+            active: None,
+        }
+    }
+
+    pub fn device(&self) -> &wgpu::Device {
+        &self.device
+    }
+
+    pub fn queue(&self) -> &wgpu::Queue {
+        &self.queue
+    }
+
+    /// The shader that is drawing (the last one that built), if any.
+    pub fn shader(&self) -> Option<&CompiledShader> {
+        self.active.as_ref().map(|a| &a.shader)
+    }
+
+    /// Makes `shader` the one that draws. On a GPU-side failure the previous shader keeps
+    /// drawing and the error is returned.
+    pub fn set_shader(&mut self, shader: &CompiledShader) -> Result<(), RenderError> {
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let module = self.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("weave.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(shader.source.as_str().into()),
+        });
+        let params = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("punos params"),
+            size: (shader.layout.size as u64).max(16).next_multiple_of(16),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("punos uniforms"),
+            layout: &self.uniforms_layout,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: params.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: self.frame.as_entire_binding() },
+            ],
+        });
+        let mut next = Active {
+            shader: shader.clone(),
+            module,
+            params,
+            bind_group,
+            pipelines: HashMap::new(),
+            probe: None,
+        };
+        // Rebuild the pipelines the old shader had, so the switch costs no frame later.
+        let formats: Vec<_> = self.active.iter().flat_map(|a| a.pipelines.keys().copied()).collect();
+        for format in formats {
+            let pipeline = self.build_render_pipeline(&next.module, format);
+            next.pipelines.insert(format, pipeline);
+        }
+        if let Some(err) = pollster::block_on(scope.pop()) {
+            return Err(RenderError::Gpu(err.to_string()));
+        }
+        self.active = Some(next);
+        Ok(())
+    }
+
+    fn pipeline_layout(&self, with_probe: bool) -> wgpu::PipelineLayout {
+        let layouts: &[Option<&wgpu::BindGroupLayout>] = if with_probe {
+            &[Some(&self.uniforms_layout), Some(&self.probe_layout)]
+        } else {
+            &[Some(&self.uniforms_layout)]
+        };
+        self.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("punos"),
+            bind_group_layouts: layouts,
+            immediate_size: 0,
+        })
+    }
+
+    fn build_render_pipeline(&self, module: &wgpu::ShaderModule, format: wgpu::TextureFormat) -> wgpu::RenderPipeline {
+        let layout = self.pipeline_layout(false);
+        self.device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("punos weave"),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[Some(wgpu::VertexBufferLayout {
+                    array_stride: std::mem::size_of::<Vertex>() as u64,
+                    step_mode: wgpu::VertexStepMode::Vertex,
+                    attributes: &Vertex::ATTRIBUTES,
+                })],
+            },
+            primitive: wgpu::PrimitiveState {
+                // Both faces: the open cylinder shows its inside; the shader flips the
+                // normal on back faces.
+                cull_mode: None,
+                ..Default::default()
+            },
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[Some(format.into())],
+            }),
+            multiview_mask: None,
+            cache: None,
+        })
+    }
+
+    fn mesh(&mut self, kind: MeshKind) -> &GpuMesh {
+        let device = &self.device;
+        self.meshes.entry(kind).or_insert_with(|| {
+            let Mesh { vertices, indices, wrap_x } = kind.build();
+            GpuMesh {
+                vertices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(kind.name()),
+                    contents: bytemuck::cast_slice(&vertices),
+                    usage: wgpu::BufferUsages::VERTEX,
+                }),
+                indices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(kind.name()),
+                    contents: bytemuck::cast_slice(&indices),
+                    usage: wgpu::BufferUsages::INDEX,
+                }),
+                index_count: indices.len() as u32,
+                wrap_x,
+            }
+        })
+    }
+
+    fn depth_view(&mut self, width: u32, height: u32) -> wgpu::TextureView {
+        match &self.depth {
+            Some((w, h, view)) if *w == width && *h == height => view.clone(),
+            _ => {
+                let texture = self.device.create_texture(&wgpu::TextureDescriptor {
+                    label: Some("punos depth"),
+                    size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: DEPTH_FORMAT,
+                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+                    view_formats: &[],
+                });
+                let view = texture.create_view(&Default::default());
+                self.depth = Some((width, height, view.clone()));
+                view
+            }
+        }
+    }
+
+    /// Writes the uniforms for `scene` and records its draw into `encoder`.
+    pub fn encode(&mut self, scene: &Scene, target: &Target, encoder: &mut wgpu::CommandEncoder) -> Result<(), RenderError> {
+        if self.active.is_none() {
+            return Err(RenderError::NoShader);
+        }
+        let wrap_x = self.mesh(scene.mesh).wrap_x;
+        let depth = self.depth_view(target.width, target.height);
+        let active = self.active.as_ref().expect("checked above");
+        if !active.pipelines.contains_key(&target.format) {
+            let pipeline = self.build_render_pipeline(&active.module, target.format);
+            self.active.as_mut().expect("checked above").pipelines.insert(target.format, pipeline);
+        }
+        let active = self.active.as_ref().expect("checked above");
+        let aspect = target.width as f32 / target.height.max(1) as f32;
+        let frame = FrameUniform::new(scene, &active.shader, aspect, wrap_x);
+        self.queue.write_buffer(&self.frame, 0, bytemuck::bytes_of(&frame));
+        self.queue.write_buffer(&active.params, 0, &active.shader.layout.encode(&scene.params));
+
+        let mesh = &self.meshes[&scene.mesh];
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("punos weave"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: target.view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color { r: 0.06, g: 0.065, b: 0.075, a: 1.0 }),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &depth,
+                depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(&active.pipelines[&target.format]);
+        pass.set_bind_group(0, &active.bind_group, &[]);
+        pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+        pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+        pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+        Ok(())
+    }
+
+    /// Draws `scene` into `target` and submits.
+    pub fn render(&mut self, scene: &Scene, target: &Target) -> Result<wgpu::SubmissionIndex, RenderError> {
+        let mut encoder = self.device.create_command_encoder(&Default::default());
+        self.encode(scene, target, &mut encoder)?;
+        Ok(self.queue.submit([encoder.finish()]))
+    }
+
+    fn check_size(&self, width: u32, height: u32) -> Result<(), RenderError> {
+        let max = self.device.limits().max_texture_dimension_2d;
+        if width == 0 || height == 0 || width > max || height > max {
+            return Err(RenderError::Size(format!(
+                "{width}x{height} is outside what this adapter renders in one piece (1..{max} per side)"
+            )));
+        }
+        Ok(())
+    }
+
+    /// Renders offscreen into `format` and returns the tightly packed texel rows.
+    pub fn render_texels(
+        &mut self,
+        scene: &Scene,
+        width: u32,
+        height: u32,
+        format: wgpu::TextureFormat,
+    ) -> Result<Vec<u8>, RenderError> {
+        self.check_size(width, height)?;
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let texture = self.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("punos offscreen"),
+            size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&Default::default());
+        let target = Target { view: &view, format, width, height };
+        let mut encoder = self.device.create_command_encoder(&Default::default());
+        self.encode(scene, &target, &mut encoder)?;
+        let texel = format.block_copy_size(None).expect("colour format") ;
+        let row = width * texel;
+        let padded = row.next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+        let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("punos read-back"),
+            size: padded as u64 * height as u64,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        encoder.copy_texture_to_buffer(
+            texture.as_image_copy(),
+            wgpu::TexelCopyBufferInfo {
+                buffer: &buffer,
+                layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(padded), rows_per_image: None },
+            },
+            wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+        );
+        self.queue.submit([encoder.finish()]);
+        if let Some(err) = pollster::block_on(scope.pop()) {
+            return Err(RenderError::Gpu(err.to_string()));
+        }
+        let bytes = read_buffer(&self.device, &buffer)?;
+        let mut out = Vec::with_capacity((row * height) as usize);
+        for r in 0..height as usize {
+            out.extend_from_slice(&bytes[r * padded as usize..r * padded as usize + row as usize]);
+        }
+        Ok(out)
+    }
+
+    /// An sRGB picture of `scene`.
+    pub fn render_image(&mut self, scene: &Scene, width: u32, height: u32) -> Result<image::RgbaImage, RenderError> {
+        let texels = self.render_texels(scene, width, height, wgpu::TextureFormat::Rgba8UnormSrgb)?;
+        Ok(image::RgbaImage::from_raw(width, height, texels).expect("size matches"))
+    }
+
+    /// The linear colour of every pixel as f32 RGBA, unclamped: for tests that must see
+    /// NaN, Inf or out-of-range values the 8-bit picture would hide.
+    pub fn render_linear(&mut self, scene: &Scene, width: u32, height: u32) -> Result<Vec<[f32; 4]>, RenderError> {
+        let texels = self.render_texels(scene, width, height, wgpu::TextureFormat::Rgba32Float)?;
+        Ok(bytemuck::cast_slice::<u8, [f32; 4]>(&texels).to_vec())
+    }
+
+    pub(super) fn probe_parts(&mut self) -> Result<(&wgpu::ComputePipeline, &wgpu::BindGroupLayout, &wgpu::BindGroup, &wgpu::Buffer, &wgpu::Buffer), RenderError> {
+        let active = self.active.as_ref().ok_or(RenderError::NoShader)?;
+        if active.probe.is_none() {
+            let layout = self.pipeline_layout(true);
+            let pipeline = self.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some("punos probe"),
+                layout: Some(&layout),
+                module: &active.module,
+                entry_point: Some("probe"),
+                compilation_options: Default::default(),
+                cache: None,
+            });
+            self.active.as_mut().expect("checked above").probe = Some(pipeline);
+        }
+        let active = self.active.as_ref().expect("checked above");
+        Ok((active.probe.as_ref().expect("built above"), &self.probe_layout, &active.bind_group, &active.params, &self.frame))
+    }
+}
+
+/// Maps a MAP_READ buffer and copies it out.
+pub(super) fn read_buffer(device: &wgpu::Device, buffer: &wgpu::Buffer) -> Result<Vec<u8>, RenderError> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    buffer.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+        let _ = tx.send(r);
+    });
+    device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(|e| RenderError::Gpu(e.to_string()))?;
+    rx.recv()
+        .map_err(|e| RenderError::Gpu(e.to_string()))?
+        .map_err(|e| RenderError::Gpu(e.to_string()))?;
+    let bytes = buffer.get_mapped_range(..).map_err(|e| RenderError::Gpu(e.to_string()))?.to_vec();
+    buffer.unmap();
+    Ok(bytes)
+}

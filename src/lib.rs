@@ -1,0 +1,18 @@
+//! punos: a weave-shader playground.
+//!
+//! One shader (`shaders/weave.wgsl`), one scene type ([`scene::Scene`]) and one renderer
+//! ([`gpu::Renderer`]). Shader text becomes a [`shader::CompiledShader`] (or diagnostics);
+//! the renderer draws a scene with it into any texture; everything else (CLI, window, web,
+//! benchmarks, tests) drives that same path.
+
+pub mod gpu;
+pub mod mesh;
+pub mod scene;
+pub mod shader;
+pub mod weave;
+
+/// The shader shipped with punos, embedded so the binary works from any directory.
+pub const DEFAULT_SHADER: &str = include_str!("../shaders/weave.wgsl");
+
+/// Where the shader lives in a checkout; the default for commands that take a shader file.
+pub const DEFAULT_SHADER_PATH: &str = "shaders/weave.wgsl";

@@ -1,0 +1,264 @@
+//! The punos command line: thin wrappers over the library.
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use punos::gpu::Gpu;
+use punos::mesh::MeshKind;
+use punos::scene::Scene;
+use punos::shader::{self, CompiledShader, Diagnostic, ParamValue};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Parser)]
+#[command(name = "punos", version, about = "A weave-shader playground")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Check a shader the way the renderer needs it: naga parse + validate + contract.
+    Validate {
+        /// The shader file.
+        #[arg(default_value = punos::DEFAULT_SHADER_PATH)]
+        file: PathBuf,
+        #[arg(long, value_enum, default_value_t = Format::Text)]
+        format: Format,
+    },
+    /// Render a scene headless into a PNG.
+    Render {
+        #[arg(long, value_enum, default_value_t = MeshKind::Plane)]
+        mesh: MeshKind,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value_t = 800)]
+        width: u32,
+        #[arg(long, default_value_t = 600)]
+        height: u32,
+        #[command(flatten)]
+        shader: ShaderArg,
+        #[command(flatten)]
+        params: ParamArgs,
+    },
+    /// Evaluate the shader's weave function on the GPU at points from a CSV file.
+    Probe {
+        /// CSV with header `x,y` (pattern coordinates).
+        #[arg(long)]
+        points: PathBuf,
+        /// CSV written with header `x,y,height,dhdx,dhdy`.
+        #[arg(long)]
+        out: PathBuf,
+        #[command(flatten)]
+        shader: ShaderArg,
+        #[command(flatten)]
+        params: ParamArgs,
+    },
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Format {
+    Text,
+    Json,
+}
+
+#[derive(Args)]
+struct ShaderArg {
+    /// Shader file; default `shaders/weave.wgsl` if present, else the built-in copy.
+    #[arg(long)]
+    shader: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct ParamArgs {
+    /// Overall scale s_o.
+    #[arg(long, allow_hyphen_values = true)]
+    so: Option<String>,
+    /// Warp spacing s_a.
+    #[arg(long, allow_hyphen_values = true)]
+    sa: Option<String>,
+    /// Weft width s_e.
+    #[arg(long, allow_hyphen_values = true)]
+    se: Option<String>,
+    /// Weft roundness r.
+    #[arg(long, allow_hyphen_values = true)]
+    r: Option<String>,
+    /// Any shader parameter, NAME=VALUE (repeatable), e.g. `--param normal_mode=paper`.
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    params: Vec<String>,
+}
+
+impl ParamArgs {
+    /// Applies every given value to `scene`, each checked against the shader's layout.
+    fn apply(&self, shader: &CompiledShader, scene: &mut Scene) -> Result<()> {
+        let named = [("so", &self.so), ("sa", &self.sa), ("se", &self.se), ("r", &self.r)];
+        let mut pairs: Vec<(String, String)> = named
+            .iter()
+            .filter_map(|(n, v)| v.as_ref().map(|v| (n.to_string(), v.clone())))
+            .collect();
+        for p in &self.params {
+            let (n, v) = p.split_once('=').with_context(|| format!("--param `{p}` is not NAME=VALUE"))?;
+            pairs.push((n.trim().to_string(), v.to_string()));
+        }
+        for (name, text) in pairs {
+            let field = shader
+                .layout
+                .field(&name)
+                .with_context(|| format!("parameter `{name}`: the shader has no such parameter"))?;
+            let value: ParamValue = field.parse_text(&text)?;
+            scene.set_param(&shader.layout, &name, &value)?;
+        }
+        Ok(())
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Validate { file, format } => return validate(&file, format),
+        Command::Render { mesh, out, width, height, shader, params } => render(mesh, &out, width, height, &shader, &params),
+        Command::Probe { points, out, shader, params } => probe(&points, &out, &shader, &params),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn print_diagnostics(diagnostics: &[Diagnostic], format: Format) {
+    for d in diagnostics {
+        match format {
+            Format::Json => println!("{}", d.to_json()),
+            Format::Text => println!("{d}"),
+        }
+    }
+    if format == Format::Text {
+        for d in diagnostics.iter().filter(|d| !d.snippet.is_empty()) {
+            println!("\n{}", d.snippet);
+        }
+    }
+}
+
+fn validate(file: &Path, format: Format) -> ExitCode {
+    let label = file.display().to_string();
+    let started = Instant::now();
+    let result = match std::fs::read(file) {
+        Err(e) => Err(vec![Diagnostic::at(&label, 1, 1, format!("cannot read the shader: {e}"))]),
+        Ok(bytes) => match String::from_utf8(bytes) {
+            Err(e) => {
+                let at = e.utf8_error().valid_up_to();
+                let text = String::from_utf8_lossy(&e.as_bytes()[..at]).into_owned();
+                Err(vec![Diagnostic::at_offset(&label, &text, at, "the shader is not valid UTF-8")])
+            }
+            Ok(source) => shader::compile(&label, &source),
+        },
+    };
+    match result {
+        Ok(shader) => {
+            if format == Format::Text {
+                println!(
+                    "{label}: valid ({} parameters, {:.1} ms)",
+                    shader.layout.fields.len(),
+                    started.elapsed().as_secs_f64() * 1e3
+                );
+            }
+            ExitCode::SUCCESS
+        }
+        Err(diagnostics) => {
+            print_diagnostics(&diagnostics, format);
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// The shader a command works with, compiled; its diagnostics as the error otherwise.
+fn load_shader(arg: &ShaderArg) -> Result<CompiledShader> {
+    let (label, source) = match &arg.shader {
+        Some(path) => (path.display().to_string(), std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?),
+        None if Path::new(punos::DEFAULT_SHADER_PATH).exists() => (
+            punos::DEFAULT_SHADER_PATH.to_string(),
+            std::fs::read_to_string(punos::DEFAULT_SHADER_PATH).with_context(|| format!("reading {}", punos::DEFAULT_SHADER_PATH))?,
+        ),
+        None => ("built-in weave.wgsl".to_string(), punos::DEFAULT_SHADER.to_string()),
+    };
+    shader::compile(&label, &source).map_err(|diagnostics| {
+        let lines: Vec<String> = diagnostics.iter().map(ToString::to_string).collect();
+        anyhow::anyhow!("the shader does not compile:\n{}", lines.join("\n"))
+    })
+}
+
+fn gpu_with(shader: &CompiledShader) -> Result<(Gpu, punos::gpu::Renderer)> {
+    let gpu = Gpu::headless()?;
+    println!("adapter: {}", gpu.describe());
+    let mut renderer = gpu.renderer();
+    renderer.set_shader(shader)?;
+    Ok((gpu, renderer))
+}
+
+fn render(mesh: MeshKind, out: &Path, width: u32, height: u32, shader_arg: &ShaderArg, params: &ParamArgs) -> Result<()> {
+    let shader = load_shader(shader_arg)?;
+    let mut scene = Scene::new(mesh);
+    params.apply(&shader, &mut scene)?;
+    let (_gpu, mut renderer) = gpu_with(&shader)?;
+    let started = Instant::now();
+    let image = renderer.render_image(&scene, width, height)?;
+    let render_ms = started.elapsed().as_secs_f64() * 1e3;
+    image.save(out).with_context(|| format!("writing {}", out.display()))?;
+    println!("rendered {} {width}x{height} to {} in {render_ms:.1} ms (render and read-back)", mesh.name(), out.display());
+    Ok(())
+}
+
+/// Reads `x,y` rows; any malformed or non-finite value is an error naming its line.
+fn read_points(path: &Path) -> Result<Vec<[f32; 2]>> {
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_path(path)
+        .with_context(|| format!("reading {}", path.display()))?;
+    let headers = reader.headers().with_context(|| format!("{}:1: cannot read the header", path.display()))?;
+    if headers.iter().collect::<Vec<_>>() != ["x", "y"] {
+        bail!("{}:1: the header must be `x,y`, found `{}`", path.display(), headers.iter().collect::<Vec<_>>().join(","));
+    }
+    let mut points = Vec::new();
+    for record in reader.records() {
+        let record = record.map_err(|e| {
+            let line = e.position().map_or(0, |p| p.line());
+            anyhow::anyhow!("{}:{line}: {e}", path.display())
+        })?;
+        let line = record.position().map_or(0, |p| p.line());
+        let mut xy = [0.0f32; 2];
+        for (i, name) in ["x", "y"].iter().enumerate() {
+            let text = record.get(i).unwrap_or("");
+            let value: f64 = text
+                .parse()
+                .map_err(|_| anyhow::anyhow!("{}:{line}: {name} `{text}` is not a number", path.display()))?;
+            let v32 = value as f32;
+            if !v32.is_finite() {
+                bail!("{}:{line}: {name} `{text}` is not a finite f32", path.display());
+            }
+            xy[i] = v32;
+        }
+        points.push(xy);
+    }
+    Ok(points)
+}
+
+fn probe(points_path: &Path, out: &Path, shader_arg: &ShaderArg, params: &ParamArgs) -> Result<()> {
+    let shader = load_shader(shader_arg)?;
+    let mut scene = Scene::new(MeshKind::Plane);
+    params.apply(&shader, &mut scene)?;
+    let points = read_points(points_path)?;
+    let (_gpu, mut renderer) = gpu_with(&shader)?;
+    let samples = renderer.probe(&scene, &points)?;
+    let mut writer = csv::Writer::from_path(out).with_context(|| format!("writing {}", out.display()))?;
+    writer.write_record(["x", "y", "height", "dhdx", "dhdy"])?;
+    for (p, s) in points.iter().zip(&samples) {
+        writer.write_record([p[0], p[1], s.height, s.dhdx, s.dhdy].map(|v| v.to_string()))?;
+    }
+    writer.flush()?;
+    println!("probed {} points into {}", points.len(), out.display());
+    Ok(())
+}

@@ -1,0 +1,185 @@
+//! Scene: everything needed to reproduce a picture. Presets, PNG metadata, the CLI and the
+//! UI all read and write this one type; parameter values are checked where they enter it.
+
+use crate::mesh::MeshKind;
+use crate::shader::{ParamError, ParamLayout, ParamValue, ParamValues};
+use glam::{Mat4, Vec3};
+use serde::{Deserialize, Serialize};
+
+/// A camera orbiting `target`; angles in degrees.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct OrbitCamera {
+    pub target: [f32; 3],
+    /// Rotation around the world y axis.
+    pub yaw: f32,
+    /// Elevation above the x-z plane, in (-90, 90).
+    pub pitch: f32,
+    pub distance: f32,
+    /// Vertical field of view.
+    pub fov: f32,
+}
+
+impl Default for OrbitCamera {
+    fn default() -> Self {
+        OrbitCamera {
+            target: [0.0; 3],
+            yaw: 20.0,
+            pitch: 25.0,
+            distance: 3.6,
+            fov: 45.0,
+        }
+    }
+}
+
+/// How close the camera may get to straight up or down: the look-at basis degenerates at
+/// exactly +-90 degrees.
+pub const MAX_PITCH: f32 = 89.9;
+
+impl OrbitCamera {
+    pub fn eye(&self) -> Vec3 {
+        let (yaw, pitch) = (self.yaw.to_radians(), self.pitch.clamp(-MAX_PITCH, MAX_PITCH).to_radians());
+        let dir = Vec3::new(pitch.cos() * yaw.sin(), pitch.sin(), pitch.cos() * yaw.cos());
+        Vec3::from_array(self.target) + dir * self.distance
+    }
+
+    /// Projection (wgpu depth range 0..1) times view.
+    pub fn view_proj(&self, aspect: f32) -> Mat4 {
+        let eye = self.eye();
+        let view = glam::camera::rh::view::look_at_mat4(eye, Vec3::from_array(self.target), Vec3::Y);
+        let near = (self.distance * 0.01).max(1e-4);
+        let far = self.distance * 10.0 + 10.0;
+        // wgpu's clip space: depth 0..1, y up (what glam calls the DirectX convention).
+        glam::camera::rh::proj::directx::perspective(self.fov.to_radians(), aspect, near, far) * view
+    }
+
+    pub fn check(&self) -> Result<(), ParamError> {
+        let bad = |name: &str, reason: String| Err(ParamError { name: format!("camera.{name}"), reason });
+        if !self.target.iter().all(|v| v.is_finite()) {
+            return bad("target", "must be finite".into());
+        }
+        if !(self.yaw.is_finite()) {
+            return bad("yaw", format!("{} is not finite", self.yaw));
+        }
+        if !(self.pitch >= -MAX_PITCH && self.pitch <= MAX_PITCH) {
+            return bad("pitch", format!("{} is outside -{MAX_PITCH}..{MAX_PITCH}", self.pitch));
+        }
+        if !(self.distance > 1e-3 && self.distance <= 1e4) {
+            return bad("distance", format!("{} is outside 0.001..10000", self.distance));
+        }
+        if !(self.fov >= 1.0 && self.fov <= 150.0) {
+            return bad("fov", format!("{} is outside 1..150", self.fov));
+        }
+        Ok(())
+    }
+}
+
+/// A directional light; angles in degrees.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Light {
+    pub azimuth: f32,
+    pub elevation: f32,
+    pub intensity: f32,
+}
+
+impl Default for Light {
+    fn default() -> Self {
+        Light {
+            azimuth: 40.0,
+            elevation: 50.0,
+            intensity: 1.0,
+        }
+    }
+}
+
+impl Light {
+    /// Unit vector towards the light.
+    pub fn direction(&self) -> Vec3 {
+        let (az, el) = (self.azimuth.to_radians(), self.elevation.to_radians());
+        Vec3::new(el.cos() * az.sin(), el.sin(), el.cos() * az.cos())
+    }
+
+    pub fn check(&self) -> Result<(), ParamError> {
+        let bad = |name: &str, reason: String| Err(ParamError { name: format!("light.{name}"), reason });
+        if !(self.azimuth.is_finite()) {
+            return bad("azimuth", format!("{} is not finite", self.azimuth));
+        }
+        if !(self.elevation >= -90.0 && self.elevation <= 90.0) {
+            return bad("elevation", format!("{} is outside -90..90", self.elevation));
+        }
+        if !(self.intensity >= 0.0 && self.intensity <= 100.0) {
+            return bad("intensity", format!("{} is outside 0..100", self.intensity));
+        }
+        Ok(())
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Scene {
+    pub mesh: MeshKind,
+    #[serde(default)]
+    pub camera: OrbitCamera,
+    #[serde(default)]
+    pub light: Light,
+    /// Values by `Params` field name. Missing ones take the shader's defaults; ones the
+    /// current shader does not have are kept (a later shader may use them again).
+    #[serde(default)]
+    pub params: ParamValues,
+}
+
+impl Default for Scene {
+    fn default() -> Self {
+        Scene::new(MeshKind::Plane)
+    }
+}
+
+impl Scene {
+    pub fn new(mesh: MeshKind) -> Self {
+        let camera = match mesh {
+            MeshKind::Plane => OrbitCamera { pitch: 35.0, distance: 3.2, ..Default::default() },
+            MeshKind::Cylinder => OrbitCamera { pitch: 15.0, distance: 3.4, ..Default::default() },
+            MeshKind::Sphere => OrbitCamera { pitch: 20.0, distance: 3.0, ..Default::default() },
+        };
+        Scene {
+            mesh,
+            camera,
+            light: Light::default(),
+            params: ParamValues::new(),
+        }
+    }
+
+    /// Sets a parameter after checking it against the shader's layout.
+    pub fn set_param(&mut self, layout: &ParamLayout, name: &str, value: &ParamValue) -> Result<(), ParamError> {
+        let field = layout.field(name).ok_or_else(|| ParamError {
+            name: name.to_string(),
+            reason: "the shader has no such parameter".into(),
+        })?;
+        self.params.insert(name.to_string(), field.check(value)?);
+        Ok(())
+    }
+
+    /// Checks every part of a scene that came from outside (a file, metadata). Errors name
+    /// the parameter; nothing is changed.
+    pub fn check(&self, layout: &ParamLayout) -> Result<(), ParamError> {
+        self.camera.check()?;
+        self.light.check()?;
+        for (name, value) in &self.params {
+            if let Some(field) = layout.field(name) {
+                field.check(value)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The weave model's parameters as the shader sees them (f32 values widened).
+    pub fn weave_params(&self, layout: &ParamLayout) -> crate::weave::WeaveParams {
+        let get = |n: &str| layout.float(&self.params, n).unwrap_or(1.0) as f64;
+        crate::weave::WeaveParams {
+            so: get("so"),
+            sa: get("sa"),
+            se: get("se"),
+            r: get("r"),
+        }
+    }
+}

@@ -1,0 +1,229 @@
+//! Shader text to [`CompiledShader`]: naga parse and validate, the contract the renderer
+//! relies on (entry points, `Params`, `Frame`), and the parameter layout.
+
+mod diagnostics;
+mod reflect;
+
+pub use diagnostics::Diagnostic;
+pub use reflect::{ParamError, ParamField, ParamKind, ParamLayout, ParamValue, ParamValues};
+
+use sha2::{Digest, Sha256};
+
+/// Entry points the renderer and the probe call, with their stages.
+pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 3] = [
+    ("vs_main", naga::ShaderStage::Vertex),
+    ("fs_main", naga::ShaderStage::Fragment),
+    ("probe", naga::ShaderStage::Compute),
+];
+
+/// Params fields the renderer itself reads (to derive the phase constants).
+pub const REQUIRED_PARAMS: [&str; 4] = ["so", "sa", "se", "r"];
+
+/// `Frame` as the renderer writes it: (member, offset); total size 128 bytes.
+pub const FRAME_MEMBERS: [(&str, u32); 5] = [
+    ("view_proj", 0),
+    ("eye", 64),
+    ("light", 80),
+    ("cycles_x", 96),
+    ("cycles_y", 112),
+];
+pub const FRAME_SIZE: u32 = 128;
+
+/// A shader that passed every check: ready for the renderer.
+#[derive(Clone, Debug)]
+pub struct CompiledShader {
+    pub source: String,
+    pub module: naga::Module,
+    pub layout: ParamLayout,
+    /// SHA-256 of the source, hex: identifies the shader a picture was made with.
+    pub hash: String,
+}
+
+/// Parses, validates and reflects `source`. `file` names it in diagnostics.
+pub fn compile(file: &str, source: &str) -> Result<CompiledShader, Vec<Diagnostic>> {
+    let module = naga::front::wgsl::parse_str(source)
+        .map_err(|e| vec![Diagnostic::from_parse_error(file, source, &e)])?;
+    let mut validator = naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::default(),
+    );
+    validator
+        .validate(&module)
+        .map_err(|e| vec![Diagnostic::from_validation_error(file, source, &e)])?;
+    let layout = check_contract(file, source, &module)?;
+    Ok(CompiledShader {
+        source: source.to_string(),
+        module,
+        layout,
+        hash: source_hash(source),
+    })
+}
+
+pub fn source_hash(source: &str) -> String {
+    Sha256::digest(source.as_bytes())
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// The uniform at @group(0) @binding(n), with its type.
+fn uniform_at(module: &naga::Module, binding: u32) -> Option<naga::Handle<naga::Type>> {
+    module.global_variables.iter().find_map(|(_, gv)| {
+        let at = gv.binding.as_ref()?;
+        (at.group == 0 && at.binding == binding && gv.space == naga::AddressSpace::Uniform).then_some(gv.ty)
+    })
+}
+
+/// Location of the first `needle` in `source`, for contract errors.
+fn locate(file: &str, source: &str, needle: &str, message: String) -> Diagnostic {
+    let offset = source.find(needle).unwrap_or(0);
+    Diagnostic::at_offset(file, source, offset, message)
+}
+
+fn check_contract(file: &str, source: &str, module: &naga::Module) -> Result<ParamLayout, Vec<Diagnostic>> {
+    let mut errors = Vec::new();
+    for (name, stage) in ENTRY_POINTS {
+        match module.entry_points.iter().find(|e| e.name == name) {
+            None => errors.push(Diagnostic::at(file, 1, 1, format!("missing entry point `{name}` ({stage:?})"))),
+            Some(e) if e.stage != stage => errors.push(locate(
+                file,
+                source,
+                &format!("fn {name}"),
+                format!("entry point `{name}` must be a {stage:?} shader, found {:?}", e.stage),
+            )),
+            Some(_) => {}
+        }
+    }
+    match uniform_at(module, 1) {
+        None => errors.push(Diagnostic::at(file, 1, 1, "missing `var<uniform> frame: Frame` at @group(0) @binding(1)")),
+        Some(ty) => {
+            let t = &module.types[ty];
+            let ok = match &t.inner {
+                naga::TypeInner::Struct { members, span } => {
+                    *span == FRAME_SIZE
+                        && members.len() == FRAME_MEMBERS.len()
+                        && members
+                            .iter()
+                            .zip(FRAME_MEMBERS)
+                            .all(|(m, (name, offset))| m.name.as_deref() == Some(name) && m.offset == offset)
+                }
+                _ => false,
+            };
+            if !ok {
+                let expected: Vec<String> = FRAME_MEMBERS.iter().map(|(n, o)| format!("{n}@{o}")).collect();
+                errors.push(locate(
+                    file,
+                    source,
+                    "struct Frame",
+                    format!(
+                        "`Frame` must match the renderer: members {} and size {FRAME_SIZE}",
+                        expected.join(", ")
+                    ),
+                ));
+            }
+        }
+    }
+    let layout = match uniform_at(module, 0) {
+        None => {
+            errors.push(Diagnostic::at(file, 1, 1, "missing `var<uniform> params: Params` at @group(0) @binding(0)"));
+            None
+        }
+        Some(ty) => match reflect::reflect_params(file, source, module, ty) {
+            Ok(layout) => {
+                for name in REQUIRED_PARAMS {
+                    let is_float = matches!(layout.field(name).map(|f| &f.kind), Some(ParamKind::Float { .. }));
+                    if !is_float {
+                        errors.push(locate(
+                            file,
+                            source,
+                            "struct Params",
+                            format!("`Params` needs the f32 field `{name}` (the weave model's parameters)"),
+                        ));
+                    }
+                }
+                Some(layout)
+            }
+            Err(mut e) => {
+                errors.append(&mut e);
+                None
+            }
+        },
+    };
+    match layout {
+        Some(layout) if errors.is_empty() => Ok(layout),
+        _ => Err(errors),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shipped_shader_compiles_with_its_layout() {
+        let shader = compile("weave.wgsl", crate::DEFAULT_SHADER).unwrap_or_else(|e| panic!("{e:#?}"));
+        let so = shader.layout.field("so").unwrap();
+        assert_eq!(so.offset, 0);
+        assert!(matches!(so.kind, ParamKind::Float { log: true, .. }));
+        let normal = shader.layout.field("normal_mode").unwrap();
+        match &normal.kind {
+            ParamKind::Choice { options, default } => {
+                assert_eq!(options, &["analytic", "paper", "central", "screen"]);
+                assert_eq!(*default, 0);
+            }
+            k => panic!("{k:?}"),
+        }
+        assert!(matches!(shader.layout.field("warp_color").unwrap().kind, ParamKind::Color { .. }));
+    }
+
+    #[test]
+    fn a_new_field_is_reflected_with_its_offset() {
+        let src = crate::DEFAULT_SHADER.replace(
+            "    debug_view: u32,\n}",
+            "    debug_view: u32,\n    // @ui label=\"Fuzz\" range=0..2 default=0.5\n    fuzz: f32,\n}",
+        );
+        let shader = compile("weave.wgsl", &src).unwrap();
+        let fuzz = shader.layout.field("fuzz").unwrap();
+        let last = shader.layout.field("debug_view").unwrap();
+        assert_eq!(fuzz.offset, last.offset + 4);
+        assert_eq!(fuzz.label, "Fuzz");
+        let bytes = shader.layout.encode(&shader.layout.defaults());
+        let at = fuzz.offset as usize;
+        assert_eq!(f32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()), 0.5);
+    }
+
+    #[test]
+    fn errors_carry_line_and_column() {
+        let src = crate::DEFAULT_SHADER.replacen("let x_lo = x - x_hi;", "let x_lo = x - ;", 1);
+        let errs = compile("weave.wgsl", &src).unwrap_err();
+        let line = src.lines().position(|l| l.contains("x - ;")).unwrap() as u32 + 1;
+        assert_eq!(errs[0].line, line);
+        assert!(errs[0].column > 1);
+        assert!(errs[0].snippet.contains("x - ;"));
+    }
+
+    #[test]
+    fn contract_violations_are_reported() {
+        let src = crate::DEFAULT_SHADER.replace("fn probe(", "fn probe2(");
+        let errs = compile("weave.wgsl", &src).unwrap_err();
+        assert!(errs.iter().any(|e| e.message.contains("`probe`")), "{errs:?}");
+        let src = crate::DEFAULT_SHADER.replace("// @ui label=\"Bump strength\" range=0..10", "// @ui label=\"Bump strength\" range=10..0");
+        let errs = compile("weave.wgsl", &src).unwrap_err();
+        let line = src.lines().position(|l| l.contains("range=10..0")).unwrap() as u32 + 1;
+        assert_eq!(errs[0].line, line, "{errs:?}");
+    }
+
+    #[test]
+    fn values_are_checked() {
+        let shader = compile("weave.wgsl", crate::DEFAULT_SHADER).unwrap();
+        let so = shader.layout.field("so").unwrap();
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY, 1e39, 1e6] {
+            let e = so.check(&ParamValue::Number(bad)).unwrap_err();
+            assert_eq!(e.name, "so");
+        }
+        assert!(so.check(&ParamValue::Number(40.0)).is_ok());
+        let mode = shader.layout.field("normal_mode").unwrap();
+        assert_eq!(mode.parse_text("paper").unwrap(), ParamValue::Text("paper".into()));
+        assert!(mode.parse_text("bogus").is_err());
+    }
+}
