@@ -169,15 +169,15 @@ fn bump_normal(gradient: vec2<f32>, k: f32) -> vec3<f32> {
     return safe_normalize(vec3<f32>(-k * gradient, 1.0), vec3<f32>(0.0, 0.0, 1.0));
 }
 
-// The paper's eq. 2.7-2.8 "normal" (d f_w/da, d f_w/de, f_w), literally, in tangent space.
+// The paper's eq. 2.7-2.8 "normal" (d f_w/da, d f_w/de, height), literally, in tangent space,
+// with the height min-max normalised as eq. 2.6 intends ("so that it does not go negative").
 // It is zero at sin e = 0, sin a = -1: the fallback keeps that pixel defined.
 fn paper_normal(p: vec2<f32>) -> vec3<f32> {
-    let s = weave_sample(p);
+    let trig = weave_trig(p);
     let r = params.r;
-    let f_w = s.x * (2.0 + r) - 1.0;
-    let dfw_da = s.y * (2.0 + r) * params.sa / params.so;
-    let dfw_de = s.z * (2.0 + r) * params.se / params.so;
-    return safe_normalize(vec3<f32>(dfw_da, dfw_de, f_w), vec3<f32>(0.0, 0.0, 1.0));
+    let f_wn = (trig.x + r * abs(trig.z) + 1.0) / (2.0 + r);
+    let v = vec3<f32>(trig.y, r * sign0(trig.z) * trig.w, f_wn);
+    return safe_normalize(v, vec3<f32>(0.0, 0.0, 1.0));
 }
 
 // Gradient by central differences of the height, step h in pattern units. Across the

@@ -97,14 +97,11 @@ pub fn bump_normal(gradient: [f64; 2], k: f64) -> [f64; 3] {
     safe_normalize([-k * gradient[0], -k * gradient[1], 1.0], [0.0, 0.0, 1.0])
 }
 
-/// The paper's eq. 2.7-2.8 vector (d f_w/da, d f_w/de, f_w), normalised.
+/// The paper's eq. 2.7-2.8 vector (d f_w/da, d f_w/de, f_wn), normalised (zero -> +z).
 pub fn paper_normal(x: f64, y: f64, p: &WeaveParams) -> [f64; 3] {
     let [sin_a, cos_a, sin_e, cos_e] = weave_trig(x, y, p);
-    let f_w = sin_a + p.r * sin_e.abs();
-    safe_normalize(
-        [cos_a, p.r * sign0(sin_e) * cos_e, f_w],
-        [0.0, 0.0, 1.0],
-    )
+    let f_wn = (sin_a + p.r * sin_e.abs() + 1.0) / (2.0 + p.r);
+    safe_normalize([cos_a, p.r * sign0(sin_e) * cos_e, f_wn], [0.0, 0.0, 1.0])
 }
 
 /// Phase of `a` in cycles, exactly (in f64): x s_o / s_a / 2 pi.
@@ -204,6 +201,8 @@ mod tests {
         let x = -std::f64::consts::FRAC_PI_2 / P.da_dx();
         let n = paper_normal(x, 0.0, &P);
         assert_eq!(n, [0.0, 0.0, 1.0]);
+        let n = paper_normal(x + 1e-3, 0.01, &P);
+        assert!(n != [0.0, 0.0, 1.0] && (n.iter().map(|c| c * c).sum::<f64>() - 1.0).abs() < 1e-12);
     }
 
     #[test]
