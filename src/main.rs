@@ -92,13 +92,20 @@ struct ParamArgs {
 impl ParamArgs {
     /// Applies every given value to `scene`, each checked against the shader's layout.
     fn apply(&self, shader: &CompiledShader, scene: &mut Scene) -> Result<()> {
-        let named = [("so", &self.so), ("sa", &self.sa), ("se", &self.se), ("r", &self.r)];
+        let named = [
+            ("so", &self.so),
+            ("sa", &self.sa),
+            ("se", &self.se),
+            ("r", &self.r),
+        ];
         let mut pairs: Vec<(String, String)> = named
             .iter()
             .filter_map(|(n, v)| v.as_ref().map(|v| (n.to_string(), v.clone())))
             .collect();
         for p in &self.params {
-            let (n, v) = p.split_once('=').with_context(|| format!("--param `{p}` is not NAME=VALUE"))?;
+            let (n, v) = p
+                .split_once('=')
+                .with_context(|| format!("--param `{p}` is not NAME=VALUE"))?;
             pairs.push((n.trim().to_string(), v.to_string()));
         }
         for (name, text) in pairs {
@@ -117,8 +124,20 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Validate { file, format } => return validate(&file, format),
-        Command::Render { mesh, out, width, height, shader, params } => render(mesh, &out, width, height, &shader, &params),
-        Command::Probe { points, out, shader, params } => probe(&points, &out, &shader, &params),
+        Command::Render {
+            mesh,
+            out,
+            width,
+            height,
+            shader,
+            params,
+        } => render(mesh, &out, width, height, &shader, &params),
+        Command::Probe {
+            points,
+            out,
+            shader,
+            params,
+        } => probe(&points, &out, &shader, &params),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -147,12 +166,22 @@ fn validate(file: &Path, format: Format) -> ExitCode {
     let label = file.display().to_string();
     let started = Instant::now();
     let result = match std::fs::read(file) {
-        Err(e) => Err(vec![Diagnostic::at(&label, 1, 1, format!("cannot read the shader: {e}"))]),
+        Err(e) => Err(vec![Diagnostic::at(
+            &label,
+            1,
+            1,
+            format!("cannot read the shader: {e}"),
+        )]),
         Ok(bytes) => match String::from_utf8(bytes) {
             Err(e) => {
                 let at = e.utf8_error().valid_up_to();
                 let text = String::from_utf8_lossy(&e.as_bytes()[..at]).into_owned();
-                Err(vec![Diagnostic::at_offset(&label, &text, at, "the shader is not valid UTF-8")])
+                Err(vec![Diagnostic::at_offset(
+                    &label,
+                    &text,
+                    at,
+                    "the shader is not valid UTF-8",
+                )])
             }
             Ok(source) => shader::compile(&label, &source),
         },
@@ -178,12 +207,19 @@ fn validate(file: &Path, format: Format) -> ExitCode {
 /// The shader a command works with, compiled; its diagnostics as the error otherwise.
 fn load_shader(arg: &ShaderArg) -> Result<CompiledShader> {
     let (label, source) = match &arg.shader {
-        Some(path) => (path.display().to_string(), std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?),
+        Some(path) => (
+            path.display().to_string(),
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?,
+        ),
         None if Path::new(punos::DEFAULT_SHADER_PATH).exists() => (
             punos::DEFAULT_SHADER_PATH.to_string(),
-            std::fs::read_to_string(punos::DEFAULT_SHADER_PATH).with_context(|| format!("reading {}", punos::DEFAULT_SHADER_PATH))?,
+            std::fs::read_to_string(punos::DEFAULT_SHADER_PATH)
+                .with_context(|| format!("reading {}", punos::DEFAULT_SHADER_PATH))?,
         ),
-        None => ("built-in weave.wgsl".to_string(), punos::DEFAULT_SHADER.to_string()),
+        None => (
+            "built-in weave.wgsl".to_string(),
+            punos::DEFAULT_SHADER.to_string(),
+        ),
     };
     shader::compile(&label, &source).map_err(|diagnostics| {
         let lines: Vec<String> = diagnostics.iter().map(ToString::to_string).collect();
@@ -199,7 +235,14 @@ fn gpu_with(shader: &CompiledShader) -> Result<(Gpu, punos::gpu::Renderer)> {
     Ok((gpu, renderer))
 }
 
-fn render(mesh: MeshKind, out: &Path, width: u32, height: u32, shader_arg: &ShaderArg, params: &ParamArgs) -> Result<()> {
+fn render(
+    mesh: MeshKind,
+    out: &Path,
+    width: u32,
+    height: u32,
+    shader_arg: &ShaderArg,
+    params: &ParamArgs,
+) -> Result<()> {
     let shader = load_shader(shader_arg)?;
     let mut scene = Scene::new(mesh);
     params.apply(&shader, &mut scene)?;
@@ -207,8 +250,14 @@ fn render(mesh: MeshKind, out: &Path, width: u32, height: u32, shader_arg: &Shad
     let started = Instant::now();
     let image = renderer.render_image(&scene, width, height)?;
     let render_ms = started.elapsed().as_secs_f64() * 1e3;
-    image.save(out).with_context(|| format!("writing {}", out.display()))?;
-    println!("rendered {} {width}x{height} to {} in {render_ms:.1} ms (render and read-back)", mesh.name(), out.display());
+    image
+        .save(out)
+        .with_context(|| format!("writing {}", out.display()))?;
+    println!(
+        "rendered {} {width}x{height} to {} in {render_ms:.1} ms (render and read-back)",
+        mesh.name(),
+        out.display()
+    );
     Ok(())
 }
 
@@ -218,9 +267,15 @@ fn read_points(path: &Path) -> Result<Vec<[f32; 2]>> {
         .trim(csv::Trim::All)
         .from_path(path)
         .with_context(|| format!("reading {}", path.display()))?;
-    let headers = reader.headers().with_context(|| format!("{}:1: cannot read the header", path.display()))?;
+    let headers = reader
+        .headers()
+        .with_context(|| format!("{}:1: cannot read the header", path.display()))?;
     if headers.iter().collect::<Vec<_>>() != ["x", "y"] {
-        bail!("{}:1: the header must be `x,y`, found `{}`", path.display(), headers.iter().collect::<Vec<_>>().join(","));
+        bail!(
+            "{}:1: the header must be `x,y`, found `{}`",
+            path.display(),
+            headers.iter().collect::<Vec<_>>().join(",")
+        );
     }
     let mut points = Vec::new();
     for record in reader.records() {
@@ -232,12 +287,15 @@ fn read_points(path: &Path) -> Result<Vec<[f32; 2]>> {
         let mut xy = [0.0f32; 2];
         for (i, name) in ["x", "y"].iter().enumerate() {
             let text = record.get(i).unwrap_or("");
-            let value: f64 = text
-                .parse()
-                .map_err(|_| anyhow::anyhow!("{}:{line}: {name} `{text}` is not a number", path.display()))?;
+            let value: f64 = text.parse().map_err(|_| {
+                anyhow::anyhow!("{}:{line}: {name} `{text}` is not a number", path.display())
+            })?;
             let v32 = value as f32;
             if !v32.is_finite() {
-                bail!("{}:{line}: {name} `{text}` is not a finite f32", path.display());
+                bail!(
+                    "{}:{line}: {name} `{text}` is not a finite f32",
+                    path.display()
+                );
             }
             xy[i] = v32;
         }
@@ -253,7 +311,8 @@ fn probe(points_path: &Path, out: &Path, shader_arg: &ShaderArg, params: &ParamA
     let points = read_points(points_path)?;
     let (_gpu, mut renderer) = gpu_with(&shader)?;
     let samples = renderer.probe(&scene, &points)?;
-    let mut writer = csv::Writer::from_path(out).with_context(|| format!("writing {}", out.display()))?;
+    let mut writer =
+        csv::Writer::from_path(out).with_context(|| format!("writing {}", out.display()))?;
     writer.write_record(["x", "y", "height", "dhdx", "dhdy"])?;
     for (p, s) in points.iter().zip(&samples) {
         writer.write_record([p[0], p[1], s.height, s.dhdx, s.dhdy].map(|v| v.to_string()))?;

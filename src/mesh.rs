@@ -217,8 +217,12 @@ mod tests {
             let mesh = kind.build();
             for tri in mesh.indices.chunks(3) {
                 let [a, b, c] = [0, 1, 2].map(|k| mesh.vertices[tri[k] as usize]);
-                let cross = (v3(b.position) - v3(a.position)).cross(v3(c.position) - v3(a.position));
-                assert!(cross.length() > 1e-7, "{kind:?} degenerate triangle {tri:?}");
+                let cross =
+                    (v3(b.position) - v3(a.position)).cross(v3(c.position) - v3(a.position));
+                assert!(
+                    cross.length() > 1e-7,
+                    "{kind:?} degenerate triangle {tri:?}"
+                );
                 let outward = v3(a.normal) + v3(b.normal) + v3(c.normal);
                 assert!(cross.dot(outward) > 0.0, "{kind:?} winding {tri:?}");
             }
@@ -230,7 +234,11 @@ mod tests {
         for kind in [MeshKind::Cylinder, MeshKind::Sphere] {
             let mesh = kind.build();
             let wrap = mesh.wrap_x.unwrap();
-            let first: Vec<_> = mesh.vertices.iter().filter(|v| v.pattern[0] == 0.0).collect();
+            let first: Vec<_> = mesh
+                .vertices
+                .iter()
+                .filter(|v| v.pattern[0] == 0.0)
+                .collect();
             let last: Vec<_> = mesh
                 .vertices
                 .iter()
@@ -263,7 +271,9 @@ mod tests {
     #[test]
     fn poles_are_exact() {
         let mesh = sphere(1.0, 16, 8);
-        assert!(mesh.vertices[..17].iter().all(|v| v.position == [0.0, -1.0, 0.0]));
+        assert!(mesh.vertices[..17]
+            .iter()
+            .all(|v| v.position == [0.0, -1.0, 0.0]));
         assert!(mesh.vertices[mesh.vertices.len() - 17..]
             .iter()
             .all(|v| v.position == [0.0, 1.0, 0.0]));

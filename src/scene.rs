@@ -38,23 +38,37 @@ pub const MAX_PITCH: f32 = 89.9;
 
 impl OrbitCamera {
     pub fn eye(&self) -> Vec3 {
-        let (yaw, pitch) = (self.yaw.to_radians(), self.pitch.clamp(-MAX_PITCH, MAX_PITCH).to_radians());
-        let dir = Vec3::new(pitch.cos() * yaw.sin(), pitch.sin(), pitch.cos() * yaw.cos());
+        let (yaw, pitch) = (
+            self.yaw.to_radians(),
+            self.pitch.clamp(-MAX_PITCH, MAX_PITCH).to_radians(),
+        );
+        let dir = Vec3::new(
+            pitch.cos() * yaw.sin(),
+            pitch.sin(),
+            pitch.cos() * yaw.cos(),
+        );
         Vec3::from_array(self.target) + dir * self.distance
     }
 
     /// Projection (wgpu depth range 0..1) times view.
     pub fn view_proj(&self, aspect: f32) -> Mat4 {
         let eye = self.eye();
-        let view = glam::camera::rh::view::look_at_mat4(eye, Vec3::from_array(self.target), Vec3::Y);
+        let view =
+            glam::camera::rh::view::look_at_mat4(eye, Vec3::from_array(self.target), Vec3::Y);
         let near = (self.distance * 0.01).max(1e-4);
         let far = self.distance * 10.0 + 10.0;
         // wgpu's clip space: depth 0..1, y up (what glam calls the DirectX convention).
-        glam::camera::rh::proj::directx::perspective(self.fov.to_radians(), aspect, near, far) * view
+        glam::camera::rh::proj::directx::perspective(self.fov.to_radians(), aspect, near, far)
+            * view
     }
 
     pub fn check(&self) -> Result<(), ParamError> {
-        let bad = |name: &str, reason: String| Err(ParamError { name: format!("camera.{name}"), reason });
+        let bad = |name: &str, reason: String| {
+            Err(ParamError {
+                name: format!("camera.{name}"),
+                reason,
+            })
+        };
         if !self.target.iter().all(|v| v.is_finite()) {
             return bad("target", "must be finite".into());
         }
@@ -62,10 +76,16 @@ impl OrbitCamera {
             return bad("yaw", format!("{} is not finite", self.yaw));
         }
         if !(self.pitch >= -MAX_PITCH && self.pitch <= MAX_PITCH) {
-            return bad("pitch", format!("{} is outside -{MAX_PITCH}..{MAX_PITCH}", self.pitch));
+            return bad(
+                "pitch",
+                format!("{} is outside -{MAX_PITCH}..{MAX_PITCH}", self.pitch),
+            );
         }
         if !(self.distance > 1e-3 && self.distance <= 1e4) {
-            return bad("distance", format!("{} is outside 0.001..10000", self.distance));
+            return bad(
+                "distance",
+                format!("{} is outside 0.001..10000", self.distance),
+            );
         }
         if !(self.fov >= 1.0 && self.fov <= 150.0) {
             return bad("fov", format!("{} is outside 1..150", self.fov));
@@ -101,12 +121,20 @@ impl Light {
     }
 
     pub fn check(&self) -> Result<(), ParamError> {
-        let bad = |name: &str, reason: String| Err(ParamError { name: format!("light.{name}"), reason });
+        let bad = |name: &str, reason: String| {
+            Err(ParamError {
+                name: format!("light.{name}"),
+                reason,
+            })
+        };
         if !(self.azimuth.is_finite()) {
             return bad("azimuth", format!("{} is not finite", self.azimuth));
         }
         if !(self.elevation >= -90.0 && self.elevation <= 90.0) {
-            return bad("elevation", format!("{} is outside -90..90", self.elevation));
+            return bad(
+                "elevation",
+                format!("{} is outside -90..90", self.elevation),
+            );
         }
         if !(self.intensity >= 0.0 && self.intensity <= 100.0) {
             return bad("intensity", format!("{} is outside 0..100", self.intensity));
@@ -137,9 +165,21 @@ impl Default for Scene {
 impl Scene {
     pub fn new(mesh: MeshKind) -> Self {
         let camera = match mesh {
-            MeshKind::Plane => OrbitCamera { pitch: 35.0, distance: 3.2, ..Default::default() },
-            MeshKind::Cylinder => OrbitCamera { pitch: 15.0, distance: 3.4, ..Default::default() },
-            MeshKind::Sphere => OrbitCamera { pitch: 20.0, distance: 3.0, ..Default::default() },
+            MeshKind::Plane => OrbitCamera {
+                pitch: 35.0,
+                distance: 3.2,
+                ..Default::default()
+            },
+            MeshKind::Cylinder => OrbitCamera {
+                pitch: 15.0,
+                distance: 3.4,
+                ..Default::default()
+            },
+            MeshKind::Sphere => OrbitCamera {
+                pitch: 20.0,
+                distance: 3.0,
+                ..Default::default()
+            },
         };
         Scene {
             mesh,
@@ -150,7 +190,12 @@ impl Scene {
     }
 
     /// Sets a parameter after checking it against the shader's layout.
-    pub fn set_param(&mut self, layout: &ParamLayout, name: &str, value: &ParamValue) -> Result<(), ParamError> {
+    pub fn set_param(
+        &mut self,
+        layout: &ParamLayout,
+        name: &str,
+        value: &ParamValue,
+    ) -> Result<(), ParamError> {
         let field = layout.field(name).ok_or_else(|| ParamError {
             name: name.to_string(),
             reason: "the shader has no such parameter".into(),

@@ -12,7 +12,11 @@ fn punos(args: &[&str]) -> Output {
 }
 
 fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
 }
 
 fn temp(name: &str) -> PathBuf {
@@ -48,13 +52,19 @@ fn validate_reports_a_broken_shader_with_line_and_column() {
     let first = out.lines().next().unwrap();
     let prefix = format!("{file}:{line}:");
     assert!(first.starts_with(&prefix), "{first}");
-    let column: u32 = first[prefix.len()..].split(':').next().unwrap().parse().unwrap();
+    let column: u32 = first[prefix.len()..]
+        .split(':')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
     assert!(column > 1, "{first}");
     assert!(out.contains("x - ;"), "annotated snippet missing:\n{out}");
 
     let o = punos(&["validate", file, "--format", "json"]);
     assert_eq!(o.status.code(), Some(1));
-    let v: serde_json::Value = serde_json::from_str(String::from_utf8_lossy(&o.stdout).lines().next().unwrap()).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&o.stdout).lines().next().unwrap()).unwrap();
     assert_eq!(v["file"], file);
     assert_eq!(v["line"], line as u64);
     assert_eq!(v["column"], column as u64);
@@ -65,18 +75,40 @@ fn validate_reports_a_broken_shader_with_line_and_column() {
 fn validate_reports_a_missing_file_and_a_missing_entry_point() {
     let o = punos(&["validate", "no/such.wgsl"]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(text(&o).starts_with("no/such.wgsl:1:1: cannot read"), "{}", text(&o));
+    assert!(
+        text(&o).starts_with("no/such.wgsl:1:1: cannot read"),
+        "{}",
+        text(&o)
+    );
     let path = temp("noprobe.wgsl");
-    std::fs::write(&path, punos::DEFAULT_SHADER.replace("fn probe(", "fn probe_gone(")).unwrap();
+    std::fs::write(
+        &path,
+        punos::DEFAULT_SHADER.replace("fn probe(", "fn probe_gone("),
+    )
+    .unwrap();
     let o = punos(&["validate", path.to_str().unwrap(), "--format", "json"]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(text(&o).contains("missing entry point `probe`"), "{}", text(&o));
+    assert!(
+        text(&o).contains("missing entry point `probe`"),
+        "{}",
+        text(&o)
+    );
 }
 
 #[test]
 fn render_writes_a_png_and_names_the_adapter() {
     let out = temp("sphere.png");
-    let o = punos(&["render", "--mesh", "sphere", "--out", out.to_str().unwrap(), "--width", "64", "--height", "48"]);
+    let o = punos(&[
+        "render",
+        "--mesh",
+        "sphere",
+        "--out",
+        out.to_str().unwrap(),
+        "--width",
+        "64",
+        "--height",
+        "48",
+    ]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(text(&o).contains("adapter: "), "{}", text(&o));
     let img = image::open(&out).unwrap();
@@ -86,16 +118,37 @@ fn render_writes_a_png_and_names_the_adapter() {
 #[test]
 fn bad_scales_are_refused_naming_the_parameter() {
     let out = temp("bad.png");
-    for (flag, value) in [("--so", "0"), ("--sa", "-1"), ("--se", "nan"), ("--so", "inf"), ("--r", "-0.5"), ("--so", "abc")] {
+    for (flag, value) in [
+        ("--so", "0"),
+        ("--sa", "-1"),
+        ("--se", "nan"),
+        ("--so", "inf"),
+        ("--r", "-0.5"),
+        ("--so", "abc"),
+    ] {
         let o = punos(&["render", "--out", out.to_str().unwrap(), flag, value]);
         assert_eq!(o.status.code(), Some(1), "{flag} {value}: {}", text(&o));
         let name = flag.trim_start_matches("--");
-        assert!(text(&o).contains(&format!("parameter `{name}`")), "{flag} {value}: {}", text(&o));
+        assert!(
+            text(&o).contains(&format!("parameter `{name}`")),
+            "{flag} {value}: {}",
+            text(&o)
+        );
         assert!(!text(&o).contains("panicked"), "{}", text(&o));
     }
-    let o = punos(&["render", "--out", out.to_str().unwrap(), "--param", "normal_mode=bogus"]);
+    let o = punos(&[
+        "render",
+        "--out",
+        out.to_str().unwrap(),
+        "--param",
+        "normal_mode=bogus",
+    ]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(text(&o).contains("not one of analytic, paper, central, screen"), "{}", text(&o));
+    assert!(
+        text(&o).contains("not one of analytic, paper, central, screen"),
+        "{}",
+        text(&o)
+    );
 }
 
 #[test]
@@ -103,17 +156,45 @@ fn probe_round_trips_a_csv_against_the_twin() {
     let input = temp("points.csv");
     std::fs::write(&input, "x,y\n0.1,0.2\n-3.5,12.25\n1000,0.7\n").unwrap();
     let out = temp("values.csv");
-    let o = punos(&["probe", "--points", input.to_str().unwrap(), "--out", out.to_str().unwrap(), "--so", "40", "--sa", "1", "--se", "1", "--r", "1"]);
+    let o = punos(&[
+        "probe",
+        "--points",
+        input.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--so",
+        "40",
+        "--sa",
+        "1",
+        "--se",
+        "1",
+        "--r",
+        "1",
+    ]);
     assert!(o.status.success(), "{}", text(&o));
     let mut reader = csv::Reader::from_path(&out).unwrap();
-    assert_eq!(reader.headers().unwrap().iter().collect::<Vec<_>>(), ["x", "y", "height", "dhdx", "dhdy"]);
-    let p = punos::weave::WeaveParams { so: 40.0, sa: 1.0, se: 1.0, r: 1.0 };
-    let rows: Vec<Vec<f64>> = reader.records().map(|r| r.unwrap().iter().map(|v| v.parse().unwrap()).collect()).collect();
+    assert_eq!(
+        reader.headers().unwrap().iter().collect::<Vec<_>>(),
+        ["x", "y", "height", "dhdx", "dhdy"]
+    );
+    let p = punos::weave::WeaveParams {
+        so: 40.0,
+        sa: 1.0,
+        se: 1.0,
+        r: 1.0,
+    };
+    let rows: Vec<Vec<f64>> = reader
+        .records()
+        .map(|r| r.unwrap().iter().map(|v| v.parse().unwrap()).collect())
+        .collect();
     assert_eq!(rows.len(), 3);
     for row in rows {
         let want = punos::weave::weave_sample(row[0], row[1], &p);
         assert!((row[2] - want[0]).abs() < 1e-4, "{row:?} {want:?}");
-        assert!((row[3] - want[1]).abs() < 1e-3 * 40.0 / 3.0, "{row:?} {want:?}");
+        assert!(
+            (row[3] - want[1]).abs() < 1e-3 * 40.0 / 3.0,
+            "{row:?} {want:?}"
+        );
     }
 }
 
@@ -129,7 +210,13 @@ fn probe_names_the_line_of_bad_input() {
     ] {
         let input = temp("bad-points.csv");
         std::fs::write(&input, body).unwrap();
-        let o = punos(&["probe", "--points", input.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        let o = punos(&[
+            "probe",
+            "--points",
+            input.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
         assert_eq!(o.status.code(), Some(1), "{body}");
         assert!(text(&o).contains(needle), "{body}: {}", text(&o));
     }

@@ -16,8 +16,14 @@ fn every_mesh_matches_its_golden_image() {
     let bless = std::env::var_os("PUNOS_BLESS").is_some();
     let mut failures = Vec::new();
     for mesh in MeshKind::ALL {
-        let image = common::renderer().render_image(&Scene::new(mesh), WIDTH, HEIGHT).unwrap();
-        let path = format!("{}/tests/golden/{}.png", env!("CARGO_MANIFEST_DIR"), mesh.name());
+        let image = common::renderer()
+            .render_image(&Scene::new(mesh), WIDTH, HEIGHT)
+            .unwrap();
+        let path = format!(
+            "{}/tests/golden/{}.png",
+            env!("CARGO_MANIFEST_DIR"),
+            mesh.name()
+        );
         if bless {
             image.save(&path).unwrap();
             continue;
@@ -28,9 +34,16 @@ fn every_mesh_matches_its_golden_image() {
         let score = punos::compare::ssim(&image, &golden).unwrap();
         eprintln!("{}: SSIM {score:.5}", mesh.name());
         if score < MIN_SSIM {
-            let actual = format!("{}/{}-actual.png", std::env::temp_dir().display(), mesh.name());
+            let actual = format!(
+                "{}/{}-actual.png",
+                std::env::temp_dir().display(),
+                mesh.name()
+            );
             image.save(&actual).unwrap();
-            failures.push(format!("{}: SSIM {score:.4} < {MIN_SSIM} (actual in {actual})", mesh.name()));
+            failures.push(format!(
+                "{}: SSIM {score:.4} < {MIN_SSIM} (actual in {actual})",
+                mesh.name()
+            ));
         }
     }
     assert!(failures.is_empty(), "{failures:#?}");
@@ -42,9 +55,19 @@ fn a_changed_parameter_fails_the_comparison() {
     let shader = &common::shared().shader;
     let base = Scene::new(MeshKind::Plane);
     let mut denser = base.clone();
-    denser.set_param(&shader.layout, "so", &punos::shader::ParamValue::Number(90.0)).unwrap();
-    let a = common::renderer().render_image(&base, WIDTH, HEIGHT).unwrap();
-    let b = common::renderer().render_image(&denser, WIDTH, HEIGHT).unwrap();
+    denser
+        .set_param(
+            &shader.layout,
+            "so",
+            &punos::shader::ParamValue::Number(90.0),
+        )
+        .unwrap();
+    let a = common::renderer()
+        .render_image(&base, WIDTH, HEIGHT)
+        .unwrap();
+    let b = common::renderer()
+        .render_image(&denser, WIDTH, HEIGHT)
+        .unwrap();
     let score = punos::compare::ssim(&a, &b).unwrap();
     assert!(score < MIN_SSIM, "SSIM {score}");
 }

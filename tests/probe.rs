@@ -12,7 +12,9 @@ fn scene_with(values: &[(&str, f64)]) -> Scene {
     let layout = &common::shared().shader.layout;
     let mut scene = Scene::new(MeshKind::Plane);
     for (name, v) in values {
-        scene.set_param(layout, name, &ParamValue::Number(*v)).unwrap();
+        scene
+            .set_param(layout, name, &ParamValue::Number(*v))
+            .unwrap();
     }
     scene
 }
@@ -29,7 +31,11 @@ fn compare(scene: &Scene, points: &[[f32; 2]]) -> Errors {
     let p: WeaveParams = scene.weave_params(&common::shared().shader.layout);
     let got = common::renderer().probe(scene, points).unwrap();
     let scale = p.da_dx() / (2.0 + p.r);
-    let mut e = Errors { height: 0.0, gradient: 0.0, worst: String::new() };
+    let mut e = Errors {
+        height: 0.0,
+        gradient: 0.0,
+        worst: String::new(),
+    };
     let mut checked = 0;
     for (pt, s) in points.iter().zip(&got) {
         let (x, y) = (pt[0] as f64, pt[1] as f64);
@@ -55,20 +61,37 @@ fn random_points(max_phase: f64, p: &WeaveParams, n: usize, seed: u64) -> Vec<[f
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
     let (xmax, ymax) = (max_phase / p.da_dx(), max_phase / p.de_dy());
     (0..n)
-        .map(|_| [rng.random_range(-xmax..xmax) as f32, rng.random_range(-ymax..ymax) as f32])
+        .map(|_| {
+            [
+                rng.random_range(-xmax..xmax) as f32,
+                rng.random_range(-ymax..ymax) as f32,
+            ]
+        })
         .collect()
 }
 
 #[test]
 fn probe_matches_the_twin_up_to_1e5_radians() {
-    for (so, sa, se, r) in [(40.0, 1.0, 1.0, 1.0), (3.0, 0.7, 1.9, 0.0), (1000.0, 2.0, 0.5, 4.0)] {
+    for (so, sa, se, r) in [
+        (40.0, 1.0, 1.0, 1.0),
+        (3.0, 0.7, 1.9, 0.0),
+        (1000.0, 2.0, 0.5, 4.0),
+    ] {
         let scene = scene_with(&[("so", so), ("sa", sa), ("se", se), ("r", r)]);
         let p = scene.weave_params(&common::shared().shader.layout);
         for max_phase in [10.0, 1e3, 1e4, 1e5] {
-            let e = compare(&scene, &random_points(max_phase, &p, 4096, max_phase as u64));
+            let e = compare(
+                &scene,
+                &random_points(max_phase, &p, 4096, max_phase as u64),
+            );
             eprintln!("so={so} sa={sa} se={se} r={r} |phase|<={max_phase:e}: height {:.2e} gradient {:.2e}", e.height, e.gradient);
             assert!(e.height <= 1e-4, "height error {} {}", e.height, e.worst);
-            assert!(e.gradient <= 1e-3, "gradient error {} {}", e.gradient, e.worst);
+            assert!(
+                e.gradient <= 1e-3,
+                "gradient error {} {}",
+                e.gradient,
+                e.worst
+            );
         }
     }
 }
@@ -82,7 +105,11 @@ fn probe_matches_the_twin_at_hard_points() {
     for k in -50i32..50 {
         // Peaks and troughs of the warp sine, zero crossings, and rows of e next to the jump.
         let xs = [k as f64 * quarter, k as f64 * quarter + 1e-4].map(|a| a / p.da_dx());
-        let ys = [quarter + k as f64 * std::f64::consts::PI, 0.002 + k as f64 * std::f64::consts::PI].map(|e| e / p.de_dy());
+        let ys = [
+            quarter + k as f64 * std::f64::consts::PI,
+            0.002 + k as f64 * std::f64::consts::PI,
+        ]
+        .map(|e| e / p.de_dy());
         for x in xs {
             for y in ys {
                 points.push([x as f32, y as f32]);
@@ -106,9 +133,14 @@ fn naive_phase_fails_where_the_reduction_holds() {
     let p = scene.weave_params(layout);
     let points = random_points(1e5, &p, 4096, 7);
     let reduced = compare(&scene, &points);
-    scene.set_param(layout, "phase_mode", &ParamValue::Text("naive".into())).unwrap();
+    scene
+        .set_param(layout, "phase_mode", &ParamValue::Text("naive".into()))
+        .unwrap();
     let naive = compare(&scene, &points);
-    eprintln!("1e5 rad: reduced height error {:.2e}, naive {:.2e}", reduced.height, naive.height);
+    eprintln!(
+        "1e5 rad: reduced height error {:.2e}, naive {:.2e}",
+        reduced.height, naive.height
+    );
     assert!(naive.height > 1e-3, "naive {}", naive.height);
     assert!(reduced.height < naive.height / 10.0);
 }
@@ -131,6 +163,10 @@ fn gpu_reduction_matches_its_f32_mirror() {
         }
         let ta = weave::cycles_reduced(pt[0], pieces) as f64 + 0.5 * weave::box_wave(sin_e);
         let want = ((ta * std::f64::consts::TAU).sin() + 1.0) / 2.0;
-        assert!((s.height as f64 - want).abs() < 2e-6, "{pt:?}: {} vs {want}", s.height);
+        assert!(
+            (s.height as f64 - want).abs() < 2e-6,
+            "{pt:?}: {} vs {want}",
+            s.height
+        );
     }
 }

@@ -33,7 +33,8 @@ impl Gpu {
     }
 
     async fn headless_async() -> Result<Gpu, GpuError> {
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let adapter = wgpu::util::initialize_adapter_from_env_or_default(&instance, None)
             .await
             .map_err(|e| GpuError::NoAdapter(e.to_string()))?;
@@ -43,12 +44,17 @@ impl Gpu {
             .request_device(&wgpu::DeviceDescriptor {
                 label: Some("punos"),
                 required_features,
-                required_limits: wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
+                required_limits: wgpu::Limits::downlevel_defaults()
+                    .using_resolution(adapter.limits()),
                 ..Default::default()
             })
             .await
             .map_err(|e| GpuError::Device(e.to_string()))?;
-        Ok(Gpu { adapter, device, queue })
+        Ok(Gpu {
+            adapter,
+            device,
+            queue,
+        })
     }
 
     /// "name (backend, device type)", as the CLI prints it.
@@ -62,5 +68,8 @@ impl Gpu {
 }
 
 pub fn describe_adapter(info: &wgpu::AdapterInfo) -> String {
-    format!("{} ({:?}, {:?}, driver {})", info.name, info.backend, info.device_type, info.driver_info)
+    format!(
+        "{} ({:?}, {:?}, driver {})",
+        info.name, info.backend, info.device_type, info.driver_info
+    )
 }

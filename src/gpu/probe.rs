@@ -17,7 +17,11 @@ const WORKGROUP: u32 = 64;
 impl Renderer {
     /// Evaluates the current shader's `weave_sample` at `points` (pattern coordinates) with
     /// `scene`'s parameters, in order. No seam snapping: the probe has no mesh.
-    pub fn probe(&mut self, scene: &Scene, points: &[[f32; 2]]) -> Result<Vec<ProbeSample>, RenderError> {
+    pub fn probe(
+        &mut self,
+        scene: &Scene,
+        points: &[[f32; 2]],
+    ) -> Result<Vec<ProbeSample>, RenderError> {
         if points.is_empty() {
             return Ok(Vec::new());
         }
@@ -51,8 +55,14 @@ impl Renderer {
             label: Some("probe io"),
             layout: io_layout,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: input.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: output.as_entire_binding() },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: input.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: output.as_entire_binding(),
+                },
             ],
         });
         let mut encoder = device.create_command_encoder(&Default::default());
@@ -78,7 +88,11 @@ impl Renderer {
         let bytes = read_buffer(&device, &readback)?;
         Ok(bytemuck::cast_slice::<u8, [f32; 4]>(&bytes)
             .iter()
-            .map(|v| ProbeSample { height: v[0], dhdx: v[1], dhdy: v[2] })
+            .map(|v| ProbeSample {
+                height: v[0],
+                dhdx: v[1],
+                dhdy: v[2],
+            })
             .collect())
     }
 }

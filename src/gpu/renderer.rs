@@ -168,10 +168,12 @@ impl Renderer {
     /// drawing and the error is returned.
     pub fn set_shader(&mut self, shader: &CompiledShader) -> Result<(), RenderError> {
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let module = self.device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("weave.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(shader.source.as_str().into()),
-        });
+        let module = self
+            .device
+            .create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("weave.wgsl"),
+                source: wgpu::ShaderSource::Wgsl(shader.source.as_str().into()),
+            });
         let params = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("punos params"),
             size: (shader.layout.size as u64).max(16).next_multiple_of(16),
@@ -182,8 +184,14 @@ impl Renderer {
             label: Some("punos uniforms"),
             layout: &self.uniforms_layout,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: params.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: self.frame.as_entire_binding() },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: params.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: self.frame.as_entire_binding(),
+                },
             ],
         });
         let mut next = Active {
@@ -195,7 +203,11 @@ impl Renderer {
             probe: None,
         };
         // Rebuild the pipelines the old shader had, so the switch costs no frame later.
-        let formats: Vec<_> = self.active.iter().flat_map(|a| a.pipelines.keys().copied()).collect();
+        let formats: Vec<_> = self
+            .active
+            .iter()
+            .flat_map(|a| a.pipelines.keys().copied())
+            .collect();
         for format in formats {
             let pipeline = self.build_render_pipeline(&next.module, format);
             next.pipelines.insert(format, pipeline);
@@ -213,57 +225,67 @@ impl Renderer {
         } else {
             &[Some(&self.uniforms_layout)]
         };
-        self.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("punos"),
-            bind_group_layouts: layouts,
-            immediate_size: 0,
-        })
+        self.device
+            .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("punos"),
+                bind_group_layouts: layouts,
+                immediate_size: 0,
+            })
     }
 
-    fn build_render_pipeline(&self, module: &wgpu::ShaderModule, format: wgpu::TextureFormat) -> wgpu::RenderPipeline {
+    fn build_render_pipeline(
+        &self,
+        module: &wgpu::ShaderModule,
+        format: wgpu::TextureFormat,
+    ) -> wgpu::RenderPipeline {
         let layout = self.pipeline_layout(false);
-        self.device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("punos weave"),
-            layout: Some(&layout),
-            vertex: wgpu::VertexState {
-                module,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[Some(wgpu::VertexBufferLayout {
-                    array_stride: std::mem::size_of::<Vertex>() as u64,
-                    step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes: &Vertex::ATTRIBUTES,
-                })],
-            },
-            primitive: wgpu::PrimitiveState {
-                // Both faces: the open cylinder shows its inside; the shader flips the
-                // normal on back faces.
-                cull_mode: None,
-                ..Default::default()
-            },
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: DEPTH_FORMAT,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[Some(format.into())],
-            }),
-            multiview_mask: None,
-            cache: None,
-        })
+        self.device
+            .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("punos weave"),
+                layout: Some(&layout),
+                vertex: wgpu::VertexState {
+                    module,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers: &[Some(wgpu::VertexBufferLayout {
+                        array_stride: std::mem::size_of::<Vertex>() as u64,
+                        step_mode: wgpu::VertexStepMode::Vertex,
+                        attributes: &Vertex::ATTRIBUTES,
+                    })],
+                },
+                primitive: wgpu::PrimitiveState {
+                    // Both faces: the open cylinder shows its inside; the shader flips the
+                    // normal on back faces.
+                    cull_mode: None,
+                    ..Default::default()
+                },
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: DEPTH_FORMAT,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::Less),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module,
+                    entry_point: Some("fs_main"),
+                    compilation_options: Default::default(),
+                    targets: &[Some(format.into())],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
     }
 
     fn mesh(&mut self, kind: MeshKind) -> &GpuMesh {
         let device = &self.device;
         self.meshes.entry(kind).or_insert_with(|| {
-            let Mesh { vertices, indices, wrap_x } = kind.build();
+            let Mesh {
+                vertices,
+                indices,
+                wrap_x,
+            } = kind.build();
             GpuMesh {
                 vertices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                     label: Some(kind.name()),
@@ -287,7 +309,11 @@ impl Renderer {
             _ => {
                 let texture = self.device.create_texture(&wgpu::TextureDescriptor {
                     label: Some("punos depth"),
-                    size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+                    size: wgpu::Extent3d {
+                        width,
+                        height,
+                        depth_or_array_layers: 1,
+                    },
                     mip_level_count: 1,
                     sample_count: 1,
                     dimension: wgpu::TextureDimension::D2,
@@ -303,7 +329,12 @@ impl Renderer {
     }
 
     /// Writes the uniforms for `scene` and records its draw into `encoder`.
-    pub fn encode(&mut self, scene: &Scene, target: &Target, encoder: &mut wgpu::CommandEncoder) -> Result<(), RenderError> {
+    pub fn encode(
+        &mut self,
+        scene: &Scene,
+        target: &Target,
+        encoder: &mut wgpu::CommandEncoder,
+    ) -> Result<(), RenderError> {
         if self.active.is_none() {
             return Err(RenderError::NoShader);
         }
@@ -312,13 +343,22 @@ impl Renderer {
         let active = self.active.as_ref().expect("checked above");
         if !active.pipelines.contains_key(&target.format) {
             let pipeline = self.build_render_pipeline(&active.module, target.format);
-            self.active.as_mut().expect("checked above").pipelines.insert(target.format, pipeline);
+            self.active
+                .as_mut()
+                .expect("checked above")
+                .pipelines
+                .insert(target.format, pipeline);
         }
         let active = self.active.as_ref().expect("checked above");
         let aspect = target.width as f32 / target.height.max(1) as f32;
         let frame = FrameUniform::new(scene, &active.shader, aspect, wrap_x);
-        self.queue.write_buffer(&self.frame, 0, bytemuck::bytes_of(&frame));
-        self.queue.write_buffer(&active.params, 0, &active.shader.layout.encode(&scene.params));
+        self.queue
+            .write_buffer(&self.frame, 0, bytemuck::bytes_of(&frame));
+        self.queue.write_buffer(
+            &active.params,
+            0,
+            &active.shader.layout.encode(&scene.params),
+        );
 
         let mesh = &self.meshes[&scene.mesh];
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -328,13 +368,21 @@ impl Renderer {
                 depth_slice: None,
                 resolve_target: None,
                 ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color { r: 0.06, g: 0.065, b: 0.075, a: 1.0 }),
+                    load: wgpu::LoadOp::Clear(wgpu::Color {
+                        r: 0.06,
+                        g: 0.065,
+                        b: 0.075,
+                        a: 1.0,
+                    }),
                     store: wgpu::StoreOp::Store,
                 },
             })],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: &depth,
-                depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
                 stencil_ops: None,
             }),
             timestamp_writes: None,
@@ -350,7 +398,11 @@ impl Renderer {
     }
 
     /// Draws `scene` into `target` and submits.
-    pub fn render(&mut self, scene: &Scene, target: &Target) -> Result<wgpu::SubmissionIndex, RenderError> {
+    pub fn render(
+        &mut self,
+        scene: &Scene,
+        target: &Target,
+    ) -> Result<wgpu::SubmissionIndex, RenderError> {
         let mut encoder = self.device.create_command_encoder(&Default::default());
         self.encode(scene, target, &mut encoder)?;
         Ok(self.queue.submit([encoder.finish()]))
@@ -378,7 +430,11 @@ impl Renderer {
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let texture = self.device.create_texture(&wgpu::TextureDescriptor {
             label: Some("punos offscreen"),
-            size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+            size: wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
             mip_level_count: 1,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
@@ -387,10 +443,15 @@ impl Renderer {
             view_formats: &[],
         });
         let view = texture.create_view(&Default::default());
-        let target = Target { view: &view, format, width, height };
+        let target = Target {
+            view: &view,
+            format,
+            width,
+            height,
+        };
         let mut encoder = self.device.create_command_encoder(&Default::default());
         self.encode(scene, &target, &mut encoder)?;
-        let texel = format.block_copy_size(None).expect("colour format") ;
+        let texel = format.block_copy_size(None).expect("colour format");
         let row = width * texel;
         let padded = row.next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
         let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
@@ -403,9 +464,17 @@ impl Renderer {
             texture.as_image_copy(),
             wgpu::TexelCopyBufferInfo {
                 buffer: &buffer,
-                layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(padded), rows_per_image: None },
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(padded),
+                    rows_per_image: None,
+                },
             },
-            wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+            wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
         );
         self.queue.submit([encoder.finish()]);
         if let Some(err) = pollster::block_on(scope.pop()) {
@@ -420,39 +489,72 @@ impl Renderer {
     }
 
     /// An sRGB picture of `scene`.
-    pub fn render_image(&mut self, scene: &Scene, width: u32, height: u32) -> Result<image::RgbaImage, RenderError> {
-        let texels = self.render_texels(scene, width, height, wgpu::TextureFormat::Rgba8UnormSrgb)?;
+    pub fn render_image(
+        &mut self,
+        scene: &Scene,
+        width: u32,
+        height: u32,
+    ) -> Result<image::RgbaImage, RenderError> {
+        let texels =
+            self.render_texels(scene, width, height, wgpu::TextureFormat::Rgba8UnormSrgb)?;
         Ok(image::RgbaImage::from_raw(width, height, texels).expect("size matches"))
     }
 
     /// The linear colour of every pixel as f32 RGBA, unclamped: for tests that must see
     /// NaN, Inf or out-of-range values the 8-bit picture would hide.
-    pub fn render_linear(&mut self, scene: &Scene, width: u32, height: u32) -> Result<Vec<[f32; 4]>, RenderError> {
+    pub fn render_linear(
+        &mut self,
+        scene: &Scene,
+        width: u32,
+        height: u32,
+    ) -> Result<Vec<[f32; 4]>, RenderError> {
         let texels = self.render_texels(scene, width, height, wgpu::TextureFormat::Rgba32Float)?;
         Ok(bytemuck::cast_slice::<u8, [f32; 4]>(&texels).to_vec())
     }
 
-    pub(super) fn probe_parts(&mut self) -> Result<(&wgpu::ComputePipeline, &wgpu::BindGroupLayout, &wgpu::BindGroup, &wgpu::Buffer, &wgpu::Buffer), RenderError> {
+    pub(super) fn probe_parts(
+        &mut self,
+    ) -> Result<
+        (
+            &wgpu::ComputePipeline,
+            &wgpu::BindGroupLayout,
+            &wgpu::BindGroup,
+            &wgpu::Buffer,
+            &wgpu::Buffer,
+        ),
+        RenderError,
+    > {
         let active = self.active.as_ref().ok_or(RenderError::NoShader)?;
         if active.probe.is_none() {
             let layout = self.pipeline_layout(true);
-            let pipeline = self.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some("punos probe"),
-                layout: Some(&layout),
-                module: &active.module,
-                entry_point: Some("probe"),
-                compilation_options: Default::default(),
-                cache: None,
-            });
+            let pipeline = self
+                .device
+                .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some("punos probe"),
+                    layout: Some(&layout),
+                    module: &active.module,
+                    entry_point: Some("probe"),
+                    compilation_options: Default::default(),
+                    cache: None,
+                });
             self.active.as_mut().expect("checked above").probe = Some(pipeline);
         }
         let active = self.active.as_ref().expect("checked above");
-        Ok((active.probe.as_ref().expect("built above"), &self.probe_layout, &active.bind_group, &active.params, &self.frame))
+        Ok((
+            active.probe.as_ref().expect("built above"),
+            &self.probe_layout,
+            &active.bind_group,
+            &active.params,
+            &self.frame,
+        ))
     }
 }
 
 /// Maps a MAP_READ buffer and copies it out.
-pub(super) fn read_buffer(device: &wgpu::Device, buffer: &wgpu::Buffer) -> Result<Vec<u8>, RenderError> {
+pub(super) fn read_buffer(
+    device: &wgpu::Device,
+    buffer: &wgpu::Buffer,
+) -> Result<Vec<u8>, RenderError> {
     let (tx, rx) = std::sync::mpsc::channel();
     buffer.slice(..).map_async(wgpu::MapMode::Read, move |r| {
         let _ = tx.send(r);
@@ -463,7 +565,10 @@ pub(super) fn read_buffer(device: &wgpu::Device, buffer: &wgpu::Buffer) -> Resul
     rx.recv()
         .map_err(|e| RenderError::Gpu(e.to_string()))?
         .map_err(|e| RenderError::Gpu(e.to_string()))?;
-    let bytes = buffer.get_mapped_range(..).map_err(|e| RenderError::Gpu(e.to_string()))?.to_vec();
+    let bytes = buffer
+        .get_mapped_range(..)
+        .map_err(|e| RenderError::Gpu(e.to_string()))?
+        .to_vec();
     buffer.unmap();
     Ok(bytes)
 }

@@ -70,7 +70,8 @@ pub fn source_hash(source: &str) -> String {
 fn uniform_at(module: &naga::Module, binding: u32) -> Option<naga::Handle<naga::Type>> {
     module.global_variables.iter().find_map(|(_, gv)| {
         let at = gv.binding.as_ref()?;
-        (at.group == 0 && at.binding == binding && gv.space == naga::AddressSpace::Uniform).then_some(gv.ty)
+        (at.group == 0 && at.binding == binding && gv.space == naga::AddressSpace::Uniform)
+            .then_some(gv.ty)
     })
 }
 
@@ -80,22 +81,39 @@ fn locate(file: &str, source: &str, needle: &str, message: String) -> Diagnostic
     Diagnostic::at_offset(file, source, offset, message)
 }
 
-fn check_contract(file: &str, source: &str, module: &naga::Module) -> Result<ParamLayout, Vec<Diagnostic>> {
+fn check_contract(
+    file: &str,
+    source: &str,
+    module: &naga::Module,
+) -> Result<ParamLayout, Vec<Diagnostic>> {
     let mut errors = Vec::new();
     for (name, stage) in ENTRY_POINTS {
         match module.entry_points.iter().find(|e| e.name == name) {
-            None => errors.push(Diagnostic::at(file, 1, 1, format!("missing entry point `{name}` ({stage:?})"))),
+            None => errors.push(Diagnostic::at(
+                file,
+                1,
+                1,
+                format!("missing entry point `{name}` ({stage:?})"),
+            )),
             Some(e) if e.stage != stage => errors.push(locate(
                 file,
                 source,
                 &format!("fn {name}"),
-                format!("entry point `{name}` must be a {stage:?} shader, found {:?}", e.stage),
+                format!(
+                    "entry point `{name}` must be a {stage:?} shader, found {:?}",
+                    e.stage
+                ),
             )),
             Some(_) => {}
         }
     }
     match uniform_at(module, 1) {
-        None => errors.push(Diagnostic::at(file, 1, 1, "missing `var<uniform> frame: Frame` at @group(0) @binding(1)")),
+        None => errors.push(Diagnostic::at(
+            file,
+            1,
+            1,
+            "missing `var<uniform> frame: Frame` at @group(0) @binding(1)",
+        )),
         Some(ty) => {
             let t = &module.types[ty];
             let ok = match &t.inner {
@@ -105,12 +123,17 @@ fn check_contract(file: &str, source: &str, module: &naga::Module) -> Result<Par
                         && members
                             .iter()
                             .zip(FRAME_MEMBERS)
-                            .all(|(m, (name, offset))| m.name.as_deref() == Some(name) && m.offset == offset)
+                            .all(|(m, (name, offset))| {
+                                m.name.as_deref() == Some(name) && m.offset == offset
+                            })
                 }
                 _ => false,
             };
             if !ok {
-                let expected: Vec<String> = FRAME_MEMBERS.iter().map(|(n, o)| format!("{n}@{o}")).collect();
+                let expected: Vec<String> = FRAME_MEMBERS
+                    .iter()
+                    .map(|(n, o)| format!("{n}@{o}"))
+                    .collect();
                 errors.push(locate(
                     file,
                     source,
@@ -125,13 +148,21 @@ fn check_contract(file: &str, source: &str, module: &naga::Module) -> Result<Par
     }
     let layout = match uniform_at(module, 0) {
         None => {
-            errors.push(Diagnostic::at(file, 1, 1, "missing `var<uniform> params: Params` at @group(0) @binding(0)"));
+            errors.push(Diagnostic::at(
+                file,
+                1,
+                1,
+                "missing `var<uniform> params: Params` at @group(0) @binding(0)",
+            ));
             None
         }
         Some(ty) => match reflect::reflect_params(file, source, module, ty) {
             Ok(layout) => {
                 for name in REQUIRED_PARAMS {
-                    let is_float = matches!(layout.field(name).map(|f| &f.kind), Some(ParamKind::Float { .. }));
+                    let is_float = matches!(
+                        layout.field(name).map(|f| &f.kind),
+                        Some(ParamKind::Float { .. })
+                    );
                     if !is_float {
                         errors.push(locate(
                             file,
@@ -161,7 +192,8 @@ mod tests {
 
     #[test]
     fn shipped_shader_compiles_with_its_layout() {
-        let shader = compile("weave.wgsl", crate::DEFAULT_SHADER).unwrap_or_else(|e| panic!("{e:#?}"));
+        let shader =
+            compile("weave.wgsl", crate::DEFAULT_SHADER).unwrap_or_else(|e| panic!("{e:#?}"));
         let so = shader.layout.field("so").unwrap();
         assert_eq!(so.offset, 0);
         assert!(matches!(so.kind, ParamKind::Float { log: true, .. }));
@@ -173,7 +205,10 @@ mod tests {
             }
             k => panic!("{k:?}"),
         }
-        assert!(matches!(shader.layout.field("warp_color").unwrap().kind, ParamKind::Color { .. }));
+        assert!(matches!(
+            shader.layout.field("warp_color").unwrap().kind,
+            ParamKind::Color { .. }
+        ));
     }
 
     #[test]
@@ -189,7 +224,10 @@ mod tests {
         assert_eq!(fuzz.label, "Fuzz");
         let bytes = shader.layout.encode(&shader.layout.defaults());
         let at = fuzz.offset as usize;
-        assert_eq!(f32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()), 0.5);
+        assert_eq!(
+            f32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()),
+            0.5
+        );
     }
 
     #[test]
@@ -206,8 +244,14 @@ mod tests {
     fn contract_violations_are_reported() {
         let src = crate::DEFAULT_SHADER.replace("fn probe(", "fn probe2(");
         let errs = compile("weave.wgsl", &src).unwrap_err();
-        assert!(errs.iter().any(|e| e.message.contains("`probe`")), "{errs:?}");
-        let src = crate::DEFAULT_SHADER.replace("// @ui label=\"Bump strength\" range=0..10", "// @ui label=\"Bump strength\" range=10..0");
+        assert!(
+            errs.iter().any(|e| e.message.contains("`probe`")),
+            "{errs:?}"
+        );
+        let src = crate::DEFAULT_SHADER.replace(
+            "// @ui label=\"Bump strength\" range=0..10",
+            "// @ui label=\"Bump strength\" range=10..0",
+        );
         let errs = compile("weave.wgsl", &src).unwrap_err();
         let line = src.lines().position(|l| l.contains("range=10..0")).unwrap() as u32 + 1;
         assert_eq!(errs[0].line, line, "{errs:?}");
@@ -223,7 +267,10 @@ mod tests {
         }
         assert!(so.check(&ParamValue::Number(40.0)).is_ok());
         let mode = shader.layout.field("normal_mode").unwrap();
-        assert_eq!(mode.parse_text("paper").unwrap(), ParamValue::Text("paper".into()));
+        assert_eq!(
+            mode.parse_text("paper").unwrap(),
+            ParamValue::Text("paper".into())
+        );
         assert!(mode.parse_text("bogus").is_err());
     }
 }

@@ -109,7 +109,9 @@ impl ParamField {
                 let f = finite32(*v)?;
                 if let Some((lo, hi)) = range {
                     if !(f >= *lo && f <= *hi) {
-                        return Err(self.refuse(format!("{v} is outside the valid range {lo}..{hi}")));
+                        return Err(
+                            self.refuse(format!("{v} is outside the valid range {lo}..{hi}"))
+                        );
                     }
                 }
                 Ok(ParamValue::Number(f as f64))
@@ -155,7 +157,11 @@ impl ParamField {
             }
             (ParamKind::Vector { default }, ParamValue::Vector(v)) => {
                 if v.len() != default.len() {
-                    return Err(self.refuse(format!("expected {} components, got {}", default.len(), v.len())));
+                    return Err(self.refuse(format!(
+                        "expected {} components, got {}",
+                        default.len(),
+                        v.len()
+                    )));
                 }
                 for &c in v {
                     finite32(c)?;
@@ -177,8 +183,11 @@ impl ParamField {
                 _ => return Err(self.refuse(format!("`{text}` is not true or false"))),
             },
             ParamKind::Color { .. } | ParamKind::Vector { .. } => {
-                let parts: Result<Vec<f64>, _> = text.split(',').map(|p| p.trim().parse::<f64>()).collect();
-                ParamValue::Vector(parts.map_err(|_| self.refuse(format!("`{text}` is not a comma-separated list of numbers")))?)
+                let parts: Result<Vec<f64>, _> =
+                    text.split(',').map(|p| p.trim().parse::<f64>()).collect();
+                ParamValue::Vector(parts.map_err(|_| {
+                    self.refuse(format!("`{text}` is not a comma-separated list of numbers"))
+                })?)
             }
             ParamKind::Float { .. } | ParamKind::Integer { .. } => ParamValue::Number(
                 text.parse::<f64>()
@@ -191,11 +200,16 @@ impl ParamField {
     /// Writes a checked value into `buf` at this field's offset.
     fn encode(&self, value: &ParamValue, buf: &mut [u8]) {
         let at = self.offset as usize;
-        let mut put = |i: usize, bytes: [u8; 4]| buf[at + 4 * i..at + 4 * i + 4].copy_from_slice(&bytes);
+        let mut put =
+            |i: usize, bytes: [u8; 4]| buf[at + 4 * i..at + 4 * i + 4].copy_from_slice(&bytes);
         match (&self.kind, value) {
             (ParamKind::Float { .. }, ParamValue::Number(v)) => put(0, (*v as f32).to_le_bytes()),
-            (ParamKind::Integer { signed: true, .. }, ParamValue::Number(v)) => put(0, (*v as i32).to_le_bytes()),
-            (ParamKind::Integer { signed: false, .. }, ParamValue::Number(v)) => put(0, (*v as u32).to_le_bytes()),
+            (ParamKind::Integer { signed: true, .. }, ParamValue::Number(v)) => {
+                put(0, (*v as i32).to_le_bytes())
+            }
+            (ParamKind::Integer { signed: false, .. }, ParamValue::Number(v)) => {
+                put(0, (*v as u32).to_le_bytes())
+            }
             (ParamKind::Toggle { .. }, ParamValue::Bool(b)) => put(0, (*b as u32).to_le_bytes()),
             (ParamKind::Choice { options, .. }, ParamValue::Text(t)) => {
                 let index = options.iter().position(|o| o == t).unwrap_or(0) as u32;
@@ -278,7 +292,8 @@ fn annotation_tokens(text: &str) -> Result<Vec<(String, Option<String>)>, String
             chars.next();
         }
         let Some(_) = chars.peek() else { break };
-        let key: String = std::iter::from_fn(|| chars.next_if(|c| !c.is_whitespace() && *c != '=')).collect();
+        let key: String =
+            std::iter::from_fn(|| chars.next_if(|c| !c.is_whitespace() && *c != '=')).collect();
         if key.is_empty() {
             return Err("expected a key before `=`".into());
         }
@@ -309,7 +324,9 @@ fn parse_annotation(text: &str) -> Result<Annotation, String> {
             "default" => a.default = Some(need(value)?),
             "range" => {
                 let v = need(value)?;
-                let (lo, hi) = v.split_once("..").ok_or_else(|| format!("range `{v}` is not LO..HI"))?;
+                let (lo, hi) = v
+                    .split_once("..")
+                    .ok_or_else(|| format!("range `{v}` is not LO..HI"))?;
                 let parse = |s: &str| s.parse::<f32>().ok().filter(|f| f.is_finite());
                 match (parse(lo), parse(hi)) {
                     (Some(lo), Some(hi)) if lo <= hi => a.range = Some((lo, hi)),
@@ -344,8 +361,7 @@ fn annotations_in(source: &str, struct_name: &str) -> BTreeMap<String, (usize, S
     for line in source.split_inclusive('\n') {
         let trimmed = line.trim();
         if !inside {
-            if trimmed.starts_with(&header)
-                && trimmed[header.len()..].trim_start().starts_with('{')
+            if trimmed.starts_with(&header) && trimmed[header.len()..].trim_start().starts_with('{')
             {
                 inside = true;
             }
@@ -377,15 +393,24 @@ pub fn reflect_params(
     let t = &module.types[ty];
     let struct_name = t.name.clone().unwrap_or_default();
     let TypeInner::Struct { members, span } = &t.inner else {
-        return Err(vec![Diagnostic::at(file, 1, 1, "the parameter uniform must be a struct")]);
+        return Err(vec![Diagnostic::at(
+            file,
+            1,
+            1,
+            "the parameter uniform must be a struct",
+        )]);
     };
     let annotations = annotations_in(source, &struct_name);
     let mut fields = Vec::new();
     let mut errors = Vec::new();
     for m in members {
         let name = m.name.clone().unwrap_or_default();
-        let (at, text) = annotations.get(&name).cloned().unwrap_or((0, String::new()));
-        let err_at = |msg: String| Diagnostic::at_offset(file, source, at, format!("field `{name}`: {msg}"));
+        let (at, text) = annotations
+            .get(&name)
+            .cloned()
+            .unwrap_or((0, String::new()));
+        let err_at =
+            |msg: String| Diagnostic::at_offset(file, source, at, format!("field `{name}`: {msg}"));
         let ann = match parse_annotation(&text) {
             Ok(a) => a,
             Err(e) => {
@@ -401,18 +426,24 @@ pub fn reflect_params(
                     None => Some(ann.range.map_or(0.0, |r| r.0)),
                 };
                 match default {
-                    Some(d) if ann.range.is_none_or(|(lo, hi)| d >= lo && d <= hi) => ParamKind::Float {
-                        range: ann.range,
-                        default: d,
-                        log: ann.log,
-                    },
+                    Some(d) if ann.range.is_none_or(|(lo, hi)| d >= lo && d <= hi) => {
+                        ParamKind::Float {
+                            range: ann.range,
+                            default: d,
+                            log: ann.log,
+                        }
+                    }
                     _ => {
-                        errors.push(err_at("default must be a finite number inside the range".into()));
+                        errors.push(err_at(
+                            "default must be a finite number inside the range".into(),
+                        ));
                         continue;
                     }
                 }
             }
-            (TypeInner::Scalar(s), a) if s.kind == ScalarKind::Uint && s.width == 4 && a.options.is_some() => {
+            (TypeInner::Scalar(s), a)
+                if s.kind == ScalarKind::Uint && s.width == 4 && a.options.is_some() =>
+            {
                 let options = a.options.clone().unwrap_or_default();
                 let default = match &a.default {
                     Some(d) => options.iter().position(|o| o == d),
@@ -434,9 +465,15 @@ pub fn reflect_params(
                     }
                 }
             }
-            (TypeInner::Scalar(s), a) if matches!(s.kind, ScalarKind::Uint | ScalarKind::Sint) && s.width == 4 => {
+            (TypeInner::Scalar(s), a)
+                if matches!(s.kind, ScalarKind::Uint | ScalarKind::Sint) && s.width == 4 =>
+            {
                 let signed = s.kind == ScalarKind::Sint;
-                match a.default.as_deref().map_or(Some(0), |d| d.parse::<i64>().ok()) {
+                match a
+                    .default
+                    .as_deref()
+                    .map_or(Some(0), |d| d.parse::<i64>().ok())
+                {
                     Some(default) => ParamKind::Integer { signed, default },
                     None => {
                         errors.push(err_at("default is not an integer".into()));
@@ -444,19 +481,33 @@ pub fn reflect_params(
                     }
                 }
             }
-            (TypeInner::Vector { size, scalar }, a) if scalar.kind == ScalarKind::Float && scalar.width == 4 => {
+            (TypeInner::Vector { size, scalar }, a)
+                if scalar.kind == ScalarKind::Float && scalar.width == 4 =>
+            {
                 let n = *size as usize;
                 let parsed: Option<Vec<f32>> = match &a.default {
-                    Some(d) => d.split(',').map(|p| p.trim().parse::<f32>().ok().filter(|f| f.is_finite())).collect(),
+                    Some(d) => d
+                        .split(',')
+                        .map(|p| p.trim().parse::<f32>().ok().filter(|f| f.is_finite()))
+                        .collect(),
                     None => Some(vec![0.0; n]),
                 };
                 match parsed {
-                    Some(v) if v.len() == n && a.color && n == 3 && v.iter().all(|c| (0.0..=1.0).contains(c)) => {
-                        ParamKind::Color { default: [v[0], v[1], v[2]] }
+                    Some(v)
+                        if v.len() == n
+                            && a.color
+                            && n == 3
+                            && v.iter().all(|c| (0.0..=1.0).contains(c)) =>
+                    {
+                        ParamKind::Color {
+                            default: [v[0], v[1], v[2]],
+                        }
                     }
                     Some(v) if v.len() == n && !a.color => ParamKind::Vector { default: v },
                     _ => {
-                        errors.push(err_at(format!("default needs {n} finite numbers (a colour: vec3<f32> in 0..1)")));
+                        errors.push(err_at(format!(
+                            "default needs {n} finite numbers (a colour: vec3<f32> in 0..1)"
+                        )));
                         continue;
                     }
                 }
@@ -476,7 +527,10 @@ pub fn reflect_params(
         });
     }
     if errors.is_empty() {
-        Ok(ParamLayout { fields, size: *span })
+        Ok(ParamLayout {
+            fields,
+            size: *span,
+        })
     } else {
         Err(errors)
     }

@@ -16,10 +16,17 @@ pub fn shared() -> &'static Shared {
     SHARED.get_or_init(|| {
         let gpu = Gpu::headless().unwrap_or_else(|e| panic!("{e}"));
         eprintln!("adapter: {}", gpu.describe());
-        let shader = shader::compile("weave.wgsl", punos::DEFAULT_SHADER).expect("shipped shader compiles");
+        let shader =
+            shader::compile("weave.wgsl", punos::DEFAULT_SHADER).expect("shipped shader compiles");
         let mut renderer = gpu.renderer();
-        renderer.set_shader(&shader).expect("shader builds on the GPU");
-        Shared { gpu, renderer: Mutex::new(renderer), shader }
+        renderer
+            .set_shader(&shader)
+            .expect("shader builds on the GPU");
+        Shared {
+            gpu,
+            renderer: Mutex::new(renderer),
+            shader,
+        }
     })
 }
 
