@@ -221,3 +221,16 @@ fn probe_names_the_line_of_bad_input() {
         assert!(text(&o).contains(needle), "{body}: {}", text(&o));
     }
 }
+
+#[test]
+fn no_adapter_says_how_to_get_one() {
+    // A backend this platform lacks stands in for a machine without any adapter.
+    let o = Command::new(env!("CARGO_BIN_EXE_punos"))
+        .args(["render", "--out", temp("none.png").to_str().unwrap()])
+        .env("WGPU_BACKEND", "metal")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("mesa-vulkan-drivers"), "{}", text(&o));
+    assert!(!text(&o).contains("panicked"));
+}
