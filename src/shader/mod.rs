@@ -39,8 +39,25 @@ pub struct CompiledShader {
     pub hash: String,
 }
 
-/// Parses, validates and reflects `source`. `file` names it in diagnostics.
+/// Parses, validates and reflects `source`. `file` names it in diagnostics. Never panics:
+/// a panic inside naga on hostile input becomes a diagnostic, so an editor session survives it.
 pub fn compile(file: &str, source: &str) -> Result<CompiledShader, Vec<Diagnostic>> {
+    std::panic::catch_unwind(|| compile_unguarded(file, source)).unwrap_or_else(|panic| {
+        let what = panic
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| panic.downcast_ref::<String>().cloned())
+            .unwrap_or_default();
+        Err(vec![Diagnostic::at(
+            file,
+            1,
+            1,
+            format!("internal error in the shader compiler (naga): {what}"),
+        )])
+    })
+}
+
+fn compile_unguarded(file: &str, source: &str) -> Result<CompiledShader, Vec<Diagnostic>> {
     let module = naga::front::wgsl::parse_str(source)
         .map_err(|e| vec![Diagnostic::from_parse_error(file, source, &e)])?;
     let mut validator = naga::valid::Validator::new(
