@@ -5,10 +5,14 @@
 //! the renderer draws a scene with it into any texture; everything else (CLI, window, web,
 //! benchmarks, tests) drives that same path.
 
+pub mod app;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod bench;
 pub mod compare;
 pub mod gpu;
 pub mod mesh;
 pub mod scene;
+pub mod scene_file;
 pub mod shader;
 pub mod weave;
 

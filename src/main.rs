@@ -13,12 +13,15 @@ use std::time::Instant;
 #[derive(Parser)]
 #[command(name = "punos", version, about = "A weave-shader playground")]
 struct Cli {
+    /// Without a command, punos opens the playground window.
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand)]
 enum Command {
+    /// Open the playground window (the default command).
+    App(AppArgs),
     /// Check a shader the way the renderer needs it: naga parse + validate + contract.
     Validate {
         /// The shader file.
@@ -29,8 +32,13 @@ enum Command {
     },
     /// Render a scene headless into a PNG.
     Render {
-        #[arg(long, value_enum, default_value_t = MeshKind::Plane)]
-        mesh: MeshKind,
+        /// Start from the scene in a punos screenshot (PNG) or a preset (TOML); flags given
+        /// as well override it.
+        #[arg(long)]
+        from: Option<PathBuf>,
+        /// Surface [default: plane, or the one in --from].
+        #[arg(long, value_enum)]
+        mesh: Option<MeshKind>,
         #[arg(long)]
         out: PathBuf,
         #[arg(long, default_value_t = 800)]
@@ -55,6 +63,40 @@ enum Command {
         #[command(flatten)]
         params: ParamArgs,
     },
+    /// Measurements.
+    #[command(subcommand)]
+    Bench(BenchCommand),
+}
+
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// Time from a shader file save to the first frame drawn with it (p50/p95).
+    Reload {
+        /// Saves measured (at least 30 for the reported figures).
+        #[arg(long, default_value_t = 40)]
+        saves: usize,
+        #[arg(long, default_value_t = 800)]
+        width: u32,
+        #[arg(long, default_value_t = 600)]
+        height: u32,
+    },
+}
+
+#[derive(Args, Default)]
+struct AppArgs {
+    /// The shader file to watch and edit.
+    #[arg(long, default_value = punos::DEFAULT_SHADER_PATH)]
+    shader: PathBuf,
+    /// Open with the scene of a punos screenshot (PNG) or a preset (TOML).
+    #[arg(long)]
+    scene: Option<PathBuf>,
+    /// Window inner size in points, WIDTHxHEIGHT.
+    #[arg(long, default_value = "1400x860")]
+    size: String,
+    /// Once the viewport first shows the scene, write its rectangle (window pixels) and the
+    /// scene there as JSON: for scripts that photograph the window.
+    #[arg(long)]
+    ready_file: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -122,16 +164,28 @@ impl ParamArgs {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result = match cli.command {
+    let command = cli.command.unwrap_or(Command::App(AppArgs {
+        shader: punos::DEFAULT_SHADER_PATH.into(),
+        size: "1400x860".into(),
+        ..Default::default()
+    }));
+    let result = match command {
+        Command::App(args) => app(args),
+        Command::Bench(BenchCommand::Reload {
+            saves,
+            width,
+            height,
+        }) => bench_reload(saves, width, height),
         Command::Validate { file, format } => return validate(&file, format),
         Command::Render {
+            from,
             mesh,
             out,
             width,
             height,
             shader,
             params,
-        } => render(mesh, &out, width, height, &shader, &params),
+        } => render(from.as_deref(), mesh, &out, width, height, &shader, &params),
         Command::Probe {
             points,
             out,
@@ -235,8 +289,29 @@ fn gpu_with(shader: &CompiledShader) -> Result<(Gpu, punos::gpu::Renderer)> {
     Ok((gpu, renderer))
 }
 
+/// The scene in a punos PNG or a TOML preset, checked against `shader`.
+fn scene_from_file(path: &Path, shader: &CompiledShader) -> Result<Scene> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    let shown = path.display();
+    if bytes.starts_with(b"\x89PNG") {
+        let meta = punos::scene_file::scene_from_png(&bytes, &shader.layout)
+            .with_context(|| format!("{shown}"))?;
+        if meta.shader_hash != shader.hash {
+            eprintln!(
+                "note: {shown} was drawn by another shader version ({}); using the current one",
+                &meta.shader_hash[..meta.shader_hash.len().min(12)]
+            );
+        }
+        Ok(meta.scene)
+    } else {
+        let text = String::from_utf8(bytes).with_context(|| format!("{shown}: not UTF-8"))?;
+        Ok(punos::scene_file::from_toml(&text, &shader.layout).with_context(|| format!("{shown}"))?)
+    }
+}
+
 fn render(
-    mesh: MeshKind,
+    from: Option<&Path>,
+    mesh: Option<MeshKind>,
     out: &Path,
     width: u32,
     height: u32,
@@ -244,7 +319,13 @@ fn render(
     params: &ParamArgs,
 ) -> Result<()> {
     let shader = load_shader(shader_arg)?;
-    let mut scene = Scene::new(mesh);
+    let mut scene = match from {
+        Some(path) => scene_from_file(path, &shader)?,
+        None => Scene::new(mesh.unwrap_or(MeshKind::Plane)),
+    };
+    if let Some(mesh) = mesh {
+        scene.mesh = mesh;
+    }
     params.apply(&shader, &mut scene)?;
     let (_gpu, mut renderer) = gpu_with(&shader)?;
     let started = Instant::now();
@@ -255,7 +336,7 @@ fn render(
         .with_context(|| format!("writing {}", out.display()))?;
     println!(
         "rendered {} {width}x{height} to {} in {render_ms:.1} ms (render and read-back)",
-        mesh.name(),
+        scene.mesh.name(),
         out.display()
     );
     Ok(())
@@ -319,5 +400,70 @@ fn probe(points_path: &Path, out: &Path, shader_arg: &ShaderArg, params: &ParamA
     }
     writer.flush()?;
     println!("probed {} points into {}", points.len(), out.display());
+    Ok(())
+}
+
+fn parse_size(text: &str) -> Result<[f32; 2]> {
+    let (w, h) = text
+        .split_once('x')
+        .with_context(|| format!("size `{text}` is not WIDTHxHEIGHT"))?;
+    let side = |s: &str| -> Result<f32> {
+        let v: f32 = s.trim().parse().with_context(|| format!("size `{text}`"))?;
+        if !(v >= 100.0 && v <= 16384.0) {
+            bail!("size `{text}`: each side must be in 100..16384");
+        }
+        Ok(v)
+    };
+    Ok([side(w)?, side(h)?])
+}
+
+fn app(args: AppArgs) -> Result<()> {
+    use punos::app::source::FileSource;
+    let size = parse_size(&args.size)?;
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title("punos")
+            .with_inner_size(size)
+            .with_position([0.0, 0.0])
+            .with_drag_and_drop(true),
+        renderer: eframe::Renderer::Wgpu,
+        ..Default::default()
+    };
+    eframe::run_native(
+        "punos",
+        options,
+        Box::new(move |cc| {
+            let ctx = cc.egui_ctx.clone();
+            let source = FileSource::new(&args.shader, Box::new(move || ctx.request_repaint()))?;
+            let mut app = punos::app::PunosApp::new(cc, Box::new(source));
+            if let Some(path) = &args.scene {
+                let shader = app.shader().clone();
+                app.set_scene(scene_from_file(path, &shader)?)?;
+            }
+            if let Some(path) = args.ready_file.clone() {
+                app.on_shown(move |shown| {
+                    let json = serde_json::to_string(shown).expect("serialises");
+                    if let Err(e) = std::fs::write(&path, json) {
+                        eprintln!("error: writing {}: {e}", path.display());
+                    }
+                });
+            }
+            Ok(Box::new(app))
+        }),
+    )
+    .map_err(|e| anyhow::anyhow!("the window did not open: {e}"))
+}
+
+fn bench_reload(saves: usize, width: u32, height: u32) -> Result<()> {
+    if saves < 30 {
+        eprintln!("note: {saves} saves; the reported figures use at least 30");
+    }
+    let report = punos::bench::reload::run(punos::bench::reload::Options {
+        saves,
+        warmup: 3,
+        width,
+        height,
+    })?;
+    report.print();
     Ok(())
 }

@@ -1,0 +1,262 @@
+//! Controls generated from the shader's reflected `Params` layout: one per field, of the
+//! kind its type and `// @ui` annotation ask for. Values go into the scene only through
+//! `Scene::set_param`.
+
+use crate::scene::Scene;
+use crate::shader::{ParamField, ParamKind, ParamLayout, ParamValue};
+use std::collections::BTreeMap;
+
+/// The widget a field gets.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Widget {
+    Slider { lo: f32, hi: f32, log: bool },
+    /// A float without a documented range, or an integer.
+    Number { integer: bool },
+    Checkbox,
+    ComboBox { options: Vec<String> },
+    ColorPicker,
+    Vector { len: usize },
+}
+
+/// One generated control: what it edits (name and uniform offset) and how.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Control {
+    pub name: String,
+    pub label: String,
+    pub offset: u32,
+    pub widget: Widget,
+}
+
+pub fn controls(layout: &ParamLayout) -> Vec<Control> {
+    layout.fields.iter().map(control).collect()
+}
+
+fn control(field: &ParamField) -> Control {
+    let widget = match &field.kind {
+        ParamKind::Float {
+            range: Some((lo, hi)),
+            log,
+            ..
+        } => Widget::Slider {
+            lo: *lo,
+            hi: *hi,
+            // A log slider needs a positive lower end.
+            log: *log && *lo > 0.0,
+        },
+        ParamKind::Float { range: None, .. } => Widget::Number { integer: false },
+        ParamKind::Integer { .. } => Widget::Number { integer: true },
+        ParamKind::Toggle { .. } => Widget::Checkbox,
+        ParamKind::Choice { options, .. } => Widget::ComboBox {
+            options: options.clone(),
+        },
+        ParamKind::Color { .. } => Widget::ColorPicker,
+        ParamKind::Vector { default } => Widget::Vector { len: default.len() },
+    };
+    Control {
+        name: field.name.clone(),
+        label: field.label.clone(),
+        offset: field.offset,
+        widget,
+    }
+}
+
+/// A value typed outside a slider's range is clamped into it; the note says so.
+pub fn clamp_typed(value: f64, lo: f32, hi: f32) -> (f64, Option<String>) {
+    let (lo, hi) = (lo as f64, hi as f64);
+    if value.is_nan() {
+        return (lo, Some(format!("not a number; set to {lo}")));
+    }
+    if value < lo {
+        (lo, Some(format!("{value} is below {lo}; clamped to {lo}")))
+    } else if value > hi {
+        (hi, Some(format!("{value} is above {hi}; clamped to {hi}")))
+    } else {
+        (value, None)
+    }
+}
+
+/// Shows every control; returns true when the scene changed. `notes` holds a message per
+/// parameter (clamps, refusals) shown under its control until the next good edit.
+pub fn show(
+    ui: &mut egui::Ui,
+    layout: &ParamLayout,
+    scene: &mut Scene,
+    notes: &mut BTreeMap<String, String>,
+) -> bool {
+    let mut changed = false;
+    for c in controls(layout) {
+        let current = layout
+            .value(&scene.params, &c.name)
+            .expect("the control comes from this layout");
+        let (new, note) = edit(ui, &c, &current);
+        if let Some(note) = note {
+            notes.insert(c.name.clone(), note);
+        }
+        if let Some(value) = new.filter(|v| *v != current) {
+            match scene.set_param(layout, &c.name, &value) {
+                Ok(()) => {
+                    changed = true;
+                    if !notes.get(&c.name).is_some_and(|n| n.contains("clamped")) {
+                        notes.remove(&c.name);
+                    }
+                }
+                Err(e) => {
+                    notes.insert(c.name.clone(), e.reason);
+                }
+            }
+        }
+        if let Some(note) = notes.get(&c.name) {
+            ui.colored_label(ui.visuals().warn_fg_color, format!("  {note}"));
+        }
+    }
+    changed
+}
+
+/// One control; returns the value the user made (if any) and a note.
+fn edit(ui: &mut egui::Ui, c: &Control, current: &ParamValue) -> (Option<ParamValue>, Option<String>) {
+    let number = |v: &ParamValue| match v {
+        ParamValue::Number(n) => *n,
+        _ => 0.0,
+    };
+    match &c.widget {
+        Widget::Slider { lo, hi, log } => {
+            let mut v = number(current);
+            let response = ui.add(
+                egui::Slider::new(&mut v, *lo as f64..=*hi as f64)
+                    .logarithmic(*log)
+                    // Typed values come through unclamped so the clamp can be reported.
+                    .clamping(egui::SliderClamping::Never)
+                    .text(&c.label),
+            );
+            if response.changed() {
+                let (v, note) = clamp_typed(v, *lo, *hi);
+                return (Some(ParamValue::Number(v)), note);
+            }
+            (None, None)
+        }
+        Widget::Number { integer } => {
+            let mut v = number(current);
+            let response = ui
+                .horizontal(|ui| {
+                    let mut drag = egui::DragValue::new(&mut v);
+                    if *integer {
+                        drag = drag.fixed_decimals(0);
+                    }
+                    let r = ui.add(drag);
+                    ui.label(&c.label);
+                    r
+                })
+                .inner;
+            let v = if *integer { v.round() } else { v };
+            (response.changed().then_some(ParamValue::Number(v)), None)
+        }
+        Widget::Checkbox => {
+            let mut on = matches!(current, ParamValue::Bool(true));
+            let response = ui.checkbox(&mut on, &c.label);
+            (response.changed().then_some(ParamValue::Bool(on)), None)
+        }
+        Widget::ComboBox { options } => {
+            let selected = match current {
+                ParamValue::Text(t) => t.clone(),
+                _ => options[0].clone(),
+            };
+            let mut picked = None;
+            egui::ComboBox::new(&c.name, &c.label)
+                .selected_text(&selected)
+                .show_ui(ui, |ui| {
+                    for o in options {
+                        if ui.selectable_label(*o == selected, o).clicked() {
+                            picked = Some(ParamValue::Text(o.clone()));
+                        }
+                    }
+                });
+            (picked, None)
+        }
+        Widget::ColorPicker => {
+            let mut rgb = [0.0f32; 3];
+            if let ParamValue::Vector(v) = current {
+                for (dst, src) in rgb.iter_mut().zip(v) {
+                    *dst = *src as f32;
+                }
+            }
+            let response = ui
+                .horizontal(|ui| {
+                    let r = ui.color_edit_button_rgb(&mut rgb);
+                    ui.label(&c.label);
+                    r
+                })
+                .inner;
+            let value = ParamValue::Vector(rgb.iter().map(|&c| c.clamp(0.0, 1.0) as f64).collect());
+            (response.changed().then_some(value), None)
+        }
+        Widget::Vector { len } => {
+            let mut v = match current {
+                ParamValue::Vector(v) => v.clone(),
+                _ => vec![0.0; *len],
+            };
+            let mut changed = false;
+            ui.horizontal(|ui| {
+                for x in v.iter_mut() {
+                    changed |= ui.add(egui::DragValue::new(x).speed(0.01)).changed();
+                }
+                ui.label(&c.label);
+            });
+            (changed.then_some(ParamValue::Vector(v)), None)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_field_gets_its_widget_and_offset() {
+        let shader = crate::shader::compile("weave.wgsl", crate::DEFAULT_SHADER).unwrap();
+        let cs = controls(&shader.layout);
+        assert_eq!(cs.len(), shader.layout.fields.len());
+        let by = |n: &str| cs.iter().find(|c| c.name == n).unwrap().clone();
+        assert_eq!(
+            by("so").widget,
+            Widget::Slider {
+                lo: 0.001,
+                hi: 100000.0,
+                log: true
+            }
+        );
+        assert_eq!(by("so").offset, 0);
+        assert_eq!(by("warp_color").widget, Widget::ColorPicker);
+        assert_eq!(by("warp_color").offset, 32);
+        assert!(matches!(by("normal_mode").widget, Widget::ComboBox { ref options } if options.len() == 4));
+    }
+
+    #[test]
+    fn an_added_field_gets_a_control_at_its_offset() {
+        let src = crate::DEFAULT_SHADER.replace(
+            "    debug_view: u32,\n}",
+            "    debug_view: u32,\n    // @ui label=\"Fibre sheen\" toggle default=true\n    sheen: u32,\n    // @ui label=\"Tint\" color default=1,0,0\n    tint: vec3<f32>,\n}",
+        );
+        let shader = crate::shader::compile("weave.wgsl", &src).unwrap();
+        let cs = controls(&shader.layout);
+        let last = cs.iter().find(|c| c.name == "debug_view").unwrap().offset;
+        let sheen = cs.iter().find(|c| c.name == "sheen").unwrap();
+        assert_eq!((sheen.offset, &sheen.widget), (last + 4, &Widget::Checkbox));
+        let tint = cs.iter().find(|c| c.name == "tint").unwrap();
+        // vec3 aligns to 16 bytes.
+        assert_eq!(tint.offset, (last + 8).next_multiple_of(16));
+        assert_eq!(tint.widget, Widget::ColorPicker);
+        assert_eq!(tint.label, "Tint");
+    }
+
+    #[test]
+    fn typed_values_are_clamped_with_a_note() {
+        assert_eq!(clamp_typed(5.0, 0.0, 10.0), (5.0, None));
+        let (v, note) = clamp_typed(1e9, 0.001, 100000.0);
+        assert_eq!(v, 100000.0);
+        assert!(note.unwrap().contains("clamped to 100000"));
+        let (v, note) = clamp_typed(-3.0, 0.0, 1.0);
+        assert_eq!(v, 0.0);
+        assert!(note.unwrap().contains("below"));
+        assert_eq!(clamp_typed(f64::NAN, 1.0, 2.0).0, 1.0);
+    }
+}

@@ -1,0 +1,581 @@
+//! The playground window: a viewport drawn by the renderer, controls generated from the
+//! shader, hot reload, an editor, screenshots and presets. Native and web builds share this
+//! app; what needs a file system sits behind [`source::ShaderSource`] and the `native`
+//! module.
+
+pub mod camera;
+pub mod controls;
+pub mod editor;
+pub mod reload;
+pub mod source;
+mod viewport;
+
+#[cfg(not(target_arch = "wasm32"))]
+mod native;
+
+use crate::mesh::MeshKind;
+use crate::scene::Scene;
+use crate::scene_file::{self, ShotMetadata};
+use crate::shader::{self, CompiledShader, Diagnostic, ParamError};
+use reload::{Origin, Reload, Status};
+use source::{ShaderSource, SourceEvent};
+use std::collections::{BTreeMap, BTreeSet};
+use std::time::{Duration, Instant};
+use viewport::Viewport;
+
+/// Where the viewport sits once it first shows the scene, in physical pixels of the window's
+/// inner area (for scripts that photograph the window).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Shown {
+    pub viewport: [u32; 4],
+    pub pixels_per_point: f32,
+    pub scene: Scene,
+}
+
+type ShownHook = Box<dyn FnOnce(&Shown)>;
+
+/// Largest screenshot side offered; the adapter's own limit may be lower.
+pub const MAX_SHOT_SIDE: u32 = 8192;
+
+struct ShotSettings {
+    at_viewport_size: bool,
+    width: u32,
+    height: u32,
+}
+
+pub struct PunosApp {
+    ctx: egui::Context,
+    source: Box<dyn ShaderSource>,
+    viewport: Option<Viewport>,
+    reload: Reload,
+    scene: Scene,
+    editor: editor::Editor,
+    show_editor: bool,
+    /// Text handed to `save`, until the source answers.
+    saving: Option<String>,
+    /// Per parameter: the last clamp or refusal.
+    param_notes: BTreeMap<String, String>,
+    /// Recent events for the user, newest last.
+    messages: Vec<String>,
+    /// Why the source cannot be read, while it cannot.
+    source_problem: Option<String>,
+    presets: Vec<(String, String)>,
+    preset_name: String,
+    shot: ShotSettings,
+    viewport_px: [u32; 2],
+    last_reload: Option<Duration>,
+    ui_cpu: Option<Duration>,
+    shown_hook: Option<ShownHook>,
+    #[cfg(not(target_arch = "wasm32"))]
+    writes: native::Writes,
+}
+
+impl PunosApp {
+    pub fn new(cc: &eframe::CreationContext<'_>, source: Box<dyn ShaderSource>) -> PunosApp {
+        let label = source.label();
+        let builtin =
+            shader::compile(&label, crate::DEFAULT_SHADER).expect("the built-in shader compiles");
+        let mut messages = Vec::new();
+        let viewport = match cc.wgpu_render_state.clone() {
+            Some(state) => {
+                let mut v = Viewport::new(state);
+                if let Err(e) = v.renderer.set_shader(&builtin) {
+                    messages.push(format!("the GPU refused the built-in shader: {e}"));
+                }
+                Some(v)
+            }
+            None => {
+                messages.push("no wgpu renderer: the viewport cannot draw".into());
+                None
+            }
+        };
+        let presets = scene_file::BUILTIN_PRESETS
+            .iter()
+            .map(|(n, t)| (n.to_string(), t.to_string()))
+            .collect();
+        let mut app = PunosApp {
+            ctx: cc.egui_ctx.clone(),
+            source,
+            viewport,
+            reload: Reload::new(&label, builtin),
+            scene: Scene::default(),
+            editor: editor::Editor::default(),
+            show_editor: false,
+            saving: None,
+            param_notes: BTreeMap::new(),
+            messages,
+            source_problem: None,
+            presets,
+            preset_name: String::new(),
+            shot: ShotSettings {
+                at_viewport_size: true,
+                width: 3840,
+                height: 2160,
+            },
+            viewport_px: [0, 0],
+            last_reload: None,
+            ui_cpu: None,
+            shown_hook: None,
+            #[cfg(not(target_arch = "wasm32"))]
+            writes: native::Writes::new(cc.egui_ctx.clone()),
+        };
+        #[cfg(not(target_arch = "wasm32"))]
+        native::add_preset_files(&mut app.presets);
+        app.poll_source();
+        app
+    }
+
+    /// Calls `hook` once, the frame after the viewport first showed the scene.
+    pub fn on_shown(&mut self, hook: impl FnOnce(&Shown) + 'static) {
+        self.shown_hook = Some(Box::new(hook));
+    }
+
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// Replaces the scene after checking it against the drawing shader.
+    pub fn set_scene(&mut self, scene: Scene) -> Result<(), ParamError> {
+        scene.check(&self.reload.good().layout)?;
+        self.scene = scene;
+        self.ctx.request_repaint();
+        Ok(())
+    }
+
+    /// The shader that draws.
+    pub fn shader(&self) -> &CompiledShader {
+        self.reload.good()
+    }
+
+    /// Diagnostics of the latest shader text (empty when it draws).
+    pub fn errors(&self) -> &[Diagnostic] {
+        self.reload.errors()
+    }
+
+    /// The hash of the shader the renderer is drawing with (None without a GPU).
+    pub fn renderer_shader_hash(&self) -> Option<String> {
+        self.viewport
+            .as_ref()
+            .and_then(|v| v.renderer.shader())
+            .map(|s| s.hash.clone())
+    }
+
+    /// Times the viewport was drawn: it does not move while nothing changes.
+    pub fn draws(&self) -> u64 {
+        self.viewport.as_ref().map_or(0, |v| v.draws)
+    }
+
+    pub fn messages(&self) -> &[String] {
+        &self.messages
+    }
+
+    pub fn editor_text(&self) -> &str {
+        &self.editor.text
+    }
+
+    /// Replaces the editor's text as typing would (applied after the live delay).
+    pub fn type_in_editor(&mut self, text: &str) {
+        self.editor.text = text.to_string();
+        self.editor.mark_edited(self.ctx.input(|i| i.time));
+        self.ctx.request_repaint();
+    }
+
+    pub fn save_editor(&mut self) {
+        let text = self.editor.text.clone();
+        self.editor.saving = true;
+        self.source.save(&text);
+        self.saving = Some(text);
+    }
+
+    fn note(&mut self, message: impl Into<String>) {
+        self.messages.push(message.into());
+        let excess = self.messages.len().saturating_sub(6);
+        self.messages.drain(..excess);
+    }
+
+    fn poll_source(&mut self) {
+        for event in self.source.poll() {
+            match event {
+                SourceEvent::Changed(text) => {
+                    self.source_problem = None;
+                    if self.editor.file_changed(&text) {
+                        self.apply_text(&text, Origin::File);
+                    } else {
+                        self.note("the shader file changed; the editor keeps your unsaved edits");
+                    }
+                }
+                SourceEvent::Saved => {
+                    if let Some(text) = self.saving.take() {
+                        self.editor.saved(&text);
+                        self.apply_text(&text, Origin::Editor);
+                    }
+                    let label = self.source.label();
+                    self.note(format!("saved {label}"));
+                }
+                SourceEvent::SaveFailed(why) => {
+                    self.saving = None;
+                    self.editor.saving = false;
+                    self.note(format!("not saved: {why}"));
+                }
+                SourceEvent::Unavailable(why) => self.source_problem = Some(why),
+            }
+        }
+    }
+
+    /// Compiles `text`; if it builds on the GPU it draws from the next frame, otherwise the
+    /// last good shader keeps drawing and the errors panel says why.
+    fn apply_text(&mut self, text: &str, origin: Origin) {
+        let started = Instant::now();
+        let Some(candidate) = self.reload.offer(text, origin) else {
+            return;
+        };
+        let built = match &mut self.viewport {
+            Some(v) => v.renderer.set_shader(&candidate),
+            None => Ok(()),
+        };
+        match built {
+            Ok(()) => {
+                self.reload.accept(candidate);
+                self.last_reload = Some(started.elapsed());
+            }
+            Err(e) => self.reload.reject(&candidate, e.to_string()),
+        }
+    }
+
+    fn load_preset(&mut self, name: &str, text: &str) {
+        match scene_file::from_toml(text, &self.reload.good().layout) {
+            Ok(scene) => {
+                self.scene = scene;
+                self.param_notes.clear();
+                self.note(format!("loaded preset `{name}`"));
+            }
+            Err(e) => self.note(format!("preset `{name}` not loaded: {e}; nothing changed")),
+        }
+    }
+
+    /// Restores the scene a punos PNG (or a preset file) carries.
+    pub fn open_scene_file(&mut self, name: &str, bytes: &[u8]) {
+        let layout = &self.reload.good().layout;
+        if bytes.starts_with(b"\x89PNG") {
+            match scene_file::scene_from_png(bytes, layout) {
+                Ok(meta) => {
+                    let same = meta.shader_hash == self.reload.good().hash;
+                    self.scene = meta.scene;
+                    self.note(if same {
+                        format!("restored the scene of {name}")
+                    } else {
+                        format!(
+                            "restored the scene of {name}; it was drawn by another shader version ({})",
+                            &meta.shader_hash[..meta.shader_hash.len().min(12)]
+                        )
+                    });
+                }
+                Err(e) => self.note(format!("{name}: {e}; nothing changed")),
+            }
+        } else {
+            match std::str::from_utf8(bytes) {
+                Ok(text) => self.load_preset(name, text),
+                Err(_) => self.note(format!("{name}: neither a PNG nor a TOML preset")),
+            }
+        }
+    }
+
+    fn take_screenshot(&mut self) {
+        let Some(v) = &mut self.viewport else {
+            return;
+        };
+        let [w, h] = if self.shot.at_viewport_size {
+            self.viewport_px
+        } else {
+            [self.shot.width, self.shot.height]
+        };
+        let started = Instant::now();
+        match v.renderer.render_image(&self.scene, w.max(1), h.max(1)) {
+            Ok(image) => {
+                let meta = ShotMetadata {
+                    scene: self.scene.clone(),
+                    shader_hash: self.reload.good().hash.clone(),
+                    width: image.width(),
+                    height: image.height(),
+                };
+                let ms = started.elapsed().as_secs_f64() * 1e3;
+                self.note(format!("rendered {w}x{h} in {ms:.0} ms; writing the PNG"));
+                #[cfg(not(target_arch = "wasm32"))]
+                self.writes.screenshot(image, meta);
+                #[cfg(target_arch = "wasm32")]
+                let _ = (image, meta);
+            }
+            Err(e) => self.note(format!("screenshot failed: {e}")),
+        }
+    }
+
+    fn handle_input(&mut self) {
+        let (dropped, shot) = self.ctx.input_mut(|i| {
+            (
+                std::mem::take(&mut i.raw.dropped_files),
+                i.consume_key(egui::Modifiers::NONE, egui::Key::F12),
+            )
+        });
+        for file in dropped {
+            let name = file.path().display().to_string();
+            #[cfg(not(target_arch = "wasm32"))]
+            match file.bytes() {
+                Ok(bytes) => self.open_scene_file(&name, &bytes),
+                Err(e) => self.note(format!("{name}: {e}")),
+            }
+            #[cfg(target_arch = "wasm32")]
+            let _ = name;
+        }
+        if shot {
+            self.take_screenshot();
+        }
+    }
+
+    fn top_bar(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            ui.strong("punos");
+            ui.separator();
+            for kind in MeshKind::ALL {
+                ui.selectable_value(&mut self.scene.mesh, kind, kind.name());
+            }
+            ui.separator();
+            ui.toggle_value(&mut self.show_editor, "Shader editor");
+            if ui.button("Screenshot").on_hover_text("F12").clicked() {
+                self.take_screenshot();
+            }
+            ui.separator();
+            match self.reload.status() {
+                Status::Current => ui.label(format!("{} ok", self.source.label())),
+                Status::Broken => ui.colored_label(
+                    ui.visuals().error_fg_color,
+                    format!(
+                        "{}: {} error(s), the last good shader is drawing",
+                        self.source.label(),
+                        self.reload.errors().len()
+                    ),
+                ),
+            };
+        });
+    }
+
+    fn side_panel(&mut self, ui: &mut egui::Ui) {
+        egui::ScrollArea::vertical().show(ui, |ui| {
+            ui.heading("View");
+            ui.add(egui::Slider::new(&mut self.scene.light.azimuth, 0.0..=360.0).text("Light azimuth"));
+            ui.add(egui::Slider::new(&mut self.scene.light.elevation, -90.0..=90.0).text("Light elevation"));
+            ui.add(egui::Slider::new(&mut self.scene.light.intensity, 0.0..=4.0).text("Light intensity"));
+            ui.add(egui::Slider::new(&mut self.scene.camera.fov, 10.0..=120.0).text("Field of view"));
+            if ui.button("Reset camera").on_hover_text("or double-click the view").clicked() {
+                self.scene.camera = Scene::new(self.scene.mesh).camera;
+            }
+            ui.small("drag: rotate · right/shift-drag: pan · wheel: zoom · ctrl-drag: light");
+            ui.separator();
+            ui.heading("Weave");
+            let layout = self.reload.good().layout.clone();
+            controls::show(ui, &layout, &mut self.scene, &mut self.param_notes);
+            if ui.button("Defaults").clicked() {
+                self.scene.params.clear();
+                self.param_notes.clear();
+            }
+            ui.separator();
+            self.presets_ui(ui);
+            ui.separator();
+            self.screenshot_ui(ui);
+        });
+    }
+
+    fn presets_ui(&mut self, ui: &mut egui::Ui) {
+        ui.heading("Presets");
+        let mut load = None;
+        ui.horizontal_wrapped(|ui| {
+            for (name, text) in &self.presets {
+                if ui.button(name).clicked() {
+                    load = Some((name.clone(), text.clone()));
+                }
+            }
+        });
+        if let Some((name, text)) = load {
+            self.load_preset(&name, &text);
+        }
+        #[cfg(not(target_arch = "wasm32"))]
+        ui.horizontal(|ui| {
+            ui.add(egui::TextEdit::singleline(&mut self.preset_name).hint_text("name").desired_width(120.0));
+            if ui.button("Save preset").clicked() {
+                let text = scene_file::to_toml(&self.scene);
+                match native::save_preset(&self.preset_name, &text) {
+                    Ok(path) => {
+                        self.presets.retain(|(n, _)| *n != self.preset_name);
+                        self.presets.push((self.preset_name.clone(), text));
+                        self.note(format!("saved {}", path.display()));
+                    }
+                    Err(e) => self.note(format!("preset not saved: {e}")),
+                }
+            }
+        });
+    }
+
+    fn screenshot_ui(&mut self, ui: &mut egui::Ui) {
+        ui.heading("Screenshot");
+        ui.checkbox(&mut self.shot.at_viewport_size, "at the viewport's size");
+        let max = self
+            .viewport
+            .as_ref()
+            .map_or(MAX_SHOT_SIDE, |v| v.max_side().min(MAX_SHOT_SIDE));
+        ui.add_enabled_ui(!self.shot.at_viewport_size, |ui| {
+            ui.horizontal(|ui| {
+                ui.add(egui::DragValue::new(&mut self.shot.width).range(1..=max));
+                ui.label("x");
+                ui.add(egui::DragValue::new(&mut self.shot.height).range(1..=max));
+                ui.label(format!("(up to {max})"));
+            });
+        });
+        ui.small("The PNG carries the scene: drop it on the window or run `punos render --from`.");
+    }
+
+    fn bottom_panel(&mut self, ui: &mut egui::Ui) {
+        if let Some(problem) = &self.source_problem {
+            ui.colored_label(ui.visuals().warn_fg_color, problem);
+        }
+        if !self.reload.errors().is_empty() {
+            ui.colored_label(ui.visuals().error_fg_color, "Shader errors (the last good shader keeps drawing):");
+            egui::ScrollArea::vertical().max_height(260.0).id_salt("errors").show(ui, |ui| {
+                for d in self.reload.errors() {
+                    let r = ui.add(egui::Label::new(egui::RichText::new(d.to_string()).monospace()).sense(egui::Sense::click()));
+                    if r.on_hover_text("show in the editor").clicked() {
+                        self.show_editor = true;
+                    }
+                    if !d.snippet.is_empty() {
+                        ui.label(egui::RichText::new(&d.snippet).monospace().small());
+                    }
+                }
+            });
+        }
+        ui.horizontal_wrapped(|ui| {
+            self.frame_cost_ui(ui);
+            if let Some(last) = self.messages.last() {
+                ui.separator();
+                ui.label(last).on_hover_text(self.messages.join("\n"));
+            }
+        });
+    }
+
+    /// Frame cost as measured today: CPU clock only. GPU pass times from timestamp queries
+    /// belong here too, next to these, once the renderer reports them.
+    fn frame_cost_ui(&self, ui: &mut egui::Ui) {
+        let ms = |d: Option<Duration>| d.map_or("-".into(), |d| format!("{:.2} ms", d.as_secs_f64() * 1e3));
+        let draw = self.viewport.as_ref().and_then(|v| v.last_cpu);
+        ui.label(format!(
+            "CPU time: UI {} · viewport draw (encode + submit) {} · last reload {} · {}x{} · draws {}",
+            ms(self.ui_cpu),
+            ms(draw),
+            ms(self.last_reload),
+            self.viewport_px[0],
+            self.viewport_px[1],
+            self.draws(),
+        ))
+        .on_hover_text(self.viewport.as_ref().map_or("no adapter".into(), |v| crate::gpu::describe_adapter(&v.adapter_info())));
+    }
+
+    fn central(&mut self, ui: &mut egui::Ui) {
+        let rect = ui.available_rect_before_wrap();
+        let ppp = ui.ctx().pixels_per_point();
+        let px = [
+            (rect.width() * ppp).round().max(1.0) as u32,
+            (rect.height() * ppp).round().max(1.0) as u32,
+        ];
+        self.viewport_px = px;
+        let Some(v) = &mut self.viewport else {
+            ui.label("no GPU renderer");
+            return;
+        };
+        let drawn_before = v.draws;
+        match v.texture_for(&self.scene, px) {
+            Ok(id) => {
+                let response = ui.add(
+                    egui::Image::new((id, rect.size()))
+                        .fit_to_exact_size(rect.size())
+                        .sense(egui::Sense::click_and_drag()),
+                );
+                let gesture = camera::Gesture::from_response(ui, &response);
+                if gesture.apply(&mut self.scene, rect.height()) {
+                    ui.ctx().request_repaint();
+                }
+                if let Some(hook) = self.shown_hook.take() {
+                    if v.draws > drawn_before || v.draws == 0 {
+                        // Drawn this frame: report next frame, when it is on screen.
+                        self.shown_hook = Some(hook);
+                        ui.ctx().request_repaint();
+                    } else {
+                        hook(&Shown {
+                            viewport: [
+                                (rect.min.x * ppp).round() as u32,
+                                (rect.min.y * ppp).round() as u32,
+                                px[0],
+                                px[1],
+                            ],
+                            pixels_per_point: ppp,
+                            scene: self.scene.clone(),
+                        });
+                    }
+                }
+            }
+            Err(e) => {
+                ui.colored_label(ui.visuals().error_fg_color, e.to_string());
+            }
+        }
+    }
+
+    /// Lines of the editor's text that have errors.
+    fn error_lines(&self) -> BTreeSet<u32> {
+        if self.reload.errors_text() != self.editor.text {
+            return BTreeSet::new();
+        }
+        self.reload.errors().iter().map(|d| d.line).collect()
+    }
+}
+
+impl eframe::App for PunosApp {
+    fn logic(&mut self, ctx: &egui::Context, _frame: &mut eframe::Frame) {
+        self.poll_source();
+        let now = ctx.input(|i| i.time);
+        match self.editor.due(now) {
+            (Some(text), _) => self.apply_text(&text, Origin::Editor),
+            (None, Some(wait)) => ctx.request_repaint_after(Duration::from_secs_f64(wait)),
+            (None, None) => {}
+        }
+        #[cfg(not(target_arch = "wasm32"))]
+        for message in self.writes.poll() {
+            self.note(message);
+        }
+        self.handle_input();
+    }
+
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        let started = Instant::now();
+        egui::Panel::top("top").show(ui, |ui| self.top_bar(ui));
+        egui::Panel::bottom("status").show(ui, |ui| self.bottom_panel(ui));
+        egui::Panel::left("controls")
+            .resizable(true)
+            .default_size(330.0)
+            .show(ui, |ui| self.side_panel(ui));
+        if self.show_editor {
+            let lines = self.error_lines();
+            let action = egui::Panel::right("editor")
+                .resizable(true)
+                .default_size(560.0)
+                .show(ui, |ui| self.editor.show(ui, &lines))
+                .inner;
+            match action {
+                Some(editor::Action::Save) => self.save_editor(),
+                Some(editor::Action::TakeDisk) => {
+                    if let Some(text) = self.editor.take_disk() {
+                        self.apply_text(&text, Origin::File);
+                    }
+                }
+                None => {}
+            }
+        }
+        egui::CentralPanel::no_frame().show(ui, |ui| self.central(ui));
+        self.ui_cpu = Some(started.elapsed());
+    }
+}

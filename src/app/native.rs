@@ -1,0 +1,98 @@
+//! The native side of the app: files for screenshots and presets. PNG encoding of large
+//! screenshots takes seconds, so it runs on a thread and reports back.
+
+use crate::scene_file::{self, ShotMetadata};
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+
+/// Where presets are read from and saved to, relative to the working directory.
+pub const PRESET_DIR: &str = "assets/presets";
+/// Where screenshots go, relative to the working directory.
+pub const SHOT_DIR: &str = "screenshots";
+
+/// Screenshot writes in flight; their outcomes come back as messages.
+pub struct Writes {
+    ctx: egui::Context,
+    tx: mpsc::Sender<String>,
+    rx: mpsc::Receiver<String>,
+}
+
+impl Writes {
+    pub fn new(ctx: egui::Context) -> Writes {
+        let (tx, rx) = mpsc::channel();
+        Writes { ctx, tx, rx }
+    }
+
+    pub fn poll(&mut self) -> Vec<String> {
+        self.rx.try_iter().collect()
+    }
+
+    pub fn screenshot(&self, image: image::RgbaImage, meta: ShotMetadata) {
+        let (tx, ctx) = (self.tx.clone(), self.ctx.clone());
+        std::thread::spawn(move || {
+            let message = match write_screenshot(&image, &meta) {
+                Ok(path) => format!(
+                    "screenshot {}x{} saved to {}",
+                    meta.width,
+                    meta.height,
+                    path.display()
+                ),
+                Err(e) => format!("screenshot not saved: {e}"),
+            };
+            let _ = tx.send(message);
+            ctx.request_repaint();
+        });
+    }
+}
+
+fn write_screenshot(image: &image::RgbaImage, meta: &ShotMetadata) -> Result<PathBuf, String> {
+    let bytes = scene_file::encode_png(image, meta).map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(SHOT_DIR).map_err(|e| format!("{SHOT_DIR}: {e}"))?;
+    let stamp = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_millis());
+    let path = Path::new(SHOT_DIR).join(format!("punos-{stamp}.png"));
+    // Written beside its final name and renamed, so no reader sees half a PNG.
+    let tmp = path.with_extension("png.part");
+    std::fs::write(&tmp, bytes).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    std::fs::rename(&tmp, &path).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(path)
+}
+
+/// Adds the `.toml` files of [`PRESET_DIR`] (a file replaces a built-in of the same name).
+pub fn add_preset_files(presets: &mut Vec<(String, String)>) {
+    let Ok(dir) = std::fs::read_dir(PRESET_DIR) else {
+        return;
+    };
+    let mut found: Vec<(String, String)> = dir
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .filter_map(|p| {
+            let name = p.file_stem()?.to_string_lossy().into_owned();
+            Some((name, std::fs::read_to_string(&p).ok()?))
+        })
+        .collect();
+    found.sort();
+    for (name, text) in found {
+        presets.retain(|(n, _)| *n != name);
+        presets.push((name, text));
+    }
+}
+
+/// Writes a preset named `name` (letters, digits, `-`, `_`) into [`PRESET_DIR`].
+pub fn save_preset(name: &str, text: &str) -> Result<PathBuf, String> {
+    let ok = !name.is_empty()
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+    if !ok {
+        return Err(format!(
+            "`{name}` is not a preset name (use letters, digits, - and _)"
+        ));
+    }
+    std::fs::create_dir_all(PRESET_DIR).map_err(|e| format!("{PRESET_DIR}: {e}"))?;
+    let path = Path::new(PRESET_DIR).join(format!("{name}.toml"));
+    std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(path)
+}

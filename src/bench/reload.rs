@@ -1,0 +1,206 @@
+//! `punos bench reload`: from a file save to the first frame drawn with the new shader, on
+//! the app's own path (the file watcher, the reload state machine, the renderer), headless.
+//!
+//! Each save changes a constant the fragment shader uses, so every save is a new pipeline
+//! for the driver, not a cache hit. The time splits into punos's share (save -> file event
+//! -> read -> naga -> pipeline requested) and wgpu's and the driver's (pipeline build, then
+//! the first frame: draw and wait until the GPU finished it).
+
+use crate::app::reload::{Origin, Reload};
+use crate::app::source::{FileSource, ShaderSource, SourceEvent};
+use crate::gpu::{Gpu, Target};
+use crate::mesh::MeshKind;
+use crate::scene::Scene;
+use anyhow::{bail, Context, Result};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+pub struct Options {
+    pub saves: usize,
+    pub warmup: usize,
+    pub width: u32,
+    pub height: u32,
+}
+
+/// Milliseconds of each stage for one save.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Sample {
+    /// Write call, file event, the watcher's read, hand-over to the app.
+    pub event: f64,
+    /// naga parse + validate + reflection.
+    pub naga: f64,
+    /// `Renderer::set_shader`: wgpu's shader module and pipeline creation, driver included.
+    pub pipeline: f64,
+    /// Draw at the bench size and wait for the GPU (lavapipe compiles lazily: this holds it).
+    pub frame: f64,
+}
+
+impl Sample {
+    pub fn punos(&self) -> f64 {
+        self.event + self.naga
+    }
+    pub fn driver(&self) -> f64 {
+        self.pipeline + self.frame
+    }
+}
+
+pub struct Report {
+    pub adapter: String,
+    pub options: Options,
+    pub samples: Vec<Sample>,
+}
+
+/// The shader with a fragment constant nudged by `i` (a new pipeline every save).
+fn variant(i: usize) -> String {
+    let needle = "smoothstep(-0.35, 0.35, weave_trig";
+    assert!(crate::DEFAULT_SHADER.contains(needle), "bench marker moved");
+    crate::DEFAULT_SHADER.replacen(
+        needle,
+        &format!("smoothstep(-0.35, 0.35{:06}, weave_trig", i + 1),
+        1,
+    )
+}
+
+pub fn run(options: Options) -> Result<Report> {
+    let gpu = Gpu::headless()?;
+    let mut renderer = gpu.renderer();
+    let dir = std::env::temp_dir().join(format!("punos-bench-reload-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).with_context(|| dir.display().to_string())?;
+    let path = dir.join("weave.wgsl");
+    std::fs::write(&path, crate::DEFAULT_SHADER)?;
+    let result = (|| -> Result<Vec<Sample>> {
+        let (wake_tx, wake_rx) = mpsc::channel();
+        let mut source = FileSource::new(
+            &path,
+            Box::new(move || {
+                let _ = wake_tx.send(());
+            }),
+        )
+        .map_err(anyhow::Error::msg)?;
+        let mut wait_for = |text: &str| -> Result<()> {
+            let deadline = Instant::now() + Duration::from_secs(5);
+            loop {
+                for event in source.poll() {
+                    match event {
+                        SourceEvent::Changed(t) if t == text => return Ok(()),
+                        SourceEvent::Unavailable(why) => bail!("{why}"),
+                        _ => {}
+                    }
+                }
+                let left = deadline.saturating_duration_since(Instant::now());
+                if left.is_zero() {
+                    bail!("no file event within 5 s of the save");
+                }
+                let _ = wake_rx.recv_timeout(left);
+            }
+        };
+        wait_for(crate::DEFAULT_SHADER)?;
+        let label = path.display().to_string();
+        let initial = crate::shader::compile(&label, crate::DEFAULT_SHADER)
+            .map_err(|_| anyhow::anyhow!("the built-in shader does not compile"))?;
+        renderer.set_shader(&initial)?;
+        let mut reload = Reload::new(&label, initial);
+        // The first frame builds the pipeline for the target's format; later shaders get
+        // theirs in `set_shader`, as in the app.
+        let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("bench frame"),
+            size: wgpu::Extent3d {
+                width: options.width,
+                height: options.height,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba8UnormSrgb,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&Default::default());
+        let target = Target {
+            view: &view,
+            format: wgpu::TextureFormat::Rgba8UnormSrgb,
+            width: options.width,
+            height: options.height,
+        };
+        let scene = Scene::new(MeshKind::Plane);
+        let frame = |renderer: &mut crate::gpu::Renderer| -> Result<()> {
+            renderer.render(&scene, &target)?;
+            gpu.device
+                .poll(wgpu::PollType::wait_indefinitely())
+                .map_err(|e| anyhow::anyhow!("{e}"))?;
+            Ok(())
+        };
+        frame(&mut renderer)?;
+        let mut samples = Vec::new();
+        for i in 0..options.warmup + options.saves {
+            let text = variant(i);
+            let t0 = Instant::now();
+            std::fs::write(&path, &text)?;
+            wait_for(&text)?;
+            let t_event = Instant::now();
+            let candidate = reload
+                .offer(&text, Origin::File)
+                .context("the nudged shader did not compile")?;
+            let t_naga = Instant::now();
+            renderer.set_shader(&candidate)?;
+            reload.accept(candidate);
+            let t_pipeline = Instant::now();
+            frame(&mut renderer)?;
+            let t_frame = Instant::now();
+            let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
+            if i >= options.warmup {
+                samples.push(Sample {
+                    event: ms(t0, t_event),
+                    naga: ms(t_event, t_naga),
+                    pipeline: ms(t_naga, t_pipeline),
+                    frame: ms(t_pipeline, t_frame),
+                });
+            }
+            // Saves a person makes are apart; let the watcher's trailing read pass.
+            std::thread::sleep(Duration::from_millis(80));
+        }
+        Ok(samples)
+    })();
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(Report {
+        adapter: gpu.describe(),
+        options,
+        samples: result?,
+    })
+}
+
+impl Report {
+    pub fn print(&self) {
+        use super::percentile;
+        let o = &self.options;
+        println!("adapter: {}", self.adapter);
+        println!(
+            "reload: {} saves at {}x{} ({} warm-up saves not counted); milliseconds",
+            self.samples.len(),
+            o.width,
+            o.height,
+            o.warmup
+        );
+        println!("{:<58} {:>8} {:>8} {:>8}", "stage", "p50", "p95", "max");
+        let rows: [(&str, fn(&Sample) -> f64); 7] = [
+            ("save -> file event -> read (watcher)", |s| s.event),
+            ("naga parse + validate + reflect", |s| s.naga),
+            ("punos share: save -> pipeline requested", Sample::punos),
+            ("wgpu + driver: shader module + pipeline build", |s| s.pipeline),
+            ("wgpu + driver: first frame (draw + wait for GPU)", |s| s.frame),
+            ("driver share: pipeline + first frame", Sample::driver),
+            ("total: save -> first frame done", |s| s.punos() + s.driver()),
+        ];
+        for (name, f) in rows {
+            let v: Vec<f64> = self.samples.iter().map(f).collect();
+            let max = v.iter().copied().fold(f64::NAN, f64::max);
+            println!(
+                "{name:<58} {:>8.2} {:>8.2} {:>8.2}",
+                percentile(&v, 0.5),
+                percentile(&v, 0.95),
+                max
+            );
+        }
+    }
+}

@@ -1,0 +1,225 @@
+//! Scenes in files: presets as TOML, screenshots as PNG with the scene in their metadata.
+//! Both go through `Scene`'s serde and `Scene::check`, so a file cannot bring in a value the
+//! UI would refuse.
+
+use crate::scene::Scene;
+use crate::shader::{ParamLayout, ParamValue};
+use serde::{Deserialize, Serialize};
+
+/// The PNG iTXt keyword that holds the scene as JSON.
+pub const PNG_KEY: &str = "punos:scene";
+
+#[derive(Debug, thiserror::Error)]
+pub enum SceneFileError {
+    #[error("{0}")]
+    Syntax(String),
+    #[error("{0}")]
+    Invalid(#[from] crate::shader::ParamError),
+    #[error("the PNG carries no punos scene (no `{PNG_KEY}` text chunk)")]
+    NoScene,
+    #[error("PNG: {0}")]
+    Png(String),
+}
+
+/// What a screenshot carries: the scene and the shader that drew it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ShotMetadata {
+    pub scene: Scene,
+    /// SHA-256 of the shader source (`CompiledShader::hash`).
+    pub shader_hash: String,
+    pub width: u32,
+    pub height: u32,
+}
+
+/// Numbers as short as f32 allows (`0.78`, not `0.7799999713897705`): values are f32 on the
+/// GPU, so nothing is lost, and preset files stay readable.
+fn tidy(scene: &Scene) -> Scene {
+    let short = |v: f64| -> f64 { (v as f32).to_string().parse().unwrap_or(v) };
+    let mut out = scene.clone();
+    for value in out.params.values_mut() {
+        match value {
+            ParamValue::Number(v) => *v = short(*v),
+            ParamValue::Vector(vs) => vs.iter_mut().for_each(|v| *v = short(*v)),
+            ParamValue::Bool(_) | ParamValue::Text(_) => {}
+        }
+    }
+    out
+}
+
+/// A preset file's text.
+pub fn to_toml(scene: &Scene) -> String {
+    toml::to_string(&tidy(scene)).expect("a scene serialises to TOML")
+}
+
+/// Reads a preset and checks it against `layout`; the error says where and what.
+pub fn from_toml(text: &str, layout: &ParamLayout) -> Result<Scene, SceneFileError> {
+    let scene: Scene = toml::from_str(text).map_err(|e| SceneFileError::Syntax(e.to_string()))?;
+    scene.check(layout)?;
+    Ok(scene)
+}
+
+/// Encodes `image` as PNG with `meta` in an iTXt chunk (before the pixels, so readers find
+/// it without decoding them).
+pub fn encode_png(image: &image::RgbaImage, meta: &ShotMetadata) -> Result<Vec<u8>, SceneFileError> {
+    let png_err = |e: png::EncodingError| SceneFileError::Png(e.to_string());
+    let mut out = Vec::new();
+    let mut encoder = png::Encoder::new(&mut out, image.width(), image.height());
+    encoder.set_color(png::ColorType::Rgba);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+    let json = serde_json::to_string(&ShotMetadata {
+        scene: tidy(&meta.scene),
+        ..meta.clone()
+    })
+    .expect("metadata serialises");
+    encoder
+        .add_itxt_chunk(PNG_KEY.into(), json)
+        .map_err(png_err)?;
+    encoder
+        .add_text_chunk(
+            "Software".into(),
+            format!("punos {}", env!("CARGO_PKG_VERSION")),
+        )
+        .map_err(png_err)?;
+    let mut writer = encoder.write_header().map_err(png_err)?;
+    writer.write_image_data(image.as_raw()).map_err(png_err)?;
+    writer.finish().map_err(png_err)?;
+    Ok(out)
+}
+
+/// The metadata of a punos PNG, unchecked (the caller checks the scene against the shader
+/// it will draw with, see [`scene_from_png`]).
+pub fn read_png_metadata(bytes: &[u8]) -> Result<ShotMetadata, SceneFileError> {
+    let decoder = png::Decoder::new(std::io::Cursor::new(bytes));
+    let reader = decoder
+        .read_info()
+        .map_err(|e| SceneFileError::Png(e.to_string()))?;
+    let info = reader.info();
+    let json = info
+        .utf8_text
+        .iter()
+        .find(|c| c.keyword == PNG_KEY)
+        .map(|c| c.get_text().map_err(|e| SceneFileError::Png(e.to_string())))
+        .or_else(|| {
+            info.uncompressed_latin1_text
+                .iter()
+                .find(|c| c.keyword == PNG_KEY)
+                .map(|c| Ok(c.text.clone()))
+        })
+        .ok_or(SceneFileError::NoScene)??;
+    serde_json::from_str(&json).map_err(|e| SceneFileError::Syntax(format!("{PNG_KEY}: {e}")))
+}
+
+/// The scene in a punos PNG, checked against `layout`.
+pub fn scene_from_png(bytes: &[u8], layout: &ParamLayout) -> Result<ShotMetadata, SceneFileError> {
+    let meta = read_png_metadata(bytes)?;
+    meta.scene.check(layout)?;
+    Ok(meta)
+}
+
+/// Presets shipped with punos, embedded so they are there in any build (the web one too).
+pub const BUILTIN_PRESETS: [(&str, &str); 3] = [
+    ("tatami", include_str!("../assets/presets/tatami.toml")),
+    ("basket", include_str!("../assets/presets/basket.toml")),
+    ("linen", include_str!("../assets/presets/linen.toml")),
+];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::MeshKind;
+
+    fn layout() -> ParamLayout {
+        crate::shader::compile("weave.wgsl", crate::DEFAULT_SHADER)
+            .unwrap()
+            .layout
+    }
+
+    fn sample_scene(layout: &ParamLayout) -> Scene {
+        let mut scene = Scene::new(MeshKind::Sphere);
+        scene.camera.yaw = -33.5;
+        scene.light.elevation = 12.0;
+        for (name, value) in [
+            ("so", ParamValue::Number(123.0)),
+            ("r", ParamValue::Number(0.3)),
+            ("normal_mode", ParamValue::Text("central".into())),
+            ("warp_color", ParamValue::Vector(vec![0.1, 0.5, 0.9])),
+        ] {
+            scene.set_param(layout, name, &value).unwrap();
+        }
+        scene
+    }
+
+    #[test]
+    fn toml_round_trip() {
+        let layout = layout();
+        let scene = sample_scene(&layout);
+        let text = to_toml(&scene);
+        assert!(text.contains("warp_color = [0.1, 0.5, 0.9]"), "{text}");
+        let back = from_toml(&text, &layout).unwrap();
+        assert_eq!(layout.encode(&back.params), layout.encode(&scene.params));
+        assert_eq!(back.mesh, scene.mesh);
+        assert_eq!(back.camera, scene.camera);
+        assert_eq!(back.light, scene.light);
+    }
+
+    #[test]
+    fn malformed_presets_are_refused_with_the_reason() {
+        let layout = layout();
+        let cases = [
+            ("mesh = \"torus\"\n", "torus"),
+            ("mesh = \"plane\"\n[params]\nso = 0.0\n", "parameter `so`"),
+            ("mesh = \"plane\"\n[params]\nso = nan\n", "parameter `so`"),
+            ("mesh = \"plane\"\n[camera]\npitch = 95.0\n", "camera.pitch"),
+            ("mesh = \"plane\"\n[params]\nnormal_mode = \"x\"\n", "normal_mode"),
+            ("mesh = \"plane\"\n[params\n", "line 2"),
+        ];
+        for (text, needle) in cases {
+            let err = from_toml(text, &layout).unwrap_err().to_string();
+            assert!(err.contains(needle), "{text:?}: {err}");
+        }
+    }
+
+    #[test]
+    fn png_metadata_round_trip() {
+        let layout = layout();
+        let scene = sample_scene(&layout);
+        let image = image::RgbaImage::from_fn(7, 5, |x, y| image::Rgba([x as u8 * 30, y as u8 * 40, 9, 255]));
+        let meta = ShotMetadata {
+            scene: scene.clone(),
+            shader_hash: "abc123".into(),
+            width: 7,
+            height: 5,
+        };
+        let bytes = encode_png(&image, &meta).unwrap();
+        // Ordinary readers still see the picture.
+        let decoded = image::load_from_memory(&bytes).unwrap().to_rgba8();
+        assert_eq!(decoded, image);
+        let back = scene_from_png(&bytes, &layout).unwrap();
+        assert_eq!(back.shader_hash, "abc123");
+        assert_eq!((back.width, back.height), (7, 5));
+        assert_eq!(layout.encode(&back.scene.params), layout.encode(&scene.params));
+        assert_eq!(back.scene.camera, scene.camera);
+
+        let mut plain = Vec::new();
+        image
+            .write_to(&mut std::io::Cursor::new(&mut plain), image::ImageFormat::Png)
+            .unwrap();
+        assert!(matches!(
+            scene_from_png(&plain, &layout),
+            Err(SceneFileError::NoScene)
+        ));
+        assert!(matches!(
+            scene_from_png(b"not a png", &layout),
+            Err(SceneFileError::Png(_))
+        ));
+    }
+
+    #[test]
+    fn builtin_presets_are_valid() {
+        let layout = layout();
+        for (name, text) in BUILTIN_PRESETS {
+            from_toml(text, &layout).unwrap_or_else(|e| panic!("{name}: {e}"));
+        }
+    }
+}
