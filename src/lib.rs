@@ -11,6 +11,7 @@ pub mod bench;
 pub mod compare;
 pub mod gpu;
 pub mod mesh;
+pub mod points;
 pub mod scene;
 pub mod scene_file;
 pub mod shader;

@@ -305,7 +305,8 @@ fn scene_from_file(path: &Path, shader: &CompiledShader) -> Result<Scene> {
         Ok(meta.scene)
     } else {
         let text = String::from_utf8(bytes).with_context(|| format!("{shown}: not UTF-8"))?;
-        Ok(punos::scene_file::from_toml(&text, &shader.layout).with_context(|| format!("{shown}"))?)
+        Ok(punos::scene_file::from_toml(&text, &shader.layout)
+            .with_context(|| format!("{shown}"))?)
     }
 }
 
@@ -342,54 +343,13 @@ fn render(
     Ok(())
 }
 
-/// Reads `x,y` rows; any malformed or non-finite value is an error naming its line.
-fn read_points(path: &Path) -> Result<Vec<[f32; 2]>> {
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_path(path)
-        .with_context(|| format!("reading {}", path.display()))?;
-    let headers = reader
-        .headers()
-        .with_context(|| format!("{}:1: cannot read the header", path.display()))?;
-    if headers.iter().collect::<Vec<_>>() != ["x", "y"] {
-        bail!(
-            "{}:1: the header must be `x,y`, found `{}`",
-            path.display(),
-            headers.iter().collect::<Vec<_>>().join(",")
-        );
-    }
-    let mut points = Vec::new();
-    for record in reader.records() {
-        let record = record.map_err(|e| {
-            let line = e.position().map_or(0, |p| p.line());
-            anyhow::anyhow!("{}:{line}: {e}", path.display())
-        })?;
-        let line = record.position().map_or(0, |p| p.line());
-        let mut xy = [0.0f32; 2];
-        for (i, name) in ["x", "y"].iter().enumerate() {
-            let text = record.get(i).unwrap_or("");
-            let value: f64 = text.parse().map_err(|_| {
-                anyhow::anyhow!("{}:{line}: {name} `{text}` is not a number", path.display())
-            })?;
-            let v32 = value as f32;
-            if !v32.is_finite() {
-                bail!(
-                    "{}:{line}: {name} `{text}` is not a finite f32",
-                    path.display()
-                );
-            }
-            xy[i] = v32;
-        }
-        points.push(xy);
-    }
-    Ok(points)
-}
-
 fn probe(points_path: &Path, out: &Path, shader_arg: &ShaderArg, params: &ParamArgs) -> Result<()> {
     let shader = load_shader(shader_arg)?;
     let mut scene = Scene::new(MeshKind::Plane);
     params.apply(&shader, &mut scene)?;
-    let points = read_points(points_path)?;
+    let file = std::fs::File::open(points_path)
+        .with_context(|| format!("reading {}", points_path.display()))?;
+    let points = punos::points::read_points(file, &points_path.display().to_string())?;
     let (_gpu, mut renderer) = gpu_with(&shader)?;
     let samples = renderer.probe(&scene, &points)?;
     let mut writer =

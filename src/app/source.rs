@@ -113,7 +113,7 @@ pub use file::{backup_path, FileSource};
 mod file {
     //! The native source: a shader file watched with notify, saved atomically.
 
-    use super::{SourceEvent, ShaderSource, Waker};
+    use super::{ShaderSource, SourceEvent, Waker};
     use notify::event::{AccessKind, AccessMode};
     use notify::{EventKind, RecursiveMode, Watcher};
     use std::path::{Path, PathBuf};
@@ -236,7 +236,9 @@ mod file {
             let mut reread_at: Option<Instant> = None;
             loop {
                 let msg = match reread_at {
-                    None => inbox.recv().map_err(|_| mpsc::RecvTimeoutError::Disconnected),
+                    None => inbox
+                        .recv()
+                        .map_err(|_| mpsc::RecvTimeoutError::Disconnected),
                     Some(at) => inbox.recv_timeout(at.saturating_duration_since(Instant::now())),
                 };
                 match msg {
