@@ -50,7 +50,15 @@ struct Params {
     phase_mode: u32,
     // @ui label="Tangent frame" options=uv|reference|duff default=uv
     frame_mode: u32,
-    // @ui label="View" options=shaded|height|normal|uv default=shaded
+    // @ui label="Pattern anti-aliasing" options=none|bandlimit|supersample default=none
+    aa_mode: u32,
+    // @ui label="Supersamples per axis" options=2|3|4|5|6|7|8|16 default=4
+    ss_grid: u32,
+    // @ui label="Pattern offset x (pattern units)" range=-100000..100000 default=0
+    offset_x: f32,
+    // @ui label="Pattern offset y (pattern units)" range=-100000..100000 default=0
+    offset_y: f32,
+    // @ui label="View" options=shaded|height|normal|uv|check default=shaded
     debug_view: u32,
 }
 
@@ -112,19 +120,40 @@ fn sign0(s: f32) -> f32 {
     return select(select(0.0, -1.0, s < 0.0), 1.0, s > 0.0);
 }
 
+// Phases of a (without the box-wave shift) and of e at p, in cycles in [0, 1). The pattern
+// offset is reduced on its own and added in cycles, so a far-away tile (a 1000 m floor drawn
+// near the origin) keeps the full precision of its small local coordinates.
+fn pattern_phase(p: vec2<f32>) -> vec2<f32> {
+    if params.phase_mode == 1u {
+        let q = p + vec2<f32>(params.offset_x, params.offset_y);
+        return fract(vec2<f32>(q.x * params.so / params.sa, q.y * params.so / params.se) / TAU);
+    }
+    var t = vec2<f32>(cycles_reduced(p.x, frame.cycles_x), cycles_reduced(p.y, frame.cycles_y));
+    if params.offset_x != 0.0 || params.offset_y != 0.0 {
+        let o = vec2<f32>(
+            cycles_reduced(params.offset_x, frame.cycles_x),
+            cycles_reduced(params.offset_y, frame.cycles_y),
+        );
+        t = fract(t + o);
+    }
+    return t;
+}
+
 // The trigonometric core of eq. 2.5 at p: (sin, cos) of a + pi floor(sin e), then (sin, cos)
-// of e. The two phase modes differ only here.
+// of e. The two phase modes differ only here and in `pattern_phase`.
 fn weave_trig(p: vec2<f32>) -> vec4<f32> {
     if params.phase_mode == 1u {
         // Naive: the paper's formula evaluated directly in f32, kept to show what it costs.
-        let e = p.y * params.so / params.se;
+        let q = p + vec2<f32>(params.offset_x, params.offset_y);
+        let e = q.y * params.so / params.se;
         let sin_e = sin(e);
-        let a = p.x * params.so / params.sa + PI * box_wave(sin_e);
+        let a = q.x * params.so / params.sa + PI * box_wave(sin_e);
         return vec4<f32>(sin(a), cos(a), sin_e, cos(e));
     }
-    let se_sc = sincos_cycles(cycles_reduced(p.y, frame.cycles_y));
+    let t = pattern_phase(p);
+    let se_sc = sincos_cycles(t.y);
     // pi floor(sin e) is half a cycle per unit of the box wave.
-    let phase_a = cycles_reduced(p.x, frame.cycles_x) + 0.5 * box_wave(se_sc.x);
+    let phase_a = t.x + 0.5 * box_wave(se_sc.x);
     return vec4<f32>(sincos_cycles(phase_a), se_sc);
 }
 
@@ -150,9 +179,122 @@ fn weave_gradient(p: vec2<f32>) -> vec2<f32> {
     return weave_sample(p).yz;
 }
 
-// Warp indicator in [0, 1]: 1 where the warp sine is up (warp on top), 0 where the weft shows.
+// Width in cycles of the soft edge between warp and weft in the colour.
+const WARP_EDGE: f32 = 0.1;
+
+// Warp indicator in [0, 1]: 1 where the warp is on top, 0 where the weft shows. The sign of
+// sin(a + pi floor(sin e)) is sign(sin a) * sign(sin e); the edge of the first factor is
+// softened by a box of WARP_EDGE cycles, so the band-limited colour (a wider box) is the same
+// expression.
 fn warp_visibility(p: vec2<f32>) -> f32 {
-    return smoothstep(-0.35, 0.35, weave_trig(p).x);
+    let t = pattern_phase(p);
+    return 0.5 + 0.5 * square_filtered(t.x, WARP_EDGE) * square_filtered(t.y, 0.0);
+}
+
+// ---------------------------------------------------------------------------------------
+// Band-limiting: the pattern averaged over the pixel footprint in closed form. The footprint
+// is the parallelogram spanned by dpdx(p) and dpdy(p); in it sin(a) is averaged exactly
+// (a product of two sincs), the square wave sign(sin e) and |sin e| through their
+// antiderivatives over a box of the same variance. Filtering commutes with differentiation,
+// so the gradient is the filtered analytic gradient; what the filter removes from it is kept
+// as a spread, and the shading averages four normals at mean +- spread per axis (the
+// two-point Gauss-Chebyshev rule, exact for a fully averaged sinusoid's arcsine distribution).
+// ---------------------------------------------------------------------------------------
+
+// sin(pi z) / (pi z), with the argument of sin kept in [-pi, pi].
+fn sinc(z: f32) -> f32 {
+    let x = PI * z;
+    if abs(x) < 1e-3 {
+        return 1.0 - x * x / 6.0;
+    }
+    return sin(PI * (z - 2.0 * round(0.5 * z))) / x;
+}
+
+// Antiderivative of the unit square wave (+1 on [0, 1/2), -1 on [1/2, 1)): a triangle wave.
+fn square_integral(t: f32) -> f32 {
+    return 0.5 - abs(fract(t) - 0.5);
+}
+
+// The square wave at t (cycles) averaged over a box of width w cycles.
+fn square_filtered(t: f32, w: f32) -> f32 {
+    if w < 1e-4 {
+        return select(-1.0, 1.0, fract(t) < 0.5);
+    }
+    return (square_integral(t + 0.5 * w) - square_integral(t - 0.5 * w)) / w;
+}
+
+// Antiderivative of |sin 2 pi t|: 1/pi per half cycle.
+fn abs_sin_integral(t: f32) -> f32 {
+    let halves = floor(2.0 * t);
+    let rest = t - 0.5 * halves;
+    return (2.0 * halves + 1.0 - cos(TAU * rest)) / TAU;
+}
+
+// |sin 2 pi t| averaged over a box of width w cycles.
+fn abs_sin_filtered(t: f32, w: f32) -> f32 {
+    if w < 1e-4 {
+        return abs(sincos_cycles(t).x);
+    }
+    return (abs_sin_integral(t + 0.5 * w) - abs_sin_integral(t - 0.5 * w)) / w;
+}
+
+// What the shading needs from the pattern at one sample (or one footprint).
+struct Pattern {
+    height: f32,
+    gradient: vec2<f32>,
+    // Standard deviation of each gradient component inside the footprint; 0 for a point.
+    spread: vec2<f32>,
+    warp: f32,
+}
+
+// The weave at p averaged over the footprint spanned by dx = dpdx(p) and dy = dpdy(p).
+fn pattern_filtered(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
+    let k = vec2<f32>(dot(frame.cycles_x, vec4<f32>(1.0)), dot(frame.cycles_y, vec4<f32>(1.0)));
+    // The footprint's edges in cycles, per axis: what one pixel step moves each phase by.
+    let fa = k.x * vec2<f32>(dx.x, dy.x);
+    let fe = k.y * vec2<f32>(dx.y, dy.y);
+    let wa = length(fa);
+    let we = length(fe);
+    let t = pattern_phase(p);
+    let sc_a = sincos_cycles(t.x);
+    let sc_e = sincos_cycles(t.y);
+    let att_a = sinc(fa.x) * sinc(fa.y);
+    let att_a2 = sinc(2.0 * fa.x) * sinc(2.0 * fa.y);
+    let att_e2 = sinc(2.0 * fe.x) * sinc(2.0 * fe.y);
+    let sq_e = square_filtered(t.y, we);
+    let r = params.r;
+    let norm = 1.0 / (2.0 + r);
+    let height = (att_a * sc_a.x * sq_e + r * abs_sin_filtered(t.y, we) + 1.0) * norm;
+
+    let amp_x = params.so / params.sa * norm;
+    let amp_y = r * params.so / params.se * norm;
+    let gx = amp_x * att_a * sc_a.y * sq_e;
+    var gy: f32;
+    if we < 1e-4 {
+        gy = amp_y * sign0(sc_e.x) * sc_e.y;
+    } else {
+        // d/dy of the filtered |sin e|: the difference of |sin| at the box ends.
+        let hi = abs(sincos_cycles(t.y + 0.5 * we).x);
+        let lo = abs(sincos_cycles(t.y - 0.5 * we).x);
+        gy = r * norm * k.y * (hi - lo) / we;
+    }
+    // Second moments: cos^2 a = (1 + cos 2a) / 2 is filtered exactly; sign^2 = 1.
+    let cos2a = sc_a.y * sc_a.y - sc_a.x * sc_a.x;
+    let cos2e = sc_e.y * sc_e.y - sc_e.x * sc_e.x;
+    let ex2 = amp_x * amp_x * 0.5 * (1.0 + att_a2 * cos2a);
+    let ey2 = amp_y * amp_y * 0.5 * (1.0 + att_e2 * cos2e);
+    let spread = sqrt(max(vec2<f32>(ex2 - gx * gx, ey2 - gy * gy), vec2<f32>(0.0)));
+    let warp = 0.5 + 0.5 * square_filtered(t.x, sqrt(wa * wa + WARP_EDGE * WARP_EDGE)) * sq_e;
+    return Pattern(height, vec2<f32>(gx, gy), spread, warp);
+}
+
+// The pattern at p: point-sampled, or band-limited over the footprint (dx, dy).
+fn pattern_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
+    if params.aa_mode == 1u {
+        return pattern_filtered(p, dx, dy);
+    }
+    let s = weave_sample(p);
+    return Pattern(s.x, s.yz, vec2<f32>(0.0), warp_visibility(p));
 }
 
 // normalize() with a fallback: WGSL leaves normalize(0) undefined.
@@ -182,10 +324,14 @@ fn paper_normal(p: vec2<f32>) -> vec3<f32> {
 
 // Gradient by central differences of the height, step h in pattern units. Across the
 // floor() jump it sees the groove as a spike: that is the method's honest behaviour.
-fn central_gradient(p: vec2<f32>, h: f32) -> vec2<f32> {
-    let dx = weave_height(p + vec2<f32>(h, 0.0)) - weave_height(p - vec2<f32>(h, 0.0));
-    let dy = weave_height(p + vec2<f32>(0.0, h)) - weave_height(p - vec2<f32>(0.0, h));
-    return vec2<f32>(dx, dy) / (2.0 * h);
+// The step is raised to ~8 ulps of |p|: below that p + h rounds to p and the gradient is 0.
+fn central_gradient(p: vec2<f32>, h_user: f32, dx: vec2<f32>, dy: vec2<f32>) -> vec2<f32> {
+    let h = max(h_user, 1e-6 * max(abs(p.x), abs(p.y)));
+    let gx = pattern_at(p + vec2<f32>(h, 0.0), dx, dy).height
+        - pattern_at(p - vec2<f32>(h, 0.0), dx, dy).height;
+    let gy = pattern_at(p + vec2<f32>(0.0, h), dx, dy).height
+        - pattern_at(p - vec2<f32>(0.0, h), dx, dy).height;
+    return vec2<f32>(gx, gy) / (2.0 * h);
 }
 
 // Orthonormal basis around unit n (Duff et al. 2017, "Building an Orthonormal Basis,
@@ -260,8 +406,112 @@ fn finite3(v: vec3<f32>) -> bool {
     return all(abs(v) < vec3<f32>(1e30));
 }
 
+// The surface at one pattern sample: tangent-space normal, height and warp indicator; for
+// the band-limited analytic gradient also its mean and spread (normals to average). The
+// screen method's derivatives need uniform control flow: every caller is reached through
+// branches on uniforms only.
+struct Surface {
+    n_tangent: vec3<f32>,
+    height: f32,
+    warp: f32,
+    gradient: vec2<f32>,
+    spread: vec2<f32>,
+}
+
+// The tangent-space normal at sigma point i (0..3) of a gradient with mean g and spread s.
+fn sigma_normal(g: vec2<f32>, s: vec2<f32>, i: u32) -> vec3<f32> {
+    let sign = vec2<f32>(f32(i & 1u), f32(i >> 1u)) * 2.0 - 1.0;
+    return bump_normal(g + sign * s, params.bump);
+}
+
+fn surface_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Surface {
+    let pat = pattern_at(p, dx, dy);
+    var n_t: vec3<f32>;
+    var spread = vec2<f32>(0.0);
+    switch params.normal_mode {
+        case 1u: {
+            if params.aa_mode == 1u {
+                // The paper's vector from the filtered derivatives and height.
+                let norm = 1.0 / (2.0 + params.r);
+                let d = pat.gradient / (vec2<f32>(params.so / params.sa, params.so / params.se) * norm);
+                n_t = safe_normalize(vec3<f32>(d, pat.height), vec3<f32>(0.0, 0.0, 1.0));
+            } else {
+                n_t = paper_normal(p);
+            }
+        }
+        case 2u: {
+            n_t = bump_normal(central_gradient(p, params.fd_step, dx, dy), params.bump);
+        }
+        case 3u: {
+            // Screen-space: the height's change across the pixel, mapped back to pattern space
+            // through the pattern coordinates' own screen derivatives (dx, dy).
+            let dh = vec2<f32>(dpdx(pat.height), dpdy(pat.height));
+            let det = dx.x * dy.y - dx.y * dy.x;
+            var grad = vec2<f32>(0.0);
+            if abs(det) > 1e-30 {
+                grad = vec2<f32>(dh.x * dy.y - dh.y * dx.y, dh.y * dx.x - dh.x * dy.x) / det;
+            }
+            n_t = bump_normal(grad, params.bump);
+        }
+        default: {
+            spread = pat.spread;
+            if any(spread > vec2<f32>(0.0)) {
+                n_t = vec3<f32>(0.0);
+                for (var i = 0u; i < 4u; i++) {
+                    n_t += 0.25 * sigma_normal(pat.gradient, spread, i);
+                }
+            } else {
+                n_t = bump_normal(pat.gradient, params.bump);
+            }
+        }
+    }
+    return Surface(n_t, pat.height, pat.warp, pat.gradient, spread);
+}
+
+// Blinn-Phong with the bumped normal. n: geometric normal; n_bump: the bumped one (unit).
+fn shade(n: vec3<f32>, n_bump: vec3<f32>, warp: f32, view_dir: vec3<f32>) -> vec3<f32> {
+    let albedo = mix(params.weft_color, params.warp_color, warp);
+    let l = frame.light.xyz;
+    let diffuse = max(dot(n_bump, l), 0.0);
+    let half_vec = safe_normalize(l + view_dir, n_bump);
+    // Specular only where the light reaches the geometric surface, so bumps do not glint
+    // from behind.
+    let lit = select(0.0, 1.0, dot(n, l) > 0.0);
+    let spec = params.specular * pow(max(dot(n_bump, half_vec), 0.0), params.shininess) * lit;
+    return albedo * (params.ambient + frame.light.w * diffuse) + vec3<f32>(spec * frame.light.w);
+}
+
+// The colour of a surface sample; a spread gradient is shaded at its four sigma points.
+fn shade_surface(
+    n: vec3<f32>,
+    tbn: mat3x3<f32>,
+    s: Surface,
+    view_dir: vec3<f32>,
+) -> vec3<f32> {
+    if any(s.spread > vec2<f32>(0.0)) {
+        var c = vec3<f32>(0.0);
+        for (var i = 0u; i < 4u; i++) {
+            let nb = safe_normalize(tbn * sigma_normal(s.gradient, s.spread, i), n);
+            c += 0.25 * shade(n, nb, s.warp, view_dir);
+        }
+        return c;
+    }
+    return shade(n, safe_normalize(tbn * s.n_tangent, n), s.warp, view_dir);
+}
+
+// Samples per axis of the supersampling option (`ss_grid` indexes 2|3|4|5|6|7|8|16).
+fn ss_grid_size() -> u32 {
+    return select(min(params.ss_grid, 6u) + 2u, 16u, params.ss_grid >= 7u);
+}
+
+const MAGENTA: vec4<f32> = vec4<f32>(1.0, 0.0, 1.0, 1.0);
+
 @fragment
 fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    let p = in.pattern;
+    // The pixel footprint in pattern space, taken first, in uniform control flow.
+    let dx = dpdx(p);
+    let dy = dpdy(p);
     // Interpolated normals can shrink to zero between opposite vertices; back faces see the
     // flipped normal so the bump still faces the viewer.
     let view_dir = safe_normalize(frame.eye.xyz - in.world, vec3<f32>(0.0, 0.0, 1.0));
@@ -270,40 +520,37 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
         n = -n;
     }
     let tbn = tangent_frame(n, in.tangent);
-    let p = in.pattern;
 
-    var grad: vec2<f32>;
-    var n_tangent: vec3<f32>;
-    switch params.normal_mode {
-        case 1u: {
-            n_tangent = paper_normal(p);
-        }
-        case 2u: {
-            n_tangent = bump_normal(central_gradient(p, params.fd_step), params.bump);
-        }
-        case 3u: {
-            // Screen-space: the height's change across the pixel, mapped back to pattern space
-            // through the pattern coordinates' own screen derivatives.
-            let h = weave_height(p);
-            let dpx = dpdx(p);
-            let dpy = dpdy(p);
-            let dh = vec2<f32>(dpdx(h), dpdy(h));
-            let det = dpx.x * dpy.y - dpx.y * dpy.x;
-            if abs(det) > 1e-30 {
-                grad = vec2<f32>(dh.x * dpy.y - dh.y * dpx.y, dh.y * dpx.x - dh.x * dpy.x) / det;
-            } else {
-                grad = vec2<f32>(0.0);
+    var colour = vec3<f32>(0.0);
+    var n_avg = vec3<f32>(0.0);
+    var height = 0.0;
+    if params.aa_mode == 2u {
+        // n x n samples of the pattern on a grid over the footprint, shaded and averaged.
+        let g = ss_grid_size();
+        let inv = 1.0 / f32(g);
+        for (var j = 0u; j < g; j++) {
+            for (var i = 0u; i < g; i++) {
+                let o = (vec2<f32>(f32(i), f32(j)) + 0.5) * inv - 0.5;
+                let s = surface_at(p + o.x * dx + o.y * dy, dx, dy);
+                colour += shade_surface(n, tbn, s, view_dir);
+                n_avg += tbn * s.n_tangent;
+                height += s.height;
             }
-            n_tangent = bump_normal(grad, params.bump);
         }
-        default: {
-            n_tangent = bump_normal(weave_gradient(p), params.bump);
-        }
+        let w = inv * inv;
+        colour *= w;
+        n_avg *= w;
+        height *= w;
+    } else {
+        let s = surface_at(p, dx, dy);
+        n_avg = tbn * s.n_tangent;
+        colour = shade_surface(n, tbn, s, view_dir);
+        height = s.height;
     }
-    let n_world = safe_normalize(tbn * n_tangent, n);
+    let n_world = safe_normalize(n_avg, n);
 
     if params.debug_view == 1u {
-        return vec4<f32>(vec3<f32>(weave_height(p)), 1.0);
+        return vec4<f32>(vec3<f32>(height), 1.0);
     }
     if params.debug_view == 2u {
         return vec4<f32>(n_world * 0.5 + 0.5, 1.0);
@@ -311,25 +558,30 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
     if params.debug_view == 3u {
         return vec4<f32>(fract(p), 0.0, 1.0);
     }
-
-    let albedo = mix(params.weft_color, params.warp_color, warp_visibility(p));
-    let l = frame.light.xyz;
-    let diffuse = max(dot(n_world, l), 0.0);
-    let half_vec = safe_normalize(l + view_dir, n_world);
-    // Specular only where the light reaches the geometric surface, so bumps do not glint
-    // from behind.
-    let lit = select(0.0, 1.0, dot(n, l) > 0.0);
-    let spec = params.specular * pow(max(dot(n_world, half_vec), 0.0), params.shininess) * lit;
-    let colour = albedo * (params.ambient + frame.light.w * diffuse) + vec3<f32>(spec * frame.light.w);
+    if params.debug_view == 4u {
+        // Check: magenta where anything is non-finite or outside its range (height outside
+        // [0, 1], a (mean) normal longer than 1, a negative colour); cyan where the colour clips
+        // above 1 on an 8-bit display; elsewhere the picture in grey.
+        let bad = !finite3(colour) || !finite3(n_avg) || !(abs(height - 0.5) <= 0.5001)
+            || !(dot(n_avg, n_avg) <= 1.001) || any(colour < vec3<f32>(0.0));
+        if bad {
+            return MAGENTA;
+        }
+        if any(colour > vec3<f32>(1.0)) {
+            return vec4<f32>(0.0, 1.0, 1.0, 1.0);
+        }
+        return vec4<f32>(vec3<f32>(0.8 * dot(colour, vec3<f32>(0.2126, 0.7152, 0.0722))), 1.0);
+    }
     if !finite3(colour) {
         // Never put NaN on screen: a non-finite result shows as magenta.
-        return vec4<f32>(1.0, 0.0, 1.0, 1.0);
+        return MAGENTA;
     }
     return vec4<f32>(colour, 1.0);
 }
 
 // ---------------------------------------------------------------------------------------
-// Probe: weave_sample at each input point, for tests against the f64 twin.
+// Probe: weave_sample at each input point, for tests against the f64 twin; the fourth
+// channel is the phase of a in cycles as the shader feeds it to sin (see `pattern_phase`).
 // ---------------------------------------------------------------------------------------
 
 @group(1) @binding(0) var<storage, read> probe_points: array<vec2<f32>>;
@@ -342,5 +594,5 @@ fn probe(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let s = weave_sample(probe_points[i]);
-    probe_values[i] = vec4<f32>(s, 0.0);
+    probe_values[i] = vec4<f32>(s, pattern_phase(probe_points[i]).x);
 }

@@ -1,10 +1,12 @@
-//! GPU side: device setup, the renderer, read-back and the probe.
+//! GPU side: device setup, the renderer, read-back, the probe and frame timing.
 
 mod probe;
 mod renderer;
+mod timing;
 
 pub use probe::ProbeSample;
 pub use renderer::{FrameUniform, RenderError, Renderer, Target};
+pub use timing::{FrameTiming, TimingStats};
 
 /// A device and queue with the adapter they came from.
 pub struct Gpu {

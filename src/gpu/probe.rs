@@ -10,6 +10,9 @@ pub struct ProbeSample {
     pub height: f32,
     pub dhdx: f32,
     pub dhdy: f32,
+    /// The phase of `a` in cycles, in [0, 1), as the shader feeds it to sin (reduced or
+    /// naive per `phase_mode`; without the box-wave shift).
+    pub phase: f32,
 }
 
 const WORKGROUP: u32 = 64;
@@ -92,6 +95,7 @@ impl Renderer {
                 height: v[0],
                 dhdx: v[1],
                 dhdy: v[2],
+                phase: v[3],
             })
             .collect())
     }

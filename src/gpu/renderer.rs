@@ -95,6 +95,8 @@ pub struct Renderer {
     meshes: HashMap<MeshKind, GpuMesh>,
     depth: Option<(u32, u32, wgpu::TextureView)>,
     active: Option<Active>,
+    /// Frame timestamps, where the device has them (see `timing`).
+    pub(super) timer: Option<super::timing::GpuTimer>,
 }
 
 fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
@@ -148,6 +150,7 @@ impl Renderer {
             meshes: HashMap::new(),
             depth: None,
             active: None,
+            timer: super::timing::GpuTimer::new(device, queue),
         }
     }
 
@@ -335,6 +338,17 @@ impl Renderer {
         target: &Target,
         encoder: &mut wgpu::CommandEncoder,
     ) -> Result<(), RenderError> {
+        self.encode_with(scene, target, encoder, None)
+    }
+
+    /// [`Renderer::encode`] with timestamps written around the render pass.
+    pub(super) fn encode_with(
+        &mut self,
+        scene: &Scene,
+        target: &Target,
+        encoder: &mut wgpu::CommandEncoder,
+        timestamp_writes: Option<wgpu::RenderPassTimestampWrites>,
+    ) -> Result<(), RenderError> {
         if self.active.is_none() {
             return Err(RenderError::NoShader);
         }
@@ -385,7 +399,7 @@ impl Renderer {
                 }),
                 stencil_ops: None,
             }),
-            timestamp_writes: None,
+            timestamp_writes,
             occlusion_query_set: None,
             multiview_mask: None,
         });
@@ -418,17 +432,15 @@ impl Renderer {
         Ok(())
     }
 
-    /// Renders offscreen into `format` and returns the tightly packed texel rows.
-    pub fn render_texels(
-        &mut self,
-        scene: &Scene,
+    /// A render target of the given size that can be read back.
+    pub(super) fn offscreen_texture(
+        &self,
         width: u32,
         height: u32,
         format: wgpu::TextureFormat,
-    ) -> Result<Vec<u8>, RenderError> {
+    ) -> Result<wgpu::Texture, RenderError> {
         self.check_size(width, height)?;
-        let scope = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let texture = self.device.create_texture(&wgpu::TextureDescriptor {
+        Ok(self.device.create_texture(&wgpu::TextureDescriptor {
             label: Some("punos offscreen"),
             size: wgpu::Extent3d {
                 width,
@@ -441,7 +453,19 @@ impl Renderer {
             format,
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
             view_formats: &[],
-        });
+        }))
+    }
+
+    /// Renders offscreen into `format` and returns the tightly packed texel rows.
+    pub fn render_texels(
+        &mut self,
+        scene: &Scene,
+        width: u32,
+        height: u32,
+        format: wgpu::TextureFormat,
+    ) -> Result<Vec<u8>, RenderError> {
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let texture = self.offscreen_texture(width, height, format)?;
         let view = texture.create_view(&Default::default());
         let target = Target {
             view: &view,
