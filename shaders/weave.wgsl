@@ -40,7 +40,7 @@ struct Params {
     ambient: f32,
     // @ui label="Warp colour" color default=0.78,0.66,0.36
     warp_color: vec3<f32>,
-    // @ui label="Normal method" options=analytic|paper|central|screen default=analytic
+    // @ui label="Normal method" options=analytic|paper|central|screen|flat default=analytic
     normal_mode: u32,
     // @ui label="Weft colour" color default=0.62,0.52,0.26
     weft_color: vec3<f32>,
@@ -52,7 +52,7 @@ struct Params {
     frame_mode: u32,
     // @ui label="Pattern anti-aliasing" options=none|bandlimit|supersample default=none
     aa_mode: u32,
-    // @ui label="Supersamples per axis" options=2|3|4|5|6|7|8|16 default=4
+    // @ui label="Supersample grid" options=2x2|3x3|4x4|5x5|6x6|7x7|8x8|16x16 default=4x4
     ss_grid: u32,
     // @ui label="Pattern offset x (pattern units)" range=-100000..100000 default=0
     offset_x: f32,
@@ -442,6 +442,11 @@ fn surface_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Surface {
         case 2u: {
             n_t = bump_normal(central_gradient(p, params.fd_step, dx, dy), params.bump);
         }
+        case 4u: {
+            // Flat: the pattern's colour on the geometric normal, the baseline that tells
+            // what a normal method costs.
+            n_t = vec3<f32>(0.0, 0.0, 1.0);
+        }
         case 3u: {
             // Screen-space: the height's change across the pixel, mapped back to pattern space
             // through the pattern coordinates' own screen derivatives (dx, dy).
@@ -499,7 +504,7 @@ fn shade_surface(
     return shade(n, safe_normalize(tbn * s.n_tangent, n), s.warp, view_dir);
 }
 
-// Samples per axis of the supersampling option (`ss_grid` indexes 2|3|4|5|6|7|8|16).
+// Samples per axis of the supersampling option (`ss_grid` indexes 2x2 .. 8x8, 16x16).
 fn ss_grid_size() -> u32 {
     return select(min(params.ss_grid, 6u) + 2u, 16u, params.ss_grid >= 7u);
 }

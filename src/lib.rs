@@ -5,6 +5,7 @@
 //! the renderer draws a scene with it into any texture; everything else (CLI, window, web,
 //! benchmarks, tests) drives that same path.
 
+pub mod bench;
 pub mod compare;
 pub mod gpu;
 pub mod mesh;

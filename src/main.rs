@@ -55,6 +55,45 @@ enum Command {
         #[command(flatten)]
         params: ParamArgs,
     },
+    /// Measure: accuracy against cost of every quality knob, or phase precision.
+    Bench {
+        #[command(subcommand)]
+        what: BenchCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// Render every quality setting, time it, compare it with a reference; writes
+    /// accuracy.md, accuracy.csv and accuracy.png.
+    Accuracy {
+        /// Scenes to measure (repeatable): dense, grazing, fill, sphere; default all.
+        #[arg(long = "scene")]
+        scenes: Vec<String>,
+        #[arg(long, default_value = "bench-out")]
+        out: PathBuf,
+        /// Small pictures, few frames, fewer settings: a sanity run.
+        #[arg(long)]
+        quick: bool,
+        /// Picture size, default 320x240 (quick: 96x72).
+        #[arg(long)]
+        width: Option<u32>,
+        #[arg(long)]
+        height: Option<u32>,
+        /// Timed frames per setting after warm-up, default 20 (quick: 3).
+        #[arg(long)]
+        frames: Option<usize>,
+        #[command(flatten)]
+        shader: ShaderArg,
+    },
+    /// Phase error of naive and reduced evaluation on the GPU against f64, 1e2..1e6 rad.
+    Phase {
+        /// Random points per magnitude.
+        #[arg(long, default_value_t = 8192)]
+        samples: usize,
+        #[command(flatten)]
+        shader: ShaderArg,
+    },
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -138,6 +177,28 @@ fn main() -> ExitCode {
             shader,
             params,
         } => probe(&points, &out, &shader, &params),
+        Command::Bench {
+            what:
+                BenchCommand::Accuracy {
+                    scenes,
+                    out,
+                    quick,
+                    width,
+                    height,
+                    frames,
+                    shader,
+                },
+        } => {
+            let mut options = punos::bench::accuracy::Options::new(quick);
+            options.scenes = scenes;
+            options.width = width.unwrap_or(options.width);
+            options.height = height.unwrap_or(options.height);
+            options.frames = frames.unwrap_or(options.frames);
+            bench_accuracy(&options, &out, &shader)
+        }
+        Command::Bench {
+            what: BenchCommand::Phase { samples, shader },
+        } => bench_phase(samples, &shader),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -319,5 +380,69 @@ fn probe(points_path: &Path, out: &Path, shader_arg: &ShaderArg, params: &ParamA
     }
     writer.flush()?;
     println!("probed {} points into {}", points.len(), out.display());
+    Ok(())
+}
+
+fn bench_accuracy(
+    options: &punos::bench::accuracy::Options,
+    out: &Path,
+    shader_arg: &ShaderArg,
+) -> Result<()> {
+    use punos::bench::{accuracy, plot};
+    let shader = load_shader(shader_arg)?;
+    let (gpu, mut renderer) = gpu_with(&shader)?;
+    println!("reference: {}", accuracy::REFERENCE);
+    println!("error: {}", accuracy::METRIC);
+    println!(
+        "timing: {}",
+        if renderer.has_gpu_timer() {
+            "GPU timestamps"
+        } else {
+            "wall time with the device polled (no timestamp queries on this adapter)"
+        }
+    );
+    let report = accuracy::run(&mut renderer, &gpu.describe(), options, |r| {
+        println!(
+            "{:8} {:28} {:9.3} ms  1-SSIM {:.5}  RMSE {:.5}{}",
+            r.scene,
+            r.setting,
+            r.timing.best_ms(),
+            r.error.dssim,
+            r.error.rmse,
+            if r.bad_pixels > 0 {
+                format!("  {} BAD PIXELS", r.bad_pixels)
+            } else {
+                String::new()
+            }
+        )
+    })?;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let write = |name: &str, text: &str| -> Result<()> {
+        let path = out.join(name);
+        std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))
+    };
+    write("accuracy.md", &report.markdown())?;
+    write("accuracy.csv", &report.csv()?)?;
+    plot::pareto_png(&report, &out.join("accuracy.png")).map_err(anyhow::Error::msg)?;
+    println!(
+        "wrote accuracy.md, accuracy.csv, accuracy.png in {}",
+        out.display()
+    );
+    let problems = report.problems();
+    if !problems.is_empty() {
+        bail!("sanity checks failed:\n{}", problems.join("\n"));
+    }
+    Ok(())
+}
+
+fn bench_phase(samples: usize, shader_arg: &ShaderArg) -> Result<()> {
+    use punos::bench::phase;
+    if samples == 0 {
+        bail!("--samples must be at least 1");
+    }
+    let shader = load_shader(shader_arg)?;
+    let (gpu, mut renderer) = gpu_with(&shader)?;
+    let rows = phase::measure(&mut renderer, &[1e2, 1e3, 1e4, 1e5, 1e6], samples)?;
+    println!("\n{}", phase::markdown(&gpu.describe(), &rows));
     Ok(())
 }

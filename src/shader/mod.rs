@@ -200,7 +200,7 @@ mod tests {
         let normal = shader.layout.field("normal_mode").unwrap();
         match &normal.kind {
             ParamKind::Choice { options, default } => {
-                assert_eq!(options, &["analytic", "paper", "central", "screen"]);
+                assert_eq!(options, &["analytic", "paper", "central", "screen", "flat"]);
                 assert_eq!(*default, 0);
             }
             k => panic!("{k:?}"),

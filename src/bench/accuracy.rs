@@ -1,0 +1,485 @@
+//! Accuracy against cost: every quality knob of the shader rendered, timed and compared with
+//! a reference of much higher quality.
+//!
+//! Reference (per scene): the same scene with the pattern supersampled 16 x 16 inside the
+//! shader (256 samples on a grid over each pixel's footprint), reduced phase, analytic
+//! normals. Error: 1 - SSIM (image-compare MSSIMSimple, worst of R, G, B) and RMSE of the
+//! 8-bit sRGB pictures, as a user sees them.
+
+use crate::compare;
+use crate::gpu::{RenderError, Renderer, TimingStats};
+use crate::mesh::MeshKind;
+use crate::scene::{OrbitCamera, Scene};
+use crate::shader::{ParamError, ParamLayout, ParamValue};
+use image::RgbaImage;
+
+/// What the reference is, for reports.
+pub const REFERENCE: &str =
+    "16x16 pattern supersampling in the shader, reduced phase, analytic normals";
+/// How error is measured, for reports.
+pub const METRIC: &str =
+    "1 - SSIM (image-compare MSSIMSimple, worst of R,G,B) and RMSE of the 8-bit sRGB images";
+
+/// One combination of quality knobs: parameter overrides on top of a scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Setting {
+    pub name: String,
+    pub values: Vec<(&'static str, &'static str)>,
+}
+
+impl Setting {
+    fn new(name: &str, values: &[(&'static str, &'static str)]) -> Self {
+        Setting {
+            name: name.to_string(),
+            values: values.to_vec(),
+        }
+    }
+
+    /// `scene` with this setting's knobs, each checked against the shader's layout.
+    pub fn apply(&self, scene: &Scene, layout: &ParamLayout) -> Result<Scene, ParamError> {
+        let mut out = scene.clone();
+        for (name, value) in &self.values {
+            out.set_param(layout, name, &ParamValue::Text(value.to_string()))?;
+        }
+        Ok(out)
+    }
+}
+
+/// The reference setting.
+pub fn reference_setting() -> Setting {
+    Setting::new(
+        "reference",
+        &[
+            ("aa_mode", "supersample"),
+            ("ss_grid", "16x16"),
+            ("normal_mode", "analytic"),
+            ("phase_mode", "reduced"),
+        ],
+    )
+}
+
+/// Supersampling with one of the `ss_grid` options ("4x4").
+fn supersample(grid: &'static str) -> Setting {
+    Setting::new(
+        &format!("ss{grid}"),
+        &[
+            ("aa_mode", "supersample"),
+            ("ss_grid", grid),
+            ("normal_mode", "analytic"),
+            ("phase_mode", "reduced"),
+        ],
+    )
+}
+
+fn normals(aa: &'static str, normal: &'static str) -> Setting {
+    Setting::new(
+        &format!("{normal}/{aa}"),
+        &[
+            ("aa_mode", aa),
+            ("normal_mode", normal),
+            ("phase_mode", "reduced"),
+        ],
+    )
+}
+
+/// The settings measured, in order; `quick` keeps the cheap ones and a supersampling ladder.
+pub fn settings(quick: bool) -> Vec<Setting> {
+    let mut out = vec![normals("none", "analytic"), normals("bandlimit", "analytic")];
+    let grids: &[&'static str] = if quick {
+        &["2x2", "3x3", "4x4"]
+    } else {
+        &["2x2", "3x3", "4x4", "5x5", "6x6", "7x7", "8x8"]
+    };
+    out.extend(grids.iter().map(|n| supersample(n)));
+    for normal in ["flat", "paper", "central", "screen"] {
+        out.push(normals("none", normal));
+        if !quick {
+            out.push(normals("bandlimit", normal));
+        }
+    }
+    out.push(Setting::new(
+        "analytic/none/naive-phase",
+        &[
+            ("aa_mode", "none"),
+            ("normal_mode", "analytic"),
+            ("phase_mode", "naive"),
+        ],
+    ));
+    out
+}
+
+/// A scene the benchmark measures.
+#[derive(Clone, Debug)]
+pub struct BenchScene {
+    pub name: &'static str,
+    pub description: &'static str,
+    pub scene: Scene,
+}
+
+/// The benchmark scenes: a dense weave at a distance, a weave at a grazing angle (where
+/// aliasing is worst), a plane covering every pixel (where shading cost dominates the frame)
+/// and the default sphere (curved, mostly resolved).
+pub fn scenes(layout: &ParamLayout) -> Result<Vec<BenchScene>, ParamError> {
+    let with = |mesh, camera: OrbitCamera, so: f64| -> Result<Scene, ParamError> {
+        let mut scene = Scene::new(mesh);
+        scene.camera = camera;
+        scene.set_param(layout, "so", &ParamValue::Number(so))?;
+        Ok(scene)
+    };
+    Ok(vec![
+        BenchScene {
+            name: "dense",
+            description: "plane, s_o = 400 (127 weave periods across), seen from 4.5 units",
+            scene: with(
+                MeshKind::Plane,
+                OrbitCamera {
+                    pitch: 40.0,
+                    distance: 4.5,
+                    ..Default::default()
+                },
+                400.0,
+            )?,
+        },
+        BenchScene {
+            name: "grazing",
+            description: "plane, s_o = 80, camera 6 degrees above the surface",
+            scene: with(
+                MeshKind::Plane,
+                OrbitCamera {
+                    pitch: 6.0,
+                    distance: 2.2,
+                    ..Default::default()
+                },
+                80.0,
+            )?,
+        },
+        BenchScene {
+            name: "fill",
+            description: "plane filling the picture from above, s_o = 120: every pixel shaded",
+            scene: with(
+                MeshKind::Plane,
+                OrbitCamera {
+                    pitch: 89.0,
+                    distance: 0.9,
+                    ..Default::default()
+                },
+                120.0,
+            )?,
+        },
+        BenchScene {
+            name: "sphere",
+            description: "sphere, default weave (s_o = 40)",
+            scene: Scene::new(MeshKind::Sphere),
+        },
+    ])
+}
+
+/// Error of one picture against another.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ErrorFigures {
+    /// 1 - SSIM: 0 for identical pictures.
+    pub dssim: f64,
+    pub rmse: f64,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    #[error(transparent)]
+    Render(#[from] RenderError),
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    #[error("comparing pictures: {0}")]
+    Compare(#[from] image_compare::CompareError),
+    #[error("{0}")]
+    Io(String),
+}
+
+pub fn compare_images(image: &RgbaImage, reference: &RgbaImage) -> Result<ErrorFigures, BenchError> {
+    Ok(ErrorFigures {
+        dssim: (1.0 - compare::ssim(image, reference)?).max(0.0),
+        rmse: compare::rmse(image, reference)?,
+    })
+}
+
+/// A setting's picture next to its reference, with the error between them.
+pub struct Comparison {
+    pub image: RgbaImage,
+    pub reference: RgbaImage,
+    pub error: ErrorFigures,
+}
+
+/// "How far is this scene's setting from the reference?": renders `scene` as it is and with
+/// the reference setting at `width` x `height`, and compares them. For the accuracy panel
+/// and the benchmark alike.
+pub fn error_against_reference(
+    renderer: &mut Renderer,
+    scene: &Scene,
+    width: u32,
+    height: u32,
+) -> Result<Comparison, BenchError> {
+    let layout = renderer.shader().ok_or(RenderError::NoShader)?.layout.clone();
+    let reference_scene = reference_setting().apply(scene, &layout)?;
+    let reference = renderer.render_image(&reference_scene, width, height)?;
+    let image = renderer.render_image(scene, width, height)?;
+    let error = compare_images(&image, &reference)?;
+    Ok(Comparison {
+        image,
+        reference,
+        error,
+    })
+}
+
+/// Pixels whose linear colour is non-finite, or exactly the shader's magenta marker.
+pub fn bad_pixels(linear: &[[f32; 4]]) -> usize {
+    linear
+        .iter()
+        .filter(|p| !p.iter().all(|c| c.is_finite()) || p[..3] == [1.0, 0.0, 1.0])
+        .count()
+}
+
+/// One measured point.
+#[derive(Clone, Debug)]
+pub struct Row {
+    pub scene: &'static str,
+    pub setting: String,
+    pub timing: TimingStats,
+    pub error: ErrorFigures,
+    pub bad_pixels: usize,
+}
+
+#[derive(Clone, Debug)]
+pub struct Options {
+    pub scenes: Vec<String>,
+    pub width: u32,
+    pub height: u32,
+    pub warmup: usize,
+    pub frames: usize,
+    pub quick: bool,
+}
+
+impl Options {
+    /// The full benchmark (or the quick one: tiny pictures, few frames, fewer settings).
+    pub fn new(quick: bool) -> Self {
+        if quick {
+            Options {
+                scenes: Vec::new(),
+                width: 96,
+                height: 72,
+                warmup: 1,
+                frames: 3,
+                quick,
+            }
+        } else {
+            Options {
+                scenes: Vec::new(),
+                width: 320,
+                height: 240,
+                warmup: 5,
+                frames: 20,
+                quick,
+            }
+        }
+    }
+}
+
+pub struct Report {
+    pub adapter: String,
+    pub options: Options,
+    pub scenes: Vec<BenchScene>,
+    pub rows: Vec<Row>,
+}
+
+/// Runs the benchmark; `progress` hears about each row as it is measured.
+pub fn run(
+    renderer: &mut Renderer,
+    adapter: &str,
+    options: &Options,
+    mut progress: impl FnMut(&Row),
+) -> Result<Report, BenchError> {
+    let layout = renderer.shader().ok_or(RenderError::NoShader)?.layout.clone();
+    let all = scenes(&layout)?;
+    for wanted in &options.scenes {
+        if !all.iter().any(|s| s.name == wanted) {
+            let names: Vec<_> = all.iter().map(|s| s.name).collect();
+            return Err(BenchError::Io(format!(
+                "no scene `{wanted}` (there are: {})",
+                names.join(", ")
+            )));
+        }
+    }
+    let chosen: Vec<BenchScene> = all
+        .into_iter()
+        .filter(|s| options.scenes.is_empty() || options.scenes.iter().any(|w| w == s.name))
+        .collect();
+    let (w, h) = (options.width, options.height);
+    let mut rows = Vec::new();
+    for bench in &chosen {
+        let reference_scene = reference_setting().apply(&bench.scene, &layout)?;
+        let reference = renderer.render_image(&reference_scene, w, h)?;
+        let mut list = vec![reference_setting()];
+        list.extend(settings(options.quick));
+        for (i, setting) in list.iter().enumerate() {
+            let scene = setting.apply(&bench.scene, &layout)?;
+            let image = renderer.render_image(&scene, w, h)?;
+            let linear = renderer.render_linear(&scene, w, h)?;
+            // The reference (first) is for comparison, not a choice: a few frames time it.
+            let (warmup, frames) = if i == 0 {
+                (1, options.frames.min(3))
+            } else {
+                (options.warmup, options.frames)
+            };
+            let timing = renderer.measure(&scene, w, h, warmup, frames)?;
+            let row = Row {
+                scene: bench.name,
+                setting: setting.name.clone(),
+                timing,
+                error: compare_images(&image, &reference)?,
+                bad_pixels: bad_pixels(&linear),
+            };
+            progress(&row);
+            rows.push(row);
+        }
+    }
+    Ok(Report {
+        adapter: adapter.to_string(),
+        options: options.clone(),
+        scenes: chosen,
+        rows,
+    })
+}
+
+impl Report {
+    fn row(&self, scene: &str, setting: &str) -> Option<&Row> {
+        self.rows
+            .iter()
+            .find(|r| r.scene == scene && r.setting == setting)
+    }
+
+    /// What must hold whatever the adapter: the reference reproduces itself, more
+    /// supersamples never give clearly more error, no setting leaves a bad pixel.
+    pub fn problems(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for bench in &self.scenes {
+            let s = bench.name;
+            if let Some(r) = self.row(s, "reference") {
+                if r.error.dssim != 0.0 || r.error.rmse != 0.0 {
+                    out.push(format!("{s}: the reference differs from itself: {:?}", r.error));
+                }
+            }
+            let ladder: Vec<&Row> = self
+                .rows
+                .iter()
+                .filter(|r| r.scene == s && r.setting.starts_with("ss"))
+                .collect();
+            for pair in ladder.windows(2) {
+                // "Clearly": beyond 10% plus a floor of metric noise.
+                if pair[1].error.rmse > pair[0].error.rmse * 1.1 + 2e-3 {
+                    out.push(format!(
+                        "{s}: {} has more error than {} (RMSE {:.4} > {:.4})",
+                        pair[1].setting, pair[0].setting, pair[1].error.rmse, pair[0].error.rmse
+                    ));
+                }
+            }
+        }
+        for r in self.rows.iter().filter(|r| r.bad_pixels > 0) {
+            out.push(format!(
+                "{}/{}: {} non-finite or magenta pixels",
+                r.scene, r.setting, r.bad_pixels
+            ));
+        }
+        out
+    }
+
+    /// How the timings were taken.
+    pub fn timing_source(&self) -> &'static str {
+        self.rows
+            .first()
+            .map_or("none", |r| r.timing.source())
+    }
+
+    pub fn markdown(&self) -> String {
+        let o = &self.options;
+        let mut md = format!(
+            "Adapter: {}\n\nSize {}x{}; time: median of {} frames after {} warm-up ({}).\n\
+             Reference: {REFERENCE}.\nError: {METRIC}.\n\n",
+            self.adapter,
+            o.width,
+            o.height,
+            o.frames,
+            o.warmup,
+            self.timing_source()
+        );
+        for bench in &self.scenes {
+            md += &format!(
+                "### {}: {}\n\n| setting | time (ms) | wall (ms) | 1 - SSIM | RMSE |\n|---|---:|---:|---:|---:|\n",
+                bench.name, bench.description
+            );
+            for r in self.rows.iter().filter(|r| r.scene == bench.name) {
+                md += &format!(
+                    "| {} | {:.3} | {:.3} | {:.5} | {:.5} |\n",
+                    r.setting,
+                    r.timing.best_ms(),
+                    r.timing.wall_ms,
+                    r.error.dssim,
+                    r.error.rmse
+                );
+            }
+            md += "\n";
+        }
+        md
+    }
+
+    pub fn csv(&self) -> Result<String, BenchError> {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        let io = |e: csv::Error| BenchError::Io(e.to_string());
+        w.write_record([
+            "scene",
+            "setting",
+            "gpu_ms",
+            "wall_ms",
+            "dssim",
+            "rmse",
+            "bad_pixels",
+            "width",
+            "height",
+            "frames",
+        ])
+        .map_err(io)?;
+        for r in &self.rows {
+            w.write_record([
+                r.scene.to_string(),
+                r.setting.clone(),
+                r.timing.gpu_ms.map_or(String::new(), |v| format!("{v:.4}")),
+                format!("{:.4}", r.timing.wall_ms),
+                format!("{:.6}", r.error.dssim),
+                format!("{:.6}", r.error.rmse),
+                r.bad_pixels.to_string(),
+                self.options.width.to_string(),
+                self.options.height.to_string(),
+                self.options.frames.to_string(),
+            ])
+            .map_err(io)?;
+        }
+        let bytes = w.into_inner().map_err(|e| BenchError::Io(e.to_string()))?;
+        String::from_utf8(bytes).map_err(|e| BenchError::Io(e.to_string()))
+    }
+
+    /// Per scene, the settings no other setting beats in both time and error (1 - SSIM).
+    pub fn pareto(&self, scene: &str) -> Vec<&Row> {
+        let mut rows: Vec<&Row> = self
+            .rows
+            .iter()
+            .filter(|r| r.scene == scene && r.setting != "reference")
+            .collect();
+        rows.sort_by(|a, b| a.timing.best_ms().total_cmp(&b.timing.best_ms()));
+        let mut front = Vec::new();
+        let mut best = f64::INFINITY;
+        for r in rows {
+            if r.error.dssim < best {
+                best = r.error.dssim;
+                front.push(r);
+            }
+        }
+        front
+    }
+}

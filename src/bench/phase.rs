@@ -1,0 +1,146 @@
+//! Phase precision on the GPU: the phase of `a` that the shader's sin actually sees, naive
+//! f32 against reduced, compared with f64.
+//!
+//! With r = 0 and y = 0 the probe returns h = (sin a' + 1) / 2 and dh/dx = cos a' s_o / 2
+//! (s_a = 1), so a' = atan2(2h - 1, 2 (dh/dx) / s_o) is the phase the GPU evaluated, sin's own
+//! argument reduction included. The probe's fourth channel gives the phase in cycles before
+//! sin; the f32 mirror `weave::cycles_reduced` runs the same reduction on the CPU.
+
+use crate::gpu::{RenderError, Renderer};
+use crate::mesh::MeshKind;
+use crate::scene::Scene;
+use crate::shader::{ParamError, ParamValue};
+use crate::weave;
+use rand::{Rng, SeedableRng};
+
+/// Overall scale used for the measurement (radians per pattern unit).
+pub const SO: f64 = 40.0;
+
+/// Phase errors in cycles at one magnitude of |a|.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PhaseRow {
+    /// |a| is drawn from [magnitude / 2, magnitude] radians.
+    pub magnitude: f64,
+    pub samples: usize,
+    /// Effective phase (from the sin and cos the GPU returned), naive mode: max, RMS.
+    pub naive_max: f64,
+    pub naive_rms: f64,
+    /// The same for the reduced mode.
+    pub reduced_max: f64,
+    pub reduced_rms: f64,
+    /// The reduced phase in cycles as the GPU computed it (before sin): max error.
+    pub reduced_cycles_max: f64,
+    /// The f32 mirror of the reduction on the CPU: max error.
+    pub mirror_max: f64,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum PhaseError {
+    #[error(transparent)]
+    Render(#[from] RenderError),
+    #[error(transparent)]
+    Param(#[from] ParamError),
+}
+
+struct Stats {
+    max: f64,
+    sum2: f64,
+}
+
+impl Stats {
+    fn new() -> Self {
+        Stats { max: 0.0, sum2: 0.0 }
+    }
+    fn add(&mut self, e: f64) {
+        self.max = self.max.max(e);
+        self.sum2 += e * e;
+    }
+    fn rms(&self, n: usize) -> f64 {
+        (self.sum2 / n as f64).sqrt()
+    }
+}
+
+/// Measures `samples` random points per magnitude, for each of `magnitudes` (radians).
+pub fn measure(
+    renderer: &mut Renderer,
+    magnitudes: &[f64],
+    samples: usize,
+) -> Result<Vec<PhaseRow>, PhaseError> {
+    let layout = renderer.shader().ok_or(RenderError::NoShader)?.layout.clone();
+    let mut reduced = Scene::new(MeshKind::Plane);
+    for (name, v) in [("so", SO), ("sa", 1.0), ("r", 0.0)] {
+        reduced.set_param(&layout, name, &ParamValue::Number(v))?;
+    }
+    reduced.set_param(&layout, "phase_mode", &ParamValue::Text("reduced".into()))?;
+    let mut naive = reduced.clone();
+    naive.set_param(&layout, "phase_mode", &ParamValue::Text("naive".into()))?;
+    let p = reduced.weave_params(&layout);
+    let k = weave::cycles_per_unit(p.da_dx());
+    let pieces = weave::cycle_pieces(k);
+
+    let mut rows = Vec::new();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(0x9e37);
+    for &m in magnitudes {
+        let points: Vec<[f32; 2]> = (0..samples)
+            .map(|_| {
+                let a = rng.random_range(0.5 * m..=m) * if rng.random() { 1.0 } else { -1.0 };
+                [(a / p.da_dx()) as f32, 0.0]
+            })
+            .collect();
+        let got_naive = renderer.probe(&naive, &points)?;
+        let got_reduced = renderer.probe(&reduced, &points)?;
+        let (mut n, mut r, mut rc, mut mirror) =
+            (Stats::new(), Stats::new(), Stats::new(), Stats::new());
+        for (i, pt) in points.iter().enumerate() {
+            // The f64 truth for the exact f32 input the GPU received.
+            let exact = weave::phase_cycles(pt[0] as f64, k);
+            let effective = |s: &crate::gpu::ProbeSample| {
+                let sin = 2.0 * s.height as f64 - 1.0;
+                let cos = 2.0 * s.dhdx as f64 / p.da_dx();
+                sin.atan2(cos) / std::f64::consts::TAU
+            };
+            n.add(weave::cycle_distance(effective(&got_naive[i]), exact));
+            r.add(weave::cycle_distance(effective(&got_reduced[i]), exact));
+            rc.add(weave::cycle_distance(got_reduced[i].phase as f64, exact));
+            mirror.add(weave::cycle_distance(
+                weave::cycles_reduced(pt[0], pieces) as f64,
+                exact,
+            ));
+        }
+        rows.push(PhaseRow {
+            magnitude: m,
+            samples,
+            naive_max: n.max,
+            naive_rms: n.rms(samples),
+            reduced_max: r.max,
+            reduced_rms: r.rms(samples),
+            reduced_cycles_max: rc.max,
+            mirror_max: mirror.max,
+        });
+    }
+    Ok(rows)
+}
+
+/// The rows as a markdown table.
+pub fn markdown(adapter: &str, rows: &[PhaseRow]) -> String {
+    let mut md = format!(
+        "Adapter: {adapter}\n\nPhase error of `a` in cycles against f64, s_o = {SO}, s_a = 1; \
+         effective = the phase implied by the sin and cos the GPU returned.\n\n\
+         | abs(a) (rad) | samples | naive max | naive RMS | reduced max | reduced RMS | reduced before sin, max | CPU f32 mirror, max |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|\n"
+    );
+    for r in rows {
+        md += &format!(
+            "| {:.0e} | {} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} |\n",
+            r.magnitude,
+            r.samples,
+            r.naive_max,
+            r.naive_rms,
+            r.reduced_max,
+            r.reduced_rms,
+            r.reduced_cycles_max,
+            r.mirror_max
+        );
+    }
+    md
+}
