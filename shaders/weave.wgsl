@@ -220,7 +220,8 @@ fn square_filtered(t: f32, w: f32) -> f32 {
     if w < 1e-4 {
         return select(-1.0, 1.0, fract(t) < 0.5);
     }
-    return (square_integral(t + 0.5 * w) - square_integral(t - 0.5 * w)) / w;
+    // Rounding may step just outside [-1, 1].
+    return clamp((square_integral(t + 0.5 * w) - square_integral(t - 0.5 * w)) / w, -1.0, 1.0);
 }
 
 // Antiderivative of |sin 2 pi t|: 1/pi per half cycle.
@@ -235,7 +236,7 @@ fn abs_sin_filtered(t: f32, w: f32) -> f32 {
     if w < 1e-4 {
         return abs(sincos_cycles(t).x);
     }
-    return (abs_sin_integral(t + 0.5 * w) - abs_sin_integral(t - 0.5 * w)) / w;
+    return clamp((abs_sin_integral(t + 0.5 * w) - abs_sin_integral(t - 0.5 * w)) / w, 0.0, 1.0);
 }
 
 // What the shading needs from the pattern at one sample (or one footprint).

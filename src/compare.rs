@@ -34,12 +34,16 @@ pub fn rmse(a: &RgbaImage, b: &RgbaImage) -> Result<f64, image_compare::CompareE
 
 /// A heat map of |a - b| per pixel (largest channel), black = equal, white = 1/8 or more.
 pub fn heatmap(a: &RgbaImage, b: &RgbaImage) -> RgbaImage {
-    RgbaImage::from_fn(a.width().min(b.width()), a.height().min(b.height()), |x, y| {
-        let (p, q) = (a.get_pixel(x, y), b.get_pixel(x, y));
-        let d = (0..3).map(|c| p[c].abs_diff(q[c])).max().unwrap_or(0);
-        let v = (d as u32 * 8).min(255) as f32 / 255.0;
-        // black -> red -> yellow -> white
-        let ch = |lo: f32| ((v * 3.0 - lo).clamp(0.0, 1.0) * 255.0) as u8;
-        image::Rgba([ch(0.0), ch(1.0), ch(2.0), 255])
-    })
+    RgbaImage::from_fn(
+        a.width().min(b.width()),
+        a.height().min(b.height()),
+        |x, y| {
+            let (p, q) = (a.get_pixel(x, y), b.get_pixel(x, y));
+            let d = (0..3).map(|c| p[c].abs_diff(q[c])).max().unwrap_or(0);
+            let v = (d as u32 * 8).min(255) as f32 / 255.0;
+            // black -> red -> yellow -> white
+            let ch = |lo: f32| ((v * 3.0 - lo).clamp(0.0, 1.0) * 255.0) as u8;
+            image::Rgba([ch(0.0), ch(1.0), ch(2.0), 255])
+        },
+    )
 }

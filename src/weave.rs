@@ -135,9 +135,7 @@ pub fn cycle_pieces(k: f64) -> [f32; 4] {
 /// fract(x k) in [0, 1) the way the shader computes it, in f32: the mirror of the WGSL
 /// `cycles_reduced`, for property tests of the f32 algorithm itself.
 pub fn cycles_reduced(x: f32, k: [f32; 4]) -> f32 {
-    fn fract(v: f32) -> f32 {
-        v - v.floor()
-    }
+    let fract = |v: f32| v - v.floor();
     let x_hi = top12(x);
     let x_lo = x - x_hi;
     let mut acc = fract(x_hi * k[0]);
@@ -146,6 +144,124 @@ pub fn cycles_reduced(x: f32, k: [f32; 4]) -> f32 {
     acc = fract(acc + fract(x_hi * k[2]));
     acc = fract(acc + fract(x_lo * k[1]));
     fract(acc + (x_hi * k[3] + x_lo * k[2] + x_lo * k[3]))
+}
+
+/// Width in cycles of the soft edge between warp and weft colour (`WARP_EDGE`).
+pub const WARP_EDGE: f64 = 0.1;
+
+fn fract(v: f64) -> f64 {
+    v - v.floor()
+}
+
+/// Phases of a (without the box-wave shift) and of e at (x, y), in cycles in [0, 1).
+pub fn pattern_phase(x: f64, y: f64, p: &WeaveParams) -> [f64; 2] {
+    [
+        fract(x * cycles_per_unit(p.da_dx())),
+        fract(y * cycles_per_unit(p.de_dy())),
+    ]
+}
+
+/// sin(pi z) / (pi z).
+pub fn sinc(z: f64) -> f64 {
+    let x = PI * z;
+    if x.abs() < 1e-3 {
+        1.0 - x * x / 6.0
+    } else {
+        x.sin() / x
+    }
+}
+
+/// Antiderivative of the unit square wave (+1 on [0, 1/2), -1 on [1/2, 1)).
+pub fn square_integral(t: f64) -> f64 {
+    0.5 - (fract(t) - 0.5).abs()
+}
+
+/// The square wave at t (cycles) averaged over a box of width w cycles.
+pub fn square_filtered(t: f64, w: f64) -> f64 {
+    if w < 1e-4 {
+        return if fract(t) < 0.5 { 1.0 } else { -1.0 };
+    }
+    // Rounding may step just outside [-1, 1].
+    ((square_integral(t + 0.5 * w) - square_integral(t - 0.5 * w)) / w).clamp(-1.0, 1.0)
+}
+
+/// Antiderivative of |sin 2 pi t|.
+pub fn abs_sin_integral(t: f64) -> f64 {
+    let halves = (2.0 * t).floor();
+    let rest = t - 0.5 * halves;
+    (2.0 * halves + 1.0 - (TAU * rest).cos()) / TAU
+}
+
+/// |sin 2 pi t| averaged over a box of width w cycles.
+pub fn abs_sin_filtered(t: f64, w: f64) -> f64 {
+    if w < 1e-4 {
+        return (TAU * t).sin().abs();
+    }
+    ((abs_sin_integral(t + 0.5 * w) - abs_sin_integral(t - 0.5 * w)) / w).clamp(0.0, 1.0)
+}
+
+/// Warp indicator in [0, 1] with the soft edge of the colour.
+pub fn warp_visibility(x: f64, y: f64, p: &WeaveParams) -> f64 {
+    let [ta, te] = pattern_phase(x, y, p);
+    0.5 + 0.5 * square_filtered(ta, WARP_EDGE) * square_filtered(te, 0.0)
+}
+
+/// A pixel footprint in pattern space: the pattern coordinates' screen derivatives.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Footprint {
+    pub dx: [f64; 2],
+    pub dy: [f64; 2],
+}
+
+/// The pattern over a footprint, as the shading uses it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pattern {
+    pub height: f64,
+    pub gradient: [f64; 2],
+    /// Standard deviation of each gradient component inside the footprint.
+    pub spread: [f64; 2],
+    pub warp: f64,
+}
+
+/// The weave averaged over the footprint in closed form (the shader's band-limiting).
+/// Exact for an axis-aligned footprint; for a sheared one the square wave and |sin e| use
+/// a box of the same variance.
+pub fn pattern_filtered(x: f64, y: f64, p: &WeaveParams, f: &Footprint) -> Pattern {
+    let (kx, ky) = (cycles_per_unit(p.da_dx()), cycles_per_unit(p.de_dy()));
+    let fa = [kx * f.dx[0], kx * f.dy[0]];
+    let fe = [ky * f.dx[1], ky * f.dy[1]];
+    let wa = fa[0].hypot(fa[1]);
+    let we = fe[0].hypot(fe[1]);
+    let [ta, te] = pattern_phase(x, y, p);
+    let (sin_a, cos_a) = (TAU * ta).sin_cos();
+    let (sin_e, cos_e) = (TAU * te).sin_cos();
+    let att_a = sinc(fa[0]) * sinc(fa[1]);
+    let att_a2 = sinc(2.0 * fa[0]) * sinc(2.0 * fa[1]);
+    let att_e2 = sinc(2.0 * fe[0]) * sinc(2.0 * fe[1]);
+    let sq_e = square_filtered(te, we);
+    let norm = 1.0 / (2.0 + p.r);
+    let height = (att_a * sin_a * sq_e + p.r * abs_sin_filtered(te, we) + 1.0) * norm;
+    let amp_x = p.da_dx() * norm;
+    let amp_y = p.r * p.de_dy() * norm;
+    let gx = amp_x * att_a * cos_a * sq_e;
+    let gy = if we < 1e-4 {
+        amp_y * sign0(sin_e) * cos_e
+    } else {
+        let hi = (TAU * (te + 0.5 * we)).sin().abs();
+        let lo = (TAU * (te - 0.5 * we)).sin().abs();
+        p.r * norm * ky * (hi - lo) / we
+    };
+    let ex2 = amp_x * amp_x * 0.5 * (1.0 + att_a2 * (cos_a * cos_a - sin_a * sin_a));
+    let ey2 = amp_y * amp_y * 0.5 * (1.0 + att_e2 * (cos_e * cos_e - sin_e * sin_e));
+    Pattern {
+        height,
+        gradient: [gx, gy],
+        spread: [
+            (ex2 - gx * gx).max(0.0).sqrt(),
+            (ey2 - gy * gy).max(0.0).sqrt(),
+        ],
+        warp: 0.5 + 0.5 * square_filtered(ta, wa.hypot(WARP_EDGE)) * sq_e,
+    }
 }
 
 /// Distance between two phases in cycles, modulo one cycle, in [0, 0.5].
@@ -203,6 +319,91 @@ mod tests {
         assert_eq!(n, [0.0, 0.0, 1.0]);
         let n = paper_normal(x + 1e-3, 0.01, &P);
         assert!(n != [0.0, 0.0, 1.0] && (n.iter().map(|c| c * c).sum::<f64>() - 1.0).abs() < 1e-12);
+    }
+
+    /// Brute-force mean over an axis-aligned footprint of (w_x, w_y) pattern units.
+    fn box_mean(f: impl Fn(f64, f64) -> f64, x: f64, y: f64, wx: f64, wy: f64) -> f64 {
+        // Fine in y: the floor jump and the crease lie along y.
+        let (nx, ny) = (300, 3000);
+        let mut sum = 0.0;
+        for i in 0..nx {
+            for j in 0..ny {
+                let u = (i as f64 + 0.5) / nx as f64 - 0.5;
+                let v = (j as f64 + 0.5) / ny as f64 - 0.5;
+                sum += f(x + u * wx, y + v * wy);
+            }
+        }
+        sum / (nx * ny) as f64
+    }
+
+    #[test]
+    fn band_limited_pattern_is_the_box_average() {
+        // Axis-aligned footprints from a tenth of a period to several periods.
+        let period = TAU / 40.0;
+        for (i, (wx, wy)) in [(0.1, 0.2), (0.7, 0.45), (2.3, 1.1), (6.0, 5.0)]
+            .into_iter()
+            .enumerate()
+        {
+            let (wx, wy) = (wx * period, wy * period);
+            let (x, y) = (0.123 + 0.05 * i as f64, 0.377 - 0.03 * i as f64);
+            let f = Footprint {
+                dx: [wx, 0.0],
+                dy: [0.0, wy],
+            };
+            let got = pattern_filtered(x, y, &P, &f);
+            let h = box_mean(|x, y| weave_height(x, y, &P), x, y, wx, wy);
+            let gx = box_mean(|x, y| weave_gradient(x, y, &P)[0], x, y, wx, wy);
+            let gy = box_mean(|x, y| weave_gradient(x, y, &P)[1], x, y, wx, wy);
+            let gx2 = box_mean(|x, y| weave_gradient(x, y, &P)[0].powi(2), x, y, wx, wy);
+            let warp = box_mean(|x, y| warp_visibility(x, y, &P), x, y, wx, wy);
+            let amp = P.da_dx() / (2.0 + P.r);
+            assert!(
+                (got.height - h).abs() < 3e-3,
+                "{i}: height {} vs {h}",
+                got.height
+            );
+            assert!(
+                (got.gradient[0] - gx).abs() < 3e-3 * amp,
+                "{i}: gx {} vs {gx}",
+                got.gradient[0]
+            );
+            assert!(
+                (got.gradient[1] - gy).abs() < 3e-3 * amp,
+                "{i}: gy {} vs {gy}",
+                got.gradient[1]
+            );
+            let sx = (gx2 - gx * gx).max(0.0).sqrt();
+            assert!(
+                (got.spread[0] - sx).abs() < 1e-2 * amp,
+                "{i}: sx {} vs {sx}",
+                got.spread[0]
+            );
+            // The colour edge is a box of WARP_EDGE combined with the footprint's box by
+            // variance: close, not exact.
+            assert!(
+                (got.warp - warp).abs() < 0.03,
+                "{i}: warp {} vs {warp}",
+                got.warp
+            );
+        }
+    }
+
+    #[test]
+    fn a_point_footprint_is_the_point_sample() {
+        let f = Footprint {
+            dx: [0.0; 2],
+            dy: [0.0; 2],
+        };
+        for i in 0..100 {
+            let (x, y) = (0.0137 * i as f64, 0.0093 * i as f64 + 0.001);
+            let got = pattern_filtered(x, y, &P, &f);
+            let want = weave_sample(x, y, &P);
+            assert!((got.height - want[0]).abs() < 1e-9);
+            assert!((got.gradient[0] - want[1]).abs() < 1e-7 * P.da_dx());
+            assert!((got.gradient[1] - want[2]).abs() < 1e-7 * P.de_dy());
+            assert!(got.spread[0] < 1e-6 && got.spread[1] < 1e-6);
+            assert_eq!(got.warp, warp_visibility(x, y, &P));
+        }
     }
 
     #[test]

@@ -84,7 +84,10 @@ fn normals(aa: &'static str, normal: &'static str) -> Setting {
 
 /// The settings measured, in order; `quick` keeps the cheap ones and a supersampling ladder.
 pub fn settings(quick: bool) -> Vec<Setting> {
-    let mut out = vec![normals("none", "analytic"), normals("bandlimit", "analytic")];
+    let mut out = vec![
+        normals("none", "analytic"),
+        normals("bandlimit", "analytic"),
+    ];
     let grids: &[&'static str] = if quick {
         &["2x2", "3x3", "4x4"]
     } else {
@@ -194,7 +197,10 @@ pub enum BenchError {
     Io(String),
 }
 
-pub fn compare_images(image: &RgbaImage, reference: &RgbaImage) -> Result<ErrorFigures, BenchError> {
+pub fn compare_images(
+    image: &RgbaImage,
+    reference: &RgbaImage,
+) -> Result<ErrorFigures, BenchError> {
     Ok(ErrorFigures {
         dssim: (1.0 - compare::ssim(image, reference)?).max(0.0),
         rmse: compare::rmse(image, reference)?,
@@ -217,7 +223,11 @@ pub fn error_against_reference(
     width: u32,
     height: u32,
 ) -> Result<Comparison, BenchError> {
-    let layout = renderer.shader().ok_or(RenderError::NoShader)?.layout.clone();
+    let layout = renderer
+        .shader()
+        .ok_or(RenderError::NoShader)?
+        .layout
+        .clone();
     let reference_scene = reference_setting().apply(scene, &layout)?;
     let reference = renderer.render_image(&reference_scene, width, height)?;
     let image = renderer.render_image(scene, width, height)?;
@@ -296,7 +306,11 @@ pub fn run(
     options: &Options,
     mut progress: impl FnMut(&Row),
 ) -> Result<Report, BenchError> {
-    let layout = renderer.shader().ok_or(RenderError::NoShader)?.layout.clone();
+    let layout = renderer
+        .shader()
+        .ok_or(RenderError::NoShader)?
+        .layout
+        .clone();
     let all = scenes(&layout)?;
     for wanted in &options.scenes {
         if !all.iter().any(|s| s.name == wanted) {
@@ -363,7 +377,10 @@ impl Report {
             let s = bench.name;
             if let Some(r) = self.row(s, "reference") {
                 if r.error.dssim != 0.0 || r.error.rmse != 0.0 {
-                    out.push(format!("{s}: the reference differs from itself: {:?}", r.error));
+                    out.push(format!(
+                        "{s}: the reference differs from itself: {:?}",
+                        r.error
+                    ));
                 }
             }
             let ladder: Vec<&Row> = self
@@ -392,9 +409,7 @@ impl Report {
 
     /// How the timings were taken.
     pub fn timing_source(&self) -> &'static str {
-        self.rows
-            .first()
-            .map_or("none", |r| r.timing.source())
+        self.rows.first().map_or("none", |r| r.timing.source())
     }
 
     pub fn markdown(&self) -> String {

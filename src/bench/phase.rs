@@ -49,7 +49,10 @@ struct Stats {
 
 impl Stats {
     fn new() -> Self {
-        Stats { max: 0.0, sum2: 0.0 }
+        Stats {
+            max: 0.0,
+            sum2: 0.0,
+        }
     }
     fn add(&mut self, e: f64) {
         self.max = self.max.max(e);
@@ -66,7 +69,11 @@ pub fn measure(
     magnitudes: &[f64],
     samples: usize,
 ) -> Result<Vec<PhaseRow>, PhaseError> {
-    let layout = renderer.shader().ok_or(RenderError::NoShader)?.layout.clone();
+    let layout = renderer
+        .shader()
+        .ok_or(RenderError::NoShader)?
+        .layout
+        .clone();
     let mut reduced = Scene::new(MeshKind::Plane);
     for (name, v) in [("so", SO), ("sa", 1.0), ("r", 0.0)] {
         reduced.set_param(&layout, name, &ParamValue::Number(v))?;

@@ -62,7 +62,11 @@ pub fn pareto_png(report: &Report, path: &Path) -> Result<(), String> {
         .label_style(("sans-serif", 16))
         .draw()
         .map_err(|e| err(&e))?;
-    let colours = [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44)];
+    let colours = [
+        RGBColor(31, 119, 180),
+        RGBColor(214, 39, 40),
+        RGBColor(44, 160, 44),
+    ];
     for (i, bench) in report.scenes.iter().enumerate() {
         let colour = colours[i % colours.len()];
         let rows: Vec<_> = report
