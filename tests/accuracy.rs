@@ -1,0 +1,63 @@
+//! The accuracy benchmark at a small size (`--quick`): sanity that holds on any adapter.
+
+mod common;
+
+use punos::bench::accuracy::{self, Options};
+
+#[test]
+fn quick_benchmark_is_sane() {
+    let adapter = common::shared().gpu.describe();
+    let mut r = common::renderer();
+    let report = accuracy::run(&mut r, &adapter, &Options::new(true), |_| {}).unwrap();
+    drop(r);
+    eprintln!("{}", report.markdown());
+    let problems = report.problems();
+    assert!(problems.is_empty(), "{problems:#?}");
+    let names: Vec<&str> = report.scenes.iter().map(|s| s.name).collect();
+    assert!(names.contains(&"dense") && names.contains(&"grazing"), "{names:?}");
+    for bench in &report.scenes {
+        let rows: Vec<_> = report.rows.iter().filter(|r| r.scene == bench.name).collect();
+        // Reference against itself: exactly zero; every other setting measured.
+        assert_eq!(rows[0].setting, "reference");
+        assert_eq!((rows[0].error.dssim, rows[0].error.rmse), (0.0, 0.0));
+        assert_eq!(rows.len(), accuracy::settings(true).len() + 1);
+        assert!(rows.iter().all(|r| r.timing.best_ms() > 0.0 && r.bad_pixels == 0));
+    }
+    // Aliasing is real on the dense scene: no anti-aliasing is far from the reference, and
+    // either remedy is closer.
+    let err = |setting: &str| {
+        report
+            .rows
+            .iter()
+            .find(|r| r.scene == "dense" && r.setting == setting)
+            .unwrap()
+            .error
+            .rmse
+    };
+    assert!(err("analytic/none") > 2.0 * err("analytic/bandlimit"));
+    assert!(err("analytic/none") > 2.0 * err("ss4x4"));
+    let csv = report.csv().unwrap();
+    assert_eq!(csv.lines().count(), report.rows.len() + 1);
+    let png = std::env::temp_dir().join("punos-accuracy-test.png");
+    punos::bench::plot::pareto_png(&report, &png).unwrap();
+    let plot = image::open(&png).unwrap();
+    assert!(plot.width() > 500 && plot.height() > 300);
+}
+
+#[test]
+fn error_against_reference_is_zero_for_the_reference_only() {
+    let shader = &common::shared().shader;
+    let mut r = common::renderer();
+    let scenes = accuracy::scenes(&shader.layout).unwrap();
+    let dense = &scenes.iter().find(|s| s.name == "dense").unwrap().scene;
+    let reference = accuracy::reference_setting()
+        .apply(dense, &shader.layout)
+        .unwrap();
+    let same = accuracy::error_against_reference(&mut r, &reference, 64, 48).unwrap();
+    assert_eq!((same.error.dssim, same.error.rmse), (0.0, 0.0));
+    let plain = accuracy::error_against_reference(&mut r, dense, 64, 48).unwrap();
+    assert!(plain.error.rmse > 0.01, "{:?}", plain.error);
+    assert_eq!(plain.image.dimensions(), (64, 48));
+    let heat = punos::compare::heatmap(&plain.image, &plain.reference);
+    assert!(heat.pixels().any(|p| p[0] > 0));
+}
