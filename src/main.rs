@@ -416,6 +416,7 @@ fn bench_accuracy(
             }
         )
     })?;
+    print!("{}", report.goals());
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let write = |name: &str, text: &str| -> Result<()> {
         let path = out.join(name);

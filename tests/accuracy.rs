@@ -14,14 +14,23 @@ fn quick_benchmark_is_sane() {
     let problems = report.problems();
     assert!(problems.is_empty(), "{problems:#?}");
     let names: Vec<&str> = report.scenes.iter().map(|s| s.name).collect();
-    assert!(names.contains(&"dense") && names.contains(&"grazing"), "{names:?}");
+    assert!(
+        names.contains(&"dense") && names.contains(&"grazing"),
+        "{names:?}"
+    );
     for bench in &report.scenes {
-        let rows: Vec<_> = report.rows.iter().filter(|r| r.scene == bench.name).collect();
+        let rows: Vec<_> = report
+            .rows
+            .iter()
+            .filter(|r| r.scene == bench.name)
+            .collect();
         // Reference against itself: exactly zero; every other setting measured.
         assert_eq!(rows[0].setting, "reference");
         assert_eq!((rows[0].error.dssim, rows[0].error.rmse), (0.0, 0.0));
         assert_eq!(rows.len(), accuracy::settings(true).len() + 1);
-        assert!(rows.iter().all(|r| r.timing.best_ms() > 0.0 && r.bad_pixels == 0));
+        assert!(rows
+            .iter()
+            .all(|r| r.timing.best_ms() > 0.0 && r.bad_pixels == 0));
     }
     // Aliasing is real on the dense scene: no anti-aliasing is far from the reference, and
     // either remedy is closer.

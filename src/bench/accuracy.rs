@@ -297,6 +297,70 @@ pub struct Report {
     pub options: Options,
     pub scenes: Vec<BenchScene>,
     pub rows: Vec<Row>,
+    /// The cost of the normal methods, measured interleaved (see [`normal_cost`]).
+    pub normal_cost: Option<NormalCost>,
+}
+
+/// Frame times of the normal methods on one scene, each the median over `rounds` of the
+/// per-round median, the methods interleaved round by round so that load on the machine
+/// hits them alike.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NormalCost {
+    pub scene: &'static str,
+    pub rounds: usize,
+    pub flat_ms: f64,
+    pub analytic_ms: f64,
+    pub central_ms: f64,
+}
+
+impl NormalCost {
+    /// (analytic - flat) / (central - flat): the goal is at most 1/3.
+    pub fn ratio(&self) -> f64 {
+        (self.analytic_ms - self.flat_ms) / (self.central_ms - self.flat_ms)
+    }
+}
+
+/// Measures flat, analytic and central normals on `bench` interleaved.
+pub fn normal_cost(
+    renderer: &mut Renderer,
+    bench: &BenchScene,
+    options: &Options,
+    rounds: usize,
+) -> Result<NormalCost, BenchError> {
+    let layout = renderer
+        .shader()
+        .ok_or(RenderError::NoShader)?
+        .layout
+        .clone();
+    let methods = ["flat", "analytic", "central"];
+    let scenes: Vec<Scene> = methods
+        .iter()
+        .map(|m| normals("none", m).apply(&bench.scene, &layout))
+        .collect::<Result<_, _>>()?;
+    let mut times = vec![Vec::new(); methods.len()];
+    for _ in 0..rounds.max(1) {
+        for (scene, t) in scenes.iter().zip(&mut times) {
+            let stats = renderer.measure(
+                scene,
+                options.width,
+                options.height,
+                options.warmup,
+                options.frames,
+            )?;
+            t.push(stats.best_ms());
+        }
+    }
+    let med = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    Ok(NormalCost {
+        scene: bench.name,
+        rounds: rounds.max(1),
+        flat_ms: med(&mut times[0]),
+        analytic_ms: med(&mut times[1]),
+        central_ms: med(&mut times[2]),
+    })
 }
 
 /// Runs the benchmark; `progress` hears about each row as it is measured.
@@ -354,11 +418,23 @@ pub fn run(
             rows.push(row);
         }
     }
+    // Where shading dominates the frame: the scene that covers every pixel.
+    let cost_scene = chosen
+        .iter()
+        .find(|s| s.name == "fill")
+        .unwrap_or(&chosen[0]);
+    let normal_cost = normal_cost(
+        renderer,
+        cost_scene,
+        options,
+        if options.quick { 1 } else { 5 },
+    )?;
     Ok(Report {
         adapter: adapter.to_string(),
         options: options.clone(),
         scenes: chosen,
         rows,
+        normal_cost: Some(normal_cost),
     })
 }
 
@@ -412,6 +488,46 @@ impl Report {
         self.rows.first().map_or("none", |r| r.timing.source())
     }
 
+    /// The two stated goals, measured: band-limiting against 4x4 supersampling on the dense
+    /// scene, and the cost of analytic normals against central differences.
+    pub fn goals(&self) -> String {
+        let mut md = String::new();
+        if let (Some(b), Some(s)) = (
+            self.row("dense", "analytic/bandlimit"),
+            self.row("dense", "ss4x4"),
+        ) {
+            let reached = b.error.dssim <= s.error.dssim && b.error.rmse <= s.error.rmse;
+            let speed = s.timing.best_ms() / b.timing.best_ms();
+            md += &format!(
+                "- Band-limiting vs 4x4 supersampling (dense): 1 - SSIM {:.4} vs {:.4}, RMSE {:.4} vs {:.4} \
+                 ({}), at {:.1}x less time ({:.2} vs {:.2} ms): goal (same error, >= 5x less time) {}.\n",
+                b.error.dssim,
+                s.error.dssim,
+                b.error.rmse,
+                s.error.rmse,
+                if reached { "error reached" } else { "error not reached" },
+                speed,
+                b.timing.best_ms(),
+                s.timing.best_ms(),
+                if reached && speed >= 5.0 { "met" } else { "missed" }
+            );
+        }
+        if let Some(c) = &self.normal_cost {
+            md += &format!(
+                "- Normal cost ({}, medians of {} interleaved rounds): flat {:.3} ms, analytic {:.3} ms, \
+                 central {:.3} ms; extra time analytic / central = {:.2}: goal (<= 1/3) {}.\n",
+                c.scene,
+                c.rounds,
+                c.flat_ms,
+                c.analytic_ms,
+                c.central_ms,
+                c.ratio(),
+                if c.ratio() <= 1.0 / 3.0 { "met" } else { "missed" }
+            );
+        }
+        md
+    }
+
     pub fn markdown(&self) -> String {
         let o = &self.options;
         let mut md = format!(
@@ -424,6 +540,7 @@ impl Report {
             o.warmup,
             self.timing_source()
         );
+        md += &format!("Goals:\n\n{}\n", self.goals());
         for bench in &self.scenes {
             md += &format!(
                 "### {}: {}\n\n| setting | time (ms) | wall (ms) | 1 - SSIM | RMSE |\n|---|---:|---:|---:|---:|\n",
