@@ -60,6 +60,10 @@ pub fn pareto_png(report: &Report, path: &Path) -> Result<(), String> {
         .x_desc("time per frame (ms)")
         .y_desc("error: 1 - SSIM against the reference")
         .label_style(("sans-serif", 16))
+        .x_labels(12)
+        .y_labels(12)
+        .x_label_formatter(&|v| format!("{v:.3}"))
+        .y_label_formatter(&|v| format!("{v:.0e}"))
         .draw()
         .map_err(|e| err(&e))?;
     let colours = [
