@@ -513,6 +513,14 @@ impl Report {
             );
         }
         if let Some(c) = &self.normal_cost {
+            // Differences inside the frame-to-frame noise say nothing about the goal.
+            let verdict = if c.central_ms - c.flat_ms <= 0.05 * c.flat_ms {
+                "not measurable here (central differences are not measurably slower than flat)"
+            } else if c.ratio() <= 1.0 / 3.0 {
+                "met"
+            } else {
+                "missed"
+            };
             md += &format!(
                 "- Normal cost ({}, medians of {} interleaved rounds): flat {:.3} ms, analytic {:.3} ms, \
                  central {:.3} ms; extra time analytic / central = {:.2}: goal (<= 1/3) {}.\n",
@@ -522,7 +530,7 @@ impl Report {
                 c.analytic_ms,
                 c.central_ms,
                 c.ratio(),
-                if c.ratio() <= 1.0 / 3.0 { "met" } else { "missed" }
+                verdict
             );
         }
         md

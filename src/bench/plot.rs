@@ -62,7 +62,13 @@ pub fn pareto_png(report: &Report, path: &Path) -> Result<(), String> {
         .label_style(("sans-serif", 16))
         .x_labels(12)
         .y_labels(12)
-        .x_label_formatter(&|v| format!("{v:.3}"))
+        .x_label_formatter(&|v| {
+            if *v >= 1.0 {
+                format!("{v:.0}")
+            } else {
+                format!("{v:.2}")
+            }
+        })
         .y_label_formatter(&|v| format!("{v:.0e}"))
         .draw()
         .map_err(|e| err(&e))?;
