@@ -70,3 +70,28 @@ fn error_against_reference_is_zero_for_the_reference_only() {
     let heat = punos::compare::heatmap(&plain.image, &plain.reference);
     assert!(heat.pixels().any(|p| p[0] > 0));
 }
+
+#[test]
+fn bench_commands_print_their_figures_and_refuse_bad_input() {
+    let run = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_punos"))
+            .args(args)
+            .env("XDG_RUNTIME_DIR", "/tmp/xdg")
+            .output()
+            .unwrap()
+    };
+    let out = run(&["bench", "phase", "--samples", "64"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}");
+    assert!(
+        text.contains("Adapter:") && text.contains("| 1e5 | 64 |"),
+        "{text}"
+    );
+    let out = run(&["bench", "accuracy", "--quick", "--scene", "nowhere"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("no scene `nowhere`") && err.contains("dense"),
+        "{err}"
+    );
+}
