@@ -12,15 +12,30 @@ pub struct PointsError {
 }
 
 /// Reads `x,y` rows; any malformed or non-finite (in f32) value is an error naming its line.
-pub fn read_points(input: impl Read, file: &str) -> Result<Vec<[f32; 2]>, PointsError> {
+pub fn read_points(mut input: impl Read, file: &str) -> Result<Vec<[f32; 2]>, PointsError> {
     let err = |line: u64, message: String| PointsError {
         file: file.to_string(),
         line,
         message,
     };
+    let mut bytes = Vec::new();
+    input
+        .read_to_end(&mut bytes)
+        .map_err(|e| err(0, format!("cannot read: {e}")))?;
+    // csv's own line count skips blank lines; count from the byte offset instead.
+    let line_at = |pos: Option<&csv::Position>| -> u64 {
+        pos.map_or(0, |p| {
+            let mut at = (p.byte() as usize).min(bytes.len());
+            // A record's position includes the blank lines skipped before it.
+            while at < bytes.len() && matches!(bytes[at], b'\n' | b'\r') {
+                at += 1;
+            }
+            bytes[..at].iter().filter(|&&b| b == b'\n').count() as u64 + 1
+        })
+    };
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
-        .from_reader(input);
+        .from_reader(bytes.as_slice());
     let headers = reader
         .headers()
         .map_err(|e| err(1, format!("cannot read the header: {e}")))?
@@ -35,9 +50,8 @@ pub fn read_points(input: impl Read, file: &str) -> Result<Vec<[f32; 2]>, Points
     }
     let mut points = Vec::new();
     for record in reader.records() {
-        let record =
-            record.map_err(|e| err(e.position().map_or(0, |p| p.line()), e.to_string()))?;
-        let line = record.position().map_or(0, |p| p.line());
+        let record = record.map_err(|e| err(line_at(e.position()), e.to_string()))?;
+        let line = line_at(record.position());
         let mut xy = [0.0f32; 2];
         for (i, name) in ["x", "y"].iter().enumerate() {
             let text = record.get(i).unwrap_or("");

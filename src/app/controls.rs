@@ -242,7 +242,7 @@ mod tests {
         assert_eq!(by("warp_color").widget, Widget::ColorPicker);
         assert_eq!(by("warp_color").offset, 32);
         assert!(
-            matches!(by("normal_mode").widget, Widget::ComboBox { ref options } if options.len() == 4)
+            matches!(by("normal_mode").widget, Widget::ComboBox { ref options } if options.len() == 5)
         );
     }
 

@@ -1,5 +1,9 @@
-//! Measurements printed by `punos bench`.
+//! Measurements printed by `punos bench`: accuracy against cost of every quality knob,
+//! phase precision, and the hot-reload latency.
 
+pub mod accuracy;
+pub mod phase;
+pub mod plot;
 pub mod reload;
 
 /// The value at quantile `q` (0..=1) of `values`, nearest rank.
