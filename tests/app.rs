@@ -1,0 +1,203 @@
+//! The playground app without a window: egui_kittest drives `PunosApp` on a headless wgpu
+//! device (lavapipe in CI), with the shader fed from memory.
+
+use egui_kittest::kittest::Queryable;
+use egui_kittest::Harness;
+use punos::app::source::{MemoryHandle, MemorySource, SourceEvent};
+use punos::app::{PunosApp, Shown};
+use punos::mesh::MeshKind;
+use punos::scene::Scene;
+use punos::shader::{self, ParamValue};
+use std::cell::RefCell;
+use std::rc::Rc;
+
+const SIZE: [f32; 2] = [1280.0, 800.0];
+
+fn harness() -> (Harness<'static, PunosApp>, MemoryHandle) {
+    let (source, handle) = MemorySource::new("weave.wgsl", punos::DEFAULT_SHADER);
+    let h = Harness::builder()
+        .with_size(SIZE)
+        .with_step_dt(0.1)
+        .wgpu()
+        .build_eframe(|cc| PunosApp::new(cc, Box::new(source)));
+    let ctx = h.ctx.clone();
+    handle.set_waker(Box::new(move || ctx.request_repaint()));
+    (h, handle)
+}
+
+fn broken_shader() -> (String, u32) {
+    let src = punos::DEFAULT_SHADER.replacen("let x_lo = x - x_hi;", "let x_lo = x - ;", 1);
+    let line = src.lines().position(|l| l.contains("x - ;")).unwrap() as u32 + 1;
+    (src, line)
+}
+
+#[test]
+fn a_field_added_to_the_shader_gets_its_control() {
+    let (mut h, source) = harness();
+    assert!(h.query_by_label("Overall scale s_o").is_some());
+    assert!(h.query_by_label("Fibre sheen").is_none());
+    let text = punos::DEFAULT_SHADER.replace(
+        "    debug_view: u32,\n}",
+        "    debug_view: u32,\n    // @ui label=\"Fibre sheen\" toggle default=true\n    sheen: u32,\n}",
+    );
+    source.push(SourceEvent::Changed(text.clone()));
+    h.run();
+    h.get_by_label("Fibre sheen");
+    let app = h.state();
+    let layout = &app.shader().layout;
+    assert_eq!(
+        layout.field("sheen").unwrap().offset,
+        layout.field("debug_view").unwrap().offset + 4
+    );
+    assert_eq!(app.renderer_shader_hash(), Some(shader::source_hash(&text)));
+    // The new field's default reaches the uniform buffer at its offset.
+    let bytes = layout.encode(&app.scene().params);
+    let at = layout.field("sheen").unwrap().offset as usize;
+    assert_eq!(u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()), 1);
+}
+
+#[test]
+fn hot_reload_good_broken_good_keeps_the_last_good_shader() {
+    let (mut h, source) = harness();
+    let good = shader::source_hash(punos::DEFAULT_SHADER);
+    assert_eq!(h.state().renderer_shader_hash(), Some(good.clone()));
+
+    let (broken, line) = broken_shader();
+    source.push(SourceEvent::Changed(broken));
+    h.run();
+    let errors = h.state().errors().to_vec();
+    assert_eq!(errors[0].line, line);
+    assert!(errors[0].column > 1);
+    assert_eq!(h.state().renderer_shader_hash(), Some(good.clone()));
+    // The errors panel shows it as file:line:col and the snippet.
+    h.get_by_label_contains(&format!("weave.wgsl:{line}:{}:", errors[0].column));
+    assert!(h.query_by_label_contains("x - ;").is_some());
+    // The viewport still draws with the good shader.
+    assert!(h.query_by_label_contains("last good shader").is_some());
+
+    let fixed = punos::DEFAULT_SHADER.replace("default=0.12", "default=0.2");
+    source.push(SourceEvent::Changed(fixed.clone()));
+    h.run();
+    assert!(h.state().errors().is_empty());
+    assert_eq!(h.state().renderer_shader_hash(), Some(shader::source_hash(&fixed)));
+    assert!(h.query_by_label_contains("x - ;").is_none());
+
+    source.push(SourceEvent::Unavailable("weave.wgsl is gone".into()));
+    h.run();
+    h.get_by_label("weave.wgsl is gone");
+    assert_eq!(h.state().renderer_shader_hash(), Some(shader::source_hash(&fixed)));
+}
+
+#[test]
+fn the_viewport_shows_what_the_renderer_draws_and_only_redraws_on_change() {
+    let (source, _handle) = MemorySource::new("weave.wgsl", punos::DEFAULT_SHADER);
+    let shown: Rc<RefCell<Option<Shown>>> = Rc::default();
+    let seen = shown.clone();
+    let mut h = Harness::builder()
+        .with_size(SIZE)
+        .wgpu()
+        .build_eframe(move |cc| {
+            let mut app = PunosApp::new(cc, Box::new(source));
+            app.set_scene(Scene::new(MeshKind::Sphere)).unwrap();
+            app.on_shown(move |s| *seen.borrow_mut() = Some(s.clone()));
+            app
+        });
+    h.run();
+    let shown = shown.borrow().clone().expect("the viewport was shown");
+    let [x, y, w, hgt] = shown.viewport;
+    assert!(w > 400 && hgt > 300, "{:?}", shown.viewport);
+
+    let draws = h.state().draws();
+    h.run_steps(5);
+    assert_eq!(h.state().draws(), draws, "redrawn although nothing changed");
+
+    let ui = h.render().expect("kittest renders");
+    assert_eq!(shown.pixels_per_point, 1.0);
+    let crop = image::imageops::crop_imm(&ui, x, y, w, hgt).to_image();
+    let gpu = punos::gpu::Gpu::headless().unwrap();
+    let mut renderer = gpu.renderer();
+    renderer.set_shader(h.state().shader()).unwrap();
+    let direct = renderer.render_image(&shown.scene, w, hgt).unwrap();
+    let ssim = punos::compare::ssim(&crop, &direct).unwrap();
+    assert!(ssim > 0.97, "viewport vs headless render: SSIM {ssim}");
+
+    // A parameter change redraws once.
+    let mut scene = h.state().scene().clone();
+    scene
+        .set_param(&h.state().shader().layout, "so", &ParamValue::Number(10.0))
+        .unwrap();
+    h.state_mut().set_scene(scene).unwrap();
+    h.run();
+    assert_eq!(h.state().draws(), draws + 1);
+}
+
+#[test]
+fn editor_edits_apply_live_and_save_once() {
+    let (mut h, source) = harness();
+    let (broken, line) = broken_shader();
+    h.state_mut().type_in_editor(&broken);
+    h.step();
+    // Not applied while typing continues...
+    assert!(h.state().errors().is_empty());
+    h.run();
+    // ...then applied after the pause.
+    assert_eq!(h.state().errors()[0].line, line);
+
+    let fixed = punos::DEFAULT_SHADER.replace("default=0.12", "default=0.25");
+    h.state_mut().type_in_editor(&fixed);
+    h.run();
+    assert!(h.state().errors().is_empty());
+    assert_eq!(
+        h.state().renderer_shader_hash(),
+        Some(shader::source_hash(&fixed))
+    );
+    h.state_mut().save_editor();
+    h.run();
+    assert_eq!(source.saved(), vec![fixed.clone()]);
+    assert!(h.state().messages().last().unwrap().starts_with("saved"));
+
+    // A file change while the editor has unsaved edits does not overwrite them.
+    h.state_mut().type_in_editor("// mine\n");
+    source.push(SourceEvent::Changed(punos::DEFAULT_SHADER.to_string()));
+    h.run();
+    assert_eq!(h.state().editor_text(), "// mine\n");
+}
+
+#[test]
+fn screenshots_and_presets_restore_scenes() {
+    let (mut h, _source) = harness();
+    let layout = h.state().shader().layout.clone();
+    let mut scene = Scene::new(MeshKind::Cylinder);
+    scene.camera.yaw = 77.0;
+    scene
+        .set_param(&layout, "normal_mode", &ParamValue::Text("paper".into()))
+        .unwrap();
+    let meta = punos::scene_file::ShotMetadata {
+        scene: scene.clone(),
+        shader_hash: h.state().shader().hash.clone(),
+        width: 4,
+        height: 4,
+    };
+    let png = punos::scene_file::encode_png(&image::RgbaImage::new(4, 4), &meta).unwrap();
+    h.state_mut().open_scene_file("shot.png", &png);
+    h.run();
+    assert_eq!(h.state().scene().mesh, MeshKind::Cylinder);
+    assert_eq!(h.state().scene().camera.yaw, 77.0);
+    assert_eq!(
+        layout.value(&h.state().scene().params, "normal_mode"),
+        Some(ParamValue::Text("paper".into()))
+    );
+
+    let before = h.state().scene().clone();
+    h.state_mut()
+        .open_scene_file("bad.toml", b"mesh = \"plane\"\n[params]\nso = -4.0\n");
+    h.run();
+    assert_eq!(h.state().scene(), &before, "a malformed preset changed the scene");
+    let msg = h.state().messages().last().unwrap().clone();
+    assert!(msg.contains("parameter `so`") && msg.contains("nothing changed"), "{msg}");
+
+    h.get_by_label("tatami").click();
+    h.run();
+    assert!(h.state().messages().last().unwrap().contains("tatami"));
+    assert_ne!(h.state().scene(), &before);
+}

@@ -1,0 +1,84 @@
+//! Smoke test of the real window: `punos app` under Xvfb, photographed with xwd, its viewport
+//! compared with the headless render of the same scene.
+
+use std::path::Path;
+use std::process::Command;
+
+fn have(tool: &str) -> bool {
+    Command::new("sh")
+        .args(["-c", &format!("command -v {tool}")])
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+#[test]
+fn the_window_shows_what_the_headless_renderer_draws() {
+    if !have("xvfb-run") {
+        eprintln!("skipped: xvfb-run is not installed (Debian package `xvfb`)");
+        return;
+    }
+    for tool in ["xwd", "convert"] {
+        assert!(have(tool), "{tool} is missing (packages x11-apps, imagemagick)");
+    }
+    let dir = std::env::temp_dir().join(format!("punos-window-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let ready = dir.join("ready.json");
+    let shot = dir.join("shot.png");
+    let log = dir.join("app.log");
+    let script = format!(
+        "'{bin}' app --size 1100x720 --ready-file '{ready}' >'{log}' 2>&1 & pid=$!\n\
+         for i in $(seq 1 900); do [ -s '{ready}' ] && break; kill -0 $pid 2>/dev/null || break; sleep 0.1; done\n\
+         sleep 1\n\
+         xwd -root -silent | convert xwd:- '{shot}'\n\
+         kill $pid; wait $pid 2>/dev/null; true",
+        bin = env!("CARGO_BIN_EXE_punos"),
+        ready = ready.display(),
+        shot = shot.display(),
+        log = log.display(),
+    );
+    let out = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x800x24", "sh", "-c", &script])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .output()
+        .expect("xvfb-run starts");
+    let app_log = std::fs::read_to_string(&log).unwrap_or_default();
+    assert!(
+        ready.exists(),
+        "the window never showed the scene\n{}\n{app_log}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let shown: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&ready).unwrap()).unwrap();
+    let rect: Vec<u32> = serde_json::from_value(shown["viewport"].clone()).unwrap();
+    let scene: punos::scene::Scene = serde_json::from_value(shown["scene"].clone()).unwrap();
+    let screen = image::open(&shot)
+        .unwrap_or_else(|e| panic!("{}: {e}\n{app_log}", shot.display()))
+        .to_rgba8();
+    // Without a window manager the window's inner area starts at the screen's corner.
+    let (x, y, w, h) = (rect[0], rect[1], rect[2], rect[3]);
+    assert!(x + w <= screen.width() && y + h <= screen.height(), "{rect:?}");
+    let viewport = image::imageops::crop_imm(&screen, x, y, w, h).to_image();
+
+    let shader = punos::shader::compile(
+        "weave.wgsl",
+        &std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders/weave.wgsl"))
+            .unwrap(),
+    )
+    .unwrap();
+    let gpu = punos::gpu::Gpu::headless().unwrap();
+    let mut renderer = gpu.renderer();
+    renderer.set_shader(&shader).unwrap();
+    let direct = renderer.render_image(&scene, w, h).unwrap();
+    let ssim = punos::compare::ssim(&viewport, &direct).unwrap();
+    if ssim <= 0.95 {
+        viewport.save(dir.join("viewport.png")).unwrap();
+        direct.save(dir.join("direct.png")).unwrap();
+    }
+    assert!(
+        ssim > 0.95,
+        "window viewport vs headless render: SSIM {ssim} (pictures in {})",
+        dir.display()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
