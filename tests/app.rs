@@ -18,6 +18,7 @@ fn harness() -> (Harness<'static, PunosApp>, MemoryHandle) {
     let h = Harness::builder()
         .with_size(SIZE)
         .with_step_dt(0.1)
+        .with_max_steps(30)
         .wgpu()
         .build_eframe(|cc| PunosApp::new(cc, Box::new(source)));
     let ctx = h.ctx.clone();
@@ -34,15 +35,15 @@ fn broken_shader() -> (String, u32) {
 #[test]
 fn a_field_added_to_the_shader_gets_its_control() {
     let (mut h, source) = harness();
-    assert!(h.query_by_label("Overall scale s_o").is_some());
-    assert!(h.query_by_label("Fibre sheen").is_none());
+    assert!(h.query_all_by_label("Overall scale s_o").next().is_some());
+    assert!(h.query_all_by_label("Fibre sheen").next().is_none());
     let text = punos::DEFAULT_SHADER.replace(
         "    debug_view: u32,\n}",
         "    debug_view: u32,\n    // @ui label=\"Fibre sheen\" toggle default=true\n    sheen: u32,\n}",
     );
     source.push(SourceEvent::Changed(text.clone()));
     h.run();
-    h.get_by_label("Fibre sheen");
+    assert!(h.query_all_by_label("Fibre sheen").next().is_some());
     let app = h.state();
     let layout = &app.shader().layout;
     assert_eq!(
@@ -139,13 +140,13 @@ fn editor_edits_apply_live_and_save_once() {
     h.step();
     // Not applied while typing continues...
     assert!(h.state().errors().is_empty());
-    h.run();
+    h.run_steps(4);
     // ...then applied after the pause.
     assert_eq!(h.state().errors()[0].line, line);
 
     let fixed = punos::DEFAULT_SHADER.replace("default=0.12", "default=0.25");
     h.state_mut().type_in_editor(&fixed);
-    h.run();
+    h.run_steps(4);
     assert!(h.state().errors().is_empty());
     assert_eq!(
         h.state().renderer_shader_hash(),

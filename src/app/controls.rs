@@ -143,8 +143,8 @@ fn edit(ui: &mut egui::Ui, c: &Control, current: &ParamValue) -> (Option<ParamVa
                         drag = drag.fixed_decimals(0);
                     }
                     let r = ui.add(drag);
-                    ui.label(&c.label);
-                    r
+                    let label = ui.label(&c.label);
+                    r.labelled_by(label.id)
                 })
                 .inner;
             let v = if *integer { v.round() } else { v };
@@ -182,8 +182,8 @@ fn edit(ui: &mut egui::Ui, c: &Control, current: &ParamValue) -> (Option<ParamVa
             let response = ui
                 .horizontal(|ui| {
                     let r = ui.color_edit_button_rgb(&mut rgb);
-                    ui.label(&c.label);
-                    r
+                    let label = ui.label(&c.label);
+                    r.labelled_by(label.id)
                 })
                 .inner;
             let value = ParamValue::Vector(rgb.iter().map(|&c| c.clamp(0.0, 1.0) as f64).collect());
@@ -196,10 +196,13 @@ fn edit(ui: &mut egui::Ui, c: &Control, current: &ParamValue) -> (Option<ParamVa
             };
             let mut changed = false;
             ui.horizontal(|ui| {
+                let label = ui.label(&c.label);
                 for x in v.iter_mut() {
-                    changed |= ui.add(egui::DragValue::new(x).speed(0.01)).changed();
+                    changed |= ui
+                        .add(egui::DragValue::new(x).speed(0.01))
+                        .labelled_by(label.id)
+                        .changed();
                 }
-                ui.label(&c.label);
             });
             (changed.then_some(ParamValue::Vector(v)), None)
         }

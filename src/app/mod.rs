@@ -423,9 +423,12 @@ impl PunosApp {
             .map_or(MAX_SHOT_SIDE, |v| v.max_side().min(MAX_SHOT_SIDE));
         ui.add_enabled_ui(!self.shot.at_viewport_size, |ui| {
             ui.horizontal(|ui| {
-                ui.add(egui::DragValue::new(&mut self.shot.width).range(1..=max));
-                ui.label("x");
-                ui.add(egui::DragValue::new(&mut self.shot.height).range(1..=max));
+                let w = ui.label("width");
+                ui.add(egui::DragValue::new(&mut self.shot.width).range(1..=max))
+                    .labelled_by(w.id);
+                let h = ui.label("height");
+                ui.add(egui::DragValue::new(&mut self.shot.height).range(1..=max))
+                    .labelled_by(h.id);
                 ui.label(format!("(up to {max})"));
             });
         });
@@ -445,7 +448,7 @@ impl PunosApp {
                         self.show_editor = true;
                     }
                     if !d.snippet.is_empty() {
-                        ui.label(egui::RichText::new(&d.snippet).monospace().small());
+                        ui.label(egui::RichText::new(&d.snippet).monospace());
                     }
                 }
             });
