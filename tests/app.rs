@@ -71,21 +71,24 @@ fn hot_reload_good_broken_good_keeps_the_last_good_shader() {
     assert!(errors[0].column > 1);
     assert_eq!(h.state().renderer_shader_hash(), Some(good.clone()));
     // The errors panel shows it as file:line:col and the snippet.
-    h.get_by_label_contains(&format!("weave.wgsl:{line}:{}:", errors[0].column));
-    assert!(h.query_by_label_contains("x - ;").is_some());
+    assert!(h
+        .query_all_by_label_contains(&format!("weave.wgsl:{line}:{}:", errors[0].column))
+        .next()
+        .is_some());
+    assert!(h.query_all_by_label_contains("x - ;").next().is_some());
     // The viewport still draws with the good shader.
-    assert!(h.query_by_label_contains("last good shader").is_some());
+    assert!(h.query_all_by_label_contains("last good shader").next().is_some());
 
     let fixed = punos::DEFAULT_SHADER.replace("default=0.12", "default=0.2");
     source.push(SourceEvent::Changed(fixed.clone()));
     h.run();
     assert!(h.state().errors().is_empty());
     assert_eq!(h.state().renderer_shader_hash(), Some(shader::source_hash(&fixed)));
-    assert!(h.query_by_label_contains("x - ;").is_none());
+    assert!(h.query_all_by_label_contains("x - ;").next().is_none());
 
     source.push(SourceEvent::Unavailable("weave.wgsl is gone".into()));
     h.run();
-    h.get_by_label("weave.wgsl is gone");
+    assert!(h.query_all_by_label("weave.wgsl is gone").next().is_some());
     assert_eq!(h.state().renderer_shader_hash(), Some(shader::source_hash(&fixed)));
 }
 
