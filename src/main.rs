@@ -305,7 +305,8 @@ fn scene_from_file(path: &Path, shader: &CompiledShader) -> Result<Scene> {
         Ok(meta.scene)
     } else {
         let text = String::from_utf8(bytes).with_context(|| format!("{shown}: not UTF-8"))?;
-        Ok(punos::scene_file::from_toml(&text, &shader.layout).with_context(|| format!("{shown}"))?)
+        Ok(punos::scene_file::from_toml(&text, &shader.layout)
+            .with_context(|| format!("{shown}"))?)
     }
 }
 

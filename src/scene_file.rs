@@ -60,7 +60,10 @@ pub fn from_toml(text: &str, layout: &ParamLayout) -> Result<Scene, SceneFileErr
 
 /// Encodes `image` as PNG with `meta` in an iTXt chunk (before the pixels, so readers find
 /// it without decoding them).
-pub fn encode_png(image: &image::RgbaImage, meta: &ShotMetadata) -> Result<Vec<u8>, SceneFileError> {
+pub fn encode_png(
+    image: &image::RgbaImage,
+    meta: &ShotMetadata,
+) -> Result<Vec<u8>, SceneFileError> {
     let png_err = |e: png::EncodingError| SceneFileError::Png(e.to_string());
     let mut out = Vec::new();
     let mut encoder = png::Encoder::new(&mut out, image.width(), image.height());
@@ -171,7 +174,10 @@ mod tests {
             ("mesh = \"plane\"\n[params]\nso = 0.0\n", "parameter `so`"),
             ("mesh = \"plane\"\n[params]\nso = nan\n", "parameter `so`"),
             ("mesh = \"plane\"\n[camera]\npitch = 95.0\n", "camera.pitch"),
-            ("mesh = \"plane\"\n[params]\nnormal_mode = \"x\"\n", "normal_mode"),
+            (
+                "mesh = \"plane\"\n[params]\nnormal_mode = \"x\"\n",
+                "normal_mode",
+            ),
             ("mesh = \"plane\"\n[params\n", "line 2"),
         ];
         for (text, needle) in cases {
@@ -184,7 +190,9 @@ mod tests {
     fn png_metadata_round_trip() {
         let layout = layout();
         let scene = sample_scene(&layout);
-        let image = image::RgbaImage::from_fn(7, 5, |x, y| image::Rgba([x as u8 * 30, y as u8 * 40, 9, 255]));
+        let image = image::RgbaImage::from_fn(7, 5, |x, y| {
+            image::Rgba([x as u8 * 30, y as u8 * 40, 9, 255])
+        });
         let meta = ShotMetadata {
             scene: scene.clone(),
             shader_hash: "abc123".into(),
@@ -198,12 +206,18 @@ mod tests {
         let back = scene_from_png(&bytes, &layout).unwrap();
         assert_eq!(back.shader_hash, "abc123");
         assert_eq!((back.width, back.height), (7, 5));
-        assert_eq!(layout.encode(&back.scene.params), layout.encode(&scene.params));
+        assert_eq!(
+            layout.encode(&back.scene.params),
+            layout.encode(&scene.params)
+        );
         assert_eq!(back.scene.camera, scene.camera);
 
         let mut plain = Vec::new();
         image
-            .write_to(&mut std::io::Cursor::new(&mut plain), image::ImageFormat::Png)
+            .write_to(
+                &mut std::io::Cursor::new(&mut plain),
+                image::ImageFormat::Png,
+            )
             .unwrap();
         assert!(matches!(
             scene_from_png(&plain, &layout),

@@ -77,19 +77,28 @@ fn hot_reload_good_broken_good_keeps_the_last_good_shader() {
         .is_some());
     assert!(h.query_all_by_label_contains("x - ;").next().is_some());
     // The viewport still draws with the good shader.
-    assert!(h.query_all_by_label_contains("last good shader").next().is_some());
+    assert!(h
+        .query_all_by_label_contains("last good shader")
+        .next()
+        .is_some());
 
     let fixed = punos::DEFAULT_SHADER.replace("default=0.12", "default=0.2");
     source.push(SourceEvent::Changed(fixed.clone()));
     h.run();
     assert!(h.state().errors().is_empty());
-    assert_eq!(h.state().renderer_shader_hash(), Some(shader::source_hash(&fixed)));
+    assert_eq!(
+        h.state().renderer_shader_hash(),
+        Some(shader::source_hash(&fixed))
+    );
     assert!(h.query_all_by_label_contains("x - ;").next().is_none());
 
     source.push(SourceEvent::Unavailable("weave.wgsl is gone".into()));
     h.run();
     assert!(h.query_all_by_label("weave.wgsl is gone").next().is_some());
-    assert_eq!(h.state().renderer_shader_hash(), Some(shader::source_hash(&fixed)));
+    assert_eq!(
+        h.state().renderer_shader_hash(),
+        Some(shader::source_hash(&fixed))
+    );
 }
 
 #[test]
@@ -196,9 +205,16 @@ fn screenshots_and_presets_restore_scenes() {
     h.state_mut()
         .open_scene_file("bad.toml", b"mesh = \"plane\"\n[params]\nso = -4.0\n");
     h.run();
-    assert_eq!(h.state().scene(), &before, "a malformed preset changed the scene");
+    assert_eq!(
+        h.state().scene(),
+        &before,
+        "a malformed preset changed the scene"
+    );
     let msg = h.state().messages().last().unwrap().clone();
-    assert!(msg.contains("parameter `so`") && msg.contains("nothing changed"), "{msg}");
+    assert!(
+        msg.contains("parameter `so`") && msg.contains("nothing changed"),
+        "{msg}"
+    );
 
     h.get_by_label("tatami").click();
     h.run();

@@ -18,7 +18,10 @@ fn the_window_shows_what_the_headless_renderer_draws() {
         return;
     }
     for tool in ["xwd", "convert"] {
-        assert!(have(tool), "{tool} is missing (packages x11-apps, imagemagick)");
+        assert!(
+            have(tool),
+            "{tool} is missing (packages x11-apps, imagemagick)"
+        );
     }
     let dir = std::env::temp_dir().join(format!("punos-window-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -57,7 +60,10 @@ fn the_window_shows_what_the_headless_renderer_draws() {
         .to_rgba8();
     // Without a window manager the window's inner area starts at the screen's corner.
     let (x, y, w, h) = (rect[0], rect[1], rect[2], rect[3]);
-    assert!(x + w <= screen.width() && y + h <= screen.height(), "{rect:?}");
+    assert!(
+        x + w <= screen.width() && y + h <= screen.height(),
+        "{rect:?}"
+    );
     let viewport = image::imageops::crop_imm(&screen, x, y, w, h).to_image();
 
     let shader = punos::shader::compile(

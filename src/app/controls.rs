@@ -9,13 +9,23 @@ use std::collections::BTreeMap;
 /// The widget a field gets.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Widget {
-    Slider { lo: f32, hi: f32, log: bool },
+    Slider {
+        lo: f32,
+        hi: f32,
+        log: bool,
+    },
     /// A float without a documented range, or an integer.
-    Number { integer: bool },
+    Number {
+        integer: bool,
+    },
     Checkbox,
-    ComboBox { options: Vec<String> },
+    ComboBox {
+        options: Vec<String>,
+    },
     ColorPicker,
-    Vector { len: usize },
+    Vector {
+        len: usize,
+    },
 }
 
 /// One generated control: what it edits (name and uniform offset) and how.
@@ -113,7 +123,11 @@ pub fn show(
 }
 
 /// One control; returns the value the user made (if any) and a note.
-fn edit(ui: &mut egui::Ui, c: &Control, current: &ParamValue) -> (Option<ParamValue>, Option<String>) {
+fn edit(
+    ui: &mut egui::Ui,
+    c: &Control,
+    current: &ParamValue,
+) -> (Option<ParamValue>, Option<String>) {
     let number = |v: &ParamValue| match v {
         ParamValue::Number(n) => *n,
         _ => 0.0,
@@ -230,7 +244,9 @@ mod tests {
         assert_eq!(by("so").offset, 0);
         assert_eq!(by("warp_color").widget, Widget::ColorPicker);
         assert_eq!(by("warp_color").offset, 32);
-        assert!(matches!(by("normal_mode").widget, Widget::ComboBox { ref options } if options.len() == 4));
+        assert!(
+            matches!(by("normal_mode").widget, Widget::ComboBox { ref options } if options.len() == 4)
+        );
     }
 
     #[test]

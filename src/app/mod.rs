@@ -361,11 +361,25 @@ impl PunosApp {
     fn side_panel(&mut self, ui: &mut egui::Ui) {
         egui::ScrollArea::vertical().show(ui, |ui| {
             ui.heading("View");
-            ui.add(egui::Slider::new(&mut self.scene.light.azimuth, 0.0..=360.0).text("Light azimuth"));
-            ui.add(egui::Slider::new(&mut self.scene.light.elevation, -90.0..=90.0).text("Light elevation"));
-            ui.add(egui::Slider::new(&mut self.scene.light.intensity, 0.0..=4.0).text("Light intensity"));
-            ui.add(egui::Slider::new(&mut self.scene.camera.fov, 10.0..=120.0).text("Field of view"));
-            if ui.button("Reset camera").on_hover_text("or double-click the view").clicked() {
+            ui.add(
+                egui::Slider::new(&mut self.scene.light.azimuth, 0.0..=360.0).text("Light azimuth"),
+            );
+            ui.add(
+                egui::Slider::new(&mut self.scene.light.elevation, -90.0..=90.0)
+                    .text("Light elevation"),
+            );
+            ui.add(
+                egui::Slider::new(&mut self.scene.light.intensity, 0.0..=4.0)
+                    .text("Light intensity"),
+            );
+            ui.add(
+                egui::Slider::new(&mut self.scene.camera.fov, 10.0..=120.0).text("Field of view"),
+            );
+            if ui
+                .button("Reset camera")
+                .on_hover_text("or double-click the view")
+                .clicked()
+            {
                 self.scene.camera = Scene::new(self.scene.mesh).camera;
             }
             ui.small("drag: rotate · right/shift-drag: pan · wheel: zoom · ctrl-drag: light");
@@ -399,7 +413,11 @@ impl PunosApp {
         }
         #[cfg(not(target_arch = "wasm32"))]
         ui.horizontal(|ui| {
-            ui.add(egui::TextEdit::singleline(&mut self.preset_name).hint_text("name").desired_width(120.0));
+            ui.add(
+                egui::TextEdit::singleline(&mut self.preset_name)
+                    .hint_text("name")
+                    .desired_width(120.0),
+            );
             if ui.button("Save preset").clicked() {
                 let text = scene_file::to_toml(&self.scene);
                 match native::save_preset(&self.preset_name, &text) {
@@ -440,18 +458,27 @@ impl PunosApp {
             ui.colored_label(ui.visuals().warn_fg_color, problem);
         }
         if !self.reload.errors().is_empty() {
-            ui.colored_label(ui.visuals().error_fg_color, "Shader errors (the last good shader keeps drawing):");
-            egui::ScrollArea::vertical().max_height(260.0).id_salt("errors").show(ui, |ui| {
-                for d in self.reload.errors() {
-                    let r = ui.add(egui::Label::new(egui::RichText::new(d.to_string()).monospace()).sense(egui::Sense::click()));
-                    if r.on_hover_text("show in the editor").clicked() {
-                        self.show_editor = true;
+            ui.colored_label(
+                ui.visuals().error_fg_color,
+                "Shader errors (the last good shader keeps drawing):",
+            );
+            egui::ScrollArea::vertical()
+                .max_height(260.0)
+                .id_salt("errors")
+                .show(ui, |ui| {
+                    for d in self.reload.errors() {
+                        let r = ui.add(
+                            egui::Label::new(egui::RichText::new(d.to_string()).monospace())
+                                .sense(egui::Sense::click()),
+                        );
+                        if r.on_hover_text("show in the editor").clicked() {
+                            self.show_editor = true;
+                        }
+                        if !d.snippet.is_empty() {
+                            ui.label(egui::RichText::new(&d.snippet).monospace());
+                        }
                     }
-                    if !d.snippet.is_empty() {
-                        ui.label(egui::RichText::new(&d.snippet).monospace());
-                    }
-                }
-            });
+                });
         }
         ui.horizontal_wrapped(|ui| {
             self.frame_cost_ui(ui);
@@ -465,7 +492,9 @@ impl PunosApp {
     /// Frame cost as measured today: CPU clock only. GPU pass times from timestamp queries
     /// belong here too, next to these, once the renderer reports them.
     fn frame_cost_ui(&self, ui: &mut egui::Ui) {
-        let ms = |d: Option<Duration>| d.map_or("-".into(), |d| format!("{:.2} ms", d.as_secs_f64() * 1e3));
+        let ms = |d: Option<Duration>| {
+            d.map_or("-".into(), |d| format!("{:.2} ms", d.as_secs_f64() * 1e3))
+        };
         let draw = self.viewport.as_ref().and_then(|v| v.last_cpu);
         ui.label(format!(
             "CPU time: UI {} · viewport draw (encode + submit) {} · last reload {} · {}x{} · draws {}",

@@ -113,7 +113,7 @@ pub use file::{backup_path, FileSource};
 mod file {
     //! The native source: a shader file watched with notify, saved atomically.
 
-    use super::{SourceEvent, ShaderSource, Waker};
+    use super::{ShaderSource, SourceEvent, Waker};
     use notify::event::{AccessKind, AccessMode};
     use notify::{EventKind, RecursiveMode, Watcher};
     use std::path::{Path, PathBuf};
@@ -236,7 +236,9 @@ mod file {
             let mut reread_at: Option<Instant> = None;
             loop {
                 let msg = match reread_at {
-                    None => inbox.recv().map_err(|_| mpsc::RecvTimeoutError::Disconnected),
+                    None => inbox
+                        .recv()
+                        .map_err(|_| mpsc::RecvTimeoutError::Disconnected),
                     Some(at) => inbox.recv_timeout(at.saturating_duration_since(Instant::now())),
                 };
                 match msg {
@@ -445,7 +447,11 @@ mod tests {
             file.write_all(b", second half").unwrap();
         }
         let events = f.settle();
-        assert_eq!(events.last(), Some(&changed("v2 first half, second half")), "{events:?}");
+        assert_eq!(
+            events.last(),
+            Some(&changed("v2 first half, second half")),
+            "{events:?}"
+        );
         // Write a new file and rename it over the old one.
         let tmp = f.dir.join(".weave.wgsl.swp");
         std::fs::write(&tmp, "v3").unwrap();
@@ -454,7 +460,10 @@ mod tests {
         // Delete, then re-create.
         std::fs::remove_file(&f.path).unwrap();
         let events = f.settle();
-        assert!(matches!(events.as_slice(), [SourceEvent::Unavailable(m)] if m.contains("gone")), "{events:?}");
+        assert!(
+            matches!(events.as_slice(), [SourceEvent::Unavailable(m)] if m.contains("gone")),
+            "{events:?}"
+        );
         std::fs::write(&f.path, "v4").unwrap();
         assert_eq!(f.settle(), [changed("v4")]);
         // Other files in the folder are not ours.
@@ -469,7 +478,10 @@ mod tests {
         // Cut inside a UTF-8 sequence ("ä" is two bytes).
         std::fs::write(&f.path, &"fn ä()".as_bytes()[..4]).unwrap();
         let events = f.settle();
-        assert!(matches!(events.as_slice(), [SourceEvent::Unavailable(m)] if m.contains("UTF-8")), "{events:?}");
+        assert!(
+            matches!(events.as_slice(), [SourceEvent::Unavailable(m)] if m.contains("UTF-8")),
+            "{events:?}"
+        );
         std::fs::write(&f.path, "fn ä()").unwrap();
         assert_eq!(f.settle(), [changed("fn ä()")]);
     }
@@ -481,7 +493,10 @@ mod tests {
         f.source.save("new");
         assert_eq!(f.settle(), [SourceEvent::Saved]);
         assert_eq!(std::fs::read_to_string(&f.path).unwrap(), "new");
-        assert_eq!(std::fs::read_to_string(backup_path(&f.path)).unwrap(), "old");
+        assert_eq!(
+            std::fs::read_to_string(backup_path(&f.path)).unwrap(),
+            "old"
+        );
         let leftovers: Vec<_> = std::fs::read_dir(&f.dir)
             .unwrap()
             .flatten()
@@ -497,7 +512,10 @@ mod tests {
     fn a_missing_file_or_folder_is_reported() {
         let mut f = fixture("missing", None);
         let events = f.settle();
-        assert!(matches!(events.as_slice(), [SourceEvent::Unavailable(_)]), "{events:?}");
+        assert!(
+            matches!(events.as_slice(), [SourceEvent::Unavailable(_)]),
+            "{events:?}"
+        );
         std::fs::write(&f.path, "now").unwrap();
         assert_eq!(f.settle(), [changed("now")]);
         let err = FileSource::new(Path::new("/no/such/dir/x.wgsl"), Box::new(|| ())).err();
@@ -515,7 +533,9 @@ mod tests {
         f.source.save("text");
         let events = f.settle();
         assert!(
-            events.iter().any(|e| matches!(e, SourceEvent::SaveFailed(m) if m.contains("saving"))),
+            events
+                .iter()
+                .any(|e| matches!(e, SourceEvent::SaveFailed(m) if m.contains("saving"))),
             "{events:?}"
         );
     }

@@ -2,7 +2,7 @@
 //! offscreen texture, egui shows that texture as an image. Nothing else in the app touches
 //! wgpu.
 
-use crate::gpu::{Renderer, RenderError, Target};
+use crate::gpu::{RenderError, Renderer, Target};
 use crate::scene::Scene;
 use eframe::egui_wgpu;
 use std::time::{Duration, Instant};
@@ -54,8 +54,15 @@ impl Viewport {
     }
 
     /// The texture showing `scene` at `size` pixels, drawn only if something changed.
-    pub fn texture_for(&mut self, scene: &Scene, size: [u32; 2]) -> Result<egui::TextureId, RenderError> {
-        let size = [size[0].clamp(1, self.max_side()), size[1].clamp(1, self.max_side())];
+    pub fn texture_for(
+        &mut self,
+        scene: &Scene,
+        size: [u32; 2],
+    ) -> Result<egui::TextureId, RenderError> {
+        let size = [
+            size[0].clamp(1, self.max_side()),
+            size[1].clamp(1, self.max_side()),
+        ];
         let shader = self
             .renderer
             .shader()

@@ -187,10 +187,16 @@ impl Report {
             ("save -> file event -> read (watcher)", |s| s.event),
             ("naga parse + validate + reflect", |s| s.naga),
             ("punos share: save -> pipeline requested", Sample::punos),
-            ("wgpu + driver: shader module + pipeline build", |s| s.pipeline),
-            ("wgpu + driver: first frame (draw + wait for GPU)", |s| s.frame),
+            ("wgpu + driver: shader module + pipeline build", |s| {
+                s.pipeline
+            }),
+            ("wgpu + driver: first frame (draw + wait for GPU)", |s| {
+                s.frame
+            }),
             ("driver share: pipeline + first frame", Sample::driver),
-            ("total: save -> first frame done", |s| s.punos() + s.driver()),
+            ("total: save -> first frame done", |s| {
+                s.punos() + s.driver()
+            }),
         ];
         for (name, f) in rows {
             let v: Vec<f64> = self.samples.iter().map(f).collect();
