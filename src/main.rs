@@ -332,9 +332,15 @@ fn render(
     let started = Instant::now();
     let image = renderer.render_image(&scene, width, height)?;
     let render_ms = started.elapsed().as_secs_f64() * 1e3;
-    image
-        .save(out)
-        .with_context(|| format!("writing {}", out.display()))?;
+    // The picture carries its scene, so `render --from` and the app can restore it.
+    let meta = punos::scene_file::ShotMetadata {
+        scene: scene.clone(),
+        shader_hash: shader.hash.clone(),
+        width,
+        height,
+    };
+    let png = punos::scene_file::encode_png(&image, &meta)?;
+    std::fs::write(out, png).with_context(|| format!("writing {}", out.display()))?;
     println!(
         "rendered {} {width}x{height} to {} in {render_ms:.1} ms (render and read-back)",
         scene.mesh.name(),
@@ -410,7 +416,7 @@ fn parse_size(text: &str) -> Result<[f32; 2]> {
         .with_context(|| format!("size `{text}` is not WIDTHxHEIGHT"))?;
     let side = |s: &str| -> Result<f32> {
         let v: f32 = s.trim().parse().with_context(|| format!("size `{text}`"))?;
-        if !(v >= 100.0 && v <= 16384.0) {
+        if !(100.0..=16384.0).contains(&v) {
             bail!("size `{text}`: each side must be in 100..16384");
         }
         Ok(v)

@@ -221,3 +221,60 @@ fn probe_names_the_line_of_bad_input() {
         assert!(text(&o).contains(needle), "{body}: {}", text(&o));
     }
 }
+
+#[test]
+fn render_from_a_preset_and_from_its_png_gives_the_same_picture() {
+    let first = temp("from-preset.png");
+    let o = punos(&[
+        "render",
+        "--from",
+        "assets/presets/basket.toml",
+        "--out",
+        first.to_str().unwrap(),
+        "--width",
+        "96",
+        "--height",
+        "64",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("rendered cylinder"), "{}", text(&o));
+    let second = temp("from-png.png");
+    let o = punos(&[
+        "render",
+        "--from",
+        first.to_str().unwrap(),
+        "--out",
+        second.to_str().unwrap(),
+        "--width",
+        "96",
+        "--height",
+        "64",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let (a, b) = (image::open(&first).unwrap(), image::open(&second).unwrap());
+    assert_eq!(a.to_rgba8(), b.to_rgba8());
+
+    let bad = temp("bad-preset.toml");
+    std::fs::write(&bad, "mesh = \"plane\"\n[light]\nelevation = 120.0\n").unwrap();
+    let o = punos(&[
+        "render",
+        "--from",
+        bad.to_str().unwrap(),
+        "--out",
+        second.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).contains("light.elevation"), "{}", text(&o));
+}
+
+#[test]
+fn bench_reload_prints_its_split() {
+    let o = punos(&[
+        "bench", "reload", "--saves", "3", "--width", "64", "--height", "48",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = text(&o);
+    for needle in ["adapter: ", "punos share", "driver share", "p95"] {
+        assert!(out.contains(needle), "{needle}: {out}");
+    }
+}

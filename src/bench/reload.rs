@@ -170,6 +170,9 @@ pub fn run(options: Options) -> Result<Report> {
     })
 }
 
+/// Reads one stage's milliseconds from a sample.
+type Stage = fn(&Sample) -> f64;
+
 impl Report {
     pub fn print(&self) {
         use super::percentile;
@@ -183,7 +186,7 @@ impl Report {
             o.warmup
         );
         println!("{:<58} {:>8} {:>8} {:>8}", "stage", "p50", "p95", "max");
-        let rows: [(&str, fn(&Sample) -> f64); 7] = [
+        let rows: [(&str, Stage); 7] = [
             ("save -> file event -> read (watcher)", |s| s.event),
             ("naga parse + validate + reflect", |s| s.naga),
             ("punos share: save -> pipeline requested", Sample::punos),
