@@ -50,13 +50,14 @@ pub struct Report {
     pub samples: Vec<Sample>,
 }
 
-/// The shader with a fragment constant nudged by `i` (a new pipeline every save).
+/// The shader with the fragment's final colour nudged by `i` (a new pipeline every save,
+/// the same picture to the eye).
 fn variant(i: usize) -> String {
-    let needle = "smoothstep(-0.35, 0.35, weave_trig";
+    let needle = "return vec4<f32>(colour, 1.0);";
     assert!(crate::DEFAULT_SHADER.contains(needle), "bench marker moved");
     crate::DEFAULT_SHADER.replacen(
         needle,
-        &format!("smoothstep(-0.35, 0.35{:06}, weave_trig", i + 1),
+        &format!("return vec4<f32>(colour * (1.0 + {}e-9), 1.0);", i + 1),
         1,
     )
 }
@@ -170,6 +171,9 @@ pub fn run(options: Options) -> Result<Report> {
     })
 }
 
+/// Reads one stage's milliseconds from a sample.
+type Stage = fn(&Sample) -> f64;
+
 impl Report {
     pub fn print(&self) {
         use super::percentile;
@@ -183,7 +187,7 @@ impl Report {
             o.warmup
         );
         println!("{:<58} {:>8} {:>8} {:>8}", "stage", "p50", "p95", "max");
-        let rows: [(&str, fn(&Sample) -> f64); 7] = [
+        let rows: [(&str, Stage); 7] = [
             ("save -> file event -> read (watcher)", |s| s.event),
             ("naga parse + validate + reflect", |s| s.naga),
             ("punos share: save -> pipeline requested", Sample::punos),
