@@ -9,6 +9,8 @@ pub mod compare;
 pub mod gpu;
 pub mod mesh;
 pub mod scene;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod serve;
 pub mod shader;
 pub mod weave;
 

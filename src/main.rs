@@ -55,6 +55,17 @@ enum Command {
         #[command(flatten)]
         params: ParamArgs,
     },
+    /// Serve the web playground on 127.0.0.1: the page, the shader, live reload and saves.
+    Serve {
+        #[arg(long, default_value_t = punos::serve::DEFAULT_PORT)]
+        port: u16,
+        /// The shader file the page shows, reloads when it changes and saves to.
+        #[arg(long, default_value = punos::DEFAULT_SHADER_PATH)]
+        shader: PathBuf,
+        /// The web bundle (built by `cargo xtask web`).
+        #[arg(long, default_value = "web/dist")]
+        bundle: PathBuf,
+    },
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -138,6 +149,11 @@ fn main() -> ExitCode {
             shader,
             params,
         } => probe(&points, &out, &shader, &params),
+        Command::Serve {
+            port,
+            shader,
+            bundle,
+        } => serve(port, shader, bundle),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -319,5 +335,20 @@ fn probe(points_path: &Path, out: &Path, shader_arg: &ShaderArg, params: &ParamA
     }
     writer.flush()?;
     println!("probed {} points into {}", points.len(), out.display());
+    Ok(())
+}
+
+fn serve(port: u16, shader: PathBuf, bundle: PathBuf) -> Result<()> {
+    let server = punos::serve::Server::start(punos::serve::Config {
+        bundle,
+        shader: shader.clone(),
+        port,
+    })?;
+    println!(
+        "punos serving {} at {}  (Ctrl-C stops)",
+        shader.display(),
+        server.url()
+    );
+    server.wait();
     Ok(())
 }

@@ -1,0 +1,510 @@
+//! `punos serve`: the local server behind the web playground.
+//!
+//! Serves the wasm bundle (a flat folder) and one shader file, pushes a server-sent event when
+//! that file changes on disk, and accepts saves of it from the page. It listens on 127.0.0.1
+//! only and answers only requests addressed to that origin, so neither other machines nor web
+//! pages of other origins (DNS rebinding, cross-site requests) can read or write the file.
+//!
+//! Routes: `GET /` and `GET /<file>` (the bundle), `GET /shader`, `PUT /shader` (with
+//! `If-Match`), `GET /events` (SSE: `shader` events carry the new ETag).
+
+use axum::body::Bytes;
+use axum::extract::{DefaultBodyLimit, Request, State};
+use axum::http::{header, HeaderMap, HeaderValue, Method, StatusCode};
+use axum::middleware::{self, Next};
+use axum::response::sse::{Event, KeepAlive, Sse};
+use axum::response::{IntoResponse, Response};
+use axum::routing::get;
+use axum::Router;
+use sha2::{Digest, Sha256};
+use std::convert::Infallible;
+use std::io::Write;
+use std::net::{Ipv4Addr, SocketAddr};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Duration;
+use tokio::sync::{watch, Mutex};
+use tokio_stream::{Stream, StreamExt};
+
+/// The largest shader a save may carry. The shipped one is ~15 KiB.
+pub const MAX_SHADER_BYTES: usize = 1024 * 1024;
+
+/// The port `punos serve` uses unless told otherwise.
+pub const DEFAULT_PORT: u16 = 8421;
+
+/// What to serve.
+#[derive(Clone, Debug)]
+pub struct Config {
+    /// The bundle folder (index.html, the wasm and its JS glue).
+    pub bundle: PathBuf,
+    /// The shader file that the page shows, reloads and saves.
+    pub shader: PathBuf,
+    /// 0 picks a free port.
+    pub port: u16,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ServeError {
+    #[error("no web bundle at {0} (no index.html there): build it with `cargo xtask web`")]
+    NoBundle(PathBuf),
+    #[error("cannot read the shader {0}: {1}")]
+    Shader(PathBuf, std::io::Error),
+    #[error("cannot listen on 127.0.0.1:{0}: {1} (pick another with --port)")]
+    Bind(u16, std::io::Error),
+    #[error("cannot watch {0} for changes: {1}")]
+    Watch(PathBuf, notify::Error),
+    #[error("{0}")]
+    Io(#[from] std::io::Error),
+}
+
+/// The version of the shader on disk the page last heard of; `None` while it is unreadable.
+type Version = Option<String>;
+
+struct Shared {
+    bundle: PathBuf,
+    shader: PathBuf,
+    /// `127.0.0.1:PORT` and `localhost:PORT`: the only Host values answered.
+    hosts: [String; 2],
+    /// Serialises saves, so that the If-Match check and the write are one step.
+    save_lock: Mutex<()>,
+    version: watch::Receiver<Version>,
+}
+
+/// A running server; dropping it stops it.
+pub struct Server {
+    addr: SocketAddr,
+    shutdown: Option<tokio::sync::oneshot::Sender<()>>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Server {
+    /// Binds 127.0.0.1:`config.port` and serves on a thread of its own.
+    pub fn start(config: Config) -> Result<Server, ServeError> {
+        if !config.bundle.join("index.html").is_file() {
+            return Err(ServeError::NoBundle(config.bundle));
+        }
+        let shader = std::path::absolute(&config.shader)?;
+        std::fs::read(&shader).map_err(|e| ServeError::Shader(shader.clone(), e))?;
+        let runtime = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .enable_all()
+            .build()?;
+        let listener = runtime
+            .block_on(tokio::net::TcpListener::bind((
+                Ipv4Addr::LOCALHOST,
+                config.port,
+            )))
+            .map_err(|e| ServeError::Bind(config.port, e))?;
+        let addr = listener.local_addr()?;
+        let (version_tx, version) = watch::channel(file_etag(&shader));
+        let watcher = runtime.block_on(async { watch_shader(&shader, version_tx) })?;
+        let shared = Arc::new(Shared {
+            bundle: config.bundle,
+            shader,
+            hosts: [
+                format!("127.0.0.1:{}", addr.port()),
+                format!("localhost:{}", addr.port()),
+            ],
+            save_lock: Mutex::new(()),
+            version,
+        });
+        let (shutdown, stop) = tokio::sync::oneshot::channel::<()>();
+        let thread = std::thread::Builder::new()
+            .name("punos serve".into())
+            .spawn(move || {
+                let _watcher = watcher;
+                // Not a graceful shutdown: open event streams never end by themselves.
+                runtime.block_on(async {
+                    tokio::select! {
+                        served = axum::serve(listener, router(shared)) => {
+                            if let Err(e) = served {
+                                eprintln!("punos serve: {e}");
+                            }
+                        }
+                        _ = stop => {}
+                    }
+                });
+                runtime.shutdown_timeout(Duration::from_millis(100));
+            })?;
+        Ok(Server {
+            addr,
+            shutdown: Some(shutdown),
+            thread: Some(thread),
+        })
+    }
+
+    pub fn addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// `http://127.0.0.1:PORT/`, the page's address.
+    pub fn url(&self) -> String {
+        format!("http://{}/", self.addr)
+    }
+
+    /// Blocks until the server stops (it does not by itself).
+    pub fn wait(mut self) {
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+        }
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        if let Some(tx) = self.shutdown.take() {
+            let _ = tx.send(());
+        }
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+        }
+    }
+}
+
+fn router(shared: Arc<Shared>) -> Router {
+    Router::new()
+        .route("/shader", get(get_shader).put(put_shader))
+        .route("/events", get(events))
+        .fallback(bundle_file)
+        .layer(DefaultBodyLimit::max(MAX_SHADER_BYTES))
+        .layer(middleware::from_fn_with_state(shared.clone(), same_origin))
+        .with_state(shared)
+}
+
+fn refuse(status: StatusCode, message: impl Into<String>) -> Response {
+    let mut body = message.into();
+    body.push('\n');
+    (
+        status,
+        [(header::CONTENT_TYPE, "text/plain; charset=utf-8")],
+        body,
+    )
+        .into_response()
+}
+
+/// Answers only requests addressed to this server's own loopback origin. A rebound DNS name
+/// reaches 127.0.0.1 with a foreign Host; a cross-site request carries a foreign Origin.
+async fn same_origin(State(shared): State<Arc<Shared>>, request: Request, next: Next) -> Response {
+    let headers = request.headers();
+    let host = headers.get(header::HOST).and_then(|h| h.to_str().ok());
+    match host {
+        Some(h) if shared.hosts.iter().any(|own| own == h) => {}
+        Some(h) => {
+            return refuse(
+                StatusCode::FORBIDDEN,
+                format!(
+                    "Host `{h}` is not this server's origin ({}): refused against DNS rebinding",
+                    shared.hosts[0]
+                ),
+            )
+        }
+        None => return refuse(StatusCode::BAD_REQUEST, "the request has no Host header"),
+    }
+    if let Some(origin) = headers.get(header::ORIGIN) {
+        let own = origin.to_str().ok().is_some_and(|o| {
+            shared
+                .hosts
+                .iter()
+                .any(|h| o.strip_prefix("http://") == Some(h.as_str()))
+        });
+        if !own {
+            return refuse(
+                StatusCode::FORBIDDEN,
+                format!(
+                    "Origin `{}` is not this server's origin (http://{}): cross-origin requests are refused",
+                    String::from_utf8_lossy(origin.as_bytes()),
+                    shared.hosts[0]
+                ),
+            );
+        }
+    }
+    next.run(request).await
+}
+
+/// A strong ETag of the file's bytes, `None` when it cannot be read.
+fn file_etag(path: &Path) -> Version {
+    std::fs::read(path).ok().map(|b| etag(&b))
+}
+
+fn etag(bytes: &[u8]) -> String {
+    let digest = Sha256::digest(bytes);
+    let hex: String = digest[..12].iter().map(|b| format!("{b:02x}")).collect();
+    format!("\"{hex}\"")
+}
+
+async fn get_shader(State(shared): State<Arc<Shared>>, headers: HeaderMap) -> Response {
+    let bytes = match tokio::fs::read(&shared.shader).await {
+        Ok(b) => b,
+        Err(e) => {
+            return refuse(
+                StatusCode::NOT_FOUND,
+                format!("cannot read {}: {e}", shared.shader.display()),
+            )
+        }
+    };
+    let tag = etag(&bytes);
+    let not_modified = headers
+        .get(header::IF_NONE_MATCH)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v.split(',').any(|t| t.trim() == tag));
+    let common = [
+        (header::ETAG, tag),
+        (header::CACHE_CONTROL, "no-store".to_string()),
+    ];
+    if not_modified {
+        return (StatusCode::NOT_MODIFIED, common).into_response();
+    }
+    (
+        common,
+        [(header::CONTENT_TYPE, "text/plain; charset=utf-8")],
+        bytes,
+    )
+        .into_response()
+}
+
+async fn put_shader(
+    State(shared): State<Arc<Shared>>,
+    headers: HeaderMap,
+    body: Bytes,
+) -> Response {
+    let Some(expected) = headers.get(header::IF_MATCH).and_then(|v| v.to_str().ok()) else {
+        return refuse(
+            StatusCode::PRECONDITION_REQUIRED,
+            "a save needs If-Match with the ETag of the version it was made from",
+        );
+    };
+    let text = match std::str::from_utf8(&body) {
+        Ok(t) => t,
+        Err(e) => {
+            return refuse(
+                StatusCode::BAD_REQUEST,
+                format!("the shader must be UTF-8 text: {e}"),
+            )
+        }
+    };
+    let _guard = shared.save_lock.lock().await;
+    let current = file_etag(&shared.shader);
+    let matches = expected
+        .split(',')
+        .any(|t| current.as_deref() == Some(t.trim()));
+    if !matches {
+        return refuse(
+            StatusCode::PRECONDITION_FAILED,
+            format!(
+                "{} changed on disk since this version was loaded (now {}); nothing was written",
+                shared.shader.display(),
+                current.as_deref().unwrap_or("unreadable")
+            ),
+        );
+    }
+    let path = shared.shader.clone();
+    let bytes = text.as_bytes().to_vec();
+    match tokio::task::spawn_blocking(move || write_atomically(&path, &bytes)).await {
+        Ok(Ok(())) => (
+            StatusCode::OK,
+            [(header::ETAG, etag(text.as_bytes()))],
+            "saved\n",
+        )
+            .into_response(),
+        Ok(Err(e)) => refuse(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            format!("cannot write {}: {e}", shared.shader.display()),
+        ),
+        Err(e) => refuse(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()),
+    }
+}
+
+/// The previous version goes to `<file>.bak`; the new one is written beside the file and
+/// renamed over it, so a reader sees the old or the new text, never a part.
+fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let name = path.file_name().unwrap_or_default().to_string_lossy();
+    let temp = dir.join(format!(".{name}.punos-save-{}", std::process::id()));
+    let written = (|| {
+        let mut file = std::fs::File::create(&temp)?;
+        file.write_all(bytes)?;
+        file.sync_all()?;
+        if let Ok(perms) = std::fs::metadata(path).map(|m| m.permissions()) {
+            std::fs::set_permissions(&temp, perms)?;
+        }
+        std::fs::copy(path, dir.join(format!("{name}.bak")))?;
+        std::fs::rename(&temp, path)
+    })();
+    if written.is_err() {
+        let _ = std::fs::remove_file(&temp);
+    }
+    written
+}
+
+/// `shader` events, each carrying the ETag of the new text (or `unavailable` with the reason
+/// as data while the file cannot be read). The first event is the current version.
+async fn events(
+    State(shared): State<Arc<Shared>>,
+) -> Sse<impl Stream<Item = Result<Event, Infallible>>> {
+    let path = shared.shader.display().to_string();
+    let stream = tokio_stream::wrappers::WatchStream::new(shared.version.clone()).map(move |v| {
+        Ok(match v {
+            Some(tag) => Event::default().event("shader").data(tag),
+            None => Event::default()
+                .event("unavailable")
+                .data(format!("{path} cannot be read")),
+        })
+    });
+    Sse::new(stream).keep_alive(KeepAlive::default())
+}
+
+/// Watches the shader's folder (editors often save by renaming a new file over the old one,
+/// which a watch on the file itself would lose) and publishes each new version.
+fn watch_shader(
+    shader: &Path,
+    version: watch::Sender<Version>,
+) -> Result<notify::RecommendedWatcher, ServeError> {
+    use notify::Watcher;
+    let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel();
+    let name = shader.file_name().map(|n| n.to_os_string());
+    let mut watcher = notify::recommended_watcher(move |event: notify::Result<notify::Event>| {
+        let ours = event.is_ok_and(|e| {
+            e.paths
+                .iter()
+                .any(|p| p.file_name().map(|n| n.to_os_string()) == name)
+        });
+        if ours {
+            let _ = tx.send(());
+        }
+    })
+    .map_err(|e| ServeError::Watch(shader.to_path_buf(), e))?;
+    let dir = shader.parent().unwrap_or(Path::new("."));
+    watcher
+        .watch(dir, notify::RecursiveMode::NonRecursive)
+        .map_err(|e| ServeError::Watch(shader.to_path_buf(), e))?;
+    let shader = shader.to_path_buf();
+    tokio::spawn(async move {
+        while rx.recv().await.is_some() {
+            // One save is several events (truncate, write, close): settle, then read once.
+            tokio::time::sleep(Duration::from_millis(30)).await;
+            while rx.try_recv().is_ok() {}
+            let now = file_etag(&shader);
+            version.send_if_modified(|v| {
+                let changed = *v != now;
+                *v = now;
+                changed
+            });
+        }
+    });
+    Ok(watcher)
+}
+
+/// Files of the bundle, by plain name only: no sub-folders, no dot-files, no symlinks.
+async fn bundle_file(
+    State(shared): State<Arc<Shared>>,
+    method: Method,
+    uri: axum::http::Uri,
+) -> Response {
+    if method != Method::GET && method != Method::HEAD {
+        let mut response = refuse(
+            StatusCode::METHOD_NOT_ALLOWED,
+            format!(
+                "{method} {}: only /shader can be written; the bundle is read-only",
+                uri.path()
+            ),
+        );
+        response
+            .headers_mut()
+            .insert(header::ALLOW, HeaderValue::from_static("GET, HEAD"));
+        return response;
+    }
+    let raw = uri.path();
+    let decoded = match percent_decode(raw) {
+        Some(d) => d,
+        None => return refuse(StatusCode::BAD_REQUEST, format!("`{raw}`: malformed path")),
+    };
+    let name = decoded.strip_prefix('/').unwrap_or(&decoded);
+    let name = if name.is_empty() { "index.html" } else { name };
+    if name
+        .split(['/', '\\'])
+        .any(|segment| segment == ".." || segment == ".")
+        || name.contains('\0')
+        || name.contains(':')
+    {
+        return refuse(
+            StatusCode::BAD_REQUEST,
+            format!("`{raw}`: path traversal refused"),
+        );
+    }
+    let plain = !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-'));
+    let path = shared.bundle.join(name);
+    let regular = plain
+        && tokio::fs::symlink_metadata(&path)
+            .await
+            .is_ok_and(|m| m.file_type().is_file());
+    if !regular {
+        return refuse(StatusCode::NOT_FOUND, format!("`{raw}`: not in the bundle"));
+    }
+    match tokio::fs::read(&path).await {
+        Ok(bytes) => (
+            [
+                (header::CONTENT_TYPE, content_type(name)),
+                (header::CACHE_CONTROL, "no-cache"),
+                (header::X_CONTENT_TYPE_OPTIONS, "nosniff"),
+            ],
+            bytes,
+        )
+            .into_response(),
+        Err(e) => refuse(StatusCode::NOT_FOUND, format!("`{raw}`: {e}")),
+    }
+}
+
+fn content_type(name: &str) -> &'static str {
+    match name.rsplit('.').next().unwrap_or("") {
+        "html" => "text/html; charset=utf-8",
+        "js" => "text/javascript; charset=utf-8",
+        "wasm" => "application/wasm",
+        "css" => "text/css; charset=utf-8",
+        "json" => "application/json",
+        "svg" => "image/svg+xml",
+        "png" => "image/png",
+        "ico" => "image/x-icon",
+        _ => "application/octet-stream",
+    }
+}
+
+/// `%XX` decoding; `None` for a bad escape or a result that is not UTF-8.
+fn percent_decode(path: &str) -> Option<String> {
+    let bytes = path.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' {
+            let hex = std::str::from_utf8(bytes.get(i + 1..i + 3)?).ok()?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(bytes[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).ok()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percent_decoding() {
+        assert_eq!(percent_decode("/a%2e%2E/b").as_deref(), Some("/a../b"));
+        assert_eq!(percent_decode("/%zz"), None);
+        assert_eq!(percent_decode("/%2"), None);
+        assert_eq!(percent_decode("/%ff"), None);
+    }
+
+    #[test]
+    fn etags_differ_with_content() {
+        assert_eq!(etag(b"a"), etag(b"a"));
+        assert_ne!(etag(b"a"), etag(b"b"));
+        assert!(etag(b"a").starts_with('"') && etag(b"a").ends_with('"'));
+    }
+}
