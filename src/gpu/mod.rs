@@ -27,11 +27,14 @@ pub enum GpuError {
 
 impl Gpu {
     /// An adapter for offscreen work (CLI, tests, benchmarks). `WGPU_BACKEND` and
-    /// `WGPU_ADAPTER_NAME` select one as wgpu documents.
+    /// `WGPU_ADAPTER_NAME` select one as wgpu documents. (The web gets its device from the
+    /// page's canvas instead.)
+    #[cfg(not(target_arch = "wasm32"))]
     pub fn headless() -> Result<Gpu, GpuError> {
         pollster::block_on(Self::headless_async())
     }
 
+    #[cfg(not(target_arch = "wasm32"))]
     async fn headless_async() -> Result<Gpu, GpuError> {
         let instance =
             wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());

@@ -90,7 +90,8 @@ pub struct Renderer {
     device: wgpu::Device,
     queue: wgpu::Queue,
     uniforms_layout: wgpu::BindGroupLayout,
-    probe_layout: wgpu::BindGroupLayout,
+    /// Built on the first probe: storage buffers do not exist on every backend (WebGL2).
+    probe_layout: Option<wgpu::BindGroupLayout>,
     frame: wgpu::Buffer,
     meshes: HashMap<MeshKind, GpuMesh>,
     depth: Option<(u32, u32, wgpu::TextureView)>,
@@ -129,10 +130,6 @@ impl Renderer {
             label: Some("punos uniforms"),
             entries: &[uniform_entry(0), uniform_entry(1)],
         });
-        let probe_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("punos probe io"),
-            entries: &[storage_entry(0, true), storage_entry(1, false)],
-        });
         let frame = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("punos frame"),
             size: std::mem::size_of::<FrameUniform>() as u64,
@@ -143,7 +140,7 @@ impl Renderer {
             device: device.clone(),
             queue: queue.clone(),
             uniforms_layout,
-            probe_layout,
+            probe_layout: None,
             frame,
             meshes: HashMap::new(),
             depth: None,
@@ -212,23 +209,20 @@ impl Renderer {
             let pipeline = self.build_render_pipeline(&next.module, format);
             next.pipelines.insert(format, pipeline);
         }
-        if let Some(err) = pollster::block_on(scope.pop()) {
-            return Err(RenderError::Gpu(err.to_string()));
+        if let Some(err) = scope_error(scope) {
+            return Err(RenderError::Gpu(err));
         }
         self.active = Some(next);
         Ok(())
     }
 
-    fn pipeline_layout(&self, with_probe: bool) -> wgpu::PipelineLayout {
-        let layouts: &[Option<&wgpu::BindGroupLayout>] = if with_probe {
-            &[Some(&self.uniforms_layout), Some(&self.probe_layout)]
-        } else {
-            &[Some(&self.uniforms_layout)]
-        };
+    fn pipeline_layout(&self, probe_layout: Option<&wgpu::BindGroupLayout>) -> wgpu::PipelineLayout {
+        let layouts = [Some(&self.uniforms_layout), probe_layout];
+        let count = if probe_layout.is_some() { 2 } else { 1 };
         self.device
             .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some("punos"),
-                bind_group_layouts: layouts,
+                bind_group_layouts: &layouts[..count],
                 immediate_size: 0,
             })
     }
@@ -238,7 +232,7 @@ impl Renderer {
         module: &wgpu::ShaderModule,
         format: wgpu::TextureFormat,
     ) -> wgpu::RenderPipeline {
-        let layout = self.pipeline_layout(false);
+        let layout = self.pipeline_layout(None);
         self.device
             .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some("punos weave"),
@@ -477,8 +471,8 @@ impl Renderer {
             },
         );
         self.queue.submit([encoder.finish()]);
-        if let Some(err) = pollster::block_on(scope.pop()) {
-            return Err(RenderError::Gpu(err.to_string()));
+        if let Some(err) = scope_error(scope) {
+            return Err(RenderError::Gpu(err));
         }
         let bytes = read_buffer(&self.device, &buffer)?;
         let mut out = Vec::with_capacity((row * height) as usize);
@@ -525,8 +519,26 @@ impl Renderer {
         RenderError,
     > {
         let active = self.active.as_ref().ok_or(RenderError::NoShader)?;
+        let limits = self.device.limits();
+        if limits.max_storage_buffers_per_shader_stage < 2
+            || limits.max_compute_workgroups_per_dimension == 0
+        {
+            return Err(RenderError::Gpu(
+                "this adapter has no compute shaders with storage buffers (as on WebGL2); \
+                 the probe needs them"
+                    .into(),
+            ));
+        }
         if active.probe.is_none() {
-            let layout = self.pipeline_layout(true);
+            if self.probe_layout.is_none() {
+                self.probe_layout = Some(self.device.create_bind_group_layout(
+                    &wgpu::BindGroupLayoutDescriptor {
+                        label: Some("punos probe io"),
+                        entries: &[storage_entry(0, true), storage_entry(1, false)],
+                    },
+                ));
+            }
+            let layout = self.pipeline_layout(self.probe_layout.as_ref());
             let pipeline = self
                 .device
                 .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
@@ -542,7 +554,7 @@ impl Renderer {
         let active = self.active.as_ref().expect("checked above");
         Ok((
             active.probe.as_ref().expect("built above"),
-            &self.probe_layout,
+            self.probe_layout.as_ref().expect("built above"),
             &active.bind_group,
             &active.params,
             &self.frame,
@@ -550,7 +562,39 @@ impl Renderer {
     }
 }
 
+/// What an error scope caught. Native waits for the answer; a browser cannot block, so there
+/// the answer goes to the log when it comes (naga has validated the shader before, so a
+/// GPU-side refusal is rare).
+fn scope_error(scope: wgpu::ErrorScopeGuard) -> Option<String> {
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        pollster::block_on(scope.pop()).map(|e| e.to_string())
+    }
+    #[cfg(target_arch = "wasm32")]
+    {
+        let popped = scope.pop();
+        wasm_bindgen_futures::spawn_local(async move {
+            if let Some(e) = popped.await {
+                log::error!("GPU error: {e}");
+            }
+        });
+        None
+    }
+}
+
 /// Maps a MAP_READ buffer and copies it out.
+#[cfg(target_arch = "wasm32")]
+pub(super) fn read_buffer(
+    _device: &wgpu::Device,
+    _buffer: &wgpu::Buffer,
+) -> Result<Vec<u8>, RenderError> {
+    Err(RenderError::Gpu(
+        "reading pictures back needs a blocking wait, which a browser does not allow".into(),
+    ))
+}
+
+/// Maps a MAP_READ buffer and copies it out.
+#[cfg(not(target_arch = "wasm32"))]
 pub(super) fn read_buffer(
     device: &wgpu::Device,
     buffer: &wgpu::Buffer,

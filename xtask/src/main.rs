@@ -1,11 +1,15 @@
 //! Project chores that need more than cargo: system packages, the full test run.
 //!
-//!   cargo xtask test     install what the tests need (if missing), then run every test
-//!   cargo xtask deps     only install the system packages
+//!   cargo xtask serve [ARGS]   build the web bundle when needed, then `punos serve [ARGS]`
+//!   cargo xtask web            build the web bundle (release wasm) into web/dist
+//!   cargo xtask test           install what the tests need (if missing), then run every test
+//!   cargo xtask deps           only install the system packages
 
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+mod web;
 
 /// Debian packages the tests use: a software Vulkan driver (lavapipe) for rendering without
 /// a GPU, Xvfb and screenshot tools for the window test, Chromium for the browser tests.
@@ -19,14 +23,17 @@ const APT_PACKAGES: &[&str] = &[
 
 fn main() -> Result<()> {
     let task = std::env::args().nth(1).unwrap_or_default();
+    let rest: Vec<String> = std::env::args().skip(2).collect();
     match task.as_str() {
         "deps" => ensure_system_packages(),
         "test" => {
             ensure_system_packages()?;
             test()
         }
+        "web" => web::build().map(|_| ()),
+        "serve" => web::serve(&rest),
         _ => {
-            eprintln!("usage: cargo xtask <test|deps>");
+            eprintln!("usage: cargo xtask <serve [--port N]|web|test|deps>");
             std::process::exit(2);
         }
     }

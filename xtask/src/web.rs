@@ -1,0 +1,186 @@
+//! The web bundle: release wasm of the punos library, its JS bindings (wasm-bindgen as a
+//! library, at the version the wasm was built with), `web/index.html`, optionally shrunk by
+//! `wasm-opt` when it is installed. No trunk, no separately installed wasm-bindgen.
+
+use crate::{root, run};
+use anyhow::{bail, Context, Result};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::SystemTime;
+
+const TARGET: &str = "wasm32-unknown-unknown";
+/// Cargo profile for the wasm (see Cargo.toml): small code, one codegen unit, LTO.
+const PROFILE: &str = "web";
+
+/// Where the bundle goes; `punos serve` looks there by default.
+pub fn dist() -> PathBuf {
+    root().join("web/dist")
+}
+
+/// The workspace's target folder as cargo sees it (CARGO_TARGET_DIR, config, default).
+fn target_dir() -> Result<PathBuf> {
+    let out = Command::new("cargo")
+        .current_dir(root())
+        .args(["metadata", "--format-version", "1", "--no-deps"])
+        .output()
+        .context("running cargo metadata")?;
+    if !out.status.success() {
+        bail!("cargo metadata: {}", String::from_utf8_lossy(&out.stderr));
+    }
+    let meta: serde_json::Value = serde_json::from_slice(&out.stdout)?;
+    Ok(PathBuf::from(
+        meta["target_directory"]
+            .as_str()
+            .context("cargo metadata has no target_directory")?,
+    ))
+}
+
+fn ensure_wasm_target() -> Result<()> {
+    let out = Command::new("rustup")
+        .args(["target", "list", "--installed"])
+        .output();
+    match out {
+        Ok(o) if String::from_utf8_lossy(&o.stdout).lines().any(|l| l == TARGET) => Ok(()),
+        Ok(_) => run(Command::new("rustup").args(["target", "add", TARGET])),
+        // Without rustup the toolchain is managed elsewhere; cargo will say if it lacks it.
+        Err(_) => Ok(()),
+    }
+}
+
+fn modified(path: &Path) -> Option<SystemTime> {
+    std::fs::metadata(path).and_then(|m| m.modified()).ok()
+}
+
+/// Builds the bundle (cargo's own freshness check makes an unchanged rebuild quick; the
+/// bindings are regenerated only when the wasm or the page changed). Returns its folder.
+pub fn build() -> Result<PathBuf> {
+    ensure_wasm_target()?;
+    run(Command::new("cargo").current_dir(root()).args([
+        "rustc",
+        "--package",
+        "punos",
+        "--lib",
+        "--crate-type",
+        "cdylib",
+        "--target",
+        TARGET,
+        "--profile",
+        PROFILE,
+    ]))?;
+    let wasm = target_dir()?.join(TARGET).join(PROFILE).join("punos.wasm");
+    if !wasm.is_file() {
+        bail!("the build did not produce {}", wasm.display());
+    }
+    let dist = dist();
+    let page = root().join("web/index.html");
+    let stamp = dist.join("punos_bg.wasm");
+    let fresh = match (modified(&stamp), modified(&wasm), modified(&page)) {
+        (Some(out), Some(wasm_time), Some(page_time)) => {
+            out >= wasm_time && out >= page_time && dist.join("index.html").is_file()
+        }
+        _ => false,
+    };
+    if !fresh {
+        bindgen(&wasm, &dist)?;
+        std::fs::copy(&page, dist.join("index.html"))
+            .with_context(|| format!("copying {}", page.display()))?;
+        optimise(&stamp)?;
+    }
+    report_sizes(&dist)?;
+    Ok(dist)
+}
+
+fn bindgen(wasm: &Path, dist: &Path) -> Result<()> {
+    if dist.exists() {
+        std::fs::remove_dir_all(dist).with_context(|| format!("clearing {}", dist.display()))?;
+    }
+    std::fs::create_dir_all(dist)?;
+    eprintln!("+ wasm-bindgen {} -> {}", wasm.display(), dist.display());
+    wasm_bindgen_cli_support::Bindgen::new()
+        .input_path(wasm)
+        .web(true)?
+        .typescript(false)
+        .out_name("punos")
+        .generate(dist)
+        .context("wasm-bindgen")
+}
+
+/// `wasm-opt -Oz` when binaryen is installed; the bundle works without it, only larger.
+fn optimise(wasm: &Path) -> Result<()> {
+    if Command::new("wasm-opt").arg("--version").output().is_err() {
+        eprintln!("wasm-opt not found: bundle left unoptimised (apt-get install binaryen)");
+        return Ok(());
+    }
+    let before = std::fs::metadata(wasm)?.len();
+    let shrunk = wasm.with_extension("opt.wasm");
+    // rustc's wasm32 baseline features, which binaryen does not assume.
+    let result = run(Command::new("wasm-opt")
+        .args(["-Oz", "--strip-debug", "--strip-producers"])
+        .args([
+            "--enable-bulk-memory",
+            "--enable-mutable-globals",
+            "--enable-nontrapping-float-to-int",
+            "--enable-sign-ext",
+            "--enable-reference-types",
+            "--enable-multivalue",
+        ])
+        .arg(wasm)
+        .arg("-o")
+        .arg(&shrunk));
+    match result {
+        Ok(()) => {
+            std::fs::rename(&shrunk, wasm)?;
+            let after = std::fs::metadata(wasm)?.len();
+            eprintln!("wasm-opt: {before} -> {after} bytes");
+        }
+        Err(e) => {
+            let _ = std::fs::remove_file(&shrunk);
+            eprintln!("wasm-opt failed, bundle left unoptimised: {e:#}");
+        }
+    }
+    Ok(())
+}
+
+fn gzip_len(bytes: &[u8]) -> Result<usize> {
+    let mut encoder = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+    encoder.write_all(bytes)?;
+    Ok(encoder.finish()?.len())
+}
+
+/// Prints each file and the total, raw and gzip-compressed (what a server would send).
+fn report_sizes(dist: &Path) -> Result<()> {
+    let mut entries: Vec<_> = std::fs::read_dir(dist)?.collect::<Result<_, _>>()?;
+    entries.sort_by_key(|e| e.file_name());
+    let (mut raw, mut gz) = (0, 0);
+    for entry in entries {
+        let bytes = std::fs::read(entry.path())?;
+        let g = gzip_len(&bytes)?;
+        println!(
+            "  {:<16} {:>10} bytes raw {:>10} bytes gzip",
+            entry.file_name().to_string_lossy(),
+            bytes.len(),
+            g
+        );
+        raw += bytes.len();
+        gz += g;
+    }
+    println!(
+        "web bundle {}: {raw} bytes raw ({:.2} MB), {gz} bytes gzip ({:.2} MB)",
+        dist.display(),
+        raw as f64 / 1e6,
+        gz as f64 / 1e6
+    );
+    Ok(())
+}
+
+/// Builds the bundle when needed, then runs `punos serve` with `args` (e.g. `--port 9000`).
+pub fn serve(args: &[String]) -> Result<()> {
+    let dist = build()?;
+    run(Command::new("cargo")
+        .current_dir(root())
+        .args(["run", "--quiet", "--package", "punos", "--bin", "punos", "--", "serve"])
+        .arg("--bundle")
+        .arg(&dist)
+        .args(args))
+}
