@@ -29,6 +29,9 @@ use tokio_stream::{Stream, StreamExt};
 /// The largest shader a save may carry. The shipped one is ~15 KiB.
 pub const MAX_SHADER_BYTES: usize = 1024 * 1024;
 
+/// The header naming the shader file (as given to `punos serve`) on `GET /shader`.
+static SHADER_FILE: header::HeaderName = header::HeaderName::from_static("x-punos-file");
+
 /// The port `punos serve` uses unless told otherwise.
 pub const DEFAULT_PORT: u16 = 8421;
 
@@ -63,6 +66,8 @@ type Version = Option<String>;
 struct Shared {
     bundle: PathBuf,
     shader: PathBuf,
+    /// The shader's path as given, for the page to name it.
+    shader_name: HeaderValue,
     /// `127.0.0.1:PORT` and `localhost:PORT`: the only Host values answered.
     hosts: [String; 2],
     /// Serialises saves, so that the If-Match check and the write are one step.
@@ -98,9 +103,12 @@ impl Server {
         let addr = listener.local_addr()?;
         let (version_tx, version) = watch::channel(file_etag(&shader));
         let watcher = runtime.block_on(async { watch_shader(&shader, version_tx) })?;
+        let shader_name = HeaderValue::from_str(&config.shader.display().to_string())
+            .unwrap_or(HeaderValue::from_static("shader"));
         let shared = Arc::new(Shared {
             bundle: config.bundle,
             shader,
+            shader_name,
             hosts: [
                 format!("127.0.0.1:{}", addr.port()),
                 format!("localhost:{}", addr.port()),
@@ -248,8 +256,9 @@ async fn get_shader(State(shared): State<Arc<Shared>>, headers: HeaderMap) -> Re
         .and_then(|v| v.to_str().ok())
         .is_some_and(|v| v.split(',').any(|t| t.trim() == tag));
     let common = [
-        (header::ETAG, tag),
-        (header::CACHE_CONTROL, "no-store".to_string()),
+        (header::ETAG, HeaderValue::from_str(&tag).expect("hex in quotes")),
+        (header::CACHE_CONTROL, HeaderValue::from_static("no-store")),
+        (SHADER_FILE.clone(), shared.shader_name.clone()),
     ];
     if not_modified {
         return (StatusCode::NOT_MODIFIED, common).into_response();

@@ -180,6 +180,7 @@ fn serves_the_shader_with_an_etag() {
         .header("content-type")
         .unwrap()
         .starts_with("text/plain"));
+    assert!(reply.header("x-punos-file").unwrap().ends_with("weave.wgsl"));
     let tag = reply.header("etag").unwrap();
     let again = f.request("GET", "/shader", &[format!("If-None-Match: {tag}")], b"");
     assert_eq!(again.status, 304);

@@ -113,5 +113,5 @@ fn test() -> Result<()> {
         .current_dir(root())
         .env("XDG_RUNTIME_DIR", &xdg)
         .args(["test", "--workspace"]))?;
-    Ok(())
+    web::browser_tests(&xdg)
 }

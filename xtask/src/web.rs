@@ -184,3 +184,29 @@ pub fn serve(args: &[String]) -> Result<()> {
         .arg(&dist)
         .args(args))
 }
+
+/// The browser tests (`tests/browser`, node's test runner driving Debian's Chromium through
+/// playwright-core) against the bundle and the debug `punos` that `cargo test` built.
+pub fn browser_tests(xdg: &Path) -> Result<()> {
+    let dist = build()?;
+    let dir = root().join("tests/browser");
+    if !dir.join("node_modules/playwright-core").is_dir() {
+        run(Command::new("npm")
+            .current_dir(&dir)
+            .args(["ci", "--no-audit", "--no-fund"]))?;
+    }
+    let bin = target_dir()?.join("debug/punos");
+    let mut tests: Vec<_> = std::fs::read_dir(&dir)?
+        .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+        .filter(|n| n.ends_with(".test.mjs"))
+        .collect();
+    tests.sort();
+    run(Command::new("node")
+        .current_dir(&dir)
+        .env("XDG_RUNTIME_DIR", xdg)
+        .env("PUNOS_BIN", &bin)
+        .env("PUNOS_BUNDLE", &dist)
+        .env("PUNOS_SHADER", root().join("shaders/weave.wgsl"))
+        .args(["--test", "--test-concurrency=1", "--test-reporter=spec"])
+        .args(&tests))
+}

@@ -1,0 +1,375 @@
+//! The browser entry point: the same App as the native window, on the page's canvas.
+//!
+//! The shader comes from `punos serve` (GET `shader`, server-sent `events` when the file
+//! changes, PUT with If-Match on save). A page served as plain static files has no such
+//! routes; it then runs the built-in shader, without live reload or saving.
+//!
+//! The page's status bar shows the backend (also as `<html data-backend>`) and the state of
+//! the shader, so that people and tests can read them outside the canvas.
+
+use crate::app::source::{ShaderSource, SourceEvent};
+use crate::app::PunosApp;
+use std::cell::RefCell;
+use std::rc::Rc;
+use wasm_bindgen::prelude::*;
+use wasm_bindgen::JsCast;
+use wasm_bindgen_futures::JsFuture;
+
+#[wasm_bindgen(start)]
+pub fn start() {
+    eframe::WebLogger::init(log::LevelFilter::Info).ok();
+    wasm_bindgen_futures::spawn_local(run());
+}
+
+fn document() -> Option<web_sys::Document> {
+    web_sys::window()?.document()
+}
+
+fn set_text(id: &str, text: &str) {
+    if let Some(e) = document().and_then(|d| d.get_element_by_id(id)) {
+        e.set_text_content(Some(text));
+    }
+}
+
+fn set_backend(tag: &str, text: &str) {
+    if let Some(root) = document().and_then(|d| d.document_element()) {
+        let _ = root.set_attribute("data-backend", tag);
+    }
+    set_text("backend", text);
+}
+
+/// `?backend=webgl` forces WebGL2, to try the fallback in a browser that has WebGPU.
+fn forced_webgl() -> bool {
+    web_sys::window()
+        .and_then(|w| w.location().search().ok())
+        .and_then(|q| web_sys::UrlSearchParams::new_with_str(&q).ok())
+        .and_then(|p| p.get("backend"))
+        .is_some_and(|b| b.eq_ignore_ascii_case("webgl") || b.eq_ignore_ascii_case("webgl2"))
+}
+
+async fn run() {
+    let Some(canvas) = document()
+        .and_then(|d| d.get_element_by_id("punos"))
+        .and_then(|e| e.dyn_into::<web_sys::HtmlCanvasElement>().ok())
+    else {
+        log::error!("the page has no <canvas id=\"punos\">");
+        return;
+    };
+    let mut options = eframe::WebOptions::default();
+    if forced_webgl() {
+        if let eframe::egui_wgpu::WgpuSetup::CreateNew(setup) =
+            &mut options.wgpu_options.wgpu_setup
+        {
+            setup.instance_descriptor.backends = wgpu::Backends::GL;
+        }
+    }
+    let started = eframe::WebRunner::new()
+        .start(
+            canvas,
+            options,
+            Box::new(|cc| {
+                if let Some(rs) = &cc.wgpu_render_state {
+                    let info = rs.adapter.get_info();
+                    let (tag, name) = match info.backend {
+                        wgpu::Backend::BrowserWebGpu => ("webgpu", "WebGPU"),
+                        wgpu::Backend::Gl => ("webgl2", "WebGL2"),
+                        _ => ("other", "other"),
+                    };
+                    log::info!("punos: rendering with {name} ({})", info.name);
+                    set_backend(tag, name);
+                }
+                let source = WebSource::new(cc.egui_ctx.clone());
+                Ok(Box::new(PunosApp::new(cc, Box::new(source))))
+            }),
+        )
+        .await;
+    if let Err(e) = started {
+        let message = e.as_string().unwrap_or_else(|| format!("{e:?}"));
+        log::error!("punos could not start: {message}");
+        set_backend("none", &format!("none ({message})"));
+    }
+}
+
+/// Where the shader comes from, as far as the page knows yet.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    Connecting,
+    /// `punos serve` answers: live reload and saving.
+    Served,
+    /// Plain static files: the built-in shader only.
+    Static,
+}
+
+struct State {
+    mode: Mode,
+    events: Vec<SourceEvent>,
+    /// The ETag of the text last handed to the App (and the version saves are made from).
+    etag: Option<String>,
+    saving: bool,
+    /// Whether the event stream is known to be down, so that it is reported once.
+    lost: bool,
+    file: String,
+    ctx: egui::Context,
+    _events: Option<web_sys::EventSource>,
+}
+
+impl State {
+    fn push(&mut self, event: SourceEvent) {
+        self.events.push(event);
+        self.ctx.request_repaint();
+    }
+}
+
+/// The shader of `punos serve`, over HTTP.
+pub struct WebSource {
+    state: Rc<RefCell<State>>,
+}
+
+impl WebSource {
+    pub fn new(ctx: egui::Context) -> WebSource {
+        let state = Rc::new(RefCell::new(State {
+            mode: Mode::Connecting,
+            events: Vec::new(),
+            etag: None,
+            saving: false,
+            lost: false,
+            file: "shader".into(),
+            ctx,
+            _events: None,
+        }));
+        wasm_bindgen_futures::spawn_local(connect(state.clone()));
+        WebSource { state }
+    }
+}
+
+impl ShaderSource for WebSource {
+    fn poll(&mut self) -> Vec<SourceEvent> {
+        std::mem::take(&mut self.state.borrow_mut().events)
+    }
+
+    fn save(&mut self, text: &str) {
+        let mut state = self.state.borrow_mut();
+        let refusal = match (state.mode, &state.etag) {
+            (Mode::Static, _) => {
+                Some("this page is served as plain files: saving needs `punos serve`")
+            }
+            (Mode::Connecting, _) | (_, None) => Some("not connected to `punos serve` yet"),
+            _ if state.saving => Some("a save is still in progress"),
+            _ => None,
+        };
+        if let Some(why) = refusal {
+            state.push(SourceEvent::SaveFailed(why.into()));
+            return;
+        }
+        state.saving = true;
+        let etag = state.etag.clone().unwrap_or_default();
+        drop(state);
+        wasm_bindgen_futures::spawn_local(save(self.state.clone(), text.to_string(), etag));
+    }
+
+    fn label(&self) -> String {
+        let state = self.state.borrow();
+        match state.mode {
+            Mode::Connecting => "connecting to punos serve…".into(),
+            Mode::Served => format!("{} (punos serve: live reload, saves to disk)", state.file),
+            Mode::Static => "built-in shader (static page: no live reload, no saving)".into(),
+        }
+    }
+}
+
+fn js_error(e: JsValue) -> String {
+    e.as_string()
+        .or_else(|| {
+            e.dyn_ref::<js_sys::Error>()
+                .map(|e| String::from(e.message()))
+        })
+        .unwrap_or_else(|| format!("{e:?}"))
+}
+
+/// A same-origin request for `url`, never from the cache.
+async fn fetch(
+    method: &str,
+    url: &str,
+    headers: &[(&str, &str)],
+    body: Option<&str>,
+) -> Result<web_sys::Response, String> {
+    let window = web_sys::window().ok_or("no window")?;
+    let init = web_sys::RequestInit::new();
+    init.set_method(method);
+    init.set_cache(web_sys::RequestCache::NoStore);
+    let h = web_sys::Headers::new().map_err(js_error)?;
+    for (name, value) in headers {
+        h.set(name, value).map_err(js_error)?;
+    }
+    init.set_headers(&h);
+    if let Some(body) = body {
+        init.set_body(&JsValue::from_str(body));
+    }
+    let response = JsFuture::from(window.fetch_with_str_and_init(url, &init))
+        .await
+        .map_err(js_error)?;
+    response.dyn_into().map_err(js_error)
+}
+
+async fn response_text(response: &web_sys::Response) -> Result<String, String> {
+    let text = JsFuture::from(response.text().map_err(js_error)?)
+        .await
+        .map_err(js_error)?;
+    Ok(text.as_string().unwrap_or_default())
+}
+
+/// The shader text, its ETag and file name, if `punos serve` answers `shader`.
+async fn get_shader() -> Result<(String, String, String), String> {
+    let response = fetch("GET", "shader", &[], None).await?;
+    let etag = response.headers().get("etag").ok().flatten();
+    let file = response
+        .headers()
+        .get("x-punos-file")
+        .ok()
+        .flatten()
+        .unwrap_or_else(|| "shader".into());
+    let plain = response
+        .headers()
+        .get("content-type")
+        .ok()
+        .flatten()
+        .is_some_and(|t| t.starts_with("text/plain"));
+    match etag {
+        Some(etag) if response.ok() && plain => {
+            Ok((response_text(&response).await?, etag, file))
+        }
+        _ => Err(format!(
+            "GET shader: {} {}",
+            response.status(),
+            response_text(&response).await.unwrap_or_default().trim()
+        )),
+    }
+}
+
+/// Fetches the shader and hands it to the App unless it is the version it already has.
+async fn reload(state: &Rc<RefCell<State>>) {
+    match get_shader().await {
+        Ok((text, etag, _)) => {
+            let mut s = state.borrow_mut();
+            if s.etag.as_deref() != Some(etag.as_str()) {
+                s.etag = Some(etag);
+                s.push(SourceEvent::Changed(text));
+            }
+        }
+        Err(e) => state.borrow_mut().push(SourceEvent::Unavailable(e)),
+    }
+}
+
+async fn connect(state: Rc<RefCell<State>>) {
+    let (text, etag, file) = match get_shader().await {
+        Ok(found) => found,
+        Err(e) => {
+            log::info!("no punos serve behind this page ({e}): running the built-in shader");
+            let mut s = state.borrow_mut();
+            s.mode = Mode::Static;
+            s.push(SourceEvent::Changed(crate::DEFAULT_SHADER.to_string()));
+            return;
+        }
+    };
+    {
+        let mut s = state.borrow_mut();
+        s.mode = Mode::Served;
+        s.etag = Some(etag);
+        s.file = file;
+        s.push(SourceEvent::Changed(text));
+    }
+    if let Err(e) = listen(&state) {
+        state
+            .borrow_mut()
+            .push(SourceEvent::Unavailable(format!("no live reload: {e}")));
+    }
+}
+
+/// Subscribes to the server's change events; each carries the ETag of the text on disk.
+fn listen(state: &Rc<RefCell<State>>) -> Result<(), String> {
+    let events = web_sys::EventSource::new("events").map_err(js_error)?;
+    let on_version = {
+        let state = state.clone();
+        Closure::<dyn FnMut(web_sys::MessageEvent)>::new(move |e: web_sys::MessageEvent| {
+            let announced = e.data().as_string().unwrap_or_default();
+            let stale = {
+                let mut s = state.borrow_mut();
+                s.lost = false;
+                !s.saving && s.etag.as_deref() != Some(announced.as_str())
+            };
+            if stale {
+                let state = state.clone();
+                wasm_bindgen_futures::spawn_local(async move { reload(&state).await });
+            }
+        })
+    };
+    let on_unavailable = {
+        let state = state.clone();
+        Closure::<dyn FnMut(web_sys::MessageEvent)>::new(move |e: web_sys::MessageEvent| {
+            let why = e.data().as_string().unwrap_or_default();
+            state.borrow_mut().push(SourceEvent::Unavailable(why));
+        })
+    };
+    let on_error = {
+        let state = state.clone();
+        Closure::<dyn FnMut(web_sys::Event)>::new(move |_: web_sys::Event| {
+            // The browser reconnects by itself; the first event after that is the version
+            // on disk, which reloads if it changed meanwhile.
+            let mut s = state.borrow_mut();
+            if !s.lost {
+                s.lost = true;
+                s.push(SourceEvent::Unavailable(
+                    "lost the connection to punos serve; reconnecting".into(),
+                ));
+            }
+        })
+    };
+    let listen = |name: &str, f: &js_sys::Function| {
+        events
+            .add_event_listener_with_callback(name, f)
+            .map_err(js_error)
+    };
+    listen("shader", on_version.as_ref().unchecked_ref())?;
+    listen("unavailable", on_unavailable.as_ref().unchecked_ref())?;
+    listen("error", on_error.as_ref().unchecked_ref())?;
+    // The listeners live as long as the page.
+    on_version.forget();
+    on_unavailable.forget();
+    on_error.forget();
+    state.borrow_mut()._events = Some(events);
+    Ok(())
+}
+
+async fn save(state: Rc<RefCell<State>>, text: String, etag: String) {
+    let result = fetch(
+        "PUT",
+        "shader",
+        &[
+            ("If-Match", etag.as_str()),
+            ("Content-Type", "text/plain; charset=utf-8"),
+        ],
+        Some(&text),
+    )
+    .await;
+    let event = match result {
+        Ok(response) if response.ok() => {
+            let new_tag = response.headers().get("etag").ok().flatten();
+            state.borrow_mut().etag = new_tag;
+            SourceEvent::Saved
+        }
+        Ok(response) => {
+            let body = response_text(&response).await.unwrap_or_default();
+            SourceEvent::SaveFailed(match response.status() {
+                412 => format!(
+                    "not saved: the file changed on disk since it was loaded ({})",
+                    body.trim()
+                ),
+                status => format!("not saved: {status} {}", body.trim()),
+            })
+        }
+        Err(e) => SourceEvent::SaveFailed(format!("not saved: {e}")),
+    };
+    let mut s = state.borrow_mut();
+    s.saving = false;
+    s.push(event);
+}

@@ -1,0 +1,143 @@
+// Shared set-up for the browser tests: `punos serve` on a private copy of the shader, headless
+// Chromium with a software WebGPU/WebGL2 stack, and screenshots of the page's canvas.
+import { spawn } from "node:child_process";
+import { mkdtempSync, readFileSync, rmSync, writeFileSync, renameSync } from "node:fs";
+import { tmpdir } from "node:os";
+import { join } from "node:path";
+import { chromium } from "playwright-core";
+import { decodePng, measure, looksWoven } from "./pixels.mjs";
+
+export const BIN = process.env.PUNOS_BIN;
+export const BUNDLE = process.env.PUNOS_BUNDLE;
+export const SHIPPED = process.env.PUNOS_SHADER;
+if (!BIN || !BUNDLE || !SHIPPED) {
+  throw new Error("set PUNOS_BIN, PUNOS_BUNDLE and PUNOS_SHADER (cargo xtask test does)");
+}
+
+// Without every one of these, headless Chromium without a GPU leaves a WebGPU canvas white.
+const GPU_FLAGS = [
+  "--enable-unsafe-webgpu",
+  "--enable-unsafe-swiftshader",
+  "--use-angle=swiftshader",
+  "--enable-features=Vulkan",
+  "--use-vulkan=swiftshader",
+];
+const QUIET_FLAGS = [
+  "--headless=new",
+  "--no-sandbox",
+  "--no-first-run",
+  "--disable-background-networking",
+  "--disable-component-update",
+  "--disable-sync",
+  "--disable-quic",
+];
+
+/// `punos serve --port 0` on a fresh copy of the shipped shader; resolves once it listens.
+export async function serve() {
+  const dir = mkdtempSync(join(tmpdir(), "punos-browser-"));
+  const shader = join(dir, "weave.wgsl");
+  writeFileSync(shader, readFileSync(SHIPPED));
+  const child = spawn(BIN, ["serve", "--port", "0", "--shader", shader, "--bundle", BUNDLE], {
+    stdio: ["ignore", "pipe", "inherit"],
+  });
+  const url = await new Promise((resolve, reject) => {
+    let out = "";
+    const timer = setTimeout(() => reject(new Error(`punos serve printed no URL: ${out}`)), 30000);
+    child.stdout.on("data", (d) => {
+      out += d;
+      const m = out.match(/http:\/\/127\.0\.0\.1:\d+\//);
+      if (m) {
+        clearTimeout(timer);
+        resolve(m[0]);
+      }
+    });
+    child.on("exit", (code) => reject(new Error(`punos serve exited (${code}): ${out}`)));
+  });
+  return {
+    url,
+    dir,
+    shader,
+    /// Replaces the file the way editors do: a new file renamed over the old one.
+    write(text) {
+      const temp = join(dir, ".weave.wgsl.tmp");
+      writeFileSync(temp, text);
+      renameSync(temp, shader);
+    },
+    read: () => readFileSync(shader, "utf8"),
+    stop() {
+      child.kill();
+      rmSync(dir, { recursive: true, force: true });
+    },
+  };
+}
+
+export async function browser() {
+  const profile = mkdtempSync(join(tmpdir(), "punos-chromium-"));
+  const context = await chromium.launchPersistentContext(profile, {
+    executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
+    headless: true,
+    args: [...GPU_FLAGS, ...QUIET_FLAGS],
+    viewport: { width: 1100, height: 720 },
+  });
+  return {
+    context,
+    async close() {
+      await context.close();
+      rmSync(profile, { recursive: true, force: true });
+    },
+  };
+}
+
+/// The canvas as a decoded picture.
+export async function shot(page) {
+  return decodePng(await page.locator("#punos").screenshot());
+}
+
+export const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+/// Polls screenshots until `done(picture)` holds; returns the picture and the time it took.
+export async function until(page, done, what, timeoutMs = 60000) {
+  const started = Date.now();
+  let last;
+  while (Date.now() - started < timeoutMs) {
+    last = await shot(page);
+    if (done(last)) return { picture: last, ms: Date.now() - started };
+    await sleep(100);
+  }
+  const detail = last ? JSON.stringify(measure(last, viewport(last))) : "no picture";
+  throw new Error(`${what}: not within ${timeoutMs} ms (last: ${detail})`);
+}
+
+/// The part of the canvas where the scene is drawn (the App's controls sit beside it).
+export function viewport(picture) {
+  return { x: 0, y: 0, w: picture.width, h: picture.height };
+}
+
+export const woven = (picture) => looksWoven(measure(picture, viewport(picture)));
+
+/// Opens the playground and waits for the first frame that shows the weave. Returns the
+/// backend it reports and the time from navigation to that frame.
+export async function open(context, url) {
+  const page = await context.newPage();
+  const messages = [];
+  page.on("console", (m) => messages.push(`${m.type()}: ${m.text()}`));
+  page.on("pageerror", (e) => messages.push(`pageerror: ${e.message}`));
+  const started = Date.now();
+  await page.goto(url);
+  let backend;
+  try {
+    await page.waitForFunction(
+      () => document.documentElement.dataset.backend,
+      null,
+      { timeout: 60000 },
+    );
+    backend = await page.evaluate(() => document.documentElement.dataset.backend);
+    await until(page, woven, "the weave on screen");
+  } catch (e) {
+    throw new Error(`${e.message}\npage console:\n${messages.join("\n")}`);
+  }
+  return { page, backend, firstFrameMs: Date.now() - started, messages };
+}
+
+/// The page's status line for the shader (the compile result, with line:column on error).
+export const shaderStatus = (page) => page.locator("#shader-status").textContent();
