@@ -5,14 +5,20 @@
 //! the renderer draws a scene with it into any texture; everything else (CLI, window, web,
 //! benchmarks, tests) drives that same path.
 
+pub mod app;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod bench;
 pub mod compare;
 pub mod gpu;
 pub mod mesh;
 pub mod scene;
+pub mod scene_file;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod serve;
 pub mod shader;
 pub mod weave;
+#[cfg(target_arch = "wasm32")]
+pub mod web;
 
 /// The shader shipped with punos, embedded so the binary works from any directory.
 pub const DEFAULT_SHADER: &str = include_str!("../shaders/weave.wgsl");

@@ -256,7 +256,10 @@ async fn get_shader(State(shared): State<Arc<Shared>>, headers: HeaderMap) -> Re
         .and_then(|v| v.to_str().ok())
         .is_some_and(|v| v.split(',').any(|t| t.trim() == tag));
     let common = [
-        (header::ETAG, HeaderValue::from_str(&tag).expect("hex in quotes")),
+        (
+            header::ETAG,
+            HeaderValue::from_str(&tag).expect("hex in quotes"),
+        ),
         (header::CACHE_CONTROL, HeaderValue::from_static("no-store")),
         (SHADER_FILE.clone(), shared.shader_name.clone()),
     ];

@@ -38,6 +38,47 @@ fn set_backend(tag: &str, text: &str) {
     set_text("backend", text);
 }
 
+fn set_attribute(id: &str, name: &str, value: &str) {
+    if let Some(e) = document().and_then(|d| d.get_element_by_id(id)) {
+        let _ = e.set_attribute(name, value);
+    }
+}
+
+/// The App, with its shader state mirrored into the page's status bar (text in the canvas
+/// is out of reach of screen readers, find-in-page and tests).
+struct WebApp {
+    app: PunosApp,
+    status: String,
+}
+
+impl eframe::App for WebApp {
+    fn logic(&mut self, ctx: &egui::Context, frame: &mut eframe::Frame) {
+        self.app.logic(ctx, frame);
+    }
+
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        self.app.ui(ui, frame);
+        let errors = self.app.errors();
+        let status = match errors.first() {
+            None => format!(
+                "shader ok ({} parameters)",
+                self.app.shader().layout.fields.len()
+            ),
+            Some(first) => format!(
+                "{} error(s), the last good shader is drawing: {first}",
+                errors.len()
+            ),
+        };
+        if status != self.status {
+            set_text("shader-status", &status);
+            if let Some(e) = document().and_then(|d| d.get_element_by_id("shader-status")) {
+                let _ = e.set_class_name(if errors.is_empty() { "" } else { "error" });
+            }
+            self.status = status;
+        }
+    }
+}
+
 /// `?backend=webgl` forces WebGL2, to try the fallback in a browser that has WebGPU.
 fn forced_webgl() -> bool {
     web_sys::window()
@@ -57,8 +98,7 @@ async fn run() {
     };
     let mut options = eframe::WebOptions::default();
     if forced_webgl() {
-        if let eframe::egui_wgpu::WgpuSetup::CreateNew(setup) =
-            &mut options.wgpu_options.wgpu_setup
+        if let eframe::egui_wgpu::WgpuSetup::CreateNew(setup) = &mut options.wgpu_options.wgpu_setup
         {
             setup.instance_descriptor.backends = wgpu::Backends::GL;
         }
@@ -79,7 +119,15 @@ async fn run() {
                     set_backend(tag, name);
                 }
                 let source = WebSource::new(cc.egui_ctx.clone());
-                Ok(Box::new(PunosApp::new(cc, Box::new(source))))
+                let mut app = PunosApp::new(cc, Box::new(source));
+                app.on_shown(|shown| {
+                    let [x, y, w, h] = shown.viewport;
+                    set_attribute("punos", "data-viewport", &format!("{x},{y},{w},{h}"));
+                });
+                Ok(Box::new(WebApp {
+                    app,
+                    status: String::new(),
+                }))
             }),
         )
         .await;
@@ -235,9 +283,7 @@ async fn get_shader() -> Result<(String, String, String), String> {
         .flatten()
         .is_some_and(|t| t.starts_with("text/plain"));
     match etag {
-        Some(etag) if response.ok() && plain => {
-            Ok((response_text(&response).await?, etag, file))
-        }
+        Some(etag) if response.ok() && plain => Ok((response_text(&response).await?, etag, file)),
         _ => Err(format!(
             "GET shader: {} {}",
             response.status(),
@@ -267,6 +313,10 @@ async fn connect(state: Rc<RefCell<State>>) {
             log::info!("no punos serve behind this page ({e}): running the built-in shader");
             let mut s = state.borrow_mut();
             s.mode = Mode::Static;
+            set_text(
+                "source",
+                "built-in shader (static page: no live reload, no saving)",
+            );
             s.push(SourceEvent::Changed(crate::DEFAULT_SHADER.to_string()));
             return;
         }
@@ -275,6 +325,7 @@ async fn connect(state: Rc<RefCell<State>>) {
         let mut s = state.borrow_mut();
         s.mode = Mode::Served;
         s.etag = Some(etag);
+        set_text("source", &format!("shader: {file} (live from punos serve)"));
         s.file = file;
         s.push(SourceEvent::Changed(text));
     }

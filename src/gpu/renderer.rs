@@ -216,7 +216,10 @@ impl Renderer {
         Ok(())
     }
 
-    fn pipeline_layout(&self, probe_layout: Option<&wgpu::BindGroupLayout>) -> wgpu::PipelineLayout {
+    fn pipeline_layout(
+        &self,
+        probe_layout: Option<&wgpu::BindGroupLayout>,
+    ) -> wgpu::PipelineLayout {
         let layouts = [Some(&self.uniforms_layout), probe_layout];
         let count = if probe_layout.is_some() { 2 } else { 1 };
         self.device

@@ -41,7 +41,13 @@ fn ensure_wasm_target() -> Result<()> {
         .args(["target", "list", "--installed"])
         .output();
     match out {
-        Ok(o) if String::from_utf8_lossy(&o.stdout).lines().any(|l| l == TARGET) => Ok(()),
+        Ok(o)
+            if String::from_utf8_lossy(&o.stdout)
+                .lines()
+                .any(|l| l == TARGET) =>
+        {
+            Ok(())
+        }
         Ok(_) => run(Command::new("rustup").args(["target", "add", TARGET])),
         // Without rustup the toolchain is managed elsewhere; cargo will say if it lacks it.
         Err(_) => Ok(()),
@@ -101,6 +107,7 @@ fn bindgen(wasm: &Path, dist: &Path) -> Result<()> {
         .input_path(wasm)
         .web(true)?
         .typescript(false)
+        .omit_default_module_path(false)
         .out_name("punos")
         .generate(dist)
         .context("wasm-bindgen")
@@ -179,7 +186,16 @@ pub fn serve(args: &[String]) -> Result<()> {
     let dist = build()?;
     run(Command::new("cargo")
         .current_dir(root())
-        .args(["run", "--quiet", "--package", "punos", "--bin", "punos", "--", "serve"])
+        .args([
+            "run",
+            "--quiet",
+            "--package",
+            "punos",
+            "--bin",
+            "punos",
+            "--",
+            "serve",
+        ])
         .arg("--bundle")
         .arg(&dist)
         .args(args))
