@@ -217,10 +217,12 @@ impl ShaderSource for WebSource {
 
     fn label(&self) -> String {
         let state = self.state.borrow();
+        // The App names diagnostics after the label it sees first, before the server has
+        // answered: so that is the shader's plain name.
         match state.mode {
-            Mode::Connecting => "connecting to punos serve…".into(),
+            Mode::Connecting => "weave.wgsl".into(),
             Mode::Served => format!("{} (punos serve: live reload, saves to disk)", state.file),
-            Mode::Static => "built-in shader (static page: no live reload, no saving)".into(),
+            Mode::Static => "weave.wgsl (built-in: static page, no live reload, no saving)".into(),
         }
     }
 }

@@ -88,9 +88,27 @@ export async function browser() {
   };
 }
 
-/// The canvas as a decoded picture.
-export async function shot(page) {
-  return decodePng(await page.locator("#punos").screenshot());
+/// The canvas as a decoded picture; `rect` is where the App's viewport shows the scene
+/// (the page publishes it as `data-viewport` once the scene is first shown).
+export async function shot(page, keep) {
+  const canvas = page.locator("#punos");
+  const png = await canvas.screenshot();
+  // PUNOS_SHOTS=DIR keeps the pictures the tests name, to look at.
+  if (keep && process.env.PUNOS_SHOTS) writeFileSync(join(process.env.PUNOS_SHOTS, `${keep}.png`), png);
+  const picture = decodePng(png);
+  const at = await canvas.getAttribute("data-viewport");
+  if (at) {
+    // Physical pixels, as the screenshot's. Inset: the border and the mesh's edges are not
+    // the weave.
+    const [x, y, w, h] = at.split(",").map(Number);
+    picture.rect = {
+      x: x + Math.round(w * 0.3),
+      y: y + Math.round(h * 0.35),
+      w: Math.round(w * 0.4),
+      h: Math.round(h * 0.3),
+    };
+  }
+  return picture;
 }
 
 export const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
@@ -110,10 +128,11 @@ export async function until(page, done, what, timeoutMs = 60000) {
 
 /// The part of the canvas where the scene is drawn (the App's controls sit beside it).
 export function viewport(picture) {
-  return { x: 0, y: 0, w: picture.width, h: picture.height };
+  return picture.rect ?? { x: 0, y: 0, w: picture.width, h: picture.height };
 }
 
-export const woven = (picture) => looksWoven(measure(picture, viewport(picture)));
+/// The centre of the viewport shows the weave (before the viewport is known: no).
+export const woven = (picture) => picture.rect !== undefined && looksWoven(measure(picture, viewport(picture)));
 
 /// Opens the playground and waits for the first frame that shows the weave. Returns the
 /// backend it reports and the time from navigation to that frame.

@@ -149,3 +149,15 @@ export function difference(a, b, rect = { x: 0, y: 0, w: a.width, h: a.height })
 export function looksWoven(m) {
   return m.std > 8 && m.white < 0.5 && m.mean < 235 && m.periodicity > 0.25;
 }
+
+/// Mean red, green and blue on `rect`.
+export function meanRgb(img, rect = { x: 0, y: 0, w: img.width, h: img.height }) {
+  const sum = [0, 0, 0];
+  for (let j = 0; j < rect.h; j++) {
+    for (let i = 0; i < rect.w; i++) {
+      const o = ((rect.y + j) * img.width + rect.x + i) * 3;
+      for (let k = 0; k < 3; k++) sum[k] += img.rgb[o + k];
+    }
+  }
+  return sum.map((s) => s / (rect.w * rect.h));
+}

@@ -7,7 +7,7 @@ import { createServer } from "node:http";
 import { readFileSync } from "node:fs";
 import { join } from "node:path";
 import { BUNDLE, browser, open, serve, shaderStatus, shot, until, viewport, woven, sleep } from "./harness.mjs";
-import { difference, measure } from "./pixels.mjs";
+import { difference, measure, meanRgb } from "./pixels.mjs";
 
 let server, chrome;
 const figures = [];
@@ -33,13 +33,57 @@ for (const [name, query, expected] of [
     const { page, backend, firstFrameMs } = await open(chrome.context, server.url + query);
     console.log(`backend: ${backend}`);
     assert.equal(backend, expected);
-    const picture = await shot(page);
+    const picture = await shot(page, `first-${backend}`);
     const m = measure(picture, viewport(picture));
     assert.ok(woven(picture), `not the weave: ${JSON.stringify(m)}`);
     figures.push(`time to first weave frame on ${name}: ${firstFrameMs} ms (headless Chromium, SwiftShader)`);
     await page.close();
   });
 }
+
+// The App's controls, where egui lays them out in a 1100x720 page (egui ships its fonts, so
+// this layout is the same on every machine).
+const UI = {
+  sphere: { x: 218, y: 12 },
+  editorToggle: { x: 316, y: 12 },
+  azimuthHandle: { x: 24, y: 61 },
+  editorText: { x: 850, y: 300 },
+};
+
+test("moving a slider and switching the mesh change the picture", async () => {
+  const { page } = await open(chrome.context, server.url);
+  const start = await shot(page);
+  await page.mouse.move(UI.azimuthHandle.x, UI.azimuthHandle.y);
+  await page.mouse.down();
+  await page.mouse.move(UI.azimuthHandle.x + 60, UI.azimuthHandle.y, { steps: 6 });
+  await page.mouse.up();
+  const { picture: lit } = await until(page, (p) => changed(start, p), "new pixels after the light slider moved", 10000);
+  assert.ok(woven(lit));
+  await page.mouse.click(UI.sphere.x, UI.sphere.y);
+  const { picture: sphere } = await until(page, (p) => changed(lit, p), "new pixels after switching to the sphere", 10000);
+  await shot(page, "sphere");
+  assert.ok(woven(sphere), `the sphere shows the weave: ${JSON.stringify(measure(sphere, viewport(sphere)))}`);
+  await page.close();
+});
+
+test("a save from the page's editor writes the file on disk", async () => {
+  const { page } = await open(chrome.context, server.url);
+  const original = server.read();
+  await page.mouse.click(UI.editorToggle.x, UI.editorToggle.y);
+  await sleep(500);
+  await page.mouse.click(UI.editorText.x, UI.editorText.y);
+  await page.keyboard.press("Control+End");
+  await page.keyboard.type("\n// saved from the page\n");
+  await page.keyboard.press("Control+s");
+  await shot(page, "editor");
+  const deadline = Date.now() + 10000;
+  while (!server.read().includes("// saved from the page") && Date.now() < deadline) await sleep(100);
+  const saved = server.read();
+  assert.ok(saved.includes("// saved from the page"), "the file on disk has the edit");
+  assert.ok(saved.startsWith(original.trimEnd()), "and the rest of the text as it was");
+  await page.close();
+  server.write(original);
+});
 
 test("the page follows the shader file on disk, and keeps the last good image on an error", async () => {
   const { page } = await open(chrome.context, server.url);
@@ -52,6 +96,9 @@ test("the page follows the shader file on disk, and keeps the last good image on
   server.write(tinted);
   const { picture: after, ms } = await until(page, (p) => changed(before, p), "new pixels after the file changed", 10000);
   assert.ok(woven(after), "still the weave, in other colours");
+  const [r0, , b0] = meanRgb(before, viewport(before));
+  const [r1, , b1] = meanRgb(after, viewport(after));
+  assert.ok(r0 > b0 && b1 > r1, `red and blue swapped: ${[r0, b0]} -> ${[r1, b1]}`);
   figures.push(`disk change to new pixels: ${ms} ms`);
 
   // A broken shader: the page names line and column, and the last good picture stays.
@@ -62,13 +109,19 @@ test("the page follows the shader file on disk, and keeps the last good image on
   const status = await shaderStatus(page);
   assert.match(status, new RegExp(`weave\\.wgsl:${line}:\\d+: `), status);
   await sleep(500);
-  const kept = await shot(page);
-  assert.ok(!changed(after, kept), "the last good image stays");
+  // The error panel may shrink the viewport, so the framing can move: what must stay is the
+  // last good shader's picture, the blue-tinted weave.
+  const kept = await shot(page, "broken-kept");
+  const [r2, , b2] = meanRgb(kept, viewport(kept));
+  assert.ok(woven(kept) && b2 > r2, `the last good image stays: ${JSON.stringify(measure(kept, viewport(kept)))}`);
 
   // Fixed again: back to ok.
   server.write(shipped);
   await page.waitForFunction(() => !document.querySelector("#shader-status.error"), null, { timeout: 10000 });
-  await until(page, (p) => !changed(before, p), "the original picture back", 10000);
+  await until(page, (p) => {
+    const [r, , b] = meanRgb(p, viewport(p));
+    return woven(p) && r > b;
+  }, "the original colours back", 10000);
   await page.close();
 });
 
