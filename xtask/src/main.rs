@@ -12,13 +12,15 @@ use std::process::Command;
 mod web;
 
 /// Debian packages the tests use: a software Vulkan driver (lavapipe) for rendering without
-/// a GPU, Xvfb and screenshot tools for the window test, Chromium for the browser tests.
+/// a GPU, Xvfb and screenshot tools for the window test, Chromium and Node.js for the browser
+/// tests (Node.js too, where no `npm` is on PATH), binaryen (wasm-opt) to shrink the web bundle.
 const APT_PACKAGES: &[&str] = &[
     "mesa-vulkan-drivers",
     "xvfb",
     "x11-apps",
     "imagemagick",
     "chromium",
+    "binaryen",
 ];
 
 fn main() -> Result<()> {
@@ -63,11 +65,15 @@ fn installed(package: &str) -> bool {
 }
 
 fn ensure_system_packages() -> Result<()> {
-    let missing: Vec<&str> = APT_PACKAGES
+    let mut missing: Vec<&str> = APT_PACKAGES
         .iter()
         .copied()
         .filter(|p| !installed(p))
         .collect();
+    // A Node.js from elsewhere (with its own npm) is fine; only a machine without one needs Debian's.
+    if Command::new("npm").arg("--version").output().is_err() {
+        missing.extend(["nodejs", "npm"]);
+    }
     if missing.is_empty() {
         return Ok(());
     }
