@@ -14,8 +14,12 @@ pub mod mesh;
 pub mod points;
 pub mod scene;
 pub mod scene_file;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod serve;
 pub mod shader;
 pub mod weave;
+#[cfg(target_arch = "wasm32")]
+pub mod web;
 
 /// The shader shipped with punos, embedded so the binary works from any directory.
 pub const DEFAULT_SHADER: &str = include_str!("../shaders/weave.wgsl");

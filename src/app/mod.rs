@@ -20,8 +20,9 @@ use crate::shader::{self, CompiledShader, Diagnostic, ParamError};
 use reload::{Origin, Reload, Status};
 use source::{ShaderSource, SourceEvent};
 use std::collections::{BTreeMap, BTreeSet};
-use std::time::{Duration, Instant};
+// web_time: std::time::Instant panics in the browser; on native it is std's.
 use viewport::Viewport;
+use web_time::{Duration, Instant};
 
 /// Where the viewport sits once it first shows the scene, in physical pixels of the window's
 /// inner area (for scripts that photograph the window).

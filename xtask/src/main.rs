@@ -1,32 +1,41 @@
 //! Project chores that need more than cargo: system packages, the full test run.
 //!
-//!   cargo xtask test     install what the tests need (if missing), then run every test
-//!   cargo xtask deps     only install the system packages
+//!   cargo xtask serve [ARGS]   build the web bundle when needed, then `punos serve [ARGS]`
+//!   cargo xtask web            build the web bundle (release wasm) into web/dist
+//!   cargo xtask test           install what the tests need (if missing), then run every test
+//!   cargo xtask deps           only install the system packages
 
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod web;
+
 /// Debian packages the tests use: a software Vulkan driver (lavapipe) for rendering without
-/// a GPU, Xvfb and screenshot tools for the window test, Chromium for the browser tests.
+/// a GPU, Xvfb and screenshot tools for the window test, Chromium and Node.js for the browser
+/// tests (Node.js too, where no `npm` is on PATH), binaryen (wasm-opt) to shrink the web bundle.
 const APT_PACKAGES: &[&str] = &[
     "mesa-vulkan-drivers",
     "xvfb",
     "x11-apps",
     "imagemagick",
     "chromium",
+    "binaryen",
 ];
 
 fn main() -> Result<()> {
     let task = std::env::args().nth(1).unwrap_or_default();
+    let rest: Vec<String> = std::env::args().skip(2).collect();
     match task.as_str() {
         "deps" => ensure_system_packages(),
         "test" => {
             ensure_system_packages()?;
             test()
         }
+        "web" => web::build().map(|_| ()),
+        "serve" => web::serve(&rest),
         _ => {
-            eprintln!("usage: cargo xtask <test|deps>");
+            eprintln!("usage: cargo xtask <serve [--port N]|web|test|deps>");
             std::process::exit(2);
         }
     }
@@ -56,11 +65,15 @@ fn installed(package: &str) -> bool {
 }
 
 fn ensure_system_packages() -> Result<()> {
-    let missing: Vec<&str> = APT_PACKAGES
+    let mut missing: Vec<&str> = APT_PACKAGES
         .iter()
         .copied()
         .filter(|p| !installed(p))
         .collect();
+    // A Node.js from elsewhere (with its own npm) is fine; only a machine without one needs Debian's.
+    if Command::new("npm").arg("--version").output().is_err() {
+        missing.extend(["nodejs", "npm"]);
+    }
     if missing.is_empty() {
         return Ok(());
     }
@@ -106,5 +119,5 @@ fn test() -> Result<()> {
         .current_dir(root())
         .env("XDG_RUNTIME_DIR", &xdg)
         .args(["test", "--workspace"]))?;
-    Ok(())
+    web::browser_tests(&xdg)
 }
