@@ -464,7 +464,7 @@ fn parse_size(text: &str) -> Result<[f32; 2]> {
 fn app(args: AppArgs) -> Result<()> {
     use punos::app::source::FileSource;
     let size = parse_size(&args.size)?;
-    let options = eframe::NativeOptions {
+    let mut options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_title("punos")
             .with_inner_size(size)
@@ -473,6 +473,15 @@ fn app(args: AppArgs) -> Result<()> {
         renderer: eframe::Renderer::Wgpu,
         ..Default::default()
     };
+    // Timestamp queries where the adapter has them, so the status line shows GPU pass time.
+    if let eframe::egui_wgpu::WgpuSetup::CreateNew(setup) = &mut options.wgpu_options.wgpu_setup {
+        let base = setup.device_descriptor.clone();
+        setup.device_descriptor = std::sync::Arc::new(move |adapter| {
+            let mut descriptor = base(adapter);
+            descriptor.required_features |= adapter.features() & wgpu::Features::TIMESTAMP_QUERY;
+            descriptor
+        });
+    }
     eframe::run_native(
         "punos",
         options,

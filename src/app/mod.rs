@@ -69,6 +69,13 @@ pub struct PunosApp {
     shown_hook: Option<ShownHook>,
     #[cfg(not(target_arch = "wasm32"))]
     writes: native::Writes,
+    /// The last "error against the reference" measurement, with the scene it was made for.
+    #[cfg(not(target_arch = "wasm32"))]
+    accuracy: Option<(
+        Scene,
+        crate::bench::accuracy::ErrorFigures,
+        egui::TextureHandle,
+    )>,
 }
 
 impl PunosApp {
@@ -119,6 +126,8 @@ impl PunosApp {
             shown_hook: None,
             #[cfg(not(target_arch = "wasm32"))]
             writes: native::Writes::new(cc.egui_ctx.clone()),
+            #[cfg(not(target_arch = "wasm32"))]
+            accuracy: None,
         };
         #[cfg(not(target_arch = "wasm32"))]
         native::add_preset_files(&mut app.presets);
@@ -396,7 +405,68 @@ impl PunosApp {
             self.presets_ui(ui);
             ui.separator();
             self.screenshot_ui(ui);
+            #[cfg(not(target_arch = "wasm32"))]
+            {
+                ui.separator();
+                self.accuracy_ui(ui);
+            }
         });
+    }
+
+    /// This setting's cost, and on request its error against the reference (the pattern
+    /// 16x16 supersampled) with a heat map of where it differs.
+    #[cfg(not(target_arch = "wasm32"))]
+    fn accuracy_ui(&mut self, ui: &mut egui::Ui) {
+        const SIZE: [u32; 2] = [320, 240];
+        ui.heading("Accuracy");
+        let cost = self.viewport.as_ref().and_then(|v| v.last_gpu_ms);
+        ui.label(match cost {
+            Some(ms) => format!("cost: GPU weave pass {ms:.2} ms at the viewport's size"),
+            None => "cost: no GPU timestamps on this adapter (see the status line)".into(),
+        });
+        if ui
+            .button("Measure error against the reference")
+            .on_hover_text(crate::bench::accuracy::REFERENCE)
+            .clicked()
+        {
+            if let Some(v) = &mut self.viewport {
+                match crate::bench::accuracy::error_against_reference(
+                    &mut v.renderer,
+                    &self.scene,
+                    SIZE[0],
+                    SIZE[1],
+                ) {
+                    Ok(c) => {
+                        let heat = crate::compare::heatmap(&c.image, &c.reference);
+                        let image = egui::ColorImage::from_rgba_unmultiplied(
+                            [heat.width() as usize, heat.height() as usize],
+                            heat.as_raw(),
+                        );
+                        let texture =
+                            ui.ctx()
+                                .load_texture("accuracy-heatmap", image, Default::default());
+                        self.accuracy = Some((self.scene.clone(), c.error, texture));
+                    }
+                    Err(e) => self.note(format!("accuracy: {e}")),
+                }
+            }
+        }
+        if let Some((scene, error, texture)) = &self.accuracy {
+            let stale = if *scene == self.scene {
+                ""
+            } else {
+                " (for an earlier setting)"
+            };
+            ui.label(format!(
+                "1 - SSIM {:.4} · RMSE {:.4}{stale}",
+                error.dssim, error.rmse
+            ));
+            ui.add(egui::Image::new((
+                texture.id(),
+                egui::vec2(SIZE[0] as f32, SIZE[1] as f32) * 0.75,
+            )))
+            .on_hover_text("error heat map: where this setting differs from the reference");
+        }
     }
 
     fn presets_ui(&mut self, ui: &mut egui::Ui) {
@@ -490,15 +560,19 @@ impl PunosApp {
         });
     }
 
-    /// Frame cost as measured today: CPU clock only. GPU pass times from timestamp queries
-    /// belong here too, next to these, once the renderer reports them.
+    /// Frame cost: the weave pass's GPU time from timestamp queries where the adapter has
+    /// them, and CPU clock times, each labelled as what it is.
     fn frame_cost_ui(&self, ui: &mut egui::Ui) {
         let ms = |d: Option<Duration>| {
             d.map_or("-".into(), |d| format!("{:.2} ms", d.as_secs_f64() * 1e3))
         };
         let draw = self.viewport.as_ref().and_then(|v| v.last_cpu);
+        let gpu = match self.viewport.as_ref().and_then(|v| v.last_gpu_ms) {
+            Some(g) => format!("GPU weave pass {g:.2} ms (timestamp queries) · "),
+            None => "GPU time: no timestamp queries on this adapter · ".into(),
+        };
         ui.label(format!(
-            "CPU time: UI {} · viewport draw (encode + submit) {} · last reload {} · {}x{} · draws {}",
+            "{gpu}CPU time: UI {} · viewport draw {} · last reload {} · {}x{} · draws {}",
             ms(self.ui_cpu),
             ms(draw),
             ms(self.last_reload),
@@ -506,7 +580,9 @@ impl PunosApp {
             self.viewport_px[1],
             self.draws(),
         ))
-        .on_hover_text(self.viewport.as_ref().map_or("no adapter".into(), |v| crate::gpu::describe_adapter(&v.adapter_info())));
+        .on_hover_text(self.viewport.as_ref().map_or("no adapter".into(), |v| {
+            crate::gpu::describe_adapter(&v.adapter_info())
+        }));
     }
 
     fn central(&mut self, ui: &mut egui::Ui) {

@@ -27,6 +27,8 @@ pub struct Viewport {
     pub draws: u64,
     /// CPU time of the last draw (uniform upload, encode and submit).
     pub last_cpu: Option<Duration>,
+    /// GPU time of the last weave pass, from timestamp queries (None: the adapter has none).
+    pub last_gpu_ms: Option<f64>,
 }
 
 /// The texture is stored as plain RGBA8 (what egui samples for native textures) and drawn
@@ -45,6 +47,7 @@ impl Viewport {
             drawn: None,
             draws: 0,
             last_cpu: None,
+            last_gpu_ms: None,
         }
     }
 
@@ -101,7 +104,9 @@ impl Viewport {
                     format: Some(DRAW),
                     ..Default::default()
                 });
-                self.renderer.render(scene, &target(&view))?;
+                // Render on demand: waiting for this one frame is what makes its GPU time
+                // readable, and nothing redraws while the scene stands still.
+                self.last_gpu_ms = self.renderer.render_timed(scene, &target(&view))?.gpu_ms;
             }
             Some(srgb) => {
                 let device = &self.render_state.device;
