@@ -13,14 +13,13 @@ mod web;
 
 /// Debian packages the tests use: a software Vulkan driver (lavapipe) for rendering without
 /// a GPU, Xvfb and screenshot tools for the window test, Chromium and Node.js for the browser
-/// tests (Node.js too, where no `npm` is on PATH), binaryen (wasm-opt) to shrink the web bundle.
+/// tests (Node.js too, where no `npm` is on PATH).
 const APT_PACKAGES: &[&str] = &[
     "mesa-vulkan-drivers",
     "xvfb",
     "x11-apps",
     "imagemagick",
     "chromium",
-    "binaryen",
 ];
 
 fn main() -> Result<()> {

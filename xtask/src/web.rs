@@ -113,11 +113,35 @@ fn bindgen(wasm: &Path, dist: &Path) -> Result<()> {
         .context("wasm-bindgen")
 }
 
-/// `wasm-opt -Oz` when binaryen is installed; the bundle works without it, only larger.
+/// The oldest binaryen trusted here: Debian 12's 108 shrinks the wasm but breaks
+/// wasm-bindgen's externref table (the page fails with `WebAssembly.Table.set(): Argument 1 is
+/// invalid for table`).
+const MIN_WASM_OPT: u32 = 116;
+
+/// `wasm-opt -Oz` when a recent enough binaryen is installed; the bundle works without it,
+/// only larger.
 fn optimise(wasm: &Path) -> Result<()> {
-    if Command::new("wasm-opt").arg("--version").output().is_err() {
-        eprintln!("wasm-opt not found: bundle left unoptimised (apt-get install binaryen)");
-        return Ok(());
+    let version = Command::new("wasm-opt")
+        .arg("--version")
+        .output()
+        .ok()
+        .and_then(|o| {
+            String::from_utf8_lossy(&o.stdout)
+                .split_whitespace()
+                .find_map(|w| w.parse::<u32>().ok())
+        });
+    match version {
+        None => {
+            eprintln!("wasm-opt not found: bundle left unoptimised");
+            return Ok(());
+        }
+        Some(v) if v < MIN_WASM_OPT => {
+            eprintln!(
+                "wasm-opt {v} is older than {MIN_WASM_OPT} and breaks the bundle: left unoptimised"
+            );
+            return Ok(());
+        }
+        Some(_) => {}
     }
     let before = std::fs::metadata(wasm)?.len();
     let shrunk = wasm.with_extension("opt.wasm");
