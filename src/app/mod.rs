@@ -61,6 +61,7 @@ pub struct PunosApp {
     /// Why the source cannot be read, while it cannot.
     source_problem: Option<String>,
     presets: Vec<(String, String)>,
+    #[cfg(not(target_arch = "wasm32"))]
     preset_name: String,
     shot: ShotSettings,
     viewport_px: [u32; 2],
@@ -114,6 +115,7 @@ impl PunosApp {
             messages,
             source_problem: None,
             presets,
+            #[cfg(not(target_arch = "wasm32"))]
             preset_name: String::new(),
             shot: ShotSettings {
                 at_viewport_size: true,
