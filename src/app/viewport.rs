@@ -105,8 +105,14 @@ impl Viewport {
                     ..Default::default()
                 });
                 // Render on demand: waiting for this one frame is what makes its GPU time
-                // readable, and nothing redraws while the scene stands still.
-                self.last_gpu_ms = self.renderer.render_timed(scene, &target(&view))?.gpu_ms;
+                // readable, and nothing redraws while the scene stands still. The browser
+                // cannot wait for the GPU, so the page draws untimed.
+                #[cfg(not(target_arch = "wasm32"))]
+                {
+                    self.last_gpu_ms = self.renderer.render_timed(scene, &target(&view))?.gpu_ms;
+                }
+                #[cfg(target_arch = "wasm32")]
+                self.renderer.render(scene, &target(&view))?;
             }
             Some(srgb) => {
                 let device = &self.render_state.device;
