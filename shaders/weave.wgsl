@@ -17,6 +17,7 @@
 //   // @ui label="Text" toggle default=true                         u32 checkbox (0 / 1)
 //   // @ui label="Text" color default=R,G,B                         vec3<f32> colour picker
 // `range` is the documented valid range: values outside it are refused with a message.
+// `effect=NAME` (or `effect=NAME:option`) shows the control only while that effect is on.
 // The host reads names, types and offsets from this struct with naga, so a field added
 // here gets its control and its place in the uniform buffer with no Rust change.
 // ---------------------------------------------------------------------------------------
@@ -30,37 +31,78 @@ struct Params {
     se: f32,
     // @ui label="Weft roundness r" range=0..100 default=1
     r: f32,
-    // @ui label="Bump strength" range=0..10 default=1
+    // @ui label="Bump strength" range=0..10 default=1 effect=bump_mapping
     bump: f32,
-    // @ui label="Specular" range=0..1 default=0.25
+    // @ui label="Specular" range=0..1 default=0.25 effect=blinn_phong
     specular: f32,
-    // @ui label="Shininess" range=1..512 default=48 log
+    // @ui label="Shininess" range=1..512 default=48 log effect=blinn_phong
     shininess: f32,
     // @ui label="Ambient" range=0..1 default=0.12
     ambient: f32,
     // @ui label="Warp colour" color default=0.78,0.66,0.36
     warp_color: vec3<f32>,
-    // @ui label="Normal method" options=analytic|paper|central|screen|flat default=analytic
+    // @ui label="Normal method" options=analytic|paper|central|screen|flat default=analytic effect=bump_mapping
     normal_mode: u32,
-    // @ui label="Weft colour" color default=0.62,0.52,0.26
+    // @ui label="Weft colour" color default=0.62,0.52,0.26 effect=thread_colors
     weft_color: vec3<f32>,
-    // @ui label="Central-difference step (pattern units)" range=0.000001..1 default=0.001 log
+    // @ui label="Central-difference step (pattern units)" range=0.000001..1 default=0.001 log effect=bump_mapping
     fd_step: f32,
     // @ui label="Phase precision" options=reduced|naive default=reduced
     phase_mode: u32,
     // @ui label="Tangent frame" options=uv|reference|duff default=uv
     frame_mode: u32,
-    // @ui label="Pattern anti-aliasing" options=none|bandlimit|supersample default=none
-    aa_mode: u32,
-    // @ui label="Supersample grid" options=2x2|3x3|4x4|5x5|6x6|7x7|8x8|16x16 default=4x4
+    // @ui label="Supersample grid" options=2x2|3x3|4x4|5x5|6x6|7x7|8x8|16x16 default=4x4 effect=aa_mode:supersample
     ss_grid: u32,
+    // @ui label="Per-thread variation" range=0..1 default=0.12 effect=thread_colors
+    thread_variation: f32,
     // @ui label="Pattern offset x (pattern units)" range=-100000..100000 default=0
     offset_x: f32,
     // @ui label="Pattern offset y (pattern units)" range=-100000..100000 default=0
     offset_y: f32,
-    // @ui label="View" options=shaded|height|normal|uv|check default=shaded
-    debug_view: u32,
+    // @ui label="Sheen strength" range=0..1 default=0.3 effect=yarn_sheen
+    aniso_strength: f32,
+    // @ui label="Sheen sharpness" range=1..512 default=64 log effect=yarn_sheen
+    aniso_shininess: f32,
+    // @ui label="Groove occlusion" range=0..1 default=0.6 effect=groove_occlusion
+    occlusion_strength: f32,
+    // @ui label="Parallax depth (pattern units)" range=0..0.5 default=0.02 effect=parallax
+    parallax_depth: f32,
+    // @ui label="Parallax steps" range=1..64 default=12 effect=parallax
+    parallax_steps: f32,
 }
+
+// ---------------------------------------------------------------------------------------
+// Effects. Each is an `override` constant, fixed when the renderer builds a pipeline for a
+// scene's effect set: an effect that is off is a constant-false branch the compiler removes,
+// so it costs nothing (`punos bench effects` measures that against the shader with its code
+// deleted). The host reflects every annotated override into a control:
+//   // @effect label="Text"                         bool: on / off
+//   // @effect label="Text" options=a|b|c           u32: index of one option
+// plus `tangents` (bool: needs the mesh's tangent frame when on) or `tangents=a|b` (those
+// options need it). Defaults are the overrides' own initialisers.
+// ---------------------------------------------------------------------------------------
+
+// @effect label="Bump mapping" tangents
+override bump_mapping: bool = true;
+// @effect label="Diffuse"
+override diffuse: bool = true;
+// @effect label="Specular highlight (Blinn-Phong)"
+override blinn_phong: bool = true;
+// @effect label="Yarn sheen (Kajiya-Kay, anisotropic)" tangents
+override yarn_sheen: bool = false;
+// @effect label="Groove occlusion"
+override groove_occlusion: bool = false;
+// @effect label="Parallax occlusion mapping" tangents
+override parallax: bool = false;
+// @effect label="Warp / weft colours, per-thread variation"
+override thread_colors: bool = true;
+// @effect label="Pattern anti-aliasing" options=none|bandlimit|supersample
+override aa_mode: u32 = 0u;
+// @effect label="View" options=shaded|height|normal|tangent|uv|check tangents=tangent
+override debug_view: u32 = 0u;
+// Set by the renderer, not a scene: true when an effect that is on needs the tangent frame.
+// Without it the mesh's tangents are neither uploaded nor read (`vs_plain`).
+override with_tangents: bool = true;
 
 // Written by the renderer each frame; not user-tunable. Must match `gpu::FrameUniform`.
 struct Frame {
@@ -89,18 +131,48 @@ const TAU: f32 = 6.28318530717959;
 // fracts carries only a few ulps of one cycle whatever |x| is.
 // ---------------------------------------------------------------------------------------
 
-// fract(x * k) in [0, 1), where k = k.x + k.y + k.z + k.w holds the frequency in cycles.
-fn cycles_reduced(x: f32, k: vec4<f32>) -> f32 {
+// A phase in cycles: whole cycles modulo 2^24 (exact) and the part in [0, 1).
+struct Cycles {
+    whole: i32,
+    part: f32,
+}
+
+// 2^24: f32 integers are exact below it, so whole cycles are kept modulo it.
+const WHOLE_CYCLES: f32 = 16777216.0;
+
+// c plus v cycles, v an exact f32 product. floor, v - floor(v) and the carry are exact, and
+// so is the whole part modulo 2^24 (a power-of-two scaling and an exact subtraction).
+fn add_cycles(c: Cycles, v: f32) -> Cycles {
+    let whole = floor(v);
+    let s = c.part + (v - whole);
+    let carry = floor(s);
+    let wrapped = whole - WHOLE_CYCLES * floor(whole / WHOLE_CYCLES);
+    return Cycles((c.whole + i32(wrapped) + i32(carry)) & 0xffffff, s - carry);
+}
+
+// x * k in cycles, where k = k.x + k.y + k.z + k.w holds the frequency.
+fn cycles_split(x: f32, k: vec4<f32>) -> Cycles {
     let x_hi = bitcast<f32>(bitcast<u32>(x) & 0xfffff000u);
     let x_lo = x - x_hi;
-    // Largest partial products first; each fract is exact and each running sum stays below 2,
+    // Largest partial products first; each is exact, and each running part stays below 2,
     // so every step rounds by at most 2^-24 cycles.
-    var acc = fract(x_hi * k.x);
-    acc = fract(acc + fract(x_hi * k.y));
-    acc = fract(acc + fract(x_lo * k.x));
-    acc = fract(acc + fract(x_hi * k.z));
-    acc = fract(acc + fract(x_lo * k.y));
-    return fract(acc + (x_hi * k.w + x_lo * k.z + x_lo * k.w));
+    var c = add_cycles(Cycles(0, 0.0), x_hi * k.x);
+    c = add_cycles(c, x_hi * k.y);
+    c = add_cycles(c, x_lo * k.x);
+    c = add_cycles(c, x_hi * k.z);
+    c = add_cycles(c, x_lo * k.y);
+    return add_cycles(c, x_hi * k.w + x_lo * k.z + x_lo * k.w);
+}
+
+// fract(x * k) in [0, 1): the phase the pattern needs.
+fn cycles_reduced(x: f32, k: vec4<f32>) -> f32 {
+    return cycles_split(x, k).part;
+}
+
+fn cycles_sum(a: Cycles, b: Cycles) -> Cycles {
+    let s = a.part + b.part;
+    let carry = floor(s);
+    return Cycles((a.whole + b.whole + i32(carry)) & 0xffffff, s - carry);
 }
 
 // sin and cos of 2 pi t for t in cycles, with the argument kept in [-pi, pi].
@@ -120,23 +192,28 @@ fn sign0(s: f32) -> f32 {
     return select(select(0.0, -1.0, s < 0.0), 1.0, s > 0.0);
 }
 
-// Phases of a (without the box-wave shift) and of e at p, in cycles in [0, 1). The pattern
-// offset is reduced on its own and added in cycles, so a far-away tile (a 1000 m floor drawn
-// near the origin) keeps the full precision of its small local coordinates.
-fn pattern_phase(p: vec2<f32>) -> vec2<f32> {
+// Phases of a (without the box-wave shift) and of e at p, in cycles. The pattern offset is
+// reduced on its own and added in cycles, so a far-away tile (a 1000 m floor drawn near the
+// origin) keeps the full precision of its small local coordinates.
+fn pattern_cycles(p: vec2<f32>) -> array<Cycles, 2> {
     if params.phase_mode == 1u {
         let q = p + vec2<f32>(params.offset_x, params.offset_y);
-        return fract(vec2<f32>(q.x * params.so / params.sa, q.y * params.so / params.se) / TAU);
+        let t = vec2<f32>(q.x * params.so / params.sa, q.y * params.so / params.se) / TAU;
+        return array<Cycles, 2>(add_cycles(Cycles(0, 0.0), t.x), add_cycles(Cycles(0, 0.0), t.y));
     }
-    var t = vec2<f32>(cycles_reduced(p.x, frame.cycles_x), cycles_reduced(p.y, frame.cycles_y));
+    var cx = cycles_split(p.x, frame.cycles_x);
+    var cy = cycles_split(p.y, frame.cycles_y);
     if params.offset_x != 0.0 || params.offset_y != 0.0 {
-        let o = vec2<f32>(
-            cycles_reduced(params.offset_x, frame.cycles_x),
-            cycles_reduced(params.offset_y, frame.cycles_y),
-        );
-        t = fract(t + o);
+        cx = cycles_sum(cx, cycles_split(params.offset_x, frame.cycles_x));
+        cy = cycles_sum(cy, cycles_split(params.offset_y, frame.cycles_y));
     }
-    return t;
+    return array<Cycles, 2>(cx, cy);
+}
+
+// The phases of a and e at p in [0, 1).
+fn pattern_phase(p: vec2<f32>) -> vec2<f32> {
+    let c = pattern_cycles(p);
+    return vec2<f32>(c[0].part, c[1].part);
 }
 
 // The trigonometric core of eq. 2.5 at p: (sin, cos) of a + pi floor(sin e), then (sin, cos)
@@ -291,7 +368,7 @@ fn pattern_filtered(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
 
 // The pattern at p: point-sampled, or band-limited over the footprint (dx, dy).
 fn pattern_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
-    if params.aa_mode == 1u {
+    if aa_mode == 1u {
         return pattern_filtered(p, dx, dy);
     }
     let s = weave_sample(p);
@@ -379,6 +456,13 @@ struct VertexIn {
     @location(3) pattern: vec2<f32>,
 }
 
+// A vertex without its tangent: what `vs_plain` reads when no effect needs the frame.
+struct PlainVertexIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(3) pattern: vec2<f32>,
+}
+
 struct VertexOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) world: vec3<f32>,
@@ -387,19 +471,30 @@ struct VertexOut {
     @location(3) pattern: vec2<f32>,
 }
 
+fn vertex_out(position: vec3<f32>, normal: vec3<f32>, pattern: vec2<f32>) -> VertexOut {
+    // The mesh lives in world space (identity model matrix).
+    var out: VertexOut;
+    out.clip = frame.view_proj * vec4<f32>(position, 1.0);
+    out.world = position;
+    out.normal = safe_normalize(normal, vec3<f32>(0.0, 0.0, 1.0));
+    out.tangent = vec4<f32>(0.0);
+    out.pattern = pattern;
+    return out;
+}
+
 @vertex
 fn vs_main(v: VertexIn) -> VertexOut {
-    // The mesh lives in world space (identity model matrix). The frame is made orthonormal
-    // here; the fragment stage re-orthonormalises after interpolation.
-    let n = safe_normalize(v.normal, vec3<f32>(0.0, 0.0, 1.0));
-    let frame_vs = tangent_frame(n, v.tangent);
-    var out: VertexOut;
-    out.clip = frame.view_proj * vec4<f32>(v.position, 1.0);
-    out.world = v.position;
-    out.normal = n;
+    // The frame is made orthonormal here; the fragment stage re-orthonormalises after
+    // interpolation.
+    var out = vertex_out(v.position, v.normal, v.pattern);
+    let frame_vs = tangent_frame(out.normal, v.tangent);
     out.tangent = vec4<f32>(frame_vs[0], select(1.0, -1.0, v.tangent.w < 0.0));
-    out.pattern = v.pattern;
     return out;
+}
+
+@vertex
+fn vs_plain(v: PlainVertexIn) -> VertexOut {
+    return vertex_out(v.position, v.normal, v.pattern);
 }
 
 fn finite3(v: vec3<f32>) -> bool {
@@ -410,7 +505,7 @@ fn finite3(v: vec3<f32>) -> bool {
 // The surface at one pattern sample: tangent-space normal, height and warp indicator; for
 // the band-limited analytic gradient also its mean and spread (normals to average). The
 // screen method's derivatives need uniform control flow: every caller is reached through
-// branches on uniforms only.
+// branches on uniforms and constants only.
 struct Surface {
     n_tangent: vec3<f32>,
     height: f32,
@@ -427,11 +522,14 @@ fn sigma_normal(g: vec2<f32>, s: vec2<f32>, i: u32) -> vec3<f32> {
 
 fn surface_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Surface {
     let pat = pattern_at(p, dx, dy);
-    var n_t: vec3<f32>;
+    var n_t = vec3<f32>(0.0, 0.0, 1.0);
     var spread = vec2<f32>(0.0);
+    if !bump_mapping {
+        return Surface(n_t, pat.height, pat.warp, pat.gradient, spread);
+    }
     switch params.normal_mode {
         case 1u: {
-            if params.aa_mode == 1u {
+            if aa_mode == 1u {
                 // The paper's vector from the filtered derivatives and height.
                 let norm = 1.0 / (2.0 + params.r);
                 let d = pat.gradient / (vec2<f32>(params.so / params.sa, params.so / params.se) * norm);
@@ -474,17 +572,80 @@ fn surface_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Surface {
     return Surface(n_t, pat.height, pat.warp, pat.gradient, spread);
 }
 
-// Blinn-Phong with the bumped normal. n: geometric normal; n_bump: the bumped one (unit).
-fn shade(n: vec3<f32>, n_bump: vec3<f32>, warp: f32, view_dir: vec3<f32>) -> vec3<f32> {
-    let albedo = mix(params.weft_color, params.warp_color, warp);
+// ---------------------------------------------------------------------------------------
+// Colour and light.
+// ---------------------------------------------------------------------------------------
+
+// An integer hash (Wellons' lowbias32): per-thread variation without a texture.
+fn hash_u32(v: u32) -> u32 {
+    var x = v;
+    x ^= x >> 16u;
+    x *= 0x7feb352du;
+    x ^= x >> 15u;
+    x *= 0x846ca68bu;
+    x ^= x >> 16u;
+    return x;
+}
+
+// A factor in [1 - v, 1 + v] per thread id.
+fn thread_tint(id: i32, seed: u32, v: f32) -> f32 {
+    let h = f32(hash_u32(bitcast<u32>(id) ^ seed) >> 8u) / 16777216.0;
+    return 1.0 + v * (2.0 * h - 1.0);
+}
+
+// The yarn colour at p. Each warp thread fills half a cycle of a and each weft thread half a
+// cycle of e, so a thread's id is 2 x (whole cycles) + (which half): exact at any distance
+// from the origin, as the phase is.
+fn albedo_at(p: vec2<f32>, warp: f32) -> vec3<f32> {
+    if !thread_colors {
+        return params.warp_color;
+    }
+    let c = pattern_cycles(p);
+    let warp_id = 2 * c[0].whole + select(0, 1, c[0].part >= 0.5);
+    let weft_id = 2 * c[1].whole + select(0, 1, c[1].part >= 0.5);
+    let v = params.thread_variation;
+    let warp_c = params.warp_color * thread_tint(warp_id, 0x9e3779b9u, v);
+    let weft_c = params.weft_color * thread_tint(weft_id, 0x85ebca6bu, v);
+    return mix(weft_c, warp_c, warp);
+}
+
+// What the light sees at a sample: the yarn colour, the direction the yarn runs (warp along
+// the frame's B, weft along T) and the height (for the grooves' occlusion).
+struct Material {
+    albedo: vec3<f32>,
+    yarn: vec3<f32>,
+    height: f32,
+}
+
+// n: geometric normal; n_bump: the bumped one (unit).
+fn shade(n: vec3<f32>, n_bump: vec3<f32>, m: Material, view_dir: vec3<f32>) -> vec3<f32> {
     let l = frame.light.xyz;
-    let diffuse = max(dot(n_bump, l), 0.0);
-    let half_vec = safe_normalize(l + view_dir, n_bump);
-    // Specular only where the light reaches the geometric surface, so bumps do not glint
+    var light_in = params.ambient;
+    if diffuse {
+        light_in += frame.light.w * max(dot(n_bump, l), 0.0);
+    }
+    if groove_occlusion {
+        // The grooves (height 0) see less of the sky and of the light than the crowns.
+        light_in *= mix(1.0 - params.occlusion_strength, 1.0, m.height);
+    }
+    var colour = m.albedo * light_in;
+    // Highlights only where the light reaches the geometric surface, so bumps do not glint
     // from behind.
-    let lit = select(0.0, 1.0, dot(n, l) > 0.0);
-    let spec = params.specular * pow(max(dot(n_bump, half_vec), 0.0), params.shininess) * lit;
-    return albedo * (params.ambient + frame.light.w * diffuse) + vec3<f32>(spec * frame.light.w);
+    let lit = select(0.0, frame.light.w, dot(n, l) > 0.0);
+    let half_vec = safe_normalize(l + view_dir, n_bump);
+    if blinn_phong {
+        colour += vec3<f32>(params.specular * pow(max(dot(n_bump, half_vec), 0.0), params.shininess) * lit);
+    }
+    if yarn_sheen {
+        // Kajiya-Kay: a fibre reflects in a cone around its direction, so the highlight runs
+        // across the yarn. The direction is kept tangent to the bumped surface.
+        let t = safe_normalize(m.yarn - n_bump * dot(n_bump, m.yarn), vec3<f32>(0.0));
+        let t_h = dot(t, half_vec);
+        let sin_th = sqrt(max(1.0 - t_h * t_h, 0.0));
+        let facing = clamp(4.0 * dot(n_bump, l), 0.0, 1.0);
+        colour += m.albedo * (params.aniso_strength * pow(sin_th, params.aniso_shininess) * lit * facing);
+    }
+    return colour;
 }
 
 // The colour of a surface sample; a spread gradient is shaded at its four sigma points.
@@ -492,17 +653,55 @@ fn shade_surface(
     n: vec3<f32>,
     tbn: mat3x3<f32>,
     s: Surface,
+    m: Material,
     view_dir: vec3<f32>,
 ) -> vec3<f32> {
     if any(s.spread > vec2<f32>(0.0)) {
         var c = vec3<f32>(0.0);
         for (var i = 0u; i < 4u; i++) {
             let nb = safe_normalize(tbn * sigma_normal(s.gradient, s.spread, i), n);
-            c += 0.25 * shade(n, nb, s.warp, view_dir);
+            c += 0.25 * shade(n, nb, m, view_dir);
         }
         return c;
     }
-    return shade(n, safe_normalize(tbn * s.n_tangent, n), s.warp, view_dir);
+    return shade(n, safe_normalize(tbn * s.n_tangent, n), m, view_dir);
+}
+
+fn material_at(p: vec2<f32>, s: Surface, tbn: mat3x3<f32>) -> Material {
+    var m = Material(vec3<f32>(0.0), vec3<f32>(0.0), s.height);
+    m.albedo = albedo_at(p, s.warp);
+    if yarn_sheen {
+        m.yarn = safe_normalize(mix(tbn[0], tbn[1], s.warp), tbn[0]);
+    }
+    return m;
+}
+
+// Parallax occlusion mapping: where the view ray through p first meets the height field
+// sunk `parallax_depth` below the surface, found in `parallax_steps` layers and refined
+// linearly between the last two. A fixed trip count keeps control flow uniform (the screen
+// normal needs derivatives later); grazing rays are limited to 4 depths of travel, so the
+// shift stays bounded and finite.
+fn parallax_shift(p: vec2<f32>, tbn: mat3x3<f32>, view_dir: vec3<f32>) -> vec2<f32> {
+    let v = vec3<f32>(dot(view_dir, tbn[0]), dot(view_dir, tbn[1]), dot(view_dir, tbn[2]));
+    let steps = u32(clamp(round(params.parallax_steps), 1.0, 64.0));
+    let layer = 1.0 / f32(steps);
+    let delta = -v.xy / max(v.z, 0.25) * params.parallax_depth * layer;
+    var q = p;
+    var gap = 1.0 - weave_height(q);
+    var prev_q = p;
+    var prev_gap = gap;
+    for (var i = 1u; i <= steps; i++) {
+        if gap > 0.0 {
+            prev_q = q;
+            prev_gap = gap;
+            q = p + f32(i) * delta;
+            gap = (1.0 - weave_height(q)) - f32(i) * layer;
+        }
+    }
+    if gap <= 0.0 && prev_gap > 0.0 {
+        return mix(prev_q, q, prev_gap / (prev_gap - gap));
+    }
+    return q;
 }
 
 // Samples per axis of the supersampling option (`ss_grid` indexes 2x2 .. 8x8, 16x16).
@@ -514,10 +713,9 @@ const MAGENTA: vec4<f32> = vec4<f32>(1.0, 0.0, 1.0, 1.0);
 
 @fragment
 fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    let p = in.pattern;
     // The pixel footprint in pattern space, taken first, in uniform control flow.
-    let dx = dpdx(p);
-    let dy = dpdy(p);
+    let dx = dpdx(in.pattern);
+    let dy = dpdy(in.pattern);
     // Interpolated normals can shrink to zero between opposite vertices; back faces see the
     // flipped normal so the bump still faces the viewer.
     let view_dir = safe_normalize(frame.eye.xyz - in.world, vec3<f32>(0.0, 0.0, 1.0));
@@ -525,20 +723,29 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
     if !front {
         n = -n;
     }
-    let tbn = tangent_frame(n, in.tangent);
+    // Without the tangent frame, tbn * (0, 0, 1) is still the normal.
+    var tbn = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), n);
+    if with_tangents {
+        tbn = tangent_frame(n, in.tangent);
+    }
+    var p = in.pattern;
+    if parallax {
+        p = parallax_shift(p, tbn, view_dir);
+    }
 
     var colour = vec3<f32>(0.0);
     var n_avg = vec3<f32>(0.0);
     var height = 0.0;
-    if params.aa_mode == 2u {
+    if aa_mode == 2u {
         // n x n samples of the pattern on a grid over the footprint, shaded and averaged.
         let g = ss_grid_size();
         let inv = 1.0 / f32(g);
         for (var j = 0u; j < g; j++) {
             for (var i = 0u; i < g; i++) {
                 let o = (vec2<f32>(f32(i), f32(j)) + 0.5) * inv - 0.5;
-                let s = surface_at(p + o.x * dx + o.y * dy, dx, dy);
-                colour += shade_surface(n, tbn, s, view_dir);
+                let q = p + o.x * dx + o.y * dy;
+                let s = surface_at(q, dx, dy);
+                colour += shade_surface(n, tbn, s, material_at(q, s, tbn), view_dir);
                 n_avg += tbn * s.n_tangent;
                 height += s.height;
             }
@@ -550,21 +757,25 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
     } else {
         let s = surface_at(p, dx, dy);
         n_avg = tbn * s.n_tangent;
-        colour = shade_surface(n, tbn, s, view_dir);
+        colour = shade_surface(n, tbn, s, material_at(p, s, tbn), view_dir);
         height = s.height;
     }
     let n_world = safe_normalize(n_avg, n);
 
-    if params.debug_view == 1u {
+    if debug_view == 1u {
         return vec4<f32>(vec3<f32>(height), 1.0);
     }
-    if params.debug_view == 2u {
+    if debug_view == 2u {
         return vec4<f32>(n_world * 0.5 + 0.5, 1.0);
     }
-    if params.debug_view == 3u {
+    if debug_view == 3u {
+        // The tangent frame: T in red-green-blue as a direction.
+        return vec4<f32>(tbn[0] * 0.5 + 0.5, 1.0);
+    }
+    if debug_view == 4u {
         return vec4<f32>(fract(p), 0.0, 1.0);
     }
-    if params.debug_view == 4u {
+    if debug_view == 5u {
         // Check: magenta where anything is non-finite or outside its range (height outside
         // [0, 1], a (mean) normal longer than 1, a negative colour); cyan where the colour clips
         // above 1 on an 8-bit display; elsewhere the picture in grey.

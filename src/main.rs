@@ -5,7 +5,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use punos::gpu::Gpu;
 use punos::mesh::MeshKind;
 use punos::scene::Scene;
-use punos::shader::{self, CompiledShader, Diagnostic, ParamValue};
+use punos::shader::{self, CompiledShader, Diagnostic};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -113,6 +113,26 @@ enum BenchCommand {
         #[command(flatten)]
         shader: ShaderArg,
     },
+    /// Per effect: frame time on, off through specialisation, and with its code absent from
+    /// the shader; writes effects.md.
+    Effects {
+        #[arg(long, default_value = "bench-out")]
+        out: PathBuf,
+        /// Small pictures, one round: a sanity run.
+        #[arg(long)]
+        quick: bool,
+        /// Rounds of on / off / absent measured in turn (default 5, quick 1).
+        #[arg(long)]
+        rounds: Option<usize>,
+        /// Timed frames per measurement (default 9, quick 2).
+        #[arg(long)]
+        frames: Option<usize>,
+        /// Write each code-absent shader as WGSL into OUT/absent/ to read.
+        #[arg(long)]
+        emit: bool,
+        #[command(flatten)]
+        shader: ShaderArg,
+    },
     /// Phase error of naive and reduced evaluation on the GPU against f64, 1e2..1e6 rad.
     Phase {
         /// Random points per magnitude.
@@ -170,6 +190,18 @@ struct ParamArgs {
     /// Any shader parameter, NAME=VALUE (repeatable), e.g. `--param normal_mode=paper`.
     #[arg(long = "param", value_name = "NAME=VALUE")]
     params: Vec<String>,
+    /// Any effect, NAME=VALUE (repeatable), e.g. `--effect parallax=on --effect aa_mode=bandlimit`
+    /// (`--param` takes effects too).
+    #[arg(long = "effect", value_name = "NAME=VALUE")]
+    effects: Vec<String>,
+}
+
+/// `NAME=VALUE` split, or an error naming the flag.
+fn name_value(flag: &str, text: &str) -> Result<(String, String)> {
+    let (n, v) = text
+        .split_once('=')
+        .with_context(|| format!("--{flag} `{text}` is not NAME=VALUE"))?;
+    Ok((n.trim().to_string(), v.to_string()))
 }
 
 impl ParamArgs {
@@ -185,19 +217,11 @@ impl ParamArgs {
             .iter()
             .filter_map(|(n, v)| v.as_ref().map(|v| (n.to_string(), v.clone())))
             .collect();
-        for p in &self.params {
-            let (n, v) = p
-                .split_once('=')
-                .with_context(|| format!("--param `{p}` is not NAME=VALUE"))?;
-            pairs.push((n.trim().to_string(), v.to_string()));
+        for p in self.params.iter().chain(&self.effects) {
+            pairs.push(name_value("param", p)?);
         }
         for (name, text) in pairs {
-            let field = shader
-                .layout
-                .field(&name)
-                .with_context(|| format!("parameter `{name}`: the shader has no such parameter"))?;
-            let value: ParamValue = field.parse_text(&text)?;
-            scene.set_param(&shader.layout, &name, &value)?;
+            scene.set_text(&shader.layout, &name, &text)?;
         }
         Ok(())
     }
@@ -250,6 +274,19 @@ fn main() -> ExitCode {
             bench_accuracy(&options, &out, &shader)
         }
         Command::Bench(BenchCommand::Phase { samples, shader }) => bench_phase(samples, &shader),
+        Command::Bench(BenchCommand::Effects {
+            out,
+            quick,
+            rounds,
+            frames,
+            emit,
+            shader,
+        }) => {
+            let mut options = punos::bench::effects::Options::new(quick);
+            options.rounds = rounds.unwrap_or(options.rounds).max(1);
+            options.frames = frames.unwrap_or(options.frames).max(1);
+            bench_effects(&options, &out, emit, &shader)
+        }
         Command::Serve {
             port,
             shader,
@@ -307,8 +344,9 @@ fn validate(file: &Path, format: Format) -> ExitCode {
         Ok(shader) => {
             if format == Format::Text {
                 println!(
-                    "{label}: valid ({} parameters, {:.1} ms)",
+                    "{label}: valid ({} parameters, {} effects, {:.1} ms)",
                     shader.layout.fields.len(),
+                    shader.layout.effects.len(),
                     started.elapsed().as_secs_f64() * 1e3
                 );
             }
@@ -571,6 +609,63 @@ fn bench_accuracy(
     if !problems.is_empty() {
         bail!("sanity checks failed:\n{}", problems.join("\n"));
     }
+    Ok(())
+}
+
+fn bench_effects(
+    options: &punos::bench::effects::Options,
+    out: &Path,
+    emit: bool,
+    shader_arg: &ShaderArg,
+) -> Result<()> {
+    use punos::bench::effects;
+    let shader = load_shader(shader_arg)?;
+    let (gpu, _) = gpu_with(&shader)?;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    if emit {
+        let dir = out.join("absent");
+        std::fs::create_dir_all(&dir)?;
+        for e in &shader.layout.effects {
+            let off = effects::off_value(&e.field.kind).context("an effect kind")?;
+            let stripped = effects::without_effect(&shader, &e.field.name, &off)?;
+            std::fs::write(
+                dir.join(format!("without-{}.wgsl", e.field.name)),
+                &stripped.source,
+            )?;
+        }
+        println!("code-absent shaders in {}", dir.display());
+    }
+    println!(
+        "{:28} {:>10} {:>10} {:>10} {:>9} {:>9}",
+        "effect", "on ms", "off ms", "absent ms", "on-cost", "off-cost"
+    );
+    let report = effects::run(
+        &shader,
+        &gpu.describe(),
+        options,
+        || gpu.renderer(),
+        |r| {
+            println!(
+                "{:28} {:10.3} {:10.3} {:10.3} {:+8.1}% {:+8.1}%",
+                format!("{} = {}", r.effect, r.value),
+                r.on_ms,
+                r.off_ms,
+                r.absent_ms,
+                100.0 * r.on_cost(),
+                100.0 * r.off_cost()
+            )
+        },
+    )?;
+    println!(
+        "timing: {}; noise between identical builds: {:.1} %",
+        report.timing,
+        100.0 * report.noise
+    );
+    print!("{}", report.goal());
+    let path = out.join("effects.md");
+    std::fs::write(&path, report.markdown())
+        .with_context(|| format!("writing {}", path.display()))?;
+    println!("wrote {}", path.display());
     Ok(())
 }
 

@@ -57,10 +57,33 @@ pub struct Vertex {
     pub pattern: [f32; 2],
 }
 
-impl Vertex {
-    pub const ATTRIBUTES: [wgpu::VertexAttribute; 4] = wgpu::vertex_attr_array![
-        0 => Float32x3, 1 => Float32x3, 2 => Float32x4, 3 => Float32x2
+/// The part of a vertex every draw reads (`PlainVertexIn`). The tangent lives in a buffer
+/// of its own, uploaded only for effect sets that need the tangent frame.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct PlainVertex {
+    pub position: [f32; 3],
+    pub normal: [f32; 3],
+    pub pattern: [f32; 2],
+}
+
+impl PlainVertex {
+    pub const ATTRIBUTES: [wgpu::VertexAttribute; 3] = wgpu::vertex_attr_array![
+        0 => Float32x3, 1 => Float32x3, 3 => Float32x2
     ];
+}
+
+/// The tangent buffer's one attribute (`VertexIn.tangent`).
+pub const TANGENT_ATTRIBUTES: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![2 => Float32x4];
+
+impl Vertex {
+    pub fn plain(&self) -> PlainVertex {
+        PlainVertex {
+            position: self.position,
+            normal: self.normal,
+            pattern: self.pattern,
+        }
+    }
 }
 
 /// An indexed triangle list, counter-clockwise seen from outside.

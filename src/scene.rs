@@ -154,6 +154,10 @@ pub struct Scene {
     /// current shader does not have are kept (a later shader may use them again).
     #[serde(default)]
     pub params: ParamValues,
+    /// The effects this scene calls for, by `override` name; missing ones take the shader's
+    /// defaults. The renderer specialises the pipeline for exactly this set.
+    #[serde(default)]
+    pub effects: ParamValues,
 }
 
 impl Default for Scene {
@@ -186,6 +190,7 @@ impl Scene {
             camera,
             light: Light::default(),
             params: ParamValues::new(),
+            effects: ParamValues::new(),
         }
     }
 
@@ -204,6 +209,42 @@ impl Scene {
         Ok(())
     }
 
+    /// Switches an effect after checking the value against the shader's layout.
+    pub fn set_effect(
+        &mut self,
+        layout: &ParamLayout,
+        name: &str,
+        value: &ParamValue,
+    ) -> Result<(), ParamError> {
+        let effect = layout.effect(name).ok_or_else(|| ParamError {
+            name: name.to_string(),
+            reason: "the shader has no such effect".into(),
+        })?;
+        self.effects
+            .insert(name.to_string(), effect.field.check(value)?);
+        Ok(())
+    }
+
+    /// Sets a parameter or an effect from text (a command line, a text field, a benchmark
+    /// setting), parsed and checked as its kind asks.
+    pub fn set_text(
+        &mut self,
+        layout: &ParamLayout,
+        name: &str,
+        text: &str,
+    ) -> Result<(), ParamError> {
+        if let Some(effect) = layout.effect(name) {
+            let value = effect.field.parse_text(text)?;
+            return self.set_effect(layout, name, &value);
+        }
+        let field = layout.field(name).ok_or_else(|| ParamError {
+            name: name.to_string(),
+            reason: "the shader has no such parameter or effect".into(),
+        })?;
+        let value = field.parse_text(text)?;
+        self.set_param(layout, name, &value)
+    }
+
     /// Checks every part of a scene that came from outside (a file, metadata). Errors name
     /// the parameter; nothing is changed.
     pub fn check(&self, layout: &ParamLayout) -> Result<(), ParamError> {
@@ -212,6 +253,11 @@ impl Scene {
         for (name, value) in &self.params {
             if let Some(field) = layout.field(name) {
                 field.check(value)?;
+            }
+        }
+        for (name, value) in &self.effects {
+            if let Some(effect) = layout.effect(name) {
+                effect.field.check(value)?;
             }
         }
         Ok(())

@@ -19,13 +19,8 @@ fn layout() -> &'static ParamLayout {
 fn scene(mesh: MeshKind, values: &[(&str, &str)]) -> Scene {
     let mut s = Scene::new(mesh);
     for (name, text) in values {
-        let field = layout()
-            .field(name)
-            .unwrap_or_else(|| panic!("no field {name}"));
-        let v = field
-            .parse_text(text)
+        s.set_text(layout(), name, text)
             .unwrap_or_else(|e| panic!("{name}={text}: {e}"));
-        s.set_param(layout(), name, &v).unwrap();
     }
     s
 }
@@ -39,9 +34,7 @@ fn bad_counts(s: &Scene) -> (usize, usize) {
     let mut r = common::renderer();
     let shaded = r.render_linear(s, W, H).unwrap();
     let mut check = s.clone();
-    check
-        .set_param(layout(), "debug_view", &ParamValue::Text("check".into()))
-        .unwrap();
+    check.set_text(layout(), "debug_view", "check").unwrap();
     let checked = r.render_linear(&check, W, H).unwrap();
     let magenta = checked.iter().filter(|p| p[..3] == [1.0, 0.0, 1.0]).count();
     (bad_pixels(&shaded), magenta)

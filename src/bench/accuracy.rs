@@ -35,11 +35,12 @@ impl Setting {
         }
     }
 
-    /// `scene` with this setting's knobs, each checked against the shader's layout.
+    /// `scene` with this setting's knobs (parameters or effects), each checked against the
+    /// shader's layout.
     pub fn apply(&self, scene: &Scene, layout: &ParamLayout) -> Result<Scene, ParamError> {
         let mut out = scene.clone();
         for (name, value) in &self.values {
-            out.set_param(layout, name, &ParamValue::Text(value.to_string()))?;
+            out.set_text(layout, name, value)?;
         }
         Ok(out)
     }

@@ -2,7 +2,7 @@
 //! a depth buffer, and reads pictures back. The window, screenshots, tests, benchmarks and
 //! the web build all use it.
 
-use crate::mesh::{Mesh, MeshKind, Vertex};
+use crate::mesh::{Mesh, MeshKind, PlainVertex, TANGENT_ATTRIBUTES};
 use crate::scene::Scene;
 use crate::shader::{CompiledShader, Diagnostic};
 use crate::weave;
@@ -68,10 +68,18 @@ pub enum RenderError {
 
 struct GpuMesh {
     vertices: wgpu::Buffer,
+    /// Uploaded on the first draw whose effects need the tangent frame; until then the
+    /// mesh's tangents stay on the CPU.
+    tangents: Option<wgpu::Buffer>,
+    cpu_tangents: Vec<[f32; 4]>,
     indices: wgpu::Buffer,
     index_count: u32,
     wrap_x: Option<f32>,
 }
+
+/// What a render pipeline is specialised for: the target's colour format and the effect
+/// set (`ParamLayout::effect_key`).
+type PipelineKey = (wgpu::TextureFormat, Vec<u32>);
 
 /// The shader that draws, with everything built from it.
 struct Active {
@@ -79,8 +87,8 @@ struct Active {
     module: wgpu::ShaderModule,
     params: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
-    /// Render pipelines by colour format.
-    pipelines: HashMap<wgpu::TextureFormat, wgpu::RenderPipeline>,
+    /// Render pipelines built so far for this shader: toggling an effect back is a lookup.
+    pipelines: HashMap<PipelineKey, wgpu::RenderPipeline>,
     probe: Option<wgpu::ComputePipeline>,
 }
 
@@ -96,6 +104,10 @@ pub struct Renderer {
     meshes: HashMap<MeshKind, GpuMesh>,
     depth: Option<(u32, u32, wgpu::TextureView)>,
     active: Option<Active>,
+    /// Render pipelines created since the renderer was made (cache misses).
+    pipelines_built: u64,
+    /// The colour format and effect set of the last frame drawn.
+    last_drawn: Option<(wgpu::TextureFormat, crate::shader::ParamValues)>,
     /// Frame timestamps, where the device has them (see `timing`).
     pub(super) timer: Option<super::timing::GpuTimer>,
 }
@@ -147,6 +159,8 @@ impl Renderer {
             meshes: HashMap::new(),
             depth: None,
             active: None,
+            pipelines_built: 0,
+            last_drawn: None,
             timer: super::timing::GpuTimer::new(device, queue),
         }
     }
@@ -157,6 +171,12 @@ impl Renderer {
 
     pub fn queue(&self) -> &wgpu::Queue {
         &self.queue
+    }
+
+    /// How many render pipelines have been created: a scene drawn again with an effect set
+    /// seen before builds none.
+    pub fn pipelines_built(&self) -> u64 {
+        self.pipelines_built
     }
 
     /// The shader that is drawing (the last one that built), if any.
@@ -202,15 +222,12 @@ impl Renderer {
             pipelines: HashMap::new(),
             probe: None,
         };
-        // Rebuild the pipelines the old shader had, so the switch costs no frame later.
-        let formats: Vec<_> = self
-            .active
-            .iter()
-            .flat_map(|a| a.pipelines.keys().copied())
-            .collect();
-        for format in formats {
-            let pipeline = self.build_render_pipeline(&next.module, format);
-            next.pipelines.insert(format, pipeline);
+        // Rebuild the pipeline of the last frame, so the switch costs no frame later; other
+        // effect sets are built when a scene asks for them again.
+        if let Some((format, effects)) = self.last_drawn.clone() {
+            let pipeline = self.build_render_pipeline(&next, format, &effects);
+            next.pipelines
+                .insert((format, shader.layout.effect_key(&effects)), pipeline);
         }
         if let Some(err) = scope_error(scope) {
             return Err(RenderError::Gpu(err));
@@ -233,25 +250,47 @@ impl Renderer {
             })
     }
 
+    /// A pipeline for `format` specialised for `effects`: every effect an override constant,
+    /// and without the tangent buffer (`vs_plain`) when no effect needs the frame.
     fn build_render_pipeline(
-        &self,
-        module: &wgpu::ShaderModule,
+        &mut self,
+        active: &Active,
         format: wgpu::TextureFormat,
+        effects: &crate::shader::ParamValues,
     ) -> wgpu::RenderPipeline {
+        self.pipelines_built += 1;
         let layout = self.pipeline_layout(None);
+        let owned = active.shader.layout.constants(effects);
+        let constants: Vec<(&str, f64)> = owned.iter().map(|(n, v)| (n.as_str(), *v)).collect();
+        let options = wgpu::PipelineCompilationOptions {
+            constants: &constants,
+            ..Default::default()
+        };
+        let tangents = active.shader.layout.needs_tangents(effects);
+        let plain = Some(wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<PlainVertex>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &PlainVertex::ATTRIBUTES,
+        });
+        let tangent = Some(wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<[f32; 4]>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &TANGENT_ATTRIBUTES,
+        });
+        let buffers = if tangents {
+            vec![plain, tangent]
+        } else {
+            vec![plain]
+        };
         self.device
             .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some("punos weave"),
                 layout: Some(&layout),
                 vertex: wgpu::VertexState {
-                    module,
-                    entry_point: Some("vs_main"),
-                    compilation_options: Default::default(),
-                    buffers: &[Some(wgpu::VertexBufferLayout {
-                        array_stride: std::mem::size_of::<Vertex>() as u64,
-                        step_mode: wgpu::VertexStepMode::Vertex,
-                        attributes: &Vertex::ATTRIBUTES,
-                    })],
+                    module: &active.module,
+                    entry_point: Some(if tangents { "vs_main" } else { "vs_plain" }),
+                    compilation_options: options.clone(),
+                    buffers: &buffers,
                 },
                 primitive: wgpu::PrimitiveState {
                     // Both faces: the open cylinder shows its inside; the shader flips the
@@ -268,9 +307,9 @@ impl Renderer {
                 }),
                 multisample: Default::default(),
                 fragment: Some(wgpu::FragmentState {
-                    module,
+                    module: &active.module,
                     entry_point: Some("fs_main"),
-                    compilation_options: Default::default(),
+                    compilation_options: options,
                     targets: &[Some(format.into())],
                 }),
                 multiview_mask: None,
@@ -278,20 +317,24 @@ impl Renderer {
             })
     }
 
-    fn mesh(&mut self, kind: MeshKind) -> &GpuMesh {
+    /// The mesh on the GPU, with its tangent buffer when `tangents` asks for it.
+    fn mesh(&mut self, kind: MeshKind, tangents: bool) -> &GpuMesh {
         let device = &self.device;
-        self.meshes.entry(kind).or_insert_with(|| {
+        let mesh = self.meshes.entry(kind).or_insert_with(|| {
             let Mesh {
                 vertices,
                 indices,
                 wrap_x,
             } = kind.build();
+            let plain: Vec<PlainVertex> = vertices.iter().map(|v| v.plain()).collect();
             GpuMesh {
                 vertices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                     label: Some(kind.name()),
-                    contents: bytemuck::cast_slice(&vertices),
+                    contents: bytemuck::cast_slice(&plain),
                     usage: wgpu::BufferUsages::VERTEX,
                 }),
+                tangents: None,
+                cpu_tangents: vertices.iter().map(|v| v.tangent).collect(),
                 indices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                     label: Some(kind.name()),
                     contents: bytemuck::cast_slice(&indices),
@@ -300,7 +343,22 @@ impl Renderer {
                 index_count: indices.len() as u32,
                 wrap_x,
             }
-        })
+        });
+        if tangents && mesh.tangents.is_none() {
+            mesh.tangents = Some(
+                device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("punos tangents"),
+                    contents: bytemuck::cast_slice(&mesh.cpu_tangents),
+                    usage: wgpu::BufferUsages::VERTEX,
+                }),
+            );
+        }
+        mesh
+    }
+
+    /// Whether `kind`'s tangents are on the GPU (they go up only when an effect needs them).
+    pub fn tangents_uploaded(&self, kind: MeshKind) -> bool {
+        self.meshes.get(&kind).is_some_and(|m| m.tangents.is_some())
     }
 
     fn depth_view(&mut self, width: u32, height: u32) -> wgpu::TextureView {
@@ -346,21 +404,24 @@ impl Renderer {
         encoder: &mut wgpu::CommandEncoder,
         timestamp_writes: Option<wgpu::RenderPassTimestampWrites>,
     ) -> Result<(), RenderError> {
-        if self.active.is_none() {
+        let Some(active) = self.active.take() else {
             return Err(RenderError::NoShader);
+        };
+        let key = (
+            target.format,
+            active.shader.layout.effect_key(&scene.effects),
+        );
+        let tangents = active.shader.layout.needs_tangents(&scene.effects);
+        let mut active = active;
+        if !active.pipelines.contains_key(&key) {
+            let pipeline = self.build_render_pipeline(&active, target.format, &scene.effects);
+            active.pipelines.insert(key.clone(), pipeline);
         }
-        let wrap_x = self.mesh(scene.mesh).wrap_x;
+        self.active = Some(active);
+        self.last_drawn = Some((target.format, scene.effects.clone()));
+        let wrap_x = self.mesh(scene.mesh, tangents).wrap_x;
         let depth = self.depth_view(target.width, target.height);
-        let active = self.active.as_ref().expect("checked above");
-        if !active.pipelines.contains_key(&target.format) {
-            let pipeline = self.build_render_pipeline(&active.module, target.format);
-            self.active
-                .as_mut()
-                .expect("checked above")
-                .pipelines
-                .insert(target.format, pipeline);
-        }
-        let active = self.active.as_ref().expect("checked above");
+        let active = self.active.as_ref().expect("put back above");
         let aspect = target.width as f32 / target.height.max(1) as f32;
         let frame = FrameUniform::new(scene, &active.shader, aspect, wrap_x);
         self.queue
@@ -400,9 +461,13 @@ impl Renderer {
             occlusion_query_set: None,
             multiview_mask: None,
         });
-        pass.set_pipeline(&active.pipelines[&target.format]);
+        pass.set_pipeline(&active.pipelines[&key]);
         pass.set_bind_group(0, &active.bind_group, &[]);
         pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+        if tangents {
+            let t = mesh.tangents.as_ref().expect("uploaded by `mesh`");
+            pass.set_vertex_buffer(1, t.slice(..));
+        }
         pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
         pass.draw_indexed(0..mesh.index_count, 0, 0..1);
         Ok(())

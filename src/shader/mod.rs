@@ -5,13 +5,18 @@ mod diagnostics;
 mod reflect;
 
 pub use diagnostics::Diagnostic;
-pub use reflect::{ParamError, ParamField, ParamKind, ParamLayout, ParamValue, ParamValues};
+pub use reflect::{
+    EffectField, ParamError, ParamField, ParamKind, ParamLayout, ParamValue, ParamValues,
+    TANGENTS_OVERRIDE,
+};
 
 use sha2::{Digest, Sha256};
 
-/// Entry points the renderer and the probe call, with their stages.
-pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 3] = [
+/// Entry points the renderer and the probe call, with their stages. `vs_plain` is the
+/// vertex stage for effect sets that need no tangent frame (it reads no tangents).
+pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 4] = [
     ("vs_main", naga::ShaderStage::Vertex),
+    ("vs_plain", naga::ShaderStage::Vertex),
     ("fs_main", naga::ShaderStage::Fragment),
     ("probe", naga::ShaderStage::Compute),
 ];
@@ -163,6 +168,25 @@ fn check_contract(
             }
         }
     }
+    let tangents_ok = module.overrides.iter().any(|(_, o)| {
+        o.name.as_deref() == Some(TANGENTS_OVERRIDE)
+            && matches!(module.types[o.ty].inner, naga::TypeInner::Scalar(s) if s.kind == naga::ScalarKind::Bool)
+    });
+    if !tangents_ok {
+        errors.push(Diagnostic::at(
+            file,
+            1,
+            1,
+            format!("missing `override {TANGENTS_OVERRIDE}: bool` (the renderer sets it: whether the mesh's tangents are bound)"),
+        ));
+    }
+    let effects = match reflect::reflect_effects(file, source, module) {
+        Ok(e) => e,
+        Err(mut e) => {
+            errors.append(&mut e);
+            Vec::new()
+        }
+    };
     let layout = match uniform_at(module, 0) {
         None => {
             errors.push(Diagnostic::at(
@@ -173,7 +197,7 @@ fn check_contract(
             ));
             None
         }
-        Some(ty) => match reflect::reflect_params(file, source, module, ty) {
+        Some(ty) => match reflect::reflect_params(file, source, module, ty, effects) {
             Ok(layout) => {
                 for name in REQUIRED_PARAMS {
                     let is_float = matches!(
@@ -231,12 +255,12 @@ mod tests {
     #[test]
     fn a_new_field_is_reflected_with_its_offset() {
         let src = crate::DEFAULT_SHADER.replace(
-            "    debug_view: u32,\n}",
-            "    debug_view: u32,\n    // @ui label=\"Fuzz\" range=0..2 default=0.5\n    fuzz: f32,\n}",
+            "    parallax_steps: f32,\n}",
+            "    parallax_steps: f32,\n    // @ui label=\"Fuzz\" range=0..2 default=0.5\n    fuzz: f32,\n}",
         );
         let shader = compile("weave.wgsl", &src).unwrap();
         let fuzz = shader.layout.field("fuzz").unwrap();
-        let last = shader.layout.field("debug_view").unwrap();
+        let last = shader.layout.field("parallax_steps").unwrap();
         assert_eq!(fuzz.offset, last.offset + 4);
         assert_eq!(fuzz.label, "Fuzz");
         let bytes = shader.layout.encode(&shader.layout.defaults());
@@ -245,6 +269,71 @@ mod tests {
             f32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()),
             0.5
         );
+    }
+
+    #[test]
+    fn effects_are_reflected_from_the_overrides() {
+        let shader = compile("weave.wgsl", crate::DEFAULT_SHADER).unwrap();
+        let layout = &shader.layout;
+        let names: Vec<&str> = layout
+            .effects
+            .iter()
+            .map(|e| e.field.name.as_str())
+            .collect();
+        assert!(
+            names.contains(&"bump_mapping") && names.contains(&"aa_mode"),
+            "{names:?}"
+        );
+        assert!(!names.contains(&TANGENTS_OVERRIDE));
+        let bump = layout.effect("bump_mapping").unwrap();
+        assert_eq!(bump.field.kind, ParamKind::Toggle { default: true });
+        assert_eq!(bump.tangents, [ParamValue::Bool(true)]);
+        let view = layout.effect("debug_view").unwrap();
+        assert_eq!(view.tangents, [ParamValue::Text("tangent".into())]);
+        // Defaults need the frame (bump mapping is on); everything off does not.
+        let none = ParamValues::new();
+        assert!(layout.needs_tangents(&none));
+        let off: ParamValues = layout
+            .effects
+            .iter()
+            .filter(|e| matches!(e.field.kind, ParamKind::Toggle { .. }))
+            .map(|e| (e.field.name.clone(), ParamValue::Bool(false)))
+            .collect();
+        assert!(!layout.needs_tangents(&off));
+        let constants = layout.constants(&off);
+        assert!(constants.contains(&(TANGENTS_OVERRIDE.to_string(), 0.0)));
+        assert!(constants.contains(&("bump_mapping".to_string(), 0.0)));
+        // A parameter gated by an effect shows only while it is on.
+        let spec = layout.field("specular").unwrap();
+        assert!(layout.field_active(spec, &none));
+        assert!(!layout.field_active(spec, &off));
+    }
+
+    #[test]
+    fn an_added_override_becomes_an_effect_and_bad_ones_are_located() {
+        let src = crate::DEFAULT_SHADER.replace(
+            "override diffuse: bool = true;",
+            "override diffuse: bool = true;\n// @effect label=\"Fuzz\"\noverride fuzz: bool = false;",
+        );
+        let shader = compile("weave.wgsl", &src).unwrap();
+        let fuzz = shader.layout.effect("fuzz").unwrap();
+        assert_eq!(fuzz.field.label, "Fuzz");
+        assert_eq!(fuzz.field.kind, ParamKind::Toggle { default: false });
+
+        let src = crate::DEFAULT_SHADER
+            .replace("override aa_mode: u32 = 0u;", "override aa_mode: u32 = 7u;");
+        let errs = compile("weave.wgsl", &src).unwrap_err();
+        let line = src
+            .lines()
+            .position(|l| l.contains("options=none|bandlimit"))
+            .unwrap() as u32
+            + 1;
+        assert_eq!(errs[0].line, line, "{errs:?}");
+        assert!(errs[0].message.contains("aa_mode"), "{errs:?}");
+
+        let src = crate::DEFAULT_SHADER.replace("effect=groove_occlusion", "effect=nothing");
+        let errs = compile("weave.wgsl", &src).unwrap_err();
+        assert!(errs[0].message.contains("no such effect"), "{errs:?}");
     }
 
     #[test]

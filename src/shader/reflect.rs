@@ -2,7 +2,8 @@
 //!
 //! naga gives each `Params` field's name, type and byte offset; the `// @ui` comment above a
 //! field (format documented at the top of `shaders/weave.wgsl`) gives its label, range,
-//! default and kind of control.
+//! default and kind of control. Effects are the shader's `override` constants with an
+//! `// @effect` comment: switches fixed per pipeline rather than uniform values.
 
 use super::Diagnostic;
 use serde::{Deserialize, Serialize};
@@ -36,18 +37,34 @@ pub enum ParamKind {
 pub struct ParamField {
     pub name: String,
     pub label: String,
-    /// Byte offset in the uniform buffer, from naga.
+    /// Byte offset in the uniform buffer, from naga. (Effects have none: 0.)
     pub offset: u32,
     pub kind: ParamKind,
+    /// The effect this field belongs to (`effect=NAME` or `effect=NAME:option`): its control
+    /// shows only while that effect has that value (on, for a switch).
+    pub effect: Option<(String, ParamValue)>,
 }
 
-/// The `Params` struct as the host sees it.
+/// An `override` constant the scene chooses: a switch (bool, `ParamKind::Toggle`) or one of
+/// a few options (u32, `ParamKind::Choice`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct EffectField {
+    pub field: ParamField,
+    /// The values with which this effect needs the mesh's tangent frame.
+    pub tangents: Vec<ParamValue>,
+}
+
+/// The `Params` struct and the effects, as the host sees them.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ParamLayout {
     pub fields: Vec<ParamField>,
     /// Size of the uniform buffer in bytes (the struct's span).
     pub size: u32,
+    pub effects: Vec<EffectField>,
 }
+
+/// The override the renderer sets itself: whether the tangent frame is bound.
+pub const TANGENTS_OVERRIDE: &str = "with_tangents";
 
 /// A parameter value as scenes store it: numbers, names of options, booleans, vectors.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -269,6 +286,75 @@ impl ParamLayout {
             .map(|f| (f.name.clone(), f.default_value()))
             .collect()
     }
+
+    pub fn effect(&self, name: &str) -> Option<&EffectField> {
+        self.effects.iter().find(|e| e.field.name == name)
+    }
+
+    /// An effect's value in `effects`: its own if valid, else the shader's default.
+    pub fn effect_value(&self, effects: &ParamValues, name: &str) -> Option<ParamValue> {
+        let e = self.effect(name)?;
+        Some(
+            effects
+                .get(name)
+                .and_then(|v| e.field.check(v).ok())
+                .unwrap_or_else(|| e.field.default_value()),
+        )
+    }
+
+    /// Every effect's value as the pipeline gets it: a switch as 0 / 1, a choice as the
+    /// index of its option. In layout order, so equal sets give equal keys.
+    pub fn effect_key(&self, effects: &ParamValues) -> Vec<u32> {
+        self.effects
+            .iter()
+            .map(|e| {
+                match (
+                    &e.field.kind,
+                    self.effect_value(effects, &e.field.name)
+                        .expect("listed effect"),
+                ) {
+                    (ParamKind::Choice { options, .. }, ParamValue::Text(t)) => {
+                        options.iter().position(|o| *o == t).unwrap_or(0) as u32
+                    }
+                    (_, ParamValue::Bool(b)) => b as u32,
+                    _ => 0,
+                }
+            })
+            .collect()
+    }
+
+    /// Whether an effect set needs the mesh's tangent frame.
+    pub fn needs_tangents(&self, effects: &ParamValues) -> bool {
+        self.effects.iter().any(|e| {
+            let v = self
+                .effect_value(effects, &e.field.name)
+                .expect("listed effect");
+            e.tangents.contains(&v)
+        })
+    }
+
+    /// The pipeline constants for an effect set (the key, named, plus `with_tangents`).
+    pub fn constants(&self, effects: &ParamValues) -> Vec<(String, f64)> {
+        let mut out: Vec<(String, f64)> = self
+            .effects
+            .iter()
+            .zip(self.effect_key(effects))
+            .map(|(e, v)| (e.field.name.clone(), v as f64))
+            .collect();
+        out.push((
+            TANGENTS_OVERRIDE.to_string(),
+            self.needs_tangents(effects) as u32 as f64,
+        ));
+        out
+    }
+
+    /// Whether `field`'s effect (if it has one) has the value that shows the field.
+    pub fn field_active(&self, field: &ParamField, effects: &ParamValues) -> bool {
+        match &field.effect {
+            None => true,
+            Some((name, value)) => self.effect_value(effects, name).as_ref() == Some(value),
+        }
+    }
 }
 
 /// One parsed `// @ui` annotation, before it is matched with the field's type.
@@ -281,6 +367,10 @@ struct Annotation {
     log: bool,
     toggle: bool,
     color: bool,
+    /// `effect=NAME[:option]` on a parameter.
+    effect: Option<(String, Option<String>)>,
+    /// `tangents` (None inside) or `tangents=a|b` on an effect.
+    tangents: Option<Option<Vec<String>>>,
 }
 
 /// Splits `key=value key="quoted value" flag` into pairs.
@@ -344,6 +434,16 @@ fn parse_annotation(text: &str) -> Result<Annotation, String> {
             "log" => a.log = true,
             "toggle" => a.toggle = true,
             "color" => a.color = true,
+            "effect" => {
+                let v = need(value)?;
+                a.effect = Some(match v.split_once(':') {
+                    Some((name, option)) => (name.to_string(), Some(option.to_string())),
+                    None => (v, None),
+                });
+            }
+            "tangents" => {
+                a.tangents = Some(value.map(|v| v.split('|').map(str::to_string).collect()))
+            }
             _ => return Err(format!("unknown annotation key `{key}`")),
         }
     }
@@ -382,12 +482,171 @@ fn annotations_in(source: &str, struct_name: &str) -> BTreeMap<String, (usize, S
     found
 }
 
+/// The `// @effect` line above each `override` declaration, by name, with the byte offset of
+/// the annotation text.
+fn effect_annotations(source: &str) -> BTreeMap<String, (usize, String)> {
+    let mut found = BTreeMap::new();
+    let mut offset = 0;
+    let mut pending: Option<(usize, String)> = None;
+    for line in source.split_inclusive('\n') {
+        let trimmed = line.trim();
+        if let Some(rest) = trimmed.strip_prefix("// @effect") {
+            let start = offset + line.find("// @effect").unwrap_or(0) + "// @effect".len();
+            pending = Some((start, rest.to_string()));
+        } else if let Some(rest) = trimmed.strip_prefix("override ") {
+            let name: String = rest
+                .chars()
+                .take_while(|c| c.is_alphanumeric() || *c == '_')
+                .collect();
+            if let Some(p) = pending.take() {
+                found.insert(name, p);
+            }
+        } else if !trimmed.starts_with("//") {
+            pending = None;
+        }
+        offset += line.len();
+    }
+    found
+}
+
+/// The effects: every `override` but the renderer's own `with_tangents`, with its
+/// annotation. Defaults are the overrides' initialisers.
+pub fn reflect_effects(
+    file: &str,
+    source: &str,
+    module: &naga::Module,
+) -> Result<Vec<EffectField>, Vec<Diagnostic>> {
+    use naga::{Expression, Literal, ScalarKind, TypeInner};
+    let annotations = effect_annotations(source);
+    let mut effects = Vec::new();
+    let mut errors = Vec::new();
+    for (_, o) in module.overrides.iter() {
+        let name = o.name.clone().unwrap_or_default();
+        if name == TANGENTS_OVERRIDE {
+            continue;
+        }
+        let (at, text) = annotations.get(&name).cloned().unwrap_or_else(|| {
+            let at = source.find(&format!("override {name}")).unwrap_or(0);
+            (at, String::new())
+        });
+        let err_at = |msg: String| {
+            Diagnostic::at_offset(file, source, at, format!("effect `{name}`: {msg}"))
+        };
+        let ann = match parse_annotation(&text) {
+            Ok(a) => a,
+            Err(e) => {
+                errors.push(err_at(e));
+                continue;
+            }
+        };
+        let init = o.init.map(|h| &module.global_expressions[h]);
+        let kind = match (&module.types[o.ty].inner, init, &ann.options) {
+            (TypeInner::Scalar(s), init, None) if s.kind == ScalarKind::Bool => {
+                let default = match init {
+                    Some(Expression::Literal(Literal::Bool(b))) => *b,
+                    _ => {
+                        errors.push(err_at(
+                            "needs a literal default: `= true` or `= false`".into(),
+                        ));
+                        continue;
+                    }
+                };
+                ParamKind::Toggle { default }
+            }
+            (TypeInner::Scalar(s), init, Some(options)) if s.kind == ScalarKind::Uint => {
+                let default = match init {
+                    Some(Expression::Literal(Literal::U32(n))) if (*n as usize) < options.len() => {
+                        *n as usize
+                    }
+                    _ => {
+                        errors.push(err_at(format!(
+                            "needs a literal default below {} (the number of options)",
+                            options.len()
+                        )));
+                        continue;
+                    }
+                };
+                ParamKind::Choice {
+                    options: options.clone(),
+                    default,
+                }
+            }
+            _ => {
+                errors.push(err_at(
+                    "an effect is `override NAME: bool = ...` or `override NAME: u32 = ...` with `options=`"
+                        .into(),
+                ));
+                continue;
+            }
+        };
+        let tangents = match (&kind, &ann.tangents) {
+            (_, None) => Vec::new(),
+            (ParamKind::Toggle { .. }, Some(None)) => vec![ParamValue::Bool(true)],
+            (ParamKind::Choice { options, .. }, Some(Some(needing))) => {
+                if let Some(bad) = needing.iter().find(|n| !options.contains(n)) {
+                    errors.push(err_at(format!(
+                        "`tangents={bad}` is not one of the options"
+                    )));
+                    continue;
+                }
+                needing.iter().cloned().map(ParamValue::Text).collect()
+            }
+            _ => {
+                errors.push(err_at(
+                    "`tangents` goes on a switch; a choice names its options: `tangents=a|b`"
+                        .into(),
+                ));
+                continue;
+            }
+        };
+        effects.push(EffectField {
+            field: ParamField {
+                label: ann.label.unwrap_or_else(|| name.clone()),
+                name,
+                offset: 0,
+                kind,
+                effect: None,
+            },
+            tangents,
+        });
+    }
+    if errors.is_empty() {
+        Ok(effects)
+    } else {
+        Err(errors)
+    }
+}
+
+/// The value of an effect that shows a parameter (`effect=NAME[:option]`).
+fn effect_gate(
+    effects: &[EffectField],
+    (name, option): &(String, Option<String>),
+) -> Result<(String, ParamValue), String> {
+    let e = effects
+        .iter()
+        .find(|e| e.field.name == *name)
+        .ok_or_else(|| format!("`effect={name}`: the shader has no such effect"))?;
+    let value = match (&e.field.kind, option) {
+        (ParamKind::Toggle { .. }, None) => ParamValue::Bool(true),
+        (ParamKind::Choice { options, .. }, Some(o)) if options.contains(o) => {
+            ParamValue::Text(o.clone())
+        }
+        _ => {
+            return Err(format!(
+                "`effect={name}`: a switch takes no option, a choice needs one of its options"
+            ))
+        }
+    };
+    Ok((name.clone(), value))
+}
+
 /// Builds the layout of `struct_name` from the module and the annotations in `source`.
 pub fn reflect_params(
     file: &str,
     source: &str,
     module: &naga::Module,
     ty: naga::Handle<naga::Type>,
+    effects: Vec<EffectField>,
 ) -> Result<ParamLayout, Vec<Diagnostic>> {
     use naga::{ScalarKind, TypeInner};
     let t = &module.types[ty];
@@ -519,17 +778,33 @@ pub fn reflect_params(
                 continue;
             }
         };
+        if effects.iter().any(|e| e.field.name == name) {
+            errors.push(err_at(
+                "an effect has the same name: scenes and the command line name both alike".into(),
+            ));
+            continue;
+        }
+        let effect = match ann.effect.as_ref().map(|g| effect_gate(&effects, g)) {
+            None => None,
+            Some(Ok(gate)) => Some(gate),
+            Some(Err(e)) => {
+                errors.push(err_at(e));
+                continue;
+            }
+        };
         fields.push(ParamField {
             label: ann.label.unwrap_or_else(|| name.clone()),
             name,
             offset: m.offset,
             kind,
+            effect,
         });
     }
     if errors.is_empty() {
         Ok(ParamLayout {
             fields,
             size: *span,
+            effects,
         })
     } else {
         Err(errors)
