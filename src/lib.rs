@@ -12,6 +12,8 @@ pub mod compare;
 pub mod gpu;
 pub mod mesh;
 pub mod points;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod robustness;
 pub mod scene;
 pub mod scene_file;
 #[cfg(not(target_arch = "wasm32"))]

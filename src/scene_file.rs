@@ -150,6 +150,8 @@ mod tests {
         ] {
             scene.set_param(layout, name, &value).unwrap();
         }
+        scene.set_text(layout, "parallax", "on").unwrap();
+        scene.set_text(layout, "aa_mode", "bandlimit").unwrap();
         scene
     }
 
@@ -159,8 +161,10 @@ mod tests {
         let scene = sample_scene(&layout);
         let text = to_toml(&scene);
         assert!(text.contains("warp_color = [0.1, 0.5, 0.9]"), "{text}");
+        assert!(text.contains("[effects]") && text.contains("aa_mode = \"bandlimit\""), "{text}");
         let back = from_toml(&text, &layout).unwrap();
         assert_eq!(layout.encode(&back.params), layout.encode(&scene.params));
+        assert_eq!(back.effects, scene.effects);
         assert_eq!(back.mesh, scene.mesh);
         assert_eq!(back.camera, scene.camera);
         assert_eq!(back.light, scene.light);
@@ -179,6 +183,11 @@ mod tests {
                 "normal_mode",
             ),
             ("mesh = \"plane\"\n[params\n", "line 2"),
+            (
+                "mesh = \"plane\"\n[effects]\naa_mode = \"fxaa\"\n",
+                "aa_mode",
+            ),
+            ("mesh = \"plane\"\n[effects]\nparallax = 3\n", "parallax"),
         ];
         for (text, needle) in cases {
             let err = from_toml(text, &layout).unwrap_err().to_string();
@@ -211,6 +220,7 @@ mod tests {
             layout.encode(&scene.params)
         );
         assert_eq!(back.scene.camera, scene.camera);
+        assert_eq!(back.scene.effects, scene.effects);
 
         let mut plain = Vec::new();
         image

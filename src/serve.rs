@@ -27,7 +27,7 @@ use tokio::sync::{watch, Mutex};
 use tokio_stream::{Stream, StreamExt};
 
 /// The largest shader a save may carry. The shipped one is ~15 KiB.
-pub const MAX_SHADER_BYTES: usize = 1024 * 1024;
+pub const MAX_SHADER_BYTES: usize = crate::shader::MAX_SOURCE_BYTES;
 
 /// The header naming the shader file (as given to `punos serve`) on `GET /shader`.
 static SHADER_FILE: header::HeaderName = header::HeaderName::from_static("x-punos-file");

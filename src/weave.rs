@@ -132,18 +132,38 @@ pub fn cycle_pieces(k: f64) -> [f32; 4] {
     out
 }
 
-/// fract(x k) in [0, 1) the way the shader computes it, in f32: the mirror of the WGSL
-/// `cycles_reduced`, for property tests of the f32 algorithm itself.
-pub fn cycles_reduced(x: f32, k: [f32; 4]) -> f32 {
-    let fract = |v: f32| v - v.floor();
+/// Whole cycles are kept modulo 2^24, where f32 integers are exact (`WHOLE_CYCLES`).
+pub const WHOLE_CYCLES: f32 = 16_777_216.0;
+
+/// c plus v cycles, as the shader's `add_cycles`: (whole mod 2^24, part in [0, 1)).
+fn add_cycles((whole_in, part): (i32, f32), v: f32) -> (i32, f32) {
+    let whole = v.floor();
+    let s = part + (v - whole);
+    let carry = s.floor();
+    let wrapped = whole - WHOLE_CYCLES * (whole / WHOLE_CYCLES).floor();
+    (
+        (whole_in + wrapped as i32 + carry as i32) & 0xff_ffff,
+        s - carry,
+    )
+}
+
+/// x k in cycles the way the shader computes it, in f32: the mirror of the WGSL
+/// `cycles_split` (whole cycles mod 2^24, the part in [0, 1)), for property tests of the
+/// f32 algorithm itself.
+pub fn cycles_split(x: f32, k: [f32; 4]) -> (i32, f32) {
     let x_hi = top12(x);
     let x_lo = x - x_hi;
-    let mut acc = fract(x_hi * k[0]);
-    acc = fract(acc + fract(x_hi * k[1]));
-    acc = fract(acc + fract(x_lo * k[0]));
-    acc = fract(acc + fract(x_hi * k[2]));
-    acc = fract(acc + fract(x_lo * k[1]));
-    fract(acc + (x_hi * k[3] + x_lo * k[2] + x_lo * k[3]))
+    let mut c = add_cycles((0, 0.0), x_hi * k[0]);
+    c = add_cycles(c, x_hi * k[1]);
+    c = add_cycles(c, x_lo * k[0]);
+    c = add_cycles(c, x_hi * k[2]);
+    c = add_cycles(c, x_lo * k[1]);
+    add_cycles(c, x_hi * k[3] + x_lo * k[2] + x_lo * k[3])
+}
+
+/// fract(x k) in [0, 1) the way the shader computes it (`cycles_reduced`).
+pub fn cycles_reduced(x: f32, k: [f32; 4]) -> f32 {
+    cycles_split(x, k).1
 }
 
 /// Width in cycles of the soft edge between warp and weft colour (`WARP_EDGE`).
@@ -424,5 +444,28 @@ mod tests {
             let got = cycles_reduced(x, pieces) as f64;
             assert!(cycle_distance(exact, got) < 1e-6, "x={x} {exact} {got}");
         }
+    }
+
+    /// The thread ids of the per-thread colour come from the whole cycles: they must be
+    /// exact far from the origin too, where f32 `floor(x k)` is off by many threads.
+    #[test]
+    fn f32_whole_cycles_are_exact_at_large_arguments() {
+        let k = cycles_per_unit(40.0 / 0.37);
+        let pieces = cycle_pieces(k);
+        let mut checked = 0;
+        for i in 0..5000 {
+            let x = -99_000.0 + (i as f32) * 39.71;
+            let exact = x as f64 * k;
+            let frac = exact - exact.floor();
+            if !(1e-5..=1.0 - 1e-5).contains(&frac) {
+                continue; // at a cycle boundary either side is right
+            }
+            let want = exact.floor().rem_euclid(WHOLE_CYCLES as f64) as i32;
+            let (whole, part) = cycles_split(x, pieces);
+            assert_eq!(whole, want, "x={x}: whole cycles {whole}, f64 says {want}");
+            assert!((part as f64 - frac).abs() < 1e-6, "x={x}");
+            checked += 1;
+        }
+        assert!(checked > 4900);
     }
 }

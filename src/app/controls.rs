@@ -85,8 +85,9 @@ pub fn clamp_typed(value: f64, lo: f32, hi: f32) -> (f64, Option<String>) {
     }
 }
 
-/// Shows every control; returns true when the scene changed. `notes` holds a message per
-/// parameter (clamps, refusals) shown under its control until the next good edit.
+/// Shows the control of every parameter whose effect is on; returns true when the scene
+/// changed. `notes` holds a message per parameter (clamps, refusals) shown under its control
+/// until the next good edit.
 pub fn show(
     ui: &mut egui::Ui,
     layout: &ParamLayout,
@@ -94,7 +95,11 @@ pub fn show(
     notes: &mut BTreeMap<String, String>,
 ) -> bool {
     let mut changed = false;
-    for c in controls(layout) {
+    for field in &layout.fields {
+        if !layout.field_active(field, &scene.effects) {
+            continue;
+        }
+        let c = control(field);
         let current = layout
             .value(&scene.params, &c.name)
             .expect("the control comes from this layout");
@@ -117,6 +122,36 @@ pub fn show(
         }
         if let Some(note) = notes.get(&c.name) {
             ui.colored_label(ui.visuals().warn_fg_color, format!("  {note}"));
+        }
+    }
+    changed
+}
+
+/// One switch or choice per effect, with what it costs where `costs` has a figure for it
+/// (milliseconds with the effect as it is against without it). Returns true on a change.
+pub fn show_effects(
+    ui: &mut egui::Ui,
+    layout: &ParamLayout,
+    scene: &mut Scene,
+    costs: &BTreeMap<String, String>,
+) -> bool {
+    let mut changed = false;
+    for e in &layout.effects {
+        let c = control(&e.field);
+        let current = layout
+            .effect_value(&scene.effects, &c.name)
+            .expect("the control comes from this layout");
+        let new = ui
+            .horizontal(|ui| {
+                let (new, _) = edit(ui, &c, &current);
+                if let Some(cost) = costs.get(&c.name) {
+                    ui.weak(cost);
+                }
+                new
+            })
+            .inner;
+        if let Some(value) = new.filter(|v| *v != current) {
+            changed |= scene.set_effect(layout, &c.name, &value).is_ok();
         }
     }
     changed

@@ -36,7 +36,7 @@ pub struct Shown {
 type ShownHook = Box<dyn FnOnce(&Shown)>;
 
 /// Largest screenshot side offered; the adapter's own limit may be lower.
-pub const MAX_SHOT_SIDE: u32 = 8192;
+pub const MAX_SHOT_SIDE: u32 = crate::gpu::MAX_PICTURE_SIDE;
 
 struct ShotSettings {
     at_viewport_size: bool,
@@ -77,6 +77,9 @@ pub struct PunosApp {
         crate::bench::accuracy::ErrorFigures,
         egui::TextureHandle,
     )>,
+    /// The last effect-cost measurement, with the scene it was made for.
+    #[cfg(not(target_arch = "wasm32"))]
+    effect_costs: Option<(Scene, Vec<crate::bench::effects::EffectCost>)>,
 }
 
 impl PunosApp {
@@ -130,6 +133,8 @@ impl PunosApp {
             writes: native::Writes::new(cc.egui_ctx.clone()),
             #[cfg(not(target_arch = "wasm32"))]
             accuracy: None,
+            #[cfg(not(target_arch = "wasm32"))]
+            effect_costs: None,
         };
         #[cfg(not(target_arch = "wasm32"))]
         native::add_preset_files(&mut app.presets);
@@ -177,6 +182,11 @@ impl PunosApp {
         self.viewport.as_ref().map_or(0, |v| v.draws)
     }
 
+    /// Why the shader source cannot be read right now, if it cannot.
+    pub fn source_problem(&self) -> Option<&str> {
+        self.source_problem.as_deref()
+    }
+
     pub fn messages(&self) -> &[String] {
         &self.messages
     }
@@ -206,8 +216,14 @@ impl PunosApp {
     }
 
     fn poll_source(&mut self) {
-        for event in self.source.poll() {
+        let events = self.source.poll();
+        // A burst of changes (a file rewritten many times a second) compiles only its last.
+        let last_change = events
+            .iter()
+            .rposition(|e| matches!(e, SourceEvent::Changed(_)));
+        for (i, event) in events.into_iter().enumerate() {
             match event {
+                SourceEvent::Changed(_) if Some(i) != last_change => {}
                 SourceEvent::Changed(text) => {
                     self.source_problem = None;
                     if self.editor.file_changed(&text) {
@@ -396,11 +412,18 @@ impl PunosApp {
             }
             ui.small("drag: rotate · right/shift-drag: pan · wheel: zoom · ctrl-drag: light");
             ui.separator();
-            ui.heading("Weave");
             let layout = self.reload.good().layout.clone();
+            ui.heading("Effects");
+            let costs = self.effect_cost_labels();
+            controls::show_effects(ui, &layout, &mut self.scene, &costs);
+            #[cfg(not(target_arch = "wasm32"))]
+            self.effect_costs_ui(ui);
+            ui.separator();
+            ui.heading("Weave");
             controls::show(ui, &layout, &mut self.scene, &mut self.param_notes);
             if ui.button("Defaults").clicked() {
                 self.scene.params.clear();
+                self.scene.effects.clear();
                 self.param_notes.clear();
             }
             ui.separator();
@@ -413,6 +436,56 @@ impl PunosApp {
                 self.accuracy_ui(ui);
             }
         });
+    }
+
+    /// Each effect's cost label: measured for this very scene, or marked as older.
+    fn effect_cost_labels(&self) -> BTreeMap<String, String> {
+        #[cfg(not(target_arch = "wasm32"))]
+        if let Some((scene, costs)) = &self.effect_costs {
+            let stale = if scene == &self.scene { "" } else { " (earlier)" };
+            return costs
+                .iter()
+                .map(|c| {
+                    let d = c.with_ms - c.without_ms;
+                    (
+                        c.effect.clone(),
+                        format!("{d:+.2} ms ({:+.0} %){stale}", 100.0 * d / c.without_ms),
+                    )
+                })
+                .collect();
+        }
+        BTreeMap::new()
+    }
+
+    /// Measures what each effect that is on costs in the scene as it is.
+    #[cfg(not(target_arch = "wasm32"))]
+    fn effect_costs_ui(&mut self, ui: &mut egui::Ui) {
+        const SIZE: [u32; 2] = [320, 240];
+        let pipelines = self
+            .viewport
+            .as_ref()
+            .map_or(0, |v| v.renderer.pipelines_built());
+        ui.small(format!(
+            "Each effect is compiled in or out; {pipelines} pipelines built so far (a set seen before is reused)."
+        ));
+        if ui
+            .button("Measure effect costs")
+            .on_hover_text("frame time with each effect as it is against the same frame without it, 320x240")
+            .clicked()
+        {
+            if let Some(v) = &mut self.viewport {
+                match crate::bench::effects::effect_costs(
+                    &mut v.renderer,
+                    &self.scene,
+                    SIZE[0],
+                    SIZE[1],
+                    5,
+                ) {
+                    Ok(costs) => self.effect_costs = Some((self.scene.clone(), costs)),
+                    Err(e) => self.note(format!("effect costs: {e}")),
+                }
+            }
+        }
     }
 
     /// This setting's cost, and on request its error against the reference (the pattern
@@ -508,10 +581,8 @@ impl PunosApp {
     fn screenshot_ui(&mut self, ui: &mut egui::Ui) {
         ui.heading("Screenshot");
         ui.checkbox(&mut self.shot.at_viewport_size, "at the viewport's size");
-        let max = self
-            .viewport
-            .as_ref()
-            .map_or(MAX_SHOT_SIDE, |v| v.max_side().min(MAX_SHOT_SIDE));
+        // Beyond one texture the renderer draws in tiles.
+        let max = MAX_SHOT_SIDE;
         ui.add_enabled_ui(!self.shot.at_viewport_size, |ui| {
             ui.horizontal(|ui| {
                 let w = ui.label("width");

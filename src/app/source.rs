@@ -283,6 +283,24 @@ mod file {
         }
 
         fn read(&self) -> Read {
+            // Look before reading: a pipe would block the read forever, a huge file would
+            // fill memory only to be refused.
+            match std::fs::metadata(&self.path) {
+                Ok(m) if !m.is_file() => {
+                    return Read::Failed(
+                        "is not a regular file (a folder, a pipe or a device); waiting for the shader to come back".into(),
+                    )
+                }
+                Ok(m) if m.len() > crate::shader::MAX_SOURCE_BYTES as u64 => {
+                    return Read::Failed(format!(
+                        "is {:.1} MB; punos reads shaders up to {} KiB (the last good shader keeps drawing)",
+                        m.len() as f64 / 1e6,
+                        crate::shader::MAX_SOURCE_BYTES / 1024
+                    ))
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Read::Missing,
+                _ => {}
+            }
             match std::fs::read(&self.path) {
                 Ok(bytes) if bytes.is_empty() => Read::Incomplete("the file is empty".into()),
                 Ok(bytes) => match String::from_utf8(bytes) {

@@ -5,7 +5,7 @@ mod renderer;
 mod timing;
 
 pub use probe::ProbeSample;
-pub use renderer::{FrameUniform, RenderError, Renderer, Target};
+pub use renderer::{FrameUniform, RenderError, Renderer, Target, MAX_PICTURE_SIDE};
 pub use timing::{FrameTiming, TimingStats};
 
 /// A device and queue with the adapter they came from.
@@ -55,6 +55,12 @@ impl Gpu {
             })
             .await
             .map_err(|e| GpuError::Device(e.to_string()))?;
+        // wgpu's default for an error nobody scoped is to panic. The calls that can fail
+        // (shader builds, big read-backs) are scoped and return errors; anything else (a lost
+        // device) is reported here and surfaces as a failed read-back, not a crash.
+        device.on_uncaptured_error(std::sync::Arc::new(|e: wgpu::Error| {
+            eprintln!("punos: GPU error: {e}");
+        }));
         Ok(Gpu {
             adapter,
             device,

@@ -46,6 +46,43 @@ impl FrameUniform {
     }
 }
 
+/// The largest picture side `render_image` makes (in tiles beyond the adapter's texture
+/// limit): 16384 x 16384 is 1 GiB of RGBA.
+pub const MAX_PICTURE_SIDE: u32 = 16384;
+
+/// One tile of a larger picture: the target shows pixels `x0..x0 + w`, `y0..y0 + h` of a
+/// `full_w` x `full_h` frame. The projection is moved off-centre and scaled so the tile's part
+/// of the frame fills the target; each pixel sees the same footprint as in one piece.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct TileWindow {
+    aspect: f32,
+    clip: glam::Mat4,
+}
+
+impl TileWindow {
+    fn new(full_w: u32, full_h: u32, x0: u32, y0: u32, w: u32, h: u32) -> TileWindow {
+        let (fw, fh) = (full_w as f32, full_h as f32);
+        let nx0 = -1.0 + 2.0 * x0 as f32 / fw;
+        let nx1 = -1.0 + 2.0 * (x0 + w) as f32 / fw;
+        // Pixel rows go down, NDC y goes up.
+        let ny_top = 1.0 - 2.0 * y0 as f32 / fh;
+        let ny_bottom = 1.0 - 2.0 * (y0 + h) as f32 / fh;
+        let sx = 2.0 / (nx1 - nx0);
+        let sy = 2.0 / (ny_top - ny_bottom);
+        let ox = -(nx1 + nx0) / (nx1 - nx0);
+        let oy = -(ny_top + ny_bottom) / (ny_top - ny_bottom);
+        TileWindow {
+            aspect: fw / fh,
+            clip: glam::Mat4::from_cols(
+                glam::Vec4::new(sx, 0.0, 0.0, 0.0),
+                glam::Vec4::new(0.0, sy, 0.0, 0.0),
+                glam::Vec4::Z,
+                glam::Vec4::new(ox, oy, 0.0, 1.0),
+            ),
+        }
+    }
+}
+
 /// Where a frame goes: any texture view with its format and size.
 pub struct Target<'a> {
     pub view: &'a wgpu::TextureView,
@@ -393,16 +430,18 @@ impl Renderer {
         target: &Target,
         encoder: &mut wgpu::CommandEncoder,
     ) -> Result<(), RenderError> {
-        self.encode_with(scene, target, encoder, None)
+        self.encode_with(scene, target, encoder, None, None)
     }
 
-    /// [`Renderer::encode`] with timestamps written around the render pass.
+    /// [`Renderer::encode`] with timestamps written around the render pass, and optionally
+    /// as one tile of a larger frame.
     pub(super) fn encode_with(
         &mut self,
         scene: &Scene,
         target: &Target,
         encoder: &mut wgpu::CommandEncoder,
         timestamp_writes: Option<wgpu::RenderPassTimestampWrites>,
+        window: Option<&TileWindow>,
     ) -> Result<(), RenderError> {
         let Some(active) = self.active.take() else {
             return Err(RenderError::NoShader);
@@ -422,8 +461,12 @@ impl Renderer {
         let wrap_x = self.mesh(scene.mesh, tangents).wrap_x;
         let depth = self.depth_view(target.width, target.height);
         let active = self.active.as_ref().expect("put back above");
-        let aspect = target.width as f32 / target.height.max(1) as f32;
-        let frame = FrameUniform::new(scene, &active.shader, aspect, wrap_x);
+        let aspect = window.map_or(target.width as f32 / target.height.max(1) as f32, |w| w.aspect);
+        let mut frame = FrameUniform::new(scene, &active.shader, aspect, wrap_x);
+        if let Some(w) = window {
+            frame.view_proj =
+                (w.clip * glam::Mat4::from_cols_array_2d(&frame.view_proj)).to_cols_array_2d();
+        }
         self.queue
             .write_buffer(&self.frame, 0, bytemuck::bytes_of(&frame));
         self.queue.write_buffer(
@@ -526,6 +569,17 @@ impl Renderer {
         height: u32,
         format: wgpu::TextureFormat,
     ) -> Result<Vec<u8>, RenderError> {
+        self.render_texels_in(scene, width, height, format, None)
+    }
+
+    fn render_texels_in(
+        &mut self,
+        scene: &Scene,
+        width: u32,
+        height: u32,
+        format: wgpu::TextureFormat,
+        window: Option<&TileWindow>,
+    ) -> Result<Vec<u8>, RenderError> {
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let texture = self.offscreen_texture(width, height, format)?;
         let view = texture.create_view(&Default::default());
@@ -536,13 +590,22 @@ impl Renderer {
             height,
         };
         let mut encoder = self.device.create_command_encoder(&Default::default());
-        self.encode(scene, &target, &mut encoder)?;
+        self.encode_with(scene, &target, &mut encoder, None, window)?;
         let texel = format.block_copy_size(None).expect("colour format");
         let row = width * texel;
         let padded = row.next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+        let bytes = padded as u64 * height as u64;
+        let limit = self.device.limits().max_buffer_size;
+        if bytes > limit {
+            return Err(RenderError::Size(format!(
+                "a {width}x{height} picture needs a {:.0} MB read-back buffer; this adapter allows {:.0} MB",
+                bytes as f64 / 1e6,
+                limit as f64 / 1e6
+            )));
+        }
         let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("punos read-back"),
-            size: padded as u64 * height as u64,
+            size: bytes,
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
@@ -574,16 +637,55 @@ impl Renderer {
         Ok(out)
     }
 
-    /// An sRGB picture of `scene`.
+    /// The largest square tile one texture and one read-back buffer hold here.
+    pub fn tile_side(&self) -> u32 {
+        let limits = self.device.limits();
+        let by_buffer = ((limits.max_buffer_size / 4) as f64).sqrt() as u32;
+        limits.max_texture_dimension_2d.min(by_buffer).max(64)
+    }
+
+    /// An sRGB picture of `scene`, in tiles where it is larger than [`Renderer::tile_side`]
+    /// (up to [`MAX_PICTURE_SIDE`]).
     pub fn render_image(
         &mut self,
         scene: &Scene,
         width: u32,
         height: u32,
     ) -> Result<image::RgbaImage, RenderError> {
-        let texels =
-            self.render_texels(scene, width, height, wgpu::TextureFormat::Rgba8UnormSrgb)?;
-        Ok(image::RgbaImage::from_raw(width, height, texels).expect("size matches"))
+        let tile = self.tile_side();
+        self.render_image_tiled(scene, width, height, tile)
+    }
+
+    /// [`Renderer::render_image`] with tiles of at most `tile` pixels a side.
+    pub fn render_image_tiled(
+        &mut self,
+        scene: &Scene,
+        width: u32,
+        height: u32,
+        tile: u32,
+    ) -> Result<image::RgbaImage, RenderError> {
+        const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+        if width == 0 || height == 0 || width > MAX_PICTURE_SIDE || height > MAX_PICTURE_SIDE {
+            return Err(RenderError::Size(format!(
+                "{width}x{height}: pictures are 1..{MAX_PICTURE_SIDE} pixels a side"
+            )));
+        }
+        let tile = tile.max(1);
+        if width <= tile && height <= tile {
+            let texels = self.render_texels(scene, width, height, FORMAT)?;
+            return Ok(image::RgbaImage::from_raw(width, height, texels).expect("size matches"));
+        }
+        let mut out = image::RgbaImage::new(width, height);
+        for y0 in (0..height).step_by(tile as usize) {
+            for x0 in (0..width).step_by(tile as usize) {
+                let (w, h) = (tile.min(width - x0), tile.min(height - y0));
+                let window = TileWindow::new(width, height, x0, y0, w, h);
+                let texels = self.render_texels_in(scene, w, h, FORMAT, Some(&window))?;
+                let piece = image::RgbaImage::from_raw(w, h, texels).expect("size matches");
+                image::imageops::replace(&mut out, &piece, x0 as i64, y0 as i64);
+            }
+        }
+        Ok(out)
     }
 
     /// The linear colour of every pixel as f32 RGBA, unclamped: for tests that must see

@@ -140,6 +140,7 @@ impl Renderer {
             target,
             &mut encoder,
             timer.map(GpuTimer::pass_writes),
+            None,
         )?;
         if let Some(t) = timer {
             t.resolve(&mut encoder);

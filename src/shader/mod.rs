@@ -34,6 +34,11 @@ pub const FRAME_MEMBERS: [(&str, u32); 5] = [
 ];
 pub const FRAME_SIZE: u32 = 128;
 
+/// The largest shader text punos compiles (and reads, and accepts from the page): 30 times
+/// the shipped one. Beyond it a file is more likely a mistake than a shader, and naga would
+/// keep the UI busy for seconds.
+pub const MAX_SOURCE_BYTES: usize = 1024 * 1024;
+
 /// A shader that passed every check: ready for the renderer.
 #[derive(Clone, Debug)]
 pub struct CompiledShader {
@@ -63,6 +68,18 @@ pub fn compile(file: &str, source: &str) -> Result<CompiledShader, Vec<Diagnosti
 }
 
 fn compile_unguarded(file: &str, source: &str) -> Result<CompiledShader, Vec<Diagnostic>> {
+    if source.len() > MAX_SOURCE_BYTES {
+        return Err(vec![Diagnostic::at(
+            file,
+            1,
+            1,
+            format!(
+                "the shader is {:.1} MB; punos compiles shaders up to {} KiB",
+                source.len() as f64 / 1e6,
+                MAX_SOURCE_BYTES / 1024
+            ),
+        )]);
+    }
     let module = naga::front::wgsl::parse_str(source)
         .map_err(|e| vec![Diagnostic::from_parse_error(file, source, &e)])?;
     let mut validator = naga::valid::Validator::new(

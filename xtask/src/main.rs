@@ -4,6 +4,7 @@
 //!   cargo xtask web            build the web bundle (release wasm) into web/dist
 //!   cargo xtask test           install what the tests need (if missing), then run every test
 //!   cargo xtask deps           only install the system packages
+//!   cargo xtask fuzz [SECONDS]  run every fuzz target SECONDS (default 60) on its kept corpus
 
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
@@ -33,11 +34,51 @@ fn main() -> Result<()> {
         }
         "web" => web::build().map(|_| ()),
         "serve" => web::serve(&rest),
+        "fuzz" => fuzz(rest.first().map_or(Ok(60), |s| s.parse()).context("SECONDS")?),
         _ => {
-            eprintln!("usage: cargo xtask <serve [--port N]|web|test|deps>");
+            eprintln!("usage: cargo xtask <serve [--port N]|web|test|deps|fuzz [SECONDS]>");
             std::process::exit(2);
         }
     }
+}
+
+/// The fuzz targets (`fuzz/fuzz_targets/`), each a parser of outside input.
+const FUZZ_TARGETS: &[&str] = &[
+    "preset_toml",
+    "png_metadata",
+    "shader_source",
+    "annotations",
+    "probe_csv",
+    "server_request",
+];
+
+/// libFuzzer through cargo-fuzz (nightly), each target for `seconds` on `fuzz/corpus/TARGET`;
+/// what it adds to a corpus is minimised again afterwards, so the kept corpus stays small.
+fn fuzz(seconds: u64) -> Result<()> {
+    let has = |args: &[&str]| {
+        Command::new(args[0])
+            .args(&args[1..])
+            .output()
+            .is_ok_and(|o| o.status.success())
+    };
+    if !has(&["rustup", "run", "nightly", "rustc", "--version"]) {
+        run(Command::new("rustup").args(["toolchain", "install", "nightly", "--profile", "minimal"]))?;
+    }
+    if !has(&["cargo", "fuzz", "--version"]) {
+        run(Command::new("cargo").args(["install", "cargo-fuzz"]))?;
+    }
+    for target in FUZZ_TARGETS {
+        let corpus = format!("fuzz/corpus/{target}");
+        run(Command::new("cargo")
+            .current_dir(root())
+            .args(["+nightly", "fuzz", "run", target, &corpus, "--"])
+            .arg(format!("-max_total_time={seconds}"))
+            .args(["-timeout=10", "-rss_limit_mb=4096"]))?;
+        run(Command::new("cargo")
+            .current_dir(root())
+            .args(["+nightly", "fuzz", "cmin", target, &corpus]))?;
+    }
+    Ok(())
 }
 
 fn root() -> PathBuf {

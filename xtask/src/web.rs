@@ -1,6 +1,6 @@
 //! The web bundle: release wasm of the punos library, its JS bindings (wasm-bindgen as a
-//! library, at the version the wasm was built with), `web/index.html`, optionally shrunk by
-//! `wasm-opt` when it is installed. No trunk, no separately installed wasm-bindgen.
+//! library, at the version the wasm was built with), `web/index.html`, shrunk by binaryen's
+//! `wasm-opt` (as a library too). No trunk, no separately installed tools.
 
 use crate::{root, run};
 use anyhow::{bail, Context, Result};
@@ -113,63 +113,34 @@ fn bindgen(wasm: &Path, dist: &Path) -> Result<()> {
         .context("wasm-bindgen")
 }
 
-/// The oldest binaryen trusted here: Debian 12's 108 shrinks the wasm but breaks
-/// wasm-bindgen's externref table (the page fails with `WebAssembly.Table.set(): Argument 1 is
-/// invalid for table`).
-const MIN_WASM_OPT: u32 = 116;
-
-/// `wasm-opt -Oz` when a recent enough binaryen is installed; the bundle works without it,
-/// only larger.
+/// `wasm-opt -Oz` through binaryen built from source by the `wasm-opt` crate (version 116:
+/// Debian 12's binaryen 108 shrinks the wasm but breaks wasm-bindgen's externref table, the
+/// page failing with `WebAssembly.Table.set(): Argument 1 is invalid for table`).
 fn optimise(wasm: &Path) -> Result<()> {
-    let version = Command::new("wasm-opt")
-        .arg("--version")
-        .output()
-        .ok()
-        .and_then(|o| {
-            String::from_utf8_lossy(&o.stdout)
-                .split_whitespace()
-                .find_map(|w| w.parse::<u32>().ok())
-        });
-    match version {
-        None => {
-            eprintln!("wasm-opt not found: bundle left unoptimised");
-            return Ok(());
-        }
-        Some(v) if v < MIN_WASM_OPT => {
-            eprintln!(
-                "wasm-opt {v} is older than {MIN_WASM_OPT} and breaks the bundle: left unoptimised"
-            );
-            return Ok(());
-        }
-        Some(_) => {}
-    }
+    use wasm_opt::{Feature, OptimizationOptions, Pass};
     let before = std::fs::metadata(wasm)?.len();
     let shrunk = wasm.with_extension("opt.wasm");
+    eprintln!("+ wasm-opt -Oz {}", wasm.display());
+    let mut options = OptimizationOptions::new_optimize_for_size_aggressively();
     // rustc's wasm32 baseline features, which binaryen does not assume.
-    let result = run(Command::new("wasm-opt")
-        .args(["-Oz", "--strip-debug", "--strip-producers"])
-        .args([
-            "--enable-bulk-memory",
-            "--enable-mutable-globals",
-            "--enable-nontrapping-float-to-int",
-            "--enable-sign-ext",
-            "--enable-reference-types",
-            "--enable-multivalue",
-        ])
-        .arg(wasm)
-        .arg("-o")
-        .arg(&shrunk));
-    match result {
-        Ok(()) => {
-            std::fs::rename(&shrunk, wasm)?;
-            let after = std::fs::metadata(wasm)?.len();
-            eprintln!("wasm-opt: {before} -> {after} bytes");
-        }
-        Err(e) => {
-            let _ = std::fs::remove_file(&shrunk);
-            eprintln!("wasm-opt failed, bundle left unoptimised: {e:#}");
-        }
+    for feature in [
+        Feature::BulkMemory,
+        Feature::MutableGlobals,
+        Feature::TruncSat,
+        Feature::SignExt,
+        Feature::ReferenceTypes,
+        Feature::Multivalue,
+    ] {
+        options.enable_feature(feature);
     }
+    options
+        .add_pass(Pass::StripDebug)
+        .add_pass(Pass::StripProducers)
+        .run(wasm, &shrunk)
+        .context("wasm-opt")?;
+    std::fs::rename(&shrunk, wasm)?;
+    let after = std::fs::metadata(wasm)?.len();
+    eprintln!("wasm-opt: {before} -> {after} bytes");
     Ok(())
 }
 

@@ -1,0 +1,815 @@
+// punos weave shader: a procedural plain weave (warp and weft) drawn by normal mapping.
+//
+// Model (see README "The weave model"): pattern coordinates (x, y) on the surface,
+//   a = x s_o / s_a,  e = y s_o / s_e
+//   f_w = sin(a + pi floor(sin e)) + r |sin e|,   f_wn = (f_w + 1) / (2 + r)  in [0, 1]
+// The normal of the bumped surface comes from the chain-rule gradient of f_wn; the paper's
+// eq. 2.7-2.8 vector is kept as `normal_mode = paper` for comparison.
+//
+// Entry points: `vs_main` (builds the tangent frame), `fs_main` (shades), `probe` (compute:
+// evaluates `weave_sample` at given points so tests can compare it with the f64 twin in
+// src/weave.rs, which uses the same function names).
+//
+// ---------------------------------------------------------------------------------------
+// Parameter annotations. Each field of `Params` may be preceded by one `// @ui` line:
+//   // @ui label="Text" range=LO..HI default=V [log] [step=S]        f32 slider
+//   // @ui label="Text" options=first|second|third default=first    u32 combo box
+//   // @ui label="Text" toggle default=true                         u32 checkbox (0 / 1)
+//   // @ui label="Text" color default=R,G,B                         vec3<f32> colour picker
+// `range` is the documented valid range: values outside it are refused with a message.
+// `effect=NAME` (or `effect=NAME:option`) shows the control only while that effect is on.
+// The host reads names, types and offsets from this struct with naga, so a field added
+// here gets its control and its place in the uniform buffer with no Rust change.
+// ---------------------------------------------------------------------------------------
+
+struct Params {
+    // @ui label="Overall scale s_o" range=0.001..100000 default=40 log
+    so: f32,
+    // @ui label="Warp spacing s_a" range=0.001..1000 default=1 log
+    sa: f32,
+    // @ui label="Weft width s_e" range=0.001..1000 default=1 log
+    se: f32,
+    // @ui label="Weft roundness r" range=0..100 default=1
+    r: f32,
+    // @ui label="Bump strength" range=0..10 default=1 effect=bump_mapping
+    bump: f32,
+    // @ui label="Specular" range=0..1 default=0.25 effect=blinn_phong
+    specular: f32,
+    // @ui label="Shininess" range=1..512 default=48 log effect=blinn_phong
+    shininess: f32,
+    // @ui label="Ambient" range=0..1 default=0.12
+    ambient: f32,
+    // @ui label="Warp colour" color default=0.78,0.66,0.36
+    warp_color: vec3<f32>,
+    // @ui label="Normal method" options=analytic|paper|central|screen|flat default=analytic effect=bump_mapping
+    normal_mode: u32,
+    // @ui label="Weft colour" color default=0.62,0.52,0.26 effect=thread_colors
+    weft_color: vec3<f32>,
+    // @ui label="Central-difference step (pattern units)" range=0.000001..1 default=0.001 log effect=bump_mapping
+    fd_step: f32,
+    // @ui label="Phase precision" options=reduced|naive default=reduced
+    phase_mode: u32,
+    // @ui label="Tangent frame" options=uv|reference|duff default=uv
+    frame_mode: u32,
+    // @ui label="Supersample grid" options=2x2|3x3|4x4|5x5|6x6|7x7|8x8|16x16 default=4x4 effect=aa_mode:supersample
+    ss_grid: u32,
+    // @ui label="Per-thread variation" range=0..1 default=0.12 effect=thread_colors
+    thread_variation: f32,
+    // @ui label="Pattern offset x (pattern units)" range=-100000..100000 default=0
+    offset_x: f32,
+    // @ui label="Pattern offset y (pattern units)" range=-100000..100000 default=0
+    offset_y: f32,
+    // @ui label="Sheen strength" range=0..1 default=0.3 effect=yarn_sheen
+    aniso_strength: f32,
+    // @ui label="Sheen sharpness" range=1..512 default=64 log effect=yarn_sheen
+    aniso_shininess: f32,
+    // @ui label="Groove occlusion" range=0..1 default=0.6 effect=groove_occlusion
+    occlusion_strength: f32,
+    // @ui label="Parallax depth (pattern units)" range=0..0.5 default=0.02 effect=parallax
+    parallax_depth: f32,
+    // @ui label="Parallax steps" range=1..64 default=12 effect=parallax
+    parallax_steps: f32,
+}
+
+// ---------------------------------------------------------------------------------------
+// Effects. Each is an `override` constant, fixed when the renderer builds a pipeline for a
+// scene's effect set: an effect that is off is a constant-false branch the compiler removes,
+// so it costs nothing (`punos bench effects` measures that against the shader with its code
+// deleted). The host reflects every annotated override into a control:
+//   // @effect label="Text"                         bool: on / off
+//   // @effect label="Text" options=a|b|c           u32: index of one option
+// plus `tangents` (bool: needs the mesh's tangent frame when on) or `tangents=a|b` (those
+// options need it). Defaults are the overrides' own initialisers.
+// ---------------------------------------------------------------------------------------
+
+// @effect label="Bump mapping" tangents
+override bump_mapping: bool = true;
+// @effect label="Diffuse"
+override diffuse: bool = true;
+// @effect label="Specular highlight (Blinn-Phong)"
+override blinn_phong: bool = true;
+// @effect label="Yarn sheen (Kajiya-Kay, anisotropic)" tangents
+override yarn_sheen: bool = false;
+// @effect label="Groove occlusion"
+override groove_occlusion: bool = false;
+// @effect label="Parallax occlusion mapping" tangents
+override parallax: bool = false;
+// @effect label="Warp / weft colours, per-thread variation"
+override thread_colors: bool = true;
+// @effect label="Pattern anti-aliasing" options=none|bandlimit|supersample
+override aa_mode: u32 = 0u;
+// @effect label="View" options=shaded|height|normal|tangent|uv|check tangents=tangent
+override debug_view: u32 = 0u;
+// Set by the renderer, not a scene: true when an effect that is on needs the tangent frame.
+// Without it the mesh's tangents are neither uploaded nor read (`vs_plain`).
+override with_tangents: bool = true;
+
+// Written by the renderer each frame; not user-tunable. Must match `gpu::FrameUniform`.
+struct Frame {
+    view_proj: mat4x4<f32>,
+    eye: vec4<f32>,
+    // xyz: direction towards the light (unit), w: intensity.
+    light: vec4<f32>,
+    // Cycles per pattern unit along x (so / sa / 2pi) and y (so / se / 2pi), each split on the
+    // CPU into four 12-bit pieces so that x * piece is exact in f32 (see `cycles_reduced`).
+    cycles_x: vec4<f32>,
+    cycles_y: vec4<f32>,
+}
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<uniform> frame: Frame;
+
+const PI: f32 = 3.14159265358979;
+const TAU: f32 = 6.28318530717959;
+
+// ---------------------------------------------------------------------------------------
+// Phase: the weave is periodic, so only the phase modulo one cycle matters. Naive f32
+// `sin(x * s_o / s_a)` loses it from about 1e4 rad (rounding of the product alone), and WGSL
+// bounds sin's error only on [-pi, pi]. Here x is split into two 12-bit halves with bit
+// masks (exact, immune to compiler reassociation) and the frequency into four 12-bit pieces
+// on the CPU, so every partial product is exact and its fract() is exact; the sum of the
+// fracts carries only a few ulps of one cycle whatever |x| is.
+// ---------------------------------------------------------------------------------------
+
+// A phase in cycles: whole cycles modulo 2^24 (exact) and the part in [0, 1).
+struct Cycles {
+    whole: i32,
+    part: f32,
+}
+
+// 2^24: f32 integers are exact below it, so whole cycles are kept modulo it.
+const WHOLE_CYCLES: f32 = 16777216.0;
+
+// c plus v cycles, v an exact f32 product. floor, v - floor(v) and the carry are exact, and
+// so is the whole part modulo 2^24 (a power-of-two scaling and an exact subtraction).
+fn add_cycles(c: Cycles, v: f32) -> Cycles {
+    let whole = floor(v);
+    let s = c.part + (v - whole);
+    let carry = floor(s);
+    let wrapped = whole - WHOLE_CYCLES * floor(whole / WHOLE_CYCLES);
+    return Cycles((c.whole + i32(wrapped) + i32(carry)) & 0xffffff, s - carry);
+}
+
+// x * k in cycles, where k = k.x + k.y + k.z + k.w holds the frequency.
+fn cycles_split(x: f32, k: vec4<f32>) -> Cycles {
+    let x_hi = bitcast<f32>(bitcast<u32>(x) & 0xfffff000u);
+    let x_lo = x - x_hi;
+    // Largest partial products first; each is exact, and each running part stays below 2,
+    // so every step rounds by at most 2^-24 cycles.
+    var c = add_cycles(Cycles(0, 0.0), x_hi * k.x);
+    c = add_cycles(c, x_hi * k.y);
+    c = add_cycles(c, x_lo * k.x);
+    c = add_cycles(c, x_hi * k.z);
+    c = add_cycles(c, x_lo * k.y);
+    return add_cycles(c, x_hi * k.w + x_lo * k.z + x_lo * k.w);
+}
+
+// fract(x * k) in [0, 1): the phase the pattern needs.
+fn cycles_reduced(x: f32, k: vec4<f32>) -> f32 {
+    return cycles_split(x, k).part;
+}
+
+fn cycles_sum(a: Cycles, b: Cycles) -> Cycles {
+    let s = a.part + b.part;
+    let carry = floor(s);
+    return Cycles((a.whole + b.whole + i32(carry)) & 0xffffff, s - carry);
+}
+
+// sin and cos of 2 pi t for t in cycles, with the argument kept in [-pi, pi].
+fn sincos_cycles(t: f32) -> vec2<f32> {
+    let centred = (t - round(t)) * TAU;
+    return vec2<f32>(sin(centred), cos(centred));
+}
+
+// floor(sin e) for the box wave of eq. 2.4: -1 where sin e < 0, else 0 (sin e = 1 is also 1,
+// but at that single value the shift is 2 pi = no shift, so 0 is the same weave).
+fn box_wave(sin_e: f32) -> f32 {
+    return select(0.0, -1.0, sin_e < 0.0);
+}
+
+// sign(s) with sign(0) = 0, as d|s|/ds is taken in eq. 2.8.
+fn sign0(s: f32) -> f32 {
+    return select(select(0.0, -1.0, s < 0.0), 1.0, s > 0.0);
+}
+
+// Phases of a (without the box-wave shift) and of e at p, in cycles. The pattern offset is
+// reduced on its own and added in cycles, so a far-away tile (a 1000 m floor drawn near the
+// origin) keeps the full precision of its small local coordinates.
+fn pattern_cycles(p: vec2<f32>) -> array<Cycles, 2> {
+    if params.phase_mode == 1u {
+        let q = p + vec2<f32>(params.offset_x, params.offset_y);
+        let t = vec2<f32>(q.x * params.so / params.sa, q.y * params.so / params.se) / TAU;
+        return array<Cycles, 2>(add_cycles(Cycles(0, 0.0), t.x), add_cycles(Cycles(0, 0.0), t.y));
+    }
+    var cx = cycles_split(p.x, frame.cycles_x);
+    var cy = cycles_split(p.y, frame.cycles_y);
+    if params.offset_x != 0.0 || params.offset_y != 0.0 {
+        cx = cycles_sum(cx, cycles_split(params.offset_x, frame.cycles_x));
+        cy = cycles_sum(cy, cycles_split(params.offset_y, frame.cycles_y));
+    }
+    return array<Cycles, 2>(cx, cy);
+}
+
+// The phases of a and e at p in [0, 1).
+fn pattern_phase(p: vec2<f32>) -> vec2<f32> {
+    let c = pattern_cycles(p);
+    return vec2<f32>(c[0].part, c[1].part);
+}
+
+// The trigonometric core of eq. 2.5 at p: (sin, cos) of a + pi floor(sin e), then (sin, cos)
+// of e. The two phase modes differ only here and in `pattern_phase`.
+fn weave_trig(p: vec2<f32>) -> vec4<f32> {
+    if params.phase_mode == 1u {
+        // Naive: the paper's formula evaluated directly in f32, kept to show what it costs.
+        let q = p + vec2<f32>(params.offset_x, params.offset_y);
+        let e = q.y * params.so / params.se;
+        let sin_e = sin(e);
+        let a = q.x * params.so / params.sa + PI * box_wave(sin_e);
+        return vec4<f32>(sin(a), cos(a), sin_e, cos(e));
+    }
+    let t = pattern_phase(p);
+    let se_sc = sincos_cycles(t.y);
+    // pi floor(sin e) is half a cycle per unit of the box wave.
+    let phase_a = t.x + 0.5 * box_wave(se_sc.x);
+    return vec4<f32>(sincos_cycles(phase_a), se_sc);
+}
+
+// The weave at p: x = f_wn in [0, 1], yz = (d f_wn / dx, d f_wn / dy) with the chain-rule
+// factors of WEAVE-MATH section 2 (floor's derivative taken as 0).
+fn weave_sample(p: vec2<f32>) -> vec3<f32> {
+    let trig = weave_trig(p);
+    let r = params.r;
+    let norm = 1.0 / (2.0 + r);
+    let f_w = trig.x + r * abs(trig.z);
+    let dfw_da = trig.y;
+    let dfw_de = r * sign0(trig.z) * trig.w;
+    let da_dx = params.so / params.sa;
+    let de_dy = params.so / params.se;
+    return vec3<f32>((f_w + 1.0) * norm, dfw_da * da_dx * norm, dfw_de * de_dy * norm);
+}
+
+fn weave_height(p: vec2<f32>) -> f32 {
+    return weave_sample(p).x;
+}
+
+fn weave_gradient(p: vec2<f32>) -> vec2<f32> {
+    return weave_sample(p).yz;
+}
+
+// Width in cycles of the soft edge between warp and weft in the colour.
+const WARP_EDGE: f32 = 0.1;
+
+// Warp indicator in [0, 1]: 1 where the warp is on top, 0 where the weft shows. The sign of
+// sin(a + pi floor(sin e)) is sign(sin a) * sign(sin e); the edge of the first factor is
+// softened by a box of WARP_EDGE cycles, so the band-limited colour (a wider box) is the same
+// expression.
+fn warp_visibility(p: vec2<f32>) -> f32 {
+    let t = pattern_phase(p);
+    return 0.5 + 0.5 * square_filtered(t.x, WARP_EDGE) * square_filtered(t.y, 0.0);
+}
+
+// ---------------------------------------------------------------------------------------
+// Band-limiting: the pattern averaged over the pixel footprint in closed form. The footprint
+// is the parallelogram spanned by dpdx(p) and dpdy(p); in it sin(a) is averaged exactly
+// (a product of two sincs), the square wave sign(sin e) and |sin e| through their
+// antiderivatives over a box of the same variance. Filtering commutes with differentiation,
+// so the gradient is the filtered analytic gradient; what the filter removes from it is kept
+// as a spread, and the shading averages four normals at mean +- spread per axis (the
+// two-point Gauss-Chebyshev rule, exact for a fully averaged sinusoid's arcsine distribution).
+// ---------------------------------------------------------------------------------------
+
+// sin(pi z) / (pi z), with the argument of sin kept in [-pi, pi].
+fn sinc(z: f32) -> f32 {
+    let x = PI * z;
+    if abs(x) < 1e-3 {
+        return 1.0 - x * x / 6.0;
+    }
+    return sin(PI * (z - 2.0 * round(0.5 * z))) / x;
+}
+
+// Antiderivative of the unit square wave (+1 on [0, 1/2), -1 on [1/2, 1)): a triangle wave.
+fn square_integral(t: f32) -> f32 {
+    return 0.5 - abs(fract(t) - 0.5);
+}
+
+// The square wave at t (cycles) averaged over a box of width w cycles.
+fn square_filtered(t: f32, w: f32) -> f32 {
+    if w < 1e-4 {
+        return select(-1.0, 1.0, fract(t) < 0.5);
+    }
+    // Rounding may step just outside [-1, 1].
+    return clamp((square_integral(t + 0.5 * w) - square_integral(t - 0.5 * w)) / w, -1.0, 1.0);
+}
+
+// Antiderivative of |sin 2 pi t|: 1/pi per half cycle.
+fn abs_sin_integral(t: f32) -> f32 {
+    let halves = floor(2.0 * t);
+    let rest = t - 0.5 * halves;
+    return (2.0 * halves + 1.0 - cos(TAU * rest)) / TAU;
+}
+
+// |sin 2 pi t| averaged over a box of width w cycles.
+fn abs_sin_filtered(t: f32, w: f32) -> f32 {
+    if w < 1e-4 {
+        return abs(sincos_cycles(t).x);
+    }
+    return clamp((abs_sin_integral(t + 0.5 * w) - abs_sin_integral(t - 0.5 * w)) / w, 0.0, 1.0);
+}
+
+// What the shading needs from the pattern at one sample (or one footprint).
+struct Pattern {
+    height: f32,
+    gradient: vec2<f32>,
+    // Standard deviation of each gradient component inside the footprint; 0 for a point.
+    spread: vec2<f32>,
+    warp: f32,
+}
+
+// The weave at p averaged over the footprint spanned by dx = dpdx(p) and dy = dpdy(p).
+fn pattern_filtered(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
+    let k = vec2<f32>(dot(frame.cycles_x, vec4<f32>(1.0)), dot(frame.cycles_y, vec4<f32>(1.0)));
+    // The footprint's edges in cycles, per axis: what one pixel step moves each phase by.
+    let fa = k.x * vec2<f32>(dx.x, dy.x);
+    let fe = k.y * vec2<f32>(dx.y, dy.y);
+    let wa = length(fa);
+    let we = length(fe);
+    let t = pattern_phase(p);
+    let sc_a = sincos_cycles(t.x);
+    let sc_e = sincos_cycles(t.y);
+    let att_a = sinc(fa.x) * sinc(fa.y);
+    let att_a2 = sinc(2.0 * fa.x) * sinc(2.0 * fa.y);
+    let att_e2 = sinc(2.0 * fe.x) * sinc(2.0 * fe.y);
+    let sq_e = square_filtered(t.y, we);
+    let r = params.r;
+    let norm = 1.0 / (2.0 + r);
+    let height = (att_a * sc_a.x * sq_e + r * abs_sin_filtered(t.y, we) + 1.0) * norm;
+
+    let amp_x = params.so / params.sa * norm;
+    let amp_y = r * params.so / params.se * norm;
+    let gx = amp_x * att_a * sc_a.y * sq_e;
+    var gy: f32;
+    if we < 1e-4 {
+        gy = amp_y * sign0(sc_e.x) * sc_e.y;
+    } else {
+        // d/dy of the filtered |sin e|: the difference of |sin| at the box ends.
+        let hi = abs(sincos_cycles(t.y + 0.5 * we).x);
+        let lo = abs(sincos_cycles(t.y - 0.5 * we).x);
+        gy = r * norm * k.y * (hi - lo) / we;
+    }
+    // Second moments: cos^2 a = (1 + cos 2a) / 2 is filtered exactly; sign^2 = 1.
+    let cos2a = sc_a.y * sc_a.y - sc_a.x * sc_a.x;
+    let cos2e = sc_e.y * sc_e.y - sc_e.x * sc_e.x;
+    let ex2 = amp_x * amp_x * 0.5 * (1.0 + att_a2 * cos2a);
+    let ey2 = amp_y * amp_y * 0.5 * (1.0 + att_e2 * cos2e);
+    let spread = sqrt(max(vec2<f32>(ex2 - gx * gx, ey2 - gy * gy), vec2<f32>(0.0)));
+    let warp = 0.5 + 0.5 * square_filtered(t.x, sqrt(wa * wa + WARP_EDGE * WARP_EDGE)) * sq_e;
+    return Pattern(height, vec2<f32>(gx, gy), spread, warp);
+}
+
+// The pattern at p: point-sampled, or band-limited over the footprint (dx, dy).
+fn pattern_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
+    if aa_mode == 1u {
+        return pattern_filtered(p, dx, dy);
+    }
+    let s = weave_sample(p);
+    return Pattern(s.x, s.yz, vec2<f32>(0.0), warp_visibility(p));
+}
+
+// normalize() with a fallback: WGSL leaves normalize(0) undefined.
+fn safe_normalize(v: vec3<f32>, fallback: vec3<f32>) -> vec3<f32> {
+    let len2 = dot(v, v);
+    if !(len2 > 1e-20) || !(len2 < 1e30) {
+        return fallback;
+    }
+    return v * inverseSqrt(len2);
+}
+
+// Tangent-space normal of the height field h bumped by k: normalize(-k dh/dx, -k dh/dy, 1).
+fn bump_normal(gradient: vec2<f32>, k: f32) -> vec3<f32> {
+    return safe_normalize(vec3<f32>(-k * gradient, 1.0), vec3<f32>(0.0, 0.0, 1.0));
+}
+
+// The paper's eq. 2.7-2.8 "normal" (d f_w/da, d f_w/de, height), literally, in tangent space,
+// with the height min-max normalised as eq. 2.6 intends ("so that it does not go negative").
+// It is zero at sin e = 0, sin a = -1: the fallback keeps that pixel defined.
+fn paper_normal(p: vec2<f32>) -> vec3<f32> {
+    let trig = weave_trig(p);
+    let r = params.r;
+    let f_wn = (trig.x + r * abs(trig.z) + 1.0) / (2.0 + r);
+    let v = vec3<f32>(trig.y, r * sign0(trig.z) * trig.w, f_wn);
+    return safe_normalize(v, vec3<f32>(0.0, 0.0, 1.0));
+}
+
+// Gradient by central differences of the height, step h in pattern units. Across the
+// floor() jump it sees the groove as a spike: that is the method's honest behaviour.
+// The step is raised to ~8 ulps of |p|: below that p + h rounds to p and the gradient is 0.
+fn central_gradient(p: vec2<f32>, h_user: f32, dx: vec2<f32>, dy: vec2<f32>) -> vec2<f32> {
+    let h = max(h_user, 1e-6 * max(abs(p.x), abs(p.y)));
+    let gx = pattern_at(p + vec2<f32>(h, 0.0), dx, dy).height
+        - pattern_at(p - vec2<f32>(h, 0.0), dx, dy).height;
+    let gy = pattern_at(p + vec2<f32>(0.0, h), dx, dy).height
+        - pattern_at(p - vec2<f32>(0.0, h), dx, dy).height;
+    return vec2<f32>(gx, gy) / (2.0 * h);
+}
+
+// Orthonormal basis around unit n (Duff et al. 2017, "Building an Orthonormal Basis,
+// Revisited"): continuous everywhere except the sign flip at n.z = -0, never degenerate.
+fn duff_basis(n: vec3<f32>) -> mat3x3<f32> {
+    let s = select(-1.0, 1.0, n.z >= 0.0);
+    let a = -1.0 / (s + n.z);
+    let b = n.x * n.y * a;
+    let t = vec3<f32>(1.0 + s * n.x * n.x * a, s * b, -s * n.x);
+    let bt = vec3<f32>(b, s + n.y * n.y * a, -n.y);
+    return mat3x3<f32>(t, bt, n);
+}
+
+// The paper's frame: tangent from a cross product with a fixed reference vector, swapped
+// for another when it is (nearly) parallel to the normal.
+fn reference_basis(n: vec3<f32>) -> mat3x3<f32> {
+    let reference = select(vec3<f32>(0.0, 1.0, 0.0), vec3<f32>(1.0, 0.0, 0.0), abs(n.y) > 0.99);
+    let t = normalize(cross(reference, n));
+    return mat3x3<f32>(t, cross(n, t), n);
+}
+
+// Tangent frame (T, B, N) from a unit normal and the mesh's UV tangent (w = handedness).
+// Gram-Schmidt keeps T orthogonal to N; a tangent parallel to N or zero falls back to Duff.
+fn tangent_frame(n: vec3<f32>, tangent: vec4<f32>) -> mat3x3<f32> {
+    if params.frame_mode == 1u {
+        return reference_basis(n);
+    }
+    if params.frame_mode == 2u {
+        return duff_basis(n);
+    }
+    let t_raw = tangent.xyz - n * dot(n, tangent.xyz);
+    if dot(t_raw, t_raw) < 1e-12 {
+        return duff_basis(n);
+    }
+    let t = normalize(t_raw);
+    let handedness = select(1.0, -1.0, tangent.w < 0.0);
+    return mat3x3<f32>(t, cross(n, t) * handedness, n);
+}
+
+struct VertexIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) tangent: vec4<f32>,
+    @location(3) pattern: vec2<f32>,
+}
+
+// A vertex without its tangent: what `vs_plain` reads when no effect needs the frame.
+struct PlainVertexIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(3) pattern: vec2<f32>,
+}
+
+struct VertexOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) tangent: vec4<f32>,
+    @location(3) pattern: vec2<f32>,
+}
+
+fn vertex_out(position: vec3<f32>, normal: vec3<f32>, pattern: vec2<f32>) -> VertexOut {
+    // The mesh lives in world space (identity model matrix).
+    var out: VertexOut;
+    out.clip = frame.view_proj * vec4<f32>(position, 1.0);
+    out.world = position;
+    out.normal = safe_normalize(normal, vec3<f32>(0.0, 0.0, 1.0));
+    out.tangent = vec4<f32>(0.0);
+    out.pattern = pattern;
+    return out;
+}
+
+@vertex
+fn vs_main(v: VertexIn) -> VertexOut {
+    // The frame is made orthonormal here; the fragment stage re-orthonormalises after
+    // interpolation.
+    var out = vertex_out(v.position, v.normal, v.pattern);
+    let frame_vs = tangent_frame(out.normal, v.tangent);
+    out.tangent = vec4<f32>(frame_vs[0], select(1.0, -1.0, v.tangent.w < 0.0));
+    return out;
+}
+
+@vertex
+fn vs_plain(v: PlainVertexIn) -> VertexOut {
+    return vertex_out(v.position, v.normal, v.pattern);
+}
+
+fn finite3(v: vec3<f32>) -> bool {
+    // NaN fails every comparison; the bound catches Inf.
+    return all(abs(v) < vec3<f32>(1e30));
+}
+
+// The surface at one pattern sample: tangent-space normal, height and warp indicator; for
+// the band-limited analytic gradient also its mean and spread (normals to average). The
+// screen method's derivatives need uniform control flow: every caller is reached through
+// branches on uniforms and constants only.
+struct Surface {
+    n_tangent: vec3<f32>,
+    height: f32,
+    warp: f32,
+    gradient: vec2<f32>,
+    spread: vec2<f32>,
+}
+
+// The tangent-space normal at sigma point i (0..3) of a gradient with mean g and spread s.
+fn sigma_normal(g: vec2<f32>, s: vec2<f32>, i: u32) -> vec3<f32> {
+    let sign = vec2<f32>(f32(i & 1u), f32(i >> 1u)) * 2.0 - 1.0;
+    return bump_normal(g + sign * s, params.bump);
+}
+
+fn surface_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Surface {
+    let pat = pattern_at(p, dx, dy);
+    var n_t = vec3<f32>(0.0, 0.0, 1.0);
+    var spread = vec2<f32>(0.0);
+    if !bump_mapping {
+        return Surface(n_t, pat.height, pat.warp, pat.gradient, spread);
+    }
+    switch params.normal_mode {
+        case 1u: {
+            if aa_mode == 1u {
+                // The paper's vector from the filtered derivatives and height.
+                let norm = 1.0 / (2.0 + params.r);
+                let d = pat.gradient / (vec2<f32>(params.so / params.sa, params.so / params.se) * norm);
+                n_t = safe_normalize(vec3<f32>(d, pat.height), vec3<f32>(0.0, 0.0, 1.0));
+            } else {
+                n_t = paper_normal(p);
+            }
+        }
+        case 2u: {
+            n_t = bump_normal(central_gradient(p, params.fd_step, dx, dy), params.bump);
+        }
+        case 4u: {
+            // Flat: the pattern's colour on the geometric normal, the baseline that tells
+            // what a normal method costs.
+            n_t = vec3<f32>(0.0, 0.0, 1.0);
+        }
+        case 3u: {
+            // Screen-space: the height's change across the pixel, mapped back to pattern space
+            // through the pattern coordinates' own screen derivatives (dx, dy).
+            let dh = vec2<f32>(dpdx(pat.height), dpdy(pat.height));
+            let det = dx.x * dy.y - dx.y * dy.x;
+            var grad = vec2<f32>(0.0);
+            if abs(det) > 1e-30 {
+                grad = vec2<f32>(dh.x * dy.y - dh.y * dx.y, dh.y * dx.x - dh.x * dy.x) / det;
+            }
+            n_t = bump_normal(grad, params.bump);
+        }
+        default: {
+            spread = pat.spread;
+            if any(spread > vec2<f32>(0.0)) {
+                n_t = vec3<f32>(0.0);
+                for (var i = 0u; i < 4u; i++) {
+                    n_t += 0.25 * sigma_normal(pat.gradient, spread, i);
+                }
+            } else {
+                n_t = bump_normal(pat.gradient, params.bump);
+            }
+        }
+    }
+    return Surface(n_t, pat.height, pat.warp, pat.gradient, spread);
+}
+
+// ---------------------------------------------------------------------------------------
+// Colour and light.
+// ---------------------------------------------------------------------------------------
+
+// An integer hash (Wellons' lowbias32): per-thread variation without a texture.
+fn hash_u32(v: u32) -> u32 {
+    var x = v;
+    x ^= x >> 16u;
+    x *= 0x7feb352du;
+    x ^= x >> 15u;
+    x *= 0x846ca68bu;
+    x ^= x >> 16u;
+    return x;
+}
+
+// A factor in [1 - v, 1 + v] per thread id.
+fn thread_tint(id: i32, seed: u32, v: f32) -> f32 {
+    let h = f32(hash_u32(bitcast<u32>(id) ^ seed) >> 8u) / 16777216.0;
+    return 1.0 + v * (2.0 * h - 1.0);
+}
+
+// The yarn colour at p. Each warp thread fills half a cycle of a and each weft thread half a
+// cycle of e, so a thread's id is 2 x (whole cycles) + (which half): exact at any distance
+// from the origin, as the phase is.
+fn albedo_at(p: vec2<f32>, warp: f32) -> vec3<f32> {
+    if !thread_colors {
+        return params.warp_color;
+    }
+    let c = pattern_cycles(p);
+    let warp_id = 2 * c[0].whole + select(0, 1, c[0].part >= 0.5);
+    let weft_id = 2 * c[1].whole + select(0, 1, c[1].part >= 0.5);
+    let v = params.thread_variation;
+    let warp_c = params.warp_color * thread_tint(warp_id, 0x9e3779b9u, v);
+    let weft_c = params.weft_color * thread_tint(weft_id, 0x85ebca6bu, v);
+    return mix(weft_c, warp_c, warp);
+}
+
+// What the light sees at a sample: the yarn colour, the direction the yarn runs (warp along
+// the frame's B, weft along T) and the height (for the grooves' occlusion).
+struct Material {
+    albedo: vec3<f32>,
+    yarn: vec3<f32>,
+    height: f32,
+}
+
+// n: geometric normal; n_bump: the bumped one (unit).
+fn shade(n: vec3<f32>, n_bump: vec3<f32>, m: Material, view_dir: vec3<f32>) -> vec3<f32> {
+    let l = frame.light.xyz;
+    var light_in = params.ambient;
+    if diffuse {
+        light_in += frame.light.w * max(dot(n_bump, l), 0.0);
+    }
+    if groove_occlusion {
+        // The grooves (height 0) see less of the sky and of the light than the crowns.
+        light_in *= mix(1.0 - params.occlusion_strength, 1.0, m.height);
+    }
+    var colour = m.albedo * light_in;
+    // Highlights only where the light reaches the geometric surface, so bumps do not glint
+    // from behind.
+    let lit = select(0.0, frame.light.w, dot(n, l) > 0.0);
+    let half_vec = safe_normalize(l + view_dir, n_bump);
+    if blinn_phong {
+        colour += vec3<f32>(params.specular * pow(max(dot(n_bump, half_vec), 0.0), params.shininess) * lit);
+    }
+    if yarn_sheen {
+        // Kajiya-Kay: a fibre reflects in a cone around its direction, so the highlight runs
+        // across the yarn. The direction is kept tangent to the bumped surface.
+        let t = safe_normalize(m.yarn - n_bump * dot(n_bump, m.yarn), vec3<f32>(0.0));
+        let t_h = dot(t, half_vec);
+        let sin_th = sqrt(max(1.0 - t_h * t_h, 0.0));
+        let facing = clamp(4.0 * dot(n_bump, l), 0.0, 1.0);
+        colour += m.albedo * (params.aniso_strength * pow(sin_th, params.aniso_shininess) * lit * facing);
+    }
+    return colour;
+}
+
+// The colour of a surface sample; a spread gradient is shaded at its four sigma points.
+fn shade_surface(
+    n: vec3<f32>,
+    tbn: mat3x3<f32>,
+    s: Surface,
+    m: Material,
+    view_dir: vec3<f32>,
+) -> vec3<f32> {
+    if any(s.spread > vec2<f32>(0.0)) {
+        var c = vec3<f32>(0.0);
+        for (var i = 0u; i < 4u; i++) {
+            let nb = safe_normalize(tbn * sigma_normal(s.gradient, s.spread, i), n);
+            c += 0.25 * shade(n, nb, m, view_dir);
+        }
+        return c;
+    }
+    return shade(n, safe_normalize(tbn * s.n_tangent, n), m, view_dir);
+}
+
+fn material_at(p: vec2<f32>, s: Surface, tbn: mat3x3<f32>) -> Material {
+    var m = Material(vec3<f32>(0.0), vec3<f32>(0.0), s.height);
+    m.albedo = albedo_at(p, s.warp);
+    if yarn_sheen {
+        m.yarn = safe_normalize(mix(tbn[0], tbn[1], s.warp), tbn[0]);
+    }
+    return m;
+}
+
+// Parallax occlusion mapping: where the view ray through p first meets the height field
+// sunk `parallax_depth` below the surface, found in `parallax_steps` layers and refined
+// linearly between the last two. A fixed trip count keeps control flow uniform (the screen
+// normal needs derivatives later); grazing rays are limited to 4 depths of travel, so the
+// shift stays bounded and finite.
+fn parallax_shift(p: vec2<f32>, tbn: mat3x3<f32>, view_dir: vec3<f32>) -> vec2<f32> {
+    let v = vec3<f32>(dot(view_dir, tbn[0]), dot(view_dir, tbn[1]), dot(view_dir, tbn[2]));
+    let steps = u32(clamp(round(params.parallax_steps), 1.0, 64.0));
+    let layer = 1.0 / f32(steps);
+    let delta = -v.xy / max(v.z, 0.25) * params.parallax_depth * layer;
+    var q = p;
+    var gap = 1.0 - weave_height(q);
+    var prev_q = p;
+    var prev_gap = gap;
+    for (var i = 1u; i <= steps; i++) {
+        if gap > 0.0 {
+            prev_q = q;
+            prev_gap = gap;
+            q = p + f32(i) * delta;
+            gap = (1.0 - weave_height(q)) - f32(i) * layer;
+        }
+    }
+    if gap <= 0.0 && prev_gap > 0.0 {
+        return mix(prev_q, q, prev_gap / (prev_gap - gap));
+    }
+    return q;
+}
+
+// Samples per axis of the supersampling option (`ss_grid` indexes 2x2 .. 8x8, 16x16).
+fn ss_grid_size() -> u32 {
+    return select(min(params.ss_grid, 6u) + 2u, 16u, params.ss_grid >= 7u);
+}
+
+const MAGENTA: vec4<f32> = vec4<f32>(1.0, 0.0, 1.0, 1.0);
+
+@fragment
+fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    // The pixel footprint in pattern space, taken first, in uniform control flow.
+    let dx = dpdx(in.pattern);
+    let dy = dpdy(in.pattern);
+    // Interpolated normals can shrink to zero between opposite vertices; back faces see the
+    // flipped normal so the bump still faces the viewer.
+    let view_dir = safe_normalize(frame.eye.xyz - in.world, vec3<f32>(0.0, 0.0, 1.0));
+    var n = safe_normalize(in.normal, view_dir);
+    if !front {
+        n = -n;
+    }
+    // Without the tangent frame, tbn * (0, 0, 1) is still the normal.
+    var tbn = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), n);
+    if with_tangents {
+        tbn = tangent_frame(n, in.tangent);
+    }
+    var p = in.pattern;
+    if parallax {
+        p = parallax_shift(p, tbn, view_dir);
+    }
+
+    var colour = vec3<f32>(0.0);
+    var n_avg = vec3<f32>(0.0);
+    var height = 0.0;
+    if aa_mode == 2u {
+        // n x n samples of the pattern on a grid over the footprint, shaded and averaged.
+        let g = ss_grid_size();
+        let inv = 1.0 / f32(g);
+        for (var j = 0u; j < g; j++) {
+            for (var i = 0u; i < g; i++) {
+                let o = (vec2<f32>(f32(i), f32(j)) + 0.5) * inv - 0.5;
+                let q = p + o.x * dx + o.y * dy;
+                let s = surface_at(q, dx, dy);
+                colour += shade_surface(n, tbn, s, material_at(q, s, tbn), view_dir);
+                n_avg += tbn * s.n_tangent;
+                height += s.height;
+            }
+        }
+        let w = inv * inv;
+        colour *= w;
+        n_avg *= w;
+        height *= w;
+    } else {
+        let s = surface_at(p, dx, dy);
+        n_avg = tbn * s.n_tangent;
+        colour = shade_surface(n, tbn, s, material_at(p, s, tbn), view_dir);
+        height = s.height;
+    }
+    let n_world = safe_normalize(n_avg, n);
+
+    if debug_view == 1u {
+        return vec4<f32>(vec3<f32>(height), 1.0);
+    }
+    if debug_view == 2u {
+        return vec4<f32>(n_world * 0.5 + 0.5, 1.0);
+    }
+    if debug_view == 3u {
+        // The tangent frame: T in red-green-blue as a direction.
+        return vec4<f32>(tbn[0] * 0.5 + 0.5, 1.0);
+    }
+    if debug_view == 4u {
+        return vec4<f32>(fract(p), 0.0, 1.0);
+    }
+    if debug_view == 5u {
+        // Check: magenta where anything is non-finite or outside its range (height outside
+        // [0, 1], a (mean) normal longer than 1, a negative colour); cyan where the colour clips
+        // above 1 on an 8-bit display; elsewhere the picture in grey.
+        let bad = !finite3(colour) || !finite3(n_avg) || !(abs(height - 0.5) <= 0.5001)
+            || !(dot(n_avg, n_avg) <= 1.001) || any(colour < vec3<f32>(0.0));
+        if bad {
+            return MAGENTA;
+        }
+        if any(colour > vec3<f32>(1.0)) {
+            return vec4<f32>(0.0, 1.0, 1.0, 1.0);
+        }
+        return vec4<f32>(vec3<f32>(0.8 * dot(colour, vec3<f32>(0.2126, 0.7152, 0.0722))), 1.0);
+    }
+    if !finite3(colour) {
+        // Never put NaN on screen: a non-finite result shows as magenta.
+        return MAGENTA;
+    }
+    return vec4<f32>(colour, 1.0);
+}
+
+// ---------------------------------------------------------------------------------------
+// Probe: weave_sample at each input point, for tests against the f64 twin; the fourth
+// channel is the phase of a in cycles as the shader feeds it to sin (see `pattern_phase`).
+// ---------------------------------------------------------------------------------------
+
+@group(1) @binding(0) var<storage, read> probe_points: array<vec2<f32>>;
+@group(1) @binding(1) var<storage, read_write> probe_values: array<vec4<f32>>;
+
+@compute @workgroup_size(64)
+fn probe(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= arrayLength(&probe_points) {
+        return;
+    }
+    let s = weave_sample(probe_points[i]);
+    probe_values[i] = vec4<f32>(s, pattern_phase(probe_points[i]).x);
+}

@@ -1,0 +1,165 @@
+//! Effects on demand: each preset's effect set renders; an effect that is off draws exactly
+//! what the shader without its code draws; toggling reuses pipelines; the tangent frame is
+//! uploaded only when an effect needs it.
+
+mod common;
+
+use punos::bench::accuracy::bad_pixels;
+use punos::bench::effects::{bench_scene, off_value, without_effect};
+use punos::mesh::MeshKind;
+use punos::scene::Scene;
+use punos::scene_file::{from_toml, BUILTIN_PRESETS};
+use punos::shader::{ParamKind, ParamLayout, ParamValue};
+
+const W: u32 = 64;
+const H: u32 = 48;
+
+fn layout() -> &'static ParamLayout {
+    &common::shared().shader.layout
+}
+
+/// Largest difference of any channel between two 8-bit pictures.
+fn max_diff(a: &image::RgbaImage, b: &image::RgbaImage) -> u8 {
+    a.as_raw()
+        .iter()
+        .zip(b.as_raw())
+        .map(|(x, y)| x.abs_diff(*y))
+        .max()
+        .unwrap_or(0)
+}
+
+#[test]
+fn every_preset_effect_set_renders_clean() {
+    let mut r = common::renderer();
+    for (name, text) in BUILTIN_PRESETS {
+        let scene = from_toml(text, layout()).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(!scene.effects.is_empty(), "{name} declares its effects");
+        let linear = r.render_linear(&scene, W, H).unwrap();
+        assert_eq!(bad_pixels(&linear), 0, "{name}: non-finite or magenta pixels");
+        let image = r.render_image(&scene, W, H).unwrap();
+        let distinct: std::collections::HashSet<_> = image.pixels().collect();
+        assert!(distinct.len() > 50, "{name}: {} colours, the weave is missing", distinct.len());
+    }
+}
+
+/// The default sphere with every switch on: highlights, sheen and parallax all show on it.
+fn sphere_with_everything() -> Scene {
+    let mut s = Scene::new(MeshKind::Sphere);
+    for e in &layout().effects {
+        if matches!(e.field.kind, ParamKind::Toggle { .. }) {
+            s.set_effect(layout(), &e.field.name, &ParamValue::Bool(true)).unwrap();
+        }
+    }
+    s
+}
+
+#[test]
+fn an_effect_that_is_off_draws_what_the_shader_without_it_draws() {
+    for base in [bench_scene(layout()).unwrap(), sphere_with_everything()] {
+        off_matches_absent(&base);
+    }
+}
+
+fn off_matches_absent(base: &Scene) {
+    let shared = common::shared();
+    for e in &layout().effects {
+        let name = &e.field.name;
+        let off = off_value(&e.field.kind).unwrap();
+        let mut scene = base.clone();
+        scene.set_effect(layout(), name, &off).unwrap();
+        let specialised = common::renderer().render_image(&scene, W, H).unwrap();
+
+        let absent = without_effect(&shared.shader, name, &off).unwrap();
+        assert!(absent.layout.effect(name).is_none());
+        assert!(
+            absent.source.len() < shared.shader.source.len(),
+            "{name}: code was removed"
+        );
+        let mut r = shared.gpu.renderer();
+        r.set_shader(&absent).unwrap();
+        let stripped = r.render_image(&scene, W, H).unwrap();
+        let d = max_diff(&specialised, &stripped);
+        assert!(d <= 1, "{name} off: differs from the shader without it by {d}/255");
+
+        // And the effect does something when on (so the comparison could fail).
+        let on = match &e.field.kind {
+            ParamKind::Toggle { .. } => ParamValue::Bool(true),
+            ParamKind::Choice { options, .. } => ParamValue::Text(options.last().unwrap().clone()),
+            k => panic!("{k:?}"),
+        };
+        let mut with = sphere_with_everything();
+        with.set_effect(layout(), name, &on).unwrap();
+        let mut without = with.clone();
+        without.set_effect(layout(), name, &off).unwrap();
+        let mut r = common::renderer();
+        let (a, b) = (r.render_image(&with, W, H).unwrap(), r.render_image(&without, W, H).unwrap());
+        assert!(max_diff(&a, &b) > 2, "{name}: on and off look the same");
+    }
+}
+
+#[test]
+fn toggling_back_reuses_the_cached_pipeline() {
+    let shared = common::shared();
+    let mut r = shared.gpu.renderer();
+    r.set_shader(&shared.shader).unwrap();
+    let a = Scene::new(MeshKind::Sphere);
+    let mut b = a.clone();
+    b.set_text(layout(), "parallax", "on").unwrap();
+    r.render_image(&a, W, H).unwrap();
+    let after_a = r.pipelines_built();
+    r.render_image(&b, W, H).unwrap();
+    assert_eq!(r.pipelines_built(), after_a + 1, "a new effect set builds one pipeline");
+    for _ in 0..3 {
+        r.render_image(&a, W, H).unwrap();
+        r.render_image(&b, W, H).unwrap();
+    }
+    assert_eq!(r.pipelines_built(), after_a + 1, "sets seen before are reused");
+    // A parameter change is a uniform write, never a pipeline.
+    let mut c = a.clone();
+    c.set_text(layout(), "so", "60").unwrap();
+    r.render_image(&c, W, H).unwrap();
+    assert_eq!(r.pipelines_built(), after_a + 1);
+}
+
+#[test]
+fn tangents_go_to_the_gpu_only_when_an_effect_needs_them() {
+    let shared = common::shared();
+    let mut r = shared.gpu.renderer();
+    r.set_shader(&shared.shader).unwrap();
+    let mut flat = Scene::new(MeshKind::Cylinder);
+    for name in ["bump_mapping", "yarn_sheen", "parallax"] {
+        flat.set_text(layout(), name, "off").unwrap();
+    }
+    assert!(!layout().needs_tangents(&flat.effects));
+    let image = r.render_image(&flat, W, H).unwrap();
+    assert!(!r.tangents_uploaded(MeshKind::Cylinder));
+    assert!(image.pixels().any(|p| p.0 != image.get_pixel(0, 0).0), "the cylinder is drawn");
+
+    let mut view = flat.clone();
+    view.set_text(layout(), "debug_view", "tangent").unwrap();
+    r.render_image(&view, W, H).unwrap();
+    assert!(r.tangents_uploaded(MeshKind::Cylinder));
+}
+
+#[test]
+fn the_effects_benchmark_reports_every_effect() {
+    let shared = common::shared();
+    let options = punos::bench::effects::Options::new(true);
+    let report = punos::bench::effects::run(
+        &shared.shader,
+        &shared.gpu.describe(),
+        &options,
+        || shared.gpu.renderer(),
+        |_| {},
+    )
+    .unwrap();
+    for e in &layout().effects {
+        assert!(
+            report.rows.iter().any(|r| r.effect == e.field.name),
+            "{} measured",
+            e.field.name
+        );
+    }
+    assert!(report.rows.iter().all(|r| r.on_ms > 0.0 && r.off_ms > 0.0 && r.absent_ms > 0.0));
+    assert!(report.markdown().contains("| parallax = on |"));
+}
