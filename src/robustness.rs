@@ -36,7 +36,9 @@ pub fn preset_toml(data: &[u8]) {
     };
     let layout = &shipped().layout;
     if let Ok(scene) = scene_file::from_toml(text, layout) {
-        scene.check(layout).expect("a read preset passes the checks");
+        scene
+            .check(layout)
+            .expect("a read preset passes the checks");
         assert_finite_uniforms(layout, &scene);
         let again = scene_file::from_toml(&scene_file::to_toml(&scene), layout)
             .expect("a preset punos wrote reads back");
@@ -48,7 +50,9 @@ pub fn preset_toml(data: &[u8]) {
 pub fn png_metadata(data: &[u8]) {
     let layout = &shipped().layout;
     if let Ok(meta) = scene_file::scene_from_png(data, layout) {
-        meta.scene.check(layout).expect("a read scene passes the checks");
+        meta.scene
+            .check(layout)
+            .expect("a read scene passes the checks");
         assert_finite_uniforms(layout, &meta.scene);
     }
 }

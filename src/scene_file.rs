@@ -161,7 +161,10 @@ mod tests {
         let scene = sample_scene(&layout);
         let text = to_toml(&scene);
         assert!(text.contains("warp_color = [0.1, 0.5, 0.9]"), "{text}");
-        assert!(text.contains("[effects]") && text.contains("aa_mode = \"bandlimit\""), "{text}");
+        assert!(
+            text.contains("[effects]") && text.contains("aa_mode = \"bandlimit\""),
+            "{text}"
+        );
         let back = from_toml(&text, &layout).unwrap();
         assert_eq!(layout.encode(&back.params), layout.encode(&scene.params));
         assert_eq!(back.effects, scene.effects);

@@ -216,6 +216,9 @@ fn screenshots_and_presets_restore_scenes() {
         "{msg}"
     );
 
+    // The side panel scrolls: bring the preset button into view first, as a user would.
+    h.get_by_label("tatami").scroll_to_me();
+    h.run();
     h.get_by_label("tatami").click();
     h.run();
     assert!(h.state().messages().last().unwrap().contains("tatami"));

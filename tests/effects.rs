@@ -35,10 +35,18 @@ fn every_preset_effect_set_renders_clean() {
         let scene = from_toml(text, layout()).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert!(!scene.effects.is_empty(), "{name} declares its effects");
         let linear = r.render_linear(&scene, W, H).unwrap();
-        assert_eq!(bad_pixels(&linear), 0, "{name}: non-finite or magenta pixels");
+        assert_eq!(
+            bad_pixels(&linear),
+            0,
+            "{name}: non-finite or magenta pixels"
+        );
         let image = r.render_image(&scene, W, H).unwrap();
         let distinct: std::collections::HashSet<_> = image.pixels().collect();
-        assert!(distinct.len() > 50, "{name}: {} colours, the weave is missing", distinct.len());
+        assert!(
+            distinct.len() > 50,
+            "{name}: {} colours, the weave is missing",
+            distinct.len()
+        );
     }
 }
 
@@ -47,7 +55,8 @@ fn sphere_with_everything() -> Scene {
     let mut s = Scene::new(MeshKind::Sphere);
     for e in &layout().effects {
         if matches!(e.field.kind, ParamKind::Toggle { .. }) {
-            s.set_effect(layout(), &e.field.name, &ParamValue::Bool(true)).unwrap();
+            s.set_effect(layout(), &e.field.name, &ParamValue::Bool(true))
+                .unwrap();
         }
     }
     s
@@ -79,7 +88,10 @@ fn off_matches_absent(base: &Scene) {
         r.set_shader(&absent).unwrap();
         let stripped = r.render_image(&scene, W, H).unwrap();
         let d = max_diff(&specialised, &stripped);
-        assert!(d <= 1, "{name} off: differs from the shader without it by {d}/255");
+        assert!(
+            d <= 1,
+            "{name} off: differs from the shader without it by {d}/255"
+        );
 
         // And the effect does something when on (so the comparison could fail).
         let on = match &e.field.kind {
@@ -92,7 +104,10 @@ fn off_matches_absent(base: &Scene) {
         let mut without = with.clone();
         without.set_effect(layout(), name, &off).unwrap();
         let mut r = common::renderer();
-        let (a, b) = (r.render_image(&with, W, H).unwrap(), r.render_image(&without, W, H).unwrap());
+        let (a, b) = (
+            r.render_image(&with, W, H).unwrap(),
+            r.render_image(&without, W, H).unwrap(),
+        );
         assert!(max_diff(&a, &b) > 2, "{name}: on and off look the same");
     }
 }
@@ -108,12 +123,20 @@ fn toggling_back_reuses_the_cached_pipeline() {
     r.render_image(&a, W, H).unwrap();
     let after_a = r.pipelines_built();
     r.render_image(&b, W, H).unwrap();
-    assert_eq!(r.pipelines_built(), after_a + 1, "a new effect set builds one pipeline");
+    assert_eq!(
+        r.pipelines_built(),
+        after_a + 1,
+        "a new effect set builds one pipeline"
+    );
     for _ in 0..3 {
         r.render_image(&a, W, H).unwrap();
         r.render_image(&b, W, H).unwrap();
     }
-    assert_eq!(r.pipelines_built(), after_a + 1, "sets seen before are reused");
+    assert_eq!(
+        r.pipelines_built(),
+        after_a + 1,
+        "sets seen before are reused"
+    );
     // A parameter change is a uniform write, never a pipeline.
     let mut c = a.clone();
     c.set_text(layout(), "so", "60").unwrap();
@@ -133,7 +156,10 @@ fn tangents_go_to_the_gpu_only_when_an_effect_needs_them() {
     assert!(!layout().needs_tangents(&flat.effects));
     let image = r.render_image(&flat, W, H).unwrap();
     assert!(!r.tangents_uploaded(MeshKind::Cylinder));
-    assert!(image.pixels().any(|p| p.0 != image.get_pixel(0, 0).0), "the cylinder is drawn");
+    assert!(
+        image.pixels().any(|p| p.0 != image.get_pixel(0, 0).0),
+        "the cylinder is drawn"
+    );
 
     let mut view = flat.clone();
     view.set_text(layout(), "debug_view", "tangent").unwrap();
@@ -160,6 +186,39 @@ fn the_effects_benchmark_reports_every_effect() {
             e.field.name
         );
     }
-    assert!(report.rows.iter().all(|r| r.on_ms > 0.0 && r.off_ms > 0.0 && r.absent_ms > 0.0));
+    assert!(report
+        .rows
+        .iter()
+        .all(|r| r.on_ms > 0.0 && r.off_ms > 0.0 && r.absent_ms > 0.0));
     assert!(report.markdown().contains("| parallax = on |"));
+}
+
+#[test]
+fn every_effect_at_once_stays_finite_on_hard_views() {
+    let mut r = common::renderer();
+    for mesh in MeshKind::ALL {
+        for (pitch, distance) in [(1.0, 2.5), (89.9, 0.02), (-60.0, 3.0)] {
+            for aa in ["none", "bandlimit", "supersample"] {
+                let mut s = sphere_with_everything();
+                s.mesh = mesh;
+                s.camera.pitch = pitch;
+                s.camera.distance = distance;
+                s.set_text(layout(), "aa_mode", aa).unwrap();
+                s.set_text(layout(), "ss_grid", "2x2").unwrap();
+                s.set_text(layout(), "parallax_depth", "0.5").unwrap();
+                s.set_text(layout(), "parallax_steps", "64").unwrap();
+                let what = format!("{mesh:?} pitch {pitch} {aa}");
+                let shaded = r.render_linear(&s, 40, 30).unwrap();
+                assert_eq!(
+                    bad_pixels(&shaded),
+                    0,
+                    "{what}: non-finite or magenta pixels"
+                );
+                s.set_text(layout(), "debug_view", "check").unwrap();
+                let checked = r.render_linear(&s, 40, 30).unwrap();
+                let flagged = checked.iter().filter(|p| p[..3] == [1.0, 0.0, 1.0]).count();
+                assert_eq!(flagged, 0, "{what}: the check view flags {flagged} pixels");
+            }
+        }
+    }
 }

@@ -33,7 +33,8 @@ fn fixture(name: &str, dir: Option<PathBuf>) -> Fixture {
         .wgpu()
         .build_eframe(move |cc| {
             let ctx = cc.egui_ctx.clone();
-            let source = FileSource::new(&watched, Box::new(move || ctx.request_repaint())).unwrap();
+            let source =
+                FileSource::new(&watched, Box::new(move || ctx.request_repaint())).unwrap();
             PunosApp::new(cc, Box::new(source))
         });
     let mut f = Fixture { dir, path, h };
@@ -63,13 +64,24 @@ impl Fixture {
     }
 
     fn problem(&self) -> String {
-        self.h.state().source_problem().unwrap_or_default().to_string()
+        self.h
+            .state()
+            .source_problem()
+            .unwrap_or_default()
+            .to_string()
     }
 
     fn assert_problem(&mut self, what: &str, needle: &str) {
         let needle_owned = needle.to_string();
-        let seen = self.settle(|a| a.source_problem().is_some_and(|p| p.contains(&needle_owned)));
-        assert!(seen, "{what}: expected a message with `{needle}`, got `{}`", self.problem());
+        let seen = self.settle(|a| {
+            a.source_problem()
+                .is_some_and(|p| p.contains(&needle_owned))
+        });
+        assert!(
+            seen,
+            "{what}: expected a message with `{needle}`, got `{}`",
+            self.problem()
+        );
     }
 
     /// The good shader comes back: the message clears and the new text draws.
@@ -79,7 +91,10 @@ impl Fixture {
         let want = shader::source_hash(&text);
         let ok = self.settle(|a| a.renderer_shader_hash() == Some(want.clone()));
         assert!(ok, "{what}: the fixed file did not reload");
-        assert!(self.h.state().source_problem().is_none(), "{what}: message stays");
+        assert!(
+            self.h.state().source_problem().is_none(),
+            "{what}: message stays"
+        );
     }
 }
 
@@ -153,17 +168,25 @@ fn a_huge_shader_is_refused_without_reading_it() {
 #[test]
 fn a_hundred_changes_in_a_second_end_on_the_last() {
     let mut f = fixture("burst", None);
-    let mut last = String::new();
-    let start = Instant::now();
-    for i in 0..100 {
-        last = format!("{}\n// save {i}\n", punos::DEFAULT_SHADER);
-        std::fs::write(&f.path, &last).unwrap();
-        std::thread::sleep(Duration::from_millis(10));
-        if i % 10 == 0 {
-            f.h.step();
+    let texts: Vec<String> = (0..100)
+        .map(|i| format!("{}\n// save {i}\n", punos::DEFAULT_SHADER))
+        .collect();
+    let last = texts.last().unwrap().clone();
+    let path = f.path.clone();
+    // The writer saves 100 times in about a second while the app keeps running.
+    let writer = std::thread::spawn(move || {
+        let start = Instant::now();
+        for text in &texts {
+            std::fs::write(&path, text).unwrap();
+            std::thread::sleep(Duration::from_millis(10));
         }
+        start.elapsed()
+    });
+    while !writer.is_finished() {
+        f.h.step();
     }
-    assert!(start.elapsed() < Duration::from_secs(3));
+    let took = writer.join().unwrap();
+    assert!(took < Duration::from_secs(2), "100 saves took {took:?}");
     let want = shader::source_hash(&last);
     assert!(
         f.settle(|a| a.renderer_shader_hash() == Some(want.clone())),
@@ -223,9 +246,16 @@ fn save_refused(f: &mut Fixture, needle: &str) {
             .last()
             .is_some_and(|m| m.starts_with("not saved") && m.contains(&needle_owned))
     });
-    assert!(refused, "save refused with `{needle}`: {:?}", f.h.state().messages());
+    assert!(
+        refused,
+        "save refused with `{needle}`: {:?}",
+        f.h.state().messages()
+    );
     assert_eq!(f.h.state().editor_text(), edit, "the edit is kept");
-    assert_eq!(std::fs::read_to_string(&f.path).unwrap(), punos::DEFAULT_SHADER);
+    assert_eq!(
+        std::fs::read_to_string(&f.path).unwrap(),
+        punos::DEFAULT_SHADER
+    );
 }
 
 #[test]

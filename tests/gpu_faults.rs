@@ -21,7 +21,10 @@ fn tiles_draw_the_same_picture_as_one_piece() {
         .filter(|(a, b)| a.0.iter().zip(b.0).any(|(x, y)| x.abs_diff(y) > 2))
         .count();
     // Rasterisation at a tile edge may round a silhouette pixel the other way; nothing else.
-    assert!(ssim > 0.995 && differing < 40, "SSIM {ssim}, {differing} pixels differ");
+    assert!(
+        ssim > 0.995 && differing < 40,
+        "SSIM {ssim}, {differing} pixels differ"
+    );
 }
 
 #[test]
@@ -36,7 +39,10 @@ fn a_read_back_beyond_the_buffer_limit_is_refused_clearly() {
     }
     match r.render_image(&scene, MAX_PICTURE_SIDE + 1, 10) {
         Err(RenderError::Size(m)) => assert!(m.contains("pixels a side"), "{m}"),
-        other => panic!("expected a size error, got {:?}", other.map(|i| i.dimensions())),
+        other => panic!(
+            "expected a size error, got {:?}",
+            other.map(|i| i.dimensions())
+        ),
     }
     // The renderer still draws afterwards.
     assert!(r.render_image(&scene, 32, 24).is_ok());

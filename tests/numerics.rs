@@ -477,7 +477,12 @@ fn a_1000_m_floor_keeps_its_weave() {
     // A fine weave (period 1.6 mm) on a tile 1 km (and 100 km) from the origin: the offset
     // is reduced in cycles on its own, so the picture equals that of the equivalent small
     // offset; the naive evaluation (p + offset, then sin of 4e6 rad or more in f32) does not.
-    let reduced = scene(MeshKind::Plane, &[("so", "4000")]);
+    // No per-thread colour: it follows the thread's index, which differs between the far
+    // tile and the near one with the same phase.
+    let reduced = scene(
+        MeshKind::Plane,
+        &[("so", "4000"), ("thread_variation", "0")],
+    );
     let p = reduced.weave_params(layout());
     let (kx, ky) = (
         weave::cycles_per_unit(p.da_dx()),

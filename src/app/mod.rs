@@ -442,7 +442,11 @@ impl PunosApp {
     fn effect_cost_labels(&self) -> BTreeMap<String, String> {
         #[cfg(not(target_arch = "wasm32"))]
         if let Some((scene, costs)) = &self.effect_costs {
-            let stale = if scene == &self.scene { "" } else { " (earlier)" };
+            let stale = if scene == &self.scene {
+                ""
+            } else {
+                " (earlier)"
+            };
             return costs
                 .iter()
                 .map(|c| {
@@ -470,7 +474,9 @@ impl PunosApp {
         ));
         if ui
             .button("Measure effect costs")
-            .on_hover_text("frame time with each effect as it is against the same frame without it, 320x240")
+            .on_hover_text(
+                "frame time with each effect as it is against the same frame without it, 320x240",
+            )
             .clicked()
         {
             if let Some(v) = &mut self.viewport {

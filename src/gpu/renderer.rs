@@ -461,7 +461,9 @@ impl Renderer {
         let wrap_x = self.mesh(scene.mesh, tangents).wrap_x;
         let depth = self.depth_view(target.width, target.height);
         let active = self.active.as_ref().expect("put back above");
-        let aspect = window.map_or(target.width as f32 / target.height.max(1) as f32, |w| w.aspect);
+        let aspect = window.map_or(target.width as f32 / target.height.max(1) as f32, |w| {
+            w.aspect
+        });
         let mut frame = FrameUniform::new(scene, &active.shader, aspect, wrap_x);
         if let Some(w) = window {
             frame.view_proj =
