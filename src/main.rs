@@ -121,10 +121,15 @@ enum BenchCommand {
         /// Small pictures, one round: a sanity run.
         #[arg(long)]
         quick: bool,
-        /// Rounds of on / off / absent measured in turn (default 5, quick 1).
+        /// Rounds of on / off / absent measured in turn (default 81, quick 1).
         #[arg(long)]
         rounds: Option<usize>,
-        /// Timed frames per measurement (default 9, quick 2).
+        /// Picture size, default 480x360 (quick: 96x72).
+        #[arg(long)]
+        width: Option<u32>,
+        #[arg(long)]
+        height: Option<u32>,
+        /// Timed frames per round and variant (default 1, quick 2).
         #[arg(long)]
         frames: Option<usize>,
         /// Write each code-absent shader as WGSL into OUT/absent/ to read.
@@ -278,12 +283,16 @@ fn main() -> ExitCode {
             out,
             quick,
             rounds,
+            width,
+            height,
             frames,
             emit,
             shader,
         }) => {
             let mut options = punos::bench::effects::Options::new(quick);
             options.rounds = rounds.unwrap_or(options.rounds).max(1);
+            options.width = width.unwrap_or(options.width).max(1);
+            options.height = height.unwrap_or(options.height).max(1);
             options.frames = frames.unwrap_or(options.frames).max(1);
             bench_effects(&options, &out, emit, &shader)
         }
@@ -651,8 +660,8 @@ fn bench_effects(
                 r.on_ms,
                 r.off_ms,
                 r.absent_ms,
-                100.0 * r.on_cost(),
-                100.0 * r.off_cost()
+                100.0 * r.on_cost,
+                100.0 * r.off_cost
             )
         },
     )?;

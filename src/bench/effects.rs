@@ -331,10 +331,11 @@ pub fn effect_costs(
 pub struct Options {
     pub width: u32,
     pub height: u32,
-    /// Timed frames per measurement, after a short warm-up.
+    /// Timed frames per measurement.
     pub frames: usize,
-    /// Rounds: on, off and absent are measured in turn this many times and the medians of
-    /// the rounds reported, so drift of a noisy machine hits all three alike.
+    /// Rounds: the variants (on, off, absent, absent again) take turns this many times and
+    /// the median of each one's rounds is reported, so drift of a noisy machine hits them
+    /// alike.
     pub rounds: usize,
 }
 
@@ -351,8 +352,8 @@ impl Options {
             Options {
                 width: 480,
                 height: 360,
-                frames: 9,
-                rounds: 5,
+                frames: 1,
+                rounds: 81,
             }
         }
     }
@@ -363,21 +364,17 @@ impl Options {
 pub struct Row {
     pub effect: String,
     pub value: String,
+    /// Medians over the rounds.
     pub on_ms: f64,
     pub off_ms: f64,
     pub absent_ms: f64,
-}
-
-impl Row {
-    /// Off through specialisation over the shader without the code: the goal is <= 2 %.
-    pub fn off_cost(&self) -> f64 {
-        self.off_ms / self.absent_ms - 1.0
-    }
-
-    /// On over the shader without the code.
-    pub fn on_cost(&self) -> f64 {
-        self.on_ms / self.absent_ms - 1.0
-    }
+    /// Median over the rounds of on / absent - 1, each ratio from one round (the variants
+    /// of a round run back to back, so a slow spell of the machine cancels out).
+    pub on_cost: f64,
+    /// The same for off through specialisation: the goal is <= 2 %.
+    pub off_cost: f64,
+    /// The same for the absent build against itself: what noise alone gives.
+    pub noise: f64,
 }
 
 pub struct Report {
@@ -391,7 +388,8 @@ pub struct Report {
 }
 
 /// The scene measured: a plane filling the picture (every pixel shaded) with every switch
-/// on, so each effect is measured among all the others.
+/// on but parallax, so each effect is measured among the others. Parallax costs more than
+/// all the rest together and would hide their costs; its own row turns it on.
 pub fn bench_scene(layout: &ParamLayout) -> Result<Scene, EffectsError> {
     let mut scene = super::accuracy::scenes(layout)
         .map_err(EffectsError::Param)?
@@ -401,7 +399,8 @@ pub fn bench_scene(layout: &ParamLayout) -> Result<Scene, EffectsError> {
         .scene;
     for e in &layout.effects {
         if matches!(e.field.kind, ParamKind::Toggle { .. }) {
-            scene.set_effect(layout, &e.field.name, &ParamValue::Bool(true))?;
+            let on = e.field.name != "parallax";
+            scene.set_effect(layout, &e.field.name, &ParamValue::Bool(on))?;
         }
     }
     Ok(scene)
@@ -429,10 +428,15 @@ impl Variant {
         })
     }
 
+    fn warm_up(&mut self, o: &Options) -> Result<(), EffectsError> {
+        self.renderer.measure(&self.scene, o.width, o.height, 2, 1)?;
+        Ok(())
+    }
+
     fn measure(&mut self, o: &Options) -> Result<TimingStats, EffectsError> {
         let t = self
             .renderer
-            .measure(&self.scene, o.width, o.height, 2, o.frames)?;
+            .measure(&self.scene, o.width, o.height, 0, o.frames)?;
         self.times.push(t.best_ms());
         Ok(t)
     }
@@ -484,13 +488,25 @@ pub fn run(
             // The absent build once more: the spread between two identical variants.
             Variant::new(new_renderer(), &absent, off_scene)?,
         ];
+        for v in variants.iter_mut() {
+            v.warm_up(options)?;
+        }
         for _ in 0..options.rounds {
             for v in variants.iter_mut() {
                 timing = v.measure(options)?.source();
             }
         }
-        let [on, off, absent, again] = variants.map(|v| v.median());
-        noise = f64::max(noise, (again / absent - 1.0).abs());
+        let paired = |a: &Variant, b: &Variant| {
+            let ratios: Vec<f64> = a.times.iter().zip(&b.times).map(|(x, y)| x / y - 1.0).collect();
+            percentile(&ratios, 0.5)
+        };
+        let (on_cost, off_cost, row_noise) = (
+            paired(&variants[0], &variants[2]),
+            paired(&variants[1], &variants[2]),
+            paired(&variants[3], &variants[2]),
+        );
+        noise = f64::max(noise, row_noise.abs());
+        let [on, off, absent, _] = variants.map(|v| v.median());
         let value = match &on_value {
             ParamValue::Bool(_) => "on".to_string(),
             ParamValue::Text(t) => t.clone(),
@@ -502,6 +518,9 @@ pub fn run(
             on_ms: on,
             off_ms: off,
             absent_ms: absent,
+            on_cost,
+            off_cost,
+            noise: row_noise,
         };
         progress(&row);
         rows.push(row);
@@ -510,7 +529,7 @@ pub fn run(
         adapter: adapter.to_string(),
         timing,
         scene: format!(
-            "plane filling {}x{} from above (s_o = 120), every switch on; each row turns one effect off",
+            "plane filling {}x{} from above (s_o = 120), every switch on but parallax; each row sets one effect",
             options.width, options.height
         ),
         options: options.clone(),
@@ -523,24 +542,25 @@ impl Report {
     pub fn markdown(&self) -> String {
         let mut out = format!(
             "Adapter: {}. Timing: {}, median of {} rounds x {} frames. Scene: {}.\n\n\
-             | effect | on (ms) | off, specialised (ms) | code absent (ms) | on-cost | off-cost |\n\
-             |---|---:|---:|---:|---:|---:|\n",
+             | effect | on (ms) | off, specialised (ms) | code absent (ms) | on-cost | off-cost | absent vs itself |\n\
+             |---|---:|---:|---:|---:|---:|---:|\n",
             self.adapter, self.timing, self.options.rounds, self.options.frames, self.scene
         );
         for r in &self.rows {
             out += &format!(
-                "| {} = {} | {:.3} | {:.3} | {:.3} | {:+.1} % | {:+.1} % |\n",
+                "| {} = {} | {:.3} | {:.3} | {:.3} | {:+.1} % | {:+.1} % | {:+.1} % |\n",
                 r.effect,
                 r.value,
                 r.on_ms,
                 r.off_ms,
                 r.absent_ms,
-                100.0 * r.on_cost(),
-                100.0 * r.off_cost()
+                100.0 * r.on_cost,
+                100.0 * r.off_cost,
+                100.0 * r.noise
             );
         }
         out += &format!(
-            "\nNoise: the code-absent build measured twice differs by up to {:.1} %.\n",
+            "\nCosts are medians of per-round ratios to the code-absent build. Noise: the code-absent build measured twice differs by up to {:.1} %.\n",
             100.0 * self.noise
         );
         out
@@ -551,15 +571,15 @@ impl Report {
         let worst = self
             .rows
             .iter()
-            .max_by(|a, b| a.off_cost().total_cmp(&b.off_cost()));
+            .max_by(|a, b| a.off_cost.total_cmp(&b.off_cost));
         match worst {
             None => "goal: no effects measured\n".into(),
             Some(w) => format!(
                 "goal: an effect that is off costs <= 2 % over the shader without its code: worst {} = {} at {:+.1} % ({}; noise {:.1} %)\n",
                 w.effect,
                 w.value,
-                100.0 * w.off_cost(),
-                if w.off_cost() <= 0.02 { "met" } else { "MISSED" },
+                100.0 * w.off_cost,
+                if w.off_cost <= 0.02 { "met" } else { "MISSED" },
                 100.0 * self.noise
             ),
         }
