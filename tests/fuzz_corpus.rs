@@ -32,6 +32,7 @@ fn png_metadata() {
 #[test]
 fn shader_source() {
     replay("shader_source", robustness::shader_source);
+    robustness::shader_source(punos::DEFAULT_SHADER.as_bytes());
 }
 
 #[test]

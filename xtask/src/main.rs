@@ -69,9 +69,13 @@ fn fuzz(seconds: u64) -> Result<()> {
     }
     for target in FUZZ_TARGETS {
         let corpus = format!("fuzz/corpus/{target}");
+        // The shipped shader seeds the shader fuzzer from where it lives (read, not written).
+        let seeds: &[&str] = if *target == "shader_source" { &["shaders"] } else { &[] };
         run(Command::new("cargo")
             .current_dir(root())
-            .args(["+nightly", "fuzz", "run", target, &corpus, "--"])
+            .args(["+nightly", "fuzz", "run", target, &corpus])
+            .args(seeds)
+            .arg("--")
             .arg(format!("-max_total_time={seconds}"))
             .args(["-timeout=10", "-rss_limit_mb=4096"]))?;
         run(Command::new("cargo")

@@ -1,0 +1,2 @@
+// @ui label="x"
+override a: bool = true;
