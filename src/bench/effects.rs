@@ -429,7 +429,8 @@ impl Variant {
     }
 
     fn warm_up(&mut self, o: &Options) -> Result<(), EffectsError> {
-        self.renderer.measure(&self.scene, o.width, o.height, 2, 1)?;
+        self.renderer
+            .measure(&self.scene, o.width, o.height, 2, 1)?;
         Ok(())
     }
 
@@ -497,7 +498,12 @@ pub fn run(
             }
         }
         let paired = |a: &Variant, b: &Variant| {
-            let ratios: Vec<f64> = a.times.iter().zip(&b.times).map(|(x, y)| x / y - 1.0).collect();
+            let ratios: Vec<f64> = a
+                .times
+                .iter()
+                .zip(&b.times)
+                .map(|(x, y)| x / y - 1.0)
+                .collect();
             percentile(&ratios, 0.5)
         };
         let (on_cost, off_cost, row_noise) = (

@@ -34,7 +34,11 @@ fn main() -> Result<()> {
         }
         "web" => web::build().map(|_| ()),
         "serve" => web::serve(&rest),
-        "fuzz" => fuzz(rest.first().map_or(Ok(60), |s| s.parse()).context("SECONDS")?),
+        "fuzz" => fuzz(
+            rest.first()
+                .map_or(Ok(60), |s| s.parse())
+                .context("SECONDS")?,
+        ),
         _ => {
             eprintln!("usage: cargo xtask <serve [--port N]|web|test|deps|fuzz [SECONDS]>");
             std::process::exit(2);
@@ -62,7 +66,13 @@ fn fuzz(seconds: u64) -> Result<()> {
             .is_ok_and(|o| o.status.success())
     };
     if !has(&["rustup", "run", "nightly", "rustc", "--version"]) {
-        run(Command::new("rustup").args(["toolchain", "install", "nightly", "--profile", "minimal"]))?;
+        run(Command::new("rustup").args([
+            "toolchain",
+            "install",
+            "nightly",
+            "--profile",
+            "minimal",
+        ]))?;
     }
     if !has(&["cargo", "fuzz", "--version"]) {
         run(Command::new("cargo").args(["install", "cargo-fuzz"]))?;
@@ -70,7 +80,11 @@ fn fuzz(seconds: u64) -> Result<()> {
     for target in FUZZ_TARGETS {
         let corpus = format!("fuzz/corpus/{target}");
         // The shipped shader seeds the shader fuzzer from where it lives (read, not written).
-        let seeds: &[&str] = if *target == "shader_source" { &["shaders"] } else { &[] };
+        let seeds: &[&str] = if *target == "shader_source" {
+            &["shaders"]
+        } else {
+            &[]
+        };
         run(Command::new("cargo")
             .current_dir(root())
             .args(["+nightly", "fuzz", "run", target, &corpus])
