@@ -470,7 +470,7 @@ impl PunosApp {
             .as_ref()
             .map_or(0, |v| v.renderer.pipelines_built());
         ui.small(format!(
-            "Each effect is compiled in or out; {pipelines} pipelines built so far (a set seen before is reused)."
+            "Each effect is compiled in or out. Pipelines built so far: {pipelines} (a set seen before is reused)."
         ));
         if ui
             .button("Measure effect costs")
