@@ -111,7 +111,7 @@ struct Frame {
     // xyz: direction towards the light (unit), w: intensity.
     light: vec4<f32>,
     // Cycles per pattern unit along x (so / sa / 2pi) and y (so / se / 2pi), each split on the
-    // CPU into four 12-bit pieces so that x * piece is exact in f32 (see `cycles_reduced`).
+    // CPU into four 12-bit pieces so that x * piece is exact in f32 (see `cycles_split`).
     cycles_x: vec4<f32>,
     cycles_y: vec4<f32>,
 }
@@ -162,11 +162,6 @@ fn cycles_split(x: f32, k: vec4<f32>) -> Cycles {
     c = add_cycles(c, x_hi * k.z);
     c = add_cycles(c, x_lo * k.y);
     return add_cycles(c, x_hi * k.w + x_lo * k.z + x_lo * k.w);
-}
-
-// fract(x * k) in [0, 1): the phase the pattern needs.
-fn cycles_reduced(x: f32, k: vec4<f32>) -> f32 {
-    return cycles_split(x, k).part;
 }
 
 fn cycles_sum(a: Cycles, b: Cycles) -> Cycles {

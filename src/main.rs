@@ -222,8 +222,9 @@ impl ParamArgs {
             .iter()
             .filter_map(|(n, v)| v.as_ref().map(|v| (n.to_string(), v.clone())))
             .collect();
-        for p in self.params.iter().chain(&self.effects) {
-            pairs.push(name_value("param", p)?);
+        let flagged = self.params.iter().map(|p| ("param", p));
+        for (flag, text) in flagged.chain(self.effects.iter().map(|e| ("effect", e))) {
+            pairs.push(name_value(flag, text)?);
         }
         for (name, text) in pairs {
             scene.set_text(&shader.layout, &name, &text)?;

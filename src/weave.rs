@@ -2,7 +2,7 @@
 //!
 //! Tests compare the GPU (through the probe) against these. Where the shader does something
 //! deliberately in f32 (the phase reduction), the f32 algorithm is mirrored here too
-//! ([`cycles_reduced`]), together with the CPU half of it ([`cycle_pieces`]).
+//! ([`cycles_split`]), together with the CPU half of it ([`cycle_pieces`]).
 
 use std::f64::consts::{PI, TAU};
 
@@ -121,7 +121,7 @@ fn top12(v: f32) -> f32 {
 
 /// Splits a frequency (cycles per unit) into four f32 pieces of 12 significant bits each,
 /// summing to it within about 2^-44 relative: the uniform data behind the shader's
-/// `cycles_reduced`. With 12-bit pieces and a 12-bit split of x, every product is exact.
+/// `cycles_split`. With 12-bit pieces and a 12-bit split of x, every product is exact.
 pub fn cycle_pieces(k: f64) -> [f32; 4] {
     let mut rest = k;
     let mut out = [0.0f32; 4];
@@ -161,7 +161,7 @@ pub fn cycles_split(x: f32, k: [f32; 4]) -> (i32, f32) {
     add_cycles(c, x_hi * k[3] + x_lo * k[2] + x_lo * k[3])
 }
 
-/// fract(x k) in [0, 1) the way the shader computes it (`cycles_reduced`).
+/// fract(x k) in [0, 1) the way the shader computes it: the part of `cycles_split`.
 pub fn cycles_reduced(x: f32, k: [f32; 4]) -> f32 {
     cycles_split(x, k).1
 }

@@ -72,7 +72,7 @@ impl eframe::App for WebApp {
         if status != self.status {
             set_text("shader-status", &status);
             if let Some(e) = document().and_then(|d| d.get_element_by_id("shader-status")) {
-                let _ = e.set_class_name(if errors.is_empty() { "" } else { "error" });
+                e.set_class_name(if errors.is_empty() { "" } else { "error" });
             }
             self.status = status;
         }

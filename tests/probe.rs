@@ -147,7 +147,7 @@ fn naive_phase_fails_where_the_reduction_holds() {
 
 #[test]
 fn gpu_reduction_matches_its_f32_mirror() {
-    // The WGSL cycles_reduced and its Rust mirror run the same f32 algorithm; the heights
+    // The WGSL cycles_split and its Rust mirror run the same f32 algorithm; the heights
     // they imply agree to float rounding of sin.
     let scene = scene_with(&[("so", 40.0), ("r", 0.0)]);
     let p = scene.weave_params(&common::shared().shader.layout);

@@ -36,8 +36,6 @@ pub struct Shown {
 type ShownHook = Box<dyn FnOnce(&Shown)>;
 
 /// Largest screenshot side offered; the adapter's own limit may be lower.
-pub const MAX_SHOT_SIDE: u32 = crate::gpu::MAX_PICTURE_SIDE;
-
 struct ShotSettings {
     at_viewport_size: bool,
     width: u32,
@@ -588,7 +586,7 @@ impl PunosApp {
         ui.heading("Screenshot");
         ui.checkbox(&mut self.shot.at_viewport_size, "at the viewport's size");
         // Beyond one texture the renderer draws in tiles.
-        let max = MAX_SHOT_SIDE;
+        let max = crate::gpu::MAX_PICTURE_SIDE;
         ui.add_enabled_ui(!self.shot.at_viewport_size, |ui| {
             ui.horizontal(|ui| {
                 let w = ui.label("width");

@@ -138,20 +138,14 @@ impl Viewport {
             .flags
             .contains(wgpu::DownlevelFlags::VIEW_FORMATS);
         self.srgb = (!views).then(|| SrgbEncode::new(device, size));
-        let texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("punos viewport"),
-            size: wgpu::Extent3d {
-                width: size[0],
-                height: size[1],
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: STORAGE,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: if views { &[DRAW] } else { &[] },
-        });
+        let texture = crate::gpu::texture_2d(
+            device,
+            "punos viewport",
+            size,
+            STORAGE,
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            if views { &[DRAW] } else { &[] },
+        );
         let view = texture.create_view(&Default::default());
         let mut egui_renderer = self.render_state.renderer.write();
         let id = match &self.texture {
@@ -200,20 +194,14 @@ fn fs(@builtin(position) p: vec4<f32>) -> @location(0) vec4<f32> {
 
 impl SrgbEncode {
     fn new(device: &wgpu::Device, size: [u32; 2]) -> SrgbEncode {
-        let texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("punos viewport (sRGB)"),
-            size: wgpu::Extent3d {
-                width: size[0],
-                height: size[1],
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: DRAW,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        });
+        let texture = crate::gpu::texture_2d(
+            device,
+            "punos viewport (sRGB)",
+            size,
+            DRAW,
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            &[],
+        );
         let view = texture.create_view(&Default::default());
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("punos sRGB encode"),

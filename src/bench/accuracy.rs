@@ -224,11 +224,7 @@ pub fn error_against_reference(
     width: u32,
     height: u32,
 ) -> Result<Comparison, BenchError> {
-    let layout = renderer
-        .shader()
-        .ok_or(RenderError::NoShader)?
-        .layout
-        .clone();
+    let layout = renderer.layout()?;
     let reference_scene = reference_setting().apply(scene, &layout)?;
     let reference = renderer.render_image(&reference_scene, width, height)?;
     let image = renderer.render_image(scene, width, height)?;
@@ -328,11 +324,7 @@ pub fn normal_cost(
     options: &Options,
     rounds: usize,
 ) -> Result<NormalCost, BenchError> {
-    let layout = renderer
-        .shader()
-        .ok_or(RenderError::NoShader)?
-        .layout
-        .clone();
+    let layout = renderer.layout()?;
     let methods = ["flat", "analytic", "central"];
     let scenes: Vec<Scene> = methods
         .iter()
@@ -371,11 +363,7 @@ pub fn run(
     options: &Options,
     mut progress: impl FnMut(&Row),
 ) -> Result<Report, BenchError> {
-    let layout = renderer
-        .shader()
-        .ok_or(RenderError::NoShader)?
-        .layout
-        .clone();
+    let layout = renderer.layout()?;
     let all = scenes(&layout)?;
     for wanted in &options.scenes {
         if !all.iter().any(|s| s.name == wanted) {

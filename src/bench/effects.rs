@@ -299,11 +299,7 @@ pub fn effect_costs(
     height: u32,
     frames: usize,
 ) -> Result<Vec<EffectCost>, EffectsError> {
-    let layout = renderer
-        .shader()
-        .ok_or(RenderError::NoShader)?
-        .layout
-        .clone();
+    let layout = renderer.layout()?;
     let base = renderer.measure(scene, width, height, 2, frames)?;
     let mut out = Vec::new();
     for e in &layout.effects {
@@ -406,7 +402,8 @@ pub fn bench_scene(layout: &ParamLayout) -> Result<Scene, EffectsError> {
     Ok(scene)
 }
 
-/// The variants of one row: (label, shader, scene).
+/// One variant of a row: its own renderer (so its pipeline stays warm), its scene, and the
+/// time of each round.
 struct Variant {
     renderer: Renderer,
     scene: Scene,
@@ -415,11 +412,10 @@ struct Variant {
 
 impl Variant {
     fn new(
-        gpu_renderer: Renderer,
+        mut renderer: Renderer,
         shader: &CompiledShader,
         scene: Scene,
     ) -> Result<Self, EffectsError> {
-        let mut renderer = gpu_renderer;
         renderer.set_shader(shader)?;
         Ok(Variant {
             renderer,

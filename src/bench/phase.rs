@@ -69,11 +69,7 @@ pub fn measure(
     magnitudes: &[f64],
     samples: usize,
 ) -> Result<Vec<PhaseRow>, PhaseError> {
-    let layout = renderer
-        .shader()
-        .ok_or(RenderError::NoShader)?
-        .layout
-        .clone();
+    let layout = renderer.layout()?;
     let mut reduced = Scene::new(MeshKind::Plane);
     for (name, v) in [("so", SO), ("sa", 1.0), ("r", 0.0)] {
         reduced.set_param(&layout, name, &ParamValue::Number(v))?;

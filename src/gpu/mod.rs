@@ -8,6 +8,32 @@ pub use probe::ProbeSample;
 pub use renderer::{FrameUniform, RenderError, Renderer, Target, MAX_PICTURE_SIDE};
 pub use timing::{FrameTiming, TimingStats};
 
+/// A single-level 2D texture: every texture punos makes (depth, offscreen targets, the
+/// viewport's) is one.
+pub fn texture_2d(
+    device: &wgpu::Device,
+    label: &str,
+    [width, height]: [u32; 2],
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+    view_formats: &[wgpu::TextureFormat],
+) -> wgpu::Texture {
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage,
+        view_formats,
+    })
+}
+
 /// A device and queue with the adapter they came from.
 pub struct Gpu {
     pub adapter: wgpu::Adapter,

@@ -83,6 +83,24 @@ impl TileWindow {
     }
 }
 
+/// A texture to render into and read back, with its view.
+pub(super) struct Offscreen {
+    pub texture: wgpu::Texture,
+    view: wgpu::TextureView,
+    format: wgpu::TextureFormat,
+}
+
+impl Offscreen {
+    pub fn target(&self) -> Target<'_> {
+        Target {
+            view: &self.view,
+            format: self.format,
+            width: self.texture.width(),
+            height: self.texture.height(),
+        }
+    }
+}
+
 /// Where a frame goes: any texture view with its format and size.
 pub struct Target<'a> {
     pub view: &'a wgpu::TextureView,
@@ -106,7 +124,7 @@ pub enum RenderError {
 struct GpuMesh {
     vertices: wgpu::Buffer,
     /// Uploaded on the first draw whose effects need the tangent frame; until then the
-    /// mesh's tangents stay on the CPU.
+    /// mesh's tangents stay on the CPU (and are dropped there once uploaded).
     tangents: Option<wgpu::Buffer>,
     cpu_tangents: Vec<[f32; 4]>,
     indices: wgpu::Buffer,
@@ -214,6 +232,11 @@ impl Renderer {
     /// seen before builds none.
     pub fn pipelines_built(&self) -> u64 {
         self.pipelines_built
+    }
+
+    /// The drawing shader's parameter and effect layout.
+    pub fn layout(&self) -> Result<crate::shader::ParamLayout, RenderError> {
+        Ok(self.shader().ok_or(RenderError::NoShader)?.layout.clone())
     }
 
     /// The shader that is drawing (the last one that built), if any.
@@ -385,7 +408,7 @@ impl Renderer {
             mesh.tangents = Some(
                 device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                     label: Some("punos tangents"),
-                    contents: bytemuck::cast_slice(&mesh.cpu_tangents),
+                    contents: bytemuck::cast_slice(&std::mem::take(&mut mesh.cpu_tangents)),
                     usage: wgpu::BufferUsages::VERTEX,
                 }),
             );
@@ -402,20 +425,14 @@ impl Renderer {
         match &self.depth {
             Some((w, h, view)) if *w == width && *h == height => view.clone(),
             _ => {
-                let texture = self.device.create_texture(&wgpu::TextureDescriptor {
-                    label: Some("punos depth"),
-                    size: wgpu::Extent3d {
-                        width,
-                        height,
-                        depth_or_array_layers: 1,
-                    },
-                    mip_level_count: 1,
-                    sample_count: 1,
-                    dimension: wgpu::TextureDimension::D2,
-                    format: DEPTH_FORMAT,
-                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-                    view_formats: &[],
-                });
+                let texture = super::texture_2d(
+                    &self.device,
+                    "punos depth",
+                    [width, height],
+                    DEPTH_FORMAT,
+                    wgpu::TextureUsages::RENDER_ATTACHMENT,
+                    &[],
+                );
                 let view = texture.create_view(&Default::default());
                 self.depth = Some((width, height, view.clone()));
                 view
@@ -443,7 +460,7 @@ impl Renderer {
         timestamp_writes: Option<wgpu::RenderPassTimestampWrites>,
         window: Option<&TileWindow>,
     ) -> Result<(), RenderError> {
-        let Some(active) = self.active.take() else {
+        let Some(mut active) = self.active.take() else {
             return Err(RenderError::NoShader);
         };
         let key = (
@@ -451,7 +468,6 @@ impl Renderer {
             active.shader.layout.effect_key(&scene.effects),
         );
         let tangents = active.shader.layout.needs_tangents(&scene.effects);
-        let mut active = active;
         if !active.pipelines.contains_key(&key) {
             let pipeline = self.build_render_pipeline(&active, target.format, &scene.effects);
             active.pipelines.insert(key.clone(), pipeline);
@@ -540,27 +556,26 @@ impl Renderer {
     }
 
     /// A render target of the given size that can be read back.
-    pub(super) fn offscreen_texture(
+    pub(super) fn offscreen(
         &self,
         width: u32,
         height: u32,
         format: wgpu::TextureFormat,
-    ) -> Result<wgpu::Texture, RenderError> {
+    ) -> Result<Offscreen, RenderError> {
         self.check_size(width, height)?;
-        Ok(self.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("punos offscreen"),
-            size: wgpu::Extent3d {
-                width,
-                height,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
+        let texture = super::texture_2d(
+            &self.device,
+            "punos offscreen",
+            [width, height],
             format,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        }))
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            &[],
+        );
+        Ok(Offscreen {
+            view: texture.create_view(&Default::default()),
+            texture,
+            format,
+        })
     }
 
     /// Renders offscreen into `format` and returns the tightly packed texel rows.
@@ -583,16 +598,9 @@ impl Renderer {
         window: Option<&TileWindow>,
     ) -> Result<Vec<u8>, RenderError> {
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let texture = self.offscreen_texture(width, height, format)?;
-        let view = texture.create_view(&Default::default());
-        let target = Target {
-            view: &view,
-            format,
-            width,
-            height,
-        };
+        let offscreen = self.offscreen(width, height, format)?;
         let mut encoder = self.device.create_command_encoder(&Default::default());
-        self.encode_with(scene, &target, &mut encoder, None, window)?;
+        self.encode_with(scene, &offscreen.target(), &mut encoder, None, window)?;
         let texel = format.block_copy_size(None).expect("colour format");
         let row = width * texel;
         let padded = row.next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
@@ -612,7 +620,7 @@ impl Renderer {
             mapped_at_creation: false,
         });
         encoder.copy_texture_to_buffer(
-            texture.as_image_copy(),
+            offscreen.texture.as_image_copy(),
             wgpu::TexelCopyBufferInfo {
                 buffer: &buffer,
                 layout: wgpu::TexelCopyBufferLayout {

@@ -176,15 +176,8 @@ impl Renderer {
         if frames == 0 {
             return Err(RenderError::Size("timing needs at least one frame".into()));
         }
-        let format = wgpu::TextureFormat::Rgba8UnormSrgb;
-        let texture = self.offscreen_texture(width, height, format)?;
-        let view = texture.create_view(&Default::default());
-        let target = Target {
-            view: &view,
-            format,
-            width,
-            height,
-        };
+        let offscreen = self.offscreen(width, height, wgpu::TextureFormat::Rgba8UnormSrgb)?;
+        let target = offscreen.target();
         for _ in 0..warmup {
             self.render_timed(scene, &target)?;
         }
