@@ -83,7 +83,8 @@ enum Command {
 enum BenchCommand {
     /// Time from a shader file save to the first frame drawn with it (p50/p95).
     Reload {
-        /// Saves measured (at least 30 for the reported figures).
+        /// Saves measured on each path, the app's and the serial baseline (at least 30 for
+        /// the reported figures).
         #[arg(long, default_value_t = 40)]
         saves: usize,
         #[arg(long, default_value_t = 800)]
@@ -516,9 +517,9 @@ fn app(args: AppArgs) -> Result<()> {
         viewport: egui::ViewportBuilder::default()
             .with_title("punos")
             .with_inner_size(size)
-            .with_position([0.0, 0.0])
             .with_drag_and_drop(true),
         renderer: eframe::Renderer::Wgpu,
+        centered: true,
         ..Default::default()
     };
     // Timestamp queries where the adapter has them, so the status line shows GPU pass time.

@@ -287,7 +287,13 @@ fn bench_reload_prints_its_split() {
     ]);
     assert!(o.status.success(), "{}", text(&o));
     let out = text(&o);
-    for needle in ["adapter: ", "punos share", "driver share", "p95"] {
+    for needle in [
+        "adapter: ",
+        "punos share",
+        "driver share",
+        "serial baseline: total",
+        "p95",
+    ] {
         assert!(out.contains(needle), "{needle}: {out}");
     }
 }

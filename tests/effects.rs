@@ -222,3 +222,50 @@ fn every_effect_at_once_stays_finite_on_hard_views() {
         }
     }
 }
+
+#[test]
+fn a_reload_that_changes_the_effects_draws_its_own_pipeline() {
+    // The GPU side of a reload starts before naga has read the new text, specialised for the
+    // drawing shader's effects; a text that changes them must still draw as itself.
+    let shared = common::shared();
+    let scene = Scene::new(MeshKind::Plane);
+    let text = shared.shader.source.replacen(
+        "override parallax: bool = false;",
+        "override parallax: bool = true;",
+        1,
+    );
+    assert_ne!(text, shared.shader.source, "the parallax switch moved");
+    let changed = punos::shader::compile("weave.wgsl", &text).unwrap();
+
+    let mut reloaded = shared.gpu.renderer();
+    reloaded.set_shader(&shared.shader).unwrap();
+    let before = reloaded.render_image(&scene, W, H).unwrap();
+    let built = reloaded.pipelines_built();
+    let build = reloaded.start_build(&text);
+    reloaded.finish_build(&changed, build).unwrap();
+    assert_eq!(
+        reloaded.pipelines_built(),
+        built + 1,
+        "one pipeline, for the new effect set"
+    );
+    let after = reloaded.render_image(&scene, W, H).unwrap();
+    assert_eq!(reloaded.pipelines_built(), built + 1, "the frame reuses it");
+
+    let mut fresh = shared.gpu.renderer();
+    fresh.set_shader(&changed).unwrap();
+    let direct = fresh.render_image(&scene, W, H).unwrap();
+    assert!(
+        max_diff(&after, &direct) <= 1,
+        "the reload draws the new text"
+    );
+    assert!(
+        max_diff(&before, &after) > 8,
+        "parallax changed the picture"
+    );
+
+    // A build made for another text is not used for this one.
+    let stale = reloaded.start_build(&shared.shader.source);
+    reloaded.finish_build(&changed, stale).unwrap();
+    let again = reloaded.render_image(&scene, W, H).unwrap();
+    assert!(max_diff(&again, &direct) <= 1);
+}

@@ -1,5 +1,6 @@
-//! A corpus of broken shaders, derived from the shipped one: every variant goes through
-//! compilation (naga + contract + reflection) and, when it compiles, onto the GPU. Nothing
+//! A corpus of broken shaders, derived from the shipped one: every variant goes the app's
+//! way, to the GPU (wgpu sees each text while naga checks it) and through compilation (naga +
+//! contract + reflection); it draws only when it compiles. Nothing
 //! may panic; every error is located inside the file; a variant that fails leaves the last
 //! good shader drawing, and the parameter layout always belongs to the shader that draws.
 
@@ -168,6 +169,7 @@ fn five_hundred_mutants_never_crash_and_keep_the_last_good_shader() {
     for (what, src) in &all {
         let lines = src.lines().count().max(1) as u32;
         let drawing_before = renderer.shader().unwrap().hash.clone();
+        let build = renderer.start_build(src);
         match shader::compile("weave.wgsl", src) {
             Err(diagnostics) => {
                 broken += 1;
@@ -191,8 +193,8 @@ fn five_hundred_mutants_never_crash_and_keep_the_last_good_shader() {
             }
             Ok(compiled) => {
                 accepted += 1;
-                match renderer.set_shader(&compiled) {
-                    Ok(()) => {
+                match renderer.finish_build(&compiled, build) {
+                    Ok(_) => {
                         assert_eq!(renderer.shader().unwrap().layout, compiled.layout, "{what}")
                     }
                     Err(_) => assert_eq!(renderer.shader().unwrap().hash, drawing_before, "{what}"),

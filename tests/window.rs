@@ -58,8 +58,20 @@ fn the_window_shows_what_the_headless_renderer_draws() {
     let screen = image::open(&shot)
         .unwrap_or_else(|e| panic!("{}: {e}\n{app_log}", shot.display()))
         .to_rgba8();
-    // Without a window manager the window's inner area starts at the screen's corner.
-    let (x, y, w, h) = (rect[0], rect[1], rect[2], rect[3]);
+    // The window opens centred on the screen (1280x800 here).
+    let window: [i32; 2] = serde_json::from_value(shown["window"].clone())
+        .unwrap_or_else(|e| panic!("no window position in {shown}: {e}"));
+    let size = [1100, 720];
+    for axis in 0..2 {
+        let centre = window[axis] + size[axis] / 2;
+        let screen_centre = [640, 400][axis];
+        assert!(
+            (centre - screen_centre).abs() <= 40,
+            "the window is not centred: inner area at {window:?}, size {size:?}"
+        );
+    }
+    let (x, y) = (window[0] as u32 + rect[0], window[1] as u32 + rect[1]);
+    let (w, h) = (rect[2], rect[3]);
     assert!(
         x + w <= screen.width() && y + h <= screen.height(),
         "{rect:?}"

@@ -28,6 +28,8 @@ use web_time::{Duration, Instant};
 /// inner area (for scripts that photograph the window).
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Shown {
+    /// The window's inner area on the screen: its top-left corner, where the system says.
+    pub window: Option<[i32; 2]>,
     pub viewport: [u32; 4],
     pub pixels_per_point: f32,
     pub scene: Scene,
@@ -249,18 +251,25 @@ impl PunosApp {
     }
 
     /// Compiles `text`; if it builds on the GPU it draws from the next frame, otherwise the
-    /// last good shader keeps drawing and the errors panel says why.
+    /// last good shader keeps drawing and the errors panel says why. The GPU builds the text
+    /// here while naga checks it on a second thread.
     fn apply_text(&mut self, text: &str, origin: Origin) {
         let started = Instant::now();
-        let Some(candidate) = self.reload.offer(text, origin) else {
+        let Some(v) = &mut self.viewport else {
+            if let Some(candidate) = self.reload.offer(text, origin) {
+                self.reload.accept(candidate);
+            }
             return;
         };
-        let built = match &mut self.viewport {
-            Some(v) => v.renderer.set_shader(&candidate),
-            None => Ok(()),
+        let renderer = &v.renderer;
+        let Some((candidate, build)) = self
+            .reload
+            .offer_while(text, origin, || renderer.start_build(text))
+        else {
+            return;
         };
-        match built {
-            Ok(()) => {
+        match v.renderer.finish_build(&candidate, build) {
+            Ok(_) => {
                 self.reload.accept(candidate);
                 self.last_reload = Some(started.elapsed());
             }
@@ -649,10 +658,11 @@ impl PunosApp {
             None => "GPU time: no timestamp queries on this adapter · ".into(),
         };
         ui.label(format!(
-            "{gpu}CPU time: UI {} · viewport draw {} · last reload {} · {}x{} · draws {}",
+            "{gpu}CPU time: UI {} · viewport draw {} · last reload {} (naga {}, overlapped) · {}x{} · draws {}",
             ms(self.ui_cpu),
             ms(draw),
             ms(self.last_reload),
+            ms(self.reload.compile_time()),
             self.viewport_px[0],
             self.viewport_px[1],
             self.draws(),
@@ -692,7 +702,14 @@ impl PunosApp {
                         self.shown_hook = Some(hook);
                         ui.ctx().request_repaint();
                     } else {
+                        let window = ui.ctx().input(|i| i.viewport().inner_rect).map(|r| {
+                            [
+                                (r.min.x * ppp).round() as i32,
+                                (r.min.y * ppp).round() as i32,
+                            ]
+                        });
                         hook(&Shown {
+                            window,
                             viewport: [
                                 (rect.min.x * ppp).round() as u32,
                                 (rect.min.y * ppp).round() as u32,

@@ -4,6 +4,8 @@
 //! reports back with [`Reload::accept`] or [`Reload::reject`].
 
 use crate::shader::{self, CompiledShader, Diagnostic};
+// web_time: std::time::Instant panics in the browser; on native it is std's.
+use web_time::{Duration, Instant};
 
 /// Where a text came from, for the status line.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -24,13 +26,15 @@ pub struct Reload {
     label: String,
     good: CompiledShader,
     errors: Vec<Diagnostic>,
-    /// Hash of the latest text offered, good or not: the same text twice is not recompiled.
+    /// The latest text offered, good or not: the same text twice is not recompiled.
     latest: String,
     /// The text `errors` belong to.
     errors_text: String,
     pub origin: Origin,
     /// Successful reloads so far (for the status line and tests).
     pub reloads: u64,
+    /// How long naga took on the latest text.
+    compile_time: Option<Duration>,
 }
 
 impl Reload {
@@ -38,12 +42,13 @@ impl Reload {
     pub fn new(label: &str, initial: CompiledShader) -> Reload {
         Reload {
             label: label.to_string(),
-            latest: initial.hash.clone(),
+            latest: initial.source.clone(),
             good: initial,
             errors: Vec::new(),
             errors_text: String::new(),
             origin: Origin::File,
             reloads: 0,
+            compile_time: None,
         }
     }
 
@@ -74,16 +79,23 @@ impl Reload {
         self.label = label.to_string();
     }
 
+    /// Whether `text` differs from the latest one offered (only a new text is compiled).
+    pub fn is_new(&self, text: &str) -> bool {
+        text != self.latest
+    }
+
     /// A new text: the compiled shader to hand to the renderer, or None (unchanged text, or
     /// naga refused it, in which case [`Reload::errors`] says why).
     pub fn offer(&mut self, text: &str, origin: Origin) -> Option<CompiledShader> {
-        let hash = shader::source_hash(text);
-        if hash == self.latest {
+        if !self.is_new(text) {
             return None;
         }
-        self.latest = hash;
+        self.latest = text.to_string();
         self.origin = origin;
-        match shader::compile(&self.label, text) {
+        let started = Instant::now();
+        let compiled = shader::compile(&self.label, text);
+        self.compile_time = Some(started.elapsed());
+        match compiled {
             Ok(compiled) => Some(compiled),
             Err(errors) => {
                 self.errors = errors;
@@ -91,6 +103,49 @@ impl Reload {
                 None
             }
         }
+    }
+
+    /// [`Reload::offer`] on a second thread while `build` (the GPU's side of the same text)
+    /// runs on this one: a reload waits for the slower of the two, not for both in turn.
+    /// `build` runs only for a new text; its result comes back with the compiled shader.
+    /// A browser has no thread to spare: there naga goes first, and a text it refuses never
+    /// reaches the page's GPU.
+    pub fn offer_while<B>(
+        &mut self,
+        text: &str,
+        origin: Origin,
+        build: impl FnOnce() -> B,
+    ) -> Option<(CompiledShader, B)> {
+        if !self.is_new(text) {
+            return None;
+        }
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            // `compiled` is None where no thread could start.
+            let (compiled, built) = std::thread::scope(|s| {
+                let naga = std::thread::Builder::new()
+                    .name("punos naga".into())
+                    .spawn_scoped(s, || self.offer(text, origin));
+                let built = build();
+                // `compile` turns naga's panics into diagnostics; nothing else panics there.
+                (naga.ok().map(|n| n.join().unwrap_or(None)), built)
+            });
+            let compiled = match compiled {
+                Some(compiled) => compiled,
+                None => self.offer(text, origin),
+            };
+            Some((compiled?, built))
+        }
+        #[cfg(target_arch = "wasm32")]
+        {
+            let compiled = self.offer(text, origin)?;
+            Some((compiled, build()))
+        }
+    }
+
+    /// How long naga took on the latest text offered.
+    pub fn compile_time(&self) -> Option<Duration> {
+        self.compile_time
     }
 
     /// The renderer built `shader`: it draws from now on.
@@ -157,5 +212,35 @@ mod tests {
         assert_eq!(r.status(), Status::Broken);
         assert!(r.errors()[0].message.contains("device lost"));
         assert_eq!(r.good().hash, shader::source_hash(crate::DEFAULT_SHADER));
+    }
+
+    #[test]
+    fn offer_while_builds_beside_naga_and_only_for_a_new_text() {
+        let mut r = Reload::new("weave.wgsl", initial());
+        let mut builds = 0;
+        assert!(r
+            .offer_while(crate::DEFAULT_SHADER, Origin::File, || builds += 1)
+            .is_none());
+        assert_eq!(builds, 0, "the same text builds nothing");
+
+        let text = crate::DEFAULT_SHADER.replace("default=0.12", "default=0.25");
+        let (compiled, built_on) = r
+            .offer_while(&text, Origin::File, std::thread::current)
+            .expect("compiles");
+        assert_eq!(compiled.source, text);
+        assert_eq!(
+            built_on.id(),
+            std::thread::current().id(),
+            "the GPU side runs on the caller's thread"
+        );
+        assert!(r.compile_time().is_some());
+
+        let broken = text.replacen("let x_lo = x - x_hi;", "let x_lo = x - ;", 1);
+        assert!(r
+            .offer_while(&broken, Origin::Editor, || builds += 1)
+            .is_none());
+        assert_eq!(builds, 1, "a new text is built even if naga refuses it");
+        assert_eq!(r.status(), Status::Broken);
+        assert!(r.errors()[0].snippet.contains("x - ;"));
     }
 }

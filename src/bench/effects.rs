@@ -98,7 +98,6 @@ pub fn without_effect(
     Ok(CompiledShader {
         hash: shader::source_hash(&wgsl),
         source: wgsl,
-        module,
         layout,
     })
 }

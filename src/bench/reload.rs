@@ -2,9 +2,12 @@
 //! the app's own path (the file watcher, the reload state machine, the renderer), headless.
 //!
 //! Each save changes a constant the fragment shader uses, so every save is a new pipeline
-//! for the driver, not a cache hit. The time splits into punos's share (save -> file event
-//! -> read -> naga -> pipeline requested) and wgpu's and the driver's (pipeline build, then
-//! the first frame: draw and wait until the GPU finished it).
+//! for the driver, not a cache hit. As in the app, the text goes to the GPU as soon as it is
+//! read (wgpu's parse and the pipeline build) while naga compiles it for punos on a second
+//! thread. The time splits into punos's share of the way from the save to the
+//! frame (save -> file event -> read -> pipeline requested, then whatever of naga's time the
+//! GPU build does not cover, and installing the result) and wgpu's and the driver's
+//! (shader module and pipeline build, then the first frame: draw and wait for the GPU).
 
 use crate::app::reload::{Origin, Reload};
 use crate::app::source::{FileSource, ShaderSource, SourceEvent};
@@ -16,28 +19,44 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 pub struct Options {
+    /// Saves measured on each path.
     pub saves: usize,
     pub warmup: usize,
     pub width: u32,
     pub height: u32,
 }
 
+/// How a save is taken in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Path {
+    /// The app's: the GPU builds the text while naga checks it on a second thread.
+    Overlapped,
+    /// The baseline, in the same run: naga first, then the GPU build.
+    Serial,
+}
+
 /// Milliseconds of each stage for one save.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug)]
 pub struct Sample {
+    pub path: Path,
     /// Write call, file event, the watcher's read, hand-over to the app.
     pub event: f64,
-    /// naga parse + validate + reflection.
+    /// naga parse + validate + reflection (beside the GPU build when overlapped).
     pub naga: f64,
-    /// `Renderer::set_shader`: wgpu's shader module and pipeline creation, driver included.
+    /// wgpu's shader module and the pipeline build, driver included.
     pub pipeline: f64,
     /// Draw at the bench size and wait for the GPU (lavapipe compiles lazily: this holds it).
     pub frame: f64,
+    /// From the save to the first frame done.
+    pub total: f64,
 }
 
 impl Sample {
+    /// What punos adds to the way from the save to the frame: everything but the GPU build
+    /// and the frame (the watcher, naga where the GPU build does not cover it, the thread,
+    /// installing the new shader).
     pub fn punos(&self) -> f64 {
-        self.event + self.naga
+        self.total - self.driver()
     }
     pub fn driver(&self) -> f64 {
         self.pipeline + self.frame
@@ -134,28 +153,49 @@ pub fn run(options: Options) -> Result<Report> {
         };
         frame(&mut renderer)?;
         let mut samples = Vec::new();
-        for i in 0..options.warmup + options.saves {
+        for i in 0..options.warmup + 2 * options.saves {
             let text = variant(i);
             let t0 = Instant::now();
             std::fs::write(&path, &text)?;
             wait_for(&text)?;
             let t_event = Instant::now();
-            let candidate = reload
-                .offer(&text, Origin::File)
-                .context("the nudged shader did not compile")?;
-            let t_naga = Instant::now();
-            renderer.set_shader(&candidate)?;
+            // Saves alternate between the two paths, so both see the same machine.
+            let path = if i % 2 == 0 {
+                Path::Overlapped
+            } else {
+                Path::Serial
+            };
+            let (candidate, gpu) = match path {
+                Path::Overlapped => {
+                    let gpu_side = &renderer;
+                    let (candidate, build) = reload
+                        .offer_while(&text, Origin::File, || gpu_side.start_build(&text))
+                        .context("the nudged shader did not compile")?;
+                    let gpu = renderer.finish_build(&candidate, build)?;
+                    (candidate, gpu)
+                }
+                Path::Serial => {
+                    let candidate = reload
+                        .offer(&text, Origin::File)
+                        .context("the nudged shader did not compile")?;
+                    let build = renderer.start_build(&text);
+                    let gpu = renderer.finish_build(&candidate, build)?;
+                    (candidate, gpu)
+                }
+            };
             reload.accept(candidate);
-            let t_pipeline = Instant::now();
+            let t_installed = Instant::now();
             frame(&mut renderer)?;
             let t_frame = Instant::now();
             let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
             if i >= options.warmup {
                 samples.push(Sample {
+                    path,
                     event: ms(t0, t_event),
-                    naga: ms(t_event, t_naga),
-                    pipeline: ms(t_naga, t_pipeline),
-                    frame: ms(t_pipeline, t_frame),
+                    naga: reload.compile_time().unwrap_or_default().as_secs_f64() * 1e3,
+                    pipeline: ms(gpu.started, gpu.finished),
+                    frame: ms(t_installed, t_frame),
+                    total: ms(t0, t_frame),
                 });
             }
             // Saves a person makes are apart; let the watcher's trailing read pass.
@@ -175,9 +215,14 @@ pub fn run(options: Options) -> Result<Report> {
 type Stage = fn(&Sample) -> f64;
 
 impl Report {
+    pub fn samples(&self, path: Path) -> impl Iterator<Item = &Sample> {
+        self.samples.iter().filter(move |s| s.path == path)
+    }
+
     pub fn print(&self) {
         use super::percentile;
         let o = &self.options;
+        let overlapped = self.samples(Path::Overlapped).count();
         println!("adapter: {}", self.adapter);
         println!(
             "reload: {} saves at {}x{} ({} warm-up saves not counted); milliseconds",
@@ -186,24 +231,55 @@ impl Report {
             o.height,
             o.warmup
         );
+        println!(
+            "{overlapped} saves the app's way (the GPU builds while naga checks on a second thread), \
+             {} the serial way (naga, then the GPU), alternating",
+            self.samples.len() - overlapped
+        );
         println!("{:<58} {:>8} {:>8} {:>8}", "stage", "p50", "p95", "max");
-        let rows: [(&str, Stage); 7] = [
-            ("save -> file event -> read (watcher)", |s| s.event),
-            ("naga parse + validate + reflect", |s| s.naga),
-            ("punos share: save -> pipeline requested", Sample::punos),
-            ("wgpu + driver: shader module + pipeline build", |s| {
-                s.pipeline
+        let rows: [(&str, Path, Stage); 9] = [
+            (
+                "save -> file event -> read (watcher)",
+                Path::Overlapped,
+                |s| s.event,
+            ),
+            (
+                "naga parse + validate + reflect (beside the GPU build)",
+                Path::Overlapped,
+                |s| s.naga,
+            ),
+            (
+                "punos share: watcher + naga overrun + thread + install",
+                Path::Overlapped,
+                Sample::punos,
+            ),
+            (
+                "wgpu + driver: shader module + pipeline build",
+                Path::Overlapped,
+                |s| s.pipeline,
+            ),
+            (
+                "wgpu + driver: first frame (draw + wait for GPU)",
+                Path::Overlapped,
+                |s| s.frame,
+            ),
+            (
+                "driver share: pipeline + first frame",
+                Path::Overlapped,
+                Sample::driver,
+            ),
+            ("total: save -> first frame done", Path::Overlapped, |s| {
+                s.total
             }),
-            ("wgpu + driver: first frame (draw + wait for GPU)", |s| {
-                s.frame
-            }),
-            ("driver share: pipeline + first frame", Sample::driver),
-            ("total: save -> first frame done", |s| {
-                s.punos() + s.driver()
-            }),
+            (
+                "serial baseline: punos share (watcher + naga + install)",
+                Path::Serial,
+                Sample::punos,
+            ),
+            ("serial baseline: total", Path::Serial, |s| s.total),
         ];
-        for (name, f) in rows {
-            let v: Vec<f64> = self.samples.iter().map(f).collect();
+        for (name, path, f) in rows {
+            let v: Vec<f64> = self.samples(path).map(f).collect();
             let max = v.iter().copied().fold(f64::NAN, f64::max);
             println!(
                 "{name:<58} {:>8.2} {:>8.2} {:>8.2}",

@@ -5,7 +5,9 @@ mod renderer;
 mod timing;
 
 pub use probe::ProbeSample;
-pub use renderer::{FrameUniform, RenderError, Renderer, Target, MAX_PICTURE_SIDE};
+pub use renderer::{
+    BuildTiming, FrameUniform, RenderError, Renderer, ShaderBuild, Target, MAX_PICTURE_SIDE,
+};
 pub use timing::{FrameTiming, TimingStats};
 
 /// A single-level 2D texture: every texture punos makes (depth, offscreen targets, the

@@ -7,6 +7,7 @@ use crate::scene::Scene;
 use crate::shader::{CompiledShader, Diagnostic};
 use crate::weave;
 use std::collections::HashMap;
+use web_time::Instant;
 use wgpu::util::DeviceExt;
 
 /// The `Frame` uniform of the shader (checked against it by `shader::FRAME_MEMBERS`).
@@ -147,6 +148,153 @@ struct Active {
     probe: Option<wgpu::ComputePipeline>,
 }
 
+/// What a render pipeline is made of besides the shader module.
+#[derive(Clone, Debug, PartialEq)]
+struct PipelineSpec {
+    format: wgpu::TextureFormat,
+    /// The effect set as override constants, `with_tangents` included.
+    constants: Vec<(String, f64)>,
+    /// Reads the tangent buffer (`vs_main`) or not (`vs_plain`).
+    tangents: bool,
+}
+
+impl PipelineSpec {
+    fn new(
+        layout: &crate::shader::ParamLayout,
+        format: wgpu::TextureFormat,
+        effects: &crate::shader::ParamValues,
+    ) -> PipelineSpec {
+        PipelineSpec {
+            format,
+            constants: layout.constants(effects),
+            tangents: layout.needs_tangents(effects),
+        }
+    }
+}
+
+/// The weave pipeline for `spec`: every effect an override constant, and without the
+/// tangent buffer (`vs_plain`) when no effect needs the frame.
+fn create_weave_pipeline(
+    device: &wgpu::Device,
+    layout: &wgpu::PipelineLayout,
+    module: &wgpu::ShaderModule,
+    spec: &PipelineSpec,
+) -> wgpu::RenderPipeline {
+    let constants: Vec<(&str, f64)> = spec
+        .constants
+        .iter()
+        .map(|(n, v)| (n.as_str(), *v))
+        .collect();
+    let options = wgpu::PipelineCompilationOptions {
+        constants: &constants,
+        ..Default::default()
+    };
+    let plain = Some(wgpu::VertexBufferLayout {
+        array_stride: std::mem::size_of::<PlainVertex>() as u64,
+        step_mode: wgpu::VertexStepMode::Vertex,
+        attributes: &PlainVertex::ATTRIBUTES,
+    });
+    let tangent = Some(wgpu::VertexBufferLayout {
+        array_stride: std::mem::size_of::<[f32; 4]>() as u64,
+        step_mode: wgpu::VertexStepMode::Vertex,
+        attributes: &TANGENT_ATTRIBUTES,
+    });
+    let buffers = if spec.tangents {
+        vec![plain, tangent]
+    } else {
+        vec![plain]
+    };
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some("punos weave"),
+        layout: Some(layout),
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some(if spec.tangents { "vs_main" } else { "vs_plain" }),
+            compilation_options: options.clone(),
+            buffers: &buffers,
+        },
+        primitive: wgpu::PrimitiveState {
+            // Both faces: the open cylinder shows its inside; the shader flips the normal on
+            // back faces.
+            cull_mode: None,
+            ..Default::default()
+        },
+        depth_stencil: Some(wgpu::DepthStencilState {
+            format: DEPTH_FORMAT,
+            depth_write_enabled: Some(true),
+            depth_compare: Some(wgpu::CompareFunction::Less),
+            stencil: Default::default(),
+            bias: Default::default(),
+        }),
+        multisample: Default::default(),
+        fragment: Some(wgpu::FragmentState {
+            module,
+            entry_point: Some("fs_main"),
+            compilation_options: options,
+            targets: &[Some(spec.format.into())],
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
+/// When the GPU side of a shader build started and ended.
+#[derive(Clone, Copy, Debug)]
+pub struct BuildTiming {
+    pub started: Instant,
+    pub finished: Instant,
+}
+
+/// What wgpu made of a shader text: its module, and the pipeline of the last frame when
+/// there was one.
+struct GpuBuild {
+    module: wgpu::ShaderModule,
+    pipeline: Option<(PipelineSpec, Result<wgpu::RenderPipeline, RenderError>)>,
+    timing: BuildTiming,
+}
+
+/// The GPU side of a shader build; see [`Renderer::start_build`].
+fn build_on_gpu(
+    device: &wgpu::Device,
+    layout: &wgpu::PipelineLayout,
+    source: &str,
+    spec: Option<PipelineSpec>,
+) -> Result<GpuBuild, String> {
+    let started = Instant::now();
+    let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("weave.wgsl"),
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    });
+    if let Some(err) = scope_error(scope) {
+        return Err(err);
+    }
+    let pipeline = spec.map(|spec| {
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let pipeline = create_weave_pipeline(device, layout, &module, &spec);
+        let pipeline = match scope_error(scope) {
+            None => Ok(pipeline),
+            Some(err) => Err(RenderError::Gpu(err)),
+        };
+        (spec, pipeline)
+    });
+    Ok(GpuBuild {
+        module,
+        pipeline,
+        timing: BuildTiming {
+            started,
+            finished: Instant::now(),
+        },
+    })
+}
+
+/// What the GPU made of a shader text ([`Renderer::start_build`]), waiting for punos's own
+/// verdict on the same text.
+pub struct ShaderBuild {
+    source: String,
+    built: Result<GpuBuild, String>,
+}
+
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
 pub struct Renderer {
@@ -247,13 +395,61 @@ impl Renderer {
     /// Makes `shader` the one that draws. On a GPU-side failure the previous shader keeps
     /// drawing and the error is returned.
     pub fn set_shader(&mut self, shader: &CompiledShader) -> Result<(), RenderError> {
-        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let module = self
-            .device
-            .create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some("weave.wgsl"),
-                source: wgpu::ShaderSource::Wgsl(shader.source.as_str().into()),
-            });
+        let build = self.start_build_for(&shader.source, &shader.layout);
+        self.finish_build(shader, build).map(|_| ())
+    }
+
+    /// Hands a shader text to the GPU before punos has checked it: wgpu's own parse and
+    /// validation, and the pipeline of the last frame, while naga compiles the same text on
+    /// another thread (`Reload::offer_while`: a reload waits for the slower of the two, not
+    /// for both in turn). The pipeline is specialised for the drawing shader's effects; a
+    /// text that changes them gets its pipeline in [`Renderer::finish_build`].
+    pub fn start_build(&self, source: &str) -> ShaderBuild {
+        match self.active.as_ref() {
+            Some(a) => self.start_build_for(source, &a.shader.layout),
+            None => self.start_build_with(source, None),
+        }
+    }
+
+    fn start_build_for(&self, source: &str, layout: &crate::shader::ParamLayout) -> ShaderBuild {
+        let spec = self
+            .last_drawn
+            .as_ref()
+            .map(|(format, effects)| PipelineSpec::new(layout, *format, effects));
+        self.start_build_with(source, spec)
+    }
+
+    fn start_build_with(&self, source: &str, spec: Option<PipelineSpec>) -> ShaderBuild {
+        let built = if source.len() > crate::shader::MAX_SOURCE_BYTES {
+            Err("the shader text is too large to build".into())
+        } else {
+            // wgpu now sees texts naga has not vetted: a panic in its parser must not take
+            // the editor session down (the error scope pops itself on the way out).
+            let layout = self.pipeline_layout(None);
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                build_on_gpu(&self.device, &layout, source, spec)
+            }))
+            .unwrap_or_else(|_| Err("wgpu panicked on this shader text".into()))
+        };
+        ShaderBuild {
+            source: source.to_string(),
+            built,
+        }
+    }
+
+    /// Makes `shader`, the compiled text of `build`, the one that draws. On a GPU-side
+    /// failure the previous shader keeps drawing and the error is returned.
+    pub fn finish_build(
+        &mut self,
+        shader: &CompiledShader,
+        build: ShaderBuild,
+    ) -> Result<BuildTiming, RenderError> {
+        let build = if build.source == shader.source {
+            build
+        } else {
+            self.start_build_for(&shader.source, &shader.layout)
+        };
+        let gpu = build.built.map_err(RenderError::Gpu)?;
         let params = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("punos params"),
             size: (shader.layout.size as u64).max(16).next_multiple_of(16),
@@ -276,24 +472,39 @@ impl Renderer {
         });
         let mut next = Active {
             shader: shader.clone(),
-            module,
+            module: gpu.module,
             params,
             bind_group,
             pipelines: HashMap::new(),
             probe: None,
         };
-        // Rebuild the pipeline of the last frame, so the switch costs no frame later; other
+        // The pipeline of the last frame is ready, so the switch costs no frame later; other
         // effect sets are built when a scene asks for them again.
         if let Some((format, effects)) = self.last_drawn.clone() {
-            let pipeline = self.build_render_pipeline(&next, format, &effects);
+            let spec = PipelineSpec::new(&shader.layout, format, &effects);
+            let pipeline = match gpu.pipeline {
+                Some((built_for, pipeline)) if built_for == spec => pipeline?,
+                // The text changed the effects: its own pipeline, here.
+                _ => {
+                    let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+                    let pipeline = create_weave_pipeline(
+                        &self.device,
+                        &self.pipeline_layout(None),
+                        &next.module,
+                        &spec,
+                    );
+                    if let Some(err) = scope_error(scope) {
+                        return Err(RenderError::Gpu(err));
+                    }
+                    pipeline
+                }
+            };
+            self.pipelines_built += 1;
             next.pipelines
                 .insert((format, shader.layout.effect_key(&effects)), pipeline);
         }
-        if let Some(err) = scope_error(scope) {
-            return Err(RenderError::Gpu(err));
-        }
         self.active = Some(next);
-        Ok(())
+        Ok(gpu.timing)
     }
 
     fn pipeline_layout(
@@ -307,73 +518,6 @@ impl Renderer {
                 label: Some("punos"),
                 bind_group_layouts: &layouts[..count],
                 immediate_size: 0,
-            })
-    }
-
-    /// A pipeline for `format` specialised for `effects`: every effect an override constant,
-    /// and without the tangent buffer (`vs_plain`) when no effect needs the frame.
-    fn build_render_pipeline(
-        &mut self,
-        active: &Active,
-        format: wgpu::TextureFormat,
-        effects: &crate::shader::ParamValues,
-    ) -> wgpu::RenderPipeline {
-        self.pipelines_built += 1;
-        let layout = self.pipeline_layout(None);
-        let owned = active.shader.layout.constants(effects);
-        let constants: Vec<(&str, f64)> = owned.iter().map(|(n, v)| (n.as_str(), *v)).collect();
-        let options = wgpu::PipelineCompilationOptions {
-            constants: &constants,
-            ..Default::default()
-        };
-        let tangents = active.shader.layout.needs_tangents(effects);
-        let plain = Some(wgpu::VertexBufferLayout {
-            array_stride: std::mem::size_of::<PlainVertex>() as u64,
-            step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &PlainVertex::ATTRIBUTES,
-        });
-        let tangent = Some(wgpu::VertexBufferLayout {
-            array_stride: std::mem::size_of::<[f32; 4]>() as u64,
-            step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &TANGENT_ATTRIBUTES,
-        });
-        let buffers = if tangents {
-            vec![plain, tangent]
-        } else {
-            vec![plain]
-        };
-        self.device
-            .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("punos weave"),
-                layout: Some(&layout),
-                vertex: wgpu::VertexState {
-                    module: &active.module,
-                    entry_point: Some(if tangents { "vs_main" } else { "vs_plain" }),
-                    compilation_options: options.clone(),
-                    buffers: &buffers,
-                },
-                primitive: wgpu::PrimitiveState {
-                    // Both faces: the open cylinder shows its inside; the shader flips the
-                    // normal on back faces.
-                    cull_mode: None,
-                    ..Default::default()
-                },
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: DEPTH_FORMAT,
-                    depth_write_enabled: Some(true),
-                    depth_compare: Some(wgpu::CompareFunction::Less),
-                    stencil: Default::default(),
-                    bias: Default::default(),
-                }),
-                multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &active.module,
-                    entry_point: Some("fs_main"),
-                    compilation_options: options,
-                    targets: &[Some(format.into())],
-                }),
-                multiview_mask: None,
-                cache: None,
             })
     }
 
@@ -469,7 +613,10 @@ impl Renderer {
         );
         let tangents = active.shader.layout.needs_tangents(&scene.effects);
         if !active.pipelines.contains_key(&key) {
-            let pipeline = self.build_render_pipeline(&active, target.format, &scene.effects);
+            let spec = PipelineSpec::new(&active.shader.layout, target.format, &scene.effects);
+            let layout = self.pipeline_layout(None);
+            let pipeline = create_weave_pipeline(&self.device, &layout, &active.module, &spec);
+            self.pipelines_built += 1;
             active.pipelines.insert(key.clone(), pipeline);
         }
         self.active = Some(active);

@@ -43,7 +43,6 @@ pub const MAX_SOURCE_BYTES: usize = 1024 * 1024;
 #[derive(Clone, Debug)]
 pub struct CompiledShader {
     pub source: String,
-    pub module: naga::Module,
     pub layout: ParamLayout,
     /// SHA-256 of the source, hex: identifies the shader a picture was made with.
     pub hash: String,
@@ -92,7 +91,6 @@ fn compile_unguarded(file: &str, source: &str) -> Result<CompiledShader, Vec<Dia
     let layout = check_contract(file, source, &module)?;
     Ok(CompiledShader {
         source: source.to_string(),
-        module,
         layout,
         hash: source_hash(source),
     })
