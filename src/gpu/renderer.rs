@@ -289,10 +289,10 @@ fn build_on_gpu(
 }
 
 /// What the GPU made of a shader text ([`Renderer::start_build`]), waiting for punos's own
-/// verdict on the same text.
+/// verdict on the same text. `None`: not built yet (in a browser).
 pub struct ShaderBuild {
     source: String,
-    built: Result<GpuBuild, String>,
+    built: Option<Result<GpuBuild, String>>,
 }
 
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
@@ -395,46 +395,41 @@ impl Renderer {
     /// Makes `shader` the one that draws. On a GPU-side failure the previous shader keeps
     /// drawing and the error is returned.
     pub fn set_shader(&mut self, shader: &CompiledShader) -> Result<(), RenderError> {
-        let build = self.start_build_for(&shader.source, &shader.layout);
-        self.finish_build(shader, build).map(|_| ())
+        self.install(shader, None).map(|_| ())
     }
 
     /// Hands a shader text to the GPU before punos has checked it: wgpu's own parse and
     /// validation, and the pipeline of the last frame, while naga compiles the same text on
     /// another thread (`Reload::offer_while`: a reload waits for the slower of the two, not
     /// for both in turn). The pipeline is specialised for the drawing shader's effects; a
-    /// text that changes them gets its pipeline in [`Renderer::finish_build`].
+    /// text that changes them gets its own in [`Renderer::finish_build`]. A browser has no
+    /// second thread to overlap with: there the work waits for `finish_build`, so a text naga
+    /// refuses never reaches the page's GPU.
     pub fn start_build(&self, source: &str) -> ShaderBuild {
-        match self.active.as_ref() {
-            Some(a) => self.start_build_for(source, &a.shader.layout),
-            None => self.start_build_with(source, None),
-        }
-    }
-
-    fn start_build_for(&self, source: &str, layout: &crate::shader::ParamLayout) -> ShaderBuild {
-        let spec = self
-            .last_drawn
-            .as_ref()
-            .map(|(format, effects)| PipelineSpec::new(layout, *format, effects));
-        self.start_build_with(source, spec)
-    }
-
-    fn start_build_with(&self, source: &str, spec: Option<PipelineSpec>) -> ShaderBuild {
-        let built = if source.len() > crate::shader::MAX_SOURCE_BYTES {
-            Err("the shader text is too large to build".into())
-        } else {
-            // wgpu now sees texts naga has not vetted: a panic in its parser must not take
-            // the editor session down (the error scope pops itself on the way out).
-            let layout = self.pipeline_layout(None);
-            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                build_on_gpu(&self.device, &layout, source, spec)
-            }))
-            .unwrap_or_else(|_| Err("wgpu panicked on this shader text".into()))
-        };
+        let spec = self.active.as_ref().and_then(|a| self.last_spec(&a.shader));
         ShaderBuild {
             source: source.to_string(),
-            built,
+            built: (!cfg!(target_arch = "wasm32")).then(|| self.build_now(source, spec)),
         }
+    }
+
+    /// The pipeline of the last frame, for `shader`'s effects.
+    fn last_spec(&self, shader: &CompiledShader) -> Option<PipelineSpec> {
+        let (format, effects) = self.last_drawn.as_ref()?;
+        Some(PipelineSpec::new(&shader.layout, *format, effects))
+    }
+
+    fn build_now(&self, source: &str, spec: Option<PipelineSpec>) -> Result<GpuBuild, String> {
+        if source.len() > crate::shader::MAX_SOURCE_BYTES {
+            return Err("the shader text is too large to build".into());
+        }
+        // wgpu sees texts naga has not vetted: a panic in its parser must not take the editor
+        // session down (the error scope pops itself on the way out).
+        let layout = self.pipeline_layout(None);
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            build_on_gpu(&self.device, &layout, source, spec)
+        }))
+        .unwrap_or_else(|_| Err("wgpu panicked on this shader text".into()))
     }
 
     /// Makes `shader`, the compiled text of `build`, the one that draws. On a GPU-side
@@ -444,12 +439,21 @@ impl Renderer {
         shader: &CompiledShader,
         build: ShaderBuild,
     ) -> Result<BuildTiming, RenderError> {
-        let build = if build.source == shader.source {
-            build
-        } else {
-            self.start_build_for(&shader.source, &shader.layout)
+        let built = build.built.filter(|_| build.source == shader.source);
+        self.install(shader, built)
+    }
+
+    /// Makes `shader` the one that draws, with what the GPU already built of it, if anything.
+    fn install(
+        &mut self,
+        shader: &CompiledShader,
+        built: Option<Result<GpuBuild, String>>,
+    ) -> Result<BuildTiming, RenderError> {
+        let built = match built {
+            Some(built) => built,
+            None => self.build_now(&shader.source, self.last_spec(shader)),
         };
-        let gpu = build.built.map_err(RenderError::Gpu)?;
+        let gpu = built.map_err(RenderError::Gpu)?;
         let params = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("punos params"),
             size: (shader.layout.size as u64).max(16).next_multiple_of(16),
