@@ -1,5 +1,6 @@
 //! Smoke test of the real window: `punos app` under Xvfb, photographed with xwd, its viewport
-//! compared with the headless render of the same scene.
+//! compared with the headless render of the same scene; then left alone, it must use next to
+//! no CPU.
 
 use std::path::Path;
 use std::process::Command;
@@ -28,16 +29,21 @@ fn the_window_shows_what_the_headless_renderer_draws() {
     let ready = dir.join("ready.json");
     let shot = dir.join("shot.png");
     let log = dir.join("app.log");
+    let cpu = dir.join("cpu.txt");
     let script = format!(
         "'{bin}' app --size 1100x720 --ready-file '{ready}' >'{log}' 2>&1 & pid=$!\n\
          for i in $(seq 1 900); do [ -s '{ready}' ] && break; kill -0 $pid 2>/dev/null || break; sleep 0.1; done\n\
          sleep 1\n\
          xwd -root -silent | convert xwd:- '{shot}'\n\
+         sleep 0.5; a=$(awk '{{print $14 + $15}}' /proc/$pid/stat)\n\
+         sleep 2; b=$(awk '{{print $14 + $15}}' /proc/$pid/stat)\n\
+         echo \"$a $b $(getconf CLK_TCK)\" >'{cpu}'\n\
          kill $pid; wait $pid 2>/dev/null; true",
         bin = env!("CARGO_BIN_EXE_punos"),
         ready = ready.display(),
         shot = shot.display(),
         log = log.display(),
+        cpu = cpu.display(),
     );
     let out = Command::new("xvfb-run")
         .args(["-a", "-s", "-screen 0 1280x800x24", "sh", "-c", &script])
@@ -97,6 +103,20 @@ fn the_window_shows_what_the_headless_renderer_draws() {
         ssim > 0.95,
         "window viewport vs headless render: SSIM {ssim} (pictures in {})",
         dir.display()
+    );
+
+    // Render on demand: 2 s with nothing changing cost the app (user + system) next to nothing.
+    let ticks: Vec<f64> = std::fs::read_to_string(&cpu)
+        .unwrap_or_else(|e| panic!("{}: {e}\n{app_log}", cpu.display()))
+        .split_whitespace()
+        .map(|t| t.parse().unwrap())
+        .collect();
+    let busy = (ticks[1] - ticks[0]) / ticks[2] / 2.0;
+    eprintln!("idle window: {:.1} % of a core", busy * 100.0);
+    assert!(
+        busy <= 0.03,
+        "the idle window used {:.1} % of a core",
+        busy * 100.0
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
