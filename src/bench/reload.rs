@@ -4,10 +4,10 @@
 //! Each save changes a constant the fragment shader uses, so every save is a new pipeline
 //! for the driver, not a cache hit. As in the app, the text goes to the GPU as soon as it is
 //! read (wgpu's parse and the pipeline build) while naga compiles it for punos on a second
-//! thread. The time splits into punos's share of the way from the save to the
-//! frame (save -> file event -> read -> pipeline requested, then whatever of naga's time the
-//! GPU build does not cover, and installing the result) and wgpu's and the driver's
-//! (shader module and pipeline build, then the first frame: draw and wait for the GPU).
+//! thread; every other save takes the serial way instead (naga, then the GPU), the baseline
+//! in the same run. The time splits into punos's share (the watcher, naga's time the GPU build
+//! does not cover, the thread, installing the result) and wgpu's and the driver's (shader
+//! module and pipeline build, then the first frame: draw and wait for the GPU).
 
 use crate::app::reload::{Origin, Reload};
 use crate::app::source::{FileSource, ShaderSource, SourceEvent};
