@@ -238,6 +238,21 @@ fn create_weave_pipeline(
     })
 }
 
+/// [`create_weave_pipeline`] inside an error scope: wgpu's verdict on it.
+fn scoped_weave_pipeline(
+    device: &wgpu::Device,
+    layout: &wgpu::PipelineLayout,
+    module: &wgpu::ShaderModule,
+    spec: &PipelineSpec,
+) -> Result<wgpu::RenderPipeline, RenderError> {
+    let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let pipeline = create_weave_pipeline(device, layout, module, spec);
+    match scope_error(scope) {
+        None => Ok(pipeline),
+        Some(err) => Err(RenderError::Gpu(err)),
+    }
+}
+
 /// When the GPU side of a shader build started and ended.
 #[derive(Clone, Copy, Debug)]
 pub struct BuildTiming {
@@ -270,12 +285,7 @@ fn build_on_gpu(
         return Err(err);
     }
     let pipeline = spec.map(|spec| {
-        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let pipeline = create_weave_pipeline(device, layout, &module, &spec);
-        let pipeline = match scope_error(scope) {
-            None => Ok(pipeline),
-            Some(err) => Err(RenderError::Gpu(err)),
-        };
+        let pipeline = scoped_weave_pipeline(device, layout, &module, &spec);
         (spec, pipeline)
     });
     Ok(GpuBuild {
@@ -301,6 +311,8 @@ pub struct Renderer {
     device: wgpu::Device,
     queue: wgpu::Queue,
     uniforms_layout: wgpu::BindGroupLayout,
+    /// The layout of every weave pipeline (the uniforms), made once.
+    draw_layout: wgpu::PipelineLayout,
     /// Built on the first probe: storage buffers do not exist on every backend (WebGL2).
     probe_layout: Option<wgpu::BindGroupLayout>,
     frame: wgpu::Buffer,
@@ -313,6 +325,18 @@ pub struct Renderer {
     last_drawn: Option<(wgpu::TextureFormat, crate::shader::ParamValues)>,
     /// Frame timestamps, where the device has them (see `timing`).
     pub(super) timer: Option<super::timing::GpuTimer>,
+}
+
+fn pipeline_layout(
+    device: &wgpu::Device,
+    groups: &[&wgpu::BindGroupLayout],
+) -> wgpu::PipelineLayout {
+    let groups: Vec<Option<&wgpu::BindGroupLayout>> = groups.iter().copied().map(Some).collect();
+    device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("punos"),
+        bind_group_layouts: &groups,
+        immediate_size: 0,
+    })
 }
 
 fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
@@ -356,6 +380,7 @@ impl Renderer {
         Renderer {
             device: device.clone(),
             queue: queue.clone(),
+            draw_layout: pipeline_layout(device, &[&uniforms_layout]),
             uniforms_layout,
             probe_layout: None,
             frame,
@@ -425,9 +450,8 @@ impl Renderer {
         }
         // wgpu sees texts naga has not vetted: a panic in its parser must not take the editor
         // session down (the error scope pops itself on the way out).
-        let layout = self.pipeline_layout(None);
         std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            build_on_gpu(&self.device, &layout, source, spec)
+            build_on_gpu(&self.device, &self.draw_layout, source, spec)
         }))
         .unwrap_or_else(|_| Err("wgpu panicked on this shader text".into()))
     }
@@ -489,19 +513,7 @@ impl Renderer {
             let pipeline = match gpu.pipeline {
                 Some((built_for, pipeline)) if built_for == spec => pipeline?,
                 // The text changed the effects: its own pipeline, here.
-                _ => {
-                    let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-                    let pipeline = create_weave_pipeline(
-                        &self.device,
-                        &self.pipeline_layout(None),
-                        &next.module,
-                        &spec,
-                    );
-                    if let Some(err) = scope_error(scope) {
-                        return Err(RenderError::Gpu(err));
-                    }
-                    pipeline
-                }
+                _ => scoped_weave_pipeline(&self.device, &self.draw_layout, &next.module, &spec)?,
             };
             self.pipelines_built += 1;
             next.pipelines
@@ -509,20 +521,6 @@ impl Renderer {
         }
         self.active = Some(next);
         Ok(gpu.timing)
-    }
-
-    fn pipeline_layout(
-        &self,
-        probe_layout: Option<&wgpu::BindGroupLayout>,
-    ) -> wgpu::PipelineLayout {
-        let layouts = [Some(&self.uniforms_layout), probe_layout];
-        let count = if probe_layout.is_some() { 2 } else { 1 };
-        self.device
-            .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("punos"),
-                bind_group_layouts: &layouts[..count],
-                immediate_size: 0,
-            })
     }
 
     /// The mesh on the GPU, with its tangent buffer when `tangents` asks for it.
@@ -618,8 +616,8 @@ impl Renderer {
         let tangents = active.shader.layout.needs_tangents(&scene.effects);
         if !active.pipelines.contains_key(&key) {
             let spec = PipelineSpec::new(&active.shader.layout, target.format, &scene.effects);
-            let layout = self.pipeline_layout(None);
-            let pipeline = create_weave_pipeline(&self.device, &layout, &active.module, &spec);
+            let pipeline =
+                create_weave_pipeline(&self.device, &self.draw_layout, &active.module, &spec);
             self.pipelines_built += 1;
             active.pipelines.insert(key.clone(), pipeline);
         }
@@ -893,7 +891,13 @@ impl Renderer {
                     },
                 ));
             }
-            let layout = self.pipeline_layout(self.probe_layout.as_ref());
+            let layout = pipeline_layout(
+                &self.device,
+                &[
+                    &self.uniforms_layout,
+                    self.probe_layout.as_ref().expect("made above"),
+                ],
+            );
             let pipeline = self
                 .device
                 .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
