@@ -6,7 +6,8 @@
 // The normal of the bumped surface comes from the chain-rule gradient of f_wn; the paper's
 // eq. 2.7-2.8 vector is kept as `normal_mode = paper` for comparison.
 //
-// Entry points: `vs_main` (builds the tangent frame), `fs_main` (shades), `probe` (compute:
+// Entry points: `vs_main` (builds the tangent frame), `vs_plain` (the same without tangents,
+// when no effect needs the frame), `fs_main` (shades), `probe` (compute:
 // evaluates `weave_sample` at given points so tests can compare it with the f64 twin in
 // src/weave.rs, which uses the same function names).
 //
@@ -119,6 +120,28 @@ struct Frame {
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<uniform> frame: Frame;
 
+// Names for the option indices of the mode parameters and effects: `FIELD_OPTION` is the
+// index of OPTION in FIELD's `options=` list (the host checks that they agree).
+const NORMAL_MODE_ANALYTIC: u32 = 0u;
+const NORMAL_MODE_PAPER: u32 = 1u;
+const NORMAL_MODE_CENTRAL: u32 = 2u;
+const NORMAL_MODE_SCREEN: u32 = 3u;
+const NORMAL_MODE_FLAT: u32 = 4u;
+const PHASE_MODE_REDUCED: u32 = 0u;
+const PHASE_MODE_NAIVE: u32 = 1u;
+const FRAME_MODE_UV: u32 = 0u;
+const FRAME_MODE_REFERENCE: u32 = 1u;
+const FRAME_MODE_DUFF: u32 = 2u;
+const AA_MODE_NONE: u32 = 0u;
+const AA_MODE_BANDLIMIT: u32 = 1u;
+const AA_MODE_SUPERSAMPLE: u32 = 2u;
+const DEBUG_VIEW_SHADED: u32 = 0u;
+const DEBUG_VIEW_HEIGHT: u32 = 1u;
+const DEBUG_VIEW_NORMAL: u32 = 2u;
+const DEBUG_VIEW_TANGENT: u32 = 3u;
+const DEBUG_VIEW_UV: u32 = 4u;
+const DEBUG_VIEW_CHECK: u32 = 5u;
+
 const PI: f32 = 3.14159265358979;
 const TAU: f32 = 6.28318530717959;
 
@@ -191,7 +214,7 @@ fn sign0(s: f32) -> f32 {
 // reduced on its own and added in cycles, so a far-away tile (a 1000 m floor drawn near the
 // origin) keeps the full precision of its small local coordinates.
 fn pattern_cycles(p: vec2<f32>) -> array<Cycles, 2> {
-    if params.phase_mode == 1u {
+    if params.phase_mode == PHASE_MODE_NAIVE {
         let q = p + vec2<f32>(params.offset_x, params.offset_y);
         let t = vec2<f32>(q.x * params.so / params.sa, q.y * params.so / params.se) / TAU;
         return array<Cycles, 2>(add_cycles(Cycles(0, 0.0), t.x), add_cycles(Cycles(0, 0.0), t.y));
@@ -214,7 +237,7 @@ fn pattern_phase(p: vec2<f32>) -> vec2<f32> {
 // The trigonometric core of eq. 2.5 at p: (sin, cos) of a + pi floor(sin e), then (sin, cos)
 // of e. The two phase modes differ only here and in `pattern_phase`.
 fn weave_trig(p: vec2<f32>) -> vec4<f32> {
-    if params.phase_mode == 1u {
+    if params.phase_mode == PHASE_MODE_NAIVE {
         // Naive: the paper's formula evaluated directly in f32, kept to show what it costs.
         let q = p + vec2<f32>(params.offset_x, params.offset_y);
         let e = q.y * params.so / params.se;
@@ -363,7 +386,7 @@ fn pattern_filtered(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
 
 // The pattern at p: point-sampled, or band-limited over the footprint (dx, dy).
 fn pattern_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
-    if aa_mode == 1u {
+    if aa_mode == AA_MODE_BANDLIMIT {
         return pattern_filtered(p, dx, dy);
     }
     let s = weave_sample(p);
@@ -429,10 +452,10 @@ fn reference_basis(n: vec3<f32>) -> mat3x3<f32> {
 // Tangent frame (T, B, N) from a unit normal and the mesh's UV tangent (w = handedness).
 // Gram-Schmidt keeps T orthogonal to N; a tangent parallel to N or zero falls back to Duff.
 fn tangent_frame(n: vec3<f32>, tangent: vec4<f32>) -> mat3x3<f32> {
-    if params.frame_mode == 1u {
+    if params.frame_mode == FRAME_MODE_REFERENCE {
         return reference_basis(n);
     }
-    if params.frame_mode == 2u {
+    if params.frame_mode == FRAME_MODE_DUFF {
         return duff_basis(n);
     }
     let t_raw = tangent.xyz - n * dot(n, tangent.xyz);
@@ -523,8 +546,8 @@ fn surface_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Surface {
         return Surface(n_t, pat.height, pat.warp, pat.gradient, spread);
     }
     switch params.normal_mode {
-        case 1u: {
-            if aa_mode == 1u {
+        case NORMAL_MODE_PAPER: {
+            if aa_mode == AA_MODE_BANDLIMIT {
                 // The paper's vector from the filtered derivatives and height.
                 let norm = 1.0 / (2.0 + params.r);
                 let d = pat.gradient / (vec2<f32>(params.so / params.sa, params.so / params.se) * norm);
@@ -533,15 +556,15 @@ fn surface_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Surface {
                 n_t = paper_normal(p);
             }
         }
-        case 2u: {
+        case NORMAL_MODE_CENTRAL: {
             n_t = bump_normal(central_gradient(p, params.fd_step, dx, dy), params.bump);
         }
-        case 4u: {
+        case NORMAL_MODE_FLAT: {
             // Flat: the pattern's colour on the geometric normal, the baseline that tells
             // what a normal method costs.
             n_t = vec3<f32>(0.0, 0.0, 1.0);
         }
-        case 3u: {
+        case NORMAL_MODE_SCREEN: {
             // Screen-space: the height's change across the pixel, mapped back to pattern space
             // through the pattern coordinates' own screen derivatives (dx, dy).
             let dh = vec2<f32>(dpdx(pat.height), dpdy(pat.height));
@@ -731,7 +754,7 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
     var colour = vec3<f32>(0.0);
     var n_avg = vec3<f32>(0.0);
     var height = 0.0;
-    if aa_mode == 2u {
+    if aa_mode == AA_MODE_SUPERSAMPLE {
         // n x n samples of the pattern on a grid over the footprint, shaded and averaged.
         let g = ss_grid_size();
         let inv = 1.0 / f32(g);
@@ -755,25 +778,38 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
         colour = shade_surface(n, tbn, s, material_at(p, s, tbn), view_dir);
         height = s.height;
     }
-    let n_world = safe_normalize(n_avg, n);
+    return view_colour(colour, n_avg, safe_normalize(n_avg, n), height, tbn, p);
+}
 
-    if debug_view == 1u {
+// What the `debug_view` effect shows of a shaded pixel: the colour, or one of its inputs.
+// `n_avg` is the (mean) bumped normal before normalising, `n_world` after.
+fn view_colour(
+    colour: vec3<f32>,
+    n_avg: vec3<f32>,
+    n_world: vec3<f32>,
+    height: f32,
+    tbn: mat3x3<f32>,
+    p: vec2<f32>,
+) -> vec4<f32> {
+    // An if chain on the override, not a switch: the code-absent builds of `bench effects`
+    // drop the branches of an `if` on a constant.
+    if debug_view == DEBUG_VIEW_HEIGHT {
         return vec4<f32>(vec3<f32>(height), 1.0);
     }
-    if debug_view == 2u {
+    if debug_view == DEBUG_VIEW_NORMAL {
         return vec4<f32>(n_world * 0.5 + 0.5, 1.0);
     }
-    if debug_view == 3u {
+    if debug_view == DEBUG_VIEW_TANGENT {
         // The tangent frame: T in red-green-blue as a direction.
         return vec4<f32>(tbn[0] * 0.5 + 0.5, 1.0);
     }
-    if debug_view == 4u {
+    if debug_view == DEBUG_VIEW_UV {
         return vec4<f32>(fract(p), 0.0, 1.0);
     }
-    if debug_view == 5u {
+    if debug_view == DEBUG_VIEW_CHECK {
         // Check: magenta where anything is non-finite or outside its range (height outside
-        // [0, 1], a (mean) normal longer than 1, a negative colour); cyan where the colour clips
-        // above 1 on an 8-bit display; elsewhere the picture in grey.
+        // [0, 1], a (mean) normal longer than 1, a negative colour); cyan where the colour
+        // clips above 1 on an 8-bit display; elsewhere the picture in grey.
         let bad = !finite3(colour) || !finite3(n_avg) || !(abs(height - 0.5) <= 0.5001)
             || !(dot(n_avg, n_avg) <= 1.001) || any(colour < vec3<f32>(0.0));
         if bad {
