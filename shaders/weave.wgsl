@@ -193,6 +193,13 @@ fn cycles_sum(a: Cycles, b: Cycles) -> Cycles {
     return Cycles((a.whole + b.whole + i32(carry)) & 0xffffff, s - carry);
 }
 
+// Radians of a per pattern unit of x and of e per unit of y, as the phase uses them: the
+// frequency the renderer passes (the warp's snapped to whole cycles around a closed mesh).
+// Every chain-rule factor comes from here, so the slope is that of the height drawn.
+fn pattern_frequency() -> vec2<f32> {
+    return TAU * vec2<f32>(dot(frame.cycles_x, vec4<f32>(1.0)), dot(frame.cycles_y, vec4<f32>(1.0)));
+}
+
 // sin and cos of 2 pi t for t in cycles, with the argument kept in [-pi, pi].
 fn sincos_cycles(t: f32) -> vec2<f32> {
     let centred = (t - round(t)) * TAU;
@@ -261,9 +268,8 @@ fn weave_sample(p: vec2<f32>) -> vec3<f32> {
     let f_w = trig.x + r * abs(trig.z);
     let dfw_da = trig.y;
     let dfw_de = r * sign0(trig.z) * trig.w;
-    let da_dx = params.so / params.sa;
-    let de_dy = params.so / params.se;
-    return vec3<f32>((f_w + 1.0) * norm, dfw_da * da_dx * norm, dfw_de * de_dy * norm);
+    let freq = pattern_frequency();
+    return vec3<f32>((f_w + 1.0) * norm, dfw_da * freq.x * norm, dfw_de * freq.y * norm);
 }
 
 fn weave_height(p: vec2<f32>) -> f32 {
@@ -345,7 +351,7 @@ struct Pattern {
 
 // The weave at p averaged over the footprint spanned by dx = dpdx(p) and dy = dpdy(p).
 fn pattern_filtered(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
-    let k = vec2<f32>(dot(frame.cycles_x, vec4<f32>(1.0)), dot(frame.cycles_y, vec4<f32>(1.0)));
+    let k = pattern_frequency() / TAU;
     // The footprint's edges in cycles, per axis: what one pixel step moves each phase by.
     let fa = k.x * vec2<f32>(dx.x, dy.x);
     let fe = k.y * vec2<f32>(dx.y, dy.y);
@@ -362,8 +368,8 @@ fn pattern_filtered(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
     let norm = 1.0 / (2.0 + r);
     let height = (att_a * sc_a.x * sq_e + r * abs_sin_filtered(t.y, we) + 1.0) * norm;
 
-    let amp_x = params.so / params.sa * norm;
-    let amp_y = r * params.so / params.se * norm;
+    let amp_x = TAU * k.x * norm;
+    let amp_y = r * TAU * k.y * norm;
     let gx = amp_x * att_a * sc_a.y * sq_e;
     var gy: f32;
     if we < 1e-4 {
@@ -550,7 +556,7 @@ fn surface_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Surface {
             if aa_mode == AA_MODE_BANDLIMIT {
                 // The paper's vector from the filtered derivatives and height.
                 let norm = 1.0 / (2.0 + params.r);
-                let d = pat.gradient / (vec2<f32>(params.so / params.sa, params.so / params.se) * norm);
+                let d = pat.gradient / (pattern_frequency() * norm);
                 n_t = safe_normalize(vec3<f32>(d, pat.height), vec3<f32>(0.0, 0.0, 1.0));
             } else {
                 n_t = paper_normal(p);
