@@ -8,8 +8,9 @@
 pub mod app;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod bench;
-pub mod compare;
 pub mod gpu;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod measure;
 pub mod mesh;
 pub mod points;
 #[cfg(not(target_arch = "wasm32"))]
@@ -19,6 +20,7 @@ pub mod scene_file;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod serve;
 pub mod shader;
+pub mod source;
 pub mod weave;
 #[cfg(target_arch = "wasm32")]
 pub mod web;

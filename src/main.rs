@@ -511,7 +511,7 @@ fn parse_size(text: &str) -> Result<[f32; 2]> {
 }
 
 fn app(args: AppArgs) -> Result<()> {
-    use punos::app::source::FileSource;
+    use punos::source::FileSource;
     let size = parse_size(&args.size)?;
     let mut options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
@@ -637,8 +637,9 @@ fn bench_effects(
         let dir = out.join("absent");
         std::fs::create_dir_all(&dir)?;
         for e in &shader.layout.effects {
-            let off = effects::off_value(&e.field.kind).context("an effect kind")?;
-            let stripped = effects::without_effect(&shader, &e.field.name, &off)?;
+            let off =
+                punos::measure::effects::off_value(&e.field.kind).context("an effect kind")?;
+            let stripped = punos::shader::strip::without_effect(&shader, &e.field.name, &off)?;
             std::fs::write(
                 dir.join(format!("without-{}.wgsl", e.field.name)),
                 &stripped.source,

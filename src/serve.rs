@@ -8,6 +8,7 @@
 //! Routes: `GET /` and `GET /<file>` (the bundle), `GET /shader`, `PUT /shader` (with
 //! `If-Match`), `GET /events` (SSE: `shader` events carry the new ETag).
 
+use crate::source::{save_atomic, FileWatch, SourceEvent, WatchError};
 use axum::body::Bytes;
 use axum::extract::{DefaultBodyLimit, Request, State};
 use axum::http::{header, HeaderMap, HeaderValue, Method, StatusCode};
@@ -18,7 +19,6 @@ use axum::routing::get;
 use axum::Router;
 use sha2::{Digest, Sha256};
 use std::convert::Infallible;
-use std::io::Write;
 use std::net::{Ipv4Addr, SocketAddr};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -54,8 +54,8 @@ pub enum ServeError {
     Shader(PathBuf, std::io::Error),
     #[error("cannot listen on 127.0.0.1:{0}: {1} (pick another with --port)")]
     Bind(u16, std::io::Error),
-    #[error("cannot watch {0} for changes: {1}")]
-    Watch(PathBuf, notify::Error),
+    #[error(transparent)]
+    Watch(#[from] WatchError),
     #[error("{0}")]
     Io(#[from] std::io::Error),
 }
@@ -102,7 +102,7 @@ impl Server {
             .map_err(|e| ServeError::Bind(config.port, e))?;
         let addr = listener.local_addr()?;
         let (version_tx, version) = watch::channel(file_etag(&shader));
-        let watcher = runtime.block_on(async { watch_shader(&shader, version_tx) })?;
+        let watcher = watch_shader(&shader, version_tx)?;
         let shader_name = HeaderValue::from_str(&config.shader.display().to_string())
             .unwrap_or(HeaderValue::from_static("shader"));
         let shared = Arc::new(Shared {
@@ -235,9 +235,8 @@ fn file_etag(path: &Path) -> Version {
 }
 
 fn etag(bytes: &[u8]) -> String {
-    let digest = Sha256::digest(bytes);
-    let hex: String = digest[..12].iter().map(|b| format!("{b:02x}")).collect();
-    format!("\"{hex}\"")
+    // The first 12 bytes of the digest are plenty to tell versions apart.
+    format!("\"{:.24x}\"", Sha256::digest(bytes))
 }
 
 async fn get_shader(State(shared): State<Arc<Shared>>, headers: HeaderMap) -> Response {
@@ -311,7 +310,7 @@ async fn put_shader(
     }
     let path = shared.shader.clone();
     let bytes = text.as_bytes().to_vec();
-    match tokio::task::spawn_blocking(move || write_atomically(&path, &bytes)).await {
+    match tokio::task::spawn_blocking(move || save_atomic(&path, &bytes)).await {
         Ok(Ok(())) => (
             StatusCode::OK,
             [(header::ETAG, etag(text.as_bytes()))],
@@ -324,28 +323,6 @@ async fn put_shader(
         ),
         Err(e) => refuse(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()),
     }
-}
-
-/// The previous version goes to `<file>.bak`; the new one is written beside the file and
-/// renamed over it, so a reader sees the old or the new text, never a part.
-fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let name = path.file_name().unwrap_or_default().to_string_lossy();
-    let temp = dir.join(format!(".{name}.punos-save-{}", std::process::id()));
-    let written = (|| {
-        let mut file = std::fs::File::create(&temp)?;
-        file.write_all(bytes)?;
-        file.sync_all()?;
-        if let Ok(perms) = std::fs::metadata(path).map(|m| m.permissions()) {
-            std::fs::set_permissions(&temp, perms)?;
-        }
-        std::fs::copy(path, dir.join(format!("{name}.bak")))?;
-        std::fs::rename(&temp, path)
-    })();
-    if written.is_err() {
-        let _ = std::fs::remove_file(&temp);
-    }
-    written
 }
 
 /// `shader` events, each carrying the ETag of the new text (or `unavailable` with the reason
@@ -365,45 +342,20 @@ async fn events(
     Sse::new(stream).keep_alive(KeepAlive::default())
 }
 
-/// Watches the shader's folder (editors often save by renaming a new file over the old one,
-/// which a watch on the file itself would lose) and publishes each new version.
-fn watch_shader(
-    shader: &Path,
-    version: watch::Sender<Version>,
-) -> Result<notify::RecommendedWatcher, ServeError> {
-    use notify::Watcher;
-    let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel();
-    let name = shader.file_name().map(|n| n.to_os_string());
-    let mut watcher = notify::recommended_watcher(move |event: notify::Result<notify::Event>| {
-        let ours = event.is_ok_and(|e| {
-            e.paths
-                .iter()
-                .any(|p| p.file_name().map(|n| n.to_os_string()) == name)
+/// Publishes each new version of the shader file, as the one file watcher sees it.
+fn watch_shader(shader: &Path, version: watch::Sender<Version>) -> Result<FileWatch, WatchError> {
+    FileWatch::new(shader, move |event| {
+        let now = match event {
+            SourceEvent::Changed(text) => Some(etag(text.as_bytes())),
+            SourceEvent::Unavailable(_) => None,
+            SourceEvent::Saved | SourceEvent::SaveFailed(_) => return,
+        };
+        version.send_if_modified(|v| {
+            let changed = *v != now;
+            *v = now;
+            changed
         });
-        if ours {
-            let _ = tx.send(());
-        }
     })
-    .map_err(|e| ServeError::Watch(shader.to_path_buf(), e))?;
-    let dir = shader.parent().unwrap_or(Path::new("."));
-    watcher
-        .watch(dir, notify::RecursiveMode::NonRecursive)
-        .map_err(|e| ServeError::Watch(shader.to_path_buf(), e))?;
-    let shader = shader.to_path_buf();
-    tokio::spawn(async move {
-        while rx.recv().await.is_some() {
-            // One save is several events (truncate, write, close): settle, then read once.
-            tokio::time::sleep(Duration::from_millis(30)).await;
-            while rx.try_recv().is_ok() {}
-            let now = file_etag(&shader);
-            version.send_if_modified(|v| {
-                let changed = *v != now;
-                *v = now;
-                changed
-            });
-        }
-    });
-    Ok(watcher)
 }
 
 /// Files of the bundle, by plain name only: no sub-folders, no dot-files, no symlinks.
@@ -485,20 +437,18 @@ fn content_type(name: &str) -> &'static str {
 
 /// `%XX` decoding; `None` for a bad escape or a result that is not UTF-8.
 fn percent_decode(path: &str) -> Option<String> {
-    let bytes = path.as_bytes();
-    let mut out = Vec::with_capacity(bytes.len());
-    let mut i = 0;
-    while i < bytes.len() {
-        if bytes[i] == b'%' {
-            let hex = std::str::from_utf8(bytes.get(i + 1..i + 3)?).ok()?;
-            out.push(u8::from_str_radix(hex, 16).ok()?);
-            i += 3;
-        } else {
-            out.push(bytes[i]);
-            i += 1;
-        }
+    // percent-encoding passes a malformed escape through as it is; punos refuses it.
+    let well_formed = path
+        .split('%')
+        .skip(1)
+        .all(|rest| rest.len() >= 2 && rest.as_bytes()[..2].iter().all(u8::is_ascii_hexdigit));
+    if !well_formed {
+        return None;
     }
-    String::from_utf8(out).ok()
+    percent_encoding::percent_decode_str(path)
+        .decode_utf8()
+        .ok()
+        .map(|s| s.into_owned())
 }
 
 #[cfg(test)]

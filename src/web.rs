@@ -7,8 +7,8 @@
 //! The page's status bar shows the backend (also as `<html data-backend>`) and the state of
 //! the shader, so that people and tests can read them outside the canvas.
 
-use crate::app::source::{ShaderSource, SourceEvent};
 use crate::app::PunosApp;
+use crate::source::{ShaderSource, SourceEvent};
 use std::cell::RefCell;
 use std::rc::Rc;
 use wasm_bindgen::prelude::*;

@@ -67,7 +67,7 @@ fn error_against_reference_is_zero_for_the_reference_only() {
     let plain = accuracy::error_against_reference(&mut r, dense, 64, 48).unwrap();
     assert!(plain.error.rmse > 0.01, "{:?}", plain.error);
     assert_eq!(plain.image.dimensions(), (64, 48));
-    let heat = punos::compare::heatmap(&plain.image, &plain.reference);
+    let heat = punos::measure::compare::heatmap(&plain.image, &plain.reference);
     assert!(heat.pixels().any(|p| p[0] > 0));
 }
 

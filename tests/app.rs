@@ -3,11 +3,11 @@
 
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
-use punos::app::source::{MemoryHandle, MemorySource, SourceEvent};
 use punos::app::{PunosApp, Shown};
 use punos::mesh::MeshKind;
 use punos::scene::Scene;
 use punos::shader::{self, ParamValue};
+use punos::source::{MemoryHandle, MemorySource, SourceEvent};
 use std::cell::RefCell;
 use std::rc::Rc;
 
@@ -131,7 +131,7 @@ fn the_viewport_shows_what_the_renderer_draws_and_only_redraws_on_change() {
     let mut renderer = gpu.renderer();
     renderer.set_shader(h.state().shader()).unwrap();
     let direct = renderer.render_image(&shown.scene, w, hgt).unwrap();
-    let ssim = punos::compare::ssim(&crop, &direct).unwrap();
+    let ssim = punos::measure::compare::ssim(&crop, &direct).unwrap();
     assert!(ssim > 0.97, "viewport vs headless render: SSIM {ssim}");
 
     // A parameter change redraws once.

@@ -4,11 +4,13 @@
 
 mod common;
 
-use punos::bench::accuracy::bad_pixels;
-use punos::bench::effects::{bench_scene, off_value, without_effect};
+use punos::bench::effects::bench_scene;
+use punos::measure::effects::off_value;
+use punos::measure::error::bad_pixels;
 use punos::mesh::MeshKind;
 use punos::scene::Scene;
 use punos::scene_file::{from_toml, BUILTIN_PRESETS};
+use punos::shader::strip::without_effect;
 use punos::shader::{ParamKind, ParamLayout, ParamValue};
 
 const W: u32 = 64;

@@ -4,9 +4,9 @@
 //! user's text kept, the app running.
 
 use egui_kittest::Harness;
-use punos::app::source::FileSource;
 use punos::app::PunosApp;
 use punos::shader;
+use punos::source::FileSource;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};

@@ -31,7 +31,7 @@ fn every_mesh_matches_its_golden_image() {
         let golden = image::open(&path)
             .unwrap_or_else(|e| panic!("{path}: {e} (run PUNOS_BLESS=1 cargo test --test golden)"))
             .to_rgba8();
-        let score = punos::compare::ssim(&image, &golden).unwrap();
+        let score = punos::measure::compare::ssim(&image, &golden).unwrap();
         eprintln!("{}: SSIM {score:.5}", mesh.name());
         if score < MIN_SSIM {
             let actual = format!(
@@ -68,6 +68,6 @@ fn a_changed_parameter_fails_the_comparison() {
     let b = common::renderer()
         .render_image(&denser, WIDTH, HEIGHT)
         .unwrap();
-    let score = punos::compare::ssim(&a, &b).unwrap();
+    let score = punos::measure::compare::ssim(&a, &b).unwrap();
     assert!(score < MIN_SSIM, "SSIM {score}");
 }

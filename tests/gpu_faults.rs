@@ -14,7 +14,7 @@ fn tiles_draw_the_same_picture_as_one_piece() {
     let whole = r.render_image(&scene, 300, 200).unwrap();
     // Tiles of 128: a 3 x 2 grid with ragged right and bottom tiles.
     let tiled = r.render_image_tiled(&scene, 300, 200, 128).unwrap();
-    let ssim = punos::compare::ssim(&tiled, &whole).unwrap();
+    let ssim = punos::measure::compare::ssim(&tiled, &whole).unwrap();
     let differing = whole
         .pixels()
         .zip(tiled.pixels())

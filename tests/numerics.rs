@@ -5,7 +5,7 @@
 mod common;
 
 use proptest::prelude::*;
-use punos::bench::accuracy::bad_pixels;
+use punos::measure::error::bad_pixels;
 use punos::mesh::MeshKind;
 use punos::scene::{OrbitCamera, Scene};
 use punos::shader::{ParamKind, ParamLayout, ParamValue, ParamValues};
@@ -517,8 +517,8 @@ fn a_1000_m_floor_keeps_its_weave() {
         let (reduced_far, reduced_near) = (image(far, "reduced"), image(near, "reduced"));
         let (naive_far, naive_near) = (image(far, "naive"), image(near, "naive"));
         drop(r);
-        let ok = punos::compare::ssim(&reduced_far, &reduced_near).unwrap();
-        let naive = punos::compare::ssim(&naive_far, &naive_near).unwrap();
+        let ok = punos::measure::compare::ssim(&reduced_far, &reduced_near).unwrap();
+        let naive = punos::measure::compare::ssim(&naive_far, &naive_near).unwrap();
         eprintln!(
             "offset {:e}: reduced SSIM {ok:.4}, naive SSIM {naive:.4}",
             far.0

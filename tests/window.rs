@@ -94,7 +94,7 @@ fn the_window_shows_what_the_headless_renderer_draws() {
     let mut renderer = gpu.renderer();
     renderer.set_shader(&shader).unwrap();
     let direct = renderer.render_image(&scene, w, h).unwrap();
-    let ssim = punos::compare::ssim(&viewport, &direct).unwrap();
+    let ssim = punos::measure::compare::ssim(&viewport, &direct).unwrap();
     if ssim <= 0.95 {
         viewport.save(dir.join("viewport.png")).unwrap();
         direct.save(dir.join("direct.png")).unwrap();

@@ -13,6 +13,8 @@ pub enum Widget {
         lo: f32,
         hi: f32,
         log: bool,
+        /// `step=S` of the annotation; None: continuous.
+        step: Option<f32>,
     },
     /// A float without a documented range, or an integer.
     Number {
@@ -46,12 +48,14 @@ fn control(field: &ParamField) -> Control {
         ParamKind::Float {
             range: Some((lo, hi)),
             log,
+            step,
             ..
         } => Widget::Slider {
             lo: *lo,
             hi: *hi,
             // A log slider needs a positive lower end.
             log: *log && *lo > 0.0,
+            step: *step,
         },
         ParamKind::Float { range: None, .. } => Widget::Number { integer: false },
         ParamKind::Integer { .. } => Widget::Number { integer: true },
@@ -85,16 +89,14 @@ pub fn clamp_typed(value: f64, lo: f32, hi: f32) -> (f64, Option<String>) {
     }
 }
 
-/// Shows the control of every parameter whose effect is on; returns true when the scene
-/// changed. `notes` holds a message per parameter (clamps, refusals) shown under its control
+/// Shows the control of every parameter whose effect is on. `notes` holds a message per parameter (clamps, refusals) shown under its control
 /// until the next good edit.
 pub fn show(
     ui: &mut egui::Ui,
     layout: &ParamLayout,
     scene: &mut Scene,
     notes: &mut BTreeMap<String, String>,
-) -> bool {
-    let mut changed = false;
+) {
     for field in &layout.fields {
         if !layout.field_active(field, &scene.effects) {
             continue;
@@ -110,7 +112,6 @@ pub fn show(
         if let Some(value) = new.filter(|v| *v != current) {
             match scene.set_param(layout, &c.name, &value) {
                 Ok(()) => {
-                    changed = true;
                     if !notes.get(&c.name).is_some_and(|n| n.contains("clamped")) {
                         notes.remove(&c.name);
                     }
@@ -124,7 +125,6 @@ pub fn show(
             ui.colored_label(ui.visuals().warn_fg_color, format!("  {note}"));
         }
     }
-    changed
 }
 
 /// One switch or choice per effect, with what it costs where `costs` has a figure for it
@@ -168,11 +168,12 @@ fn edit(
         _ => 0.0,
     };
     match &c.widget {
-        Widget::Slider { lo, hi, log } => {
+        Widget::Slider { lo, hi, log, step } => {
             let mut v = number(current);
             let response = ui.add(
                 egui::Slider::new(&mut v, *lo as f64..=*hi as f64)
                     .logarithmic(*log)
+                    .step_by(step.map_or(0.0, f64::from))
                     // Typed values come through unclamped so the clamp can be reported.
                     .clamping(egui::SliderClamping::Never)
                     .text(&c.label),
@@ -273,7 +274,8 @@ mod tests {
             Widget::Slider {
                 lo: 0.001,
                 hi: 100000.0,
-                log: true
+                log: true,
+                step: None
             }
         );
         assert_eq!(by("so").offset, 0);

@@ -1,13 +1,11 @@
 //! The playground window: a viewport drawn by the renderer, controls generated from the
 //! shader, hot reload, an editor, screenshots and presets. Native and web builds share this
-//! app; what needs a file system sits behind [`source::ShaderSource`] and the `native`
+//! app; what needs a file system sits behind [`crate::source::ShaderSource`] and the `native`
 //! module.
 
 pub mod camera;
 pub mod controls;
 pub mod editor;
-pub mod reload;
-pub mod source;
 mod viewport;
 
 #[cfg(not(target_arch = "wasm32"))]
@@ -17,11 +15,11 @@ use crate::mesh::MeshKind;
 use crate::scene::Scene;
 use crate::scene_file::{self, ShotMetadata};
 use crate::shader::{self, CompiledShader, Diagnostic, ParamError};
-use reload::{Origin, Reload, Status};
-use source::{ShaderSource, SourceEvent};
+use crate::source::reload::{Origin, Reload, Status};
+use crate::source::{ShaderSource, SourceEvent};
 use std::collections::{BTreeMap, BTreeSet};
-// web_time: std::time::Instant panics in the browser; on native it is std's.
 use viewport::Viewport;
+// web_time: std::time::Instant panics in the browser; on native it is std's.
 use web_time::{Duration, Instant};
 
 /// Where the viewport sits once it first shows the scene, in physical pixels of the window's
@@ -37,7 +35,7 @@ pub struct Shown {
 
 type ShownHook = Box<dyn FnOnce(&Shown)>;
 
-/// Largest screenshot side offered; the adapter's own limit may be lower.
+/// The screenshot size: the viewport's, or `width` x `height` (up to what the adapter renders).
 struct ShotSettings {
     at_viewport_size: bool,
     width: u32,
@@ -74,12 +72,12 @@ pub struct PunosApp {
     #[cfg(not(target_arch = "wasm32"))]
     accuracy: Option<(
         Scene,
-        crate::bench::accuracy::ErrorFigures,
+        crate::measure::error::ErrorFigures,
         egui::TextureHandle,
     )>,
     /// The last effect-cost measurement, with the scene it was made for.
     #[cfg(not(target_arch = "wasm32"))]
-    effect_costs: Option<(Scene, Vec<crate::bench::effects::EffectCost>)>,
+    effect_costs: Option<(Scene, Vec<crate::measure::effects::EffectCost>)>,
 }
 
 impl PunosApp {
@@ -487,7 +485,7 @@ impl PunosApp {
             .clicked()
         {
             if let Some(v) = &mut self.viewport {
-                match crate::bench::effects::effect_costs(
+                match crate::measure::effects::effect_costs(
                     &mut v.renderer,
                     &self.scene,
                     SIZE[0],
@@ -514,18 +512,18 @@ impl PunosApp {
         });
         if ui
             .button("Measure error against the reference")
-            .on_hover_text(crate::bench::accuracy::REFERENCE)
+            .on_hover_text(crate::measure::error::REFERENCE)
             .clicked()
         {
             if let Some(v) = &mut self.viewport {
-                match crate::bench::accuracy::error_against_reference(
+                match crate::measure::error::error_against_reference(
                     &mut v.renderer,
                     &self.scene,
                     SIZE[0],
                     SIZE[1],
                 ) {
                     Ok(c) => {
-                        let heat = crate::compare::heatmap(&c.image, &c.reference);
+                        let heat = crate::measure::compare::heatmap(&c.image, &c.reference);
                         let image = egui::ColorImage::from_rgba_unmultiplied(
                             [heat.width() as usize, heat.height() as usize],
                             heat.as_raw(),

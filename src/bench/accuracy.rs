@@ -1,63 +1,19 @@
 //! Accuracy against cost: every quality knob of the shader rendered, timed and compared with
-//! a reference of much higher quality.
-//!
-//! Reference (per scene): the same scene with the pattern supersampled 16 x 16 inside the
-//! shader (256 samples on a grid over each pixel's footprint), reduced phase, analytic
-//! normals. Error: 1 - SSIM (image-compare MSSIMSimple, worst of R, G, B) and RMSE of the
-//! 8-bit sRGB pictures, as a user sees them.
+//! a reference of much higher quality ([`crate::measure::error`] says which and how).
 
-use crate::compare;
-use crate::gpu::{RenderError, Renderer, TimingStats};
+use crate::gpu::{RenderError, Renderer};
+use crate::measure::error::compare_images;
+use crate::measure::timing::{measure_frames, TimingStats};
+use crate::measure::{median, MeasureError};
 use crate::mesh::MeshKind;
 use crate::scene::{OrbitCamera, Scene};
 use crate::shader::{ParamError, ParamLayout, ParamValue};
-use image::RgbaImage;
 
-/// What the reference is, for reports.
-pub const REFERENCE: &str =
-    "16x16 pattern supersampling in the shader, reduced phase, analytic normals";
-/// How error is measured, for reports.
-pub const METRIC: &str =
-    "1 - SSIM (image-compare MSSIMSimple, worst of R,G,B) and RMSE of the 8-bit sRGB images";
-
-/// One combination of quality knobs: parameter overrides on top of a scene.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Setting {
-    pub name: String,
-    pub values: Vec<(&'static str, &'static str)>,
-}
-
-impl Setting {
-    fn new(name: &str, values: &[(&'static str, &'static str)]) -> Self {
-        Setting {
-            name: name.to_string(),
-            values: values.to_vec(),
-        }
-    }
-
-    /// `scene` with this setting's knobs (parameters or effects), each checked against the
-    /// shader's layout.
-    pub fn apply(&self, scene: &Scene, layout: &ParamLayout) -> Result<Scene, ParamError> {
-        let mut out = scene.clone();
-        for (name, value) in &self.values {
-            out.set_text(layout, name, value)?;
-        }
-        Ok(out)
-    }
-}
-
-/// The reference setting.
-pub fn reference_setting() -> Setting {
-    Setting::new(
-        "reference",
-        &[
-            ("aa_mode", "supersample"),
-            ("ss_grid", "16x16"),
-            ("normal_mode", "analytic"),
-            ("phase_mode", "reduced"),
-        ],
-    )
-}
+// The benchmark's vocabulary, defined with the measurements the app shares.
+pub use crate::measure::error::{
+    bad_pixels, error_against_reference, reference_setting, Comparison, ErrorFigures, Setting,
+    METRIC, REFERENCE,
+};
 
 /// Supersampling with one of the `ss_grid` options ("4x4").
 fn supersample(grid: &'static str) -> Setting {
@@ -178,70 +134,16 @@ pub fn scenes(layout: &ParamLayout) -> Result<Vec<BenchScene>, ParamError> {
     ])
 }
 
-/// Error of one picture against another.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ErrorFigures {
-    /// 1 - SSIM: 0 for identical pictures.
-    pub dssim: f64,
-    pub rmse: f64,
-}
-
 #[derive(Debug, thiserror::Error)]
 pub enum BenchError {
     #[error(transparent)]
     Render(#[from] RenderError),
     #[error(transparent)]
     Param(#[from] ParamError),
-    #[error("comparing pictures: {0}")]
-    Compare(#[from] image_compare::CompareError),
+    #[error(transparent)]
+    Measure(#[from] MeasureError),
     #[error("{0}")]
     Io(String),
-}
-
-pub fn compare_images(
-    image: &RgbaImage,
-    reference: &RgbaImage,
-) -> Result<ErrorFigures, BenchError> {
-    Ok(ErrorFigures {
-        dssim: (1.0 - compare::ssim(image, reference)?).max(0.0),
-        rmse: compare::rmse(image, reference)?,
-    })
-}
-
-/// A setting's picture next to its reference, with the error between them.
-pub struct Comparison {
-    pub image: RgbaImage,
-    pub reference: RgbaImage,
-    pub error: ErrorFigures,
-}
-
-/// "How far is this scene's setting from the reference?": renders `scene` as it is and with
-/// the reference setting at `width` x `height`, and compares them. For the accuracy panel
-/// and the benchmark alike.
-pub fn error_against_reference(
-    renderer: &mut Renderer,
-    scene: &Scene,
-    width: u32,
-    height: u32,
-) -> Result<Comparison, BenchError> {
-    let layout = renderer.layout()?;
-    let reference_scene = reference_setting().apply(scene, &layout)?;
-    let reference = renderer.render_image(&reference_scene, width, height)?;
-    let image = renderer.render_image(scene, width, height)?;
-    let error = compare_images(&image, &reference)?;
-    Ok(Comparison {
-        image,
-        reference,
-        error,
-    })
-}
-
-/// Pixels whose linear colour is non-finite, or exactly the shader's magenta marker.
-pub fn bad_pixels(linear: &[[f32; 4]]) -> usize {
-    linear
-        .iter()
-        .filter(|p| !p.iter().all(|c| c.is_finite()) || p[..3] == [1.0, 0.0, 1.0])
-        .count()
 }
 
 /// One measured point.
@@ -333,7 +235,8 @@ pub fn normal_cost(
     let mut times = vec![Vec::new(); methods.len()];
     for _ in 0..rounds.max(1) {
         for (scene, t) in scenes.iter().zip(&mut times) {
-            let stats = renderer.measure(
+            let stats = measure_frames(
+                renderer,
                 scene,
                 options.width,
                 options.height,
@@ -343,16 +246,12 @@ pub fn normal_cost(
             t.push(stats.best_ms());
         }
     }
-    let med = |v: &mut Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
     Ok(NormalCost {
         scene: bench.name,
         rounds: rounds.max(1),
-        flat_ms: med(&mut times[0]),
-        analytic_ms: med(&mut times[1]),
-        central_ms: med(&mut times[2]),
+        flat_ms: median(&times[0]),
+        analytic_ms: median(&times[1]),
+        central_ms: median(&times[2]),
     })
 }
 
@@ -395,7 +294,7 @@ pub fn run(
             } else {
                 (options.warmup, options.frames)
             };
-            let timing = renderer.measure(&scene, w, h, warmup, frames)?;
+            let timing = measure_frames(renderer, &scene, w, h, warmup, frames)?;
             let row = Row {
                 scene: bench.name,
                 setting: setting.name.clone(),

@@ -9,11 +9,12 @@
 //! does not cover, the thread, installing the result) and wgpu's and the driver's (shader
 //! module and pipeline build, then the first frame: draw and wait for the GPU).
 
-use crate::app::reload::{Origin, Reload};
-use crate::app::source::{FileSource, ShaderSource, SourceEvent};
-use crate::gpu::{Gpu, Target};
+use crate::gpu::{texture_2d, BuildTiming, Gpu, Renderer, Target};
 use crate::mesh::MeshKind;
 use crate::scene::Scene;
+use crate::shader::CompiledShader;
+use crate::source::reload::{Origin, Reload};
+use crate::source::{FileSource, ShaderSource, SourceEvent};
 use anyhow::{bail, Context, Result};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -95,47 +96,24 @@ pub fn run(options: Options) -> Result<Report> {
             Box::new(move || {
                 let _ = wake_tx.send(());
             }),
-        )
-        .map_err(anyhow::Error::msg)?;
-        let mut wait_for = |text: &str| -> Result<()> {
-            let deadline = Instant::now() + Duration::from_secs(5);
-            loop {
-                for event in source.poll() {
-                    match event {
-                        SourceEvent::Changed(t) if t == text => return Ok(()),
-                        SourceEvent::Unavailable(why) => bail!("{why}"),
-                        _ => {}
-                    }
-                }
-                let left = deadline.saturating_duration_since(Instant::now());
-                if left.is_zero() {
-                    bail!("no file event within 5 s of the save");
-                }
-                let _ = wake_rx.recv_timeout(left);
-            }
-        };
+        )?;
+        let mut wait_for = |text: &str| wait_for_text(&mut source, &wake_rx, text);
         wait_for(crate::DEFAULT_SHADER)?;
         let label = path.display().to_string();
         let initial = crate::shader::compile(&label, crate::DEFAULT_SHADER)
             .map_err(|_| anyhow::anyhow!("the built-in shader does not compile"))?;
         renderer.set_shader(&initial)?;
         let mut reload = Reload::new(&label, initial);
-        // The first frame builds the pipeline for the target's format; later shaders get
-        // theirs in `set_shader`, as in the app.
-        let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("bench frame"),
-            size: wgpu::Extent3d {
-                width: options.width,
-                height: options.height,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba8UnormSrgb,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-            view_formats: &[],
-        });
+        // The first frame builds the pipeline for the target's format; each later shader
+        // gets its own when it is installed (`finish_build`), as in the app.
+        let texture = texture_2d(
+            &gpu.device,
+            "bench frame",
+            [options.width, options.height],
+            wgpu::TextureFormat::Rgba8UnormSrgb,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+            &[],
+        );
         let view = texture.create_view(&Default::default());
         let target = Target {
             view: &view,
@@ -144,11 +122,9 @@ pub fn run(options: Options) -> Result<Report> {
             height: options.height,
         };
         let scene = Scene::new(MeshKind::Plane);
-        let frame = |renderer: &mut crate::gpu::Renderer| -> Result<()> {
+        let frame = |renderer: &mut Renderer| -> Result<()> {
             renderer.render(&scene, &target)?;
-            gpu.device
-                .poll(wgpu::PollType::wait_indefinitely())
-                .map_err(|e| anyhow::anyhow!("{e}"))?;
+            gpu.device.poll(wgpu::PollType::wait_indefinitely())?;
             Ok(())
         };
         frame(&mut renderer)?;
@@ -165,24 +141,7 @@ pub fn run(options: Options) -> Result<Report> {
             } else {
                 Path::Serial
             };
-            let (candidate, gpu) = match path {
-                Path::Overlapped => {
-                    let gpu_side = &renderer;
-                    let (candidate, build) = reload
-                        .offer_while(&text, Origin::File, || gpu_side.start_build(&text))
-                        .context("the nudged shader did not compile")?;
-                    let gpu = renderer.finish_build(&candidate, build)?;
-                    (candidate, gpu)
-                }
-                Path::Serial => {
-                    let candidate = reload
-                        .offer(&text, Origin::File)
-                        .context("the nudged shader did not compile")?;
-                    let build = renderer.start_build(&text);
-                    let gpu = renderer.finish_build(&candidate, build)?;
-                    (candidate, gpu)
-                }
-            };
+            let (candidate, gpu) = take_in(path, &mut reload, &mut renderer, &text)?;
             reload.accept(candidate);
             let t_installed = Instant::now();
             frame(&mut renderer)?;
@@ -211,6 +170,51 @@ pub fn run(options: Options) -> Result<Report> {
     })
 }
 
+/// Waits until `source` reports `text` (the save just made), at most 5 s.
+fn wait_for_text(source: &mut FileSource, woken: &mpsc::Receiver<()>, text: &str) -> Result<()> {
+    let deadline = Instant::now() + Duration::from_secs(5);
+    loop {
+        for event in source.poll() {
+            match event {
+                SourceEvent::Changed(t) if t == text => return Ok(()),
+                SourceEvent::Unavailable(why) => bail!("{why}"),
+                _ => {}
+            }
+        }
+        let left = deadline.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            bail!("no file event within 5 s of the save");
+        }
+        let _ = woken.recv_timeout(left);
+    }
+}
+
+/// Compiles and installs `text` the `path` way: the compiled shader (for the reload to
+/// accept) and when the GPU side built it.
+fn take_in(
+    path: Path,
+    reload: &mut Reload,
+    renderer: &mut Renderer,
+    text: &str,
+) -> Result<(CompiledShader, BuildTiming)> {
+    let candidate = match path {
+        Path::Overlapped => {
+            let gpu_side = &*renderer;
+            let (candidate, build) = reload
+                .offer_while(text, Origin::File, || gpu_side.start_build(text))
+                .context("the nudged shader did not compile")?;
+            let gpu = renderer.finish_build(&candidate, build)?;
+            return Ok((candidate, gpu));
+        }
+        Path::Serial => reload
+            .offer(text, Origin::File)
+            .context("the nudged shader did not compile")?,
+    };
+    let build = renderer.start_build(text);
+    let gpu = renderer.finish_build(&candidate, build)?;
+    Ok((candidate, gpu))
+}
+
 /// Reads one stage's milliseconds from a sample.
 type Stage = fn(&Sample) -> f64;
 
@@ -220,7 +224,7 @@ impl Report {
     }
 
     pub fn print(&self) {
-        use super::percentile;
+        use crate::measure::percentile;
         let o = &self.options;
         let overlapped = self.samples(Path::Overlapped).count();
         println!("adapter: {}", self.adapter);

@@ -1,14 +1,19 @@
-//! GPU side: device setup, the renderer, read-back, the probe and frame timing.
+//! GPU side: device setup, the renderer, read-back, the probe, frame timing and the errors.
 
+mod error;
 mod probe;
+mod readback;
 mod renderer;
+mod srgb_encode;
 mod timing;
 
+pub use error::{BuildError, RenderError};
 pub use probe::ProbeSample;
 pub use renderer::{
-    BuildTiming, FrameUniform, RenderError, Renderer, ShaderBuild, Target, MAX_PICTURE_SIDE,
+    BuildTiming, FrameUniform, Offscreen, Renderer, ShaderBuild, Target, MAX_PICTURE_SIDE,
 };
-pub use timing::{FrameTiming, TimingStats};
+pub use srgb_encode::SrgbEncode;
+pub use timing::FrameTiming;
 
 /// A single-level 2D texture: every texture punos makes (depth, offscreen targets, the
 /// viewport's) is one.

@@ -1,6 +1,8 @@
 //! The probe: the shader's own `weave_sample`, evaluated on the GPU at given pattern points.
 
-use super::renderer::{read_buffer, FrameUniform, RenderError, Renderer};
+use super::error::RenderError;
+use super::readback::read_buffer;
+use super::renderer::{FrameUniform, ProbeParts, Renderer};
 use crate::scene::Scene;
 use wgpu::util::DeviceExt;
 
@@ -32,7 +34,13 @@ impl Renderer {
         let queue = self.queue().clone();
         let shader = self.shader().ok_or(RenderError::NoShader)?.clone();
         let frame = FrameUniform::new(scene, &shader, 1.0, None);
-        let (pipeline, io_layout, uniforms, params, frame_buffer) = self.probe_parts()?;
+        let ProbeParts {
+            pipeline,
+            io_layout,
+            uniforms,
+            params,
+            frame: frame_buffer,
+        } = self.probe_parts()?;
         queue.write_buffer(frame_buffer, 0, bytemuck::bytes_of(&frame));
         queue.write_buffer(params, 0, &shader.layout.encode(&scene.params));
 

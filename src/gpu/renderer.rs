@@ -2,9 +2,12 @@
 //! a depth buffer, and reads pictures back. The window, screenshots, tests, benchmarks and
 //! the web build all use it.
 
+use super::error::{BuildError, RenderError};
+use super::readback::read_buffer;
+use super::timing::{FrameTiming, GpuTimer};
 use crate::mesh::{Mesh, MeshKind, PlainVertex, TANGENT_ATTRIBUTES};
 use crate::scene::Scene;
-use crate::shader::{CompiledShader, Diagnostic};
+use crate::shader::CompiledShader;
 use crate::weave;
 use std::collections::HashMap;
 use web_time::Instant;
@@ -85,8 +88,8 @@ impl TileWindow {
 }
 
 /// A texture to render into and read back, with its view.
-pub(super) struct Offscreen {
-    pub texture: wgpu::Texture,
+pub struct Offscreen {
+    texture: wgpu::Texture,
     view: wgpu::TextureView,
     format: wgpu::TextureFormat,
 }
@@ -108,18 +111,6 @@ pub struct Target<'a> {
     pub format: wgpu::TextureFormat,
     pub width: u32,
     pub height: u32,
-}
-
-#[derive(Debug, thiserror::Error)]
-pub enum RenderError {
-    #[error("no shader has compiled yet")]
-    NoShader,
-    #[error("{}", .0.iter().map(ToString::to_string).collect::<Vec<_>>().join("\n"))]
-    Shader(Vec<Diagnostic>),
-    #[error("GPU error: {0}")]
-    Gpu(String),
-    #[error("{0}")]
-    Size(String),
 }
 
 struct GpuMesh {
@@ -249,7 +240,7 @@ fn scoped_weave_pipeline(
     let pipeline = create_weave_pipeline(device, layout, module, spec);
     match scope_error(scope) {
         None => Ok(pipeline),
-        Some(err) => Err(RenderError::Gpu(err)),
+        Some(err) => Err(RenderError::Wgpu(err)),
     }
 }
 
@@ -274,7 +265,7 @@ fn build_on_gpu(
     layout: &wgpu::PipelineLayout,
     source: &str,
     spec: Option<PipelineSpec>,
-) -> Result<GpuBuild, String> {
+) -> Result<GpuBuild, BuildError> {
     let started = Instant::now();
     let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -282,7 +273,7 @@ fn build_on_gpu(
         source: wgpu::ShaderSource::Wgsl(source.into()),
     });
     if let Some(err) = scope_error(scope) {
-        return Err(err);
+        return Err(BuildError::Refused(err));
     }
     let pipeline = spec.map(|spec| {
         let pipeline = scoped_weave_pipeline(device, layout, &module, &spec);
@@ -302,7 +293,18 @@ fn build_on_gpu(
 /// verdict on the same text. `None`: not built yet (in a browser).
 pub struct ShaderBuild {
     source: String,
-    built: Option<Result<GpuBuild, String>>,
+    built: Option<Result<GpuBuild, BuildError>>,
+}
+
+/// What the probe dispatch needs from the renderer ([`Renderer::probe_parts`]).
+pub(super) struct ProbeParts<'a> {
+    pub pipeline: &'a wgpu::ComputePipeline,
+    /// Layout of group 1: the points in, the samples out.
+    pub io_layout: &'a wgpu::BindGroupLayout,
+    /// Group 0: the shader's parameters and the frame uniform.
+    pub uniforms: &'a wgpu::BindGroup,
+    pub params: &'a wgpu::Buffer,
+    pub frame: &'a wgpu::Buffer,
 }
 
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
@@ -324,7 +326,7 @@ pub struct Renderer {
     /// The colour format and effect set of the last frame drawn.
     last_drawn: Option<(wgpu::TextureFormat, crate::shader::ParamValues)>,
     /// Frame timestamps, where the device has them (see `timing`).
-    pub(super) timer: Option<super::timing::GpuTimer>,
+    timer: Option<GpuTimer>,
 }
 
 fn pipeline_layout(
@@ -389,7 +391,7 @@ impl Renderer {
             active: None,
             pipelines_built: 0,
             last_drawn: None,
-            timer: super::timing::GpuTimer::new(device, queue),
+            timer: GpuTimer::new(device, queue),
         }
     }
 
@@ -444,16 +446,16 @@ impl Renderer {
         Some(PipelineSpec::new(&shader.layout, *format, effects))
     }
 
-    fn build_now(&self, source: &str, spec: Option<PipelineSpec>) -> Result<GpuBuild, String> {
+    fn build_now(&self, source: &str, spec: Option<PipelineSpec>) -> Result<GpuBuild, BuildError> {
         if source.len() > crate::shader::MAX_SOURCE_BYTES {
-            return Err("the shader text is too large to build".into());
+            return Err(BuildError::TooLarge);
         }
         // wgpu sees texts naga has not vetted: a panic in its parser must not take the editor
         // session down (the error scope pops itself on the way out).
         std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             build_on_gpu(&self.device, &self.draw_layout, source, spec)
         }))
-        .unwrap_or_else(|_| Err("wgpu panicked on this shader text".into()))
+        .unwrap_or_else(|_| Err(BuildError::Panicked))
     }
 
     /// Makes `shader`, the compiled text of `build`, the one that draws. On a GPU-side
@@ -471,13 +473,13 @@ impl Renderer {
     fn install(
         &mut self,
         shader: &CompiledShader,
-        built: Option<Result<GpuBuild, String>>,
+        built: Option<Result<GpuBuild, BuildError>>,
     ) -> Result<BuildTiming, RenderError> {
         let built = match built {
             Some(built) => built,
             None => self.build_now(&shader.source, self.last_spec(shader)),
         };
-        let gpu = built.map_err(RenderError::Gpu)?;
+        let gpu = built?;
         let params = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("punos params"),
             size: (shader.layout.size as u64).max(16).next_multiple_of(16),
@@ -705,7 +707,7 @@ impl Renderer {
     }
 
     /// A render target of the given size that can be read back.
-    pub(super) fn offscreen(
+    pub fn offscreen(
         &self,
         width: u32,
         height: u32,
@@ -786,7 +788,7 @@ impl Renderer {
         );
         self.queue.submit([encoder.finish()]);
         if let Some(err) = scope_error(scope) {
-            return Err(RenderError::Gpu(err));
+            return Err(RenderError::Wgpu(err));
         }
         let bytes = read_buffer(&self.device, &buffer)?;
         let mut out = Vec::with_capacity((row * height) as usize);
@@ -859,27 +861,61 @@ impl Renderer {
         Ok(bytemuck::cast_slice::<u8, [f32; 4]>(&texels).to_vec())
     }
 
-    pub(super) fn probe_parts(
+    /// Draws `scene` into `target`, waits until the GPU is done, and says what it cost.
+    pub fn render_timed(
         &mut self,
-    ) -> Result<
-        (
-            &wgpu::ComputePipeline,
-            &wgpu::BindGroupLayout,
-            &wgpu::BindGroup,
-            &wgpu::Buffer,
-            &wgpu::Buffer,
-        ),
-        RenderError,
-    > {
+        scene: &Scene,
+        target: &Target,
+    ) -> Result<FrameTiming, RenderError> {
+        let timer = self.timer.take();
+        let result = self.render_timed_with(timer.as_ref(), scene, target);
+        self.timer = timer;
+        result
+    }
+
+    fn render_timed_with(
+        &mut self,
+        timer: Option<&GpuTimer>,
+        scene: &Scene,
+        target: &Target,
+    ) -> Result<FrameTiming, RenderError> {
+        let mut encoder = self.device.create_command_encoder(&Default::default());
+        self.encode_with(
+            scene,
+            target,
+            &mut encoder,
+            timer.map(GpuTimer::pass_writes),
+            None,
+        )?;
+        if let Some(t) = timer {
+            t.resolve(&mut encoder);
+        }
+        let started = Instant::now();
+        self.queue.submit([encoder.finish()]);
+        self.device.poll(wgpu::PollType::wait_indefinitely())?;
+        let wall_ms = started.elapsed().as_secs_f64() * 1e3;
+        let gpu_ms = match timer {
+            Some(t) => t.read_ms(&self.device)?,
+            None => None,
+        };
+        Ok(FrameTiming { gpu_ms, wall_ms })
+    }
+
+    /// Whether [`Renderer::render_timed`] reports GPU time on this device.
+    pub fn has_gpu_timer(&self) -> bool {
+        self.timer.is_some()
+    }
+
+    /// The probe's pipeline for the drawing shader (built on first use) and what it binds.
+    pub(super) fn probe_parts(&mut self) -> Result<ProbeParts<'_>, RenderError> {
         let active = self.active.as_ref().ok_or(RenderError::NoShader)?;
         let limits = self.device.limits();
         if limits.max_storage_buffers_per_shader_stage < 2
             || limits.max_compute_workgroups_per_dimension == 0
         {
-            return Err(RenderError::Gpu(
+            return Err(RenderError::Unsupported(
                 "this adapter has no compute shaders with storage buffers (as on WebGL2); \
-                 the probe needs them"
-                    .into(),
+                 the probe needs them",
             ));
         }
         if active.probe.is_none() {
@@ -911,23 +947,23 @@ impl Renderer {
             self.active.as_mut().expect("checked above").probe = Some(pipeline);
         }
         let active = self.active.as_ref().expect("checked above");
-        Ok((
-            active.probe.as_ref().expect("built above"),
-            self.probe_layout.as_ref().expect("built above"),
-            &active.bind_group,
-            &active.params,
-            &self.frame,
-        ))
+        Ok(ProbeParts {
+            pipeline: active.probe.as_ref().expect("built above"),
+            io_layout: self.probe_layout.as_ref().expect("built above"),
+            uniforms: &active.bind_group,
+            params: &active.params,
+            frame: &self.frame,
+        })
     }
 }
 
 /// What an error scope caught. Native waits for the answer; a browser cannot block, so there
 /// the answer goes to the log when it comes (naga has validated the shader before, so a
 /// GPU-side refusal is rare).
-fn scope_error(scope: wgpu::ErrorScopeGuard) -> Option<String> {
+fn scope_error(scope: wgpu::ErrorScopeGuard) -> Option<wgpu::Error> {
     #[cfg(not(target_arch = "wasm32"))]
     {
-        pollster::block_on(scope.pop()).map(|e| e.to_string())
+        pollster::block_on(scope.pop())
     }
     #[cfg(target_arch = "wasm32")]
     {
@@ -939,39 +975,4 @@ fn scope_error(scope: wgpu::ErrorScopeGuard) -> Option<String> {
         });
         None
     }
-}
-
-/// Maps a MAP_READ buffer and copies it out.
-#[cfg(target_arch = "wasm32")]
-pub(super) fn read_buffer(
-    _device: &wgpu::Device,
-    _buffer: &wgpu::Buffer,
-) -> Result<Vec<u8>, RenderError> {
-    Err(RenderError::Gpu(
-        "reading pictures back needs a blocking wait, which a browser does not allow".into(),
-    ))
-}
-
-/// Maps a MAP_READ buffer and copies it out.
-#[cfg(not(target_arch = "wasm32"))]
-pub(super) fn read_buffer(
-    device: &wgpu::Device,
-    buffer: &wgpu::Buffer,
-) -> Result<Vec<u8>, RenderError> {
-    let (tx, rx) = std::sync::mpsc::channel();
-    buffer.slice(..).map_async(wgpu::MapMode::Read, move |r| {
-        let _ = tx.send(r);
-    });
-    device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .map_err(|e| RenderError::Gpu(e.to_string()))?;
-    rx.recv()
-        .map_err(|e| RenderError::Gpu(e.to_string()))?
-        .map_err(|e| RenderError::Gpu(e.to_string()))?;
-    let bytes = buffer
-        .get_mapped_range(..)
-        .map_err(|e| RenderError::Gpu(e.to_string()))?
-        .to_vec();
-    buffer.unmap();
-    Ok(bytes)
 }

@@ -1,11 +1,16 @@
 //! Shader text to [`CompiledShader`]: naga parse and validate, the contract the renderer
 //! relies on (entry points, `Params`, `Frame`), and the parameter layout.
 
+mod annotation;
 mod diagnostics;
+mod params;
 mod reflect;
+// naga writes WGSL only in native builds.
+#[cfg(not(target_arch = "wasm32"))]
+pub mod strip;
 
 pub use diagnostics::Diagnostic;
-pub use reflect::{
+pub use params::{
     EffectField, ParamError, ParamField, ParamKind, ParamLayout, ParamValue, ParamValues,
     TANGENTS_OVERRIDE,
 };
@@ -236,6 +241,11 @@ fn check_contract(
             }
         },
     };
+    if let Some(layout) = &layout {
+        errors.extend(reflect::check_option_constants(
+            file, source, module, layout,
+        ));
+    }
     match layout {
         Some(layout) if errors.is_empty() => Ok(layout),
         _ => Err(errors),
@@ -349,6 +359,60 @@ mod tests {
         let src = crate::DEFAULT_SHADER.replace("effect=groove_occlusion", "effect=nothing");
         let errs = compile("weave.wgsl", &src).unwrap_err();
         assert!(errs[0].message.contains("no such effect"), "{errs:?}");
+    }
+
+    #[test]
+    fn option_constants_must_match_the_options() {
+        let line_of = |src: &str, needle: &str| {
+            src.lines().position(|l| l.contains(needle)).unwrap() as u32 + 1
+        };
+        // A constant that drifted from its option's index.
+        let src = crate::DEFAULT_SHADER.replace(
+            "const FRAME_MODE_DUFF: u32 = 2u;",
+            "const FRAME_MODE_DUFF: u32 = 7u;",
+        );
+        let errs = compile("weave.wgsl", &src).unwrap_err();
+        assert_eq!(errs.len(), 1, "{errs:?}");
+        assert_eq!(errs[0].line, line_of(&src, "const FRAME_MODE_DUFF"));
+        assert_eq!(errs[0].column, 1);
+        assert!(errs[0].message.contains("must be 2u"), "{errs:?}");
+        // An option renamed in the list but not in the shader (and the other way round).
+        let src = crate::DEFAULT_SHADER.replace("|duff default=uv", "|duf default=uv");
+        let errs = compile("weave.wgsl", &src).unwrap_err();
+        assert!(
+            errs.iter()
+                .any(|e| e.message.contains("`FRAME_MODE_DUFF` names no option")
+                    && e.line == line_of(&src, "const FRAME_MODE_DUFF")),
+            "{errs:?}"
+        );
+    }
+
+    #[test]
+    fn a_slider_step_is_read_and_checked_against_the_range() {
+        let with = |step: &str| {
+            crate::DEFAULT_SHADER.replace(
+                "range=0..100 default=1\n",
+                &format!("range=0..100 default=1 step={step}\n"),
+            )
+        };
+        let shader = compile("weave.wgsl", &with("0.5")).unwrap();
+        assert!(matches!(
+            shader.layout.field("r").unwrap().kind,
+            ParamKind::Float {
+                step: Some(0.5),
+                ..
+            }
+        ));
+        for bad in ["0", "-1", "inf", "101"] {
+            let src = with(bad);
+            let errs = compile("weave.wgsl", &src).unwrap_err();
+            let line = src
+                .lines()
+                .position(|l| l.contains("default=1 step="))
+                .unwrap() as u32
+                + 1;
+            assert_eq!(errs[0].line, line, "{bad}: {errs:?}");
+        }
     }
 
     #[test]

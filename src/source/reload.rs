@@ -75,10 +75,6 @@ impl Reload {
         }
     }
 
-    pub fn set_label(&mut self, label: &str) {
-        self.label = label.to_string();
-    }
-
     /// Whether `text` differs from the latest one offered (only a new text is compiled).
     pub fn is_new(&self, text: &str) -> bool {
         text != self.latest
