@@ -115,6 +115,10 @@ struct Frame {
     // CPU into four 12-bit pieces so that x * piece is exact in f32 (see `cycles_split`).
     cycles_x: vec4<f32>,
     cycles_y: vec4<f32>,
+    // The pattern offset times those frequencies, reduced on the CPU in double-double:
+    // (whole cycles mod 2^24, part in [0, 1)) for x, then for y. At an offset of 1e5 that is
+    // up to 1.6e12 cycles, more than an f32 reduction of the offset could keep.
+    offset_cycles: vec4<f32>,
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
@@ -206,8 +210,11 @@ fn sincos_cycles(t: f32) -> vec2<f32> {
     return vec2<f32>(sin(centred), cos(centred));
 }
 
-// floor(sin e) for the box wave of eq. 2.4: -1 where sin e < 0, else 0 (sin e = 1 is also 1,
-// but at that single value the shift is 2 pi = no shift, so 0 is the same weave).
+// floor(sin e) for the box wave of eq. 2.4: -1 where sin e < 0, else 0. The paper's floor is
+// 1 at sin e = 1, a shift of a by pi; those rows (e = pi/2 + 2 pi n) have measure zero, so 0,
+// the value on both sides of them, changes no area of the weave and keeps the height
+// continuous. The literal 1 would not stay on a line: f32 sin rounds to 1 within 2.4e-4 rad
+// of the crest, a thin band of inverted warp on every other row (docs/WEAVE-MATH.md).
 fn box_wave(sin_e: f32) -> f32 {
     return select(0.0, -1.0, sin_e < 0.0);
 }
@@ -217,21 +224,19 @@ fn sign0(s: f32) -> f32 {
     return select(select(0.0, -1.0, s < 0.0), 1.0, s > 0.0);
 }
 
-// Phases of a (without the box-wave shift) and of e at p, in cycles. The pattern offset is
-// reduced on its own and added in cycles, so a far-away tile (a 1000 m floor drawn near the
-// origin) keeps the full precision of its small local coordinates.
+// Phases of a (without the box-wave shift) and of e at p, in cycles. The pattern offset comes
+// reduced from the CPU (`Frame.offset_cycles`) and is added in cycles, so a far-away tile (a
+// 1000 m floor drawn near the origin) keeps the full precision of its small local
+// coordinates. Error bound in cycles: 6.5 2^-24 + 2^-48 |x k| (docs/NUMERICS.md).
 fn pattern_cycles(p: vec2<f32>) -> array<Cycles, 2> {
     if params.phase_mode == PHASE_MODE_NAIVE {
         let q = p + vec2<f32>(params.offset_x, params.offset_y);
         let t = vec2<f32>(q.x * params.so / params.sa, q.y * params.so / params.se) / TAU;
         return array<Cycles, 2>(add_cycles(Cycles(0, 0.0), t.x), add_cycles(Cycles(0, 0.0), t.y));
     }
-    var cx = cycles_split(p.x, frame.cycles_x);
-    var cy = cycles_split(p.y, frame.cycles_y);
-    if params.offset_x != 0.0 || params.offset_y != 0.0 {
-        cx = cycles_sum(cx, cycles_split(params.offset_x, frame.cycles_x));
-        cy = cycles_sum(cy, cycles_split(params.offset_y, frame.cycles_y));
-    }
+    let o = frame.offset_cycles;
+    let cx = cycles_sum(cycles_split(p.x, frame.cycles_x), Cycles(i32(o.x), o.y));
+    let cy = cycles_sum(cycles_split(p.y, frame.cycles_y), Cycles(i32(o.z), o.w));
     return array<Cycles, 2>(cx, cy);
 }
 
@@ -260,7 +265,7 @@ fn weave_trig(p: vec2<f32>) -> vec4<f32> {
 }
 
 // The weave at p: x = f_wn in [0, 1], yz = (d f_wn / dx, d f_wn / dy) with the chain-rule
-// factors of WEAVE-MATH section 2 (floor's derivative taken as 0).
+// factors of docs/WEAVE-MATH.md section 2 (floor's derivative taken as 0).
 fn weave_sample(p: vec2<f32>) -> vec3<f32> {
     let trig = weave_trig(p);
     let r = params.r;

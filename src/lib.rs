@@ -9,6 +9,7 @@ pub mod app;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod bench;
 pub mod compare;
+pub mod double_double;
 pub mod gpu;
 pub mod mesh;
 pub mod points;

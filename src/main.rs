@@ -467,7 +467,11 @@ fn probe(points_path: &Path, out: &Path, shader_arg: &ShaderArg, params: &ParamA
     params.apply(&shader, &mut scene)?;
     let file = std::fs::File::open(points_path)
         .with_context(|| format!("reading {}", points_path.display()))?;
-    let points = punos::points::read_points(file, &points_path.display().to_string())?;
+    let k = scene
+        .weave_params(&shader.layout)
+        .cycles_per_unit()
+        .map(|k| k.to_f64());
+    let points = punos::points::read_points(file, &points_path.display().to_string(), k)?;
     let (_gpu, mut renderer) = gpu_with(&shader)?;
     let samples = renderer.probe(&scene, &points)?;
     let mut writer =
@@ -689,5 +693,7 @@ fn bench_phase(samples: usize, shader_arg: &ShaderArg) -> Result<()> {
     let (gpu, mut renderer) = gpu_with(&shader)?;
     let rows = phase::measure(&mut renderer, &[1e2, 1e3, 1e4, 1e5, 1e6], samples)?;
     println!("\n{}", phase::markdown(&gpu.describe(), &rows));
+    let ends = phase::measure_range_ends(&mut renderer, samples)?;
+    println!("\n{}", phase::range_ends_markdown(&ends));
     Ok(())
 }

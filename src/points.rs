@@ -11,8 +11,14 @@ pub struct PointsError {
     pub message: String,
 }
 
-/// Reads `x,y` rows; any malformed or non-finite (in f32) value is an error naming its line.
-pub fn read_points(mut input: impl Read, file: &str) -> Result<Vec<[f32; 2]>, PointsError> {
+/// Reads `x,y` rows; any malformed or non-finite (in f32) value is an error naming its line,
+/// and so is a coordinate whose phase at `cycles_per_unit` (of x, of y) is beyond what the
+/// reduction keeps to its bound (`weave::check_phase_reach`).
+pub fn read_points(
+    mut input: impl Read,
+    file: &str,
+    cycles_per_unit: [f64; 2],
+) -> Result<Vec<[f32; 2]>, PointsError> {
     let err = |line: u64, message: String| PointsError {
         file: file.to_string(),
         line,
@@ -62,6 +68,8 @@ pub fn read_points(mut input: impl Read, file: &str) -> Result<Vec<[f32; 2]>, Po
             if !v32.is_finite() {
                 return Err(err(line, format!("{name} `{text}` is not a finite f32")));
             }
+            crate::weave::check_phase_reach(name, v32, cycles_per_unit[i])
+                .map_err(|e| err(line, e))?;
             xy[i] = v32;
         }
         points.push(xy);
@@ -73,12 +81,38 @@ pub fn read_points(mut input: impl Read, file: &str) -> Result<Vec<[f32; 2]>, Po
 mod tests {
     use super::*;
 
+    const K: [f64; 2] = [1.0, 1.0];
+
     #[test]
     fn reads_points_and_locates_errors() {
-        let ok = read_points("x,y\n1, 2\n-3.5,1e3\n".as_bytes(), "p.csv").unwrap();
+        let ok = read_points("x,y\n1, 2\n-3.5,1e3\n".as_bytes(), "p.csv", K).unwrap();
         assert_eq!(ok, vec![[1.0, 2.0], [-3.5, 1000.0]]);
-        let e = read_points("x,y\n1,2\n\n3,inf\n".as_bytes(), "p.csv").unwrap_err();
+        let e = read_points("x,y\n1,2\n\n3,inf\n".as_bytes(), "p.csv", K).unwrap_err();
         assert_eq!(e.to_string(), "p.csv:4: y `inf` is not a finite f32");
-        assert!(read_points("".as_bytes(), "p.csv").is_err());
+        assert!(read_points("".as_bytes(), "p.csv", K).is_err());
+    }
+
+    #[test]
+    fn points_beyond_the_phase_precision_are_refused_by_line() {
+        // 3e38 is a finite f32, but its phase is far beyond 2^27 cycles.
+        let e = read_points("x,y\n1,2\n3e38,0\n".as_bytes(), "p.csv", K).unwrap_err();
+        assert_eq!(e.line, 3, "{e}");
+        assert!(
+            e.message.contains("x = 3e38") && e.message.contains("2^27"),
+            "{e}"
+        );
+        // The limit is |v| k <= 2^27 cycles, per axis with its own frequency.
+        let k = [1e6, 1e-3];
+        let edge = (crate::weave::MAX_PHASE_CYCLES / k[0]) as f32;
+        let text = format!("x,y\n{edge},1e10\n");
+        assert!(read_points(text.as_bytes(), "p.csv", k).is_ok());
+        let text = format!("x,y\n0,0\n{},0\n", edge * 1.001);
+        let e = read_points(text.as_bytes(), "p.csv", k).unwrap_err();
+        assert_eq!(e.line, 3, "{e}");
+        let text = format!("x,y\n0,{}\n", 2.0e11);
+        assert!(read_points(text.as_bytes(), "p.csv", k)
+            .unwrap_err()
+            .message
+            .contains("y = "));
     }
 }

@@ -109,9 +109,11 @@ pub fn annotations(data: &[u8]) {
     }
 }
 
-/// A probe CSV: refused with the line, or finite points.
+/// A probe CSV: refused with the line, or finite points (read at the default scale,
+/// s_o = 40: 6.4 cycles per unit).
 pub fn probe_csv(data: &[u8]) {
-    match crate::points::read_points(data, "fuzz.csv") {
+    let k = crate::weave::cycles_per_unit(40.0);
+    match crate::points::read_points(data, "fuzz.csv", [k, k]) {
         Ok(points) => assert!(points.iter().flatten().all(|v| v.is_finite())),
         Err(e) => assert!(e.line >= 1, "{e}"),
     }

@@ -81,7 +81,7 @@ impl OrbitCamera {
                 format!("{} is outside -{MAX_PITCH}..{MAX_PITCH}", self.pitch),
             );
         }
-        if !(self.distance > 1e-3 && self.distance <= 1e4) {
+        if !(self.distance >= 1e-3 && self.distance <= 1e4) {
             return bad(
                 "distance",
                 format!("{} is outside 0.001..10000", self.distance),

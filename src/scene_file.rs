@@ -13,7 +13,8 @@ pub const PNG_KEY: &str = "punos:scene";
 pub enum SceneFileError {
     #[error("{0}")]
     Syntax(String),
-    #[error("{0}")]
+    // Transparent: the message is the parameter error's own, not repeated as its source.
+    #[error(transparent)]
     Invalid(#[from] crate::shader::ParamError),
     #[error("the PNG carries no punos scene (no `{PNG_KEY}` text chunk)")]
     NoScene,

@@ -2,11 +2,14 @@
 //!
 //! Tests compare the GPU (through the probe) against these. Where the shader does something
 //! deliberately in f32 (the phase reduction), the f32 algorithm is mirrored here too
-//! ([`cycles_split`]), together with the CPU half of it ([`cycle_pieces`]).
+//! ([`cycles_split`], [`pattern_cycles`]), together with the CPU half of it
+//! ([`cycle_pieces`], [`reduce_offset`], in double-double), and [`reference_phase`] is the
+//! high-precision truth both are held to ([`phase_bound`]).
 
+use crate::double_double::DoubleDouble;
 use std::f64::consts::{PI, TAU};
 
-/// The four numbers of the paper's model (WEAVE-MATH section 1).
+/// The four numbers of the paper's model (docs/WEAVE-MATH.md section 1).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WeaveParams {
     /// Overall scale s_o: larger means a denser weave.
@@ -28,10 +31,19 @@ impl WeaveParams {
     pub fn de_dy(&self) -> f64 {
         self.so / self.se
     }
+    /// Cycles per pattern unit of a and of e, s_o / (s_a 2 pi) and s_o / (s_e 2 pi), in
+    /// double-double: what the phase reduction starts from.
+    pub fn cycles_per_unit(&self) -> [DoubleDouble; 2] {
+        let so = DoubleDouble::from(self.so);
+        [self.sa, self.se].map(|spacing| so / (DoubleDouble::TAU.mul_f64(spacing)))
+    }
 }
 
-/// floor(sin e) of eq. 2.4, taken as -1 below zero and 0 otherwise (at sin e = 1 the
-/// paper's value 1 shifts by 2 pi, which is the same weave).
+/// floor(sin e) of eq. 2.4, taken as -1 below zero and 0 otherwise. The paper's floor is 1
+/// at sin e = 1, a shift of a by pi; those rows (e = pi/2 + 2 pi n) have measure zero, so 0,
+/// the value on both sides of them, changes no area of the weave and keeps the height
+/// continuous. The literal 1 would not stay on a line: sin rounds to 1 near the crest
+/// (within 2.4e-4 rad in the shader's f32), a band of inverted warp (docs/WEAVE-MATH.md).
 pub fn box_wave(sin_e: f64) -> f64 {
     if sin_e < 0.0 {
         -1.0
@@ -119,21 +131,47 @@ fn top12(v: f32) -> f32 {
     f32::from_bits(v.to_bits() & 0xffff_f000)
 }
 
+/// v rounded to the nearest number of 12 significant bits (Veltkamp's split: c - (c - v)
+/// keeps 53 - 41 bits).
+fn round12(v: f64) -> f64 {
+    let c = v * (2f64.powi(41) + 1.0);
+    c - (c - v)
+}
+
 /// Splits a frequency (cycles per unit) into four f32 pieces of 12 significant bits each,
-/// summing to it within about 2^-44 relative: the uniform data behind the shader's
-/// `cycles_split`. With 12-bit pieces and a 12-bit split of x, every product is exact.
-pub fn cycle_pieces(k: f64) -> [f32; 4] {
-    let mut rest = k;
+/// each the remainder so far rounded to nearest, so they sum to it within 2^-48 relative:
+/// the uniform data behind the shader's `cycles_split`. With 12-bit pieces and a 12-bit
+/// split of x, every product is exact. The remainder is kept in double-double, so a
+/// frequency computed in it ([`WeaveParams::cycles_per_unit`]) loses nothing to f64 here.
+pub fn cycle_pieces(k: impl Into<DoubleDouble>) -> [f32; 4] {
+    let mut rest = k.into();
     let mut out = [0.0f32; 4];
     for piece in &mut out {
-        *piece = top12(rest as f32);
-        rest -= *piece as f64;
+        *piece = round12(rest.hi) as f32;
+        rest = rest - DoubleDouble::from(*piece as f64);
     }
     out
 }
 
 /// Whole cycles are kept modulo 2^24, where f32 integers are exact (`WHOLE_CYCLES`).
 pub const WHOLE_CYCLES: f32 = 16_777_216.0;
+
+/// The pattern offset times the frequency k as (whole cycles mod 2^24, part in [0, 1)),
+/// computed in double-double on the CPU: at offset 1e5 and k 1.6e7 that is 1.6e12 cycles,
+/// which an f32 product of the shader or an f64 frequency (1e-16 relative) could not keep
+/// to a part of a cycle. The part is rounded to f32 once (2^-25 cycles at most).
+pub fn reduce_offset(offset: f64, k: DoubleDouble) -> (i32, f32) {
+    let t = k.mul_f64(offset);
+    let whole = t.floor();
+    let mut part = (t - whole).to_f64() as f32;
+    let mut whole = whole.to_f64().rem_euclid(WHOLE_CYCLES as f64);
+    if part >= 1.0 {
+        // Rounded up to a full cycle.
+        part = 0.0;
+        whole = (whole + 1.0).rem_euclid(WHOLE_CYCLES as f64);
+    }
+    (whole as i32, part)
+}
 
 /// c plus v cycles, as the shader's `add_cycles`: (whole mod 2^24, part in [0, 1)).
 fn add_cycles((whole_in, part): (i32, f32), v: f32) -> (i32, f32) {
@@ -145,6 +183,13 @@ fn add_cycles((whole_in, part): (i32, f32), v: f32) -> (i32, f32) {
         (whole_in + wrapped as i32 + carry as i32) & 0xff_ffff,
         s - carry,
     )
+}
+
+/// The sum of two phases in cycles, as the shader's `cycles_sum`.
+fn cycles_sum(a: (i32, f32), b: (i32, f32)) -> (i32, f32) {
+    let s = a.1 + b.1;
+    let carry = s.floor();
+    ((a.0 + b.0 + carry as i32) & 0xff_ffff, s - carry)
 }
 
 /// x k in cycles the way the shader computes it, in f32: the mirror of the WGSL
@@ -159,6 +204,57 @@ pub fn cycles_split(x: f32, k: [f32; 4]) -> (i32, f32) {
     c = add_cycles(c, x_hi * k[2]);
     c = add_cycles(c, x_lo * k[1]);
     add_cycles(c, x_hi * k[3] + x_lo * k[2] + x_lo * k[3])
+}
+
+/// (x + offset) k in cycles as the shader's `pattern_cycles` computes it: x reduced in f32
+/// by `cycles_split`, the offset's reduction ([`reduce_offset`]) added.
+pub fn pattern_cycles(x: f32, k: [f32; 4], offset: (i32, f32)) -> (i32, f32) {
+    cycles_sum(cycles_split(x, k), offset)
+}
+
+/// The truth the reduction is held to: (x + offset) k in cycles as (whole cycles mod 2^24,
+/// part in [0, 1)), in double-double, in one product, without the split into pieces or any
+/// f32 step.
+pub fn reference_cycles(x: f64, offset: f64, k: DoubleDouble) -> (f64, f64) {
+    let t = (DoubleDouble::from(x) + DoubleDouble::from(offset)) * k;
+    let whole = t.floor();
+    (
+        whole.to_f64().rem_euclid(WHOLE_CYCLES as f64),
+        (t - whole).to_f64(),
+    )
+}
+
+/// The bound on the reduced phase's error in cycles at |x k| cycles of the local
+/// coordinate (the offset's own size does not enter): six f32 roundings of a part below 2
+/// (2^-24 each: five in `cycles_split`, one adding the offset), the offset's part rounded
+/// to f32 (2^-25), and the frequency's pieces, 2^-48 relative, times |x k|, with 2^-9 of
+/// that for the rounding of the last, smallest partial products. docs/NUMERICS.md derives
+/// it and gives the measured errors.
+pub fn phase_bound(xk: f64) -> f64 {
+    6.5 * 2f64.powi(-24) + (1.0 + 2f64.powi(-9)) * 2f64.powi(-48) * xk.abs()
+}
+
+/// The phase error the reduction is held to at every accepted point, in cycles.
+pub const PHASE_TOLERANCE: f64 = 1e-6;
+
+/// The largest |x k| (cycles) accepted from a probe point: 2^27, where [`phase_bound`]
+/// is 8.6e-7 cycles, inside [`PHASE_TOLERANCE`] (it would reach it at 1.7e8).
+pub const MAX_PHASE_CYCLES: f64 = 134_217_728.0;
+
+/// Refuses a coordinate whose phase v k (k in cycles per unit) is beyond
+/// [`MAX_PHASE_CYCLES`], with a message that gives the limit.
+pub fn check_phase_reach(name: &str, v: f32, k: f64) -> Result<(), String> {
+    let cycles = v as f64 * k;
+    if cycles.abs() <= MAX_PHASE_CYCLES {
+        return Ok(());
+    }
+    Err(format!(
+        "{name} = {v:e} is beyond the phase precision: {cycles:.3e} cycles at {k:.3e} cycles per \
+         unit; the most is 2^27 cycles (|{name}| <= {:.3e} here), where the phase error bound \
+         reaches {:.1e} cycles",
+        MAX_PHASE_CYCLES / k,
+        phase_bound(MAX_PHASE_CYCLES)
+    ))
 }
 
 /// fract(x k) in [0, 1) the way the shader computes it: the part of `cycles_split`.
@@ -428,10 +524,140 @@ mod tests {
 
     #[test]
     fn pieces_sum_to_the_frequency() {
-        for k in [1e-3, 0.37, 6.366_197_723_675_814, 1234.5678, 1.59e4] {
+        for k in [
+            1.6e-7,
+            1e-3,
+            0.37,
+            6.366_197_723_675_814,
+            1234.5678,
+            1.59e4,
+            1.6e7,
+        ] {
             let s: f64 = cycle_pieces(k).iter().map(|&v| v as f64).sum();
-            assert!((s - k).abs() <= k * 2f64.powi(-43), "{k} {s}");
+            assert!((s - k).abs() <= k * 2f64.powi(-48), "{k} {s}");
         }
+        // From a double-double frequency, the pieces hold bits beyond f64's.
+        let k = WeaveParams {
+            so: 1e5,
+            sa: 1e-3,
+            se: 1.0,
+            r: 0.0,
+        }
+        .cycles_per_unit()[0];
+        let sum = cycle_pieces(k)
+            .iter()
+            .fold(DoubleDouble::from(0.0), |s, &v| {
+                s + DoubleDouble::from(v as f64)
+            });
+        assert!(((sum - k).to_f64() / k.hi).abs() <= 2f64.powi(-48));
+    }
+
+    /// (s_o, s_a, s_e) at the ends of their documented ranges, and the offsets' ends.
+    fn range_ends() -> Vec<(WeaveParams, f64)> {
+        let mut out = Vec::new();
+        for so in [1e-3, 1e5] {
+            for (sa, se) in [(1e-3, 1e3), (1e3, 1e-3), (1e-3, 1e-3), (1e3, 1e3)] {
+                for offset in [-1e5, 0.0, 1e5] {
+                    // The values as the shader holds them.
+                    let f = |v: f64| v as f32 as f64;
+                    let p = WeaveParams {
+                        so: f(so),
+                        sa: f(sa),
+                        se: f(se),
+                        r: 1.0,
+                    };
+                    out.push((p, offset));
+                }
+            }
+        }
+        out
+    }
+
+    /// Coordinates from 0 to the largest a probe point may have at frequency k, both signs,
+    /// spread over every magnitude, the largest included.
+    fn coordinates_to_the_limit(k: f64, n: usize) -> Vec<f32> {
+        let mut max = (MAX_PHASE_CYCLES / k) as f32;
+        while check_phase_reach("x", max, k).is_err() {
+            max = max.next_down();
+        }
+        assert!(check_phase_reach("x", max.next_up(), k).is_err());
+        let mut xs = vec![0.0, max, -max, max.next_down(), 1e-3 * max, 1.0];
+        for i in 0..n {
+            let t = i as f64 / n as f64;
+            let v = (max as f64 * 1e-9f64.powf(t)) as f32 * if i % 2 == 0 { 1.0 } else { -1.0 };
+            xs.push(v);
+        }
+        xs
+    }
+
+    /// The worst (error, error / bound) of the f32 mirror against the double-double
+    /// reference, with `offset_reduction` producing the offset's cycles.
+    fn mirror_errors(
+        p: &WeaveParams,
+        offset: f64,
+        offset_reduction: impl Fn(usize, DoubleDouble) -> (i32, f32),
+        frequency_pieces: impl Fn(usize, DoubleDouble) -> [f32; 4],
+    ) -> (f64, f64) {
+        let (mut worst, mut ratio) = (0.0f64, 0.0f64);
+        for (axis, k) in p.cycles_per_unit().into_iter().enumerate() {
+            let pieces = frequency_pieces(axis, k);
+            let reduced = offset_reduction(axis, k);
+            for x in coordinates_to_the_limit(k.to_f64(), 400) {
+                let (whole, part) = pattern_cycles(x, pieces, reduced);
+                let (want_whole, want) = reference_cycles(x as f64, offset, k);
+                let e = cycle_distance(part as f64, want);
+                let bound = phase_bound(x as f64 * k.to_f64());
+                worst = worst.max(e);
+                ratio = ratio.max(e / bound);
+                // The thread ids follow the whole cycles, exact (mod 2^24) off the boundary.
+                if (1e-5..1.0 - 1e-5).contains(&want) && e < 1e-5 {
+                    assert_eq!(whole as f64, want_whole, "{p:?} axis {axis} x={x}");
+                }
+            }
+        }
+        (worst, ratio)
+    }
+
+    #[test]
+    fn f32_reduction_keeps_its_bound_at_the_range_ends() {
+        for (p, offset) in range_ends() {
+            let (worst, ratio) = mirror_errors(
+                &p,
+                offset,
+                |_, k| reduce_offset(offset, k),
+                |_, k| cycle_pieces(k),
+            );
+            eprintln!(
+                "so={:e} sa={:e} se={:e} offset={offset:e}: worst {worst:.2e}, {ratio:.2} of the bound",
+                p.so, p.sa, p.se
+            );
+            assert!(
+                ratio <= 1.0,
+                "{p:?} offset {offset}: {worst:e} is {ratio} x the bound"
+            );
+            assert!(worst <= PHASE_TOLERANCE, "{p:?} offset {offset}: {worst:e}");
+        }
+    }
+
+    #[test]
+    fn an_offset_reduced_in_f32_from_an_f64_frequency_breaks_the_bound() {
+        // The reduction this replaces: the offset split in f32 like x, with the frequency
+        // from f64 (1e-16 relative): at s_o 1e5, s_a 1e-3 and offset 1e5, 1.6e12 cycles.
+        let p = WeaveParams {
+            so: 1e5,
+            sa: 1e-3 as f32 as f64,
+            se: 1e-3 as f32 as f64,
+            r: 1.0,
+        };
+        let f64_pieces = |axis: usize| cycle_pieces(cycles_per_unit([p.da_dx(), p.de_dy()][axis]));
+        let (worst, ratio) = mirror_errors(
+            &p,
+            1e5,
+            |axis, _| cycles_split(1e5, f64_pieces(axis)),
+            |axis, _| f64_pieces(axis),
+        );
+        eprintln!("offset reduced in f32: worst {worst:.2e}, {ratio:.0} x the bound");
+        assert!(worst > 1e-5 && ratio > 10.0, "{worst:e} {ratio}");
     }
 
     #[test]

@@ -205,6 +205,13 @@ fn probe_names_the_line_of_bad_input() {
         ("x,y\n1,2\n3,oops\n", ":3: y `oops` is not a number"),
         ("x,y\n1,2\nnan,1\n", ":3: x `nan` is not a finite f32"),
         ("x,y\n1e39,1\n", ":2: x `1e39` is not a finite f32"),
+        // Finite in f32, but 2e38 cycles at the default 6.4 cycles per unit: the phase
+        // reduction keeps its bound only to 2^27 cycles (|x| <= 2.1e7 here).
+        (
+            "x,y\n1,2\n3e38,1\n",
+            ":3: x = 3e38 is beyond the phase precision",
+        ),
+        ("x,y\n0,2.2e7\n", "(|y| <= 2.108e7 here)"),
         ("a,b\n1,2\n", ":1: the header must be `x,y`"),
         ("x,y\n1,2,3\n", ":2:"),
     ] {
@@ -278,6 +285,30 @@ fn render_from_a_preset_and_from_its_png_gives_the_same_picture() {
     ]);
     assert_eq!(o.status.code(), Some(1));
     assert!(text(&o).contains("light.elevation"), "{}", text(&o));
+    // Said once, not repeated as its own cause.
+    assert_eq!(text(&o).matches("120").count(), 1, "{}", text(&o));
+
+    // The documented ends of the camera distance are accepted.
+    for distance in ["0.001", "10000"] {
+        let edge = temp("edge-preset.toml");
+        std::fs::write(
+            &edge,
+            format!("mesh = \"plane\"\n[camera]\ndistance = {distance}\n"),
+        )
+        .unwrap();
+        let o = punos(&[
+            "render",
+            "--from",
+            edge.to_str().unwrap(),
+            "--out",
+            second.to_str().unwrap(),
+            "--width",
+            "16",
+            "--height",
+            "16",
+        ]);
+        assert!(o.status.success(), "distance {distance}: {}", text(&o));
+    }
 }
 
 #[test]

@@ -151,8 +151,8 @@ fn gpu_reduction_matches_its_f32_mirror() {
     // they imply agree to float rounding of sin.
     let scene = scene_with(&[("so", 40.0), ("r", 0.0)]);
     let p = scene.weave_params(&common::shared().shader.layout);
-    let pieces = weave::cycle_pieces(weave::cycles_per_unit(p.da_dx()));
-    let ky = weave::cycle_pieces(weave::cycles_per_unit(p.de_dy()));
+    let [kx, ky] = p.cycles_per_unit().map(weave::cycle_pieces);
+    let pieces = kx;
     let points = random_points(1e6, &p, 2048, 11);
     let got = common::renderer().probe(&scene, &points).unwrap();
     for (pt, s) in points.iter().zip(&got) {
@@ -169,4 +169,106 @@ fn gpu_reduction_matches_its_f32_mirror() {
             s.height
         );
     }
+}
+
+/// Coordinates out to the largest a probe point may have at frequency k (the reduction's
+/// limit, `weave::MAX_PHASE_CYCLES`), both signs, over every magnitude.
+fn coordinates_to_the_limit(k: f64, n: usize) -> Vec<f32> {
+    let mut max = (weave::MAX_PHASE_CYCLES / k) as f32;
+    while weave::check_phase_reach("x", max, k).is_err() {
+        max = max.next_down();
+    }
+    let mut rng = rand::rngs::StdRng::seed_from_u64(k.to_bits());
+    let mut xs = vec![max, -max, max.next_down(), 0.5 * max];
+    xs.extend((0..n).map(|_| {
+        let sign = if rng.random() { 1.0 } else { -1.0 };
+        (max as f64 * 1e-9f64.powf(rng.random::<f64>())) as f32 * sign
+    }));
+    xs
+}
+
+#[test]
+fn probe_phase_keeps_its_bound_at_the_range_ends() {
+    // Every corner of s_o, s_a, s_e and the offsets, against the double-double reference
+    // (not the f64 twin, whose frequency alone is off by 1e-16 x 1.6e12 cycles here).
+    let layout = &common::shared().shader.layout;
+    let mut report = Vec::new();
+    for so in [1e-3, 1e5] {
+        for spacing in [1e-3, 1e3] {
+            for offset in [-1e5, 0.0, 1e5] {
+                // x: the phase of a, before sin, from the probe's fourth channel.
+                let mut scene = scene_with(&[("so", so), ("sa", spacing), ("se", spacing)]);
+                scene
+                    .set_param(layout, "offset_x", &ParamValue::Number(offset))
+                    .unwrap();
+                let p = scene.weave_params(layout);
+                let [kx, ky] = p.cycles_per_unit();
+                let xs = coordinates_to_the_limit(kx.to_f64(), 2000);
+                let points: Vec<[f32; 2]> = xs.iter().map(|&x| [x, 0.3]).collect();
+                let got = common::renderer().probe(&scene, &points).unwrap();
+                let (mut worst_x, mut ratio) = (0.0f64, 0.0f64);
+                for (pt, s) in points.iter().zip(&got) {
+                    let want = weave::reference_cycles(pt[0] as f64, offset, kx).1;
+                    let e = weave::cycle_distance(s.phase as f64, want);
+                    let bound = weave::phase_bound(pt[0] as f64 * kx.to_f64());
+                    assert!(
+                        e <= bound,
+                        "so={so} s_a={spacing} offset {offset} x={}: {e:e} > {bound:e}",
+                        pt[0]
+                    );
+                    worst_x = worst_x.max(e);
+                    ratio = ratio.max(e / bound);
+                }
+
+                // y: with x = 0 and no x offset, the height is (|sin e| + 1) / 3 and dh/dy
+                // is sign(sin e) cos e k_y 2 pi / 3 (r = 1), which give e modulo half a
+                // cycle, through the GPU's sin and cos (2e-7 cycles more allowed for them).
+                let mut scene = scene_with(&[("so", so), ("sa", spacing), ("se", spacing)]);
+                scene
+                    .set_param(layout, "offset_y", &ParamValue::Number(offset))
+                    .unwrap();
+                let ys = coordinates_to_the_limit(ky.to_f64(), 2000);
+                let points: Vec<[f32; 2]> = ys.iter().map(|&y| [0.0, y]).collect();
+                let got = common::renderer().probe(&scene, &points).unwrap();
+                let mut worst_y = 0.0f64;
+                for (pt, s) in points.iter().zip(&got) {
+                    let abs_sin = 3.0 * s.height as f64 - 1.0;
+                    let signed_cos = 3.0 * s.dhdy as f64 / (std::f64::consts::TAU * ky.to_f64());
+                    let half = abs_sin.atan2(signed_cos) / std::f64::consts::TAU;
+                    let want = weave::reference_cycles(pt[1] as f64, offset, ky).1;
+                    let e = 0.5 * weave::cycle_distance(2.0 * half, 2.0 * want);
+                    let bound = weave::phase_bound(pt[1] as f64 * ky.to_f64()) + 2e-7;
+                    assert!(
+                        e <= bound,
+                        "so={so} s_e={spacing} offset {offset} y={}: {e:e} > {bound:e} ({s:?})",
+                        pt[1]
+                    );
+                    worst_y = worst_y.max(e);
+                }
+                report.push(format!(
+                    "so={so:e} s_a=s_e={spacing:e} offset={offset:e}: x {worst_x:.2e} ({:.2} of the bound), y (after sin) {worst_y:.2e}",
+                    ratio
+                ));
+            }
+        }
+    }
+    eprintln!("{}", report.join("\n"));
+}
+
+#[test]
+fn probe_refuses_points_beyond_the_phase_precision() {
+    let scene = scene_with(&[("so", 1e5), ("sa", 1e-3)]);
+    let k = scene
+        .weave_params(&common::shared().shader.layout)
+        .cycles_per_unit()[0]
+        .to_f64();
+    let limit = (weave::MAX_PHASE_CYCLES / k) as f32;
+    let e = common::renderer()
+        .probe(&scene, &[[0.0, 0.0], [2.0 * limit, 0.0]])
+        .unwrap_err();
+    assert!(e.to_string().contains("probe point 1: x = "), "{e}");
+    let e = common::renderer()
+        .probe(&scene, &[[3e38, 0.0]])
+        .unwrap_err();
+    assert!(e.to_string().contains("2^27"), "{e}");
 }

@@ -4,7 +4,11 @@
 //! With r = 0 and y = 0 the probe returns h = (sin a' + 1) / 2 and dh/dx = cos a' s_o / 2
 //! (s_a = 1), so a' = atan2(2h - 1, 2 (dh/dx) / s_o) is the phase the GPU evaluated, sin's own
 //! argument reduction included. The probe's fourth channel gives the phase in cycles before
-//! sin; the f32 mirror `weave::cycles_reduced` runs the same reduction on the CPU.
+//! sin; the f32 mirror `weave::cycles_reduced` runs the same reduction on the CPU. The
+//! truth is `weave::reference_cycles`, in double-double.
+//!
+//! [`measure_range_ends`] takes the reduced phase to every corner of the documented ranges
+//! (s_o, s_a, the offset) out to the largest accepted x, against `weave::phase_bound`.
 
 use crate::gpu::{RenderError, Renderer};
 use crate::mesh::MeshKind;
@@ -78,8 +82,9 @@ pub fn measure(
     let mut naive = reduced.clone();
     naive.set_param(&layout, "phase_mode", &ParamValue::Text("naive".into()))?;
     let p = reduced.weave_params(&layout);
-    let k = weave::cycles_per_unit(p.da_dx());
-    let pieces = weave::cycle_pieces(k);
+    let k_exact = p.cycles_per_unit()[0];
+    let k = k_exact.to_f64();
+    let pieces = weave::cycle_pieces(k_exact);
 
     let mut rows = Vec::new();
     let mut rng = rand::rngs::StdRng::seed_from_u64(0x9e37);
@@ -95,8 +100,8 @@ pub fn measure(
         let (mut n, mut r, mut rc, mut mirror) =
             (Stats::new(), Stats::new(), Stats::new(), Stats::new());
         for (i, pt) in points.iter().enumerate() {
-            // The f64 truth for the exact f32 input the GPU received.
-            let exact = weave::phase_cycles(pt[0] as f64, k);
+            // The truth for the exact f32 input the GPU received.
+            let exact = weave::reference_cycles(pt[0] as f64, 0.0, k_exact).1;
             let effective = |s: &crate::gpu::ProbeSample| {
                 let sin = 2.0 * s.height as f64 - 1.0;
                 let cos = 2.0 * s.dhdx as f64 / p.da_dx();
@@ -127,7 +132,7 @@ pub fn measure(
 /// The rows as a markdown table.
 pub fn markdown(adapter: &str, rows: &[PhaseRow]) -> String {
     let mut md = format!(
-        "Adapter: {adapter}\n\nPhase error of `a` in cycles against f64, s_o = {SO}, s_a = 1; \
+        "Adapter: {adapter}\n\nPhase error of `a` in cycles against double-double, s_o = {SO}, s_a = 1; \
          effective = the phase implied by the sin and cos the GPU returned.\n\n\
          | abs(a) (rad) | samples | naive max | naive RMS | reduced max | reduced RMS | reduced before sin, max | CPU f32 mirror, max |\n\
          |---:|---:|---:|---:|---:|---:|---:|---:|\n"
@@ -143,6 +148,107 @@ pub fn markdown(adapter: &str, rows: &[PhaseRow]) -> String {
             r.reduced_rms,
             r.reduced_cycles_max,
             r.mirror_max
+        );
+    }
+    md
+}
+
+/// The reduced phase at one corner of the documented ranges.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RangeEndRow {
+    pub so: f64,
+    pub sa: f64,
+    pub offset: f64,
+    pub samples: usize,
+    /// The largest |x k| among the points (cycles): the accepted limit.
+    pub max_cycles: f64,
+    /// The GPU's phase before sin, max error in cycles.
+    pub gpu_max: f64,
+    /// The f32 mirror, max error in cycles.
+    pub mirror_max: f64,
+    /// The largest error / `weave::phase_bound(|x k|)` over the GPU's points.
+    pub gpu_bound_ratio: f64,
+    /// The bound at the limit.
+    pub bound_at_limit: f64,
+}
+
+/// `samples` points per corner (s_o 1e-3 and 1e5, s_a 1e-3 and 1e3, offset -1e5, 0 and 1e5),
+/// |x| log-uniform over nine decades up to the largest accepted value, which is included.
+pub fn measure_range_ends(
+    renderer: &mut Renderer,
+    samples: usize,
+) -> Result<Vec<RangeEndRow>, PhaseError> {
+    let layout = renderer.layout()?;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(0x5eed);
+    let mut rows = Vec::new();
+    for so in [1e-3, 1e5] {
+        for sa in [1e-3, 1e3] {
+            for offset in [-1e5, 0.0, 1e5] {
+                let mut scene = Scene::new(MeshKind::Plane);
+                for (name, v) in [("so", so), ("sa", sa), ("offset_x", offset)] {
+                    scene.set_param(&layout, name, &ParamValue::Number(v))?;
+                }
+                let offset = layout.float(&scene.params, "offset_x").unwrap_or(0.0) as f64;
+                let k = scene.weave_params(&layout).cycles_per_unit()[0];
+                let mut limit = (weave::MAX_PHASE_CYCLES / k.to_f64()) as f32;
+                while weave::check_phase_reach("x", limit, k.to_f64()).is_err() {
+                    limit = limit.next_down();
+                }
+                let mut points = vec![[limit, 0.0], [-limit, 0.0]];
+                points.extend((2..samples.max(2)).map(|_| {
+                    let sign = if rng.random() { 1.0 } else { -1.0 };
+                    let x = limit as f64 * 1e-9f64.powf(rng.random::<f64>());
+                    [x as f32 * sign, 0.0]
+                }));
+                let got = renderer.probe(&scene, &points)?;
+                let (pieces, reduced) = (weave::cycle_pieces(k), weave::reduce_offset(offset, k));
+                let (mut gpu, mut mirror, mut ratio) = (0.0f64, 0.0f64, 0.0f64);
+                for (pt, s) in points.iter().zip(&got) {
+                    let want = weave::reference_cycles(pt[0] as f64, offset, k).1;
+                    let e = weave::cycle_distance(s.phase as f64, want);
+                    gpu = gpu.max(e);
+                    ratio = ratio.max(e / weave::phase_bound(pt[0] as f64 * k.to_f64()));
+                    let m = weave::pattern_cycles(pt[0], pieces, reduced).1;
+                    mirror = mirror.max(weave::cycle_distance(m as f64, want));
+                }
+                let max_cycles = limit as f64 * k.to_f64();
+                rows.push(RangeEndRow {
+                    so,
+                    sa,
+                    offset,
+                    samples: points.len(),
+                    max_cycles,
+                    gpu_max: gpu,
+                    mirror_max: mirror,
+                    gpu_bound_ratio: ratio,
+                    bound_at_limit: weave::phase_bound(max_cycles),
+                });
+            }
+        }
+    }
+    Ok(rows)
+}
+
+/// The range-end rows as a markdown table.
+pub fn range_ends_markdown(rows: &[RangeEndRow]) -> String {
+    let mut md = String::from(
+        "Reduced phase of `a` at the ends of the ranges, x up to the largest accepted \
+         (|x k| <= 2^27 cycles), in cycles against double-double; bound = \
+         6.5 2^-24 + (1 + 2^-9) 2^-48 |x k|.\n\n\
+         | s_o | s_a | offset | samples | GPU max | CPU f32 mirror, max | GPU max / bound | bound at the limit |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|\n",
+    );
+    for r in rows {
+        md += &format!(
+            "| {:.0e} | {:.0e} | {:.0e} | {} | {:.2e} | {:.2e} | {:.2} | {:.2e} |\n",
+            r.so,
+            r.sa,
+            r.offset,
+            r.samples,
+            r.gpu_max,
+            r.mirror_max,
+            r.gpu_bound_ratio,
+            r.bound_at_limit
         );
     }
     md

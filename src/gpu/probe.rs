@@ -2,6 +2,7 @@
 
 use super::renderer::{read_buffer, FrameUniform, RenderError, Renderer};
 use crate::scene::Scene;
+use crate::weave;
 use wgpu::util::DeviceExt;
 
 /// f_wn and its gradient at one point, as the GPU computed them.
@@ -19,7 +20,8 @@ const WORKGROUP: u32 = 64;
 
 impl Renderer {
     /// Evaluates the current shader's `weave_sample` at `points` (pattern coordinates) with
-    /// `scene`'s parameters, in order. No seam snapping: the probe has no mesh.
+    /// `scene`'s parameters, in order. No seam snapping: the probe has no mesh. A point whose
+    /// phase is beyond what the reduction keeps (`weave::MAX_PHASE_CYCLES`) is refused.
     pub fn probe(
         &mut self,
         scene: &Scene,
@@ -31,6 +33,16 @@ impl Renderer {
         let device = self.device().clone();
         let queue = self.queue().clone();
         let shader = self.shader().ok_or(RenderError::NoShader)?.clone();
+        let k = scene
+            .weave_params(&shader.layout)
+            .cycles_per_unit()
+            .map(|k| k.to_f64());
+        for (i, point) in points.iter().enumerate() {
+            for ((name, v), k) in ["x", "y"].iter().zip(point).zip(k) {
+                weave::check_phase_reach(name, *v, k)
+                    .map_err(|e| RenderError::Size(format!("probe point {i}: {e}")))?;
+            }
+        }
         let frame = FrameUniform::new(scene, &shader, 1.0, None);
         let (pipeline, io_layout, uniforms, params, frame_buffer) = self.probe_parts()?;
         queue.write_buffer(frame_buffer, 0, bytemuck::bytes_of(&frame));

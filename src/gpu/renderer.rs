@@ -2,6 +2,7 @@
 //! a depth buffer, and reads pictures back. The window, screenshots, tests, benchmarks and
 //! the web build all use it.
 
+use crate::double_double::DoubleDouble;
 use crate::mesh::{Mesh, MeshKind, PlainVertex, TANGENT_ATTRIBUTES};
 use crate::scene::Scene;
 use crate::shader::{CompiledShader, Diagnostic};
@@ -19,6 +20,8 @@ pub struct FrameUniform {
     pub light: [f32; 4],
     pub cycles_x: [f32; 4],
     pub cycles_y: [f32; 4],
+    /// (whole cycles mod 2^24, part) of offset_x, then of offset_y (`weave::reduce_offset`).
+    pub offset_cycles: [f32; 4],
 }
 
 const _: () = assert!(std::mem::size_of::<FrameUniform>() == crate::shader::FRAME_SIZE as usize);
@@ -29,12 +32,16 @@ impl FrameUniform {
     /// pattern meets itself at the seam.
     pub fn new(scene: &Scene, shader: &CompiledShader, aspect: f32, wrap_x: Option<f32>) -> Self {
         let p = scene.weave_params(&shader.layout);
-        let mut kx = weave::cycles_per_unit(p.da_dx());
+        let [mut kx, ky] = p.cycles_per_unit();
         if let Some(w) = wrap_x {
-            let cycles = (kx * w as f64).round().max(1.0);
-            kx = cycles / w as f64;
+            let cycles = kx.mul_f64(w as f64).to_f64().round().max(1.0);
+            kx = DoubleDouble::from(cycles) / DoubleDouble::from(w as f64);
         }
-        let ky = weave::cycles_per_unit(p.de_dy());
+        let offset = |name: &str| shader.layout.float(&scene.params, name).unwrap_or(0.0) as f64;
+        let (ox, oy) = (
+            weave::reduce_offset(offset("offset_x"), kx),
+            weave::reduce_offset(offset("offset_y"), ky),
+        );
         let eye = scene.camera.eye();
         let l = scene.light.direction();
         FrameUniform {
@@ -43,6 +50,8 @@ impl FrameUniform {
             light: [l.x, l.y, l.z, scene.light.intensity],
             cycles_x: weave::cycle_pieces(kx),
             cycles_y: weave::cycle_pieces(ky),
+            // Whole cycles below 2^24 are exact in f32.
+            offset_cycles: [ox.0 as f32, ox.1, oy.0 as f32, oy.1],
         }
     }
 }

@@ -24,15 +24,16 @@ pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 4] = [
 /// Params fields the renderer itself reads (to derive the phase constants).
 pub const REQUIRED_PARAMS: [&str; 4] = ["so", "sa", "se", "r"];
 
-/// `Frame` as the renderer writes it: (member, offset); total size 128 bytes.
-pub const FRAME_MEMBERS: [(&str, u32); 5] = [
+/// `Frame` as the renderer writes it: (member, offset); total size 144 bytes.
+pub const FRAME_MEMBERS: [(&str, u32); 6] = [
     ("view_proj", 0),
     ("eye", 64),
     ("light", 80),
     ("cycles_x", 96),
     ("cycles_y", 112),
+    ("offset_cycles", 128),
 ];
-pub const FRAME_SIZE: u32 = 128;
+pub const FRAME_SIZE: u32 = 144;
 
 /// The largest shader text punos compiles (and reads, and accepts from the page): 30 times
 /// the shipped one. Beyond it a file is more likely a mistake than a shader, and naga would
