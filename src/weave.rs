@@ -238,7 +238,7 @@ pub fn phase_bound(xk: f64) -> f64 {
 pub const PHASE_TOLERANCE: f64 = 1e-6;
 
 /// The largest |x k| (cycles) accepted from a probe point: 2^27, where [`phase_bound`]
-/// is 8.6e-7 cycles, inside [`PHASE_TOLERANCE`] (it would reach it at 1.7e8).
+/// is 8.65e-7 cycles, inside [`PHASE_TOLERANCE`] (it would reach it at 1.7e8).
 pub const MAX_PHASE_CYCLES: f64 = 134_217_728.0;
 
 /// Refuses a coordinate whose phase v k (k in cycles per unit) is beyond

@@ -83,7 +83,6 @@ pub fn measure(
     naive.set_param(&layout, "phase_mode", &ParamValue::Text("naive".into()))?;
     let p = reduced.weave_params(&layout);
     let k_exact = p.cycles_per_unit()[0];
-    let k = k_exact.to_f64();
     let pieces = weave::cycle_pieces(k_exact);
 
     let mut rows = Vec::new();
