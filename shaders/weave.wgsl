@@ -227,7 +227,7 @@ fn sign0(s: f32) -> f32 {
 // Phases of a (without the box-wave shift) and of e at p, in cycles. The pattern offset comes
 // reduced from the CPU (`Frame.offset_cycles`) and is added in cycles, so a far-away tile (a
 // 1000 m floor drawn near the origin) keeps the full precision of its small local
-// coordinates. Error bound in cycles: 6.5 2^-24 + 2^-48 |x k| (docs/NUMERICS.md).
+// coordinates. Error bound in cycles: 6.5 2^-24 + (1 + 2^-9) 2^-48 |x k| (docs/NUMERICS.md).
 fn pattern_cycles(p: vec2<f32>) -> array<Cycles, 2> {
     if params.phase_mode == PHASE_MODE_NAIVE {
         let q = p + vec2<f32>(params.offset_x, params.offset_y);
