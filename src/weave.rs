@@ -645,8 +645,8 @@ mod tests {
         // from f64 (1e-16 relative): at s_o 1e5, s_a 1e-3 and offset 1e5, 1.6e12 cycles.
         let p = WeaveParams {
             so: 1e5,
-            sa: 1e-3 as f32 as f64,
-            se: 1e-3 as f32 as f64,
+            sa: 1e-3_f32 as f64,
+            se: 1e-3_f32 as f64,
             r: 1.0,
         };
         let f64_pieces = |axis: usize| cycle_pieces(cycles_per_unit([p.da_dx(), p.de_dy()][axis]));
