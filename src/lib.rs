@@ -8,6 +8,7 @@
 pub mod app;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod bench;
+pub mod double_double;
 pub mod gpu;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod measure;
