@@ -1,0 +1,395 @@
+//! The bump normal against a reference that shares nothing with the shader's formulation.
+//!
+//! Convention: bump mapping displaces the surface to P + k h(P) N (k = `bump`, N the normal
+//! facing the viewer) and shades with n = normalize(N - k grad_s h), grad_s h the gradient of
+//! the height along the surface. The displaced surface's exact normal also has the curvature
+//! term k h dN; bump mapping neglects it, and so does this reference.
+//!
+//! The reference is an f64 ray caster: through each pixel centre a ray from the orbit camera
+//! (its view-projection inverted in f64) meets the analytic plane, cylinder or sphere that
+//! the mesh approximates. The hit's pattern coordinates come from inverting the mesh's
+//! mapping (`src/mesh.rs`), the height from the weave formula at the frequency the renderer
+//! draws (the warp snapped to whole cycles around a closed surface, recomputed here), and
+//! grad_s h from central differences of that height along two orthonormal world-space
+//! tangents, stepping on the surface. No chain rule, no metric, no tangent frame of the mesh.
+//!
+//! The rendered `normal` view (read back as floats: n * 0.5 + 0.5) is compared pixel by pixel,
+//! skipping silhouettes (grazing view), the seam, the poles (outside the latitudes a case
+//! names) and pixels whose neighbourhood holds the height's jump or crease (sin e changes
+//! sign there). Bound: mean <= 1 degree and p90 <= 2 degrees.
+
+mod common;
+
+use glam::{DMat4, DVec2, DVec3, DVec4};
+use punos::mesh::{MeshKind, CYLINDER_HEIGHT, CYLINDER_RADIUS, PLANE_SIZE, SPHERE_RADIUS};
+use punos::scene::Scene;
+use std::f64::consts::{PI, TAU};
+
+const W: u32 = 480;
+const H: u32 = 360;
+const MAX_MEAN_DEG: f64 = 1.0;
+const MAX_P90_DEG: f64 = 2.0;
+/// Below this |N.V| a pixel is a silhouette: the mesh's polygon and the analytic surface
+/// part ways there.
+const MIN_FACING: f64 = 0.3;
+
+/// A ray's first hit on the analytic surface: the point and the normal facing the ray.
+#[derive(Clone, Copy)]
+struct Hit {
+    p: DVec3,
+    n: DVec3,
+    /// Whether the ray meets the outside (the side the mesh's normals point to).
+    outside: bool,
+}
+
+fn oriented(p: DVec3, outward: DVec3, d: DVec3) -> Hit {
+    let outside = outward.dot(d) < 0.0;
+    Hit {
+        p,
+        n: if outside { outward } else { -outward },
+        outside,
+    }
+}
+
+/// The smallest positive root of a t^2 + b t + c that `keep` accepts.
+fn first_root(a: f64, b: f64, c: f64, keep: impl Fn(f64) -> bool) -> Option<f64> {
+    let disc = b * b - 4.0 * a * c;
+    if disc < 0.0 || a == 0.0 {
+        return None;
+    }
+    let s = disc.sqrt();
+    [(-b - s) / (2.0 * a), (-b + s) / (2.0 * a)]
+        .into_iter()
+        .find(|&t| t > 0.0 && keep(t))
+}
+
+fn intersect(mesh: MeshKind, o: DVec3, d: DVec3) -> Option<Hit> {
+    match mesh {
+        MeshKind::Plane => {
+            let t = -o.y / d.y;
+            let p = o + t * d;
+            let half = PLANE_SIZE as f64 / 2.0;
+            (t > 0.0 && p.x.abs() <= half && p.z.abs() <= half).then(|| oriented(p, DVec3::Y, d))
+        }
+        MeshKind::Cylinder => {
+            let (r, half) = (CYLINDER_RADIUS as f64, CYLINDER_HEIGHT as f64 / 2.0);
+            let a = d.x * d.x + d.z * d.z;
+            let b = 2.0 * (o.x * d.x + o.z * d.z);
+            let c = o.x * o.x + o.z * o.z - r * r;
+            let t = first_root(a, b, c, |t| (o.y + t * d.y).abs() <= half)?;
+            let p = o + t * d;
+            Some(oriented(p, DVec3::new(p.x, 0.0, p.z) / r, d))
+        }
+        MeshKind::Sphere => {
+            let r = SPHERE_RADIUS as f64;
+            let t = first_root(d.dot(d), 2.0 * o.dot(d), o.dot(o) - r * r, |_| true)?;
+            let p = o + t * d;
+            Some(oriented(p, p / r, d))
+        }
+    }
+}
+
+/// The nearest point of the analytic surface (for points near it).
+fn project(mesh: MeshKind, q: DVec3) -> DVec3 {
+    match mesh {
+        MeshKind::Plane => DVec3::new(q.x, 0.0, q.z),
+        MeshKind::Cylinder => {
+            let s = CYLINDER_RADIUS as f64 / q.x.hypot(q.z);
+            DVec3::new(q.x * s, q.y, q.z * s)
+        }
+        MeshKind::Sphere => q * (SPHERE_RADIUS as f64 / q.length()),
+    }
+}
+
+/// Angle around the y axis in [0, 2 pi): the mesh's column angle (position r (sin, ., cos)).
+fn around_y(q: DVec3) -> f64 {
+    q.x.atan2(q.z).rem_euclid(TAU)
+}
+
+/// The mesh's pattern coordinates of a surface point, by inverting its mapping: plane
+/// (u, 0, -v) -> (u, v); cylinder x = r angle, y = height; sphere x = R longitude, y = R
+/// latitude.
+fn pattern(mesh: MeshKind, q: DVec3) -> DVec2 {
+    match mesh {
+        MeshKind::Plane => DVec2::new(q.x, -q.z),
+        MeshKind::Cylinder => DVec2::new(CYLINDER_RADIUS as f64 * around_y(q), q.y),
+        MeshKind::Sphere => {
+            let r = SPHERE_RADIUS as f64;
+            DVec2::new(
+                r * around_y(q),
+                r * (q.y / q.length()).clamp(-1.0, 1.0).asin(),
+            )
+        }
+    }
+}
+
+/// The weave's height as the renderer draws it: radians per pattern unit of a and e.
+struct Weave {
+    ka: f64,
+    ke: f64,
+    r: f64,
+}
+
+impl Weave {
+    /// The paper's eq. 2.1-2.6 with the warp frequency snapped to a whole number of cycles
+    /// (at least one) around a closed surface, as the renderer does so the seam closes.
+    fn new(mesh: MeshKind, so: f64, r: f64) -> Weave {
+        let (sa, se) = (1.0, 1.0);
+        let closing_radius = match mesh {
+            MeshKind::Plane => None,
+            MeshKind::Cylinder => Some(CYLINDER_RADIUS as f64),
+            MeshKind::Sphere => Some(SPHERE_RADIUS as f64),
+        };
+        let ka = match closing_radius {
+            None => so / sa,
+            // Cycles around: (so / sa) (2 pi radius) / (2 pi).
+            Some(radius) => (so / sa * radius).round().max(1.0) / radius,
+        };
+        Weave { ka, ke: so / se, r }
+    }
+
+    fn height(&self, x: DVec2) -> f64 {
+        let sin_e = (self.ke * x.y).sin();
+        let f_w = (self.ka * x.x + PI * sin_e.floor()).sin() + self.r * sin_e.abs();
+        (f_w + 1.0) / (2.0 + self.r)
+    }
+
+    fn sin_e(&self, x: DVec2) -> f64 {
+        (self.ke * x.y).sin()
+    }
+}
+
+/// n = normalize(N - k grad_s h), grad_s h by central differences on the surface.
+fn reference_normal(mesh: MeshKind, weave: &Weave, k: f64, hit: &Hit) -> DVec3 {
+    let n = hit.n;
+    let helper = if n.x.abs() < 0.9 { DVec3::X } else { DVec3::Y };
+    let t1 = (helper - n * n.dot(helper)).normalize();
+    let t2 = n.cross(t1);
+    // World units; the finest period here is ~0.6, so truncation is ~1e-10 and rounding
+    // ~1e-11.
+    let step = 1e-5;
+    let mut grad = DVec3::ZERO;
+    for t in [t1, t2] {
+        let (plus, minus) = (
+            project(mesh, hit.p + step * t),
+            project(mesh, hit.p - step * t),
+        );
+        let dh = weave.height(pattern(mesh, plus)) - weave.height(pattern(mesh, minus));
+        grad += dh / (plus - minus).dot(t) * t;
+    }
+    (n - k * grad).normalize()
+}
+
+/// One scene to compare.
+#[derive(Clone, Debug)]
+struct Case {
+    name: &'static str,
+    mesh: MeshKind,
+    so: f64,
+    r: f64,
+    bump: f64,
+    pitch: f32,
+    /// Latitudes (degrees, absolute) compared on the sphere.
+    latitudes: (f64, f64),
+    /// Which side is compared: the outside (front faces) or the inside (back faces).
+    outside: bool,
+}
+
+fn cases() -> Vec<Case> {
+    let base = |name, mesh, so, pitch| Case {
+        name,
+        mesh,
+        so,
+        r: 1.0,
+        bump: 0.3,
+        pitch,
+        latitudes: (0.0, 90.0),
+        outside: true,
+    };
+    vec![
+        base("plane", MeshKind::Plane, 6.0, 35.0),
+        // 10 * 0.6 = 6 cycles around: the snap changes nothing.
+        base("cylinder, whole cycles", MeshKind::Cylinder, 10.0, 15.0),
+        // Pitch 35 looks into the open top: the inside, drawn as back faces.
+        Case {
+            outside: false,
+            ..base(
+                "cylinder inside, whole cycles",
+                MeshKind::Cylinder,
+                10.0,
+                35.0,
+            )
+        },
+        // 2.2 * 0.6 = 1.32 cycles, drawn as 1 (1.5 would be a rounding tie).
+        base("cylinder, snapped 1.32 -> 1", MeshKind::Cylinder, 2.2, 15.0),
+        // 0.3 cycles, raised to 1; r = 0: only the warp's slope.
+        Case {
+            r: 0.0,
+            ..base("cylinder, snapped 0.3 -> 1", MeshKind::Cylinder, 0.5, 15.0)
+        },
+        Case {
+            bump: 0.15,
+            latitudes: (35.0, 80.0),
+            ..base("sphere, latitudes 35-80", MeshKind::Sphere, 6.0, 55.0)
+        },
+    ]
+}
+
+const METHODS: [&str; 3] = ["analytic", "central", "screen"];
+
+fn scene(case: &Case, method: &str) -> Scene {
+    let layout = &common::shared().shader.layout;
+    let mut s = Scene::new(case.mesh);
+    s.camera.pitch = case.pitch;
+    for (name, value) in [
+        ("so", case.so.to_string()),
+        ("r", case.r.to_string()),
+        ("bump", case.bump.to_string()),
+        ("normal_mode", method.to_string()),
+        ("aa_mode", "none".to_string()),
+        ("debug_view", "normal".to_string()),
+    ] {
+        s.set_text(layout, name, &value)
+            .unwrap_or_else(|e| panic!("{name}={value}: {e}"));
+    }
+    s
+}
+
+/// The reference normal of every pixel that is compared (None: skipped).
+fn reference(case: &Case) -> Vec<Option<DVec3>> {
+    let camera = Scene::new(case.mesh).camera;
+    let camera = punos::scene::OrbitCamera {
+        pitch: case.pitch,
+        ..camera
+    };
+    let m = camera.view_proj(W as f32 / H as f32).to_cols_array();
+    let inv = DMat4::from_cols_array(&m.map(f64::from)).inverse();
+    let eye = camera.eye().as_dvec3();
+    let weave = Weave::new(case.mesh, case.so, case.r);
+    let hits: Vec<Option<Hit>> = (0..W * H)
+        .map(|k| {
+            let (i, j) = (k % W, k / W);
+            let ndc = DVec4::new(
+                (i as f64 + 0.5) / W as f64 * 2.0 - 1.0,
+                1.0 - (j as f64 + 0.5) / H as f64 * 2.0,
+                0.5,
+                1.0,
+            );
+            let q = inv * ndc;
+            let d = (q.truncate() / q.w - eye).normalize();
+            intersect(case.mesh, eye, d).filter(|h| h.n.dot(-d) >= MIN_FACING)
+        })
+        .collect();
+    let closed = case.mesh != MeshKind::Plane;
+    (0..W * H)
+        .map(|k| {
+            let (i, j) = ((k % W) as i64, (k / W) as i64);
+            let hit = hits[k as usize].filter(|h| h.outside == case.outside)?;
+            let x = pattern(case.mesh, hit.p);
+            let lat = (hit.p.y / hit.p.length()).asin().to_degrees().abs();
+            if case.mesh == MeshKind::Sphere
+                && !(case.latitudes.0..=case.latitudes.1).contains(&lat)
+            {
+                return None;
+            }
+            let side = weave.sin_e(x) > 0.0;
+            for (di, dj) in (-1..=1).flat_map(|a| (-1..=1).map(move |b| (a, b))) {
+                let (ni, nj) = (i + di, j + dj);
+                if ni < 0 || nj < 0 || ni >= W as i64 || nj >= H as i64 {
+                    return None;
+                }
+                let other = hits[(nj * W as i64 + ni) as usize]?;
+                let y = pattern(case.mesh, other.p);
+                let seam = closed && (around_y(other.p) - around_y(hit.p)).abs() > PI;
+                if other.outside != hit.outside || (weave.sin_e(y) > 0.0) != side || seam {
+                    return None;
+                }
+            }
+            Some(reference_normal(case.mesh, &weave, case.bump, &hit))
+        })
+        .collect()
+}
+
+/// Angles in degrees between the rendered normal view and `want`, where compared.
+fn angles(rendered: &[[f32; 4]], want: &[Option<DVec3>]) -> (Vec<f64>, usize) {
+    let mut out = Vec::new();
+    let mut background = 0;
+    for (px, want) in rendered.iter().zip(want) {
+        let Some(want) = want else { continue };
+        let n = DVec3::new(px[0] as f64, px[1] as f64, px[2] as f64) * 2.0 - DVec3::ONE;
+        if (n.length() - 1.0).abs() > 1e-2 {
+            background += 1;
+            continue;
+        }
+        out.push(
+            n.normalize()
+                .dot(*want)
+                .clamp(-1.0, 1.0)
+                .acos()
+                .to_degrees(),
+        );
+    }
+    (out, background)
+}
+
+/// (mean, p90) in degrees.
+fn stats(mut v: Vec<f64>) -> (f64, f64) {
+    v.sort_by(f64::total_cmp);
+    let mean = v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let p90 = v.get((0.9 * v.len().saturating_sub(1) as f64) as usize);
+    (mean, p90.copied().unwrap_or(f64::NAN))
+}
+
+fn within_bounds((mean, p90): (f64, f64)) -> bool {
+    mean <= MAX_MEAN_DEG && p90 <= MAX_P90_DEG
+}
+
+/// Enough pixels compared that the figures mean something.
+const MIN_PIXELS: usize = 3000;
+
+#[test]
+fn bump_normals_match_the_ray_traced_reference() {
+    let mut failures = Vec::new();
+    for case in cases() {
+        let want = reference(&case);
+        let mut rendered = Vec::new();
+        for method in METHODS {
+            let px = common::renderer()
+                .render_linear(&scene(&case, method), W, H)
+                .unwrap();
+            let (a, background) = angles(&px, &want);
+            let n = a.len();
+            let s = stats(a);
+            eprintln!(
+                "{:<30} {method:<8} mean {:6.3} deg  p90 {:6.3} deg  ({n} pixels, {background} \
+                 background)",
+                case.name, s.0, s.1
+            );
+            if !within_bounds(s) || n < MIN_PIXELS || background > n / 100 {
+                failures.push(format!("{} {method}: {s:.3?} over {n} pixels", case.name));
+            }
+            rendered.push(px);
+        }
+        // Two independent computations of the same normal: the chain rule and the screen
+        // derivatives of world position and height.
+        let analytic: Vec<Option<DVec3>> = rendered[0]
+            .iter()
+            .zip(&want)
+            .map(|(px, w)| {
+                w.map(|_| {
+                    (DVec3::new(px[0] as f64, px[1] as f64, px[2] as f64) * 2.0 - 1.0).normalize()
+                })
+            })
+            .collect();
+        let (a, _) = angles(&rendered[2], &analytic);
+        let s = stats(a);
+        eprintln!(
+            "{:<30} screen vs analytic: mean {:6.3} deg  p90 {:6.3} deg",
+            case.name, s.0, s.1
+        );
+        if !within_bounds(s) {
+            failures.push(format!("{} screen vs analytic: {s:.3?}", case.name));
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
