@@ -3,8 +3,10 @@
 // Model (see README "The weave model"): pattern coordinates (x, y) on the surface,
 //   a = x s_o / s_a,  e = y s_o / s_e
 //   f_w = sin(a + pi floor(sin e)) + r |sin e|,   f_wn = (f_w + 1) / (2 + r)  in [0, 1]
-// The normal of the bumped surface comes from the chain-rule gradient of f_wn; the paper's
-// eq. 2.7-2.8 vector is kept as `normal_mode = paper` for comparison.
+// The normal is that of bump mapping by the surface gradient (Mikkelsen 2020, "Surface
+// Gradient-Based Bump Mapping Framework"): n = normalize(N - k grad_s f_wn), the slope per unit
+// of surface length, not per pattern unit (they differ where the mesh's metric is not 1: the
+// sphere's parallels). The paper's eq. 2.7-2.8 vector is kept as `normal_mode = paper`.
 //
 // Entry points: `vs_main` (builds the tangent frame), `vs_plain` (the same without tangents,
 // when no effect needs the frame), `fs_main` (shades), `probe` (compute:
@@ -424,16 +426,53 @@ fn paper_normal(p: vec2<f32>) -> vec3<f32> {
     return safe_normalize(v, vec3<f32>(0.0, 0.0, 1.0));
 }
 
-// Gradient by central differences of the height, step h in pattern units. Across the
-// floor() jump it sees the groove as a spike: that is the method's honest behaviour.
-// The step is raised to ~8 ulps of |p|: below that p + h rounds to p and the gradient is 0.
-fn central_gradient(p: vec2<f32>, h_user: f32, dx: vec2<f32>, dy: vec2<f32>) -> vec2<f32> {
-    let h = max(h_user, 1e-6 * max(abs(p.x), abs(p.y)));
-    let gx = pattern_at(p + vec2<f32>(h, 0.0), dx, dy).height
-        - pattern_at(p - vec2<f32>(h, 0.0), dx, dy).height;
-    let gy = pattern_at(p + vec2<f32>(0.0, h), dx, dy).height
-        - pattern_at(p - vec2<f32>(0.0, h), dx, dy).height;
-    return vec2<f32>(gx, gy) / (2.0 * h);
+// Fraction of a period the central-difference step never exceeds: a step of period / 16
+// loses 2.6 % of a sinusoid's slope (sin(kh) / kh); a step of a period or more measures
+// nothing of the wave.
+const FD_MAX_STEP_PERIODS: f32 = 0.0625;
+
+// Gradient by central differences of the height, per unit of surface length (`metric` turns
+// the pattern step into one). Across the floor() jump it sees the groove as a spike: that is
+// the method's honest behaviour. Per axis the step is the user's, raised to ~8 ulps of |p|
+// (below that p + h rounds to p), and capped at FD_MAX_STEP_PERIODS of that axis's period
+// (the raise alone exceeds a period once the frequency passes ~6e6 rad per unit). The
+// difference is divided by the step p + h - (p - h) actually taken, as rounded.
+fn central_gradient(
+    p: vec2<f32>,
+    h_user: f32,
+    dx: vec2<f32>,
+    dy: vec2<f32>,
+    metric: vec2<f32>,
+) -> vec2<f32> {
+    let period = TAU / pattern_frequency();
+    let h = min(vec2<f32>(max(h_user, 1e-6 * max(abs(p.x), abs(p.y)))), FD_MAX_STEP_PERIODS * period);
+    let x_hi = p.x + h.x;
+    let x_lo = p.x - h.x;
+    let y_hi = p.y + h.y;
+    let y_lo = p.y - h.y;
+    let dh = vec2<f32>(
+        pattern_at(vec2<f32>(x_hi, p.y), dx, dy).height - pattern_at(vec2<f32>(x_lo, p.y), dx, dy).height,
+        pattern_at(vec2<f32>(p.x, y_hi), dx, dy).height - pattern_at(vec2<f32>(p.x, y_lo), dx, dy).height,
+    );
+    // A step that rounded away entirely has dh = 0: no slope, not 0 / 0.
+    let taken = vec2<f32>(x_hi - x_lo, y_hi - y_lo) * metric;
+    return dh / max(taken, vec2<f32>(1e-30));
+}
+
+// The surface gradient from screen derivatives (Mikkelsen 2010, "Bump Mapping Unparametrized
+// Surfaces on the GPU"): sigma_s, sigma_t are the world position's derivatives across the
+// pixel, dh the height's; the result is expressed along T and B of `tbn`. Independent of the
+// pattern coordinates' derivatives and of the metric, so any frame gets the right slope.
+fn screen_gradient(dh: vec2<f32>, g: Geometry) -> vec2<f32> {
+    let n = g.tbn[2];
+    let r1 = cross(g.sigma_t, n);
+    let r2 = cross(n, g.sigma_s);
+    let det = dot(g.sigma_s, r1);
+    if !(abs(det) > 1e-30) {
+        return vec2<f32>(0.0);
+    }
+    let grad = (dh.x * r1 + dh.y * r2) / det;
+    return vec2<f32>(dot(grad, g.tbn[0]), dot(grad, g.tbn[1]));
 }
 
 // Orthonormal basis around unit n (Duff et al. 2017, "Building an Orthonormal Basis,
@@ -478,6 +517,8 @@ struct VertexIn {
     @location(1) normal: vec3<f32>,
     @location(2) tangent: vec4<f32>,
     @location(3) pattern: vec2<f32>,
+    // (|dP/dx|, |dP/dy|): surface length per pattern unit along T and B (see src/mesh.rs).
+    @location(4) metric: vec2<f32>,
 }
 
 // A vertex without its tangent: what `vs_plain` reads when no effect needs the frame.
@@ -493,6 +534,7 @@ struct VertexOut {
     @location(1) normal: vec3<f32>,
     @location(2) tangent: vec4<f32>,
     @location(3) pattern: vec2<f32>,
+    @location(4) metric: vec2<f32>,
 }
 
 fn vertex_out(position: vec3<f32>, normal: vec3<f32>, pattern: vec2<f32>) -> VertexOut {
@@ -503,6 +545,7 @@ fn vertex_out(position: vec3<f32>, normal: vec3<f32>, pattern: vec2<f32>) -> Ver
     out.normal = safe_normalize(normal, vec3<f32>(0.0, 0.0, 1.0));
     out.tangent = vec4<f32>(0.0);
     out.pattern = pattern;
+    out.metric = vec2<f32>(1.0);
     return out;
 }
 
@@ -513,6 +556,7 @@ fn vs_main(v: VertexIn) -> VertexOut {
     var out = vertex_out(v.position, v.normal, v.pattern);
     let frame_vs = tangent_frame(out.normal, v.tangent);
     out.tangent = vec4<f32>(frame_vs[0], select(1.0, -1.0, v.tangent.w < 0.0));
+    out.metric = v.metric;
     return out;
 }
 
@@ -526,10 +570,20 @@ fn finite3(v: vec3<f32>) -> bool {
     return all(abs(v) < vec3<f32>(1e30));
 }
 
+// Where the pattern lies on the surface at a fragment: the frame (T, B along increasing
+// pattern x and y, N), the metric (surface length per pattern unit along T and B) and the
+// world position's screen derivatives (for the screen-space normal).
+struct Geometry {
+    tbn: mat3x3<f32>,
+    metric: vec2<f32>,
+    sigma_s: vec3<f32>,
+    sigma_t: vec3<f32>,
+}
+
 // The surface at one pattern sample: tangent-space normal, height and warp indicator; for
-// the band-limited analytic gradient also its mean and spread (normals to average). The
-// screen method's derivatives need uniform control flow: every caller is reached through
-// branches on uniforms and constants only.
+// the band-limited analytic gradient also its mean and spread (normals to average), both per
+// unit of surface length. The screen method's derivatives need uniform control flow: every
+// caller is reached through branches on uniforms and constants only.
 struct Surface {
     n_tangent: vec3<f32>,
     height: f32,
@@ -544,12 +598,16 @@ fn sigma_normal(g: vec2<f32>, s: vec2<f32>, i: u32) -> vec3<f32> {
     return bump_normal(g + sign * s, params.bump);
 }
 
-fn surface_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Surface {
+fn surface_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>, g: Geometry) -> Surface {
     let pat = pattern_at(p, dx, dy);
+    // The slopes per unit of surface length: pattern units are surface length only where
+    // the metric is 1. The one place the analytic, band-limited and supersampled paths
+    // meet it.
+    let gradient = pat.gradient / g.metric;
     var n_t = vec3<f32>(0.0, 0.0, 1.0);
     var spread = vec2<f32>(0.0);
     if !bump_mapping {
-        return Surface(n_t, pat.height, pat.warp, pat.gradient, spread);
+        return Surface(n_t, pat.height, pat.warp, gradient, spread);
     }
     switch params.normal_mode {
         case NORMAL_MODE_PAPER: {
@@ -563,7 +621,7 @@ fn surface_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Surface {
             }
         }
         case NORMAL_MODE_CENTRAL: {
-            n_t = bump_normal(central_gradient(p, params.fd_step, dx, dy), params.bump);
+            n_t = bump_normal(central_gradient(p, params.fd_step, dx, dy, g.metric), params.bump);
         }
         case NORMAL_MODE_FLAT: {
             // Flat: the pattern's colour on the geometric normal, the baseline that tells
@@ -571,29 +629,24 @@ fn surface_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Surface {
             n_t = vec3<f32>(0.0, 0.0, 1.0);
         }
         case NORMAL_MODE_SCREEN: {
-            // Screen-space: the height's change across the pixel, mapped back to pattern space
-            // through the pattern coordinates' own screen derivatives (dx, dy).
+            // Screen-space: the height's change across the pixel against the world
+            // position's (`screen_gradient`).
             let dh = vec2<f32>(dpdx(pat.height), dpdy(pat.height));
-            let det = dx.x * dy.y - dx.y * dy.x;
-            var grad = vec2<f32>(0.0);
-            if abs(det) > 1e-30 {
-                grad = vec2<f32>(dh.x * dy.y - dh.y * dx.y, dh.y * dx.x - dh.x * dy.x) / det;
-            }
-            n_t = bump_normal(grad, params.bump);
+            n_t = bump_normal(screen_gradient(dh, g), params.bump);
         }
         default: {
-            spread = pat.spread;
+            spread = pat.spread / g.metric;
             if any(spread > vec2<f32>(0.0)) {
                 n_t = vec3<f32>(0.0);
                 for (var i = 0u; i < 4u; i++) {
-                    n_t += 0.25 * sigma_normal(pat.gradient, spread, i);
+                    n_t += 0.25 * sigma_normal(gradient, spread, i);
                 }
             } else {
-                n_t = bump_normal(pat.gradient, params.bump);
+                n_t = bump_normal(gradient, params.bump);
             }
         }
     }
-    return Surface(n_t, pat.height, pat.warp, pat.gradient, spread);
+    return Surface(n_t, pat.height, pat.warp, gradient, spread);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -704,12 +757,14 @@ fn material_at(p: vec2<f32>, s: Surface, tbn: mat3x3<f32>) -> Material {
 // sunk `parallax_depth` below the surface, found in `parallax_steps` layers and refined
 // linearly between the last two. A fixed trip count keeps control flow uniform (the screen
 // normal needs derivatives later); grazing rays are limited to 4 depths of travel, so the
-// shift stays bounded and finite.
-fn parallax_shift(p: vec2<f32>, tbn: mat3x3<f32>, view_dir: vec3<f32>) -> vec2<f32> {
+// shift stays bounded and finite. The ray's run along the surface becomes pattern units
+// through the metric.
+fn parallax_shift(p: vec2<f32>, g: Geometry, view_dir: vec3<f32>) -> vec2<f32> {
+    let tbn = g.tbn;
     let v = vec3<f32>(dot(view_dir, tbn[0]), dot(view_dir, tbn[1]), dot(view_dir, tbn[2]));
     let steps = u32(clamp(round(params.parallax_steps), 1.0, 64.0));
     let layer = 1.0 / f32(steps);
-    let delta = -v.xy / max(v.z, 0.25) * params.parallax_depth * layer;
+    let delta = -v.xy / g.metric / max(v.z, 0.25) * params.parallax_depth * layer;
     var q = p;
     var gap = 1.0 - weave_height(q);
     var prev_q = p;
@@ -737,24 +792,34 @@ const MAGENTA: vec4<f32> = vec4<f32>(1.0, 0.0, 1.0, 1.0);
 
 @fragment
 fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    // The pixel footprint in pattern space, taken first, in uniform control flow.
+    // The pixel footprint in pattern space and in the world, taken first, in uniform
+    // control flow.
     let dx = dpdx(in.pattern);
     let dy = dpdy(in.pattern);
+    let sigma_s = dpdx(in.world);
+    let sigma_t = dpdy(in.world);
     // Interpolated normals can shrink to zero between opposite vertices; back faces see the
-    // flipped normal so the bump still faces the viewer.
+    // flipped normal so the bump still faces the viewer, and the flipped handedness, so that
+    // B = N x T w still points along increasing pattern y.
     let view_dir = safe_normalize(frame.eye.xyz - in.world, vec3<f32>(0.0, 0.0, 1.0));
     var n = safe_normalize(in.normal, view_dir);
+    var tangent = in.tangent;
     if !front {
         n = -n;
+        tangent.w = -tangent.w;
     }
     // Without the tangent frame, tbn * (0, 0, 1) is still the normal.
     var tbn = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), n);
     if with_tangents {
-        tbn = tangent_frame(n, in.tangent);
+        tbn = tangent_frame(n, tangent);
     }
+    // Surface length per pattern unit along T and B. Set to 1 it is the unit-tangent bump,
+    // which tests/normal_reference.rs shows failing on the sphere.
+    let metric = in.metric;
+    let geo = Geometry(tbn, metric, sigma_s, sigma_t);
     var p = in.pattern;
     if parallax {
-        p = parallax_shift(p, tbn, view_dir);
+        p = parallax_shift(p, geo, view_dir);
     }
 
     var colour = vec3<f32>(0.0);
@@ -768,7 +833,7 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
             for (var i = 0u; i < g; i++) {
                 let o = (vec2<f32>(f32(i), f32(j)) + 0.5) * inv - 0.5;
                 let q = p + o.x * dx + o.y * dy;
-                let s = surface_at(q, dx, dy);
+                let s = surface_at(q, dx, dy, geo);
                 colour += shade_surface(n, tbn, s, material_at(q, s, tbn), view_dir);
                 n_avg += tbn * s.n_tangent;
                 height += s.height;
@@ -779,7 +844,7 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
         n_avg *= w;
         height *= w;
     } else {
-        let s = surface_at(p, dx, dy);
+        let s = surface_at(p, dx, dy, geo);
         n_avg = tbn * s.n_tangent;
         colour = shade_surface(n, tbn, s, material_at(p, s, tbn), view_dir);
         height = s.height;

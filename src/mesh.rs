@@ -5,6 +5,10 @@
 //! - sphere: v = arc length along meridians (exact), u = arc length along the equator; along
 //!   other parallels u is compressed by cos(latitude) (a sphere cannot be woven without
 //!   distortion), pinching at the poles, where each column keeps its own vertex and tangent.
+//!
+//! All three parametrisations are orthogonal (dP/dx . dP/dy = 0), so the lengths of dP/dx and
+//! dP/dy (the metric, [`Vertex::metric`]) are all the bump needs to turn a slope per pattern
+//! unit into a slope per unit of surface length.
 
 use serde::{Deserialize, Serialize};
 use std::f32::consts::{PI, TAU};
@@ -55,6 +59,10 @@ pub struct Vertex {
     pub tangent: [f32; 4],
     /// Pattern coordinates (x, y) of eq. 2.1-2.2, in world units of arc length.
     pub pattern: [f32; 2],
+    /// (|dP/dx|, |dP/dy|): surface length per pattern unit along T and B. 1 where pattern
+    /// coordinates are arc length; cos(latitude) along the sphere's parallels, held at the
+    /// first ring's value on the pole rows ([`sphere`]).
+    pub metric: [f32; 2],
 }
 
 /// The part of a vertex every draw reads (`PlainVertexIn`). The tangent lives in a buffer
@@ -73,8 +81,18 @@ impl PlainVertex {
     ];
 }
 
-/// The tangent buffer's one attribute (`VertexIn.tangent`).
-pub const TANGENT_ATTRIBUTES: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![2 => Float32x4];
+/// The part of a vertex only the tangent frame needs (`VertexIn.tangent`, `.metric`): its
+/// own buffer, uploaded only for effect sets that need the frame.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct FrameVertex {
+    pub tangent: [f32; 4],
+    pub metric: [f32; 2],
+}
+
+/// The tangent buffer's attributes (`VertexIn.tangent`, `VertexIn.metric`).
+pub const TANGENT_ATTRIBUTES: [wgpu::VertexAttribute; 2] =
+    wgpu::vertex_attr_array![2 => Float32x4, 4 => Float32x2];
 
 impl Vertex {
     pub fn plain(&self) -> PlainVertex {
@@ -82,6 +100,13 @@ impl Vertex {
             position: self.position,
             normal: self.normal,
             pattern: self.pattern,
+        }
+    }
+
+    pub fn frame(&self) -> FrameVertex {
+        FrameVertex {
+            tangent: self.tangent,
+            metric: self.metric,
         }
     }
 }
@@ -125,6 +150,7 @@ pub fn plane(size: f32, segments: u32) -> Mesh {
                 normal: [0.0, 1.0, 0.0],
                 tangent: [1.0, 0.0, 0.0, 1.0],
                 pattern: [u, v],
+                metric: [1.0, 1.0],
             });
         }
     }
@@ -148,6 +174,7 @@ pub fn cylinder(radius: f32, height: f32, columns: u32, rows: u32) -> Mesh {
                 normal: [s, 0.0, c],
                 tangent: [c, 0.0, -s, 1.0],
                 pattern: [radius * TAU * i as f32 / columns as f32, y],
+                metric: [1.0, 1.0],
             });
         }
     }
@@ -161,7 +188,14 @@ pub fn cylinder(radius: f32, height: f32, columns: u32, rows: u32) -> Mesh {
 /// A latitude-longitude sphere. Pole rows keep one vertex per column (each with the
 /// column's tangent) at exactly (0, +-r, 0); the degenerate half of each pole quad is
 /// dropped, so no zero-area triangle reaches the rasteriser.
+///
+/// The metric along x is cos(latitude), which is 0 at the poles: there a slope per pattern
+/// unit would become an infinite slope per surface length. The pole rows take the first
+/// ring's value instead, so the bump stays finite (at most 1 / sin(pi / rows) = 20.4 times
+/// the pattern slope with the renderer's 64 rows) and, inside the pole cap, is that of the
+/// first ring.
 pub fn sphere(radius: f32, columns: u32, rows: u32) -> Mesh {
+    let first_ring_cos = (PI / rows as f32).sin();
     let mut vertices = Vec::new();
     for j in 0..=rows {
         let lat = PI * (j as f32 / rows as f32 - 0.5);
@@ -180,6 +214,7 @@ pub fn sphere(radius: f32, columns: u32, rows: u32) -> Mesh {
                 normal,
                 tangent: [c, 0.0, -s, 1.0],
                 pattern: [radius * TAU * i as f32 / columns as f32, radius * lat],
+                metric: [cos_lat.max(first_ring_cos), 1.0],
             });
         }
     }
@@ -290,6 +325,82 @@ mod tests {
         let (a, b) = (sph.vertices[128 * stride], sph.vertices[129 * stride]);
         let chord = (v3(a.position) - v3(b.position)).length();
         assert!((chord - (b.pattern[1] - a.pattern[1])).abs() < 1e-4);
+    }
+
+    /// dP/dx and dP/dy of a (columns + 1) x (rows + 1) grid by differences of neighbouring
+    /// vertices (central inside, one-sided at the edges).
+    fn grid_derivatives(mesh: &Mesh, columns: usize, i: usize, j: usize, rows: usize) -> [Vec3; 2] {
+        let at = |i: usize, j: usize| mesh.vertices[j * (columns + 1) + i];
+        let diff = |a: Vertex, b: Vertex, axis: usize| {
+            (v3(b.position) - v3(a.position)) / (b.pattern[axis] - a.pattern[axis])
+        };
+        let (i0, i1) = (i.saturating_sub(1), (i + 1).min(columns));
+        let (j0, j1) = (j.saturating_sub(1), (j + 1).min(rows));
+        [diff(at(i0, j), at(i1, j), 0), diff(at(i, j0), at(i, j1), 1)]
+    }
+
+    #[test]
+    fn parametrisations_are_orthogonal_and_the_metric_is_their_length() {
+        // Grid differences are chords: their length is short of the arc by ~(spacing)^2 / 24.
+        for (name, mesh, columns, rows) in [
+            ("plane", plane(2.0, 4), 4, 4),
+            ("cylinder", cylinder(0.6, 1.8, 128, 8), 128, 8),
+            ("sphere", sphere(1.0, 128, 64), 128, 64),
+        ] {
+            // The sphere's pole rows are the metric's stated exception (tested below); on the
+            // closed meshes the seam columns repeat the first (`seams_close_without_cracks`),
+            // where one-sided chords would turn by half a column.
+            let inner_rows = if name == "sphere" {
+                1..rows
+            } else {
+                0..rows + 1
+            };
+            let inner_columns = if name == "plane" {
+                0..columns + 1
+            } else {
+                1..columns
+            };
+            for j in inner_rows {
+                for i in inner_columns.clone() {
+                    let v = mesh.vertices[j * (columns + 1) + i];
+                    let [px, py] = grid_derivatives(&mesh, columns, i, j, rows);
+                    let cos = px.dot(py) / (px.length() * py.length());
+                    assert!(cos.abs() < 1e-3, "{name} ({i}, {j}): dP/dx . dP/dy {cos}");
+                    for (axis, d) in [px, py].into_iter().enumerate() {
+                        let m = v.metric[axis];
+                        assert!(
+                            (d.length() - m).abs() < 1e-3 * m.max(0.1),
+                            "{name} ({i}, {j}): |dP/d{axis}| {} metric {m}",
+                            d.length()
+                        );
+                    }
+                    // T and B = N x T w are the directions of dP/dx and dP/dy.
+                    let t = Vec3::new(v.tangent[0], v.tangent[1], v.tangent[2]);
+                    let b = v3(v.normal).cross(t) * v.tangent[3];
+                    assert!(px.normalize().dot(t) > 0.999, "{name} ({i}, {j}) T");
+                    assert!(py.normalize().dot(b) > 0.999, "{name} ({i}, {j}) B");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_pole_metric_is_the_first_rings() {
+        let (columns, rows) = (128usize, 64usize);
+        let mesh = sphere(1.0, columns as u32, rows as u32);
+        let ring = |j: usize| &mesh.vertices[j * (columns + 1)..(j + 1) * (columns + 1)];
+        let first = ring(1)[0].metric[0];
+        assert!((first - (PI / rows as f32).sin()).abs() < 1e-6, "{first}");
+        for j in [0, rows] {
+            for v in ring(j) {
+                assert_eq!(v.metric, [first, 1.0], "pole row {j}");
+            }
+        }
+        // Every metric is finite and at least the first ring's: 1 / metric is bounded.
+        assert!(mesh
+            .vertices
+            .iter()
+            .all(|v| v.metric.iter().all(|m| m.is_finite() && *m >= first)));
     }
 
     #[test]

@@ -28,6 +28,20 @@ impl WeaveParams {
     pub fn de_dy(&self) -> f64 {
         self.so / self.se
     }
+
+    /// The parameters as drawn on a surface that closes on itself after `wrap_x` pattern
+    /// units (None: an open surface, unchanged): the warp spacing adjusted so that the warp
+    /// makes a whole number of cycles around it, at least one, and the pattern meets itself at
+    /// the seam. The renderer's phase and every chain-rule factor follow from this one
+    /// adjustment, so the slope is that of the height drawn.
+    pub fn on_surface(self, wrap_x: Option<f64>) -> WeaveParams {
+        let Some(wrap) = wrap_x else { return self };
+        let cycles = (cycles_per_unit(self.da_dx()) * wrap).round().max(1.0);
+        WeaveParams {
+            sa: self.so * wrap / (TAU * cycles),
+            ..self
+        }
+    }
 }
 
 /// floor(sin e) of eq. 2.4, taken as -1 below zero and 0 otherwise (at sin e = 1 the
@@ -424,6 +438,24 @@ mod tests {
             assert!(got.spread[0] < 1e-6 && got.spread[1] < 1e-6);
             assert_eq!(got.warp, warp_visibility(x, y, &P));
         }
+    }
+
+    #[test]
+    fn on_a_closed_surface_the_warp_makes_whole_cycles() {
+        let wrap = 0.6 * TAU;
+        for (so, cycles) in [
+            (40.0, 24.0),
+            (10.0, 6.0),
+            (2.2, 1.0),
+            (0.5, 1.0),
+            (1e-3, 1.0),
+        ] {
+            let p = WeaveParams { so, ..P }.on_surface(Some(wrap));
+            let got = cycles_per_unit(p.da_dx()) * wrap;
+            assert!((got - cycles).abs() < 1e-12, "s_o {so}: {got} cycles");
+            assert_eq!((p.so, p.se, p.r), (so, P.se, P.r));
+        }
+        assert_eq!(P.on_surface(None), P);
     }
 
     #[test]

@@ -25,8 +25,8 @@ use punos::mesh::{MeshKind, CYLINDER_HEIGHT, CYLINDER_RADIUS, PLANE_SIZE, SPHERE
 use punos::scene::Scene;
 use std::f64::consts::{PI, TAU};
 
-const W: u32 = 480;
-const H: u32 = 360;
+const W: u32 = 960;
+const H: u32 = 720;
 const MAX_MEAN_DEG: f64 = 1.0;
 const MAX_P90_DEG: f64 = 2.0;
 /// Below this |N.V| a pixel is a silhouette: the mesh's polygon and the analytic surface
@@ -392,4 +392,39 @@ fn bump_normals_match_the_ray_traced_reference() {
         }
     }
     assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// The shader line that carries the metric into the shading, and the old model without it:
+/// slopes per pattern unit taken as slopes per surface length (the unit-tangent bump).
+const METRIC_LINE: &str = "    let metric = in.metric;\n";
+const UNIT_TANGENT_LINE: &str = "    let metric = vec2<f32>(1.0);\n";
+
+#[test]
+fn the_unit_tangent_bump_fails_the_reference() {
+    let source = punos::DEFAULT_SHADER;
+    assert_eq!(source.matches(METRIC_LINE).count(), 1, "the metric line");
+    let old = punos::shader::compile(
+        "weave.wgsl",
+        &source.replace(METRIC_LINE, UNIT_TANGENT_LINE),
+    )
+    .expect("the unit-tangent variant compiles");
+    let case = cases()
+        .into_iter()
+        .find(|c| c.mesh == MeshKind::Sphere)
+        .unwrap();
+    let want = reference(&case);
+    let mut r = common::renderer();
+    r.set_shader(&old).unwrap();
+    let rendered = ["analytic", "central"]
+        .map(|method| (method, r.render_linear(&scene(&case, method), W, H)));
+    r.set_shader(&common::shared().shader).unwrap();
+    drop(r);
+    for (method, px) in rendered {
+        let s = stats(angles(&px.unwrap(), &want).0);
+        eprintln!(
+            "{} {method}, unit-tangent bump: mean {:.3} deg  p90 {:.3} deg",
+            case.name, s.0, s.1
+        );
+        assert!(!within_bounds(s), "{method}: the old model passes: {s:?}");
+    }
 }

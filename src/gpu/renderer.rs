@@ -2,7 +2,7 @@
 //! a depth buffer, and reads pictures back. The window, screenshots, tests, benchmarks and
 //! the web build all use it.
 
-use crate::mesh::{Mesh, MeshKind, PlainVertex, TANGENT_ATTRIBUTES};
+use crate::mesh::{FrameVertex, Mesh, MeshKind, PlainVertex, TANGENT_ATTRIBUTES};
 use crate::scene::Scene;
 use crate::shader::{CompiledShader, Diagnostic};
 use crate::weave;
@@ -28,12 +28,10 @@ impl FrameUniform {
     /// closing length: the warp frequency is snapped to whole cycles over it, so the
     /// pattern meets itself at the seam.
     pub fn new(scene: &Scene, shader: &CompiledShader, aspect: f32, wrap_x: Option<f32>) -> Self {
-        let p = scene.weave_params(&shader.layout);
-        let mut kx = weave::cycles_per_unit(p.da_dx());
-        if let Some(w) = wrap_x {
-            let cycles = (kx * w as f64).round().max(1.0);
-            kx = cycles / w as f64;
-        }
+        let p = scene
+            .weave_params(&shader.layout)
+            .on_surface(wrap_x.map(f64::from));
+        let kx = weave::cycles_per_unit(p.da_dx());
         let ky = weave::cycles_per_unit(p.de_dy());
         let eye = scene.camera.eye();
         let l = scene.light.direction();
@@ -127,7 +125,7 @@ struct GpuMesh {
     /// Uploaded on the first draw whose effects need the tangent frame; until then the
     /// mesh's tangents stay on the CPU (and are dropped there once uploaded).
     tangents: Option<wgpu::Buffer>,
-    cpu_tangents: Vec<[f32; 4]>,
+    cpu_tangents: Vec<FrameVertex>,
     indices: wgpu::Buffer,
     index_count: u32,
     wrap_x: Option<f32>,
@@ -195,7 +193,7 @@ fn create_weave_pipeline(
         attributes: &PlainVertex::ATTRIBUTES,
     });
     let tangent = Some(wgpu::VertexBufferLayout {
-        array_stride: std::mem::size_of::<[f32; 4]>() as u64,
+        array_stride: std::mem::size_of::<FrameVertex>() as u64,
         step_mode: wgpu::VertexStepMode::Vertex,
         attributes: &TANGENT_ATTRIBUTES,
     });
@@ -540,7 +538,7 @@ impl Renderer {
                     usage: wgpu::BufferUsages::VERTEX,
                 }),
                 tangents: None,
-                cpu_tangents: vertices.iter().map(|v| v.tangent).collect(),
+                cpu_tangents: vertices.iter().map(|v| v.frame()).collect(),
                 indices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                     label: Some(kind.name()),
                     contents: bytemuck::cast_slice(&indices),
