@@ -428,3 +428,50 @@ fn the_unit_tangent_bump_fails_the_reference() {
         assert!(!within_bounds(s), "{method}: the old model passes: {s:?}");
     }
 }
+
+/// At s_o / s_a = 1e8 a period is 6e-8 units, below the smallest `fd_step` (1e-6): the step
+/// must still stay a fraction of a period, or central differences measure nothing of the
+/// wave. Seen from 0.002 units above the origin, where f32 resolves such steps, the central
+/// normal must follow the analytic one (median, since steps straddling the floor() jump see
+/// it as a spike).
+#[test]
+fn central_differences_resolve_the_finest_weave() {
+    let layout = &common::shared().shader.layout;
+    let mut s = Scene::new(MeshKind::Plane);
+    s.camera = punos::scene::OrbitCamera {
+        target: [2e-5, 0.0, -2e-5],
+        pitch: 60.0,
+        distance: 0.002,
+        fov: 1.0,
+        ..s.camera
+    };
+    // Slope amplitude s_o / s_a / (2 + r) = 3.3e7: bump 3e-8 tilts the normal up to 45 deg.
+    for (name, value) in [
+        ("so", "100000"),
+        ("sa", "0.001"),
+        ("se", "0.001"),
+        ("bump", "3e-8"),
+        ("fd_step", "0.000001"),
+        ("debug_view", "normal"),
+    ] {
+        s.set_text(layout, name, value).unwrap();
+    }
+    let (w, h) = (64, 48);
+    let mut r = common::renderer();
+    let mut normals = Vec::new();
+    for method in ["analytic", "central"] {
+        s.set_text(layout, "normal_mode", method).unwrap();
+        normals.push(r.render_linear(&s, w, h).unwrap());
+    }
+    drop(r);
+    let want: Vec<Option<DVec3>> = normals[0]
+        .iter()
+        .map(|p| Some((DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64) * 2.0 - 1.0).normalize()))
+        .collect();
+    let (mut a, background) = angles(&normals[1], &want);
+    assert_eq!(background, 0);
+    a.sort_by(f64::total_cmp);
+    let median = a[a.len() / 2];
+    eprintln!("s_o / s_a = 1e8: central vs analytic median {median:.3} deg");
+    assert!(median < 1.0, "median {median} deg");
+}
