@@ -435,7 +435,7 @@ const FD_MAX_STEP_PERIODS: f32 = 0.0625;
 // the pattern step into one). Across the floor() jump it sees the groove as a spike: that is
 // the method's honest behaviour. Per axis the step is the user's, raised to ~8 ulps of |p|
 // (below that p + h rounds to p), and capped at FD_MAX_STEP_PERIODS of that axis's period
-// (the raise alone exceeds a period once the frequency passes ~6e6 rad per unit). The
+// (fd_step's smallest value, 1e-6, is a whole period at 6.3e6 rad per unit). The
 // difference is divided by the step p + h - (p - h) actually taken, as rounded.
 fn central_gradient(
     p: vec2<f32>,

@@ -65,8 +65,9 @@ pub struct Vertex {
     pub metric: [f32; 2],
 }
 
-/// The part of a vertex every draw reads (`PlainVertexIn`). The tangent lives in a buffer
-/// of its own, uploaded only for effect sets that need the tangent frame.
+/// The part of a vertex every draw reads (`PlainVertexIn`). The tangent and the metric live
+/// in a buffer of their own ([`FrameVertex`]), uploaded only for effect sets that need the
+/// tangent frame.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct PlainVertex {
