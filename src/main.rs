@@ -234,7 +234,34 @@ impl ParamArgs {
     }
 }
 
+/// wgpu's GL backend asks EGL for a Wayland display, and libwayland prints "error:
+/// XDG_RUNTIME_DIR is invalid or not set in the environment." when that variable is missing
+/// (over ssh, in containers), although a headless render needs no display at all. A private
+/// runtime folder, as a login session would give, answers libwayland's question; real errors
+/// still print. Runs first, before any thread exists.
+#[cfg(unix)]
+fn ensure_runtime_dir() {
+    use std::os::unix::fs::{MetadataExt, PermissionsExt};
+    let usable = |dir: &Path| std::fs::metadata(dir).is_ok_and(|m| m.is_dir());
+    if std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| usable(Path::new(&d))) {
+        return;
+    }
+    let Ok(uid) = std::fs::metadata("/proc/self").map(|m| m.uid()) else {
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("punos-runtime-{uid}"));
+    let _ = std::fs::create_dir(&dir);
+    // Only a folder of our own, closed to others, as the XDG spec asks.
+    let ours = std::fs::symlink_metadata(&dir).is_ok_and(|m| m.is_dir() && m.uid() == uid)
+        && std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700)).is_ok();
+    if ours {
+        std::env::set_var("XDG_RUNTIME_DIR", &dir);
+    }
+}
+
 fn main() -> ExitCode {
+    #[cfg(unix)]
+    ensure_runtime_dir();
     let cli = Cli::parse();
     let command = cli.command.unwrap_or(Command::App(AppArgs {
         shader: punos::DEFAULT_SHADER_PATH.into(),

@@ -25,6 +25,7 @@ use std::sync::Arc;
 use std::time::Duration;
 use tokio::sync::{watch, Mutex};
 use tokio_stream::{Stream, StreamExt};
+use tower_http::compression::{CompressionLayer, CompressionLevel};
 
 /// The largest shader a save may carry. The shipped one is ~15 KiB.
 pub const MAX_SHADER_BYTES: usize = crate::shader::MAX_SOURCE_BYTES;
@@ -169,11 +170,20 @@ impl Drop for Server {
     }
 }
 
+/// Brotli or gzip, by the request's `Accept-Encoding` (tower-http sets `Content-Encoding` and
+/// `Vary`; event streams and tiny bodies go as they are). Quality 5 rather than the codecs'
+/// defaults: brotli's default (11) takes seconds over the 5.5 MB wasm on every page load,
+/// quality 5 a fraction of one for nearly the same size.
+fn compression() -> CompressionLayer {
+    CompressionLayer::new().quality(CompressionLevel::Precise(5))
+}
+
 fn router(shared: Arc<Shared>) -> Router {
     Router::new()
         .route("/shader", get(get_shader).put(put_shader))
         .route("/events", get(events))
         .fallback(bundle_file)
+        .layer(compression())
         .layer(DefaultBodyLimit::max(MAX_SHADER_BYTES))
         .layer(middleware::from_fn_with_state(shared.clone(), same_origin))
         .with_state(shared)

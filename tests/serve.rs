@@ -24,6 +24,7 @@ impl Fixture {
         std::fs::create_dir_all(bundle.join("sub")).unwrap();
         std::fs::write(bundle.join("index.html"), "<!doctype html><title>t</title>").unwrap();
         std::fs::write(bundle.join("app.wasm"), b"\0asm\x01\0\0\0").unwrap();
+        std::fs::write(bundle.join("big.wasm"), big_wasm()).unwrap();
         std::fs::write(bundle.join(".hidden"), "hidden").unwrap();
         std::fs::write(bundle.join("sub/inner.txt"), "inner").unwrap();
         std::fs::write(dir.join("secret.txt"), SECRET).unwrap();
@@ -142,6 +143,37 @@ fn parse(bytes: &[u8]) -> Reply {
     }
 }
 
+/// 256 KiB shaped like code: repetitive enough to compress, not a single repeated byte.
+fn big_wasm() -> Vec<u8> {
+    let mut bytes = b"\0asm\x01\0\0\0".to_vec();
+    let mut x: u32 = 1;
+    while bytes.len() < 256 * 1024 {
+        x = x.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+        bytes.extend_from_slice(&[0x20, (x >> 28) as u8, 0x41, 0x0b]);
+    }
+    bytes
+}
+
+/// The body of a `Transfer-Encoding: chunked` reply, de-chunked.
+fn dechunk(body: &[u8]) -> Vec<u8> {
+    let mut out = Vec::new();
+    let mut rest = body;
+    loop {
+        let line_end = rest
+            .windows(2)
+            .position(|w| w == b"\r\n")
+            .expect("chunk size line");
+        let size_text = std::str::from_utf8(&rest[..line_end]).unwrap();
+        let size = usize::from_str_radix(size_text.split(';').next().unwrap().trim(), 16).unwrap();
+        rest = &rest[line_end + 2..];
+        if size == 0 {
+            return out;
+        }
+        out.extend_from_slice(&rest[..size]);
+        rest = &rest[size + 2..];
+    }
+}
+
 fn read(path: &Path) -> String {
     std::fs::read_to_string(path).unwrap()
 }
@@ -168,6 +200,59 @@ fn serves_the_bundle() {
     assert_eq!(wasm.header("content-type").unwrap(), "application/wasm");
     assert_eq!(wasm.body, b"\0asm\x01\0\0\0");
     assert_eq!(f.get("/missing.js").status, 404);
+}
+
+#[test]
+fn compresses_by_accept_encoding() {
+    let f = Fixture::new("compress");
+    let original = big_wasm();
+    let plain = f.get("/big.wasm");
+    assert_eq!(plain.header("content-encoding"), None);
+    assert_eq!(plain.body, original);
+    for (accept, expect) in [
+        ("gzip", "gzip"),
+        ("br", "br"),
+        ("gzip, deflate, br, zstd", "br"),
+    ] {
+        let reply = f.request(
+            "GET",
+            "/big.wasm",
+            &[format!("Accept-Encoding: {accept}")],
+            b"",
+        );
+        assert_eq!(reply.status, 200);
+        assert_eq!(reply.header("content-type").unwrap(), "application/wasm");
+        assert_eq!(
+            reply.header("content-encoding").as_deref(),
+            Some(expect),
+            "{accept}"
+        );
+        assert!(reply
+            .header("vary")
+            .is_some_and(|v| v.to_ascii_lowercase().contains("accept-encoding")));
+        let sent = if reply.header("transfer-encoding").as_deref() == Some("chunked") {
+            dechunk(&reply.body)
+        } else {
+            reply.body.clone()
+        };
+        let mut decoded = Vec::new();
+        if expect == "gzip" {
+            flate2::read::GzDecoder::new(&sent[..])
+                .read_to_end(&mut decoded)
+                .unwrap();
+        } else {
+            brotli_decompressor::Decompressor::new(&sent[..], 4096)
+                .read_to_end(&mut decoded)
+                .unwrap();
+        }
+        assert_eq!(decoded, original, "{accept}: the bytes survive");
+        assert!(
+            sent.len() * 2 < original.len(),
+            "{accept}: {} bytes sent for {}",
+            sent.len(),
+            original.len()
+        );
+    }
 }
 
 #[test]
@@ -438,7 +523,9 @@ fn pushes_an_event_when_the_file_changes_on_disk() {
         .unwrap();
     write!(
         stream,
-        "GET /events HTTP/1.1\r\nHost: {}\r\nAccept: text/event-stream\r\n\r\n",
+        // A browser offers compression; an event stream must still arrive event by event.
+        "GET /events HTTP/1.1\r\nHost: {}\r\nAccept: text/event-stream\r\n\
+         Accept-Encoding: gzip, deflate, br\r\n\r\n",
         f.host()
     )
     .unwrap();

@@ -141,6 +141,14 @@ export async function open(context, url) {
   const messages = [];
   page.on("console", (m) => messages.push(`${m.type()}: ${m.text()}`));
   page.on("pageerror", (e) => messages.push(`pageerror: ${e.message}`));
+  // What the wasm cost on the wire: its Content-Encoding and the bytes of its body as sent.
+  const wasm = new Promise((resolve) => {
+    page.on("response", async (r) => {
+      if (!r.url().endsWith(".wasm")) return;
+      const sizes = await r.request().sizes();
+      resolve({ encoding: r.headers()["content-encoding"], bytes: sizes.responseBodySize });
+    });
+  });
   const started = Date.now();
   await page.goto(url);
   let backend;
@@ -155,7 +163,8 @@ export async function open(context, url) {
   } catch (e) {
     throw new Error(`${e.message}\npage console:\n${messages.join("\n")}`);
   }
-  return { page, backend, firstFrameMs: Date.now() - started, messages };
+  return { page, backend, firstFrameMs: Date.now() - started, messages,
+    wasm: await Promise.race([wasm, sleep(2000).then(() => null)]) };
 }
 
 /// The page's status line for the shader (the compile result, with line:column on error).

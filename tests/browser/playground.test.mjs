@@ -4,7 +4,7 @@
 import { test, before, after } from "node:test";
 import assert from "node:assert/strict";
 import { createServer } from "node:http";
-import { readFileSync } from "node:fs";
+import { readFileSync, statSync } from "node:fs";
 import { join } from "node:path";
 import { BUNDLE, browser, open, serve, shaderStatus, shot, until, viewport, woven, sleep } from "./harness.mjs";
 import { difference, measure, meanRgb } from "./pixels.mjs";
@@ -30,9 +30,14 @@ for (const [name, query, expected] of [
   ["WebGL2", "?backend=webgl", "webgl2"],
 ]) {
   test(`the weave renders on ${name}`, async () => {
-    const { page, backend, firstFrameMs } = await open(chrome.context, server.url + query);
+    const { page, backend, firstFrameMs, wasm } = await open(chrome.context, server.url + query);
     console.log(`backend: ${backend}`);
     assert.equal(backend, expected);
+    // The browser offers brotli and gzip; the server answers with one, at well under half.
+    const raw = statSync(join(BUNDLE, "punos_bg.wasm")).size;
+    assert.ok(wasm && ["br", "gzip"].includes(wasm.encoding), `wasm sent with encoding ${wasm?.encoding}`);
+    assert.ok(wasm.bytes > 0 && wasm.bytes < 0.5 * raw, `wasm: ${wasm.bytes} bytes sent of ${raw}`);
+    figures.push(`wasm over the wire on ${name}: ${wasm.bytes} bytes (${wasm.encoding}) of ${raw}`);
     const picture = await shot(page, `first-${backend}`);
     const m = measure(picture, viewport(picture));
     assert.ok(woven(picture), `not the weave: ${JSON.stringify(m)}`);

@@ -29,7 +29,11 @@ fn main() -> Result<()> {
     match task.as_str() {
         "deps" => ensure_system_packages(),
         "test" => {
-            ensure_system_packages()?;
+            step(
+                "system packages for the tests",
+                "about 1 min if missing, else instant",
+                ensure_system_packages,
+            )?;
             test()
         }
         "web" => web::build().map(|_| ()),
@@ -106,6 +110,18 @@ fn root() -> PathBuf {
         .to_path_buf()
 }
 
+/// Runs one long step of a chore, with a line naming it and what it takes (measured on a
+/// fresh 2-core machine), and a line with what it took now: a newcomer knows what the wait
+/// is for.
+fn step<T>(name: &str, takes: &str, work: impl FnOnce() -> Result<T>) -> Result<T> {
+    eprintln!("punos: {name} ({takes}) ...");
+    let start = std::time::Instant::now();
+    let out = work()?;
+    let s = start.elapsed().as_secs();
+    eprintln!("punos: {name}: done in {}m{:02}s", s / 60, s % 60);
+    Ok(out)
+}
+
 fn run(cmd: &mut Command) -> Result<()> {
     eprintln!("+ {cmd:?}");
     let status = cmd.status().with_context(|| format!("starting {cmd:?}"))?;
@@ -173,9 +189,15 @@ fn runtime_dir() -> Result<PathBuf> {
 
 fn test() -> Result<()> {
     let xdg = runtime_dir()?;
-    run(Command::new("cargo")
-        .current_dir(root())
-        .env("XDG_RUNTIME_DIR", &xdg)
-        .args(["test", "--workspace"]))?;
+    step(
+        "Rust tests: build and run (`cargo test`)",
+        "the first time about 15 min, later 5 min: they run on a software GPU",
+        || {
+            run(Command::new("cargo")
+                .current_dir(root())
+                .env("XDG_RUNTIME_DIR", &xdg)
+                .args(["test", "--workspace"]))
+        },
+    )?;
     web::browser_tests(&xdg)
 }

@@ -1,8 +1,9 @@
 //! The web bundle: release wasm of the punos library, its JS bindings (wasm-bindgen as a
 //! library, at the version the wasm was built with), `web/index.html`, shrunk by binaryen's
-//! `wasm-opt` (as a library too). No trunk, no separately installed tools.
+//! `wasm-opt` (npm's JS/wasm build, pinned in `xtask/package-lock.json`). No trunk, no C++
+//! build, no separately installed tools.
 
-use crate::{root, run};
+use crate::{root, run, step};
 use anyhow::{bail, Context, Result};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -62,18 +63,24 @@ fn modified(path: &Path) -> Option<SystemTime> {
 /// bindings are regenerated only when the wasm or the page changed). Returns its folder.
 pub fn build() -> Result<PathBuf> {
     ensure_wasm_target()?;
-    run(Command::new("cargo").current_dir(root()).args([
-        "rustc",
-        "--package",
-        "punos",
-        "--lib",
-        "--crate-type",
-        "cdylib",
-        "--target",
-        TARGET,
-        "--profile",
-        PROFILE,
-    ]))?;
+    step(
+        "web bundle: the wasm (release build for wasm32)",
+        "the first time about 5 min, then seconds",
+        || {
+            run(Command::new("cargo").current_dir(root()).args([
+                "rustc",
+                "--package",
+                "punos",
+                "--lib",
+                "--crate-type",
+                "cdylib",
+                "--target",
+                TARGET,
+                "--profile",
+                PROFILE,
+            ]))
+        },
+    )?;
     let wasm = target_dir()?.join(TARGET).join(PROFILE).join("punos.wasm");
     if !wasm.is_file() {
         bail!("the build did not produce {}", wasm.display());
@@ -88,10 +95,16 @@ pub fn build() -> Result<PathBuf> {
         _ => false,
     };
     if !fresh {
-        bindgen(&wasm, &dist)?;
-        std::fs::copy(&page, dist.join("index.html"))
-            .with_context(|| format!("copying {}", page.display()))?;
-        optimise(&stamp)?;
+        step(
+            "web bundle: bindings and wasm-opt",
+            "about 1 min, only when the wasm changed",
+            || {
+                bindgen(&wasm, &dist)?;
+                std::fs::copy(&page, dist.join("index.html"))
+                    .with_context(|| format!("copying {}", page.display()))?;
+                optimise(&stamp)
+            },
+        )?;
     }
     report_sizes(&dist)?;
     Ok(dist)
@@ -113,31 +126,57 @@ fn bindgen(wasm: &Path, dist: &Path) -> Result<()> {
         .context("wasm-bindgen")
 }
 
-/// `wasm-opt -Oz` through binaryen built from source by the `wasm-opt` crate (version 116:
-/// Debian 12's binaryen 108 shrinks the wasm but breaks wasm-bindgen's externref table, the
-/// page failing with `WebAssembly.Table.set(): Argument 1 is invalid for table`).
+/// npm's `binaryen` package: binaryen's tools compiled to JS and wasm, so they install in
+/// seconds instead of a C++ build of ten minutes. Pinned at 132 in `xtask/package-lock.json`:
+/// Debian 12's binaryen 108 emits a module whose externref table does not load
+/// (`WebAssembly.Table.set(): Argument 1 is invalid for table`), and the browser tests load
+/// the optimised bundle, so an optimiser that breaks it fails them. `None` without npm.
+fn wasm_opt() -> Result<Option<PathBuf>> {
+    let dir = root().join("xtask");
+    let bin = dir.join("node_modules/binaryen/bin/wasm-opt");
+    if bin.is_file() {
+        return Ok(Some(bin));
+    }
+    if Command::new("npm").arg("--version").output().is_err() {
+        return Ok(None);
+    }
+    run(Command::new("npm").current_dir(&dir).args([
+        "ci",
+        "--no-audit",
+        "--no-fund",
+        "--loglevel=error",
+    ]))?;
+    Ok(Some(bin))
+}
+
+/// `wasm-opt -Oz`: 18 % off the wasm (gzip makes the rest of the difference on the wire).
+/// Skipped with a note where npm is missing: the page works unshrunk.
 fn optimise(wasm: &Path) -> Result<()> {
-    use wasm_opt::{Feature, OptimizationOptions, Pass};
+    let Some(tool) = wasm_opt()? else {
+        eprintln!(
+            "punos: no npm here, so the wasm is not shrunk (install nodejs and npm for wasm-opt)"
+        );
+        return Ok(());
+    };
     let before = std::fs::metadata(wasm)?.len();
     let shrunk = wasm.with_extension("opt.wasm");
-    eprintln!("+ wasm-opt -Oz {}", wasm.display());
-    let mut options = OptimizationOptions::new_optimize_for_size_aggressively();
     // rustc's wasm32 baseline features, which binaryen does not assume.
-    for feature in [
-        Feature::BulkMemory,
-        Feature::MutableGlobals,
-        Feature::TruncSat,
-        Feature::SignExt,
-        Feature::ReferenceTypes,
-        Feature::Multivalue,
-    ] {
-        options.enable_feature(feature);
-    }
-    options
-        .add_pass(Pass::StripDebug)
-        .add_pass(Pass::StripProducers)
-        .run(wasm, &shrunk)
-        .context("wasm-opt")?;
+    run(Command::new("node")
+        .arg(&tool)
+        .arg(wasm)
+        .arg("-o")
+        .arg(&shrunk)
+        .args([
+            "-Oz",
+            "--enable-bulk-memory",
+            "--enable-mutable-globals",
+            "--enable-nontrapping-float-to-int",
+            "--enable-sign-ext",
+            "--enable-reference-types",
+            "--enable-multivalue",
+            "--strip-debug",
+            "--strip-producers",
+        ]))?;
     std::fs::rename(&shrunk, wasm)?;
     let after = std::fs::metadata(wasm)?.len();
     eprintln!("wasm-opt: {before} -> {after} bytes");
@@ -176,21 +215,29 @@ fn report_sizes(dist: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Builds the bundle when needed, then runs `punos serve` with `args` (e.g. `--port 9000`).
+/// Builds the bundle when needed and the release `punos` (the same binary `cargo run
+/// --release` runs: one native build), then runs `punos serve` with `args` (e.g. `--port
+/// 9000`); its last line is the page's URL.
 pub fn serve(args: &[String]) -> Result<()> {
     let dist = build()?;
-    run(Command::new("cargo")
+    step(
+        "the native punos (release build)",
+        "the first time about 11 min, then seconds",
+        || {
+            run(Command::new("cargo").current_dir(root()).args([
+                "build",
+                "--release",
+                "--package",
+                "punos",
+                "--bin",
+                "punos",
+            ]))
+        },
+    )?;
+    let bin = target_dir()?.join("release/punos");
+    run(Command::new(bin)
         .current_dir(root())
-        .args([
-            "run",
-            "--quiet",
-            "--package",
-            "punos",
-            "--bin",
-            "punos",
-            "--",
-            "serve",
-        ])
+        .arg("serve")
         .arg("--bundle")
         .arg(&dist)
         .args(args))
@@ -212,12 +259,18 @@ pub fn browser_tests(xdg: &Path) -> Result<()> {
         .filter(|n| n.ends_with(".test.mjs"))
         .collect();
     tests.sort();
-    run(Command::new("node")
-        .current_dir(&dir)
-        .env("XDG_RUNTIME_DIR", xdg)
-        .env("PUNOS_BIN", &bin)
-        .env("PUNOS_BUNDLE", &dist)
-        .env("PUNOS_SHADER", root().join("shaders/weave.wgsl"))
-        .args(["--test", "--test-concurrency=1", "--test-reporter=spec"])
-        .args(&tests))
+    step(
+        "browser tests (headless Chromium, WebGPU and WebGL2)",
+        "about 3 min",
+        || {
+            run(Command::new("node")
+                .current_dir(&dir)
+                .env("XDG_RUNTIME_DIR", xdg)
+                .env("PUNOS_BIN", &bin)
+                .env("PUNOS_BUNDLE", &dist)
+                .env("PUNOS_SHADER", root().join("shaders/weave.wgsl"))
+                .args(["--test", "--test-concurrency=1", "--test-reporter=spec"])
+                .args(&tests))
+        },
+    )
 }
