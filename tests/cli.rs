@@ -116,6 +116,25 @@ fn render_writes_a_png_and_names_the_adapter() {
 }
 
 #[test]
+fn a_successful_render_without_a_session_prints_no_error() {
+    // Over ssh or in a container XDG_RUNTIME_DIR is often unset; libwayland (probed by the
+    // GL backend) then printed an error line on every successful run.
+    let out = temp("no-session.png");
+    let o = Command::new(env!("CARGO_BIN_EXE_punos"))
+        .args(["render", "--mesh", "plane", "--width", "32", "--height", "24", "--out"])
+        .arg(&out)
+        .env_remove("XDG_RUNTIME_DIR")
+        .output()
+        .expect("punos runs");
+    assert!(o.status.success(), "{}", text(&o));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !stderr.to_lowercase().contains("error"),
+        "a successful run said: {stderr}"
+    );
+}
+
+#[test]
 fn bad_scales_are_refused_naming_the_parameter() {
     let out = temp("bad.png");
     for (flag, value) in [
