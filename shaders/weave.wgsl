@@ -70,6 +70,8 @@ struct Params {
     parallax_depth: f32,
     // @ui label="Parallax steps" range=1..64 default=12 effect=parallax
     parallax_steps: f32,
+    // @ui label="Band-limit harmonics" range=0..32 default=4 effect=aa_mode:bandlimit
+    bl_harmonics: f32,
 }
 
 // ---------------------------------------------------------------------------------------
@@ -294,12 +296,19 @@ fn warp_visibility(p: vec2<f32>) -> f32 {
 
 // ---------------------------------------------------------------------------------------
 // Band-limiting: the pattern averaged over the pixel footprint in closed form. The footprint
-// is the parallelogram spanned by dpdx(p) and dpdy(p); in it sin(a) is averaged exactly
-// (a product of two sincs), the square wave sign(sin e) and |sin e| through their
-// antiderivatives over a box of the same variance. Filtering commutes with differentiation,
-// so the gradient is the filtered analytic gradient; what the filter removes from it is kept
-// as a spread, and the shading averages four normals at mean +- spread per axis (the
-// two-point Gauss-Chebyshev rule, exact for a fully averaged sinusoid's arcsine distribution).
+// is the parallelogram p + s dpdx(p) + t dpdy(p), s, t in [-1/2, 1/2] (a box pixel filter,
+// the area the supersampling grid covers). A plane wave exp(i w.p) averages over it to
+// exp(i w.p0) sinc(w.dx / 2 pi) sinc(w.dy / 2 pi). |sin e| depends on e alone, whose
+// distribution over the parallelogram is a trapezoid: filtered exactly. sign(sin e) =
+// (4/pi) sum_{n odd} sin(n e) / n turns each term of sin a sign(sin e) into two plane waves
+// cos(a -+ n e): the first `bl_harmonics` terms are exact, the rest (the trapezoid-filtered
+// square wave minus those harmonics) is taken as separable, which is exact for a footprint
+// aligned with the weave and small where the footprint is wide (its harmonics vanish) or
+// narrow (sin a barely changes over it). Filtering commutes with differentiation, so the
+// gradient is the filtered analytic gradient; its covariance inside the footprint (plane
+// waves too) is kept as a Cholesky factor L, and the shading averages four normals at
+// mean +- L0 +- L1 (two-point Gauss-Chebyshev per axis, exact for a fully averaged
+// sinusoid's arcsine distribution).
 // ---------------------------------------------------------------------------------------
 
 // sin(pi z) / (pi z), with the argument of sin kept in [-pi, pi].
@@ -311,18 +320,32 @@ fn sinc(z: f32) -> f32 {
     return sin(PI * (z - 2.0 * round(0.5 * z))) / x;
 }
 
+// t (cycles) against the nearest multiple of half a cycle (an edge of the square wave, a
+// crease of |sin 2 pi t|): x = t minus it, in [-1/4, 1/4] and exact (Sterbenz), y = the
+// square wave's value just after it.
+fn nearest_edge(t: f32) -> vec2<f32> {
+    let halves = floor(2.0 * t + 0.5);
+    let after = select(-1.0, 1.0, halves - 2.0 * floor(0.5 * halves) == 0.0);
+    return vec2<f32>(t - 0.5 * halves, after);
+}
+
 // Antiderivative of the unit square wave (+1 on [0, 1/2), -1 on [1/2, 1)): a triangle wave.
 fn square_integral(t: f32) -> f32 {
     return 0.5 - abs(fract(t) - 0.5);
 }
 
-// The square wave at t (cycles) averaged over a box of width w cycles.
+// The square wave at t (cycles) averaged over a box of width w cycles. Up to half a cycle
+// the box holds at most one edge and the mean is a ramp in the exact distance to it, so no
+// width loses precision to cancellation.
 fn square_filtered(t: f32, w: f32) -> f32 {
-    if w < 1e-4 {
-        return select(-1.0, 1.0, fract(t) < 0.5);
+    if w > 0.5 {
+        return clamp((square_integral(t + 0.5 * w) - square_integral(t - 0.5 * w)) / w, -1.0, 1.0);
     }
-    // Rounding may step just outside [-1, 1].
-    return clamp((square_integral(t + 0.5 * w) - square_integral(t - 0.5 * w)) / w, -1.0, 1.0);
+    let edge = nearest_edge(t);
+    if w > 0.0 {
+        return edge.y * clamp(2.0 * edge.x / w, -1.0, 1.0);
+    }
+    return select(-1.0, 1.0, fract(t) < 0.5);
 }
 
 // Antiderivative of |sin 2 pi t|: 1/pi per half cycle.
@@ -332,61 +355,178 @@ fn abs_sin_integral(t: f32) -> f32 {
     return (2.0 * halves + 1.0 - cos(TAU * rest)) / TAU;
 }
 
-// |sin 2 pi t| averaged over a box of width w cycles.
-fn abs_sin_filtered(t: f32, w: f32) -> f32 {
-    if w < 1e-4 {
-        return abs(sincos_cycles(t).x);
+// |sin 2 pi t| averaged over a box of width w cycles (x), and its derivative by t (y). Up to
+// half a cycle the box holds at most one crease: without one |sin| is a sinusoid there
+// (attenuated by sinc w), with one each side is a 1 - cos = 2 sin^2 integral; neither
+// cancels.
+fn abs_sin_filtered(t: f32, w: f32) -> vec2<f32> {
+    if w > 0.5 {
+        let mean = (abs_sin_integral(t + 0.5 * w) - abs_sin_integral(t - 0.5 * w)) / w;
+        let slope = (abs(sincos_cycles(t + 0.5 * w).x) - abs(sincos_cycles(t - 0.5 * w).x)) / w;
+        return vec2<f32>(clamp(mean, 0.0, 1.0), slope);
     }
-    return clamp((abs_sin_integral(t + 0.5 * w) - abs_sin_integral(t - 0.5 * w)) / w, 0.0, 1.0);
+    let d = nearest_edge(t).x;
+    let sc = sincos_cycles(d);
+    if abs(d) >= 0.5 * w {
+        return vec2<f32>(abs(sc.x), sign0(d) * TAU * sc.y) * sinc(w);
+    }
+    let lo = sin(PI * (d - 0.5 * w));
+    let hi = sin(PI * (d + 0.5 * w));
+    return vec2<f32>((lo * lo + hi * hi) / (PI * w), 2.0 * sc.x * cos(PI * w) / w);
+}
+
+// Below this product of its widths (cycles^2) a trapezoid filter is not taken through
+// second antiderivatives, which would lose f32 precision to cancellation.
+const TRAPEZOID_MIN_AREA: f32 = 1e-4;
+
+// Second antiderivative (zero-mean part) of the square wave (x) and its first (y).
+fn square_integral2(t: f32) -> vec2<f32> {
+    let r = fract(t);
+    if r < 0.5 {
+        return vec2<f32>(0.5 * r * r - 0.25 * r, r - 0.25);
+    }
+    return vec2<f32>(0.75 * r - 0.5 * r * r - 0.25, 0.75 - r);
+}
+
+// The same for |sin 2 pi t| - 2/pi.
+fn abs_sin_integral2(t: f32) -> vec2<f32> {
+    let rho = t - 0.5 * floor(2.0 * t);
+    let sc = sincos_cycles(rho);
+    return vec2<f32>(rho / TAU - sc.x / (TAU * TAU) - rho * rho / PI, (1.0 - sc.y) / TAU - 2.0 * rho / PI);
+}
+
+// The offsets of a trapezoid filter of widths b: f(t + X + Y), X, Y uniform over b[0], b[1],
+// averages to (F2(t + h) - F2(t + q) - F2(t - q) + F2(t - h)) / (b0 b1), F2'' = f.
+fn trapezoid_offsets(b: vec2<f32>) -> vec2<f32> {
+    return vec2<f32>(0.5 * (b.x + b.y), 0.5 * abs(b.x - b.y));
+}
+
+// The square wave averaged over the trapezoid of widths b: exact, through the nearest edge
+// while the trapezoid spans at most half a cycle.
+fn square_trapezoid(t: f32, b: vec2<f32>) -> f32 {
+    let lo = min(b.x, b.y);
+    let hi = max(b.x, b.y);
+    if lo * hi >= TRAPEZOID_MIN_AREA {
+        let o = trapezoid_offsets(b);
+        let f = square_integral2(t + o.x) - square_integral2(t + o.y) - square_integral2(t - o.y)
+            + square_integral2(t - o.x);
+        return clamp(f.x / (lo * hi), -1.0, 1.0);
+    }
+    if lo + hi > 0.5 || hi <= 0.0 {
+        return square_filtered(t, hi);
+    }
+    // E sign(d + Z) of the trapezoid density: linear on its plateau, quadratic beyond.
+    let edge = nearest_edge(t);
+    let d = abs(edge.x);
+    let plateau = 0.5 * (hi - lo);
+    let half = 0.5 * (hi + lo);
+    var ramp = 1.0;
+    if d <= plateau {
+        ramp = 2.0 * d / hi;
+    } else if d < half {
+        ramp = 1.0 - (half - d) * (half - d) / (lo * hi);
+    }
+    return edge.y * sign0(edge.x) * ramp;
+}
+
+// |sin 2 pi t| averaged over the trapezoid of widths b (x) and its derivative by t (y); a
+// narrow trapezoid is taken as the box of the same variance.
+fn abs_sin_trapezoid(t: f32, b: vec2<f32>) -> vec2<f32> {
+    if b.x * b.y >= TRAPEZOID_MIN_AREA {
+        let o = trapezoid_offsets(b);
+        let f = abs_sin_integral2(t + o.x) - abs_sin_integral2(t + o.y)
+            - abs_sin_integral2(t - o.y) + abs_sin_integral2(t - o.x);
+        return vec2<f32>(clamp(f.x / (b.x * b.y) + 2.0 / PI, 0.0, 1.0), f.y / (b.x * b.y));
+    }
+    return abs_sin_filtered(t, length(b));
 }
 
 // What the shading needs from the pattern at one sample (or one footprint).
 struct Pattern {
     height: f32,
     gradient: vec2<f32>,
-    // Standard deviation of each gradient component inside the footprint; 0 for a point.
-    spread: vec2<f32>,
+    // Columns L0, L1 with L0 L0^T + L1 L1^T the covariance of the gradient inside the
+    // footprint (a Cholesky factor); zero for a point.
+    spread: mat2x2<f32>,
     warp: f32,
+}
+
+const NO_SPREAD: mat2x2<f32> = mat2x2<f32>(0.0, 0.0, 0.0, 0.0);
+
+fn has_spread(s: mat2x2<f32>) -> bool {
+    return any(s[0] != vec2<f32>(0.0)) || any(s[1] != vec2<f32>(0.0));
+}
+
+// Lower-triangular L with L L^T = [[xx, xy], [xy, yy]], the matrix first made positive
+// semi-definite (rounding may leave it slightly outside).
+fn cholesky2(xx_in: f32, xy: f32, yy_in: f32) -> mat2x2<f32> {
+    let xx = max(xx_in, 0.0);
+    let yy = max(yy_in, 0.0);
+    let sx = sqrt(xx);
+    if sx <= 1e-6 * sqrt(xx + yy) || sx == 0.0 {
+        return mat2x2<f32>(0.0, 0.0, 0.0, sqrt(yy));
+    }
+    let l10 = clamp(xy / sx, -sqrt(yy), sqrt(yy));
+    return mat2x2<f32>(sx, l10, 0.0, sqrt(max(yy - l10 * l10, 0.0)));
+}
+
+// Mean of exp(i 2 pi (i u + j v)) over the footprint (edges fa in cycles of a, fe of e),
+// relative to its value at the centre.
+fn wave_attenuation(fa: vec2<f32>, fe: vec2<f32>, i: f32, j: f32) -> f32 {
+    return sinc(i * fa.x + j * fe.x) * sinc(i * fa.y + j * fe.y);
 }
 
 // The weave at p averaged over the footprint spanned by dx = dpdx(p) and dy = dpdy(p).
 fn pattern_filtered(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
     let k = pattern_frequency() / TAU;
-    // The footprint's edges in cycles, per axis: what one pixel step moves each phase by.
+    // The footprint's edges in cycles of a and of e: what one pixel step moves each phase by.
     let fa = k.x * vec2<f32>(dx.x, dy.x);
     let fe = k.y * vec2<f32>(dx.y, dy.y);
-    let wa = length(fa);
-    let we = length(fe);
+    let widths_e = abs(fe);
     let t = pattern_phase(p);
     let sc_a = sincos_cycles(t.x);
-    let sc_e = sincos_cycles(t.y);
-    let att_a = sinc(fa.x) * sinc(fa.y);
-    let att_a2 = sinc(2.0 * fa.x) * sinc(2.0 * fa.y);
-    let att_e2 = sinc(2.0 * fe.x) * sinc(2.0 * fe.y);
-    let sq_e = square_filtered(t.y, we);
+    let att_a = wave_attenuation(fa, fe, 1.0, 0.0);
+    // The square wave's harmonics: exact over the parallelogram for sin a and cos a times
+    // them, and alone (what the separable rest leaves out).
+    var sin_sq = 0.0;
+    var cos_sq = 0.0;
+    var sq_harmonics = 0.0;
+    let count = u32(clamp(round(params.bl_harmonics), 0.0, 32.0));
+    for (var i = 0u; i < count; i++) {
+        let n = f32(2u * i + 1u);
+        let c = 2.0 / (PI * n);
+        let minus = sincos_cycles(t.x - n * t.y);
+        let plus = sincos_cycles(t.x + n * t.y);
+        let att_minus = wave_attenuation(fa, fe, 1.0, -n);
+        let att_plus = wave_attenuation(fa, fe, 1.0, n);
+        sin_sq += c * (att_minus * minus.y - att_plus * plus.y);
+        cos_sq += c * (att_plus * plus.x - att_minus * minus.x);
+        sq_harmonics += 2.0 * c * wave_attenuation(fa, fe, 0.0, n) * sincos_cycles(n * t.y).x;
+    }
+    let rest = square_trapezoid(t.y, widths_e) - sq_harmonics;
+    sin_sq = clamp(sin_sq + att_a * sc_a.x * rest, -1.0, 1.0);
+    cos_sq = clamp(cos_sq + att_a * sc_a.y * rest, -1.0, 1.0);
+    let abs_e = abs_sin_trapezoid(t.y, widths_e);
+
     let r = params.r;
     let norm = 1.0 / (2.0 + r);
-    let height = (att_a * sc_a.x * sq_e + r * abs_sin_filtered(t.y, we) + 1.0) * norm;
-
+    let height = clamp((sin_sq + r * abs_e.x + 1.0) * norm, 0.0, 1.0);
     let amp_x = TAU * k.x * norm;
     let amp_y = r * TAU * k.y * norm;
-    let gx = amp_x * att_a * sc_a.y * sq_e;
-    var gy: f32;
-    if we < 1e-4 {
-        gy = amp_y * sign0(sc_e.x) * sc_e.y;
-    } else {
-        // d/dy of the filtered |sin e|: the difference of |sin| at the box ends.
-        let hi = abs(sincos_cycles(t.y + 0.5 * we).x);
-        let lo = abs(sincos_cycles(t.y - 0.5 * we).x);
-        gy = r * norm * k.y * (hi - lo) / we;
-    }
-    // Second moments: cos^2 a = (1 + cos 2a) / 2 is filtered exactly; sign^2 = 1.
-    let cos2a = sc_a.y * sc_a.y - sc_a.x * sc_a.x;
-    let cos2e = sc_e.y * sc_e.y - sc_e.x * sc_e.x;
-    let ex2 = amp_x * amp_x * 0.5 * (1.0 + att_a2 * cos2a);
-    let ey2 = amp_y * amp_y * 0.5 * (1.0 + att_e2 * cos2e);
-    let spread = sqrt(max(vec2<f32>(ex2 - gx * gx, ey2 - gy * gy), vec2<f32>(0.0)));
-    let warp = 0.5 + 0.5 * square_filtered(t.x, sqrt(wa * wa + WARP_EDGE * WARP_EDGE)) * sq_e;
+    let gx = amp_x * cos_sq;
+    let gy = clamp(r * norm * k.y * abs_e.y, -amp_y, amp_y);
+    // Second moments: gx^2 = amp_x^2 cos^2 a, gy^2 = amp_y^2 cos^2 e (sign^2 = 1) and
+    // gx gy = amp_x amp_y cos a cos e, each a sum of plane waves.
+    let exx = amp_x * amp_x * 0.5
+        * (1.0 + wave_attenuation(fa, fe, 2.0, 0.0) * sincos_cycles(2.0 * t.x).y);
+    let eyy = amp_y * amp_y * 0.5
+        * (1.0 + wave_attenuation(fa, fe, 0.0, 2.0) * sincos_cycles(2.0 * t.y).y);
+    let exy = amp_x * amp_y * 0.5
+        * (wave_attenuation(fa, fe, 1.0, -1.0) * sincos_cycles(t.x - t.y).y
+        + wave_attenuation(fa, fe, 1.0, 1.0) * sincos_cycles(t.x + t.y).y);
+    let spread = cholesky2(exx - gx * gx, exy - gx * gy, eyy - gy * gy);
+    let warp = 0.5 + 0.5 * square_filtered(t.x, sqrt(dot(fa, fa) + WARP_EDGE * WARP_EDGE))
+        * square_trapezoid(t.y, widths_e);
     return Pattern(height, vec2<f32>(gx, gy), spread, warp);
 }
 
@@ -396,7 +536,7 @@ fn pattern_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
         return pattern_filtered(p, dx, dy);
     }
     let s = weave_sample(p);
-    return Pattern(s.x, s.yz, vec2<f32>(0.0), warp_visibility(p));
+    return Pattern(s.x, s.yz, NO_SPREAD, warp_visibility(p));
 }
 
 // normalize() with a fallback: WGSL leaves normalize(0) undefined.
@@ -535,19 +675,20 @@ struct Surface {
     height: f32,
     warp: f32,
     gradient: vec2<f32>,
-    spread: vec2<f32>,
+    spread: mat2x2<f32>,
 }
 
-// The tangent-space normal at sigma point i (0..3) of a gradient with mean g and spread s.
-fn sigma_normal(g: vec2<f32>, s: vec2<f32>, i: u32) -> vec3<f32> {
+// The tangent-space normal at sigma point i (0..3) of a gradient with mean g and spread L:
+// g + L (+-1, +-1).
+fn sigma_normal(g: vec2<f32>, s: mat2x2<f32>, i: u32) -> vec3<f32> {
     let sign = vec2<f32>(f32(i & 1u), f32(i >> 1u)) * 2.0 - 1.0;
-    return bump_normal(g + sign * s, params.bump);
+    return bump_normal(g + s * sign, params.bump);
 }
 
 fn surface_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Surface {
     let pat = pattern_at(p, dx, dy);
     var n_t = vec3<f32>(0.0, 0.0, 1.0);
-    var spread = vec2<f32>(0.0);
+    var spread = NO_SPREAD;
     if !bump_mapping {
         return Surface(n_t, pat.height, pat.warp, pat.gradient, spread);
     }
@@ -583,7 +724,7 @@ fn surface_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Surface {
         }
         default: {
             spread = pat.spread;
-            if any(spread > vec2<f32>(0.0)) {
+            if has_spread(spread) {
                 n_t = vec3<f32>(0.0);
                 for (var i = 0u; i < 4u; i++) {
                     n_t += 0.25 * sigma_normal(pat.gradient, spread, i);
@@ -680,7 +821,7 @@ fn shade_surface(
     m: Material,
     view_dir: vec3<f32>,
 ) -> vec3<f32> {
-    if any(s.spread > vec2<f32>(0.0)) {
+    if has_spread(s.spread) {
         var c = vec3<f32>(0.0);
         for (var i = 0u; i < 4u; i++) {
             let nb = safe_normalize(tbn * sigma_normal(s.gradient, s.spread, i), n);

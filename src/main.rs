@@ -95,7 +95,7 @@ enum BenchCommand {
     /// Render every quality setting, time it, compare it with a reference; writes
     /// accuracy.md, accuracy.csv and accuracy.png.
     Accuracy {
-        /// Scenes to measure (repeatable): dense, grazing, fill, sphere; default all.
+        /// Scenes to measure (repeatable): dense, dense-45, grazing, grazing-45, fill, sphere; default all.
         #[arg(long = "scene")]
         scenes: Vec<String>,
         #[arg(long, default_value = "bench-out")]

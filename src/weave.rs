@@ -191,18 +191,39 @@ pub fn sinc(z: f64) -> f64 {
     }
 }
 
+/// Where t (cycles) lies against the nearest multiple of half a cycle (an edge of the square
+/// wave, a crease of |sin 2 pi t|): t minus that multiple, in [-1/4, 1/4] and exact, and the
+/// square wave's value just after it (+1 or -1).
+fn nearest_edge(t: f64) -> (f64, f64) {
+    let halves = (2.0 * t + 0.5).floor();
+    let after = if halves.rem_euclid(2.0) == 0.0 {
+        1.0
+    } else {
+        -1.0
+    };
+    (t - 0.5 * halves, after)
+}
+
 /// Antiderivative of the unit square wave (+1 on [0, 1/2), -1 on [1/2, 1)).
 pub fn square_integral(t: f64) -> f64 {
     0.5 - (fract(t) - 0.5).abs()
 }
 
-/// The square wave at t (cycles) averaged over a box of width w cycles.
+/// The square wave at t (cycles) averaged over a box of width w cycles. Up to half a cycle
+/// the box holds at most one edge and the mean is a ramp in the (exact) distance to it, so
+/// no width loses precision to cancellation.
 pub fn square_filtered(t: f64, w: f64) -> f64 {
-    if w < 1e-4 {
-        return if fract(t) < 0.5 { 1.0 } else { -1.0 };
+    if w > 0.5 {
+        return ((square_integral(t + 0.5 * w) - square_integral(t - 0.5 * w)) / w).clamp(-1.0, 1.0);
     }
-    // Rounding may step just outside [-1, 1].
-    ((square_integral(t + 0.5 * w) - square_integral(t - 0.5 * w)) / w).clamp(-1.0, 1.0)
+    let (d, after) = nearest_edge(t);
+    if w > 0.0 {
+        after * (2.0 * d / w).clamp(-1.0, 1.0)
+    } else if fract(t) < 0.5 {
+        1.0
+    } else {
+        -1.0
+    }
 }
 
 /// Antiderivative of |sin 2 pi t|.
@@ -212,12 +233,91 @@ pub fn abs_sin_integral(t: f64) -> f64 {
     (2.0 * halves + 1.0 - (TAU * rest).cos()) / TAU
 }
 
-/// |sin 2 pi t| averaged over a box of width w cycles.
-pub fn abs_sin_filtered(t: f64, w: f64) -> f64 {
-    if w < 1e-4 {
-        return (TAU * t).sin().abs();
+/// |sin 2 pi t| averaged over a box of width w cycles, and the mean's derivative by t. Up to
+/// half a cycle the box holds at most one crease: without one |sin| is a sinusoid there
+/// (attenuated by sinc w), with one each side is a 1 - cos = 2 sin^2 integral; neither
+/// cancels.
+pub fn abs_sin_filtered(t: f64, w: f64) -> (f64, f64) {
+    if w > 0.5 {
+        let mean = (abs_sin_integral(t + 0.5 * w) - abs_sin_integral(t - 0.5 * w)) / w;
+        let slope = ((TAU * (t + 0.5 * w)).sin().abs() - (TAU * (t - 0.5 * w)).sin().abs()) / w;
+        return (mean.clamp(0.0, 1.0), slope);
     }
-    ((abs_sin_integral(t + 0.5 * w) - abs_sin_integral(t - 0.5 * w)) / w).clamp(0.0, 1.0)
+    let (d, _) = nearest_edge(t);
+    let (sin_d, cos_d) = (TAU * d).sin_cos();
+    if d.abs() >= 0.5 * w {
+        return (sin_d.abs() * sinc(w), sign0(d) * TAU * cos_d * sinc(w));
+    }
+    let (lo, hi) = (d - 0.5 * w, d + 0.5 * w);
+    let mean = ((PI * lo).sin().powi(2) + (PI * hi).sin().powi(2)) / (PI * w);
+    (mean, 2.0 * sin_d * (PI * w).cos() / w)
+}
+
+/// Below this product of its two widths (cycles^2) a trapezoid filter is taken as a box: the
+/// antiderivative form would lose f32 precision to cancellation.
+pub const TRAPEZOID_MIN_AREA: f64 = 1e-4;
+
+/// Second antiderivatives (zero-mean parts) of the square wave and of |sin 2 pi t| - 2/pi,
+/// and their first antiderivatives: the pieces of the exact trapezoid filters.
+fn square_integral2(t: f64) -> (f64, f64) {
+    let r = fract(t);
+    if r < 0.5 {
+        (r * r / 2.0 - r / 4.0, r - 0.25)
+    } else {
+        (0.75 * r - r * r / 2.0 - 0.25, 0.75 - r)
+    }
+}
+
+fn abs_sin_integral2(t: f64) -> (f64, f64) {
+    let rho = t - 0.5 * (2.0 * t).floor();
+    let (s, c) = (TAU * rho).sin_cos();
+    (
+        rho / TAU - s / (TAU * TAU) - rho * rho / PI,
+        (1.0 - c) / TAU - 2.0 * rho / PI,
+    )
+}
+
+/// The mean of f(t + X + Y), X and Y uniform over widths b (any order), from a second
+/// antiderivative `f2` of f (and its first): the trapezoid filter, with the mean's
+/// derivative by t. The caller keeps b[0] b[1] >= TRAPEZOID_MIN_AREA.
+fn trapezoid(f2: impl Fn(f64) -> (f64, f64), t: f64, b: [f64; 2]) -> (f64, f64) {
+    let (h, q) = (0.5 * (b[0] + b[1]), 0.5 * (b[0] - b[1]).abs());
+    let [a, c, d, e] = [f2(t + h), f2(t + q), f2(t - q), f2(t - h)];
+    let area = b[0] * b[1];
+    ((a.0 - c.0 - d.0 + e.0) / area, (a.1 - c.1 - d.1 + e.1) / area)
+}
+
+/// The square wave averaged over the distribution of t + X + Y (X, Y uniform over widths
+/// b): exact, through the nearest edge while the trapezoid spans at most half a cycle.
+pub fn square_trapezoid(t: f64, b: [f64; 2]) -> f64 {
+    let (lo, hi) = (b[0].min(b[1]), b[0].max(b[1]));
+    if lo * hi >= TRAPEZOID_MIN_AREA {
+        return trapezoid(square_integral2, t, b).0.clamp(-1.0, 1.0);
+    }
+    if lo + hi > 0.5 || hi <= 0.0 {
+        return square_filtered(t, hi);
+    }
+    // E sign(d + Z) of the trapezoid density: linear on its plateau, quadratic beyond.
+    let (d, after) = nearest_edge(t);
+    let (plateau, half) = (0.5 * (hi - lo), 0.5 * (hi + lo));
+    let ramp = if d.abs() <= plateau {
+        2.0 * d / hi
+    } else if d.abs() < half {
+        sign0(d) * (1.0 - (half - d.abs()).powi(2) / (lo * hi))
+    } else {
+        sign0(d)
+    };
+    after * ramp
+}
+
+/// |sin 2 pi t| averaged over the trapezoid of widths b, and its derivative by t; a narrow
+/// trapezoid is taken as the box of the same variance.
+pub fn abs_sin_trapezoid(t: f64, b: [f64; 2]) -> (f64, f64) {
+    if b[0] * b[1] >= TRAPEZOID_MIN_AREA {
+        let (mean, slope) = trapezoid(abs_sin_integral2, t, b);
+        return ((mean + 2.0 / PI).clamp(0.0, 1.0), slope);
+    }
+    abs_sin_filtered(t, b[0].hypot(b[1]))
 }
 
 /// Warp indicator in [0, 1] with the soft edge of the colour.
@@ -226,7 +326,9 @@ pub fn warp_visibility(x: f64, y: f64, p: &WeaveParams) -> f64 {
     0.5 + 0.5 * square_filtered(ta, WARP_EDGE) * square_filtered(te, 0.0)
 }
 
-/// A pixel footprint in pattern space: the pattern coordinates' screen derivatives.
+/// A pixel footprint in pattern space: the pattern coordinates' screen derivatives. The
+/// band-limiting averages over the parallelogram p + s dx + t dy, s and t in [-1/2, 1/2]
+/// (a box pixel filter), as the supersampling grid does.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Footprint {
     pub dx: [f64; 2],
@@ -238,50 +340,90 @@ pub struct Footprint {
 pub struct Pattern {
     pub height: f64,
     pub gradient: [f64; 2],
-    /// Standard deviation of each gradient component inside the footprint.
-    pub spread: [f64; 2],
+    /// Two columns L0, L1 with L0 L0^T + L1 L1^T the covariance of the gradient inside the
+    /// footprint (a Cholesky factor): the sigma points are gradient +- L0 +- L1. Zero for a
+    /// point.
+    pub spread: [[f64; 2]; 2],
     pub warp: f64,
 }
 
-/// The weave averaged over the footprint in closed form (the shader's band-limiting).
-/// Exact for an axis-aligned footprint; for a sheared one the square wave and |sin e| use
-/// a box of the same variance.
-pub fn pattern_filtered(x: f64, y: f64, p: &WeaveParams, f: &Footprint) -> Pattern {
+/// The weave averaged over the footprint in closed form (the shader's band-limiting), with
+/// `harmonics` odd harmonics of the square wave summed exactly.
+///
+/// f_w = sin a sign(sin e) + r |sin e|. |sin e| depends on e only, so its mean over the
+/// parallelogram is its mean over the distribution of e there, a trapezoid (the sum of two
+/// uniform steps): exact. sign(sin e) = (4/pi) sum_{n odd} sin(n e) / n makes each term of
+/// sin a sign(sin e) a pair of plane waves cos(a -+ n e), and a plane wave exp(i w.p)
+/// averages over the parallelogram to exp(i w.p0) sinc(w.dx / 2 pi) sinc(w.dy / 2 pi):
+/// exact for the first `harmonics` terms. The rest (n > 2 harmonics - 1) is the
+/// trapezoid-filtered square wave minus the same harmonics, times the mean of sin a: the
+/// separable approximation, exact for an axis-aligned footprint, and only left where the
+/// footprint is narrow against a period. The gradient is filtered the same way (filtering
+/// commutes with differentiation) and its covariance exactly (the squares and the product of
+/// its components are plane waves).
+pub fn pattern_filtered(x: f64, y: f64, p: &WeaveParams, f: &Footprint, harmonics: u32) -> Pattern {
     let (kx, ky) = (cycles_per_unit(p.da_dx()), cycles_per_unit(p.de_dy()));
+    // The footprint's edges in cycles of a and of e.
     let fa = [kx * f.dx[0], kx * f.dy[0]];
     let fe = [ky * f.dx[1], ky * f.dy[1]];
-    let wa = fa[0].hypot(fa[1]);
-    let we = fe[0].hypot(fe[1]);
     let [ta, te] = pattern_phase(x, y, p);
-    let (sin_a, cos_a) = (TAU * ta).sin_cos();
-    let (sin_e, cos_e) = (TAU * te).sin_cos();
-    let att_a = sinc(fa[0]) * sinc(fa[1]);
-    let att_a2 = sinc(2.0 * fa[0]) * sinc(2.0 * fa[1]);
-    let att_e2 = sinc(2.0 * fe[0]) * sinc(2.0 * fe[1]);
-    let sq_e = square_filtered(te, we);
+    // Mean of exp(i 2 pi (i u + j v)) over the footprint, relative to its centre.
+    let att = |i: f64, j: f64| sinc(i * fa[0] + j * fe[0]) * sinc(i * fa[1] + j * fe[1]);
+    let wave = |i: f64, j: f64| (TAU * (i * ta + j * te)).sin_cos();
+    let widths_e = [fe[0].abs(), fe[1].abs()];
+    let (sin_a, cos_a) = wave(1.0, 0.0);
+    let att_a = att(1.0, 0.0);
+    // The square wave's harmonics: exact over the parallelogram for sin a and cos a times
+    // them, and alone (for what the separable rest must leave out).
+    let (mut sin_sq, mut cos_sq, mut sq_harmonics) = (0.0, 0.0, 0.0);
+    for i in 0..harmonics {
+        let n = (2 * i + 1) as f64;
+        let c = 2.0 / (PI * n);
+        let (s_minus, c_minus) = wave(1.0, -n);
+        let (s_plus, c_plus) = wave(1.0, n);
+        let (att_minus, att_plus) = (att(1.0, -n), att(1.0, n));
+        sin_sq += c * (att_minus * c_minus - att_plus * c_plus);
+        cos_sq += c * (att_plus * s_plus - att_minus * s_minus);
+        sq_harmonics += 2.0 * c * att(0.0, n) * wave(0.0, n).0;
+    }
+    let rest = square_trapezoid(te, widths_e) - sq_harmonics;
+    let sin_sq = (sin_sq + att_a * sin_a * rest).clamp(-1.0, 1.0);
+    let cos_sq = (cos_sq + att_a * cos_a * rest).clamp(-1.0, 1.0);
+    let (abs_e, abs_e_slope) = abs_sin_trapezoid(te, widths_e);
+
     let norm = 1.0 / (2.0 + p.r);
-    let height = (att_a * sin_a * sq_e + p.r * abs_sin_filtered(te, we) + 1.0) * norm;
+    let height = ((sin_sq + p.r * abs_e + 1.0) * norm).clamp(0.0, 1.0);
     let amp_x = p.da_dx() * norm;
     let amp_y = p.r * p.de_dy() * norm;
-    let gx = amp_x * att_a * cos_a * sq_e;
-    let gy = if we < 1e-4 {
-        amp_y * sign0(sin_e) * cos_e
-    } else {
-        let hi = (TAU * (te + 0.5 * we)).sin().abs();
-        let lo = (TAU * (te - 0.5 * we)).sin().abs();
-        p.r * norm * ky * (hi - lo) / we
-    };
-    let ex2 = amp_x * amp_x * 0.5 * (1.0 + att_a2 * (cos_a * cos_a - sin_a * sin_a));
-    let ey2 = amp_y * amp_y * 0.5 * (1.0 + att_e2 * (cos_e * cos_e - sin_e * sin_e));
+    let gx = amp_x * cos_sq;
+    let gy = (p.r * norm * ky * abs_e_slope).clamp(-amp_y, amp_y);
+    // Second moments: gx^2 = amp_x^2 cos^2 a, gy^2 = amp_y^2 cos^2 e (sign^2 = 1) and
+    // gx gy = amp_x amp_y cos a cos e, each a sum of plane waves.
+    let exx = amp_x * amp_x * 0.5 * (1.0 + att(2.0, 0.0) * wave(2.0, 0.0).1);
+    let eyy = amp_y * amp_y * 0.5 * (1.0 + att(0.0, 2.0) * wave(0.0, 2.0).1);
+    let exy = amp_x
+        * amp_y
+        * 0.5
+        * (att(1.0, -1.0) * wave(1.0, -1.0).1 + att(1.0, 1.0) * wave(1.0, 1.0).1);
     Pattern {
         height,
         gradient: [gx, gy],
-        spread: [
-            (ex2 - gx * gx).max(0.0).sqrt(),
-            (ey2 - gy * gy).max(0.0).sqrt(),
-        ],
-        warp: 0.5 + 0.5 * square_filtered(ta, wa.hypot(WARP_EDGE)) * sq_e,
+        spread: cholesky2(exx - gx * gx, exy - gx * gy, eyy - gy * gy),
+        warp: 0.5
+            + 0.5 * square_filtered(ta, (fa[0].hypot(fa[1])).hypot(WARP_EDGE)) * square_trapezoid(te, widths_e),
     }
+}
+
+/// Columns of a lower-triangular L with L L^T = [[xx, xy], [xy, yy]], the matrix first made
+/// positive semi-definite (rounding may leave it slightly outside).
+pub fn cholesky2(xx: f64, xy: f64, yy: f64) -> [[f64; 2]; 2] {
+    let (xx, yy) = (xx.max(0.0), yy.max(0.0));
+    let sx = xx.sqrt();
+    if sx <= 1e-12 * (xx + yy).sqrt().max(f64::MIN_POSITIVE) {
+        return [[0.0, 0.0], [0.0, yy.sqrt()]];
+    }
+    let l10 = (xy / sx).clamp(-yy.sqrt(), yy.sqrt());
+    [[sx, l10], [0.0, (yy - l10 * l10).max(0.0).sqrt()]]
 }
 
 /// Distance between two phases in cycles, modulo one cycle, in [0, 0.5].
@@ -370,7 +512,7 @@ mod tests {
                 dx: [wx, 0.0],
                 dy: [0.0, wy],
             };
-            let got = pattern_filtered(x, y, &P, &f);
+            let got = pattern_filtered(x, y, &P, &f, 8);
             let h = box_mean(|x, y| weave_height(x, y, &P), x, y, wx, wy);
             let gx = box_mean(|x, y| weave_gradient(x, y, &P)[0], x, y, wx, wy);
             let gy = box_mean(|x, y| weave_gradient(x, y, &P)[1], x, y, wx, wy);
@@ -394,9 +536,9 @@ mod tests {
             );
             let sx = (gx2 - gx * gx).max(0.0).sqrt();
             assert!(
-                (got.spread[0] - sx).abs() < 1e-2 * amp,
+                (got.spread[0][0] - sx).abs() < 1e-2 * amp,
                 "{i}: sx {} vs {sx}",
-                got.spread[0]
+                got.spread[0][0]
             );
             // The colour edge is a box of WARP_EDGE combined with the footprint's box by
             // variance: close, not exact.
@@ -416,12 +558,12 @@ mod tests {
         };
         for i in 0..100 {
             let (x, y) = (0.0137 * i as f64, 0.0093 * i as f64 + 0.001);
-            let got = pattern_filtered(x, y, &P, &f);
+            let got = pattern_filtered(x, y, &P, &f, 8);
             let want = weave_sample(x, y, &P);
             assert!((got.height - want[0]).abs() < 1e-9);
             assert!((got.gradient[0] - want[1]).abs() < 1e-7 * P.da_dx());
             assert!((got.gradient[1] - want[2]).abs() < 1e-7 * P.de_dy());
-            assert!(got.spread[0] < 1e-6 && got.spread[1] < 1e-6);
+            assert!(got.spread.iter().flatten().all(|s| s.abs() < 1e-6));
             assert_eq!(got.warp, warp_visibility(x, y, &P));
         }
     }

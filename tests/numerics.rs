@@ -416,13 +416,15 @@ proptest! {
         x in -1e3f64..1e3, y in -1e3f64..1e3,
         so in 1e-3f64..1e5, r in 0.0f64..100.0,
         dx in prop::array::uniform2(-10.0f64..10.0), dy in prop::array::uniform2(-10.0f64..10.0),
+        harmonics in 0u32..=32,
     ) {
         let p = WeaveParams { so, sa: 1.0, se: 1.0, r };
-        let f = weave::pattern_filtered(x, y, &p, &weave::Footprint { dx, dy });
+        let f = weave::pattern_filtered(x, y, &p, &weave::Footprint { dx, dy }, harmonics);
         prop_assert!((-1e-9..=1.0 + 1e-9).contains(&f.height), "{:?}", f);
         prop_assert!((-1e-9..=1.0 + 1e-9).contains(&f.warp), "{:?}", f);
-        prop_assert!(f.gradient.iter().chain(&f.spread).all(|v| v.is_finite()));
-        prop_assert!(f.spread.iter().all(|&s| s >= 0.0));
+        prop_assert!(f.gradient.iter().chain(f.spread.iter().flatten()).all(|v| v.is_finite()));
+        // The Cholesky factor's diagonal is never negative.
+        prop_assert!(f.spread[0][0] >= 0.0 && f.spread[1][1] >= 0.0);
         // The filter never amplifies: |mean gradient| is at most the point amplitude.
         let amp = so / (2.0 + r) * (1.0 + 1e-9);
         prop_assert!(f.gradient[0].abs() <= amp && f.gradient[1].abs() <= r * amp + 1e-9);

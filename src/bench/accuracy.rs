@@ -83,12 +83,28 @@ fn normals(aa: &'static str, normal: &'static str) -> Setting {
     )
 }
 
+/// Band-limiting with `count` exact harmonics of the square wave (`bl_harmonics`).
+fn harmonics(count: &'static str) -> Setting {
+    Setting::new(
+        &format!("analytic/bandlimit/h{count}"),
+        &[
+            ("aa_mode", "bandlimit"),
+            ("bl_harmonics", count),
+            ("normal_mode", "analytic"),
+            ("phase_mode", "reduced"),
+        ],
+    )
+}
+
 /// The settings measured, in order; `quick` keeps the cheap ones and a supersampling ladder.
 pub fn settings(quick: bool) -> Vec<Setting> {
     let mut out = vec![
         normals("none", "analytic"),
         normals("bandlimit", "analytic"),
     ];
+    if !quick {
+        out.extend(["0", "1", "2", "8", "16"].map(harmonics));
+    }
     let grids: &[&'static str] = if quick {
         &["2x2", "3x3", "4x4"]
     } else {
@@ -121,8 +137,9 @@ pub struct BenchScene {
 }
 
 /// The benchmark scenes: a dense weave at a distance, a weave at a grazing angle (where
-/// aliasing is worst), a plane covering every pixel (where shading cost dominates the frame)
-/// and the default sphere (curved, mostly resolved).
+/// aliasing is worst), each seen turned 20 degrees (the default camera yaw) and 45 degrees
+/// against the weave's axes, a plane covering every pixel (where shading cost dominates the
+/// frame) and the default sphere (curved, mostly resolved).
 pub fn scenes(layout: &ParamLayout) -> Result<Vec<BenchScene>, ParamError> {
     let with = |mesh, camera: OrbitCamera, so: f64| -> Result<Scene, ParamError> {
         let mut scene = Scene::new(mesh);
@@ -133,10 +150,25 @@ pub fn scenes(layout: &ParamLayout) -> Result<Vec<BenchScene>, ParamError> {
     Ok(vec![
         BenchScene {
             name: "dense",
-            description: "plane, s_o = 400 (127 weave periods across), seen from 4.5 units",
+            description: "plane, s_o = 400 (127 weave periods across), seen from 4.5 units, yaw 20",
             scene: with(
                 MeshKind::Plane,
                 OrbitCamera {
+                    yaw: 20.0,
+                    pitch: 40.0,
+                    distance: 4.5,
+                    ..Default::default()
+                },
+                400.0,
+            )?,
+        },
+        BenchScene {
+            name: "dense-45",
+            description: "the dense scene turned 45 degrees against the weave (yaw 45)",
+            scene: with(
+                MeshKind::Plane,
+                OrbitCamera {
+                    yaw: 45.0,
                     pitch: 40.0,
                     distance: 4.5,
                     ..Default::default()
@@ -146,10 +178,25 @@ pub fn scenes(layout: &ParamLayout) -> Result<Vec<BenchScene>, ParamError> {
         },
         BenchScene {
             name: "grazing",
-            description: "plane, s_o = 80, camera 6 degrees above the surface",
+            description: "plane, s_o = 80, camera 6 degrees above the surface, yaw 20",
             scene: with(
                 MeshKind::Plane,
                 OrbitCamera {
+                    yaw: 20.0,
+                    pitch: 6.0,
+                    distance: 2.2,
+                    ..Default::default()
+                },
+                80.0,
+            )?,
+        },
+        BenchScene {
+            name: "grazing-45",
+            description: "the grazing scene turned 45 degrees against the weave (yaw 45)",
+            scene: with(
+                MeshKind::Plane,
+                OrbitCamera {
+                    yaw: 45.0,
                     pitch: 6.0,
                     distance: 2.2,
                     ..Default::default()
@@ -477,19 +524,31 @@ impl Report {
         self.rows.first().map_or("none", |r| r.timing.source())
     }
 
-    /// The two stated goals, measured: band-limiting against 4x4 supersampling on the dense
-    /// scene, and the cost of analytic normals against central differences.
+    /// The two stated goals, measured: band-limiting against 4x4 supersampling on every
+    /// scene (and whether it reaches 8x8), and the cost of analytic normals against central
+    /// differences.
     pub fn goals(&self) -> String {
         let mut md = String::new();
-        if let (Some(b), Some(s)) = (
-            self.row("dense", "analytic/bandlimit"),
-            self.row("dense", "ss4x4"),
-        ) {
+        for bench in &self.scenes {
+            let scene = bench.name;
+            let (Some(b), Some(s)) = (
+                self.row(scene, "analytic/bandlimit"),
+                self.row(scene, "ss4x4"),
+            ) else {
+                continue;
+            };
             let reached = b.error.dssim <= s.error.dssim && b.error.rmse <= s.error.rmse;
             let speed = s.timing.best_ms() / b.timing.best_ms();
+            let eight = match self.row(scene, "ss8x8") {
+                Some(e) if b.error.dssim <= e.error.dssim && b.error.rmse <= e.error.rmse => {
+                    "; reaches 8x8"
+                }
+                Some(_) => "; not 8x8",
+                None => "",
+            };
             md += &format!(
-                "- Band-limiting vs 4x4 supersampling (dense): 1 - SSIM {:.4} vs {:.4}, RMSE {:.4} vs {:.4} \
-                 ({}), at {:.1}x less time ({:.2} vs {:.2} ms): goal (same error, >= 5x less time) {}.\n",
+                "- Band-limiting vs 4x4 supersampling ({scene}): 1 - SSIM {:.4} vs {:.4}, RMSE {:.4} vs {:.4} \
+                 ({}), at {:.1}x less time ({:.2} vs {:.2} ms): goal (same error, >= 5x less time) {}{eight}.\n",
                 b.error.dssim,
                 s.error.dssim,
                 b.error.rmse,

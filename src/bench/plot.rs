@@ -76,6 +76,9 @@ pub fn pareto_png(report: &Report, path: &Path) -> Result<(), String> {
         RGBColor(31, 119, 180),
         RGBColor(214, 39, 40),
         RGBColor(44, 160, 44),
+        RGBColor(148, 103, 189),
+        RGBColor(255, 127, 14),
+        RGBColor(23, 190, 207),
     ];
     for (i, bench) in report.scenes.iter().enumerate() {
         let colour = colours[i % colours.len()];

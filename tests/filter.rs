@@ -1,0 +1,196 @@
+//! The band-limiting filter against brute force: the exact height and gradient of the weave
+//! (point samples of the f64 twin, no filter formula involved) averaged over turned, sheared
+//! and long parallelogram footprints by dense quadrature, compared with the closed form.
+
+use std::f64::consts::TAU;
+
+use punos::weave::{self, Footprint, WeaveParams};
+
+const P: WeaveParams = WeaveParams {
+    so: 40.0,
+    sa: 1.0,
+    se: 1.0,
+    r: 1.0,
+};
+
+/// One period of the weave in pattern units (the same along x and y for `P`).
+fn period() -> f64 {
+    TAU * P.sa / P.so
+}
+
+/// Mean, over the parallelogram p + s dx + t dy (s, t in [-1/2, 1/2]), of the point
+/// height, gradient, squared gradient components and their product. The inner integral runs
+/// along the edge that crosses the jumps (multiples of half a period of e) and is split at
+/// them, 8-point Gauss-Legendre on each smooth piece; the outer one, over a continuous
+/// integrand, is a midpoint rule of `outer` steps.
+fn brute_force(x: f64, y: f64, f: &Footprint, outer: usize) -> [f64; 6] {
+    // The inner direction is the one along which y moves most.
+    let (inner, across) = if f.dy[1].abs() >= f.dx[1].abs() {
+        (f.dy, f.dx)
+    } else {
+        (f.dx, f.dy)
+    };
+    const NODES: [f64; 4] = [
+        0.183_434_642_495_649_8,
+        0.525_532_409_916_329,
+        0.796_666_477_413_626_7,
+        0.960_289_856_497_536_3,
+    ];
+    const WEIGHTS: [f64; 4] = [
+        0.362_683_783_378_362,
+        0.313_706_645_877_887_3,
+        0.222_381_034_453_374_5,
+        0.101_228_536_290_376_3,
+    ];
+    let half_e = 0.5 / (P.so / P.se / TAU);
+    let mut sum = [0.0; 6];
+    for i in 0..outer {
+        let s = (i as f64 + 0.5) / outer as f64 - 0.5;
+        let (x0, y0) = (x + s * across[0], y + s * across[1]);
+        // Breaks: where y0 + t inner[1] crosses a multiple of half a period of e.
+        let mut breaks = vec![-0.5, 0.5];
+        if inner[1] != 0.0 {
+            let (ya, yb) = (y0 - 0.5 * inner[1], y0 + 0.5 * inner[1]);
+            let (lo, hi) = (ya.min(yb), ya.max(yb));
+            let mut m = (lo / half_e).ceil();
+            while m * half_e < hi {
+                breaks.push((m * half_e - y0) / inner[1]);
+                m += 1.0;
+            }
+        }
+        breaks.sort_by(f64::total_cmp);
+        for w in breaks.windows(2) {
+            let (mid, rad) = (0.5 * (w[0] + w[1]), 0.5 * (w[1] - w[0]));
+            for (node, weight) in NODES.iter().zip(WEIGHTS) {
+                for t in [mid - rad * node, mid + rad * node] {
+                    let [h, gx, gy] = weave::weave_sample(x0 + t * inner[0], y0 + t * inner[1], &P);
+                    let v = [h, gx, gy, gx * gx, gy * gy, gx * gy];
+                    for (acc, v) in sum.iter_mut().zip(v) {
+                        *acc += weight * rad * v / outer as f64;
+                    }
+                }
+            }
+        }
+    }
+    sum
+}
+
+fn turned(degrees: f64, along: f64, across: f64) -> Footprint {
+    let (s, c) = degrees.to_radians().sin_cos();
+    let l = period();
+    Footprint {
+        dx: [c * along * l, s * along * l],
+        dy: [-s * across * l, c * across * l],
+    }
+}
+
+/// The footprints of the test, in periods: (name, footprint, height bound, gradient bound as
+/// a fraction of the gradient's amplitude), the bounds for `DEFAULT_HARMONICS` (about twice
+/// what is measured). The narrow turned footprint is the separable rest's limit: there the
+/// harmonics beyond the sum are not attenuated and sin a changes a little across it.
+fn footprints() -> Vec<(&'static str, Footprint, f64, f64)> {
+    let l = period();
+    vec![
+        ("axis-aligned, 0.7 x 0.45", turned(0.0, 0.7, 0.45), 1e-5, 1e-5),
+        ("turned 20 degrees, 1 period", turned(20.0, 1.0, 1.0), 2e-4, 4e-4),
+        ("turned 45 degrees, 1 period", turned(45.0, 1.0, 1.0), 1e-4, 3e-4),
+        ("turned 45 degrees, 0.3 period", turned(45.0, 0.3, 0.3), 1.2e-3, 3e-3),
+        ("turned 30 degrees, 0.05 period", turned(30.0, 0.05, 0.05), 2e-4, 1e-2),
+        (
+            "sheared",
+            Footprint {
+                dx: [1.0 * l, 0.3 * l],
+                dy: [0.6 * l, 0.8 * l],
+            },
+            5e-4,
+            2e-3,
+        ),
+        ("long and diagonal, 3 periods", turned(35.0, 3.0, 0.2), 2e-4, 6e-4),
+        ("long and diagonal, 3 x 0.02", turned(35.0, 3.0, 0.02), 1.5e-3, 8e-3),
+    ]
+}
+
+/// The shader's default `bl_harmonics`.
+const DEFAULT_HARMONICS: u32 = 4;
+
+/// The largest errors of the filter with `harmonics` harmonics over the test's points:
+/// (height, gradient / amplitude, spread / amplitude).
+fn worst_errors(f: &Footprint, harmonics: u32) -> (f64, f64, f64) {
+    let amp = P.da_dx() / (2.0 + P.r);
+    let (mut eh, mut eg, mut es) = (0.0f64, 0.0f64, 0.0f64);
+    for i in 0..12 {
+        let (x, y) = (0.0123 + 0.0371 * i as f64, 0.0457 - 0.0291 * i as f64);
+        let got = weave::pattern_filtered(x, y, &P, f, harmonics);
+        let [h, gx, gy, gxx, gyy, gxy] = brute_force(x, y, f, 400);
+        eh = eh.max((got.height - h).abs());
+        eg = eg.max((got.gradient[0] - gx).abs().max((got.gradient[1] - gy).abs()) / amp);
+        // The covariance the sigma points reproduce: L L^T.
+        let [l0, l1] = got.spread;
+        let cov = [
+            l0[0] * l0[0] + l1[0] * l1[0],
+            l0[0] * l0[1] + l1[0] * l1[1],
+            l0[1] * l0[1] + l1[1] * l1[1],
+        ];
+        let want = [gxx - gx * gx, gxy - gx * gy, gyy - gy * gy];
+        for (c, w) in cov.iter().zip(want) {
+            es = es.max((c - w).abs() / (amp * amp));
+        }
+    }
+    (eh, eg, es)
+}
+
+#[test]
+fn the_default_harmonic_count_is_the_shaders() {
+    let shader = include_str!("../shaders/weave.wgsl");
+    let line = shader
+        .lines()
+        .take_while(|l| !l.contains("bl_harmonics: f32"))
+        .last()
+        .unwrap();
+    assert!(
+        line.contains(&format!("default={DEFAULT_HARMONICS} ")),
+        "{line}"
+    );
+}
+
+#[test]
+fn band_limiting_is_the_footprint_average() {
+    for (name, f, bound_h, bound_g) in footprints() {
+        let (eh, eg, es) = worst_errors(&f, DEFAULT_HARMONICS);
+        eprintln!("{name}: height {eh:.2e}, gradient {eg:.2e}, covariance {es:.2e}");
+        assert!(eh <= bound_h, "{name}: height off by {eh:.2e} > {bound_h:.0e}");
+        assert!(eg <= bound_g, "{name}: gradient off by {eg:.2e} > {bound_g:.0e}");
+        assert!(es <= 4e-3, "{name}: covariance off by {es:.2e}");
+    }
+}
+
+#[test]
+fn more_harmonics_converge_on_turned_footprints() {
+    // 16 harmonics: within a fifth of the default's bounds on every footprint but the
+    // narrow one, where the separable rest dominates.
+    for (name, f, bound_h, bound_g) in footprints().into_iter().skip(1) {
+        let (eh, eg, _) = worst_errors(&f, 16);
+        let (bound_h, bound_g) = if name.contains("0.05") {
+            (bound_h, bound_g)
+        } else {
+            (0.2 * bound_h, 0.2 * bound_g)
+        };
+        assert!(eh <= bound_h && eg <= bound_g, "{name}: {eh:.2e} {eg:.2e}");
+    }
+}
+
+#[test]
+fn the_separable_filter_fails_on_turned_footprints() {
+    // Without exact harmonics the filter is separable: right when aligned, wrong when turned
+    // (as the filter was before: 0.035 in height and 11 % of the gradient at 20 degrees).
+    let (eh, _, _) = worst_errors(&turned(0.0, 0.7, 0.45), 0);
+    assert!(eh < 1e-5, "aligned: {eh}");
+    for (name, f) in [
+        ("20 degrees", turned(20.0, 1.0, 1.0)),
+        ("45 degrees", turned(45.0, 1.0, 1.0)),
+        ("3 periods", turned(35.0, 3.0, 0.2)),
+    ] {
+        let (eh, eg, _) = worst_errors(&f, 0);
+        assert!(eh > 3e-2 && eg > 0.1, "{name}: {eh} {eg}");
+    }
+}
