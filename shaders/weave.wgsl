@@ -72,6 +72,8 @@ struct Params {
     parallax_steps: f32,
     // @ui label="Band-limit harmonics" range=0..32 default=4 effect=aa_mode:bandlimit
     bl_harmonics: f32,
+    // @ui label="Band-limit sigma points" options=2x2|4x4 default=4x4 effect=aa_mode:bandlimit
+    bl_sigma_points: u32,
 }
 
 // ---------------------------------------------------------------------------------------
@@ -306,9 +308,8 @@ fn warp_visibility(p: vec2<f32>) -> f32 {
 // aligned with the weave and small where the footprint is wide (its harmonics vanish) or
 // narrow (sin a barely changes over it). Filtering commutes with differentiation, so the
 // gradient is the filtered analytic gradient; its covariance inside the footprint (plane
-// waves too) is kept as a Cholesky factor L, and the shading averages four normals at
-// mean +- L0 +- L1 (two-point Gauss-Chebyshev per axis, exact for a fully averaged
-// sinusoid's arcsine distribution).
+// waves too) is kept as a Cholesky factor L, and the shading averages K x K normals at
+// mean + L (z_i, z_j), z the K-point Gauss-Chebyshev nodes (see `sigma_normal`).
 // ---------------------------------------------------------------------------------------
 
 // sin(pi z) / (pi z), with the argument of sin kept in [-pi, pi].
@@ -678,11 +679,21 @@ struct Surface {
     spread: mat2x2<f32>,
 }
 
-// The tangent-space normal at sigma point i (0..3) of a gradient with mean g and spread L:
-// g + L (+-1, +-1).
+// Sigma points per axis (`bl_sigma_points`): K x K normals are shaded and averaged. 3 x 3
+// is not offered: its centre node (the flat normal, weight 1/9) over-brightens steep weaves.
+fn sigma_count() -> u32 {
+    return select(2u, 4u, params.bl_sigma_points == 1u);
+}
+
+// The tangent-space normal at sigma point i (0..K^2-1) of a gradient with mean g and spread
+// L: g + L (z_i, z_j), z the K-point Gauss-Chebyshev nodes sqrt 2 cos((2j + 1) pi / 2K)
+// (mean 0, variance 1; exact for a fully averaged sinusoid's arcsine distribution up to
+// degree 2K - 1; K = 2 gives +-1).
 fn sigma_normal(g: vec2<f32>, s: mat2x2<f32>, i: u32) -> vec3<f32> {
-    let sign = vec2<f32>(f32(i & 1u), f32(i >> 1u)) * 2.0 - 1.0;
-    return bump_normal(g + s * sign, params.bump);
+    let k = sigma_count();
+    let j = vec2<f32>(f32(i % k), f32(i / k));
+    let z = sqrt(2.0) * cos((2.0 * j + 1.0) * (PI / (2.0 * f32(k))));
+    return bump_normal(g + s * z, params.bump);
 }
 
 fn surface_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Surface {
@@ -726,8 +737,9 @@ fn surface_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Surface {
             spread = pat.spread;
             if has_spread(spread) {
                 n_t = vec3<f32>(0.0);
-                for (var i = 0u; i < 4u; i++) {
-                    n_t += 0.25 * sigma_normal(pat.gradient, spread, i);
+                let count = sigma_count() * sigma_count();
+                for (var i = 0u; i < count; i++) {
+                    n_t += sigma_normal(pat.gradient, spread, i) / f32(count);
                 }
             } else {
                 n_t = bump_normal(pat.gradient, params.bump);
@@ -813,7 +825,7 @@ fn shade(n: vec3<f32>, n_bump: vec3<f32>, m: Material, view_dir: vec3<f32>) -> v
     return colour;
 }
 
-// The colour of a surface sample; a spread gradient is shaded at its four sigma points.
+// The colour of a surface sample; a spread gradient is shaded at its sigma points.
 fn shade_surface(
     n: vec3<f32>,
     tbn: mat3x3<f32>,
@@ -823,9 +835,10 @@ fn shade_surface(
 ) -> vec3<f32> {
     if has_spread(s.spread) {
         var c = vec3<f32>(0.0);
-        for (var i = 0u; i < 4u; i++) {
+        let count = sigma_count() * sigma_count();
+        for (var i = 0u; i < count; i++) {
             let nb = safe_normalize(tbn * sigma_normal(s.gradient, s.spread, i), n);
-            c += 0.25 * shade(n, nb, m, view_dir);
+            c += shade(n, nb, m, view_dir) / f32(count);
         }
         return c;
     }

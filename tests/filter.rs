@@ -194,3 +194,69 @@ fn the_separable_filter_fails_on_turned_footprints() {
         assert!(eh > 3e-2 && eg > 0.1, "{name}: {eh} {eg}");
     }
 }
+
+/// Lambert and a Blinn-Phong highlight (shininess 48, viewer along the normal) of the
+/// bumped normal of gradient g, light `theta` off the normal.
+fn shade(g: [f64; 2], theta: f64) -> (f64, f64) {
+    let n = weave::bump_normal(g, 1.0);
+    let l = [theta.sin(), 0.0, theta.cos()];
+    let h = weave::safe_normalize([l[0], l[1], l[2] + 1.0], n);
+    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    (dot(n, l).max(0.0), dot(n, h).max(0.0).powf(48.0))
+}
+
+/// The shading of a fully averaged weave (gradient components independent, each an arcsine
+/// distribution of amplitude `slope`) by the K x K sigma-point rule, and by brute force over
+/// the phases.
+fn sigma_rule_errors(slope: f64, theta: f64, k: usize) -> (f64, f64) {
+    let z: Vec<f64> = (0..k)
+        .map(|j| 2f64.sqrt() * ((2 * j + 1) as f64 * std::f64::consts::PI / (2 * k) as f64).cos())
+        .collect();
+    let s = slope / 2f64.sqrt();
+    let (mut rule_d, mut rule_s) = (0.0, 0.0);
+    for zi in &z {
+        for zj in &z {
+            let (d, sp) = shade([s * zi, s * zj], theta);
+            rule_d += d / (k * k) as f64;
+            rule_s += sp / (k * k) as f64;
+        }
+    }
+    let m = 600;
+    let (mut ref_d, mut ref_s) = (0.0, 0.0);
+    for i in 0..m {
+        for j in 0..m {
+            let (u, v) = ((i as f64 + 0.5) / m as f64, (j as f64 + 0.5) / m as f64);
+            let g = [slope * (TAU * u).cos(), slope * (TAU * v).cos()];
+            let (d, sp) = shade(g, theta);
+            ref_d += d / (m * m) as f64;
+            ref_s += sp / (m * m) as f64;
+        }
+    }
+    ((rule_d - ref_d) / ref_d.max(1e-3), rule_s - ref_s)
+}
+
+#[test]
+fn sigma_point_rule_against_supersampled_shading() {
+    // Slopes k |grad h| from gentle to the default weave's (40/3) and lights 0-70 degrees off
+    // the normal: relative Lambert error and absolute highlight error of the rule.
+    let mut worst = [0.0f64; 3];
+    for slope in [0.3, 1.0, 3.0, 40.0 / 3.0] {
+        for degrees in [0.0, 23.0, 45.0, 70.0] {
+            let theta = f64::to_radians(degrees);
+            let row: Vec<(f64, f64)> = [2, 3, 4]
+                .iter()
+                .map(|&k| sigma_rule_errors(slope, theta, k))
+                .collect();
+            eprintln!(
+                "slope {slope:5.2}, light {degrees:2} deg: Lambert {:+.3} / {:+.3} / {:+.3}, highlight {:+.4} / {:+.4} / {:+.4} (2x2 / 3x3 / 4x4)",
+                row[0].0, row[1].0, row[2].0, row[0].1, row[1].1, row[2].1
+            );
+            for (w, r) in worst.iter_mut().zip(&row) {
+                *w = w.max(r.0.abs());
+            }
+        }
+    }
+    eprintln!("worst relative Lambert error: {worst:?}");
+    // Measured: 2x2 0.19, 3x3 0.90 (its flat centre node), 4x4 0.073.
+    assert!(worst[2] < 0.1 && worst[0] < 0.25 && worst[2] < 0.5 * worst[0], "{worst:?}");
+}

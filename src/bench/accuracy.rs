@@ -96,6 +96,19 @@ fn harmonics(count: &'static str) -> Setting {
     )
 }
 
+/// Band-limiting with `grid` sigma points (`bl_sigma_points`).
+fn sigma_points(grid: &'static str) -> Setting {
+    Setting::new(
+        &format!("analytic/bandlimit/s{grid}"),
+        &[
+            ("aa_mode", "bandlimit"),
+            ("bl_sigma_points", grid),
+            ("normal_mode", "analytic"),
+            ("phase_mode", "reduced"),
+        ],
+    )
+}
+
 /// The settings measured, in order; `quick` keeps the cheap ones and a supersampling ladder.
 pub fn settings(quick: bool) -> Vec<Setting> {
     let mut out = vec![
@@ -104,6 +117,7 @@ pub fn settings(quick: bool) -> Vec<Setting> {
     ];
     if !quick {
         out.extend(["0", "1", "2", "8", "16"].map(harmonics));
+        out.push(sigma_points("2x2"));
     }
     let grids: &[&'static str] = if quick {
         &["2x2", "3x3", "4x4"]
