@@ -214,7 +214,8 @@ pub fn square_integral(t: f64) -> f64 {
 /// no width loses precision to cancellation.
 pub fn square_filtered(t: f64, w: f64) -> f64 {
     if w > 0.5 {
-        return ((square_integral(t + 0.5 * w) - square_integral(t - 0.5 * w)) / w).clamp(-1.0, 1.0);
+        return ((square_integral(t + 0.5 * w) - square_integral(t - 0.5 * w)) / w)
+            .clamp(-1.0, 1.0);
     }
     let (d, after) = nearest_edge(t);
     if w > 0.0 {
@@ -284,7 +285,10 @@ fn trapezoid(f2: impl Fn(f64) -> (f64, f64), t: f64, b: [f64; 2]) -> (f64, f64) 
     let (h, q) = (0.5 * (b[0] + b[1]), 0.5 * (b[0] - b[1]).abs());
     let [a, c, d, e] = [f2(t + h), f2(t + q), f2(t - q), f2(t - h)];
     let area = b[0] * b[1];
-    ((a.0 - c.0 - d.0 + e.0) / area, (a.1 - c.1 - d.1 + e.1) / area)
+    (
+        (a.0 - c.0 - d.0 + e.0) / area,
+        (a.1 - c.1 - d.1 + e.1) / area,
+    )
 }
 
 /// The square wave averaged over the distribution of t + X + Y (X, Y uniform over widths
@@ -410,7 +414,9 @@ pub fn pattern_filtered(x: f64, y: f64, p: &WeaveParams, f: &Footprint, harmonic
         gradient: [gx, gy],
         spread: cholesky2(exx - gx * gx, exy - gx * gy, eyy - gy * gy),
         warp: 0.5
-            + 0.5 * square_filtered(ta, (fa[0].hypot(fa[1])).hypot(WARP_EDGE)) * square_trapezoid(te, widths_e),
+            + 0.5
+                * square_filtered(ta, (fa[0].hypot(fa[1])).hypot(WARP_EDGE))
+                * square_trapezoid(te, widths_e),
     }
 }
 
@@ -547,6 +553,72 @@ mod tests {
                 "{i}: warp {} vs {warp}",
                 got.warp
             );
+        }
+    }
+
+    /// The box and trapezoid filters of the square wave and |sin 2 pi t| against midpoint
+    /// sums, from widths far below to above the switches of their closed forms.
+    #[test]
+    fn one_dimensional_filters_are_the_average() {
+        let square = |t: f64| if fract(t) < 0.5 { 1.0 } else { -1.0 };
+        let abs_sin = |t: f64| (TAU * t).sin().abs();
+        let n = 400;
+        for b in [
+            [1e-6, 0.0],
+            [1e-4, 0.0],
+            [2e-4, 1e-5],
+            [0.01, 0.009],
+            [0.3, 0.0],
+            [0.2, 0.25],
+            [0.5, 0.001],
+            [0.7, 0.4],
+        ] {
+            for i in 0..40 {
+                // Points near an edge (within the widths) and anywhere.
+                let t = if i % 2 == 0 {
+                    0.5 * (i / 2) as f64 + (i as f64 / 40.0 - 0.5) * (b[0] + b[1])
+                } else {
+                    i as f64 * 0.0377
+                };
+                let mean = |f: &dyn Fn(f64) -> f64| {
+                    let mut sum = 0.0;
+                    for j in 0..n {
+                        for k in 0..n {
+                            let u = (j as f64 + 0.5) / n as f64 - 0.5;
+                            let v = (k as f64 + 0.5) / n as f64 - 0.5;
+                            sum += f(t + u * b[0] + v * b[1]);
+                        }
+                    }
+                    sum / (n * n) as f64
+                };
+                let got = square_trapezoid(t, b);
+                let want = mean(&square);
+                assert!(
+                    (got - want).abs() < 2.0 / n as f64 + 1e-9,
+                    "{b:?} {t}: {got} {want}"
+                );
+                let (got, _) = abs_sin_trapezoid(t, b);
+                // A narrow trapezoid as a box of its variance: about 0.1 of its width off at
+                // a crease.
+                let tol = if b[0] * b[1] < TRAPEZOID_MIN_AREA {
+                    0.1 * (b[0] + b[1])
+                } else {
+                    0.0
+                };
+                let want = mean(&abs_sin);
+                assert!((got - want).abs() < tol + 1e-4, "{b:?} {t}: {got} {want}");
+                if b[1] == 0.0 {
+                    let (got, slope) = abs_sin_filtered(t, b[0]);
+                    assert!((got - want).abs() < 1e-4, "{b:?} {t}: {got} {want}");
+                    let h = 1e-3 * b[0];
+                    let fd = (abs_sin_filtered(t + h, b[0]).0 - abs_sin_filtered(t - h, b[0]).0)
+                        / (2.0 * h);
+                    assert!(
+                        (slope - fd).abs() < 1e-3 * TAU + 1e-3 * fd.abs(),
+                        "{b:?} {t}: {slope} {fd}"
+                    );
+                }
+            }
         }
     }
 

@@ -91,11 +91,36 @@ fn turned(degrees: f64, along: f64, across: f64) -> Footprint {
 fn footprints() -> Vec<(&'static str, Footprint, f64, f64)> {
     let l = period();
     vec![
-        ("axis-aligned, 0.7 x 0.45", turned(0.0, 0.7, 0.45), 1e-5, 1e-5),
-        ("turned 20 degrees, 1 period", turned(20.0, 1.0, 1.0), 2e-4, 4e-4),
-        ("turned 45 degrees, 1 period", turned(45.0, 1.0, 1.0), 1e-4, 3e-4),
-        ("turned 45 degrees, 0.3 period", turned(45.0, 0.3, 0.3), 1.2e-3, 3e-3),
-        ("turned 30 degrees, 0.05 period", turned(30.0, 0.05, 0.05), 2e-4, 1e-2),
+        (
+            "axis-aligned, 0.7 x 0.45",
+            turned(0.0, 0.7, 0.45),
+            1e-5,
+            1e-5,
+        ),
+        (
+            "turned 20 degrees, 1 period",
+            turned(20.0, 1.0, 1.0),
+            2e-4,
+            4e-4,
+        ),
+        (
+            "turned 45 degrees, 1 period",
+            turned(45.0, 1.0, 1.0),
+            1e-4,
+            3e-4,
+        ),
+        (
+            "turned 45 degrees, 0.3 period",
+            turned(45.0, 0.3, 0.3),
+            1.2e-3,
+            3e-3,
+        ),
+        (
+            "turned 30 degrees, 0.05 period",
+            turned(30.0, 0.05, 0.05),
+            2e-4,
+            1e-2,
+        ),
         (
             "sheared",
             Footprint {
@@ -105,8 +130,18 @@ fn footprints() -> Vec<(&'static str, Footprint, f64, f64)> {
             5e-4,
             2e-3,
         ),
-        ("long and diagonal, 3 periods", turned(35.0, 3.0, 0.2), 2e-4, 6e-4),
-        ("long and diagonal, 3 x 0.02", turned(35.0, 3.0, 0.02), 1.5e-3, 8e-3),
+        (
+            "long and diagonal, 3 periods",
+            turned(35.0, 3.0, 0.2),
+            2e-4,
+            6e-4,
+        ),
+        (
+            "long and diagonal, 3 x 0.02",
+            turned(35.0, 3.0, 0.02),
+            1.5e-3,
+            8e-3,
+        ),
     ]
 }
 
@@ -123,7 +158,12 @@ fn worst_errors(f: &Footprint, harmonics: u32) -> (f64, f64, f64) {
         let got = weave::pattern_filtered(x, y, &P, f, harmonics);
         let [h, gx, gy, gxx, gyy, gxy] = brute_force(x, y, f, 400);
         eh = eh.max((got.height - h).abs());
-        eg = eg.max((got.gradient[0] - gx).abs().max((got.gradient[1] - gy).abs()) / amp);
+        eg = eg.max(
+            (got.gradient[0] - gx)
+                .abs()
+                .max((got.gradient[1] - gy).abs())
+                / amp,
+        );
         // The covariance the sigma points reproduce: L L^T.
         let [l0, l1] = got.spread;
         let cov = [
@@ -158,8 +198,14 @@ fn band_limiting_is_the_footprint_average() {
     for (name, f, bound_h, bound_g) in footprints() {
         let (eh, eg, es) = worst_errors(&f, DEFAULT_HARMONICS);
         eprintln!("{name}: height {eh:.2e}, gradient {eg:.2e}, covariance {es:.2e}");
-        assert!(eh <= bound_h, "{name}: height off by {eh:.2e} > {bound_h:.0e}");
-        assert!(eg <= bound_g, "{name}: gradient off by {eg:.2e} > {bound_g:.0e}");
+        assert!(
+            eh <= bound_h,
+            "{name}: height off by {eh:.2e} > {bound_h:.0e}"
+        );
+        assert!(
+            eg <= bound_g,
+            "{name}: gradient off by {eg:.2e} > {bound_g:.0e}"
+        );
         assert!(es <= 4e-3, "{name}: covariance off by {es:.2e}");
     }
 }
@@ -258,5 +304,8 @@ fn sigma_point_rule_against_supersampled_shading() {
     }
     eprintln!("worst relative Lambert error: {worst:?}");
     // Measured: 2x2 0.19, 3x3 0.90 (its flat centre node), 4x4 0.073.
-    assert!(worst[2] < 0.1 && worst[0] < 0.25 && worst[2] < 0.5 * worst[0], "{worst:?}");
+    assert!(
+        worst[2] < 0.1 && worst[0] < 0.25 && worst[2] < 0.5 * worst[0],
+        "{worst:?}"
+    );
 }
