@@ -642,7 +642,7 @@ fn bench_accuracy(
     };
     write("accuracy.md", &report.markdown())?;
     write("accuracy.csv", &report.csv()?)?;
-    plot::pareto_png(&report, &out.join("accuracy.png")).map_err(anyhow::Error::msg)?;
+    plot::pareto_png(&report, &out.join("accuracy.png"))?;
     println!(
         "wrote accuracy.md, accuracy.csv, accuracy.png in {}",
         out.display()

@@ -69,7 +69,7 @@ pub fn read_points(
                 return Err(err(line, format!("{name} `{text}` is not a finite f32")));
             }
             crate::weave::check_phase_reach(name, v32, cycles_per_unit[i])
-                .map_err(|e| err(line, e))?;
+                .map_err(|e| err(line, e.to_string()))?;
             xy[i] = v32;
         }
         points.push(xy);

@@ -255,20 +255,33 @@ pub const PHASE_TOLERANCE: f64 = 1e-6;
 /// is 8.65e-7 cycles, inside [`PHASE_TOLERANCE`] (it would reach it at 1.7e8).
 pub const MAX_PHASE_CYCLES: f64 = 134_217_728.0;
 
+/// A coordinate whose phase is beyond [`MAX_PHASE_CYCLES`]; the message gives the limit.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "{name} = {v:e} is beyond the phase precision: {cycles:.3e} cycles at {k:.3e} cycles per \
+     unit; the most is 2^27 cycles (|{name}| <= {limit:.3e} here), where the phase error bound \
+     reaches {bound:.1e} cycles",
+    cycles = *.v as f64 * .k,
+    limit = MAX_PHASE_CYCLES / .k,
+    bound = phase_bound(MAX_PHASE_CYCLES)
+)]
+pub struct PhaseReachError {
+    pub name: String,
+    pub v: f32,
+    pub k: f64,
+}
+
 /// Refuses a coordinate whose phase v k (k in cycles per unit) is beyond
-/// [`MAX_PHASE_CYCLES`], with a message that gives the limit.
-pub fn check_phase_reach(name: &str, v: f32, k: f64) -> Result<(), String> {
-    let cycles = v as f64 * k;
-    if cycles.abs() <= MAX_PHASE_CYCLES {
+/// [`MAX_PHASE_CYCLES`].
+pub fn check_phase_reach(name: &str, v: f32, k: f64) -> Result<(), PhaseReachError> {
+    if (v as f64 * k).abs() <= MAX_PHASE_CYCLES {
         return Ok(());
     }
-    Err(format!(
-        "{name} = {v:e} is beyond the phase precision: {cycles:.3e} cycles at {k:.3e} cycles per \
-         unit; the most is 2^27 cycles (|{name}| <= {:.3e} here), where the phase error bound \
-         reaches {:.1e} cycles",
-        MAX_PHASE_CYCLES / k,
-        phase_bound(MAX_PHASE_CYCLES)
-    ))
+    Err(PhaseReachError {
+        name: name.to_string(),
+        v,
+        k,
+    })
 }
 
 /// fract(x k) in [0, 1) the way the shader computes it: the part of `cycles_split`.

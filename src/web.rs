@@ -227,13 +227,30 @@ impl ShaderSource for WebSource {
     }
 }
 
-fn js_error(e: JsValue) -> String {
-    e.as_string()
-        .or_else(|| {
-            e.dyn_ref::<js_sys::Error>()
-                .map(|e| String::from(e.message()))
-        })
-        .unwrap_or_else(|| format!("{e:?}"))
+/// What went wrong talking to the browser or to `punos serve`.
+#[derive(Debug, thiserror::Error)]
+enum WebError {
+    #[error("no window")]
+    NoWindow,
+    /// What the browser threw: a JavaScript value, which is neither `Send` nor a Rust
+    /// error, so its message is what is kept.
+    #[error("{0}")]
+    Js(String),
+    #[error("GET shader: {status} {body}")]
+    GetShader { status: u16, body: String },
+}
+
+impl From<JsValue> for WebError {
+    fn from(e: JsValue) -> WebError {
+        WebError::Js(
+            e.as_string()
+                .or_else(|| {
+                    e.dyn_ref::<js_sys::Error>()
+                        .map(|e| String::from(e.message()))
+                })
+                .unwrap_or_else(|| format!("{e:?}")),
+        )
+    }
 }
 
 /// A same-origin request for `url`, never from the cache.
@@ -242,14 +259,14 @@ async fn fetch(
     url: &str,
     headers: &[(&str, &str)],
     body: Option<&str>,
-) -> Result<web_sys::Response, String> {
-    let window = web_sys::window().ok_or("no window")?;
+) -> Result<web_sys::Response, WebError> {
+    let window = web_sys::window().ok_or(WebError::NoWindow)?;
     let init = web_sys::RequestInit::new();
     init.set_method(method);
     init.set_cache(web_sys::RequestCache::NoStore);
-    let h = web_sys::Headers::new().map_err(js_error)?;
+    let h = web_sys::Headers::new().map_err(WebError::from)?;
     for (name, value) in headers {
-        h.set(name, value).map_err(js_error)?;
+        h.set(name, value).map_err(WebError::from)?;
     }
     init.set_headers(&h);
     if let Some(body) = body {
@@ -257,19 +274,19 @@ async fn fetch(
     }
     let response = JsFuture::from(window.fetch_with_str_and_init(url, &init))
         .await
-        .map_err(js_error)?;
-    response.dyn_into().map_err(js_error)
+        .map_err(WebError::from)?;
+    response.dyn_into().map_err(WebError::from)
 }
 
-async fn response_text(response: &web_sys::Response) -> Result<String, String> {
-    let text = JsFuture::from(response.text().map_err(js_error)?)
+async fn response_text(response: &web_sys::Response) -> Result<String, WebError> {
+    let text = JsFuture::from(response.text().map_err(WebError::from)?)
         .await
-        .map_err(js_error)?;
+        .map_err(WebError::from)?;
     Ok(text.as_string().unwrap_or_default())
 }
 
 /// The shader text, its ETag and file name, if `punos serve` answers `shader`.
-async fn get_shader() -> Result<(String, String, String), String> {
+async fn get_shader() -> Result<(String, String, String), WebError> {
     let response = fetch("GET", "shader", &[], None).await?;
     let etag = response.headers().get("etag").ok().flatten();
     let file = response
@@ -286,11 +303,14 @@ async fn get_shader() -> Result<(String, String, String), String> {
         .is_some_and(|t| t.starts_with("text/plain"));
     match etag {
         Some(etag) if response.ok() && plain => Ok((response_text(&response).await?, etag, file)),
-        _ => Err(format!(
-            "GET shader: {} {}",
-            response.status(),
-            response_text(&response).await.unwrap_or_default().trim()
-        )),
+        _ => Err(WebError::GetShader {
+            status: response.status(),
+            body: response_text(&response)
+                .await
+                .unwrap_or_default()
+                .trim()
+                .to_string(),
+        }),
     }
 }
 
@@ -304,7 +324,9 @@ async fn reload(state: &Rc<RefCell<State>>) {
                 s.push(SourceEvent::Changed(text));
             }
         }
-        Err(e) => state.borrow_mut().push(SourceEvent::Unavailable(e)),
+        Err(e) => state
+            .borrow_mut()
+            .push(SourceEvent::Unavailable(e.to_string())),
     }
 }
 
@@ -339,8 +361,8 @@ async fn connect(state: Rc<RefCell<State>>) {
 }
 
 /// Subscribes to the server's change events; each carries the ETag of the text on disk.
-fn listen(state: &Rc<RefCell<State>>) -> Result<(), String> {
-    let events = web_sys::EventSource::new("events").map_err(js_error)?;
+fn listen(state: &Rc<RefCell<State>>) -> Result<(), WebError> {
+    let events = web_sys::EventSource::new("events").map_err(WebError::from)?;
     let on_version = {
         let state = state.clone();
         Closure::<dyn FnMut(web_sys::MessageEvent)>::new(move |e: web_sys::MessageEvent| {
@@ -380,7 +402,7 @@ fn listen(state: &Rc<RefCell<State>>) -> Result<(), String> {
     let listen = |name: &str, f: &js_sys::Function| {
         events
             .add_event_listener_with_callback(name, f)
-            .map_err(js_error)
+            .map_err(WebError::from)
     };
     listen("shader", on_version.as_ref().unchecked_ref())?;
     listen("unavailable", on_unavailable.as_ref().unchecked_ref())?;

@@ -1,7 +1,7 @@
 //! The native side of the app: files for screenshots and presets. PNG encoding of large
 //! screenshots takes seconds, so it runs on a thread and reports back.
 
-use crate::scene_file::{self, ShotMetadata};
+use crate::scene_file::{self, SceneFileError, ShotMetadata};
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 
@@ -9,6 +9,29 @@ use std::sync::mpsc;
 pub const PRESET_DIR: &str = "assets/presets";
 /// Where screenshots go, relative to the working directory.
 pub const SHOT_DIR: &str = "screenshots";
+
+/// Why a screenshot or a preset was not saved.
+#[derive(Debug, thiserror::Error)]
+pub enum SaveError {
+    #[error("`{0}` is not a preset name (use letters, digits, - and _)")]
+    PresetName(String),
+    #[error(transparent)]
+    Encode(#[from] SceneFileError),
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// Runs a file operation on `path`, naming the path if it fails.
+fn on_file<T>(path: &Path, op: impl FnOnce(&Path) -> std::io::Result<T>) -> Result<T, SaveError> {
+    op(path).map_err(|source| SaveError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
 
 /// Screenshot writes in flight; their outcomes come back as messages.
 pub struct Writes {
@@ -45,17 +68,17 @@ impl Writes {
     }
 }
 
-fn write_screenshot(image: &image::RgbaImage, meta: &ShotMetadata) -> Result<PathBuf, String> {
-    let bytes = scene_file::encode_png(image, meta).map_err(|e| e.to_string())?;
-    std::fs::create_dir_all(SHOT_DIR).map_err(|e| format!("{SHOT_DIR}: {e}"))?;
+fn write_screenshot(image: &image::RgbaImage, meta: &ShotMetadata) -> Result<PathBuf, SaveError> {
+    let bytes = scene_file::encode_png(image, meta)?;
+    on_file(Path::new(SHOT_DIR), |dir| std::fs::create_dir_all(dir))?;
     let stamp = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_millis());
     let path = Path::new(SHOT_DIR).join(format!("punos-{stamp}.png"));
     // Written beside its final name and renamed, so no reader sees half a PNG.
     let tmp = path.with_extension("png.part");
-    std::fs::write(&tmp, bytes).map_err(|e| format!("{}: {e}", tmp.display()))?;
-    std::fs::rename(&tmp, &path).map_err(|e| format!("{}: {e}", path.display()))?;
+    on_file(&tmp, |tmp| std::fs::write(tmp, bytes))?;
+    on_file(&path, |path| std::fs::rename(&tmp, path))?;
     Ok(path)
 }
 
@@ -81,18 +104,16 @@ pub fn add_preset_files(presets: &mut Vec<(String, String)>) {
 }
 
 /// Writes a preset named `name` (letters, digits, `-`, `_`) into [`PRESET_DIR`].
-pub fn save_preset(name: &str, text: &str) -> Result<PathBuf, String> {
+pub fn save_preset(name: &str, text: &str) -> Result<PathBuf, SaveError> {
     let ok = !name.is_empty()
         && name
             .chars()
             .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
     if !ok {
-        return Err(format!(
-            "`{name}` is not a preset name (use letters, digits, - and _)"
-        ));
+        return Err(SaveError::PresetName(name.to_string()));
     }
-    std::fs::create_dir_all(PRESET_DIR).map_err(|e| format!("{PRESET_DIR}: {e}"))?;
+    on_file(Path::new(PRESET_DIR), |dir| std::fs::create_dir_all(dir))?;
     let path = Path::new(PRESET_DIR).join(format!("{name}.toml"));
-    std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))?;
+    on_file(&path, |path| std::fs::write(path, text))?;
     Ok(path)
 }

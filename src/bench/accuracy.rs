@@ -142,8 +142,14 @@ pub enum BenchError {
     Param(#[from] ParamError),
     #[error(transparent)]
     Measure(#[from] MeasureError),
-    #[error("{0}")]
-    Io(String),
+    #[error("no scene `{wanted}` (there are: {known})")]
+    UnknownScene { wanted: String, known: String },
+    #[error("writing the CSV: {0}")]
+    Csv(#[from] csv::Error),
+    #[error("writing the CSV: {0}")]
+    CsvFlush(#[source] std::io::Error),
+    #[error("the CSV is not UTF-8: {0}")]
+    CsvText(#[from] std::string::FromUtf8Error),
 }
 
 /// One measured point.
@@ -267,10 +273,10 @@ pub fn run(
     for wanted in &options.scenes {
         if !all.iter().any(|s| s.name == wanted) {
             let names: Vec<_> = all.iter().map(|s| s.name).collect();
-            return Err(BenchError::Io(format!(
-                "no scene `{wanted}` (there are: {})",
-                names.join(", ")
-            )));
+            return Err(BenchError::UnknownScene {
+                wanted: wanted.clone(),
+                known: names.join(", "),
+            });
         }
     }
     let chosen: Vec<BenchScene> = all
@@ -459,7 +465,6 @@ impl Report {
 
     pub fn csv(&self) -> Result<String, BenchError> {
         let mut w = csv::Writer::from_writer(Vec::new());
-        let io = |e: csv::Error| BenchError::Io(e.to_string());
         w.write_record([
             "scene",
             "setting",
@@ -471,8 +476,7 @@ impl Report {
             "width",
             "height",
             "frames",
-        ])
-        .map_err(io)?;
+        ])?;
         for r in &self.rows {
             w.write_record([
                 r.scene.to_string(),
@@ -485,11 +489,12 @@ impl Report {
                 self.options.width.to_string(),
                 self.options.height.to_string(),
                 self.options.frames.to_string(),
-            ])
-            .map_err(io)?;
+            ])?;
         }
-        let bytes = w.into_inner().map_err(|e| BenchError::Io(e.to_string()))?;
-        String::from_utf8(bytes).map_err(|e| BenchError::Io(e.to_string()))
+        let bytes = w
+            .into_inner()
+            .map_err(|e| BenchError::CsvFlush(e.into_error()))?;
+        Ok(String::from_utf8(bytes)?)
     }
 
     /// Per scene, the settings no other setting beats in both time and error (1 - SSIM).

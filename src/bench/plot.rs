@@ -3,7 +3,27 @@
 
 use super::accuracy::Report;
 use plotters::prelude::*;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// Why the plot was not drawn.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    #[error("{}: nothing to plot", .0.display())]
+    Empty(PathBuf),
+    #[error("drawing {}: {source}", path.display())]
+    Draw {
+        path: PathBuf,
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+}
+
+fn draw_error(path: &Path, e: impl std::error::Error + Send + Sync + 'static) -> PlotError {
+    PlotError::Draw {
+        path: path.to_path_buf(),
+        source: Box::new(e),
+    }
+}
 
 /// The font the plot's text uses: the one egui ships, so no system font is needed.
 fn register_font() {
@@ -21,9 +41,9 @@ fn register_font() {
 /// Smallest error drawn: the log axis cannot show 0.
 const ERROR_FLOOR: f64 = 1e-5;
 
-pub fn pareto_png(report: &Report, path: &Path) -> Result<(), String> {
+pub fn pareto_png(report: &Report, path: &Path) -> Result<(), PlotError> {
     register_font();
-    let err = |e: &dyn std::fmt::Display| format!("drawing {}: {e}", path.display());
+    let err = |e| draw_error(path, e);
     let points: Vec<_> = report
         .rows
         .iter()
@@ -31,14 +51,14 @@ pub fn pareto_png(report: &Report, path: &Path) -> Result<(), String> {
         .map(|r| (r.timing.best_ms(), r.error.dssim.max(ERROR_FLOOR)))
         .collect();
     if points.is_empty() {
-        return Err(format!("{}: nothing to plot", path.display()));
+        return Err(PlotError::Empty(path.to_path_buf()));
     }
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for &(x, y) in &points {
         (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
     }
     let root = BitMapBackend::new(path, (1100, 720)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&e))?;
+    root.fill(&WHITE).map_err(err)?;
     let caption = format!(
         "Error vs frame time, {}x{} ({})",
         report.options.width,
@@ -54,7 +74,7 @@ pub fn pareto_png(report: &Report, path: &Path) -> Result<(), String> {
             (x0 * 0.7..x1 * 1.4).log_scale(),
             (y0 * 0.6..y1 * 1.6).log_scale(),
         )
-        .map_err(|e| err(&e))?;
+        .map_err(err)?;
     chart
         .configure_mesh()
         .x_desc("time per frame (ms)")
@@ -71,7 +91,7 @@ pub fn pareto_png(report: &Report, path: &Path) -> Result<(), String> {
         })
         .y_label_formatter(&|v| format!("{v:.0e}"))
         .draw()
-        .map_err(|e| err(&e))?;
+        .map_err(err)?;
     let colours = [
         RGBColor(31, 119, 180),
         RGBColor(214, 39, 40),
@@ -92,7 +112,7 @@ pub fn pareto_png(report: &Report, path: &Path) -> Result<(), String> {
                     colour.filled(),
                 )
             }))
-            .map_err(|e| err(&e))?
+            .map_err(err)?
             .label(format!("{}: {}", bench.name, bench.description))
             .legend(move |(x, y)| Circle::new((x, y), 5, colour.filled()));
         chart
@@ -103,7 +123,7 @@ pub fn pareto_png(report: &Report, path: &Path) -> Result<(), String> {
                     ("sans-serif", 13).into_font().color(&colour),
                 )
             }))
-            .map_err(|e| err(&e))?;
+            .map_err(err)?;
         let front: Vec<_> = report
             .pareto(bench.name)
             .iter()
@@ -111,7 +131,7 @@ pub fn pareto_png(report: &Report, path: &Path) -> Result<(), String> {
             .collect();
         chart
             .draw_series(LineSeries::new(front, colour.stroke_width(2)))
-            .map_err(|e| err(&e))?;
+            .map_err(err)?;
     }
     chart
         .configure_series_labels()
@@ -120,7 +140,7 @@ pub fn pareto_png(report: &Report, path: &Path) -> Result<(), String> {
         .border_style(BLACK)
         .position(SeriesLabelPosition::UpperRight)
         .draw()
-        .map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))?;
+        .map_err(err)?;
+    root.present().map_err(err)?;
     Ok(())
 }

@@ -9,15 +9,50 @@
 //! does not cover, the thread, installing the result) and wgpu's and the driver's (shader
 //! module and pipeline build, then the first frame: draw and wait for the GPU).
 
-use crate::gpu::{texture_2d, BuildTiming, Gpu, Renderer, Target};
+use crate::gpu::{texture_2d, BuildTiming, Gpu, GpuError, RenderError, Renderer, Target};
 use crate::mesh::MeshKind;
 use crate::scene::Scene;
 use crate::shader::CompiledShader;
 use crate::source::reload::{Origin, Reload};
-use crate::source::{FileSource, ShaderSource, SourceEvent};
-use anyhow::{bail, Context, Result};
+use crate::source::{FileSource, ShaderSource, SourceEvent, WatchError};
+use std::path::PathBuf;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
+
+/// Why the reload benchmark stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum ReloadBenchError {
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    #[error(transparent)]
+    Render(#[from] RenderError),
+    #[error(transparent)]
+    Watch(#[from] WatchError),
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("the built-in shader does not compile")]
+    BuiltInShader,
+    #[error("the nudged shader did not compile")]
+    NudgedShader,
+    #[error("{0}")]
+    Unavailable(String),
+    #[error("no file event within 5 s of the save")]
+    NoEvent,
+}
+
+type Result<T, E = ReloadBenchError> = std::result::Result<T, E>;
+
+/// Runs a file operation on `path`, naming the path if it fails.
+fn on_file<T>(path: &std::path::Path, op: impl FnOnce() -> std::io::Result<T>) -> Result<T> {
+    op().map_err(|source| ReloadBenchError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
 
 pub struct Options {
     /// Saves measured on each path.
@@ -86,9 +121,9 @@ pub fn run(options: Options) -> Result<Report> {
     let gpu = Gpu::headless()?;
     let mut renderer = gpu.renderer();
     let dir = std::env::temp_dir().join(format!("punos-bench-reload-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).with_context(|| dir.display().to_string())?;
+    on_file(&dir, || std::fs::create_dir_all(&dir))?;
     let path = dir.join("weave.wgsl");
-    std::fs::write(&path, crate::DEFAULT_SHADER)?;
+    on_file(&path, || std::fs::write(&path, crate::DEFAULT_SHADER))?;
     let result = (|| -> Result<Vec<Sample>> {
         let (wake_tx, wake_rx) = mpsc::channel();
         let mut source = FileSource::new(
@@ -101,7 +136,7 @@ pub fn run(options: Options) -> Result<Report> {
         wait_for(crate::DEFAULT_SHADER)?;
         let label = path.display().to_string();
         let initial = crate::shader::compile(&label, crate::DEFAULT_SHADER)
-            .map_err(|_| anyhow::anyhow!("the built-in shader does not compile"))?;
+            .map_err(|_| ReloadBenchError::BuiltInShader)?;
         renderer.set_shader(&initial)?;
         let mut reload = Reload::new(&label, initial);
         // The first frame builds the pipeline for the target's format; each later shader
@@ -124,7 +159,9 @@ pub fn run(options: Options) -> Result<Report> {
         let scene = Scene::new(MeshKind::Plane);
         let frame = |renderer: &mut Renderer| -> Result<()> {
             renderer.render(&scene, &target)?;
-            gpu.device.poll(wgpu::PollType::wait_indefinitely())?;
+            gpu.device
+                .poll(wgpu::PollType::wait_indefinitely())
+                .map_err(RenderError::from)?;
             Ok(())
         };
         frame(&mut renderer)?;
@@ -132,7 +169,7 @@ pub fn run(options: Options) -> Result<Report> {
         for i in 0..options.warmup + 2 * options.saves {
             let text = variant(i);
             let t0 = Instant::now();
-            std::fs::write(&path, &text)?;
+            on_file(&path, || std::fs::write(&path, &text))?;
             wait_for(&text)?;
             let t_event = Instant::now();
             // Saves alternate between the two paths, so both see the same machine.
@@ -177,13 +214,13 @@ fn wait_for_text(source: &mut FileSource, woken: &mpsc::Receiver<()>, text: &str
         for event in source.poll() {
             match event {
                 SourceEvent::Changed(t) if t == text => return Ok(()),
-                SourceEvent::Unavailable(why) => bail!("{why}"),
+                SourceEvent::Unavailable(why) => return Err(ReloadBenchError::Unavailable(why)),
                 _ => {}
             }
         }
         let left = deadline.saturating_duration_since(Instant::now());
         if left.is_zero() {
-            bail!("no file event within 5 s of the save");
+            return Err(ReloadBenchError::NoEvent);
         }
         let _ = woken.recv_timeout(left);
     }
@@ -202,13 +239,13 @@ fn take_in(
             let gpu_side = &*renderer;
             let (candidate, build) = reload
                 .offer_while(text, Origin::File, || gpu_side.start_build(text))
-                .context("the nudged shader did not compile")?;
+                .ok_or(ReloadBenchError::NudgedShader)?;
             let gpu = renderer.finish_build(&candidate, build)?;
             return Ok((candidate, gpu));
         }
         Path::Serial => reload
             .offer(text, Origin::File)
-            .context("the nudged shader did not compile")?,
+            .ok_or(ReloadBenchError::NudgedShader)?,
     };
     let build = renderer.start_build(text);
     let gpu = renderer.finish_build(&candidate, build)?;

@@ -21,8 +21,29 @@ pub(super) struct Annotation {
     pub tangents: Option<Option<Vec<String>>>,
 }
 
+/// What is wrong with a `// @ui` or `// @effect` annotation.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum AnnotationError {
+    #[error("expected a key before `=`")]
+    MissingKey,
+    #[error("unterminated quote in `{0}`")]
+    UnterminatedQuote(String),
+    #[error("`{0}` needs a value")]
+    MissingValue(String),
+    #[error("range `{0}` is not LO..HI")]
+    RangeForm(String),
+    #[error("range `{0}` needs finite LO <= HI")]
+    RangeBounds(String),
+    #[error("options `{0}` has an empty name")]
+    EmptyOption(String),
+    #[error("step `{0}` needs a finite number above 0")]
+    Step(String),
+    #[error("unknown annotation key `{0}`")]
+    UnknownKey(String),
+}
+
 /// Splits `key=value key="quoted value" flag` into pairs.
-fn annotation_tokens(text: &str) -> Result<Vec<(String, Option<String>)>, String> {
+fn annotation_tokens(text: &str) -> Result<Vec<(String, Option<String>)>, AnnotationError> {
     let mut out = Vec::new();
     let mut chars = text.chars().peekable();
     loop {
@@ -33,7 +54,7 @@ fn annotation_tokens(text: &str) -> Result<Vec<(String, Option<String>)>, String
         let key: String =
             std::iter::from_fn(|| chars.next_if(|c| !c.is_whitespace() && *c != '=')).collect();
         if key.is_empty() {
-            return Err("expected a key before `=`".into());
+            return Err(AnnotationError::MissingKey);
         }
         if chars.next_if_eq(&'=').is_none() {
             out.push((key, None));
@@ -42,7 +63,7 @@ fn annotation_tokens(text: &str) -> Result<Vec<(String, Option<String>)>, String
         let value: String = if chars.next_if_eq(&'"').is_some() {
             let v: String = std::iter::from_fn(|| chars.next_if(|c| *c != '"')).collect();
             if chars.next().is_none() {
-                return Err(format!("unterminated quote in `{key}`"));
+                return Err(AnnotationError::UnterminatedQuote(key));
             }
             v
         } else {
@@ -53,10 +74,10 @@ fn annotation_tokens(text: &str) -> Result<Vec<(String, Option<String>)>, String
     Ok(out)
 }
 
-pub(super) fn parse_annotation(text: &str) -> Result<Annotation, String> {
+pub(super) fn parse_annotation(text: &str) -> Result<Annotation, AnnotationError> {
     let mut a = Annotation::default();
     for (key, value) in annotation_tokens(text)? {
-        let need = |v: Option<String>| v.ok_or_else(|| format!("`{key}` needs a value"));
+        let need = |v: Option<String>| v.ok_or_else(|| AnnotationError::MissingValue(key.clone()));
         match key.as_str() {
             "label" => a.label = Some(need(value)?),
             "default" => a.default = Some(need(value)?),
@@ -64,18 +85,18 @@ pub(super) fn parse_annotation(text: &str) -> Result<Annotation, String> {
                 let v = need(value)?;
                 let (lo, hi) = v
                     .split_once("..")
-                    .ok_or_else(|| format!("range `{v}` is not LO..HI"))?;
+                    .ok_or_else(|| AnnotationError::RangeForm(v.clone()))?;
                 let parse = |s: &str| s.parse::<f32>().ok().filter(|f| f.is_finite());
                 match (parse(lo), parse(hi)) {
                     (Some(lo), Some(hi)) if lo <= hi => a.range = Some((lo, hi)),
-                    _ => return Err(format!("range `{v}` needs finite LO <= HI")),
+                    _ => return Err(AnnotationError::RangeBounds(v)),
                 }
             }
             "options" => {
                 let v = need(value)?;
                 let options: Vec<String> = v.split('|').map(str::to_string).collect();
                 if options.iter().any(String::is_empty) {
-                    return Err(format!("options `{v}` has an empty name"));
+                    return Err(AnnotationError::EmptyOption(v));
                 }
                 a.options = Some(options);
             }
@@ -83,7 +104,7 @@ pub(super) fn parse_annotation(text: &str) -> Result<Annotation, String> {
                 let v = need(value)?;
                 match v.parse::<f32>() {
                     Ok(s) if s.is_finite() && s > 0.0 => a.step = Some(s),
-                    _ => return Err(format!("step `{v}` needs a finite number above 0")),
+                    _ => return Err(AnnotationError::Step(v)),
                 }
             }
             "log" => a.log = true,
@@ -99,7 +120,7 @@ pub(super) fn parse_annotation(text: &str) -> Result<Annotation, String> {
             "tangents" => {
                 a.tangents = Some(value.map(|v| v.split('|').map(str::to_string).collect()))
             }
-            _ => return Err(format!("unknown annotation key `{key}`")),
+            _ => return Err(AnnotationError::UnknownKey(key)),
         }
     }
     Ok(a)

@@ -5,11 +5,54 @@
 //! are the shader's `override` constants with an `// @effect` comment: switches fixed per
 //! pipeline rather than uniform values.
 
-use super::annotation::{annotations_in, effect_annotations, parse_annotation};
+use super::annotation::{
+    annotations_in, effect_annotations, parse_annotation, Annotation, AnnotationError,
+};
 use super::params::{
     EffectField, ParamField, ParamKind, ParamLayout, ParamValue, TANGENTS_OVERRIDE,
 };
 use super::Diagnostic;
+
+/// What is wrong with one annotated field or effect (the caller adds where and which).
+#[derive(Debug, thiserror::Error)]
+enum FieldError {
+    #[error(transparent)]
+    Annotation(#[from] AnnotationError),
+    #[error("`step` needs a range at least one step wide (`range=LO..HI`)")]
+    StepWithoutRange,
+    #[error("default must be a finite number inside the range")]
+    DefaultOutOfRange,
+    #[error("default is not one of the options")]
+    DefaultNotAnOption,
+    #[error("toggle default `{0}` is not true or false")]
+    ToggleDefault(String),
+    #[error("default is not an integer")]
+    DefaultNotInteger,
+    #[error("default needs {0} finite numbers (a colour: vec3<f32> in 0..1)")]
+    VectorDefault(usize),
+    #[error("unsupported type: use f32, u32, i32 or vecN<f32> (bool is not allowed in uniforms)")]
+    UnsupportedType,
+    #[error("`step` goes on an f32 slider")]
+    StepNotOnSlider,
+    #[error("an effect has the same name: scenes and the command line name both alike")]
+    SameNameAsEffect,
+    #[error("`effect={0}`: the shader has no such effect")]
+    NoSuchEffect(String),
+    #[error("`effect={0}`: a switch takes no option, a choice needs one of its options")]
+    GateOption(String),
+    #[error("needs a literal default: `= true` or `= false`")]
+    SwitchDefault,
+    #[error("needs a literal default below {0} (the number of options)")]
+    ChoiceDefault(usize),
+    #[error(
+        "an effect is `override NAME: bool = ...` or `override NAME: u32 = ...` with `options=`"
+    )]
+    EffectType,
+    #[error("`tangents={0}` is not one of the options")]
+    TangentsOption(String),
+    #[error("`tangents` goes on a switch; a choice names its options: `tangents=a|b`")]
+    TangentsPlace,
+}
 
 /// The effects: every `override` but the renderer's own `with_tangents`, with its
 /// annotation. Defaults are the overrides' initialisers.
@@ -18,7 +61,6 @@ pub fn reflect_effects(
     source: &str,
     module: &naga::Module,
 ) -> Result<Vec<EffectField>, Vec<Diagnostic>> {
-    use naga::{Expression, Literal, ScalarKind, TypeInner};
     let annotations = effect_annotations(source);
     let mut effects = Vec::new();
     let mut errors = Vec::new();
@@ -31,86 +73,15 @@ pub fn reflect_effects(
             let at = source.find(&format!("override {name}")).unwrap_or(0);
             (at, String::new())
         });
-        let err_at = |msg: String| {
-            Diagnostic::at_offset(file, source, at, format!("effect `{name}`: {msg}"))
-        };
-        let ann = match parse_annotation(&text) {
-            Ok(a) => a,
-            Err(e) => {
-                errors.push(err_at(e));
-                continue;
-            }
-        };
-        let init = o.init.map(|h| &module.global_expressions[h]);
-        let kind = match (&module.types[o.ty].inner, init, &ann.options) {
-            (TypeInner::Scalar(s), init, None) if s.kind == ScalarKind::Bool => {
-                let default = match init {
-                    Some(Expression::Literal(Literal::Bool(b))) => *b,
-                    _ => {
-                        errors.push(err_at(
-                            "needs a literal default: `= true` or `= false`".into(),
-                        ));
-                        continue;
-                    }
-                };
-                ParamKind::Toggle { default }
-            }
-            (TypeInner::Scalar(s), init, Some(options)) if s.kind == ScalarKind::Uint => {
-                let default = match init {
-                    Some(Expression::Literal(Literal::U32(n))) if (*n as usize) < options.len() => {
-                        *n as usize
-                    }
-                    _ => {
-                        errors.push(err_at(format!(
-                            "needs a literal default below {} (the number of options)",
-                            options.len()
-                        )));
-                        continue;
-                    }
-                };
-                ParamKind::Choice {
-                    options: options.clone(),
-                    default,
-                }
-            }
-            _ => {
-                errors.push(err_at(
-                    "an effect is `override NAME: bool = ...` or `override NAME: u32 = ...` with `options=`"
-                        .into(),
-                ));
-                continue;
-            }
-        };
-        let tangents = match (&kind, &ann.tangents) {
-            (_, None) => Vec::new(),
-            (ParamKind::Toggle { .. }, Some(None)) => vec![ParamValue::Bool(true)],
-            (ParamKind::Choice { options, .. }, Some(Some(needing))) => {
-                if let Some(bad) = needing.iter().find(|n| !options.contains(n)) {
-                    errors.push(err_at(format!(
-                        "`tangents={bad}` is not one of the options"
-                    )));
-                    continue;
-                }
-                needing.iter().cloned().map(ParamValue::Text).collect()
-            }
-            _ => {
-                errors.push(err_at(
-                    "`tangents` goes on a switch; a choice names its options: `tangents=a|b`"
-                        .into(),
-                ));
-                continue;
-            }
-        };
-        effects.push(EffectField {
-            field: ParamField {
-                label: ann.label.unwrap_or_else(|| name.clone()),
-                name,
-                offset: 0,
-                kind,
-                effect: None,
-            },
-            tangents,
-        });
+        match reflect_effect(module, o, &name, &text) {
+            Ok(effect) => effects.push(effect),
+            Err(e) => errors.push(Diagnostic::at_offset(
+                file,
+                source,
+                at,
+                format!("effect `{name}`: {e}"),
+            )),
+        }
     }
     if errors.is_empty() {
         Ok(effects)
@@ -119,25 +90,88 @@ pub fn reflect_effects(
     }
 }
 
+/// One effect from its `override` and the text of its `// @effect` line.
+fn reflect_effect(
+    module: &naga::Module,
+    o: &naga::Override,
+    name: &str,
+    annotation: &str,
+) -> Result<EffectField, FieldError> {
+    let ann = parse_annotation(annotation)?;
+    let kind = effect_kind(module, o, &ann.options)?;
+    let tangents = effect_tangents(&kind, &ann.tangents)?;
+    Ok(EffectField {
+        field: ParamField {
+            label: ann.label.unwrap_or_else(|| name.to_string()),
+            name: name.to_string(),
+            offset: 0,
+            kind,
+            effect: None,
+        },
+        tangents,
+    })
+}
+
+/// A `bool` override is a switch, a `u32` one with `options=` a choice; the default is the
+/// override's literal initialiser.
+fn effect_kind(
+    module: &naga::Module,
+    o: &naga::Override,
+    options: &Option<Vec<String>>,
+) -> Result<ParamKind, FieldError> {
+    use naga::{Expression, Literal, ScalarKind, TypeInner};
+    let init = o.init.map(|h| &module.global_expressions[h]);
+    match (&module.types[o.ty].inner, init, options) {
+        (TypeInner::Scalar(s), init, None) if s.kind == ScalarKind::Bool => match init {
+            Some(Expression::Literal(Literal::Bool(b))) => Ok(ParamKind::Toggle { default: *b }),
+            _ => Err(FieldError::SwitchDefault),
+        },
+        (TypeInner::Scalar(s), init, Some(options)) if s.kind == ScalarKind::Uint => match init {
+            Some(Expression::Literal(Literal::U32(n))) if (*n as usize) < options.len() => {
+                Ok(ParamKind::Choice {
+                    options: options.clone(),
+                    default: *n as usize,
+                })
+            }
+            _ => Err(FieldError::ChoiceDefault(options.len())),
+        },
+        _ => Err(FieldError::EffectType),
+    }
+}
+
+/// The values of an effect that need the mesh's tangents (`tangents` on a switch means on).
+fn effect_tangents(
+    kind: &ParamKind,
+    tangents: &Option<Option<Vec<String>>>,
+) -> Result<Vec<ParamValue>, FieldError> {
+    match (kind, tangents) {
+        (_, None) => Ok(Vec::new()),
+        (ParamKind::Toggle { .. }, Some(None)) => Ok(vec![ParamValue::Bool(true)]),
+        (ParamKind::Choice { options, .. }, Some(Some(needing))) => {
+            if let Some(bad) = needing.iter().find(|n| !options.contains(n)) {
+                return Err(FieldError::TangentsOption(bad.clone()));
+            }
+            Ok(needing.iter().cloned().map(ParamValue::Text).collect())
+        }
+        _ => Err(FieldError::TangentsPlace),
+    }
+}
+
 /// The value of an effect that shows a parameter (`effect=NAME[:option]`).
 fn effect_gate(
     effects: &[EffectField],
     (name, option): &(String, Option<String>),
-) -> Result<(String, ParamValue), String> {
+) -> Result<(String, ParamValue), FieldError> {
     let e = effects
         .iter()
         .find(|e| e.field.name == *name)
-        .ok_or_else(|| format!("`effect={name}`: the shader has no such effect"))?;
+        .ok_or_else(|| FieldError::NoSuchEffect(name.clone()))?;
     let value = match (&e.field.kind, option) {
         (ParamKind::Toggle { .. }, None) => ParamValue::Bool(true),
         (ParamKind::Choice { options, .. }, Some(o)) if options.contains(o) => {
             ParamValue::Text(o.clone())
         }
-        _ => {
-            return Err(format!(
-                "`effect={name}`: a switch takes no option, a choice needs one of its options"
-            ))
-        }
+        _ => return Err(FieldError::GateOption(name.clone())),
     };
     Ok((name.clone(), value))
 }
@@ -150,10 +184,9 @@ pub fn reflect_params(
     ty: naga::Handle<naga::Type>,
     effects: Vec<EffectField>,
 ) -> Result<ParamLayout, Vec<Diagnostic>> {
-    use naga::{ScalarKind, TypeInner};
     let t = &module.types[ty];
     let struct_name = t.name.clone().unwrap_or_default();
-    let TypeInner::Struct { members, span } = &t.inner else {
+    let naga::TypeInner::Struct { members, span } = &t.inner else {
         return Err(vec![Diagnostic::at(
             file,
             1,
@@ -170,153 +203,15 @@ pub fn reflect_params(
             .get(&name)
             .cloned()
             .unwrap_or((0, String::new()));
-        let err_at =
-            |msg: String| Diagnostic::at_offset(file, source, at, format!("field `{name}`: {msg}"));
-        let ann = match parse_annotation(&text) {
-            Ok(a) => a,
-            Err(e) => {
-                errors.push(err_at(e));
-                continue;
-            }
-        };
-        let inner = &module.types[m.ty].inner;
-        let kind = match (inner, &ann) {
-            (TypeInner::Scalar(s), _) if s.kind == ScalarKind::Float && s.width == 4 => {
-                let default = match &ann.default {
-                    Some(d) => d.parse::<f32>().ok().filter(|f| f.is_finite()),
-                    None => Some(ann.range.map_or(0.0, |r| r.0)),
-                };
-                let step_fits = match (ann.step, ann.range) {
-                    (Some(s), Some((lo, hi))) => s <= hi - lo,
-                    (Some(_), None) => false,
-                    (None, _) => true,
-                };
-                if !step_fits {
-                    errors.push(err_at(
-                        "`step` needs a range at least one step wide (`range=LO..HI`)".into(),
-                    ));
-                    continue;
-                }
-                match default {
-                    Some(d) if ann.range.is_none_or(|(lo, hi)| d >= lo && d <= hi) => {
-                        ParamKind::Float {
-                            range: ann.range,
-                            default: d,
-                            log: ann.log,
-                            step: ann.step,
-                        }
-                    }
-                    _ => {
-                        errors.push(err_at(
-                            "default must be a finite number inside the range".into(),
-                        ));
-                        continue;
-                    }
-                }
-            }
-            (TypeInner::Scalar(s), a)
-                if s.kind == ScalarKind::Uint && s.width == 4 && a.options.is_some() =>
-            {
-                let options = a.options.clone().unwrap_or_default();
-                let default = match &a.default {
-                    Some(d) => options.iter().position(|o| o == d),
-                    None => Some(0),
-                };
-                let Some(default) = default else {
-                    errors.push(err_at("default is not one of the options".into()));
-                    continue;
-                };
-                ParamKind::Choice { options, default }
-            }
-            (TypeInner::Scalar(s), a) if s.kind == ScalarKind::Uint && s.width == 4 && a.toggle => {
-                match a.default.as_deref() {
-                    None | Some("false") => ParamKind::Toggle { default: false },
-                    Some("true") => ParamKind::Toggle { default: true },
-                    Some(d) => {
-                        errors.push(err_at(format!("toggle default `{d}` is not true or false")));
-                        continue;
-                    }
-                }
-            }
-            (TypeInner::Scalar(s), a)
-                if matches!(s.kind, ScalarKind::Uint | ScalarKind::Sint) && s.width == 4 =>
-            {
-                let signed = s.kind == ScalarKind::Sint;
-                match a
-                    .default
-                    .as_deref()
-                    .map_or(Some(0), |d| d.parse::<i64>().ok())
-                {
-                    Some(default) => ParamKind::Integer { signed, default },
-                    None => {
-                        errors.push(err_at("default is not an integer".into()));
-                        continue;
-                    }
-                }
-            }
-            (TypeInner::Vector { size, scalar }, a)
-                if scalar.kind == ScalarKind::Float && scalar.width == 4 =>
-            {
-                let n = *size as usize;
-                let parsed: Option<Vec<f32>> = match &a.default {
-                    Some(d) => d
-                        .split(',')
-                        .map(|p| p.trim().parse::<f32>().ok().filter(|f| f.is_finite()))
-                        .collect(),
-                    None => Some(vec![0.0; n]),
-                };
-                match parsed {
-                    Some(v)
-                        if v.len() == n
-                            && a.color
-                            && n == 3
-                            && v.iter().all(|c| (0.0..=1.0).contains(c)) =>
-                    {
-                        ParamKind::Color {
-                            default: [v[0], v[1], v[2]],
-                        }
-                    }
-                    Some(v) if v.len() == n && !a.color => ParamKind::Vector { default: v },
-                    _ => {
-                        errors.push(err_at(format!(
-                            "default needs {n} finite numbers (a colour: vec3<f32> in 0..1)"
-                        )));
-                        continue;
-                    }
-                }
-            }
-            _ => {
-                errors.push(err_at(
-                    "unsupported type: use f32, u32, i32 or vecN<f32> (bool is not allowed in uniforms)".into(),
-                ));
-                continue;
-            }
-        };
-        if ann.step.is_some() && !matches!(kind, ParamKind::Float { .. }) {
-            errors.push(err_at("`step` goes on an f32 slider".into()));
-            continue;
+        match reflect_field(module, m, &name, &text, &effects) {
+            Ok(field) => fields.push(field),
+            Err(e) => errors.push(Diagnostic::at_offset(
+                file,
+                source,
+                at,
+                format!("field `{name}`: {e}"),
+            )),
         }
-        if effects.iter().any(|e| e.field.name == name) {
-            errors.push(err_at(
-                "an effect has the same name: scenes and the command line name both alike".into(),
-            ));
-            continue;
-        }
-        let effect = match ann.effect.as_ref().map(|g| effect_gate(&effects, g)) {
-            None => None,
-            Some(Ok(gate)) => Some(gate),
-            Some(Err(e)) => {
-                errors.push(err_at(e));
-                continue;
-            }
-        };
-        fields.push(ParamField {
-            label: ann.label.unwrap_or_else(|| name.clone()),
-            name,
-            offset: m.offset,
-            kind,
-            effect,
-        });
     }
     if errors.is_empty() {
         Ok(ParamLayout {
@@ -326,6 +221,139 @@ pub fn reflect_params(
         })
     } else {
         Err(errors)
+    }
+}
+
+/// One `Params` member from its type and the text of its `// @ui` line.
+fn reflect_field(
+    module: &naga::Module,
+    m: &naga::StructMember,
+    name: &str,
+    annotation: &str,
+    effects: &[EffectField],
+) -> Result<ParamField, FieldError> {
+    let ann = parse_annotation(annotation)?;
+    let kind = field_kind(&module.types[m.ty].inner, &ann)?;
+    if ann.step.is_some() && !matches!(kind, ParamKind::Float { .. }) {
+        return Err(FieldError::StepNotOnSlider);
+    }
+    if effects.iter().any(|e| e.field.name == name) {
+        return Err(FieldError::SameNameAsEffect);
+    }
+    let effect = ann
+        .effect
+        .as_ref()
+        .map(|g| effect_gate(effects, g))
+        .transpose()?;
+    Ok(ParamField {
+        label: ann.label.unwrap_or_else(|| name.to_string()),
+        name: name.to_string(),
+        offset: m.offset,
+        kind,
+        effect,
+    })
+}
+
+/// The control a member's type and annotation ask for.
+fn field_kind(inner: &naga::TypeInner, ann: &Annotation) -> Result<ParamKind, FieldError> {
+    use naga::{ScalarKind, TypeInner};
+    match inner {
+        TypeInner::Scalar(s) if s.kind == ScalarKind::Float && s.width == 4 => slider_kind(ann),
+        TypeInner::Scalar(s)
+            if s.kind == ScalarKind::Uint && s.width == 4 && ann.options.is_some() =>
+        {
+            choice_kind(ann)
+        }
+        TypeInner::Scalar(s) if s.kind == ScalarKind::Uint && s.width == 4 && ann.toggle => {
+            toggle_kind(ann)
+        }
+        TypeInner::Scalar(s)
+            if matches!(s.kind, ScalarKind::Uint | ScalarKind::Sint) && s.width == 4 =>
+        {
+            integer_kind(s.kind == ScalarKind::Sint, ann)
+        }
+        TypeInner::Vector { size, scalar }
+            if scalar.kind == ScalarKind::Float && scalar.width == 4 =>
+        {
+            vector_kind(*size as usize, ann)
+        }
+        _ => Err(FieldError::UnsupportedType),
+    }
+}
+
+/// An f32: a slider over its range (or a number field without one).
+fn slider_kind(ann: &Annotation) -> Result<ParamKind, FieldError> {
+    let default = match &ann.default {
+        Some(d) => d.parse::<f32>().ok().filter(|f| f.is_finite()),
+        None => Some(ann.range.map_or(0.0, |r| r.0)),
+    };
+    let step_fits = match (ann.step, ann.range) {
+        (Some(s), Some((lo, hi))) => s <= hi - lo,
+        (Some(_), None) => false,
+        (None, _) => true,
+    };
+    if !step_fits {
+        return Err(FieldError::StepWithoutRange);
+    }
+    match default {
+        Some(d) if ann.range.is_none_or(|(lo, hi)| d >= lo && d <= hi) => Ok(ParamKind::Float {
+            range: ann.range,
+            default: d,
+            log: ann.log,
+            step: ann.step,
+        }),
+        _ => Err(FieldError::DefaultOutOfRange),
+    }
+}
+
+/// A u32 with `options=`: the index of the chosen option.
+fn choice_kind(ann: &Annotation) -> Result<ParamKind, FieldError> {
+    let options = ann.options.clone().unwrap_or_default();
+    let default = match &ann.default {
+        Some(d) => options.iter().position(|o| o == d),
+        None => Some(0),
+    };
+    let default = default.ok_or(FieldError::DefaultNotAnOption)?;
+    Ok(ParamKind::Choice { options, default })
+}
+
+/// A u32 with `toggle`: 0 or 1.
+fn toggle_kind(ann: &Annotation) -> Result<ParamKind, FieldError> {
+    match ann.default.as_deref() {
+        None | Some("false") => Ok(ParamKind::Toggle { default: false }),
+        Some("true") => Ok(ParamKind::Toggle { default: true }),
+        Some(d) => Err(FieldError::ToggleDefault(d.to_string())),
+    }
+}
+
+/// Any other u32 or i32: an integer field.
+fn integer_kind(signed: bool, ann: &Annotation) -> Result<ParamKind, FieldError> {
+    ann.default
+        .as_deref()
+        .map_or(Some(0), |d| d.parse::<i64>().ok())
+        .map(|default| ParamKind::Integer { signed, default })
+        .ok_or(FieldError::DefaultNotInteger)
+}
+
+/// A vecN<f32>: a vector, or with `color` a vec3 colour in 0..1.
+fn vector_kind(n: usize, ann: &Annotation) -> Result<ParamKind, FieldError> {
+    let parsed: Option<Vec<f32>> = match &ann.default {
+        Some(d) => d
+            .split(',')
+            .map(|p| p.trim().parse::<f32>().ok().filter(|f| f.is_finite()))
+            .collect(),
+        None => Some(vec![0.0; n]),
+    };
+    match parsed {
+        Some(v)
+            if v.len() == n && ann.color && n == 3 && v.iter().all(|c| (0.0..=1.0).contains(c)) =>
+        {
+            Ok(ParamKind::Color {
+                default: [v[0], v[1], v[2]],
+            })
+        }
+        Some(v) if v.len() == n && !ann.color => Ok(ParamKind::Vector { default: v }),
+        _ => Err(FieldError::VectorDefault(n)),
     }
 }
 
