@@ -121,21 +121,27 @@ pub fn show(
                 }
             }
         }
-        if let Some(note) = notes.get(&c.name) {
-            ui.colored_label(ui.visuals().warn_fg_color, format!("  {note}"));
-        }
+        show_note(ui, notes, &c.name);
+    }
+}
+
+/// The note kept for control `name`, if any, under it.
+fn show_note(ui: &mut egui::Ui, notes: &BTreeMap<String, String>, name: &str) {
+    if let Some(note) = notes.get(name) {
+        ui.colored_label(ui.visuals().warn_fg_color, format!("  {note}"));
     }
 }
 
 /// One switch or choice per effect, with what it costs where `costs` has a figure for it
-/// (milliseconds with the effect as it is against without it). Returns true on a change.
+/// (milliseconds with the effect as it is against without it). A refused change leaves its
+/// reason in `notes`, shown under the control until the next good change.
 pub fn show_effects(
     ui: &mut egui::Ui,
     layout: &ParamLayout,
     scene: &mut Scene,
     costs: &BTreeMap<String, String>,
-) -> bool {
-    let mut changed = false;
+    notes: &mut BTreeMap<String, String>,
+) {
     for e in &layout.effects {
         let c = control(&e.field);
         let current = layout
@@ -151,10 +157,17 @@ pub fn show_effects(
             })
             .inner;
         if let Some(value) = new.filter(|v| *v != current) {
-            changed |= scene.set_effect(layout, &c.name, &value).is_ok();
+            match scene.set_effect(layout, &c.name, &value) {
+                Ok(()) => {
+                    notes.remove(&c.name);
+                }
+                Err(e) => {
+                    notes.insert(c.name.clone(), e.reason);
+                }
+            }
         }
+        show_note(ui, notes, &c.name);
     }
-    changed
 }
 
 /// One control; returns the value the user made (if any) and a note.
@@ -163,100 +176,135 @@ fn edit(
     c: &Control,
     current: &ParamValue,
 ) -> (Option<ParamValue>, Option<String>) {
-    let number = |v: &ParamValue| match v {
-        ParamValue::Number(n) => *n,
-        _ => 0.0,
-    };
     match &c.widget {
         Widget::Slider { lo, hi, log, step } => {
-            let mut v = number(current);
-            let response = ui.add(
-                egui::Slider::new(&mut v, *lo as f64..=*hi as f64)
-                    .logarithmic(*log)
-                    .step_by(step.map_or(0.0, f64::from))
-                    // Typed values come through unclamped so the clamp can be reported.
-                    .clamping(egui::SliderClamping::Never)
-                    .text(&c.label),
-            );
-            if response.changed() {
-                let (v, note) = clamp_typed(v, *lo, *hi);
-                return (Some(ParamValue::Number(v)), note);
-            }
-            (None, None)
+            edit_slider(ui, &c.label, number(current), (*lo, *hi), *log, *step)
         }
-        Widget::Number { integer } => {
-            let mut v = number(current);
-            let response = ui
-                .horizontal(|ui| {
-                    let mut drag = egui::DragValue::new(&mut v);
-                    if *integer {
-                        drag = drag.fixed_decimals(0);
-                    }
-                    let r = ui.add(drag);
-                    let label = ui.label(&c.label);
-                    r.labelled_by(label.id)
-                })
-                .inner;
-            let v = if *integer { v.round() } else { v };
-            (response.changed().then_some(ParamValue::Number(v)), None)
-        }
+        Widget::Number { integer } => (edit_number(ui, &c.label, number(current), *integer), None),
         Widget::Checkbox => {
             let mut on = matches!(current, ParamValue::Bool(true));
             let response = ui.checkbox(&mut on, &c.label);
             (response.changed().then_some(ParamValue::Bool(on)), None)
         }
-        Widget::ComboBox { options } => {
-            let selected = match current {
-                ParamValue::Text(t) => t.clone(),
-                _ => options[0].clone(),
-            };
-            let mut picked = None;
-            egui::ComboBox::new(&c.name, &c.label)
-                .selected_text(&selected)
-                .show_ui(ui, |ui| {
-                    for o in options {
-                        if ui.selectable_label(*o == selected, o).clicked() {
-                            picked = Some(ParamValue::Text(o.clone()));
-                        }
-                    }
-                });
-            (picked, None)
-        }
-        Widget::ColorPicker => {
-            let mut rgb = [0.0f32; 3];
-            if let ParamValue::Vector(v) = current {
-                for (dst, src) in rgb.iter_mut().zip(v) {
-                    *dst = *src as f32;
+        Widget::ComboBox { options } => (edit_choice(ui, c, current, options), None),
+        Widget::ColorPicker => (edit_colour(ui, &c.label, current), None),
+        Widget::Vector { len } => (edit_vector(ui, &c.label, current, *len), None),
+    }
+}
+
+fn number(v: &ParamValue) -> f64 {
+    match v {
+        ParamValue::Number(n) => *n,
+        _ => 0.0,
+    }
+}
+
+/// A slider; a typed value outside `lo..hi` is clamped, with a note saying so.
+fn edit_slider(
+    ui: &mut egui::Ui,
+    label: &str,
+    mut v: f64,
+    (lo, hi): (f32, f32),
+    log: bool,
+    step: Option<f32>,
+) -> (Option<ParamValue>, Option<String>) {
+    let response = ui.add(
+        egui::Slider::new(&mut v, lo as f64..=hi as f64)
+            .logarithmic(log)
+            .step_by(step.map_or(0.0, f64::from))
+            // Typed values come through unclamped so the clamp can be reported.
+            .clamping(egui::SliderClamping::Never)
+            .text(label),
+    );
+    if response.changed() {
+        let (v, note) = clamp_typed(v, lo, hi);
+        return (Some(ParamValue::Number(v)), note);
+    }
+    (None, None)
+}
+
+/// A number field without a range (whole numbers for an integer).
+fn edit_number(ui: &mut egui::Ui, label: &str, mut v: f64, integer: bool) -> Option<ParamValue> {
+    let response = ui
+        .horizontal(|ui| {
+            let mut drag = egui::DragValue::new(&mut v);
+            if integer {
+                drag = drag.fixed_decimals(0);
+            }
+            let r = ui.add(drag);
+            let label = ui.label(label);
+            r.labelled_by(label.id)
+        })
+        .inner;
+    let v = if integer { v.round() } else { v };
+    response.changed().then_some(ParamValue::Number(v))
+}
+
+/// A drop-down of the options.
+fn edit_choice(
+    ui: &mut egui::Ui,
+    c: &Control,
+    current: &ParamValue,
+    options: &[String],
+) -> Option<ParamValue> {
+    let selected = match current {
+        ParamValue::Text(t) => t.clone(),
+        _ => options[0].clone(),
+    };
+    let mut picked = None;
+    egui::ComboBox::new(&c.name, &c.label)
+        .selected_text(&selected)
+        .show_ui(ui, |ui| {
+            for o in options {
+                if ui.selectable_label(*o == selected, o).clicked() {
+                    picked = Some(ParamValue::Text(o.clone()));
                 }
             }
-            let response = ui
-                .horizontal(|ui| {
-                    let r = ui.color_edit_button_rgb(&mut rgb);
-                    let label = ui.label(&c.label);
-                    r.labelled_by(label.id)
-                })
-                .inner;
-            let value = ParamValue::Vector(rgb.iter().map(|&c| c.clamp(0.0, 1.0) as f64).collect());
-            (response.changed().then_some(value), None)
-        }
-        Widget::Vector { len } => {
-            let mut v = match current {
-                ParamValue::Vector(v) => v.clone(),
-                _ => vec![0.0; *len],
-            };
-            let mut changed = false;
-            ui.horizontal(|ui| {
-                let label = ui.label(&c.label);
-                for x in v.iter_mut() {
-                    changed |= ui
-                        .add(egui::DragValue::new(x).speed(0.01))
-                        .labelled_by(label.id)
-                        .changed();
-                }
-            });
-            (changed.then_some(ParamValue::Vector(v)), None)
+        });
+    picked
+}
+
+/// A colour button; the picked colour is held to 0..1 per channel.
+fn edit_colour(ui: &mut egui::Ui, label: &str, current: &ParamValue) -> Option<ParamValue> {
+    let mut rgb = [0.0f32; 3];
+    if let ParamValue::Vector(v) = current {
+        for (dst, src) in rgb.iter_mut().zip(v) {
+            *dst = *src as f32;
         }
     }
+    let response = ui
+        .horizontal(|ui| {
+            let r = ui.color_edit_button_rgb(&mut rgb);
+            let label = ui.label(label);
+            r.labelled_by(label.id)
+        })
+        .inner;
+    let value = ParamValue::Vector(rgb.iter().map(|&c| c.clamp(0.0, 1.0) as f64).collect());
+    response.changed().then_some(value)
+}
+
+/// One number field per component.
+fn edit_vector(
+    ui: &mut egui::Ui,
+    label: &str,
+    current: &ParamValue,
+    len: usize,
+) -> Option<ParamValue> {
+    let mut v = match current {
+        ParamValue::Vector(v) => v.clone(),
+        _ => vec![0.0; len],
+    };
+    let mut changed = false;
+    ui.horizontal(|ui| {
+        let label = ui.label(label);
+        for x in v.iter_mut() {
+            changed |= ui
+                .add(egui::DragValue::new(x).speed(0.01))
+                .labelled_by(label.id)
+                .changed();
+        }
+    });
+    changed.then_some(ParamValue::Vector(v))
 }
 
 #[cfg(test)]

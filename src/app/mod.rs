@@ -420,7 +420,7 @@ impl PunosApp {
             let layout = self.reload.good().layout.clone();
             ui.heading("Effects");
             let costs = self.effect_cost_labels();
-            controls::show_effects(ui, &layout, &mut self.scene, &costs);
+            controls::show_effects(ui, &layout, &mut self.scene, &costs, &mut self.param_notes);
             #[cfg(not(target_arch = "wasm32"))]
             self.effect_costs_ui(ui);
             ui.separator();
