@@ -124,11 +124,44 @@ fn locate(file: &str, source: &str, needle: &str, message: String) -> Diagnostic
     Diagnostic::at_offset(file, source, offset, message)
 }
 
+/// Everything the renderer relies on: the entry points, the `Frame` uniform, the tangents
+/// override, and the `Params` layout with the effects. All errors are reported at once.
 fn check_contract(
     file: &str,
     source: &str,
     module: &naga::Module,
 ) -> Result<ParamLayout, Vec<Diagnostic>> {
+    let mut errors = check_entry_points(file, source, module);
+    errors.extend(check_frame_uniform(file, source, module));
+    errors.extend(check_tangents_override(file, module));
+    let effects = match reflect::reflect_effects(file, source, module) {
+        Ok(e) => e,
+        Err(mut e) => {
+            errors.append(&mut e);
+            Vec::new()
+        }
+    };
+    let layout = match reflect_layout(file, source, module, effects) {
+        Ok(layout) => {
+            errors.extend(required_params(file, source, &layout));
+            errors.extend(reflect::check_option_constants(
+                file, source, module, &layout,
+            ));
+            Some(layout)
+        }
+        Err(mut e) => {
+            errors.append(&mut e);
+            None
+        }
+    };
+    match layout {
+        Some(layout) if errors.is_empty() => Ok(layout),
+        _ => Err(errors),
+    }
+}
+
+/// Each of [`ENTRY_POINTS`] present, with its stage.
+fn check_entry_points(file: &str, source: &str, module: &naga::Module) -> Vec<Diagnostic> {
     let mut errors = Vec::new();
     for (name, stage) in ENTRY_POINTS {
         match module.entry_points.iter().find(|e| e.name == name) {
@@ -150,107 +183,103 @@ fn check_contract(
             Some(_) => {}
         }
     }
-    match uniform_at(module, 1) {
-        None => errors.push(Diagnostic::at(
+    errors
+}
+
+/// The `Frame` uniform at binding 1, member for member as the renderer writes it.
+fn check_frame_uniform(file: &str, source: &str, module: &naga::Module) -> Option<Diagnostic> {
+    let Some(ty) = uniform_at(module, 1) else {
+        return Some(Diagnostic::at(
             file,
             1,
             1,
             "missing `var<uniform> frame: Frame` at @group(0) @binding(1)",
-        )),
-        Some(ty) => {
-            let t = &module.types[ty];
-            let ok = match &t.inner {
-                naga::TypeInner::Struct { members, span } => {
-                    *span == FRAME_SIZE
-                        && members.len() == FRAME_MEMBERS.len()
-                        && members
-                            .iter()
-                            .zip(FRAME_MEMBERS)
-                            .all(|(m, (name, offset))| {
-                                m.name.as_deref() == Some(name) && m.offset == offset
-                            })
-                }
-                _ => false,
-            };
-            if !ok {
-                let expected: Vec<String> = FRAME_MEMBERS
+        ));
+    };
+    let ok = match &module.types[ty].inner {
+        naga::TypeInner::Struct { members, span } => {
+            *span == FRAME_SIZE
+                && members.len() == FRAME_MEMBERS.len()
+                && members
                     .iter()
-                    .map(|(n, o)| format!("{n}@{o}"))
-                    .collect();
-                errors.push(locate(
-                    file,
-                    source,
-                    "struct Frame",
-                    format!(
-                        "`Frame` must match the renderer: members {} and size {FRAME_SIZE}",
-                        expected.join(", ")
-                    ),
-                ));
-            }
+                    .zip(FRAME_MEMBERS)
+                    .all(|(m, (name, offset))| {
+                        m.name.as_deref() == Some(name) && m.offset == offset
+                    })
         }
+        _ => false,
+    };
+    if ok {
+        return None;
     }
+    let expected: Vec<String> = FRAME_MEMBERS
+        .iter()
+        .map(|(n, o)| format!("{n}@{o}"))
+        .collect();
+    Some(locate(
+        file,
+        source,
+        "struct Frame",
+        format!(
+            "`Frame` must match the renderer: members {} and size {FRAME_SIZE}",
+            expected.join(", ")
+        ),
+    ))
+}
+
+/// The `bool` override the renderer sets to say whether the mesh's tangents are bound.
+fn check_tangents_override(file: &str, module: &naga::Module) -> Option<Diagnostic> {
     let tangents_ok = module.overrides.iter().any(|(_, o)| {
         o.name.as_deref() == Some(TANGENTS_OVERRIDE)
             && matches!(module.types[o.ty].inner, naga::TypeInner::Scalar(s) if s.kind == naga::ScalarKind::Bool)
     });
-    if !tangents_ok {
-        errors.push(Diagnostic::at(
+    (!tangents_ok).then(|| {
+        Diagnostic::at(
             file,
             1,
             1,
             format!("missing `override {TANGENTS_OVERRIDE}: bool` (the renderer sets it: whether the mesh's tangents are bound)"),
-        ));
-    }
-    let effects = match reflect::reflect_effects(file, source, module) {
-        Ok(e) => e,
-        Err(mut e) => {
-            errors.append(&mut e);
-            Vec::new()
-        }
+        )
+    })
+}
+
+/// The `Params` uniform at binding 0, reflected with `effects`.
+fn reflect_layout(
+    file: &str,
+    source: &str,
+    module: &naga::Module,
+    effects: Vec<EffectField>,
+) -> Result<ParamLayout, Vec<Diagnostic>> {
+    let Some(ty) = uniform_at(module, 0) else {
+        return Err(vec![Diagnostic::at(
+            file,
+            1,
+            1,
+            "missing `var<uniform> params: Params` at @group(0) @binding(0)",
+        )]);
     };
-    let layout = match uniform_at(module, 0) {
-        None => {
-            errors.push(Diagnostic::at(
+    reflect::reflect_params(file, source, module, ty, effects)
+}
+
+/// The f32 fields of [`REQUIRED_PARAMS`], which the weave model reads.
+fn required_params(file: &str, source: &str, layout: &ParamLayout) -> Vec<Diagnostic> {
+    REQUIRED_PARAMS
+        .iter()
+        .filter(|name| {
+            !matches!(
+                layout.field(name).map(|f| &f.kind),
+                Some(ParamKind::Float { .. })
+            )
+        })
+        .map(|name| {
+            locate(
                 file,
-                1,
-                1,
-                "missing `var<uniform> params: Params` at @group(0) @binding(0)",
-            ));
-            None
-        }
-        Some(ty) => match reflect::reflect_params(file, source, module, ty, effects) {
-            Ok(layout) => {
-                for name in REQUIRED_PARAMS {
-                    let is_float = matches!(
-                        layout.field(name).map(|f| &f.kind),
-                        Some(ParamKind::Float { .. })
-                    );
-                    if !is_float {
-                        errors.push(locate(
-                            file,
-                            source,
-                            "struct Params",
-                            format!("`Params` needs the f32 field `{name}` (the weave model's parameters)"),
-                        ));
-                    }
-                }
-                Some(layout)
-            }
-            Err(mut e) => {
-                errors.append(&mut e);
-                None
-            }
-        },
-    };
-    if let Some(layout) = &layout {
-        errors.extend(reflect::check_option_constants(
-            file, source, module, layout,
-        ));
-    }
-    match layout {
-        Some(layout) if errors.is_empty() => Ok(layout),
-        _ => Err(errors),
-    }
+                source,
+                "struct Params",
+                format!("`Params` needs the f32 field `{name}` (the weave model's parameters)"),
+            )
+        })
+        .collect()
 }
 
 #[cfg(test)]
