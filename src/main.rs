@@ -93,7 +93,8 @@ enum BenchCommand {
         height: u32,
     },
     /// Render every quality setting, time it, compare it with a reference; writes
-    /// accuracy.md, accuracy.csv and accuracy.png.
+    /// accuracy.md, accuracy.csv and accuracy.png. Default size 320x240 and 20 timed frames
+    /// per setting after warm-up (quick: 96x72, 3).
     Accuracy {
         /// Scenes to measure (repeatable): dense, grazing, fill, sphere; default all.
         #[arg(long = "scene")]
@@ -103,19 +104,14 @@ enum BenchCommand {
         /// Small pictures, few frames, fewer settings: a sanity run.
         #[arg(long)]
         quick: bool,
-        /// Picture size, default 320x240 (quick: 96x72).
-        #[arg(long)]
-        width: Option<u32>,
-        #[arg(long)]
-        height: Option<u32>,
-        /// Timed frames per setting after warm-up, default 20 (quick: 3).
-        #[arg(long)]
-        frames: Option<usize>,
+        #[command(flatten)]
+        size: BenchSize,
         #[command(flatten)]
         shader: ShaderArg,
     },
     /// Per effect: frame time on, off through specialisation, and with its code absent from
-    /// the shader; writes effects.md.
+    /// the shader; writes effects.md. Default size 480x360 and 1 timed frame per round and
+    /// variant (quick: 96x72, 2).
     Effects {
         #[arg(long, default_value = "bench-out")]
         out: PathBuf,
@@ -125,14 +121,8 @@ enum BenchCommand {
         /// Rounds of on / off / absent measured in turn (default 81, quick 1).
         #[arg(long)]
         rounds: Option<usize>,
-        /// Picture size, default 480x360 (quick: 96x72).
-        #[arg(long)]
-        width: Option<u32>,
-        #[arg(long)]
-        height: Option<u32>,
-        /// Timed frames per round and variant (default 1, quick 2).
-        #[arg(long)]
-        frames: Option<usize>,
+        #[command(flatten)]
+        size: BenchSize,
         /// Write each code-absent shader as WGSL into OUT/absent/ to read.
         #[arg(long)]
         emit: bool,
@@ -259,6 +249,31 @@ fn ensure_runtime_dir() {
     }
 }
 
+/// A benchmark's picture size and timed frames; what is not given keeps the bench's default.
+#[derive(Args)]
+struct BenchSize {
+    /// Picture width (default: see the command's description).
+    #[arg(long)]
+    width: Option<u32>,
+    /// Picture height.
+    #[arg(long)]
+    height: Option<u32>,
+    /// Timed frames (per setting, or per round and variant).
+    #[arg(long)]
+    frames: Option<usize>,
+}
+
+impl BenchSize {
+    /// (width, height, frames), each given one replacing its default.
+    fn or(&self, (width, height, frames): (u32, u32, usize)) -> (u32, u32, usize) {
+        (
+            self.width.unwrap_or(width),
+            self.height.unwrap_or(height),
+            self.frames.unwrap_or(frames),
+        )
+    }
+}
+
 fn main() -> ExitCode {
     #[cfg(unix)]
     ensure_runtime_dir();
@@ -295,16 +310,13 @@ fn main() -> ExitCode {
             scenes,
             out,
             quick,
-            width,
-            height,
-            frames,
+            size,
             shader,
         }) => {
             let mut options = punos::bench::accuracy::Options::new(quick);
             options.scenes = scenes;
-            options.width = width.unwrap_or(options.width);
-            options.height = height.unwrap_or(options.height);
-            options.frames = frames.unwrap_or(options.frames);
+            (options.width, options.height, options.frames) =
+                size.or((options.width, options.height, options.frames));
             bench_accuracy(&options, &out, &shader)
         }
         Command::Bench(BenchCommand::Phase { samples, shader }) => bench_phase(samples, &shader),
@@ -312,17 +324,15 @@ fn main() -> ExitCode {
             out,
             quick,
             rounds,
-            width,
-            height,
-            frames,
+            size,
             emit,
             shader,
         }) => {
             let mut options = punos::bench::effects::Options::new(quick);
             options.rounds = rounds.unwrap_or(options.rounds).max(1);
-            options.width = width.unwrap_or(options.width).max(1);
-            options.height = height.unwrap_or(options.height).max(1);
-            options.frames = frames.unwrap_or(options.frames).max(1);
+            let (width, height, frames) = size.or((options.width, options.height, options.frames));
+            (options.width, options.height, options.frames) =
+                (width.max(1), height.max(1), frames.max(1));
             bench_effects(&options, &out, emit, &shader)
         }
         Command::Serve {
