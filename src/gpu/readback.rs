@@ -1,4 +1,4 @@
-//! Reading GPU buffers back to the CPU.
+//! Reading GPU buffers and textures back to the CPU.
 
 use super::error::RenderError;
 
@@ -28,4 +28,77 @@ pub(crate) fn read_buffer(
     let bytes = buffer.get_mapped_range(..)?.to_vec();
     buffer.unmap();
     Ok(bytes)
+}
+
+/// A texture copied into a buffer whose rows are padded to wgpu's copy alignment.
+pub(crate) struct TextureReadback {
+    buffer: wgpu::Buffer,
+    /// Bytes of one row of texels, and of one row in the buffer.
+    row: u32,
+    padded: u32,
+    height: u32,
+}
+
+impl TextureReadback {
+    /// Allocates the buffer for `size` texels of `format` and records the copy of `texture`
+    /// into it; refuses a buffer larger than the adapter allows.
+    pub(crate) fn copy(
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        texture: &wgpu::Texture,
+        format: wgpu::TextureFormat,
+        [width, height]: [u32; 2],
+    ) -> Result<TextureReadback, RenderError> {
+        let texel = format.block_copy_size(None).expect("colour format");
+        let row = width * texel;
+        let padded = row.next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+        let bytes = padded as u64 * height as u64;
+        let limit = device.limits().max_buffer_size;
+        if bytes > limit {
+            return Err(RenderError::Size(format!(
+                "a {width}x{height} picture needs a {:.0} MB read-back buffer; this adapter allows {:.0} MB",
+                bytes as f64 / 1e6,
+                limit as f64 / 1e6
+            )));
+        }
+        let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("punos read-back"),
+            size: bytes,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        encoder.copy_texture_to_buffer(
+            texture.as_image_copy(),
+            wgpu::TexelCopyBufferInfo {
+                buffer: &buffer,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(padded),
+                    rows_per_image: None,
+                },
+            },
+            wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
+        );
+        Ok(TextureReadback {
+            buffer,
+            row,
+            padded,
+            height,
+        })
+    }
+
+    /// Waits for the copy (submitted by the caller) and returns the tightly packed rows.
+    pub(crate) fn read(self, device: &wgpu::Device) -> Result<Vec<u8>, RenderError> {
+        let bytes = read_buffer(device, &self.buffer)?;
+        let (row, padded) = (self.row as usize, self.padded as usize);
+        let mut out = Vec::with_capacity(row * self.height as usize);
+        for r in 0..self.height as usize {
+            out.extend_from_slice(&bytes[r * padded..r * padded + row]);
+        }
+        Ok(out)
+    }
 }

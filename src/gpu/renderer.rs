@@ -3,7 +3,7 @@
 //! the web build all use it.
 
 use super::error::{BuildError, RenderError};
-use super::readback::read_buffer;
+use super::readback::TextureReadback;
 use super::timing::{FrameTiming, GpuTimer};
 use crate::mesh::{FrameVertex, Mesh, MeshKind, PlainVertex, TANGENT_ATTRIBUTES};
 use crate::scene::Scene;
@@ -758,50 +758,18 @@ impl Renderer {
         let offscreen = self.offscreen(width, height, format)?;
         let mut encoder = self.device.create_command_encoder(&Default::default());
         self.encode_with(scene, &offscreen.target(), &mut encoder, None, window)?;
-        let texel = format.block_copy_size(None).expect("colour format");
-        let row = width * texel;
-        let padded = row.next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
-        let bytes = padded as u64 * height as u64;
-        let limit = self.device.limits().max_buffer_size;
-        if bytes > limit {
-            return Err(RenderError::Size(format!(
-                "a {width}x{height} picture needs a {:.0} MB read-back buffer; this adapter allows {:.0} MB",
-                bytes as f64 / 1e6,
-                limit as f64 / 1e6
-            )));
-        }
-        let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("punos read-back"),
-            size: bytes,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        encoder.copy_texture_to_buffer(
-            offscreen.texture.as_image_copy(),
-            wgpu::TexelCopyBufferInfo {
-                buffer: &buffer,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(padded),
-                    rows_per_image: None,
-                },
-            },
-            wgpu::Extent3d {
-                width,
-                height,
-                depth_or_array_layers: 1,
-            },
-        );
+        let readback = TextureReadback::copy(
+            &self.device,
+            &mut encoder,
+            &offscreen.texture,
+            format,
+            [width, height],
+        )?;
         self.queue.submit([encoder.finish()]);
         if let Some(err) = scope_error(scope) {
             return Err(RenderError::Wgpu(err));
         }
-        let bytes = read_buffer(&self.device, &buffer)?;
-        let mut out = Vec::with_capacity((row * height) as usize);
-        for r in 0..height as usize {
-            out.extend_from_slice(&bytes[r * padded as usize..r * padded as usize + row as usize]);
-        }
-        Ok(out)
+        readback.read(&self.device)
     }
 
     /// The largest square tile one texture and one read-back buffer hold here.
