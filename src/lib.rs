@@ -18,8 +18,9 @@ pub mod points;
 pub mod robustness;
 pub mod scene;
 pub mod scene_file;
+/// `punos serve`, a crate of its own so the playground's server builds without the app.
 #[cfg(not(target_arch = "wasm32"))]
-pub mod serve;
+pub use punos_serve as serve;
 pub mod shader;
 pub mod source;
 pub mod weave;

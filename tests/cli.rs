@@ -121,7 +121,9 @@ fn a_successful_render_without_a_session_prints_no_error() {
     // GL backend) then printed an error line on every successful run.
     let out = temp("no-session.png");
     let o = Command::new(env!("CARGO_BIN_EXE_punos"))
-        .args(["render", "--mesh", "plane", "--width", "32", "--height", "24", "--out"])
+        .args([
+            "render", "--mesh", "plane", "--width", "32", "--height", "24", "--out",
+        ])
         .arg(&out)
         .env_remove("XDG_RUNTIME_DIR")
         .output()

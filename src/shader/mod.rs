@@ -40,10 +40,9 @@ pub const FRAME_MEMBERS: [(&str, u32); 6] = [
 ];
 pub const FRAME_SIZE: u32 = 144;
 
-/// The largest shader text punos compiles (and reads, and accepts from the page): 30 times
-/// the shipped one. Beyond it a file is more likely a mistake than a shader, and naga would
-/// keep the UI busy for seconds.
-pub const MAX_SOURCE_BYTES: usize = 1024 * 1024;
+/// The largest shader text punos compiles: the file layer's limit, one for the watcher, the
+/// server and the compiler.
+pub use punos_files::MAX_SOURCE_BYTES;
 
 /// A shader that passed every check: ready for the renderer.
 #[derive(Clone, Debug)]

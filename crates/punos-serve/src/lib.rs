@@ -1,4 +1,6 @@
-//! `punos serve`: the local server behind the web playground.
+//! `punos serve`: the local server behind the web playground. A crate of its own, on the file
+//! layer (`punos-files`) only, so it builds in seconds without the renderer: `cargo xtask serve`
+//! runs it in-process.
 //!
 //! Serves the wasm bundle (a flat folder) and one shader file, pushes a server-sent event when
 //! that file changes on disk, and accepts saves of it from the page. It listens on 127.0.0.1
@@ -8,7 +10,6 @@
 //! Routes: `GET /` and `GET /<file>` (the bundle), `GET /shader`, `PUT /shader` (with
 //! `If-Match`), `GET /events` (SSE: `shader` events carry the new ETag).
 
-use crate::source::{save_atomic, FileWatch, SourceEvent, WatchError};
 use axum::body::Bytes;
 use axum::extract::{DefaultBodyLimit, Request, State};
 use axum::http::{header, HeaderMap, HeaderValue, Method, StatusCode};
@@ -17,6 +18,7 @@ use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use axum::Router;
+use punos_files::{save_atomic, FileEvent, FileWatch, WatchError};
 use sha2::{Digest, Sha256};
 use std::convert::Infallible;
 use std::net::{Ipv4Addr, SocketAddr};
@@ -28,7 +30,7 @@ use tokio_stream::{Stream, StreamExt};
 use tower_http::compression::{CompressionLayer, CompressionLevel};
 
 /// The largest shader a save may carry. The shipped one is ~15 KiB.
-pub const MAX_SHADER_BYTES: usize = crate::shader::MAX_SOURCE_BYTES;
+pub const MAX_SHADER_BYTES: usize = punos_files::MAX_SOURCE_BYTES;
 
 /// The header naming the shader file (as given to `punos serve`) on `GET /shader`.
 static SHADER_FILE: header::HeaderName = header::HeaderName::from_static("x-punos-file");
@@ -356,9 +358,9 @@ async fn events(
 fn watch_shader(shader: &Path, version: watch::Sender<Version>) -> Result<FileWatch, WatchError> {
     FileWatch::new(shader, move |event| {
         let now = match event {
-            SourceEvent::Changed(text) => Some(etag(text.as_bytes())),
-            SourceEvent::Unavailable(_) => None,
-            SourceEvent::Saved | SourceEvent::SaveFailed(_) => return,
+            FileEvent::Changed(text) => Some(etag(text.as_bytes())),
+            FileEvent::Unavailable(_) => None,
+            FileEvent::Saved | FileEvent::SaveFailed(_) => return,
         };
         version.send_if_modified(|v| {
             let changed = *v != now;

@@ -1,8 +1,8 @@
 //! The one file watcher: a shader file watched with notify, read once at the first event of a
-//! burst and once more when the burst has settled. The window's [`FileSource`] and
-//! `punos serve` both take their events from it.
+//! burst and once more when the burst has settled. The window's shader source, `punos serve`
+//! and `punos bench reload` all take their events from it.
 
-use super::{save_atomic, ShaderSource, SourceEvent, Waker};
+use crate::save_atomic;
 use notify::event::{AccessKind, AccessMode};
 use notify::{EventKind, RecursiveMode, Watcher};
 use std::path::{Path, PathBuf};
@@ -13,6 +13,20 @@ use std::time::{Duration, Instant};
 /// one. The first event of a burst is read at once (no delay on a single save); this
 /// trailing read catches the end of a write that arrived in pieces.
 pub const SETTLE: Duration = Duration::from_millis(40);
+
+/// What a [`FileWatch`] reports, in order.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum FileEvent {
+    /// New text of the file (the first one is its text when the watch starts).
+    Changed(String),
+    /// The text given to [`FileWatch::save`] is stored.
+    Saved,
+    /// The save failed; the reason is for the user.
+    SaveFailed(String),
+    /// The file cannot be read right now (removed, unreadable, too big); the reader keeps
+    /// the last text.
+    Unavailable(String),
+}
 
 #[derive(Debug, thiserror::Error)]
 pub enum WatchError {
@@ -47,7 +61,7 @@ impl FileWatch {
     /// `Unavailable`).
     pub fn new(
         path: &Path,
-        report: impl Fn(SourceEvent) + Send + 'static,
+        report: impl Fn(FileEvent) + Send + 'static,
     ) -> Result<FileWatch, WatchError> {
         let path = std::path::absolute(path).map_err(|e| WatchError::Path(path.into(), e))?;
         let dir = path
@@ -87,45 +101,10 @@ impl FileWatch {
     pub fn save(&self, text: &str) -> bool {
         self.to_worker.send(Msg::Save(text.to_string())).is_ok()
     }
-}
 
-/// The native source of the window: a [`FileWatch`] whose events wait for `poll`.
-pub struct FileSource {
-    watch: FileWatch,
-    from_worker: mpsc::Receiver<SourceEvent>,
-}
-
-impl FileSource {
-    /// Starts watching `path`; its current text arrives as the first `Changed` (or
-    /// `Unavailable`). `waker` is called whenever events are ready.
-    pub fn new(path: &Path, waker: Waker) -> Result<FileSource, WatchError> {
-        let (outbox, from_worker) = mpsc::channel();
-        let watch = FileWatch::new(path, move |event| {
-            if outbox.send(event).is_ok() {
-                waker();
-            }
-        })?;
-        Ok(FileSource { watch, from_worker })
-    }
-}
-
-impl ShaderSource for FileSource {
-    fn poll(&mut self) -> Vec<SourceEvent> {
-        self.from_worker.try_iter().collect()
-    }
-
-    fn save(&mut self, text: &str) {
-        if !self.watch.save(text) {
-            // Say so instead of losing the save.
-            let e = "the watcher thread stopped; the shader was not saved";
-            let (tx, rx) = mpsc::channel();
-            let _ = tx.send(SourceEvent::SaveFailed(e.into()));
-            self.from_worker = rx;
-        }
-    }
-
-    fn label(&self) -> String {
-        self.watch.path.display().to_string()
+    /// The watched file, as an absolute path.
+    pub fn path(&self) -> &Path {
+        &self.path
     }
 }
 
@@ -134,7 +113,7 @@ struct Worker {
     /// The text last reported or saved: a read that finds it again reports nothing.
     last: Option<String>,
     missing_reported: bool,
-    report: Box<dyn Fn(SourceEvent) + Send>,
+    report: Box<dyn Fn(FileEvent) + Send>,
 }
 
 /// What one read found.
@@ -181,7 +160,7 @@ impl Worker {
     /// the last one again (the reader of the events has been told it is gone).
     fn unavailable(&mut self, why: String) {
         self.last = None;
-        (self.report)(SourceEvent::Unavailable(why));
+        (self.report)(FileEvent::Unavailable(why));
     }
 
     fn concerns_us(&self, event: &notify::Event) -> bool {
@@ -207,11 +186,11 @@ impl Worker {
                     "is not a regular file (a folder, a pipe or a device); waiting for the shader to come back".into(),
                 )
             }
-            Ok(m) if m.len() > crate::shader::MAX_SOURCE_BYTES as u64 => {
+            Ok(m) if m.len() > crate::MAX_SOURCE_BYTES as u64 => {
                 return Read::Failed(format!(
                     "is {:.1} MB; punos reads shaders up to {} KiB (the last good shader keeps drawing)",
                     m.len() as f64 / 1e6,
-                    crate::shader::MAX_SOURCE_BYTES / 1024
+                    crate::MAX_SOURCE_BYTES / 1024
                 ))
             }
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Read::Missing,
@@ -240,7 +219,7 @@ impl Worker {
                 self.missing_reported = false;
                 if self.last.as_ref() != Some(&text) {
                     self.last = Some(text.clone());
-                    (self.report)(SourceEvent::Changed(text));
+                    (self.report)(FileEvent::Changed(text));
                 }
             }
             Read::Incomplete(why) => {
@@ -266,12 +245,181 @@ impl Worker {
                 // The rename fires watcher events; this makes them find nothing new.
                 self.last = Some(text);
                 self.missing_reported = false;
-                (self.report)(SourceEvent::Saved);
+                (self.report)(FileEvent::Saved);
             }
-            Err(e) => (self.report)(SourceEvent::SaveFailed(format!(
+            Err(e) => (self.report)(FileEvent::SaveFailed(format!(
                 "saving {}: {e}",
                 self.path.display()
             ))),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::backup_path;
+
+    struct Fixture {
+        dir: PathBuf,
+        path: PathBuf,
+        watch: FileWatch,
+        events: mpsc::Receiver<FileEvent>,
+    }
+
+    fn fixture(name: &str, initial: Option<&str>) -> Fixture {
+        let dir = std::env::temp_dir().join(format!("punos-watch-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("weave.wgsl");
+        if let Some(text) = initial {
+            std::fs::write(&path, text).unwrap();
+        }
+        let (tx, events) = mpsc::channel();
+        let watch = FileWatch::new(&path, move |event| {
+            let _ = tx.send(event);
+        })
+        .unwrap();
+        Fixture {
+            dir,
+            path,
+            watch,
+            events,
+        }
+    }
+
+    impl Fixture {
+        /// Every event until `quiet` passes without one.
+        fn events(&mut self, quiet: Duration) -> Vec<FileEvent> {
+            let mut out = Vec::new();
+            let deadline = Instant::now() + Duration::from_secs(5);
+            while let Ok(event) = self.events.recv_timeout(quiet) {
+                out.push(event);
+                if Instant::now() > deadline {
+                    break;
+                }
+            }
+            out
+        }
+        fn settle(&mut self) -> Vec<FileEvent> {
+            self.events(Duration::from_millis(300))
+        }
+    }
+
+    impl Drop for Fixture {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.dir);
+        }
+    }
+
+    fn changed(text: &str) -> FileEvent {
+        FileEvent::Changed(text.to_string())
+    }
+
+    #[test]
+    fn editors_save_styles_each_arrive_once() {
+        let mut f = fixture("styles", Some("v1"));
+        assert_eq!(f.settle(), [changed("v1")]);
+        // Truncate and write in two pieces, as some editors do.
+        {
+            use std::io::Write;
+            let mut file = std::fs::File::create(&f.path).unwrap();
+            file.write_all(b"v2 first half").unwrap();
+            file.flush().unwrap();
+            std::thread::sleep(Duration::from_millis(5));
+            file.write_all(b", second half").unwrap();
+        }
+        let events = f.settle();
+        assert_eq!(
+            events.last(),
+            Some(&changed("v2 first half, second half")),
+            "{events:?}"
+        );
+        // Write a new file and rename it over the old one.
+        let tmp = f.dir.join(".weave.wgsl.swp");
+        std::fs::write(&tmp, "v3").unwrap();
+        std::fs::rename(&tmp, &f.path).unwrap();
+        assert_eq!(f.settle(), [changed("v3")]);
+        // Delete, then re-create.
+        std::fs::remove_file(&f.path).unwrap();
+        let events = f.settle();
+        assert!(
+            matches!(events.as_slice(), [FileEvent::Unavailable(m)] if m.contains("gone")),
+            "{events:?}"
+        );
+        std::fs::write(&f.path, "v4").unwrap();
+        assert_eq!(f.settle(), [changed("v4")]);
+        // Other files in the folder are not ours.
+        std::fs::write(f.dir.join("other.wgsl"), "x").unwrap();
+        assert_eq!(f.settle(), []);
+    }
+
+    #[test]
+    fn a_file_left_half_written_is_reported_and_then_picked_up() {
+        let mut f = fixture("half", Some("v1"));
+        f.settle();
+        // Cut inside a UTF-8 sequence ("ä" is two bytes).
+        std::fs::write(&f.path, &"fn ä()".as_bytes()[..4]).unwrap();
+        let events = f.settle();
+        assert!(
+            matches!(events.as_slice(), [FileEvent::Unavailable(m)] if m.contains("UTF-8")),
+            "{events:?}"
+        );
+        std::fs::write(&f.path, "fn ä()").unwrap();
+        assert_eq!(f.settle(), [changed("fn ä()")]);
+    }
+
+    #[test]
+    fn save_is_atomic_keeps_a_backup_and_is_not_reloaded() {
+        let mut f = fixture("save", Some("old"));
+        f.settle();
+        assert!(f.watch.save("new"));
+        assert_eq!(f.settle(), [FileEvent::Saved]);
+        assert_eq!(std::fs::read_to_string(&f.path).unwrap(), "new");
+        assert_eq!(
+            std::fs::read_to_string(backup_path(&f.path)).unwrap(),
+            "old"
+        );
+        let leftovers: Vec<_> = std::fs::read_dir(&f.dir)
+            .unwrap()
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+            .collect();
+        assert!(leftovers.is_empty(), "{leftovers:?}");
+        // A later outside edit still arrives.
+        std::fs::write(&f.path, "outside").unwrap();
+        assert_eq!(f.settle(), [changed("outside")]);
+    }
+
+    #[test]
+    fn a_missing_file_or_folder_is_reported() {
+        let mut f = fixture("missing", None);
+        let events = f.settle();
+        assert!(
+            matches!(events.as_slice(), [FileEvent::Unavailable(_)]),
+            "{events:?}"
+        );
+        std::fs::write(&f.path, "now").unwrap();
+        assert_eq!(f.settle(), [changed("now")]);
+        let err = FileWatch::new(Path::new("/no/such/dir/x.wgsl"), |_| ()).err();
+        assert!(err.unwrap().to_string().contains("does not exist"));
+    }
+
+    #[test]
+    fn a_save_into_a_read_only_place_fails_cleanly() {
+        let mut f = fixture("readonly", Some("v1"));
+        f.settle();
+        // A directory where the file should be: rename onto it fails.
+        std::fs::remove_file(&f.path).unwrap();
+        std::fs::create_dir(&f.path).unwrap();
+        f.settle();
+        assert!(f.watch.save("text"));
+        let events = f.settle();
+        assert!(
+            events
+                .iter()
+                .any(|e| matches!(e, FileEvent::SaveFailed(m) if m.contains("saving"))),
+            "{events:?}"
+        );
     }
 }
