@@ -513,18 +513,11 @@ fn probe(points_path: &Path, out: &Path, shader_arg: &ShaderArg, params: &ParamA
 }
 
 fn serve(port: u16, shader: PathBuf, bundle: PathBuf) -> Result<()> {
-    let server = punos::serve::Server::start(punos::serve::Config {
+    Ok(punos::serve::run(punos::serve::Config {
         bundle,
-        shader: shader.clone(),
+        shader,
         port,
-    })?;
-    println!(
-        "punos serving {} at {}  (Ctrl-C stops)",
-        shader.display(),
-        server.url()
-    );
-    server.wait();
-    Ok(())
+    })?)
 }
 
 fn parse_size(text: &str) -> Result<[f32; 2]> {

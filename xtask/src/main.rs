@@ -1,6 +1,6 @@
 //! Project chores that need more than cargo: system packages, the full test run.
 //!
-//!   cargo xtask serve [ARGS]   build the web bundle when needed, then `punos serve [ARGS]`
+//!   cargo xtask serve [ARGS]   build the web bundle when needed, then serve it like `punos serve [ARGS]`
 //!   cargo xtask web            build the web bundle (release wasm) into web/dist
 //!   cargo xtask test           install what the tests need (if missing), then run every test
 //!   cargo xtask deps           only install the system packages
@@ -44,7 +44,9 @@ fn main() -> Result<()> {
                 .context("SECONDS")?,
         ),
         _ => {
-            eprintln!("usage: cargo xtask <serve [--port N]|web|test|deps|fuzz [SECONDS]>");
+            eprintln!(
+                "usage: cargo xtask <serve [--port N] [--shader FILE] [--bundle DIR]|web|test|deps|fuzz [SECONDS]>"
+            );
             std::process::exit(2);
         }
     }

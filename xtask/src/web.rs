@@ -215,32 +215,49 @@ fn report_sizes(dist: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Builds the bundle when needed and the release `punos` (the same binary `cargo run
-/// --release` runs: one native build), then runs `punos serve` with `args` (e.g. `--port
-/// 9000`); its last line is the page's URL.
+/// `punos serve`, in this process: builds the bundle when needed (unless `--bundle DIR` names
+/// one), then serves it with `--shader FILE` (default `shaders/weave.wgsl`) on `--port N`
+/// (default 8421, 0 picks a free one). The server is a small crate of its own, so the page's
+/// URL waits for nothing but the wasm: no native build of the whole app. Its last line is the
+/// page's URL. Relative paths are from the checkout's root, as `punos serve` run there.
 pub fn serve(args: &[String]) -> Result<()> {
-    let dist = build()?;
-    step(
-        "the native punos (release build)",
-        "the first time about 11 min, then seconds",
-        || {
-            run(Command::new("cargo").current_dir(root()).args([
-                "build",
-                "--release",
-                "--package",
-                "punos",
-                "--bin",
-                "punos",
-            ]))
-        },
-    )?;
-    let bin = target_dir()?.join("release/punos");
-    run(Command::new(bin)
-        .current_dir(root())
-        .arg("serve")
-        .arg("--bundle")
-        .arg(&dist)
-        .args(args))
+    std::env::set_current_dir(root()).context("entering the checkout")?;
+    let mut port = punos_serve::DEFAULT_PORT;
+    let mut shader = PathBuf::from("shaders/weave.wgsl");
+    let mut bundle = None;
+    let mut args = args.iter();
+    while let Some(arg) = args.next() {
+        let (name, inline) = match arg.split_once('=') {
+            Some((name, value)) => (name, Some(value.to_string())),
+            None => (arg.as_str(), None),
+        };
+        let mut value = || {
+            inline
+                .clone()
+                .or_else(|| args.next().cloned())
+                .with_context(|| format!("{name} needs a value"))
+        };
+        match name {
+            "--port" => {
+                let text = value()?;
+                port = text
+                    .parse()
+                    .with_context(|| format!("--port `{text}` is not a port number"))?;
+            }
+            "--shader" => shader = value()?.into(),
+            "--bundle" => bundle = Some(PathBuf::from(value()?)),
+            _ => bail!("cargo xtask serve: unknown argument `{arg}` (takes --port N, --shader FILE, --bundle DIR)"),
+        }
+    }
+    let bundle = match bundle {
+        Some(dir) => dir,
+        None => build()?,
+    };
+    Ok(punos_serve::run(punos_serve::Config {
+        bundle,
+        shader,
+        port,
+    })?)
 }
 
 /// The browser tests (`tests/browser`, node's test runner driving Debian's Chromium through

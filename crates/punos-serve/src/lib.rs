@@ -161,6 +161,21 @@ impl Server {
     }
 }
 
+/// `punos serve` and `cargo xtask serve`: starts the server, prints `punos serving FILE at
+/// URL` as the last line (the browser tests and scripts read the URL from it) and serves until
+/// the process stops.
+pub fn run(config: Config) -> Result<(), ServeError> {
+    let shader = config.shader.clone();
+    let server = Server::start(config)?;
+    println!(
+        "punos serving {} at {}  (Ctrl-C stops)",
+        shader.display(),
+        server.url()
+    );
+    server.wait();
+    Ok(())
+}
+
 impl Drop for Server {
     fn drop(&mut self) {
         if let Some(tx) = self.shutdown.take() {
