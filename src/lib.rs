@@ -8,7 +8,10 @@
 pub mod app;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod bench;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod check;
 pub mod compare;
+pub mod github;
 pub mod gpu;
 pub mod mesh;
 pub mod points;
@@ -19,6 +22,7 @@ pub mod scene_file;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod serve;
 pub mod shader;
+pub mod turntable;
 pub mod weave;
 #[cfg(target_arch = "wasm32")]
 pub mod web;

@@ -30,7 +30,11 @@ enum Command {
         #[arg(long, value_enum, default_value_t = Format::Text)]
         format: Format,
     },
-    /// Render a scene headless into a PNG.
+    /// Visual regression gate: draw every golden PNG in a folder again from its own scene
+    /// with the current shader and compare; then the numerics gate (the `check` view over
+    /// the hard cases). Exit status 0: all pass, 1: any fails, 2: cannot run.
+    Check(CheckArgs),
+    /// Render a scene headless into a PNG, or a turntable into a folder.
     Render {
         /// Start from the scene in a punos screenshot (PNG) or a preset (TOML); flags given
         /// as well override it.
@@ -39,12 +43,15 @@ enum Command {
         /// Surface [default: plane, or the one in --from].
         #[arg(long, value_enum)]
         mesh: Option<MeshKind>,
+        /// The PNG, or with --turntable the folder for the frames.
         #[arg(long)]
         out: PathBuf,
         #[arg(long, default_value_t = 800)]
         width: u32,
         #[arg(long, default_value_t = 600)]
         height: u32,
+        #[command(flatten)]
+        turntable: TurntableArgs,
         #[command(flatten)]
         shader: ShaderArg,
         #[command(flatten)]
@@ -170,6 +177,49 @@ struct AppArgs {
 enum Format {
     Text,
     Json,
+    /// GitHub Actions workflow commands: `::error file=F,line=L,col=C::message`.
+    Github,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum CheckFormat {
+    Text,
+    /// Failures also as GitHub Actions workflow commands (`::error file=GOLDEN::...`).
+    Github,
+}
+
+#[derive(Args)]
+struct CheckArgs {
+    /// The folder of golden PNGs (punos screenshots: each carries its scene).
+    #[arg(long)]
+    golden: PathBuf,
+    /// Where heat maps and golden | now | diff pictures of failures go.
+    #[arg(long, default_value = "check-out")]
+    out: PathBuf,
+    /// SSIM (worst channel) below which a golden fails.
+    #[arg(long, default_value_t = punos::check::MIN_SSIM)]
+    threshold: f64,
+    /// Rewrite every golden from its scene with the current shader.
+    #[arg(long)]
+    bless: bool,
+    #[arg(long, value_enum, default_value_t = CheckFormat::Text)]
+    format: CheckFormat,
+    #[command(flatten)]
+    shader: ShaderArg,
+}
+
+#[derive(Args)]
+struct TurntableArgs {
+    /// Render N frames around the camera's target (frame k turned by k*360/N degrees) into
+    /// the folder --out: frame-000.png ... each with its scene, and turntable.png animated.
+    #[arg(long, value_name = "N")]
+    turntable: Option<u32>,
+    /// With --turntable: the light stays fixed, or turns with the camera.
+    #[arg(long, value_enum, default_value_t = punos::turntable::Light::Fixed)]
+    light: punos::turntable::Light,
+    /// With --turntable: frames per second of the animated PNG.
+    #[arg(long, default_value_t = 12)]
+    fps: u32,
 }
 
 #[derive(Args)]
@@ -249,15 +299,25 @@ fn main() -> ExitCode {
             height,
         }) => bench_reload(saves, width, height),
         Command::Validate { file, format } => return validate(&file, format),
+        Command::Check(args) => return check(&args),
         Command::Render {
             from,
             mesh,
             out,
             width,
             height,
+            turntable,
             shader,
             params,
-        } => render(from.as_deref(), mesh, &out, width, height, &shader, &params),
+        } => render(
+            from.as_deref(),
+            mesh,
+            &out,
+            [width, height],
+            &turntable,
+            &shader,
+            &params,
+        ),
         Command::Probe {
             points,
             out,
@@ -318,6 +378,7 @@ fn print_diagnostics(diagnostics: &[Diagnostic], format: Format) {
         match format {
             Format::Json => println!("{}", d.to_json()),
             Format::Text => println!("{d}"),
+            Format::Github => println!("{}", punos::github::diagnostic(d)),
         }
     }
     if format == Format::Text {
@@ -370,9 +431,9 @@ fn validate(file: &Path, format: Format) -> ExitCode {
     }
 }
 
-/// The shader a command works with, compiled; its diagnostics as the error otherwise.
-fn load_shader(arg: &ShaderArg) -> Result<CompiledShader> {
-    let (label, source) = match &arg.shader {
+/// The shader file a command works with, as `(label, source)`.
+fn shader_source(arg: &ShaderArg) -> Result<(String, String)> {
+    Ok(match &arg.shader {
         Some(path) => (
             path.display().to_string(),
             std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?,
@@ -386,11 +447,18 @@ fn load_shader(arg: &ShaderArg) -> Result<CompiledShader> {
             "built-in weave.wgsl".to_string(),
             punos::DEFAULT_SHADER.to_string(),
         ),
-    };
-    shader::compile(&label, &source).map_err(|diagnostics| {
-        let lines: Vec<String> = diagnostics.iter().map(ToString::to_string).collect();
-        anyhow::anyhow!("the shader does not compile:\n{}", lines.join("\n"))
     })
+}
+
+fn not_compiled(diagnostics: &[Diagnostic]) -> anyhow::Error {
+    let lines: Vec<String> = diagnostics.iter().map(ToString::to_string).collect();
+    anyhow::anyhow!("the shader does not compile:\n{}", lines.join("\n"))
+}
+
+/// The shader a command works with, compiled; its diagnostics as the error otherwise.
+fn load_shader(arg: &ShaderArg) -> Result<CompiledShader> {
+    let (label, source) = shader_source(arg)?;
+    shader::compile(&label, &source).map_err(|diagnostics| not_compiled(&diagnostics))
 }
 
 fn gpu_with(shader: &CompiledShader) -> Result<(Gpu, punos::gpu::Renderer)> {
@@ -426,8 +494,8 @@ fn render(
     from: Option<&Path>,
     mesh: Option<MeshKind>,
     out: &Path,
-    width: u32,
-    height: u32,
+    [width, height]: [u32; 2],
+    turntable: &TurntableArgs,
     shader_arg: &ShaderArg,
     params: &ParamArgs,
 ) -> Result<()> {
@@ -441,8 +509,24 @@ fn render(
     }
     params.apply(&shader, &mut scene)?;
     let (_gpu, mut renderer) = gpu_with(&shader)?;
+    if let Some(frames) = turntable.turntable {
+        return render_turntable(
+            &mut renderer,
+            &shader,
+            &scene,
+            frames,
+            [width, height],
+            turntable,
+            out,
+        );
+    }
     let started = Instant::now();
-    let image = renderer.render_image(&scene, width, height)?;
+    let mut progress = Progress::new("tiles", 0);
+    let image = renderer.render_image_progress(&scene, width, height, &mut |done, total| {
+        progress.set_total(total as u64);
+        progress.set(done as u64);
+    })?;
+    progress.finish();
     let render_ms = started.elapsed().as_secs_f64() * 1e3;
     // The picture carries its scene, so `render --from` and the app can restore it.
     let meta = punos::scene_file::ShotMetadata {
@@ -459,6 +543,236 @@ fn render(
         out.display()
     );
     Ok(())
+}
+
+fn render_turntable(
+    renderer: &mut punos::gpu::Renderer,
+    shader: &CompiledShader,
+    scene: &Scene,
+    frames: u32,
+    [width, height]: [u32; 2],
+    args: &TurntableArgs,
+    out: &Path,
+) -> Result<()> {
+    use punos::turntable;
+    let spec = turntable::Spec {
+        frames,
+        light: args.light,
+        width,
+        height,
+    };
+    let started = Instant::now();
+    let first = turntable::frame(scene, 0, frames, args.light);
+    let mut writer = turntable::Writer::create(out, &first, &shader.hash, spec, args.fps)?;
+    let mut progress = Progress::new("frames", frames as u64);
+    turntable::render(renderer, scene, spec, |k, at, image| -> Result<()> {
+        writer.frame(k, &at, &image)?;
+        progress.set(k as u64 + 1);
+        Ok(())
+    })?;
+    progress.finish();
+    let animation = writer.finish()?;
+    let seconds = started.elapsed().as_secs_f64();
+    println!(
+        "turntable: {frames} frames {width}x{height} of {} in {} and {} in {seconds:.1} s \
+         ({:.0} ms a frame: render, read-back, PNG encoding)",
+        scene.mesh.name(),
+        out.display(),
+        animation.display(),
+        1e3 * seconds / frames as f64
+    );
+    Ok(())
+}
+
+/// A progress bar on stderr with an estimate, for work that may take more than a moment:
+/// drawn only on a terminal, and only once the work has taken a second.
+struct Progress {
+    bar: indicatif::ProgressBar,
+    started: Instant,
+    shown: bool,
+}
+
+impl Progress {
+    fn new(unit: &str, total: u64) -> Progress {
+        let bar = indicatif::ProgressBar::with_draw_target(
+            Some(total),
+            indicatif::ProgressDrawTarget::hidden(),
+        );
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(&format!(
+                "[{{bar:32}}] {{pos}}/{{len}} {unit}, {{elapsed}} so far, about {{eta}} to go"
+            ))
+            .expect("a valid template")
+            .progress_chars("=> "),
+        );
+        Progress {
+            bar,
+            started: Instant::now(),
+            shown: false,
+        }
+    }
+
+    fn set_total(&self, total: u64) {
+        self.bar.set_length(total);
+    }
+
+    fn set(&mut self, done: u64) {
+        self.bar.set_position(done);
+        if !self.shown && self.started.elapsed().as_secs_f64() > 1.0 {
+            use std::io::IsTerminal;
+            self.shown = true;
+            if std::io::stderr().is_terminal() {
+                self.bar
+                    .set_draw_target(indicatif::ProgressDrawTarget::stderr());
+            }
+        }
+    }
+
+    /// Prints a line on stdout without tearing the bar.
+    fn println(&self, line: &str) {
+        self.bar.suspend(|| println!("{line}"));
+    }
+
+    fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+fn check(args: &CheckArgs) -> ExitCode {
+    match run_check(args) {
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(1),
+        Err(e) => {
+            let message = format!("{e:#}");
+            if args.format == CheckFormat::Github {
+                let at = punos::github::Location {
+                    title: Some("punos check cannot run".into()),
+                    ..Default::default()
+                };
+                println!(
+                    "{}",
+                    punos::github::command(punos::github::Level::Error, &at, &message)
+                );
+            }
+            eprintln!("error: {message}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// The gate; `Ok(false)` where a golden or a hard case fails.
+fn run_check(args: &CheckArgs) -> Result<bool> {
+    use punos::check::{self, CheckError, Golden};
+    use punos::github::{self, Level, Location};
+    if !(args.threshold > 0.0 && args.threshold <= 1.0) {
+        bail!("--threshold {}: an SSIM floor is in (0, 1]", args.threshold);
+    }
+    let (label, source) = shader_source(&args.shader)?;
+    let shader = shader::compile(&label, &source).map_err(|diagnostics| {
+        if args.format == CheckFormat::Github {
+            print_diagnostics(&diagnostics, Format::Github);
+        }
+        not_compiled(&diagnostics)
+    })?;
+    let paths = check::golden_paths(&args.golden)?;
+    let (_gpu, mut renderer) = gpu_with(&shader)?;
+    let annotate = |file: &Path, title: &str, message: &str| {
+        if args.format == CheckFormat::Github {
+            let at = Location {
+                file: Some(file.display().to_string()),
+                title: Some(title.to_string()),
+                ..Default::default()
+            };
+            println!("{}", github::command(Level::Error, &at, message));
+        }
+    };
+    let started = Instant::now();
+    let mut failed = 0;
+    let mut progress = Progress::new("goldens", paths.len() as u64);
+    for (i, path) in paths.iter().enumerate() {
+        let golden = match Golden::read(path, &shader.layout) {
+            Ok(golden) => golden,
+            // The shader no longer takes the golden's scene: the change broke it.
+            Err(CheckError::Scene {
+                source: source @ punos::scene_file::SceneFileError::Invalid(_),
+                ..
+            }) => {
+                failed += 1;
+                let message = format!(
+                    "{}: FAILED, its scene does not fit the shader: {source}",
+                    path.display()
+                );
+                progress.println(&message);
+                annotate(path, "visual regression", &message);
+                continue;
+            }
+            Err(e) => return Err(e.into()),
+        };
+        if args.bless {
+            check::bless(&mut renderer, &shader, &golden)?;
+            progress.println(&format!("{}: blessed", path.display()));
+        } else {
+            let outcome =
+                check::check_golden(&mut renderer, &shader, &golden, args.threshold, &args.out)?;
+            let mut line = outcome.summary(args.threshold);
+            if let (Some(diff), Some(side)) = (&outcome.heatmap, &outcome.side_by_side) {
+                line.push_str(&format!(
+                    "; heat map {}, golden | now | diff {}",
+                    diff.display(),
+                    side.display()
+                ));
+            }
+            progress.println(&line);
+            if !outcome.passed {
+                failed += 1;
+                annotate(path, "visual regression", &line);
+            }
+        }
+        progress.set(i as u64 + 1);
+    }
+    progress.finish();
+    let goldens_s = started.elapsed().as_secs_f64();
+    let verb = if args.bless { "blessed" } else { "checked" };
+    println!(
+        "{verb} {} goldens in {goldens_s:.1} s{}",
+        paths.len(),
+        if failed > 0 {
+            format!(": {failed} FAILED (pictures in {})", args.out.display())
+        } else {
+            String::new()
+        }
+    );
+
+    let started = Instant::now();
+    let cases = check::numerics_cases(&shader);
+    let mut bad = Vec::new();
+    let mut progress = Progress::new("hard cases", cases.len() as u64);
+    for (i, case) in cases.iter().enumerate() {
+        if let Some(b) = check::numerics_case(&mut renderer, &shader, case)? {
+            bad.push(b);
+        }
+        progress.set(i as u64 + 1);
+    }
+    progress.finish();
+    for b in &bad {
+        let message = format!(
+            "{}: {} pixels non-finite or out of range in the check view",
+            b.what, b.bad_pixels
+        );
+        println!("numerics gate FAILED: {message}");
+        annotate(Path::new(&label), "numerics gate", &message);
+    }
+    println!(
+        "numerics gate: {} hard cases through the check view in {:.1} s, {}",
+        cases.len(),
+        started.elapsed().as_secs_f64(),
+        if bad.is_empty() {
+            "all clean".to_string()
+        } else {
+            format!("{} FAILED", bad.len())
+        }
+    );
+    Ok(failed == 0 && bad.is_empty())
 }
 
 fn probe(points_path: &Path, out: &Path, shader_arg: &ShaderArg, params: &ParamArgs) -> Result<()> {
@@ -588,8 +902,18 @@ fn bench_accuracy(
             "wall time with the device polled (no timestamp queries on this adapter)"
         }
     );
+    let scenes = if options.scenes.is_empty() {
+        accuracy::scenes(&shader.layout)?.len()
+    } else {
+        options.scenes.len()
+    };
+    let rows = scenes * (1 + accuracy::settings(options.quick).len());
+    let mut progress = Progress::new("settings", rows as u64);
+    let mut done = 0;
     let report = accuracy::run(&mut renderer, &gpu.describe(), options, |r| {
-        println!(
+        done += 1;
+        progress.set(done);
+        progress.println(&format!(
             "{:8} {:28} {:9.3} ms  1-SSIM {:.5}  RMSE {:.5}{}",
             r.scene,
             r.setting,
@@ -601,8 +925,9 @@ fn bench_accuracy(
             } else {
                 String::new()
             }
-        )
+        ))
     })?;
+    progress.finish();
     print!("{}", report.goals());
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let write = |name: &str, text: &str| -> Result<()> {

@@ -1,8 +1,12 @@
 //! What must hold for any outside input, whatever its bytes: every parser either returns a
 //! value that passed the same checks as the UI's, or an error; none panics. The fuzz targets
 //! (`fuzz/`) call these on libFuzzer's inputs, and `tests/fuzz_corpus.rs` replays the kept
-//! corpus through them in `cargo test`.
+//! corpus through them in `cargo test`. And the numerical hard cases: scenes on which the
+//! shader must stay finite and in range (`tests/numerics.rs`, `punos check`).
 
+use crate::gpu::{RenderError, Renderer};
+use crate::mesh::MeshKind;
+use crate::scene::{OrbitCamera, Scene};
 use crate::scene_file;
 use crate::shader::{self, CompiledShader, ParamLayout};
 use std::io::{Read, Write};
@@ -209,4 +213,213 @@ fn replace_bytes(data: &[u8], from: &[u8], to: &[u8]) -> Vec<u8> {
         }
     }
     out
+}
+
+// ----------------------------------------------------------------------------------------
+// Numerical hard cases: the scenes on which the shader must stay finite and in range. The
+// numerics tests and `punos check` draw the same grid.
+// ----------------------------------------------------------------------------------------
+
+/// One hard case: what it is, and the scene.
+#[derive(Clone, Debug)]
+pub struct HardCase {
+    pub what: String,
+    pub scene: Scene,
+}
+
+/// The options of a choice parameter or effect, in the shader's order; empty where the
+/// shader has no such choice.
+fn choice_options(layout: &ParamLayout, name: &str) -> Vec<String> {
+    let field = layout
+        .effect(name)
+        .map(|e| &e.field)
+        .or_else(|| layout.field(name));
+    match field.map(|f| &f.kind) {
+        Some(shader::ParamKind::Choice { options, .. }) => options.clone(),
+        _ => Vec::new(),
+    }
+}
+
+/// `base` with `values` set through the text parser (as on the command line); `None` where
+/// the shader lacks one of them or refuses its value.
+fn with_values(layout: &ParamLayout, base: &Scene, values: &[(&str, &str)]) -> Option<Scene> {
+    let mut scene = base.clone();
+    for (name, text) in values {
+        scene.set_text(layout, name, text).ok()?;
+    }
+    Some(scene)
+}
+
+/// The three method axes (normal method, tangent frame, anti-aliasing), each option the
+/// shader offers; an axis it lacks is left out.
+fn method_axes(layout: &ParamLayout) -> [Vec<String>; 3] {
+    let axis = |name| {
+        let options = choice_options(layout, name);
+        if options.is_empty() {
+            vec![String::new()]
+        } else {
+            options
+        }
+    };
+    [axis("normal_mode"), axis("frame_mode"), axis("aa_mode")]
+}
+
+/// `(name, option)` pairs for the method axes, skipping the axes the shader lacks.
+fn method_values<'a>(normal: &'a str, frame: &'a str, aa: &'a str) -> Vec<(&'a str, &'a str)> {
+    [
+        ("normal_mode", normal),
+        ("frame_mode", frame),
+        ("aa_mode", aa),
+    ]
+    .into_iter()
+    .filter(|(_, v)| !v.is_empty())
+    .chain([("ss_grid", "2x2")])
+    .collect()
+}
+
+/// Every normal method x tangent frame x anti-aliasing mode on every mesh.
+pub fn method_grid(layout: &ParamLayout) -> Vec<HardCase> {
+    let [normals, frames, aas] = method_axes(layout);
+    let mut out = Vec::new();
+    for mesh in MeshKind::ALL {
+        for normal in &normals {
+            for frame in &frames {
+                for aa in &aas {
+                    let values = method_values(normal, frame, aa);
+                    if let Some(scene) = with_values(layout, &Scene::new(mesh), &values) {
+                        out.push(HardCase {
+                            what: format!("{mesh:?} {normal} {frame} {aa}"),
+                            scene,
+                        });
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The ends of every documented range that changes the numbers, and combinations that make
+/// the phase huge or the slopes steep, with each normal method on every mesh.
+pub fn extreme_parameters(layout: &ParamLayout) -> Vec<HardCase> {
+    let cases: &[&[(&str, &str)]] = &[
+        &[("so", "0.001")],
+        &[("so", "100000")],
+        &[("so", "100000"), ("sa", "0.001"), ("se", "0.001")],
+        &[("sa", "1000"), ("se", "1000")],
+        &[("r", "0")],
+        &[("r", "100")],
+        &[("bump", "0")],
+        &[("bump", "10"), ("so", "2000")],
+        &[("fd_step", "0.000001")],
+        &[("fd_step", "1")],
+        &[("shininess", "512"), ("specular", "1")],
+        &[("shininess", "1"), ("ambient", "1")],
+        &[("offset_x", "100000"), ("offset_y", "-100000")],
+        &[
+            ("offset_x", "-100000"),
+            ("so", "100000"),
+            ("sa", "0.001"),
+            ("phase_mode", "naive"),
+        ],
+    ];
+    let [normals, _, aas] = method_axes(layout);
+    let mut out = Vec::new();
+    for (i, case) in cases.iter().enumerate() {
+        for mesh in MeshKind::ALL {
+            for (j, normal) in normals.iter().enumerate() {
+                let mut values = case.to_vec();
+                values.extend(method_values(normal, "", &aas[(i + j) % aas.len()]));
+                if let Some(scene) = with_values(layout, &Scene::new(mesh), &values) {
+                    out.push(HardCase {
+                        what: format!("{mesh:?} {values:?}"),
+                        scene,
+                    });
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Views where the geometry degenerates: the sphere's poles, the plane edge-on and from
+/// below, the inside of the cylinder; each with every tangent frame and normal method.
+pub fn degenerate_views(layout: &ParamLayout) -> Vec<HardCase> {
+    let cam = |pitch: f32, distance: f32| OrbitCamera {
+        pitch,
+        distance,
+        ..Default::default()
+    };
+    let views = [
+        // Looking down on the sphere's poles, where the UV tangent pinches.
+        (MeshKind::Sphere, cam(89.9, 2.5), "north pole"),
+        (MeshKind::Sphere, cam(-89.9, 2.5), "south pole"),
+        // The plane's normal is +y, the reference frame's vector: parallel, from above.
+        (
+            MeshKind::Plane,
+            cam(89.9, 2.0),
+            "normal parallel to the reference",
+        ),
+        // 89.9 degrees from the normal: thin triangles on screen, huge footprints.
+        (MeshKind::Plane, cam(0.1, 2.0), "grazing 89.9 degrees"),
+        (
+            MeshKind::Plane,
+            cam(-35.0, 3.0),
+            "plane from below (back face)",
+        ),
+        // Inside the open cylinder: back faces everywhere; the seam is in view.
+        (MeshKind::Cylinder, cam(10.0, 0.3), "inside the cylinder"),
+        (
+            MeshKind::Cylinder,
+            cam(89.9, 3.0),
+            "cylinder along its axis",
+        ),
+    ];
+    let [normals, frames, aas] = method_axes(layout);
+    let mut out = Vec::new();
+    for (mesh, camera, what) in views {
+        for frame in &frames {
+            for (j, normal) in normals.iter().enumerate() {
+                let values = method_values(normal, frame, &aas[j % aas.len()]);
+                let base = Scene {
+                    camera,
+                    ..Scene::new(mesh)
+                };
+                if let Some(scene) = with_values(layout, &base, &values) {
+                    out.push(HardCase {
+                        what: format!("{what} {frame} {normal}"),
+                        scene,
+                    });
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Every hard case: [`method_grid`], [`extreme_parameters`] and [`degenerate_views`].
+pub fn hard_cases(layout: &ParamLayout) -> Vec<HardCase> {
+    let mut out = method_grid(layout);
+    out.extend(extreme_parameters(layout));
+    out.extend(degenerate_views(layout));
+    out
+}
+
+/// The size hard cases are drawn at: small, since they test values, not looks.
+pub const HARD_CASE_SIZE: [u32; 2] = [40, 30];
+
+/// Pixels of `scene` that the shader's `check` view flags (magenta: non-finite or out of
+/// range) or that come back non-finite; `None` where the shader has no `check` view.
+pub fn check_view_bad_pixels(
+    renderer: &mut Renderer,
+    layout: &ParamLayout,
+    scene: &Scene,
+) -> Result<Option<usize>, RenderError> {
+    let mut check = scene.clone();
+    if check.set_text(layout, "debug_view", "check").is_err() {
+        return Ok(None);
+    }
+    let [w, h] = HARD_CASE_SIZE;
+    let linear = renderer.render_linear(&check, w, h)?;
+    Ok(Some(crate::bench::accuracy::bad_pixels(&linear)))
 }

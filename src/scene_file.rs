@@ -64,52 +64,119 @@ pub fn encode_png(
     image: &image::RgbaImage,
     meta: &ShotMetadata,
 ) -> Result<Vec<u8>, SceneFileError> {
-    let png_err = |e: png::EncodingError| SceneFileError::Png(e.to_string());
+    encode_png_with(image, meta, &[])
+}
+
+/// [`encode_png`] with more iTXt chunks, `(keyword, text)`.
+pub fn encode_png_with(
+    image: &image::RgbaImage,
+    meta: &ShotMetadata,
+    extra: &[(&str, String)],
+) -> Result<Vec<u8>, SceneFileError> {
     let mut out = Vec::new();
-    let mut encoder = png::Encoder::new(&mut out, image.width(), image.height());
-    encoder.set_color(png::ColorType::Rgba);
-    encoder.set_depth(png::BitDepth::Eight);
-    encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
-    let json = serde_json::to_string(&ShotMetadata {
-        scene: tidy(&meta.scene),
-        ..meta.clone()
-    })
-    .expect("metadata serialises");
-    encoder
-        .add_itxt_chunk(PNG_KEY.into(), json)
-        .map_err(png_err)?;
-    encoder
-        .add_text_chunk(
-            "Software".into(),
-            format!("punos {}", env!("CARGO_PKG_VERSION")),
-        )
-        .map_err(png_err)?;
-    let mut writer = encoder.write_header().map_err(png_err)?;
-    writer.write_image_data(image.as_raw()).map_err(png_err)?;
-    writer.finish().map_err(png_err)?;
+    let mut png = PngFrames::new(&mut out, meta, None, extra)?;
+    png.frame(image)?;
+    png.finish()?;
     Ok(out)
 }
 
-/// The metadata of a punos PNG, unchecked (the caller checks the scene against the shader
-/// it will draw with, see [`scene_from_png`]).
-pub fn read_png_metadata(bytes: &[u8]) -> Result<ShotMetadata, SceneFileError> {
+/// A PNG written frame by frame: one frame for a still, or an animated PNG (looping) that
+/// never holds more than one frame in memory. It carries `meta` like a still.
+pub struct PngFrames<W: std::io::Write> {
+    writer: png::Writer<W>,
+    size: (u32, u32),
+}
+
+fn png_error(e: png::EncodingError) -> SceneFileError {
+    SceneFileError::Png(e.to_string())
+}
+
+impl<W: std::io::Write> PngFrames<W> {
+    /// `animation`: the number of frames and how long each shows, in milliseconds.
+    pub fn new(
+        out: W,
+        meta: &ShotMetadata,
+        animation: Option<(u32, u16)>,
+        extra: &[(&str, String)],
+    ) -> Result<PngFrames<W>, SceneFileError> {
+        let mut encoder = png::Encoder::new(out, meta.width, meta.height);
+        encoder.set_color(png::ColorType::Rgba);
+        encoder.set_depth(png::BitDepth::Eight);
+        encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+        if let Some((frames, ms)) = animation {
+            encoder.set_animated(frames, 0).map_err(png_error)?;
+            encoder.set_frame_delay(ms, 1000).map_err(png_error)?;
+        }
+        let json = serde_json::to_string(&ShotMetadata {
+            scene: tidy(&meta.scene),
+            ..meta.clone()
+        })
+        .expect("metadata serialises");
+        encoder
+            .add_itxt_chunk(PNG_KEY.into(), json)
+            .map_err(png_error)?;
+        for (keyword, text) in extra {
+            encoder
+                .add_itxt_chunk(keyword.to_string(), text.clone())
+                .map_err(png_error)?;
+        }
+        encoder
+            .add_text_chunk(
+                "Software".into(),
+                format!("punos {}", env!("CARGO_PKG_VERSION")),
+            )
+            .map_err(png_error)?;
+        Ok(PngFrames {
+            writer: encoder.write_header().map_err(png_error)?,
+            size: (meta.width, meta.height),
+        })
+    }
+
+    pub fn frame(&mut self, image: &image::RgbaImage) -> Result<(), SceneFileError> {
+        if image.dimensions() != self.size {
+            return Err(SceneFileError::Png(format!(
+                "a {}x{} frame in a {}x{} picture",
+                image.width(),
+                image.height(),
+                self.size.0,
+                self.size.1
+            )));
+        }
+        self.writer
+            .write_image_data(image.as_raw())
+            .map_err(png_error)
+    }
+
+    /// Ends the file; an animation must have had all its frames.
+    pub fn finish(self) -> Result<(), SceneFileError> {
+        self.writer.finish().map_err(png_error)
+    }
+}
+
+/// The text of a PNG's iTXt or tEXt chunk `keyword`, if it has one.
+pub fn png_text(bytes: &[u8], keyword: &str) -> Result<Option<String>, SceneFileError> {
     let decoder = png::Decoder::new(std::io::Cursor::new(bytes));
     let reader = decoder
         .read_info()
         .map_err(|e| SceneFileError::Png(e.to_string()))?;
     let info = reader.info();
-    let json = info
-        .utf8_text
+    info.utf8_text
         .iter()
-        .find(|c| c.keyword == PNG_KEY)
+        .find(|c| c.keyword == keyword)
         .map(|c| c.get_text().map_err(|e| SceneFileError::Png(e.to_string())))
         .or_else(|| {
             info.uncompressed_latin1_text
                 .iter()
-                .find(|c| c.keyword == PNG_KEY)
+                .find(|c| c.keyword == keyword)
                 .map(|c| Ok(c.text.clone()))
         })
-        .ok_or(SceneFileError::NoScene)??;
+        .transpose()
+}
+
+/// The metadata of a punos PNG, unchecked (the caller checks the scene against the shader
+/// it will draw with, see [`scene_from_png`]).
+pub fn read_png_metadata(bytes: &[u8]) -> Result<ShotMetadata, SceneFileError> {
+    let json = png_text(bytes, PNG_KEY)?.ok_or(SceneFileError::NoScene)?;
     serde_json::from_str(&json).map_err(|e| SceneFileError::Syntax(format!("{PNG_KEY}: {e}")))
 }
 

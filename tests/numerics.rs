@@ -7,6 +7,7 @@ mod common;
 use proptest::prelude::*;
 use punos::bench::accuracy::bad_pixels;
 use punos::mesh::MeshKind;
+use punos::robustness;
 use punos::scene::{OrbitCamera, Scene};
 use punos::shader::{ParamKind, ParamLayout, ParamValue, ParamValues};
 use punos::weave::{self, WeaveParams};
@@ -49,119 +50,49 @@ fn assert_clean(s: &Scene, what: &str) {
 }
 
 const NORMALS: [&str; 5] = ["analytic", "paper", "central", "screen", "flat"];
-const FRAMES: [&str; 3] = ["uv", "reference", "duff"];
 const AA: [&str; 3] = ["none", "bandlimit", "supersample"];
+
+/// Every case renders clean, and the shipped shader has every value the grid asks for
+/// (`expected` cases: none was skipped).
+fn assert_all_clean(cases: &[robustness::HardCase], expected: usize) {
+    assert_eq!(cases.len(), expected, "hard cases the shader refused");
+    for case in cases {
+        case.scene.check(layout()).unwrap();
+        assert_clean(&case.scene, &case.what);
+    }
+}
+
+/// Options of a choice in the shipped shader.
+fn options(name: &str) -> usize {
+    match &layout().field(name).map(|f| &f.kind) {
+        Some(ParamKind::Choice { options, .. }) => options.len(),
+        _ => layout().effect(name).map_or(0, |e| match &e.field.kind {
+            ParamKind::Choice { options, .. } => options.len(),
+            _ => 0,
+        }),
+    }
+}
 
 #[test]
 fn every_method_on_every_mesh_renders_clean() {
-    for mesh in MeshKind::ALL {
-        for normal in NORMALS {
-            for frame in FRAMES {
-                for aa in AA {
-                    let s = scene(
-                        mesh,
-                        &[
-                            ("normal_mode", normal),
-                            ("frame_mode", frame),
-                            ("aa_mode", aa),
-                            ("ss_grid", "2x2"),
-                        ],
-                    );
-                    assert_clean(&s, &format!("{mesh:?} {normal} {frame} {aa}"));
-                }
-            }
-        }
-    }
+    let expected = 3 * options("normal_mode") * options("frame_mode") * options("aa_mode");
+    assert_all_clean(&robustness::method_grid(layout()), expected);
 }
 
 #[test]
 fn extreme_valid_parameters_render_clean() {
-    // The ends of every documented range that changes the numbers, and combinations that
-    // make the phase huge or the slopes steep.
-    let cases: &[&[(&str, &str)]] = &[
-        &[("so", "0.001")],
-        &[("so", "100000")],
-        &[("so", "100000"), ("sa", "0.001"), ("se", "0.001")],
-        &[("sa", "1000"), ("se", "1000")],
-        &[("r", "0")],
-        &[("r", "100")],
-        &[("bump", "0")],
-        &[("bump", "10"), ("so", "2000")],
-        &[("fd_step", "0.000001")],
-        &[("fd_step", "1")],
-        &[("shininess", "512"), ("specular", "1")],
-        &[("shininess", "1"), ("ambient", "1")],
-        &[("offset_x", "100000"), ("offset_y", "-100000")],
-        &[
-            ("offset_x", "-100000"),
-            ("so", "100000"),
-            ("sa", "0.001"),
-            ("phase_mode", "naive"),
-        ],
-    ];
-    for (i, case) in cases.iter().enumerate() {
-        for mesh in MeshKind::ALL {
-            for (j, normal) in NORMALS.iter().enumerate() {
-                let mut values = case.to_vec();
-                values.push(("normal_mode", normal));
-                values.push(("aa_mode", AA[(i + j) % 3]));
-                values.push(("ss_grid", "2x2"));
-                assert_clean(&scene(mesh, &values), &format!("{mesh:?} {values:?}"));
-            }
-        }
-    }
+    assert_all_clean(
+        &robustness::extreme_parameters(layout()),
+        14 * 3 * options("normal_mode"),
+    );
 }
 
 #[test]
 fn degenerate_views_render_clean() {
-    let cam = |pitch: f32, distance: f32| OrbitCamera {
-        pitch,
-        distance,
-        ..Default::default()
-    };
-    let views = [
-        // Looking down on the sphere's poles, where the UV tangent pinches.
-        (MeshKind::Sphere, cam(89.9, 2.5), "north pole"),
-        (MeshKind::Sphere, cam(-89.9, 2.5), "south pole"),
-        // The plane's normal is +y, the reference frame's vector: parallel, from above.
-        (
-            MeshKind::Plane,
-            cam(89.9, 2.0),
-            "normal parallel to the reference",
-        ),
-        // 89.9 degrees from the normal: thin triangles on screen, huge footprints.
-        (MeshKind::Plane, cam(0.1, 2.0), "grazing 89.9 degrees"),
-        (
-            MeshKind::Plane,
-            cam(-35.0, 3.0),
-            "plane from below (back face)",
-        ),
-        // Inside the open cylinder: back faces everywhere; the seam is in view.
-        (MeshKind::Cylinder, cam(10.0, 0.3), "inside the cylinder"),
-        (
-            MeshKind::Cylinder,
-            cam(89.9, 3.0),
-            "cylinder along its axis",
-        ),
-    ];
-    for (mesh, camera, what) in views {
-        for frame in FRAMES {
-            for (j, normal) in NORMALS.iter().enumerate() {
-                let mut s = scene(
-                    mesh,
-                    &[
-                        ("normal_mode", normal),
-                        ("frame_mode", frame),
-                        ("aa_mode", AA[j % 3]),
-                        ("ss_grid", "2x2"),
-                    ],
-                );
-                s.camera = camera;
-                s.check(layout()).unwrap();
-                assert_clean(&s, &format!("{what} {frame} {normal}"));
-            }
-        }
-    }
+    assert_all_clean(
+        &robustness::degenerate_views(layout()),
+        7 * options("frame_mode") * options("normal_mode"),
+    );
 }
 
 #[test]

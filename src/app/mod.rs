@@ -37,6 +37,10 @@ pub struct Shown {
 
 type ShownHook = Box<dyn FnOnce(&Shown)>;
 
+/// Frames of a turntable taken in the window.
+#[cfg(not(target_arch = "wasm32"))]
+const TURNTABLE_FRAMES: u32 = 24;
+
 /// Largest screenshot side offered; the adapter's own limit may be lower.
 struct ShotSettings {
     at_viewport_size: bool,
@@ -315,17 +319,61 @@ impl PunosApp {
         }
     }
 
-    fn take_screenshot(&mut self) {
-        let Some(v) = &mut self.viewport else {
-            return;
-        };
+    /// The size screenshots and turntables are drawn at.
+    fn shot_size(&self) -> [u32; 2] {
         let [w, h] = if self.shot.at_viewport_size {
             self.viewport_px
         } else {
             [self.shot.width, self.shot.height]
         };
+        [w.max(1), h.max(1)]
+    }
+
+    /// A turntable of the scene at the screenshot's size, the light fixed, into a folder
+    /// beside the screenshots (as `punos render --turntable`).
+    #[cfg(not(target_arch = "wasm32"))]
+    fn take_turntable(&mut self) {
+        use crate::turntable;
+        let [width, height] = self.shot_size();
+        let spec = turntable::Spec {
+            frames: TURNTABLE_FRAMES,
+            light: turntable::Light::Fixed,
+            width,
+            height,
+        };
+        let first = turntable::frame(&self.scene, 0, spec.frames, spec.light);
+        if self.viewport.is_none() {
+            return;
+        }
+        let hash = self.reload.good().hash.clone();
+        let frames = match self.writes.turntable(&first, &hash, spec) {
+            Ok(frames) => frames,
+            Err(e) => return self.note(format!("turntable not saved: {e}")),
+        };
+        let v = self.viewport.as_mut().expect("checked above");
         let started = Instant::now();
-        match v.renderer.render_image(&self.scene, w.max(1), h.max(1)) {
+        let drawn = turntable::render(&mut v.renderer, &self.scene, spec, |k, scene, image| {
+            // A writer that stopped reports why itself.
+            let _ = frames.send((k, scene, image));
+            Ok::<(), turntable::TurntableError>(())
+        });
+        let ms = started.elapsed().as_secs_f64() * 1e3;
+        self.note(match drawn {
+            Ok(()) => format!(
+                "rendered a {}-frame turntable {width}x{height} in {ms:.0} ms; writing the PNGs",
+                spec.frames
+            ),
+            Err(e) => format!("turntable failed: {e}"),
+        });
+    }
+
+    fn take_screenshot(&mut self) {
+        let [w, h] = self.shot_size();
+        let Some(v) = &mut self.viewport else {
+            return;
+        };
+        let started = Instant::now();
+        match v.renderer.render_image(&self.scene, w, h) {
             Ok(image) => {
                 let meta = ShotMetadata {
                     scene: self.scene.clone(),
@@ -377,6 +425,16 @@ impl PunosApp {
             ui.toggle_value(&mut self.show_editor, "Shader editor");
             if ui.button("Screenshot").on_hover_text("F12").clicked() {
                 self.take_screenshot();
+            }
+            #[cfg(not(target_arch = "wasm32"))]
+            if ui
+                .button("Turntable")
+                .on_hover_text(format!(
+                    "{TURNTABLE_FRAMES} frames around the target at the screenshot's size"
+                ))
+                .clicked()
+            {
+                self.take_turntable();
             }
             ui.separator();
             match self.reload.status() {

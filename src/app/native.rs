@@ -1,7 +1,8 @@
-//! The native side of the app: files for screenshots and presets. PNG encoding of large
-//! screenshots takes seconds, so it runs on a thread and reports back.
+//! The native side of the app: files for screenshots, turntables and presets. PNG encoding
+//! of large pictures takes seconds, so it runs on a thread and reports back.
 
 use crate::scene_file::{self, ShotMetadata};
+use crate::turntable;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 
@@ -45,13 +46,56 @@ impl Writes {
     }
 }
 
+/// Milliseconds since the epoch: names that sort by time.
+fn stamp() -> u128 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_millis())
+}
+
+/// Frames per second of a turntable's animated PNG.
+const TURNTABLE_FPS: u32 = 12;
+
+/// A turntable frame on its way to the writer: its number, scene and picture.
+pub type TurntableFrame = (u32, crate::scene::Scene, image::RgbaImage);
+
+impl Writes {
+    /// Starts writing a turntable into a new folder in [`SHOT_DIR`]; the frames go in, in
+    /// order, through the returned channel (which holds two, so no more wait in memory).
+    pub fn turntable(
+        &self,
+        first: &crate::scene::Scene,
+        shader_hash: &str,
+        spec: turntable::Spec,
+    ) -> Result<mpsc::SyncSender<TurntableFrame>, String> {
+        let dir = Path::new(SHOT_DIR).join(format!("turntable-{}", stamp()));
+        let mut writer = turntable::Writer::create(&dir, first, shader_hash, spec, TURNTABLE_FPS)
+            .map_err(|e| e.to_string())?;
+        let (frames, incoming) = mpsc::sync_channel::<TurntableFrame>(2);
+        let (tx, ctx) = (self.tx.clone(), self.ctx.clone());
+        std::thread::spawn(move || {
+            let written = incoming
+                .iter()
+                .try_for_each(|(k, scene, image)| writer.frame(k, &scene, &image).map(drop))
+                .and_then(|()| writer.finish());
+            let _ = tx.send(match written {
+                Ok(_) => format!(
+                    "turntable of {} frames saved to {}",
+                    spec.frames,
+                    dir.display()
+                ),
+                Err(e) => format!("turntable not saved: {e}"),
+            });
+            ctx.request_repaint();
+        });
+        Ok(frames)
+    }
+}
+
 fn write_screenshot(image: &image::RgbaImage, meta: &ShotMetadata) -> Result<PathBuf, String> {
     let bytes = scene_file::encode_png(image, meta).map_err(|e| e.to_string())?;
     std::fs::create_dir_all(SHOT_DIR).map_err(|e| format!("{SHOT_DIR}: {e}"))?;
-    let stamp = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_millis());
-    let path = Path::new(SHOT_DIR).join(format!("punos-{stamp}.png"));
+    let path = Path::new(SHOT_DIR).join(format!("punos-{}.png", stamp()));
     // Written beside its final name and renamed, so no reader sees half a PNG.
     let tmp = path.with_extension("png.part");
     std::fs::write(&tmp, bytes).map_err(|e| format!("{}: {e}", tmp.display()))?;

@@ -815,6 +815,19 @@ impl Renderer {
         self.render_image_tiled(scene, width, height, tile)
     }
 
+    /// [`Renderer::render_image`], calling `on_tile(done, total)` after each tile: for
+    /// progress on large pictures.
+    pub fn render_image_progress(
+        &mut self,
+        scene: &Scene,
+        width: u32,
+        height: u32,
+        on_tile: &mut dyn FnMut(u32, u32),
+    ) -> Result<image::RgbaImage, RenderError> {
+        let tile = self.tile_side();
+        self.render_tiles(scene, width, height, tile, on_tile)
+    }
+
     /// [`Renderer::render_image`] with tiles of at most `tile` pixels a side.
     pub fn render_image_tiled(
         &mut self,
@@ -822,6 +835,17 @@ impl Renderer {
         width: u32,
         height: u32,
         tile: u32,
+    ) -> Result<image::RgbaImage, RenderError> {
+        self.render_tiles(scene, width, height, tile, &mut |_, _| {})
+    }
+
+    fn render_tiles(
+        &mut self,
+        scene: &Scene,
+        width: u32,
+        height: u32,
+        tile: u32,
+        on_tile: &mut dyn FnMut(u32, u32),
     ) -> Result<image::RgbaImage, RenderError> {
         const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
         if width == 0 || height == 0 || width > MAX_PICTURE_SIDE || height > MAX_PICTURE_SIDE {
@@ -835,6 +859,8 @@ impl Renderer {
             return Ok(image::RgbaImage::from_raw(width, height, texels).expect("size matches"));
         }
         let mut out = image::RgbaImage::new(width, height);
+        let total = width.div_ceil(tile) * height.div_ceil(tile);
+        let mut done = 0;
         for y0 in (0..height).step_by(tile as usize) {
             for x0 in (0..width).step_by(tile as usize) {
                 let (w, h) = (tile.min(width - x0), tile.min(height - y0));
@@ -842,6 +868,8 @@ impl Renderer {
                 let texels = self.render_texels_in(scene, w, h, FORMAT, Some(&window))?;
                 let piece = image::RgbaImage::from_raw(w, h, texels).expect("size matches");
                 image::imageops::replace(&mut out, &piece, x0 as i64, y0 as i64);
+                done += 1;
+                on_tile(done, total);
             }
         }
         Ok(out)
