@@ -2,7 +2,8 @@
 //!
 //! A golden is a punos PNG: it carries the scene that drew it and the shader's hash. The gate
 //! draws each golden's scene again with the current shader and compares the pictures by
-//! SSIM ([`crate::compare::ssim`], the worst of R, G, B). A failure leaves a heat map and a
+//! SSIM for structure and RMSE for colour ([`crate::compare`], each the worst of R, G, B),
+//! against [`MIN_SSIM`] and [`MAX_RMSE`]. A failure leaves a heat map and a
 //! golden | now | diff picture, and names what changed among the inputs the scene does not
 //! fix itself: the shader, and the defaults it gives to parameters and effects the scene
 //! leaves unset. Goldens written here record those resolved inputs (`punos:inputs`), so
@@ -22,9 +23,38 @@ use image::RgbaImage;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// SSIM below this fails: lavapipe against itself gives 1.0, other drivers about 0.99, and
-/// a visible change (a scale, a colour) well under 0.97.
+/// SSIM below this fails: lavapipe against itself gives 1.0, other drivers about 0.99. SSIM
+/// weighs structure: a scale change scores far below it, a colour change may not.
 pub const MIN_SSIM: f64 = 0.97;
+
+/// RMSE above this fails (2.5 of 255 levels, root-mean-square): one level of rounding on
+/// every pixel is 0.004, while a colour change SSIM misses (the warp's red and green swapped)
+/// is 0.014 or more.
+pub const MAX_RMSE: f64 = 0.01;
+
+/// What a picture must meet to pass.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Floors {
+    /// SSIM at least this (worst channel).
+    pub min_ssim: f64,
+    /// RMSE at most this (worst channel).
+    pub max_rmse: f64,
+}
+
+impl Default for Floors {
+    fn default() -> Self {
+        Floors {
+            min_ssim: MIN_SSIM,
+            max_rmse: MAX_RMSE,
+        }
+    }
+}
+
+impl std::fmt::Display for Floors {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "SSIM >= {}, RMSE <= {}", self.min_ssim, self.max_rmse)
+    }
+}
 
 /// The PNG iTXt keyword of the resolved inputs a golden was drawn with.
 pub const INPUTS_KEY: &str = "punos:inputs";
@@ -107,7 +137,8 @@ impl Inputs {
             let names: std::collections::BTreeSet<&String> = old.keys().chain(new.keys()).collect();
             for name in names {
                 match (old.get(name), new.get(name)) {
-                    (Some(a), Some(b)) if a != b => {
+                    // Compared as the GPU gets them (f32), not as JSON spelled them.
+                    (Some(a), Some(b)) if show(a) != show(b) => {
                         out.push(format!("{kind} {name} {} -> {}", show(a), show(b)))
                     }
                     (Some(a), None) => out.push(format!("{kind} {name} {} -> gone", show(a))),
@@ -231,7 +262,10 @@ impl Golden {
 #[derive(Clone, Debug)]
 pub struct Outcome {
     pub golden: PathBuf,
+    /// SSIM, worst channel.
     pub score: f64,
+    /// RMSE in [0, 1] of the 8-bit values, worst channel.
+    pub rmse: f64,
     pub passed: bool,
     /// What changed among the scene-relevant inputs since the golden was drawn.
     pub changes: Vec<String>,
@@ -241,8 +275,8 @@ pub struct Outcome {
 }
 
 impl Outcome {
-    /// One line: the golden, its score against the floor and what changed.
-    pub fn summary(&self, threshold: f64) -> String {
+    /// One line: the golden, its scores against the floors and what changed.
+    pub fn summary(&self, floors: Floors) -> String {
         let verdict = if self.passed { "ok" } else { "FAILED" };
         let changed = if self.changes.is_empty() {
             "no input changed".to_string()
@@ -250,9 +284,10 @@ impl Outcome {
             format!("changed: {}", self.changes.join("; "))
         };
         format!(
-            "{}: {verdict}, SSIM {:.5} (floor {threshold}); {changed}",
+            "{}: {verdict}, SSIM {:.5} RMSE {:.4} (pass: {floors}); {changed}",
             self.golden.display(),
-            self.score
+            self.score,
+            self.rmse
         )
     }
 }
@@ -263,12 +298,16 @@ pub fn check_golden(
     renderer: &mut Renderer,
     shader: &CompiledShader,
     golden: &Golden,
-    threshold: f64,
+    floors: Floors,
     out: &Path,
 ) -> Result<Outcome, CheckError> {
     let (w, h) = (golden.meta.width, golden.meta.height);
     let now = renderer.render_image(&golden.meta.scene, w, h)?;
     let score = compare::ssim(&golden.image, &now).map_err(|e| CheckError::Picture {
+        path: golden.path.clone(),
+        message: e.to_string(),
+    })?;
+    let rmse = compare::rmse(&golden.image, &now).map_err(|e| CheckError::Picture {
         path: golden.path.clone(),
         message: e.to_string(),
     })?;
@@ -285,7 +324,8 @@ pub fn check_golden(
     let mut outcome = Outcome {
         golden: golden.path.clone(),
         score,
-        passed: score >= threshold,
+        rmse,
+        passed: score >= floors.min_ssim && rmse <= floors.max_rmse,
         changes,
         heatmap: None,
         side_by_side: None,

@@ -199,6 +199,9 @@ struct CheckArgs {
     /// SSIM (worst channel) below which a golden fails.
     #[arg(long, default_value_t = punos::check::MIN_SSIM)]
     threshold: f64,
+    /// RMSE (worst channel, 0..1) above which a golden fails.
+    #[arg(long, default_value_t = punos::check::MAX_RMSE)]
+    max_rmse: f64,
     /// Rewrite every golden from its scene with the current shader.
     #[arg(long)]
     bless: bool,
@@ -667,6 +670,13 @@ fn run_check(args: &CheckArgs) -> Result<bool> {
     if !(args.threshold > 0.0 && args.threshold <= 1.0) {
         bail!("--threshold {}: an SSIM floor is in (0, 1]", args.threshold);
     }
+    if !(0.0..=1.0).contains(&args.max_rmse) {
+        bail!("--max-rmse {}: an RMSE bound is in [0, 1]", args.max_rmse);
+    }
+    let floors = check::Floors {
+        min_ssim: args.threshold,
+        max_rmse: args.max_rmse,
+    };
     let (label, source) = shader_source(&args.shader)?;
     let shader = shader::compile(&label, &source).map_err(|diagnostics| {
         if args.format == CheckFormat::Github {
@@ -712,9 +722,8 @@ fn run_check(args: &CheckArgs) -> Result<bool> {
             check::bless(&mut renderer, &shader, &golden)?;
             progress.println(&format!("{}: blessed", path.display()));
         } else {
-            let outcome =
-                check::check_golden(&mut renderer, &shader, &golden, args.threshold, &args.out)?;
-            let mut line = outcome.summary(args.threshold);
+            let outcome = check::check_golden(&mut renderer, &shader, &golden, floors, &args.out)?;
+            let mut line = outcome.summary(floors);
             if let (Some(diff), Some(side)) = (&outcome.heatmap, &outcome.side_by_side) {
                 line.push_str(&format!(
                     "; heat map {}, golden | now | diff {}",

@@ -4,7 +4,7 @@
 
 mod common;
 
-use punos::check::{self, Golden, MIN_SSIM};
+use punos::check::{self, Floors, Golden, MIN_SSIM};
 use punos::mesh::MeshKind;
 use punos::scene::Scene;
 use punos::shader::{self, CompiledShader};
@@ -36,7 +36,7 @@ fn check_all(
         .map(|path| {
             let golden = Golden::read(path, &shader.layout)
                 .unwrap_or_else(|e| panic!("{e} (run PUNOS_BLESS=1 cargo test --test golden)"));
-            check::check_golden(renderer, shader, &golden, MIN_SSIM, out).unwrap()
+            check::check_golden(renderer, shader, &golden, Floors::default(), out).unwrap()
         })
         .collect()
 }
@@ -67,12 +67,12 @@ fn every_mesh_matches_its_golden_image() {
     let out = scratch("failures");
     let outcomes = check_all(&mut renderer, shader, &dir, &out);
     for o in &outcomes {
-        eprintln!("{}", o.summary(MIN_SSIM));
+        eprintln!("{}", o.summary(Floors::default()));
     }
     let failures: Vec<String> = outcomes
         .iter()
         .filter(|o| !o.passed)
-        .map(|o| o.summary(MIN_SSIM))
+        .map(|o| o.summary(Floors::default()))
         .collect();
     assert!(failures.is_empty(), "{failures:#?} (pictures in {out:?})");
 }
@@ -122,11 +122,17 @@ fn the_gate_fails_a_visible_shader_change_passes_a_small_one_and_bless_resets_it
     }
     let warp = "color default=0.78,0.66,0.36";
     let changes = [
-        // A colour default (the warp's red halved) and a scale: both visible.
+        // Colour defaults (the warp's red halved; its red and green swapped, which SSIM alone
+        // passes) and a scale: all visible.
         (
             with_default(warp, "color default=0.39,0.66,0.36"),
             false,
             "parameter warp_color [0.78, 0.66, 0.36] -> [0.39, 0.66, 0.36]",
+        ),
+        (
+            with_default(warp, "color default=0.66,0.78,0.36"),
+            false,
+            "parameter warp_color [0.78, 0.66, 0.36] -> [0.66, 0.78, 0.36]",
         ),
         (
             with_default(
@@ -148,7 +154,7 @@ fn the_gate_fails_a_visible_shader_change_passes_a_small_one_and_bless_resets_it
         renderer.set_shader(changed).unwrap();
         let _ = std::fs::remove_dir_all(&out);
         for o in check_all(&mut renderer, changed, &dir, &out) {
-            let summary = o.summary(MIN_SSIM);
+            let summary = o.summary(Floors::default());
             eprintln!("{summary}");
             assert_eq!(o.passed, *passes, "{summary}");
             assert!(
@@ -181,7 +187,11 @@ fn the_gate_fails_a_visible_shader_change_passes_a_small_one_and_bless_resets_it
         check::bless(&mut renderer, changed, &golden).unwrap();
     }
     for o in check_all(&mut renderer, changed, &dir, &out) {
-        assert!(o.passed && o.changes.is_empty(), "{}", o.summary(MIN_SSIM));
+        assert!(
+            o.passed && o.changes.is_empty(),
+            "{}",
+            o.summary(Floors::default())
+        );
     }
 }
 

@@ -8,7 +8,7 @@ use proptest::prelude::*;
 use punos::bench::accuracy::bad_pixels;
 use punos::mesh::MeshKind;
 use punos::robustness;
-use punos::scene::{OrbitCamera, Scene};
+use punos::scene::Scene;
 use punos::shader::{ParamKind, ParamLayout, ParamValue, ParamValues};
 use punos::weave::{self, WeaveParams};
 
