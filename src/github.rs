@@ -4,7 +4,7 @@
 //! The runner splits a command at the first `::` after the name, the properties at `,` and
 //! each at its first `=`, then undoes `%25`, `%0D`, `%0A` in the message and, in property
 //! values, `%3A` and `%2C` too. So `%`, CR and LF are escaped everywhere, and `:` and `,`
-//! in property values.
+//! in property values. [`parse`] reads a line back the same way, strictly (for tests).
 
 use std::fmt::Write;
 
@@ -83,63 +83,84 @@ pub fn diagnostic(d: &crate::shader::Diagnostic) -> String {
     )
 }
 
+/// A workflow command as the runner reads it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Parsed {
+    pub name: String,
+    pub properties: Vec<(String, String)>,
+    pub message: String,
+}
+
+impl Parsed {
+    pub fn property(&self, key: &str) -> Option<&str> {
+        self.properties
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v.as_str())
+    }
+}
+
+/// A workflow command read the way the runner reads one: name, properties split at `,`
+/// and their first `=`, the message after the first `::` that follows the name, then
+/// each `%XX` the grammar knows decoded in one left-to-right pass (`%0D %0A %25` in the
+/// message; `%3A %2C` too in properties). Anything else is a parse error.
+pub fn parse(line: &str) -> Result<Parsed, String> {
+    if line.contains(['\r', '\n']) {
+        return Err("a raw line break ends the command early".into());
+    }
+    let rest = line.strip_prefix("::").ok_or("no leading ::")?;
+    let end = rest.find("::").ok_or("no :: before the message")?;
+    let (head, message) = (&rest[..end], &rest[end + 2..]);
+    let (name, props) = head.split_once(' ').unwrap_or((head, ""));
+    if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-') {
+        return Err(format!("bad command name `{name}`"));
+    }
+    let decode = |text: &str, codes: &[(&str, char)]| -> Result<String, String> {
+        let mut out = String::new();
+        let mut rest = text;
+        while let Some(at) = rest.find('%') {
+            out.push_str(&rest[..at]);
+            let code = rest.get(at..at + 3).ok_or("cut % escape")?;
+            let (_, c) = codes
+                .iter()
+                .find(|(k, _)| *k == code)
+                .ok_or(format!("unknown escape {code}"))?;
+            out.push(*c);
+            rest = &rest[at + 3..];
+        }
+        out.push_str(rest);
+        Ok(out)
+    };
+    let data = [("%25", '%'), ("%0D", '\r'), ("%0A", '\n')];
+    let prop = [
+        ("%25", '%'),
+        ("%0D", '\r'),
+        ("%0A", '\n'),
+        ("%3A", ':'),
+        ("%2C", ','),
+    ];
+    let mut properties = Vec::new();
+    if !props.is_empty() {
+        for p in props.split(',') {
+            let (k, v) = p
+                .split_once('=')
+                .ok_or(format!("property `{p}` has no ="))?;
+            if v.contains(':') {
+                return Err(format!("raw : in property `{p}`"));
+            }
+            properties.push((k.to_string(), decode(v, &prop)?));
+        }
+    }
+    Ok(Parsed {
+        name: name.to_string(),
+        properties,
+        message: decode(message, &data)?,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// A workflow command read the way the runner reads one: name, properties split at `,`
-    /// and their first `=`, the message after the first `::` that follows the name, then
-    /// each `%XX` the grammar knows decoded in one left-to-right pass (`%0D %0A %25` in the
-    /// message; `%3A %2C` too in properties). Anything else is a parse error.
-    fn parse(line: &str) -> Result<(String, Vec<(String, String)>, String), String> {
-        if line.contains(['\r', '\n']) {
-            return Err("a raw line break ends the command early".into());
-        }
-        let rest = line.strip_prefix("::").ok_or("no leading ::")?;
-        let end = rest.find("::").ok_or("no :: before the message")?;
-        let (head, message) = (&rest[..end], &rest[end + 2..]);
-        let (name, props) = head.split_once(' ').unwrap_or((head, ""));
-        if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-') {
-            return Err(format!("bad command name `{name}`"));
-        }
-        let decode = |text: &str, codes: &[(&str, char)]| -> Result<String, String> {
-            let mut out = String::new();
-            let mut rest = text;
-            while let Some(at) = rest.find('%') {
-                out.push_str(&rest[..at]);
-                let code = rest.get(at..at + 3).ok_or("cut % escape")?;
-                let (_, c) = codes
-                    .iter()
-                    .find(|(k, _)| *k == code)
-                    .ok_or(format!("unknown escape {code}"))?;
-                out.push(*c);
-                rest = &rest[at + 3..];
-            }
-            out.push_str(rest);
-            Ok(out)
-        };
-        let data = [("%25", '%'), ("%0D", '\r'), ("%0A", '\n')];
-        let prop = [
-            ("%25", '%'),
-            ("%0D", '\r'),
-            ("%0A", '\n'),
-            ("%3A", ':'),
-            ("%2C", ','),
-        ];
-        let mut properties = Vec::new();
-        if !props.is_empty() {
-            for p in props.split(',') {
-                let (k, v) = p
-                    .split_once('=')
-                    .ok_or(format!("property `{p}` has no ="))?;
-                if v.contains(':') {
-                    return Err(format!("raw : in property `{p}`"));
-                }
-                properties.push((k.to_string(), decode(v, &prop)?));
-            }
-        }
-        Ok((name.to_string(), properties, decode(message, &data)?))
-    }
 
     const HOSTILE: [&str; 7] = [
         "plain",
@@ -162,17 +183,20 @@ mod tests {
                     title: Some(format!("title: {message}")),
                 };
                 let line = command(Level::Warning, &at, message);
-                let (name, props, text) = parse(&line).unwrap_or_else(|e| panic!("{line}: {e}"));
-                assert_eq!(name, "warning");
-                assert_eq!(text, message, "{line}");
+                let parsed = parse(&line).unwrap_or_else(|e| panic!("{line}: {e}"));
+                assert_eq!(parsed.name, "warning");
+                assert_eq!(parsed.message, message, "{line}");
                 let expected = [
                     ("file", file.to_string()),
                     ("line", "12".into()),
                     ("col", "3".into()),
                     ("title", format!("title: {message}")),
                 ];
-                let got: Vec<(&str, String)> =
-                    props.iter().map(|(k, v)| (k.as_str(), v.clone())).collect();
+                let got: Vec<(&str, String)> = parsed
+                    .properties
+                    .iter()
+                    .map(|(k, v)| (k.as_str(), v.clone()))
+                    .collect();
                 assert_eq!(got, expected, "{line}");
             }
         }
@@ -193,9 +217,9 @@ mod tests {
             ("a.wgsl", "100%0A"),
         ] {
             let parsed = parse(&naive(file, message));
-            let round_trips = parsed.as_ref().is_ok_and(|(_, props, text)| {
-                props.first().is_some_and(|(_, f)| f == file) && text == message
-            });
+            let round_trips = parsed
+                .as_ref()
+                .is_ok_and(|p| p.property("file") == Some(file) && p.message == message);
             assert!(!round_trips, "{file} {message:?}: {parsed:?}");
         }
     }

@@ -297,3 +297,245 @@ fn bench_reload_prints_its_split() {
         assert!(out.contains(needle), "{needle}: {out}");
     }
 }
+
+/// The project's goldens copied into a scratch folder.
+fn golden_copy(name: &str) -> PathBuf {
+    let dir = temp(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    for mesh in ["plane", "cylinder", "sphere"] {
+        let from = format!("{}/tests/golden/{mesh}.png", env!("CARGO_MANIFEST_DIR"));
+        std::fs::copy(from, dir.join(format!("{mesh}.png"))).unwrap();
+    }
+    dir
+}
+
+#[test]
+fn check_fails_a_changed_default_writes_heat_maps_and_passes_after_bless() {
+    let goldens = golden_copy("check-goldens");
+    let out = temp("check-out");
+    let _ = std::fs::remove_dir_all(&out);
+    // The warp's red and green swapped: a colour default the picture shows.
+    let shader = temp("swapped.wgsl");
+    let source = punos::DEFAULT_SHADER.replacen(
+        "color default=0.78,0.66,0.36",
+        "color default=0.66,0.78,0.36",
+        1,
+    );
+    std::fs::write(&shader, source).unwrap();
+    let (dir, out_s, shader_s) = (
+        goldens.to_str().unwrap(),
+        out.to_str().unwrap(),
+        shader.to_str().unwrap(),
+    );
+    let check = ["check", "--golden", dir, "--shader", shader_s, "--out", out_s];
+
+    let o = punos(&check);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    for mesh in ["plane", "cylinder", "sphere"] {
+        let golden = goldens.join(format!("{mesh}.png"));
+        let line = stdout
+            .lines()
+            .find(|l| l.starts_with(golden.to_str().unwrap()))
+            .unwrap_or_else(|| panic!("{mesh} not named:\n{stdout}"));
+        assert!(line.contains("FAILED") && line.contains("RMSE"), "{line}");
+        assert!(
+            line.contains("parameter warp_color [0.78, 0.66, 0.36] -> [0.66, 0.78, 0.36]"),
+            "{line}"
+        );
+        for picture in ["diff", "side"] {
+            let path = out.join(format!("{mesh}-{picture}.png"));
+            assert!(path.exists() && line.contains(path.to_str().unwrap()), "{line}");
+        }
+    }
+    assert!(stdout.contains("numerics gate: ") && stdout.contains("all clean"));
+
+    // The same failures as annotations on each golden.
+    let mut github = check.to_vec();
+    github.extend(["--format", "github"]);
+    let o = punos(&github);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let annotations: Vec<punos::github::Parsed> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .filter(|l| l.starts_with("::"))
+        .map(|l| punos::github::parse(l).unwrap_or_else(|e| panic!("{l}: {e}")))
+        .collect();
+    assert_eq!(annotations.len(), 3, "{}", text(&o));
+    for a in &annotations {
+        assert_eq!(a.name, "error");
+        assert_eq!(a.property("title"), Some("visual regression"));
+        let file = a.property("file").unwrap();
+        assert!(file.starts_with(dir) && a.message.starts_with(file), "{a:?}");
+    }
+
+    // Within tolerance (one 8-bit step of the warp's red): passes.
+    let close = temp("close.wgsl");
+    let source = punos::DEFAULT_SHADER.replacen(
+        "color default=0.78,0.66,0.36",
+        "color default=0.785,0.66,0.36",
+        1,
+    );
+    std::fs::write(&close, source).unwrap();
+    let o = punos(&[
+        "check",
+        "--golden",
+        dir,
+        "--shader",
+        close.to_str().unwrap(),
+        "--out",
+        out_s,
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+
+    let mut bless = check.to_vec();
+    bless.push("--bless");
+    let o = punos(&bless);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let o = punos(&check);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("no input changed"));
+}
+
+#[test]
+fn check_that_cannot_run_exits_2_naming_why() {
+    let o = punos(&["check", "--golden", "no/such/dir"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("no/such/dir"), "{}", text(&o));
+    // A PNG without a scene cannot be checked.
+    let dir = temp("check-plain");
+    std::fs::create_dir_all(&dir).unwrap();
+    image::RgbaImage::new(4, 4).save(dir.join("x.png")).unwrap();
+    let o = punos(&["check", "--golden", dir.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("x.png") && text(&o).contains("no punos scene"));
+    // A shader that does not compile: the diagnostics as annotations on their line.
+    let (path, line) = broken_shader();
+    let o = punos(&[
+        "check",
+        "--golden",
+        "tests/golden",
+        "--shader",
+        path.to_str().unwrap(),
+        "--format",
+        "github",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let first = String::from_utf8_lossy(&o.stdout).lines().next().unwrap().to_string();
+    let a = punos::github::parse(&first).unwrap();
+    assert_eq!(a.property("line"), Some(line.to_string().as_str()), "{first}");
+}
+
+#[test]
+fn validate_github_format_puts_errors_on_their_line() {
+    // A file name with the characters properties must escape.
+    let (broken, line) = broken_shader();
+    let path = temp("odd, name: a%b.wgsl");
+    std::fs::copy(&broken, &path).unwrap();
+    let file = path.to_str().unwrap();
+    let o = punos(&["validate", file, "--format", "github"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(!stdout.is_empty());
+    for l in stdout.lines() {
+        let a = punos::github::parse(l).unwrap_or_else(|e| panic!("{l}: {e}"));
+        assert_eq!(a.name, "error");
+        assert_eq!(a.property("file"), Some(file), "{l}");
+        assert_eq!(a.property("line"), Some(line.to_string().as_str()), "{l}");
+        let col: u32 = a.property("col").unwrap().parse().unwrap();
+        assert!(col > 1, "{l}");
+        assert!(a.message.len() > 3, "{l}");
+    }
+    let o = punos(&["validate", "--format", "github"]);
+    assert!(o.status.success() && o.stdout.is_empty(), "{}", text(&o));
+}
+
+#[test]
+fn the_workflow_runs_what_ci_runs_and_it_passes() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let workflow = std::fs::read_to_string(format!("{root}/.github/workflows/shader.yml")).unwrap();
+    let ci = std::fs::read_to_string(format!("{root}/.ci/run")).unwrap();
+    assert!(workflow.contains("mesa-vulkan-drivers"), "lavapipe installed");
+    let commands: Vec<&str> = workflow
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("run: cargo run --quiet -- "))
+        .collect();
+    assert_eq!(commands.len(), 2, "validate and check");
+    for command in &commands {
+        let line = format!("cargo run --quiet -- {command}");
+        assert!(ci.lines().any(|l| l == line), "`{line}` is not in .ci/run");
+        let args: Vec<&str> = command.split_whitespace().collect();
+        let o = punos(&args);
+        assert!(o.status.success(), "{command}: {}", text(&o));
+        assert!(!String::from_utf8_lossy(&o.stdout).contains("::error"));
+    }
+}
+
+#[test]
+fn a_turntable_turns_in_order_closes_the_circle_and_each_frame_restores() {
+    let dir = temp("turntable");
+    let _ = std::fs::remove_dir_all(&dir);
+    let o = punos(&[
+        "render",
+        "--turntable",
+        "24",
+        "--width",
+        "512",
+        "--height",
+        "512",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    eprintln!("{}", text(&o));
+    let frame = |k: u32| dir.join(punos::turntable::frame_name(k, 24));
+    let pictures: Vec<image::RgbaImage> = (0..24)
+        .map(|k| image::open(frame(k)).unwrap().to_rgba8())
+        .collect();
+    assert!(pictures.iter().all(|p| p.dimensions() == (512, 512)));
+    // Each frame carries its scene: the camera turned by 15 degrees a frame.
+    let layout = punos::shader::compile("weave.wgsl", punos::DEFAULT_SHADER)
+        .unwrap()
+        .layout;
+    let yaw0 = punos::scene::Scene::new(punos::mesh::MeshKind::Plane).camera.yaw;
+    for k in 0..24 {
+        let bytes = std::fs::read(frame(k)).unwrap();
+        let meta = punos::scene_file::scene_from_png(&bytes, &layout).unwrap();
+        let expect = (yaw0 + 15.0 * k as f32) % 360.0;
+        assert!((meta.scene.camera.yaw - expect).abs() < 1e-3, "frame {k}");
+    }
+    let ssim = |a: usize, b: usize| punos::compare::ssim(&pictures[a], &pictures[b]).unwrap();
+    for k in 0..23 {
+        assert_ne!(pictures[k], pictures[k + 1], "frames {k} and {}", k + 1);
+    }
+    // In order around the circle: the neighbours of frame 0 (one step either way, the
+    // last frame being the step before a full turn) resemble it more than the far side.
+    let (next, last, opposite) = (ssim(0, 1), ssim(0, 23), ssim(0, 12));
+    eprintln!("SSIM to frame 0: next {next:.4}, last {last:.4}, opposite {opposite:.4}");
+    assert!(next > opposite && last > opposite, "{next} {last} {opposite}");
+    // The scene of frame k restores frame k.
+    let again = temp("turntable-again.png");
+    let o = punos(&[
+        "render",
+        "--from",
+        frame(7).to_str().unwrap(),
+        "--width",
+        "512",
+        "--height",
+        "512",
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(image::open(&again).unwrap().to_rgba8(), pictures[7]);
+    // The animated PNG: 24 frames, looping, frame 0 as its still.
+    let file = std::fs::File::open(dir.join(punos::turntable::ANIMATION_NAME)).unwrap();
+    let mut reader = png::Decoder::new(std::io::BufReader::new(file))
+        .read_info()
+        .unwrap();
+    let control = reader.info().animation_control.unwrap();
+    assert_eq!((control.num_frames, control.num_plays), (24, 0));
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    reader.next_frame(&mut buf).unwrap();
+    assert_eq!(buf, pictures[0].as_raw()[..]);
+}
