@@ -328,7 +328,9 @@ fn check_fails_a_changed_default_writes_heat_maps_and_passes_after_bless() {
         out.to_str().unwrap(),
         shader.to_str().unwrap(),
     );
-    let check = ["check", "--golden", dir, "--shader", shader_s, "--out", out_s];
+    let check = [
+        "check", "--golden", dir, "--shader", shader_s, "--out", out_s,
+    ];
 
     let o = punos(&check);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
@@ -346,7 +348,10 @@ fn check_fails_a_changed_default_writes_heat_maps_and_passes_after_bless() {
         );
         for picture in ["diff", "side"] {
             let path = out.join(format!("{mesh}-{picture}.png"));
-            assert!(path.exists() && line.contains(path.to_str().unwrap()), "{line}");
+            assert!(
+                path.exists() && line.contains(path.to_str().unwrap()),
+                "{line}"
+            );
         }
     }
     assert!(stdout.contains("numerics gate: ") && stdout.contains("all clean"));
@@ -366,7 +371,10 @@ fn check_fails_a_changed_default_writes_heat_maps_and_passes_after_bless() {
         assert_eq!(a.name, "error");
         assert_eq!(a.property("title"), Some("visual regression"));
         let file = a.property("file").unwrap();
-        assert!(file.starts_with(dir) && a.message.starts_with(file), "{a:?}");
+        assert!(
+            file.starts_with(dir) && a.message.starts_with(file),
+            "{a:?}"
+        );
     }
 
     // Within tolerance (one 8-bit step of the warp's red): passes.
@@ -421,9 +429,17 @@ fn check_that_cannot_run_exits_2_naming_why() {
         "github",
     ]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    let first = String::from_utf8_lossy(&o.stdout).lines().next().unwrap().to_string();
+    let first = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .next()
+        .unwrap()
+        .to_string();
     let a = punos::github::parse(&first).unwrap();
-    assert_eq!(a.property("line"), Some(line.to_string().as_str()), "{first}");
+    assert_eq!(
+        a.property("line"),
+        Some(line.to_string().as_str()),
+        "{first}"
+    );
 }
 
 #[test]
@@ -455,7 +471,10 @@ fn the_workflow_runs_what_ci_runs_and_it_passes() {
     let root = env!("CARGO_MANIFEST_DIR");
     let workflow = std::fs::read_to_string(format!("{root}/.github/workflows/shader.yml")).unwrap();
     let ci = std::fs::read_to_string(format!("{root}/.ci/run")).unwrap();
-    assert!(workflow.contains("mesa-vulkan-drivers"), "lavapipe installed");
+    assert!(
+        workflow.contains("mesa-vulkan-drivers"),
+        "lavapipe installed"
+    );
     let commands: Vec<&str> = workflow
         .lines()
         .filter_map(|l| l.trim().strip_prefix("run: cargo run --quiet -- "))
@@ -497,7 +516,9 @@ fn a_turntable_turns_in_order_closes_the_circle_and_each_frame_restores() {
     let layout = punos::shader::compile("weave.wgsl", punos::DEFAULT_SHADER)
         .unwrap()
         .layout;
-    let yaw0 = punos::scene::Scene::new(punos::mesh::MeshKind::Plane).camera.yaw;
+    let yaw0 = punos::scene::Scene::new(punos::mesh::MeshKind::Plane)
+        .camera
+        .yaw;
     for k in 0..24 {
         let bytes = std::fs::read(frame(k)).unwrap();
         let meta = punos::scene_file::scene_from_png(&bytes, &layout).unwrap();
@@ -512,7 +533,10 @@ fn a_turntable_turns_in_order_closes_the_circle_and_each_frame_restores() {
     // last frame being the step before a full turn) resemble it more than the far side.
     let (next, last, opposite) = (ssim(0, 1), ssim(0, 23), ssim(0, 12));
     eprintln!("SSIM to frame 0: next {next:.4}, last {last:.4}, opposite {opposite:.4}");
-    assert!(next > opposite && last > opposite, "{next} {last} {opposite}");
+    assert!(
+        next > opposite && last > opposite,
+        "{next} {last} {opposite}"
+    );
     // The scene of frame k restores frame k.
     let again = temp("turntable-again.png");
     let o = punos(&[
