@@ -563,3 +563,52 @@ fn a_turntable_turns_in_order_closes_the_circle_and_each_frame_restores() {
     reader.next_frame(&mut buf).unwrap();
     assert_eq!(buf, pictures[0].as_raw()[..]);
 }
+
+#[test]
+fn check_fails_a_shader_that_goes_out_of_range_on_a_hard_case() {
+    // Negative colour at huge scales only: the goldens still pass, the numerics gate must not.
+    let shader = temp("negative-far.wgsl");
+    let line = "return view_colour(colour, n_avg, safe_normalize(n_avg, n), height, tbn, p);";
+    assert!(punos::DEFAULT_SHADER.contains(line));
+    let source = punos::DEFAULT_SHADER.replacen(
+        line,
+        "return view_colour(select(colour, -colour, params.so > 50000.0), n_avg, \
+         safe_normalize(n_avg, n), height, tbn, p);",
+        1,
+    );
+    std::fs::write(&shader, source).unwrap();
+    let o = punos(&[
+        "check",
+        "--golden",
+        "tests/golden",
+        "--shader",
+        shader.to_str().unwrap(),
+        "--out",
+        temp("negative-out").to_str().unwrap(),
+        "--format",
+        "github",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let goldens = stdout
+        .lines()
+        .find(|l| l.starts_with("checked 3 goldens"))
+        .unwrap();
+    assert!(!goldens.contains("FAILED"), "{goldens}");
+    let flagged: Vec<&str> = stdout
+        .lines()
+        .filter(|l| l.starts_with("numerics gate FAILED"))
+        .collect();
+    assert!(!flagged.is_empty(), "{stdout}");
+    assert!(
+        flagged.iter().all(|l| l.contains("\"so\", \"100000\"")),
+        "{stdout}"
+    );
+    let annotations = stdout
+        .lines()
+        .filter(|l| l.starts_with("::error"))
+        .map(|l| punos::github::parse(l).unwrap())
+        .filter(|a| a.property("title") == Some("numerics gate"))
+        .count();
+    assert_eq!(annotations, flagged.len());
+}
