@@ -224,3 +224,55 @@ fn screenshots_and_presets_restore_scenes() {
     assert!(h.state().messages().last().unwrap().contains("tatami"));
     assert_ne!(h.state().scene(), &before);
 }
+
+#[test]
+fn the_turntable_button_writes_frames_that_carry_their_scenes() {
+    let (mut h, _source) = harness();
+    h.run();
+    let before: Vec<_> = std::fs::read_dir("screenshots")
+        .map(|d| d.flatten().map(|e| e.path()).collect())
+        .unwrap_or_default();
+    h.get_by_label("Turntable").click();
+    let mut saved = None;
+    for _ in 0..600 {
+        h.run();
+        saved = h
+            .state()
+            .messages()
+            .iter()
+            .find(|m| m.starts_with("turntable"))
+            .cloned();
+        if saved
+            .as_ref()
+            .is_some_and(|m| m.contains("saved") || m.contains("not"))
+        {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let saved = saved.expect("the turntable reported back");
+    let dir = std::fs::read_dir("screenshots")
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| !before.contains(p) && p.to_string_lossy().contains("turntable-"))
+        .unwrap_or_else(|| panic!("no folder: {saved}"));
+    let frames: Vec<_> = (0..24)
+        .map(|k| dir.join(punos::turntable::frame_name(k, 24)))
+        .collect();
+    let layout = h.state().shader().layout.clone();
+    let yaw = h.state().scene().camera.yaw;
+    let result = std::panic::catch_unwind(|| {
+        assert!(saved.contains("turntable of 24 frames saved"), "{saved}");
+        for (k, frame) in frames.iter().enumerate() {
+            let bytes = std::fs::read(frame).unwrap();
+            let meta = punos::scene_file::scene_from_png(&bytes, &layout).unwrap();
+            let expect = (yaw + 15.0 * k as f32) % 360.0;
+            assert!((meta.scene.camera.yaw - expect).abs() < 1e-3, "frame {k}");
+        }
+        assert!(dir.join(punos::turntable::ANIMATION_NAME).exists());
+    });
+    std::fs::remove_dir_all(&dir).unwrap();
+    let _ = std::fs::remove_dir("screenshots");
+    result.unwrap();
+}
