@@ -8,7 +8,10 @@
 pub mod app;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod bench;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod check;
 pub mod double_double;
+pub mod github;
 pub mod gpu;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod measure;
@@ -23,6 +26,7 @@ pub mod scene_file;
 pub use punos_serve as serve;
 pub mod shader;
 pub mod source;
+pub mod turntable;
 pub mod weave;
 #[cfg(target_arch = "wasm32")]
 pub mod web;
