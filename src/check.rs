@@ -13,8 +13,8 @@
 //! The numerics gate draws the shader's `check` view over the hard-case grid
 //! ([`crate::robustness::hard_cases`]): no pixel may be non-finite or out of range.
 
-use crate::measure::compare;
 use crate::gpu::{RenderError, Renderer};
+use crate::measure::compare;
 use crate::robustness::{self, HardCase};
 use crate::scene::Scene;
 use crate::scene_file::{self, SceneFileError, ShotMetadata};

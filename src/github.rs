@@ -100,31 +100,52 @@ impl Parsed {
     }
 }
 
+/// Why a line is not a workflow command.
+#[derive(Debug, thiserror::Error)]
+pub enum ParseError {
+    #[error("a raw line break ends the command early")]
+    LineBreak,
+    #[error("no leading ::")]
+    NoPrefix,
+    #[error("no :: before the message")]
+    NoMessage,
+    #[error("bad command name `{0}`")]
+    Name(String),
+    #[error("cut % escape")]
+    CutEscape,
+    #[error("unknown escape {0}")]
+    Escape(String),
+    #[error("property `{0}` has no =")]
+    NoEquals(String),
+    #[error("raw : in property `{0}`")]
+    RawColon(String),
+}
+
 /// A workflow command read the way the runner reads one: name, properties split at `,`
 /// and their first `=`, the message after the first `::` that follows the name, then
 /// each `%XX` the grammar knows decoded in one left-to-right pass (`%0D %0A %25` in the
 /// message; `%3A %2C` too in properties). Anything else is a parse error.
-pub fn parse(line: &str) -> Result<Parsed, String> {
+pub fn parse(line: &str) -> Result<Parsed, ParseError> {
     if line.contains(['\r', '\n']) {
-        return Err("a raw line break ends the command early".into());
+        return Err(ParseError::LineBreak);
     }
-    let rest = line.strip_prefix("::").ok_or("no leading ::")?;
-    let end = rest.find("::").ok_or("no :: before the message")?;
+    let rest = line.strip_prefix("::").ok_or(ParseError::NoPrefix)?;
+    let end = rest.find("::").ok_or(ParseError::NoMessage)?;
     let (head, message) = (&rest[..end], &rest[end + 2..]);
     let (name, props) = head.split_once(' ').unwrap_or((head, ""));
     if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-') {
-        return Err(format!("bad command name `{name}`"));
+        return Err(ParseError::Name(name.to_string()));
     }
-    let decode = |text: &str, codes: &[(&str, char)]| -> Result<String, String> {
+    let decode = |text: &str, codes: &[(&str, char)]| -> Result<String, ParseError> {
         let mut out = String::new();
         let mut rest = text;
         while let Some(at) = rest.find('%') {
             out.push_str(&rest[..at]);
-            let code = rest.get(at..at + 3).ok_or("cut % escape")?;
+            let code = rest.get(at..at + 3).ok_or(ParseError::CutEscape)?;
             let (_, c) = codes
                 .iter()
                 .find(|(k, _)| *k == code)
-                .ok_or(format!("unknown escape {code}"))?;
+                .ok_or_else(|| ParseError::Escape(code.to_string()))?;
             out.push(*c);
             rest = &rest[at + 3..];
         }
@@ -144,9 +165,9 @@ pub fn parse(line: &str) -> Result<Parsed, String> {
         for p in props.split(',') {
             let (k, v) = p
                 .split_once('=')
-                .ok_or(format!("property `{p}` has no ="))?;
+                .ok_or_else(|| ParseError::NoEquals(p.to_string()))?;
             if v.contains(':') {
-                return Err(format!("raw : in property `{p}`"));
+                return Err(ParseError::RawColon(p.to_string()));
             }
             properties.push((k.to_string(), decode(v, &prop)?));
         }

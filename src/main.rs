@@ -407,7 +407,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", report(&e));
             ExitCode::FAILURE
         }
     }
@@ -678,12 +678,26 @@ impl Progress {
     }
 }
 
+/// An error and its causes on one line. The library's errors often name their cause in
+/// their own message already (`path: reason`); a cause said once is not repeated.
+fn report(e: &anyhow::Error) -> String {
+    let mut line = e.to_string();
+    for cause in e.chain().skip(1) {
+        let cause = cause.to_string();
+        if !line.contains(&cause) {
+            line.push_str(": ");
+            line.push_str(&cause);
+        }
+    }
+    line
+}
+
 fn check(args: &CheckArgs) -> ExitCode {
     match run_check(args) {
         Ok(true) => ExitCode::SUCCESS,
         Ok(false) => ExitCode::from(1),
         Err(e) => {
-            let message = format!("{e:#}");
+            let message = report(&e);
             if args.format == CheckFormat::Github {
                 let at = punos::github::Location {
                     title: Some("punos check cannot run".into()),
@@ -702,7 +716,7 @@ fn check(args: &CheckArgs) -> ExitCode {
 
 /// The gate; `Ok(false)` where a golden or a hard case fails.
 fn run_check(args: &CheckArgs) -> Result<bool> {
-    use punos::check::{self, CheckError, Golden};
+    use punos::check;
     use punos::github::{self, Level, Location};
     if !(args.threshold > 0.0 && args.threshold <= 1.0) {
         bail!("--threshold {}: an SSIM floor is in (0, 1]", args.threshold);
@@ -733,6 +747,24 @@ fn run_check(args: &CheckArgs) -> Result<bool> {
             println!("{}", github::command(Level::Error, &at, message));
         }
     };
+    let failed = check_goldens(args, &mut renderer, &shader, &paths, floors, &annotate)?;
+    let bad = numerics_gate(&mut renderer, &shader, &label, &annotate)?;
+    Ok(failed == 0 && bad == 0)
+}
+
+/// Where `check` reports a failure: a workflow command under `--format github`.
+type Annotate<'a> = dyn Fn(&Path, &str, &str) + 'a;
+
+/// Re-renders (or, with `--bless`, rewrites) every golden; returns how many failed.
+fn check_goldens(
+    args: &CheckArgs,
+    renderer: &mut punos::gpu::Renderer,
+    shader: &CompiledShader,
+    paths: &[PathBuf],
+    floors: punos::check::Floors,
+    annotate: &Annotate,
+) -> Result<usize> {
+    use punos::check::{self, CheckError, Golden};
     let started = Instant::now();
     let mut failed = 0;
     let mut progress = Progress::new("goldens", paths.len() as u64);
@@ -756,10 +788,10 @@ fn run_check(args: &CheckArgs) -> Result<bool> {
             Err(e) => return Err(e.into()),
         };
         if args.bless {
-            check::bless(&mut renderer, &shader, &golden)?;
+            check::bless(renderer, shader, &golden)?;
             progress.println(&format!("{}: blessed", path.display()));
         } else {
-            let outcome = check::check_golden(&mut renderer, &shader, &golden, floors, &args.out)?;
+            let outcome = check::check_golden(renderer, shader, &golden, floors, &args.out)?;
             let mut line = outcome.summary(floors);
             if let (Some(diff), Some(side)) = (&outcome.heatmap, &outcome.side_by_side) {
                 line.push_str(&format!(
@@ -789,12 +821,23 @@ fn run_check(args: &CheckArgs) -> Result<bool> {
         }
     );
 
+    Ok(failed)
+}
+
+/// The `check` view over the hard-case grid; returns how many cases had a bad pixel.
+fn numerics_gate(
+    renderer: &mut punos::gpu::Renderer,
+    shader: &CompiledShader,
+    label: &str,
+    annotate: &Annotate,
+) -> Result<usize> {
+    use punos::check;
     let started = Instant::now();
-    let cases = check::numerics_cases(&shader);
+    let cases = check::numerics_cases(shader);
     let mut bad = Vec::new();
     let mut progress = Progress::new("hard cases", cases.len() as u64);
     for (i, case) in cases.iter().enumerate() {
-        if let Some(b) = check::numerics_case(&mut renderer, &shader, case)? {
+        if let Some(b) = check::numerics_case(renderer, shader, case)? {
             bad.push(b);
         }
         progress.set(i as u64 + 1);
@@ -806,7 +849,7 @@ fn run_check(args: &CheckArgs) -> Result<bool> {
             b.what, b.bad_pixels
         );
         println!("numerics gate FAILED: {message}");
-        annotate(Path::new(&label), "numerics gate", &message);
+        annotate(Path::new(label), "numerics gate", &message);
     }
     println!(
         "numerics gate: {} hard cases through the check view in {:.1} s, {}",
@@ -818,7 +861,7 @@ fn run_check(args: &CheckArgs) -> Result<bool> {
             format!("{} FAILED", bad.len())
         }
     );
-    Ok(failed == 0 && bad.is_empty())
+    Ok(bad.len())
 }
 
 fn probe(points_path: &Path, out: &Path, shader_arg: &ShaderArg, params: &ParamArgs) -> Result<()> {

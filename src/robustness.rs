@@ -423,5 +423,5 @@ pub fn check_view_bad_pixels(
     }
     let [w, h] = HARD_CASE_SIZE;
     let linear = renderer.render_linear(&check, w, h)?;
-    Ok(Some(crate::bench::accuracy::bad_pixels(&linear)))
+    Ok(Some(crate::measure::error::bad_pixels(&linear)))
 }

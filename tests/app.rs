@@ -38,8 +38,8 @@ fn a_field_added_to_the_shader_gets_its_control() {
     assert!(h.query_all_by_label("Overall scale s_o").next().is_some());
     assert!(h.query_all_by_label("Fibre sheen").next().is_none());
     let text = punos::DEFAULT_SHADER.replace(
-        "    parallax_steps: f32,\n}",
-        "    parallax_steps: f32,\n    // @ui label=\"Fibre sheen\" toggle default=true\n    sheen: u32,\n}",
+        "    bl_sigma_points: u32,\n}",
+        "    bl_sigma_points: u32,\n    // @ui label=\"Fibre sheen\" toggle default=true\n    sheen: u32,\n}",
     );
     source.push(SourceEvent::Changed(text.clone()));
     h.run();
@@ -48,7 +48,7 @@ fn a_field_added_to_the_shader_gets_its_control() {
     let layout = &app.shader().layout;
     assert_eq!(
         layout.field("sheen").unwrap().offset,
-        layout.field("parallax_steps").unwrap().offset + 4
+        layout.field("bl_sigma_points").unwrap().offset + 4
     );
     assert_eq!(app.renderer_shader_hash(), Some(shader::source_hash(&text)));
     // The new field's default reaches the uniform buffer at its offset.

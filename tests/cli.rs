@@ -577,7 +577,8 @@ fn a_turntable_turns_in_order_closes_the_circle_and_each_frame_restores() {
         let expect = (yaw0 + 15.0 * k as f32) % 360.0;
         assert!((meta.scene.camera.yaw - expect).abs() < 1e-3, "frame {k}");
     }
-    let ssim = |a: usize, b: usize| punos::measure::compare::ssim(&pictures[a], &pictures[b]).unwrap();
+    let ssim =
+        |a: usize, b: usize| punos::measure::compare::ssim(&pictures[a], &pictures[b]).unwrap();
     for k in 0..23 {
         assert_ne!(pictures[k], pictures[k + 1], "frames {k} and {}", k + 1);
     }

@@ -337,14 +337,14 @@ mod tests {
     #[test]
     fn an_added_field_gets_a_control_at_its_offset() {
         let src = crate::DEFAULT_SHADER.replace(
-            "    parallax_steps: f32,\n}",
-            "    parallax_steps: f32,\n    // @ui label=\"Fibre sheen\" toggle default=true\n    sheen: u32,\n    // @ui label=\"Tint\" color default=1,0,0\n    tint: vec3<f32>,\n}",
+            "    bl_sigma_points: u32,\n}",
+            "    bl_sigma_points: u32,\n    // @ui label=\"Fibre sheen\" toggle default=true\n    sheen: u32,\n    // @ui label=\"Tint\" color default=1,0,0\n    tint: vec3<f32>,\n}",
         );
         let shader = crate::shader::compile("weave.wgsl", &src).unwrap();
         let cs = controls(&shader.layout);
         let last = cs
             .iter()
-            .find(|c| c.name == "parallax_steps")
+            .find(|c| c.name == "bl_sigma_points")
             .unwrap()
             .offset;
         let sheen = cs.iter().find(|c| c.name == "sheen").unwrap();

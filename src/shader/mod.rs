@@ -309,12 +309,12 @@ mod tests {
     #[test]
     fn a_new_field_is_reflected_with_its_offset() {
         let src = crate::DEFAULT_SHADER.replace(
-            "    parallax_steps: f32,\n}",
-            "    parallax_steps: f32,\n    // @ui label=\"Fuzz\" range=0..2 default=0.5\n    fuzz: f32,\n}",
+            "    bl_sigma_points: u32,\n}",
+            "    bl_sigma_points: u32,\n    // @ui label=\"Fuzz\" range=0..2 default=0.5\n    fuzz: f32,\n}",
         );
         let shader = compile("weave.wgsl", &src).unwrap();
         let fuzz = shader.layout.field("fuzz").unwrap();
-        let last = shader.layout.field("parallax_steps").unwrap();
+        let last = shader.layout.field("bl_sigma_points").unwrap();
         assert_eq!(fuzz.offset, last.offset + 4);
         assert_eq!(fuzz.label, "Fuzz");
         let bytes = shader.layout.encode(&shader.layout.defaults());
