@@ -193,7 +193,7 @@ fn test() -> Result<()> {
     let xdg = runtime_dir()?;
     step(
         "Rust tests: build and run (`cargo test`)",
-        "the first time about 15 min, later 5 min: they run on a software GPU",
+        "the first time about 11 min (mostly building), later under 2 min",
         || {
             run(Command::new("cargo")
                 .current_dir(root())

@@ -65,7 +65,7 @@ pub fn build() -> Result<PathBuf> {
     ensure_wasm_target()?;
     step(
         "web bundle: the wasm (release build for wasm32)",
-        "the first time about 5 min, then seconds",
+        "the first time about 3 min, then seconds",
         || {
             run(Command::new("cargo").current_dir(root()).args([
                 "rustc",
@@ -278,7 +278,7 @@ pub fn browser_tests(xdg: &Path) -> Result<()> {
     tests.sort();
     step(
         "browser tests (headless Chromium, WebGPU and WebGL2)",
-        "about 3 min",
+        "about 30 s",
         || {
             run(Command::new("node")
                 .current_dir(&dir)
