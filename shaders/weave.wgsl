@@ -151,6 +151,8 @@ const DEBUG_VIEW_NORMAL: u32 = 2u;
 const DEBUG_VIEW_TANGENT: u32 = 3u;
 const DEBUG_VIEW_UV: u32 = 4u;
 const DEBUG_VIEW_CHECK: u32 = 5u;
+const BL_SIGMA_POINTS_2X2: u32 = 0u;
+const BL_SIGMA_POINTS_4X4: u32 = 1u;
 
 const PI: f32 = 3.14159265358979;
 const TAU: f32 = 6.28318530717959;
@@ -287,10 +289,6 @@ fn weave_height(p: vec2<f32>) -> f32 {
     return weave_sample(p).x;
 }
 
-fn weave_gradient(p: vec2<f32>) -> vec2<f32> {
-    return weave_sample(p).yz;
-}
-
 // Width in cycles of the soft edge between warp and weft in the colour.
 const WARP_EDGE: f32 = 0.1;
 
@@ -308,7 +306,8 @@ fn warp_visibility(p: vec2<f32>) -> f32 {
 // is the parallelogram p + s dpdx(p) + t dpdy(p), s, t in [-1/2, 1/2] (a box pixel filter,
 // the area the supersampling grid covers). A plane wave exp(i w.p) averages over it to
 // exp(i w.p0) sinc(w.dx / 2 pi) sinc(w.dy / 2 pi). |sin e| depends on e alone, whose
-// distribution over the parallelogram is a trapezoid: filtered exactly. sign(sin e) =
+// distribution over the parallelogram is a trapezoid: filtered exactly (below a width product
+// of TRAPEZOID_MIN_AREA, a box of the same variance). sign(sin e) =
 // (4/pi) sum_{n odd} sin(n e) / n turns each term of sin a sign(sin e) into two plane waves
 // cos(a -+ n e): the first `bl_harmonics` terms are exact, the rest (the trapezoid-filtered
 // square wave minus those harmonics) is taken as separable, which is exact for a footprint
@@ -349,8 +348,8 @@ fn square_filtered(t: f32, w: f32) -> f32 {
     if w > 0.5 {
         return clamp((square_integral(t + 0.5 * w) - square_integral(t - 0.5 * w)) / w, -1.0, 1.0);
     }
-    let edge = nearest_edge(t);
     if w > 0.0 {
+        let edge = nearest_edge(t);
         return edge.y * clamp(2.0 * edge.x / w, -1.0, 1.0);
     }
     return select(-1.0, 1.0, fract(t) < 0.5);
@@ -511,7 +510,8 @@ fn pattern_filtered(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
         cos_sq += c * (att_plus * plus.x - att_minus * minus.x);
         sq_harmonics += 2.0 * c * wave_attenuation(fa, fe, 0.0, n) * sincos_cycles(n * t.y).x;
     }
-    let rest = square_trapezoid(t.y, widths_e) - sq_harmonics;
+    let square_e = square_trapezoid(t.y, widths_e);
+    let rest = square_e - sq_harmonics;
     sin_sq = clamp(sin_sq + att_a * sc_a.x * rest, -1.0, 1.0);
     cos_sq = clamp(cos_sq + att_a * sc_a.y * rest, -1.0, 1.0);
     let abs_e = abs_sin_trapezoid(t.y, widths_e);
@@ -534,7 +534,7 @@ fn pattern_filtered(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
         + wave_attenuation(fa, fe, 1.0, 1.0) * sincos_cycles(t.x + t.y).y);
     let spread = cholesky2(exx - gx * gx, exy - gx * gy, eyy - gy * gy);
     let warp = 0.5 + 0.5 * square_filtered(t.x, sqrt(dot(fa, fa) + WARP_EDGE * WARP_EDGE))
-        * square_trapezoid(t.y, widths_e);
+        * square_e;
     return Pattern(height, vec2<f32>(gx, gy), spread, warp);
 }
 
@@ -667,7 +667,8 @@ struct VertexIn {
     @location(4) metric: vec2<f32>,
 }
 
-// A vertex without its tangent: what `vs_plain` reads when no effect needs the frame.
+// A vertex without its tangent and metric: what `vs_plain` reads when no effect needs the
+// frame.
 struct PlainVertexIn {
     @location(0) position: vec3<f32>,
     @location(1) normal: vec3<f32>,
@@ -741,7 +742,7 @@ struct Surface {
 // Sigma points per axis (`bl_sigma_points`): K x K normals are shaded and averaged. 3 x 3
 // is not offered: its centre node (the flat normal, weight 1/9) over-brightens steep weaves.
 fn sigma_count() -> u32 {
-    return select(2u, 4u, params.bl_sigma_points == 1u);
+    return select(2u, 4u, params.bl_sigma_points == BL_SIGMA_POINTS_4X4);
 }
 
 // The tangent-space normal at sigma point i (0..K^2-1) of a gradient with mean g and spread

@@ -20,6 +20,7 @@ use crate::scene::Scene;
 use crate::scene_file::{self, SceneFileError, ShotMetadata};
 use crate::shader::{CompiledShader, ParamLayout, ParamValue, ParamValues};
 use image::RgbaImage;
+use punos_files::FileError;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -61,11 +62,8 @@ pub const INPUTS_KEY: &str = "punos:inputs";
 
 #[derive(Debug, thiserror::Error)]
 pub enum CheckError {
-    #[error("{}: {source}", .path.display())]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    File(#[from] FileError),
     #[error("{}: {source}", .path.display())]
     Scene {
         path: PathBuf,
@@ -77,15 +75,10 @@ pub enum CheckError {
     NoGoldens(PathBuf),
     #[error("the shader has no `debug_view` option `check`: the numerics gate cannot run")]
     NoCheckView,
+    #[error("the shader takes none of the hard cases: the numerics gate cannot run")]
+    NoHardCases,
     #[error(transparent)]
     Render(#[from] RenderError),
-}
-
-fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> CheckError + '_ {
-    move |source| CheckError::Io {
-        path: path.to_path_buf(),
-        source,
-    }
 }
 
 /// Every value a scene's picture depends on besides the scene's own: each parameter and
@@ -126,8 +119,8 @@ impl Inputs {
         if self.shader_hash != before.shader_hash {
             out.push(format!(
                 "shader {} -> {}",
-                short_hash(&before.shader_hash),
-                short_hash(&self.shader_hash)
+                crate::shader::short_hash(&before.shader_hash),
+                crate::shader::short_hash(&self.shader_hash)
             ));
         }
         for (kind, old, new) in [
@@ -151,11 +144,7 @@ impl Inputs {
     }
 }
 
-fn short_hash(hash: &str) -> &str {
-    &hash[..hash.len().min(12)]
-}
-
-/// A value as the user typed it: numbers at f32 precision (what the GPU gets).
+/// A value for a message, as the GPU gets it: numbers at f32 precision, switches on or off.
 fn show(value: &ParamValue) -> String {
     let number = |v: f64| (v as f32).to_string();
     match value {
@@ -172,7 +161,7 @@ fn show(value: &ParamValue) -> String {
 /// The PNGs in `dir`, by name.
 pub fn golden_paths(dir: &Path) -> Result<Vec<PathBuf>, CheckError> {
     let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(io_error(dir))?
+        .map_err(FileError::at(dir))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x.eq_ignore_ascii_case("png")))
         .collect();
@@ -207,7 +196,7 @@ pub fn write_golden(
                 source,
             }
         })?;
-    std::fs::write(path, png).map_err(io_error(path))
+    Ok(std::fs::write(path, png).map_err(FileError::at(path))?)
 }
 
 /// A golden as read from its file.
@@ -222,7 +211,7 @@ pub struct Golden {
 impl Golden {
     /// Reads a golden; its scene must fit `layout`.
     pub fn read(path: &Path, layout: &ParamLayout) -> Result<Golden, CheckError> {
-        let bytes = std::fs::read(path).map_err(io_error(path))?;
+        let bytes = std::fs::read(path).map_err(FileError::at(path))?;
         let scene_error = |source| CheckError::Scene {
             path: path.to_path_buf(),
             source,
@@ -303,21 +292,19 @@ pub fn check_golden(
 ) -> Result<Outcome, CheckError> {
     let (w, h) = (golden.meta.width, golden.meta.height);
     let now = renderer.render_image(&golden.meta.scene, w, h)?;
-    let score = compare::ssim(&golden.image, &now).map_err(|e| CheckError::Picture {
+    let picture = |e: image_compare::CompareError| CheckError::Picture {
         path: golden.path.clone(),
         message: e.to_string(),
-    })?;
-    let rmse = compare::rmse(&golden.image, &now).map_err(|e| CheckError::Picture {
-        path: golden.path.clone(),
-        message: e.to_string(),
-    })?;
+    };
+    let score = compare::ssim(&golden.image, &now).map_err(picture)?;
+    let rmse = compare::rmse(&golden.image, &now).map_err(picture)?;
     let current = Inputs::resolve(shader, &golden.meta.scene);
     let changes = match &golden.inputs {
         Some(before) => current.changes_since(before),
         None if golden.meta.shader_hash != shader.hash => vec![format!(
             "shader {} -> {} (the golden records no other input)",
-            short_hash(&golden.meta.shader_hash),
-            short_hash(&shader.hash)
+            crate::shader::short_hash(&golden.meta.shader_hash),
+            crate::shader::short_hash(&shader.hash)
         )],
         None => Vec::new(),
     };
@@ -331,7 +318,7 @@ pub fn check_golden(
         side_by_side: None,
     };
     if !outcome.passed {
-        std::fs::create_dir_all(out).map_err(io_error(out))?;
+        std::fs::create_dir_all(out).map_err(FileError::at(out))?;
         let stem = golden
             .path
             .file_stem()
@@ -372,9 +359,14 @@ pub struct BadCase {
     pub bad_pixels: usize,
 }
 
-/// The numerics gate's cases, in the order [`numerics_case`] takes them.
-pub fn numerics_cases(shader: &CompiledShader) -> Vec<HardCase> {
-    robustness::hard_cases(&shader.layout)
+/// The numerics gate's cases, in the order [`numerics_case`] takes them; none is an error,
+/// not a clean pass.
+pub fn numerics_cases(shader: &CompiledShader) -> Result<Vec<HardCase>, CheckError> {
+    let cases = robustness::hard_cases(&shader.layout);
+    if cases.is_empty() {
+        return Err(CheckError::NoHardCases);
+    }
+    Ok(cases)
 }
 
 /// One hard case through the `check` view: `Some` where it flags pixels.

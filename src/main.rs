@@ -211,7 +211,7 @@ struct TurntableArgs {
     #[arg(long, value_enum, default_value_t = punos::turntable::Light::Fixed)]
     light: punos::turntable::Light,
     /// With --turntable: frames per second of the animated PNG.
-    #[arg(long, default_value_t = 12)]
+    #[arg(long, default_value_t = punos::turntable::DEFAULT_FPS)]
     fps: u32,
 }
 
@@ -519,7 +519,7 @@ fn scene_from_file(path: &Path, shader: &CompiledShader) -> Result<Scene> {
         if meta.shader_hash != shader.hash {
             eprintln!(
                 "note: {shown} was drawn by another shader version ({}); using the current one",
-                &meta.shader_hash[..meta.shader_hash.len().min(12)]
+                punos::shader::short_hash(&meta.shader_hash)
             );
         }
         Ok(meta.scene)
@@ -833,7 +833,7 @@ fn numerics_gate(
 ) -> Result<usize> {
     use punos::check;
     let started = Instant::now();
-    let cases = check::numerics_cases(shader);
+    let cases = check::numerics_cases(shader)?;
     let mut bad = Vec::new();
     let mut progress = Progress::new("hard cases", cases.len() as u64);
     for (i, case) in cases.iter().enumerate() {

@@ -266,16 +266,24 @@ fn method_axes(layout: &ParamLayout) -> [Vec<String>; 3] {
     [axis("normal_mode"), axis("frame_mode"), axis("aa_mode")]
 }
 
-/// `(name, option)` pairs for the method axes, skipping the axes the shader lacks.
-fn method_values<'a>(normal: &'a str, frame: &'a str, aa: &'a str) -> Vec<(&'a str, &'a str)> {
+/// `(name, option)` pairs for the method axes (supersampling at its cheapest grid),
+/// skipping the axes and the grid the shader lacks.
+fn method_values<'a>(
+    layout: &ParamLayout,
+    normal: &'a str,
+    frame: &'a str,
+    aa: &'a str,
+) -> Vec<(&'a str, &'a str)> {
     [
         ("normal_mode", normal),
         ("frame_mode", frame),
         ("aa_mode", aa),
+        ("ss_grid", "2x2"),
     ]
     .into_iter()
-    .filter(|(_, v)| !v.is_empty())
-    .chain([("ss_grid", "2x2")])
+    .filter(|(name, v)| {
+        !v.is_empty() && (layout.field(name).is_some() || layout.effect(name).is_some())
+    })
     .collect()
 }
 
@@ -287,7 +295,7 @@ pub fn method_grid(layout: &ParamLayout) -> Vec<HardCase> {
         for normal in &normals {
             for frame in &frames {
                 for aa in &aas {
-                    let values = method_values(normal, frame, aa);
+                    let values = method_values(layout, normal, frame, aa);
                     if let Some(scene) = with_values(layout, &Scene::new(mesh), &values) {
                         out.push(HardCase {
                             what: format!("{mesh:?} {normal} {frame} {aa}"),
@@ -331,7 +339,7 @@ pub fn extreme_parameters(layout: &ParamLayout) -> Vec<HardCase> {
         for mesh in MeshKind::ALL {
             for (j, normal) in normals.iter().enumerate() {
                 let mut values = case.to_vec();
-                values.extend(method_values(normal, "", &aas[(i + j) % aas.len()]));
+                values.extend(method_values(layout, normal, "", &aas[(i + j) % aas.len()]));
                 if let Some(scene) = with_values(layout, &Scene::new(mesh), &values) {
                     out.push(HardCase {
                         what: format!("{mesh:?} {values:?}"),
@@ -382,7 +390,7 @@ pub fn degenerate_views(layout: &ParamLayout) -> Vec<HardCase> {
     for (mesh, camera, what) in views {
         for frame in &frames {
             for (j, normal) in normals.iter().enumerate() {
-                let values = method_values(normal, frame, &aas[j % aas.len()]);
+                let values = method_values(layout, normal, frame, &aas[j % aas.len()]);
                 let base = Scene {
                     camera,
                     ..Scene::new(mesh)

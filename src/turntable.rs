@@ -18,7 +18,7 @@ pub enum Light {
     Camera,
 }
 
-/// The largest number of frames: beyond it the steps are finer than an f32 angle resolves.
+/// The largest number of frames (a 0.1-degree step): a bound on one run's time and disk.
 pub const MAX_FRAMES: u32 = 3600;
 
 /// Frame `k` of `frames`: `scene` with the camera turned by `k * 360 / frames` degrees about
@@ -36,7 +36,7 @@ pub fn frame(scene: &Scene, k: u32, frames: u32, light: Light) -> Scene {
 
 /// The file name of frame `k` of `frames`: `frame-007.png`, zero-padded so names sort.
 pub fn frame_name(k: u32, frames: u32) -> String {
-    let digits = frames.saturating_sub(1).max(1).to_string().len().max(3);
+    let digits = frames.saturating_sub(1).to_string().len().max(3);
     format!("frame-{k:0digits$}.png")
 }
 
@@ -48,11 +48,8 @@ pub enum TurntableError {
     Render(#[from] RenderError),
     #[error(transparent)]
     Png(#[from] SceneFileError),
-    #[error("{}: {source}", .path.display())]
-    Io {
-        path: std::path::PathBuf,
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    File(#[from] punos_files::FileError),
 }
 
 /// A turntable to draw.
@@ -64,6 +61,22 @@ pub struct Spec {
     pub height: u32,
 }
 
+impl Spec {
+    /// A frame count in `1..=MAX_FRAMES`, checked before anything is drawn or written.
+    pub fn check(&self) -> Result<(), TurntableError> {
+        if (1..=MAX_FRAMES).contains(&self.frames) {
+            Ok(())
+        } else {
+            Err(TurntableError::Frames {
+                frames: self.frames,
+            })
+        }
+    }
+}
+
+/// Frames per second of a turntable's animated PNG unless asked otherwise.
+pub const DEFAULT_FPS: u32 = 12;
+
 /// Draws every frame of `spec` in order (as `render_image` does a screenshot, tiled where
 /// large) and hands each to `on_frame` with its scene, so no more than one is kept.
 pub fn render<E: From<TurntableError>>(
@@ -72,12 +85,7 @@ pub fn render<E: From<TurntableError>>(
     spec: Spec,
     mut on_frame: impl FnMut(u32, Scene, image::RgbaImage) -> Result<(), E>,
 ) -> Result<(), E> {
-    if !(1..=MAX_FRAMES).contains(&spec.frames) {
-        return Err(TurntableError::Frames {
-            frames: spec.frames,
-        }
-        .into());
-    }
+    spec.check()?;
     for k in 0..spec.frames {
         let at = frame(scene, k, spec.frames, spec.light);
         let image = renderer
@@ -113,13 +121,11 @@ impl Writer {
         spec: Spec,
         fps: u32,
     ) -> Result<Writer, TurntableError> {
-        let io = |path: &std::path::Path| {
-            let path = path.to_path_buf();
-            move |source| TurntableError::Io { path, source }
-        };
-        std::fs::create_dir_all(dir).map_err(io(dir))?;
+        use punos_files::FileError;
+        spec.check()?;
+        std::fs::create_dir_all(dir).map_err(FileError::at(dir))?;
         let path = dir.join(ANIMATION_NAME);
-        let file = std::fs::File::create(&path).map_err(io(&path))?;
+        let file = std::fs::File::create(&path).map_err(FileError::at(&path))?;
         let frame_ms = (1000 / fps.clamp(1, 1000)) as u16;
         let animation = crate::scene_file::PngFrames::new(
             std::io::BufWriter::new(file),
@@ -159,10 +165,7 @@ impl Writer {
         let meta = Self::meta(scene, &self.shader_hash, image.width(), image.height());
         let png = crate::scene_file::encode_png(image, &meta)?;
         let path = self.dir.join(frame_name(k, self.frames));
-        std::fs::write(&path, png).map_err(|source| TurntableError::Io {
-            path: path.clone(),
-            source,
-        })?;
+        std::fs::write(&path, png).map_err(punos_files::FileError::at(&path))?;
         self.animation.frame(image)?;
         Ok(path)
     }

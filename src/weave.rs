@@ -3,7 +3,7 @@
 //! Tests compare the GPU (through the probe) against these. Where the shader does something
 //! deliberately in f32 (the phase reduction), the f32 algorithm is mirrored here too
 //! ([`cycles_split`], [`pattern_cycles`]), together with the CPU half of it
-//! ([`cycle_pieces`], [`reduce_offset`], in double-double), and [`reference_phase`] is the
+//! ([`cycle_pieces`], [`reduce_offset`], in double-double), and [`reference_cycles`] is the
 //! high-precision truth both are held to ([`phase_bound`]).
 
 use crate::double_double::DoubleDouble;
@@ -340,8 +340,8 @@ pub fn square_filtered(t: f64, w: f64) -> f64 {
         return ((square_integral(t + 0.5 * w) - square_integral(t - 0.5 * w)) / w)
             .clamp(-1.0, 1.0);
     }
-    let (d, after) = nearest_edge(t);
     if w > 0.0 {
+        let (d, after) = nearest_edge(t);
         after * (2.0 * d / w).clamp(-1.0, 1.0)
     } else if fract(t) < 0.5 {
         1.0
@@ -468,8 +468,8 @@ pub struct Pattern {
     pub height: f64,
     pub gradient: [f64; 2],
     /// Two columns L0, L1 with L0 L0^T + L1 L1^T the covariance of the gradient inside the
-    /// footprint (a Cholesky factor): the sigma points are gradient +- L0 +- L1. Zero for a
-    /// point.
+    /// footprint (a Cholesky factor): the sigma points are gradient + L z, z the K-point
+    /// Gauss-Chebyshev nodes (the shader's `sigma_normal`). Zero for a point.
     pub spread: [[f64; 2]; 2],
     pub warp: f64,
 }
@@ -513,7 +513,8 @@ pub fn pattern_filtered(x: f64, y: f64, p: &WeaveParams, f: &Footprint, harmonic
         cos_sq += c * (att_plus * s_plus - att_minus * s_minus);
         sq_harmonics += 2.0 * c * att(0.0, n) * wave(0.0, n).0;
     }
-    let rest = square_trapezoid(te, widths_e) - sq_harmonics;
+    let square_e = square_trapezoid(te, widths_e);
+    let rest = square_e - sq_harmonics;
     let sin_sq = (sin_sq + att_a * sin_a * rest).clamp(-1.0, 1.0);
     let cos_sq = (cos_sq + att_a * cos_a * rest).clamp(-1.0, 1.0);
     let (abs_e, abs_e_slope) = abs_sin_trapezoid(te, widths_e);
@@ -536,10 +537,7 @@ pub fn pattern_filtered(x: f64, y: f64, p: &WeaveParams, f: &Footprint, harmonic
         height,
         gradient: [gx, gy],
         spread: cholesky2(exx - gx * gx, exy - gx * gy, eyy - gy * gy),
-        warp: 0.5
-            + 0.5
-                * square_filtered(ta, (fa[0].hypot(fa[1])).hypot(WARP_EDGE))
-                * square_trapezoid(te, widths_e),
+        warp: 0.5 + 0.5 * square_filtered(ta, (fa[0].hypot(fa[1])).hypot(WARP_EDGE)) * square_e,
     }
 }
 

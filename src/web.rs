@@ -264,24 +264,20 @@ async fn fetch(
     let init = web_sys::RequestInit::new();
     init.set_method(method);
     init.set_cache(web_sys::RequestCache::NoStore);
-    let h = web_sys::Headers::new().map_err(WebError::from)?;
+    let h = web_sys::Headers::new()?;
     for (name, value) in headers {
-        h.set(name, value).map_err(WebError::from)?;
+        h.set(name, value)?;
     }
     init.set_headers(&h);
     if let Some(body) = body {
         init.set_body(&JsValue::from_str(body));
     }
-    let response = JsFuture::from(window.fetch_with_str_and_init(url, &init))
-        .await
-        .map_err(WebError::from)?;
-    response.dyn_into().map_err(WebError::from)
+    let response = JsFuture::from(window.fetch_with_str_and_init(url, &init)).await?;
+    Ok(response.dyn_into()?)
 }
 
 async fn response_text(response: &web_sys::Response) -> Result<String, WebError> {
-    let text = JsFuture::from(response.text().map_err(WebError::from)?)
-        .await
-        .map_err(WebError::from)?;
+    let text = JsFuture::from(response.text()?).await?;
     Ok(text.as_string().unwrap_or_default())
 }
 
@@ -362,7 +358,7 @@ async fn connect(state: Rc<RefCell<State>>) {
 
 /// Subscribes to the server's change events; each carries the ETag of the text on disk.
 fn listen(state: &Rc<RefCell<State>>) -> Result<(), WebError> {
-    let events = web_sys::EventSource::new("events").map_err(WebError::from)?;
+    let events = web_sys::EventSource::new("events")?;
     let on_version = {
         let state = state.clone();
         Closure::<dyn FnMut(web_sys::MessageEvent)>::new(move |e: web_sys::MessageEvent| {

@@ -2,7 +2,8 @@
 //! change events, and each refusal (traversal, foreign writes, size, foreign Host/Origin).
 //! Requests are written by hand so that tests can send what a browser would never send.
 
-use punos::serve::{Config, ServeError, Server, MAX_SHADER_BYTES};
+use punos::serve::{Config, ServeError, Server};
+use punos::shader::MAX_SOURCE_BYTES;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
 use std::path::{Path, PathBuf};
@@ -331,12 +332,12 @@ fn refuses_a_save_without_if_match() {
 fn refuses_a_body_over_the_limit() {
     let f = Fixture::new("size");
     let tag = f.etag();
-    let body = vec![b'/'; MAX_SHADER_BYTES + 1];
+    let body = vec![b'/'; MAX_SOURCE_BYTES + 1];
     let reply = f.request("PUT", "/shader", &[format!("If-Match: {tag}")], &body);
     assert_eq!(reply.status, 413);
     assert_eq!(read(&f.shader_path()), SHADER);
     // Exactly at the limit is fine.
-    let body = vec![b'/'; MAX_SHADER_BYTES];
+    let body = vec![b'/'; MAX_SOURCE_BYTES];
     let reply = f.request("PUT", "/shader", &[format!("If-Match: {tag}")], &body);
     assert_eq!(reply.status, 200, "{}", reply.text());
 }

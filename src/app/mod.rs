@@ -303,7 +303,7 @@ impl PunosApp {
                     } else {
                         format!(
                             "restored the scene of {name}; it was drawn by another shader version ({})",
-                            &meta.shader_hash[..meta.shader_hash.len().min(12)]
+                            crate::shader::short_hash(&meta.shader_hash)
                         )
                     });
                 }

@@ -3,6 +3,7 @@
 
 use crate::scene_file::{self, SceneFileError, ShotMetadata};
 use crate::turntable::{self, TurntableError};
+use punos_files::FileError;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 
@@ -20,20 +21,8 @@ pub enum SaveError {
     Encode(#[from] SceneFileError),
     #[error(transparent)]
     Turntable(#[from] TurntableError),
-    #[error("{}: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-}
-
-/// Runs a file operation on `path`, naming the path if it fails.
-fn on_file<T>(path: &Path, op: impl FnOnce(&Path) -> std::io::Result<T>) -> Result<T, SaveError> {
-    op(path).map_err(|source| SaveError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
+    #[error(transparent)]
+    File(#[from] FileError),
 }
 
 /// Screenshot writes in flight; their outcomes come back as messages.
@@ -78,9 +67,6 @@ fn stamp() -> u128 {
         .map_or(0, |d| d.as_millis())
 }
 
-/// Frames per second of a turntable's animated PNG.
-const TURNTABLE_FPS: u32 = 12;
-
 /// A turntable frame on its way to the writer: its number, scene and picture.
 pub type TurntableFrame = (u32, crate::scene::Scene, image::RgbaImage);
 
@@ -94,7 +80,8 @@ impl Writes {
         spec: turntable::Spec,
     ) -> Result<mpsc::SyncSender<TurntableFrame>, SaveError> {
         let dir = Path::new(SHOT_DIR).join(format!("turntable-{}", stamp()));
-        let mut writer = turntable::Writer::create(&dir, first, shader_hash, spec, TURNTABLE_FPS)?;
+        let mut writer =
+            turntable::Writer::create(&dir, first, shader_hash, spec, turntable::DEFAULT_FPS)?;
         let (frames, incoming) = mpsc::sync_channel::<TurntableFrame>(2);
         let (tx, ctx) = (self.tx.clone(), self.ctx.clone());
         std::thread::spawn(move || {
@@ -118,12 +105,10 @@ impl Writes {
 
 fn write_screenshot(image: &image::RgbaImage, meta: &ShotMetadata) -> Result<PathBuf, SaveError> {
     let bytes = scene_file::encode_png(image, meta)?;
-    on_file(Path::new(SHOT_DIR), |dir| std::fs::create_dir_all(dir))?;
+    std::fs::create_dir_all(SHOT_DIR).map_err(FileError::at(Path::new(SHOT_DIR)))?;
     let path = Path::new(SHOT_DIR).join(format!("punos-{}.png", stamp()));
-    // Written beside its final name and renamed, so no reader sees half a PNG.
-    let tmp = path.with_extension("png.part");
-    on_file(&tmp, |tmp| std::fs::write(tmp, bytes))?;
-    on_file(&path, |path| std::fs::rename(&tmp, path))?;
+    // The one atomic save: no reader sees half a PNG.
+    punos_files::save_atomic(&path, &bytes).map_err(FileError::at(&path))?;
     Ok(path)
 }
 
@@ -157,8 +142,8 @@ pub fn save_preset(name: &str, text: &str) -> Result<PathBuf, SaveError> {
     if !ok {
         return Err(SaveError::PresetName(name.to_string()));
     }
-    on_file(Path::new(PRESET_DIR), |dir| std::fs::create_dir_all(dir))?;
+    std::fs::create_dir_all(PRESET_DIR).map_err(FileError::at(Path::new(PRESET_DIR)))?;
     let path = Path::new(PRESET_DIR).join(format!("{name}.toml"));
-    on_file(&path, |path| std::fs::write(path, text))?;
+    std::fs::write(&path, text).map_err(FileError::at(&path))?;
     Ok(path)
 }

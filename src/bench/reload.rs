@@ -15,8 +15,7 @@ use crate::scene::Scene;
 use crate::shader::CompiledShader;
 use crate::source::reload::{Origin, Reload};
 use crate::source::{FileSource, ShaderSource, SourceEvent};
-use punos_files::WatchError;
-use std::path::PathBuf;
+use punos_files::{FileError, WatchError};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
@@ -29,12 +28,8 @@ pub enum ReloadBenchError {
     Render(#[from] RenderError),
     #[error(transparent)]
     Watch(#[from] WatchError),
-    #[error("{}: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    File(#[from] FileError),
     #[error("the built-in shader does not compile")]
     BuiltInShader,
     #[error("the nudged shader did not compile")]
@@ -46,14 +41,6 @@ pub enum ReloadBenchError {
 }
 
 type Result<T, E = ReloadBenchError> = std::result::Result<T, E>;
-
-/// Runs a file operation on `path`, naming the path if it fails.
-fn on_file<T>(path: &std::path::Path, op: impl FnOnce() -> std::io::Result<T>) -> Result<T> {
-    op().map_err(|source| ReloadBenchError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
-}
 
 pub struct Options {
     /// Saves measured on each path.
@@ -122,9 +109,9 @@ pub fn run(options: Options) -> Result<Report> {
     let gpu = Gpu::headless()?;
     let mut renderer = gpu.renderer();
     let dir = std::env::temp_dir().join(format!("punos-bench-reload-{}", std::process::id()));
-    on_file(&dir, || std::fs::create_dir_all(&dir))?;
+    std::fs::create_dir_all(&dir).map_err(FileError::at(&dir))?;
     let path = dir.join("weave.wgsl");
-    on_file(&path, || std::fs::write(&path, crate::DEFAULT_SHADER))?;
+    std::fs::write(&path, crate::DEFAULT_SHADER).map_err(FileError::at(&path))?;
     let result = (|| -> Result<Vec<Sample>> {
         let (wake_tx, wake_rx) = mpsc::channel();
         let mut source = FileSource::new(
@@ -170,7 +157,7 @@ pub fn run(options: Options) -> Result<Report> {
         for i in 0..options.warmup + 2 * options.saves {
             let text = variant(i);
             let t0 = Instant::now();
-            on_file(&path, || std::fs::write(&path, &text))?;
+            std::fs::write(&path, &text).map_err(FileError::at(&path))?;
             wait_for(&text)?;
             let t_event = Instant::now();
             // Saves alternate between the two paths, so both see the same machine.

@@ -108,6 +108,11 @@ pub fn source_hash(source: &str) -> String {
         .collect()
 }
 
+/// A shader hash as people read it: its first 12 hex digits.
+pub fn short_hash(hash: &str) -> &str {
+    &hash[..hash.len().min(12)]
+}
+
 /// The uniform at @group(0) @binding(n), with its type.
 fn uniform_at(module: &naga::Module, binding: u32) -> Option<naga::Handle<naga::Type>> {
     module.global_variables.iter().find_map(|(_, gv)| {

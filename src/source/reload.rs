@@ -76,7 +76,7 @@ impl Reload {
     }
 
     /// Whether `text` differs from the latest one offered (only a new text is compiled).
-    pub fn is_new(&self, text: &str) -> bool {
+    fn is_new(&self, text: &str) -> bool {
         text != self.latest
     }
 

@@ -105,8 +105,10 @@ pub fn build() -> Result<PathBuf> {
                 optimise(&stamp)
             },
         )?;
+        report_sizes(&dist)?;
+    } else {
+        println!("web bundle {}: up to date", dist.display());
     }
-    report_sizes(&dist)?;
     Ok(dist)
 }
 

@@ -258,7 +258,7 @@ impl Worker {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::backup_path;
+    use crate::save::backup_path;
 
     struct Fixture {
         dir: PathBuf,

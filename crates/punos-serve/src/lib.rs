@@ -29,9 +29,6 @@ use tokio::sync::{watch, Mutex};
 use tokio_stream::{Stream, StreamExt};
 use tower_http::compression::{CompressionLayer, CompressionLevel};
 
-/// The largest shader a save may carry. The shipped one is ~15 KiB.
-pub const MAX_SHADER_BYTES: usize = punos_files::MAX_SOURCE_BYTES;
-
 /// The header naming the shader file (as given to `punos serve`) on `GET /shader`.
 static SHADER_FILE: header::HeaderName = header::HeaderName::from_static("x-punos-file");
 
@@ -92,7 +89,7 @@ impl Server {
             return Err(ServeError::NoBundle(config.bundle));
         }
         let shader = std::path::absolute(&config.shader)?;
-        std::fs::read(&shader).map_err(|e| ServeError::Shader(shader.clone(), e))?;
+        let first = std::fs::read(&shader).map_err(|e| ServeError::Shader(shader.clone(), e))?;
         let runtime = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(2)
             .enable_all()
@@ -104,7 +101,7 @@ impl Server {
             )))
             .map_err(|e| ServeError::Bind(config.port, e))?;
         let addr = listener.local_addr()?;
-        let (version_tx, version) = watch::channel(file_etag(&shader));
+        let (version_tx, version) = watch::channel(Some(etag(&first)));
         let watcher = watch_shader(&shader, version_tx)?;
         let shader_name = HeaderValue::from_str(&config.shader.display().to_string())
             .unwrap_or(HeaderValue::from_static("shader"));
@@ -201,7 +198,7 @@ fn router(shared: Arc<Shared>) -> Router {
         .route("/events", get(events))
         .fallback(bundle_file)
         .layer(compression())
-        .layer(DefaultBodyLimit::max(MAX_SHADER_BYTES))
+        .layer(DefaultBodyLimit::max(punos_files::MAX_SOURCE_BYTES))
         .layer(middleware::from_fn_with_state(shared.clone(), same_origin))
         .with_state(shared)
 }
