@@ -44,11 +44,9 @@ struct Params {
     ambient: f32,
     // @ui label="Warp colour" color default=0.78,0.66,0.36
     warp_color: vec3<f32>,
-    // @ui label="Normal method" options=analytic|paper|central|screen|flat default=analytic effect=bump_mapping
-    normal_mode: u32,
     // @ui label="Weft colour" color default=0.62,0.52,0.26 effect=thread_colors
     weft_color: vec3<f32>,
-    // @ui label="Central-difference step (pattern units)" range=0.000001..1 default=0.001 log effect=bump_mapping
+    // @ui label="Central-difference step (pattern units)" range=0.000001..1 default=0.001 log effect=normal_mode:central
     fd_step: f32,
     // @ui label="Phase precision" options=reduced|naive default=reduced
     phase_mode: u32,
@@ -91,6 +89,8 @@ struct Params {
 
 // @effect label="Bump mapping" tangents
 override bump_mapping: bool = true;
+// @effect label="Normal method" options=analytic|paper|central|screen|flat
+override normal_mode: u32 = 0u;
 // @effect label="Diffuse"
 override diffuse: bool = true;
 // @effect label="Specular highlight (Blinn-Phong)"
@@ -460,9 +460,6 @@ struct Pattern {
 
 const NO_SPREAD: mat2x2<f32> = mat2x2<f32>(0.0, 0.0, 0.0, 0.0);
 
-fn has_spread(s: mat2x2<f32>) -> bool {
-    return any(s[0] != vec2<f32>(0.0)) || any(s[1] != vec2<f32>(0.0));
-}
 
 // Lower-triangular L with L L^T = [[xx, xy], [xy, yy]], the matrix first made positive
 // semi-definite (rounding may leave it slightly outside).
@@ -477,13 +474,48 @@ fn cholesky2(xx_in: f32, xy: f32, yy_in: f32) -> mat2x2<f32> {
     return mat2x2<f32>(sx, l10, 0.0, sqrt(max(yy - l10 * l10, 0.0)));
 }
 
-// Mean of exp(i 2 pi (i u + j v)) over the footprint (edges fa in cycles of a, fe of e),
-// relative to its value at the centre.
-fn wave_attenuation(fa: vec2<f32>, fe: vec2<f32>, i: f32, j: f32) -> f32 {
-    return sinc(i * fa.x + j * fe.x) * sinc(i * fa.y + j * fe.y);
+// Complex numbers as (re, im): the product, and exp(2 pi i t) for t in cycles.
+fn cmul(a: vec2<f32>, b: vec2<f32>) -> vec2<f32> {
+    return vec2<f32>(a.x * b.x - a.y * b.y, a.x * b.y + a.y * b.x);
+}
+
+fn conj(a: vec2<f32>) -> vec2<f32> {
+    return vec2<f32>(a.x, -a.y);
+}
+
+fn cis_cycles(t: f32) -> vec2<f32> {
+    let sc = sincos_cycles(t);
+    return vec2<f32>(sc.y, sc.x);
+}
+
+// sin(pi z) / (pi z) from s = sin(pi z) (computed by the caller's recurrences). Near z = 0
+// the series: there s has lost its relative precision.
+fn sinc_from(s: f32, z: f32) -> f32 {
+    let x = PI * z;
+    if abs(x) < 0.03 {
+        return 1.0 - x * x / 6.0 * (1.0 - x * x / 20.0);
+    }
+    return s / x;
+}
+
+// The mean of the plane wave exp(2 pi i (u + n v)) over the footprint relative to its
+// value at the centre: sinc(fa.x + n fe.x) sinc(fa.y + n fe.y), the sines from
+// ha = exp(i pi fa) and hn = exp(i pi n fe) per edge (x: along dpdx, y: along dpdy).
+fn wave_attenuation(
+    fa: vec2<f32>,
+    fe: vec2<f32>,
+    n: f32,
+    ha_x: vec2<f32>,
+    ha_y: vec2<f32>,
+    hn_x: vec2<f32>,
+    hn_y: vec2<f32>,
+) -> f32 {
+    return sinc_from(cmul(ha_x, hn_x).y, fa.x + n * fe.x) * sinc_from(cmul(ha_y, hn_y).y, fa.y + n * fe.y);
 }
 
 // The weave at p averaged over the footprint spanned by dx = dpdx(p) and dy = dpdy(p).
+// Every wave is a product of a few exp(i phase): the harmonics' waves and attenuations come
+// from powers taken by complex products, six sines and cosines in all.
 fn pattern_filtered(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
     let k = pattern_frequency() / TAU;
     // The footprint's edges in cycles of a and of e: what one pixel step moves each phase by.
@@ -491,29 +523,56 @@ fn pattern_filtered(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
     let fe = k.y * vec2<f32>(dx.y, dy.y);
     let widths_e = abs(fe);
     let t = pattern_phase(p);
-    let sc_a = sincos_cycles(t.x);
-    let att_a = wave_attenuation(fa, fe, 1.0, 0.0);
-    // The square wave's harmonics: exact over the parallelogram for sin a and cos a times
-    // them, and alone (what the separable rest leaves out).
+    let ea = cis_cycles(t.x);
+    let ee = cis_cycles(t.y);
+    let ee2 = cmul(ee, ee);
+    // Half-turns exp(i pi f) of each edge: sin(pi (fa + n fe)) = Im(ha hn^n).
+    let ha_x = cis_cycles(0.5 * fa.x);
+    let ha_y = cis_cycles(0.5 * fa.y);
+    let he_x = cis_cycles(0.5 * fe.x);
+    let he_y = cis_cycles(0.5 * fe.y);
+    let he2_x = cmul(he_x, he_x);
+    let he2_y = cmul(he_y, he_y);
+    let one = vec2<f32>(1.0, 0.0);
+    let att_a = wave_attenuation(fa, fe, 0.0, ha_x, ha_y, one, one);
+    // The square wave's harmonics n = 1, 3, 5, ...: exact over the parallelogram for sin a
+    // and cos a times them, and alone (what the separable rest leaves out).
     var sin_sq = 0.0;
     var cos_sq = 0.0;
     var sq_harmonics = 0.0;
+    // exp(i n e), exp(i pi n fe) per edge, advanced by n -> n + 2.
+    var en = ee;
+    var hn_x = he_x;
+    var hn_y = he_y;
+    // n = 1: kept for the covariance's cos(a -+ e) below.
+    var att_first = vec2<f32>(0.0);
+    var first = array<vec2<f32>, 2>(vec2<f32>(0.0), vec2<f32>(0.0));
     let count = u32(clamp(round(params.bl_harmonics), 0.0, 32.0));
-    for (var i = 0u; i < count; i++) {
+    for (var i = 0u; i < max(count, 1u); i++) {
         let n = f32(2u * i + 1u);
-        let c = 2.0 / (PI * n);
-        let minus = sincos_cycles(t.x - n * t.y);
-        let plus = sincos_cycles(t.x + n * t.y);
-        let att_minus = wave_attenuation(fa, fe, 1.0, -n);
-        let att_plus = wave_attenuation(fa, fe, 1.0, n);
-        sin_sq += c * (att_minus * minus.y - att_plus * plus.y);
-        cos_sq += c * (att_plus * plus.x - att_minus * minus.x);
-        sq_harmonics += 2.0 * c * wave_attenuation(fa, fe, 0.0, n) * sincos_cycles(n * t.y).x;
+        let plus = cmul(ea, en);
+        let minus = cmul(ea, conj(en));
+        let att_plus = wave_attenuation(fa, fe, n, ha_x, ha_y, hn_x, hn_y);
+        let att_minus = wave_attenuation(fa, fe, -n, ha_x, ha_y, conj(hn_x), conj(hn_y));
+        if i == 0u {
+            att_first = vec2<f32>(att_minus, att_plus);
+            first = array<vec2<f32>, 2>(minus, plus);
+        }
+        if i < count {
+            let c = 2.0 / (PI * n);
+            sin_sq += c * (att_minus * minus.x - att_plus * plus.x);
+            cos_sq += c * (att_plus * plus.y - att_minus * minus.y);
+            let att_e = wave_attenuation(vec2<f32>(0.0), fe, n, one, one, hn_x, hn_y);
+            sq_harmonics += 2.0 * c * att_e * en.y;
+        }
+        en = cmul(en, ee2);
+        hn_x = cmul(hn_x, he2_x);
+        hn_y = cmul(hn_y, he2_y);
     }
     let square_e = square_trapezoid(t.y, widths_e);
     let rest = square_e - sq_harmonics;
-    sin_sq = clamp(sin_sq + att_a * sc_a.x * rest, -1.0, 1.0);
-    cos_sq = clamp(cos_sq + att_a * sc_a.y * rest, -1.0, 1.0);
+    sin_sq = clamp(sin_sq + att_a * ea.y * rest, -1.0, 1.0);
+    cos_sq = clamp(cos_sq + att_a * ea.x * rest, -1.0, 1.0);
     let abs_e = abs_sin_trapezoid(t.y, widths_e);
 
     let r = params.r;
@@ -526,16 +585,116 @@ fn pattern_filtered(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
     // Second moments: gx^2 = amp_x^2 cos^2 a, gy^2 = amp_y^2 cos^2 e (sign^2 = 1) and
     // gx gy = amp_x amp_y cos a cos e, each a sum of plane waves.
     let exx = amp_x * amp_x * 0.5
-        * (1.0 + wave_attenuation(fa, fe, 2.0, 0.0) * sincos_cycles(2.0 * t.x).y);
+        * (1.0 + wave_attenuation(2.0 * fa, fe, 0.0, cmul(ha_x, ha_x), cmul(ha_y, ha_y), one, one)
+        * cmul(ea, ea).x);
     let eyy = amp_y * amp_y * 0.5
-        * (1.0 + wave_attenuation(fa, fe, 0.0, 2.0) * sincos_cycles(2.0 * t.y).y);
-    let exy = amp_x * amp_y * 0.5
-        * (wave_attenuation(fa, fe, 1.0, -1.0) * sincos_cycles(t.x - t.y).y
-        + wave_attenuation(fa, fe, 1.0, 1.0) * sincos_cycles(t.x + t.y).y);
+        * (1.0 + wave_attenuation(vec2<f32>(0.0), fe, 2.0, one, one, he2_x, he2_y) * ee2.x);
+    let exy = amp_x * amp_y * 0.5 * (att_first.x * first[0].x + att_first.y * first[1].x);
     let spread = cholesky2(exx - gx * gx, exy - gx * gy, eyy - gy * gy);
     let warp = 0.5 + 0.5 * square_filtered(t.x, sqrt(dot(fa, fa) + WARP_EDGE * WARP_EDGE))
         * square_e;
     return Pattern(height, vec2<f32>(gx, gy), spread, warp);
+}
+
+// ---------------------------------------------------------------------------------------
+// A footprint that spans less than half a cycle of e crosses at most one jump line of the
+// weave (sin e = 0, where floor(sin e) switches and |sin e| creases). On either side the
+// weave is smooth: f_w = sigma (sin a + r sin e) with sigma = sign(sin e) constant. There
+// the footprint is cut along that line and each piece is filtered and shaded on its own:
+// its area, centroid and covariance exactly (the pixel square clipped by a half-plane), its
+// plane waves attenuated by the Gaussian of that covariance, its normals from its own
+// gradient, its colour from its own threads. A resolved weave's pixel thus never averages
+// the normals of both sides of the jump into one cloud.
+// ---------------------------------------------------------------------------------------
+
+// Area, first moments (of s, t) and second moments (s^2, s t, t^2) of a polygon in the
+// pixel square, summed edge by edge (Green's theorem).
+struct Moments {
+    area: f32,
+    first: vec2<f32>,
+    second: vec3<f32>,
+}
+
+fn add_edge(m: Moments, p: vec2<f32>, q: vec2<f32>) -> Moments {
+    let c = p.x * q.y - q.x * p.y;
+    let xy = 0.5 * (p.x * q.y + q.x * p.y) + p.x * p.y + q.x * q.y;
+    return Moments(
+        m.area + 0.5 * c,
+        m.first + (p + q) * (c / 6.0),
+        m.second + vec3<f32>(p.x * p.x + p.x * q.x + q.x * q.x, xy, p.y * p.y + p.y * q.y + q.y * q.y)
+            * (c / 12.0),
+    );
+}
+
+// The moments of the part of the pixel square [-1/2, 1/2]^2 where dot(w, (s, t)) > d: the
+// square clipped by the half-plane (Sutherland-Hodgman), its edges summed as they come.
+fn clipped_square(w: vec2<f32>, d: f32) -> Moments {
+    var m = Moments(0.0, vec2<f32>(0.0), vec3<f32>(0.0));
+    var first = vec2<f32>(0.0);
+    var prev = vec2<f32>(0.0);
+    var started = false;
+    var p = vec2<f32>(-0.5, -0.5);
+    for (var i = 0u; i < 4u; i++) {
+        // The next corner, counter-clockwise.
+        let q = vec2<f32>(-p.y, p.x);
+        let fp = dot(w, p) - d;
+        let fq = dot(w, q) - d;
+        if fp > 0.0 {
+            if started {
+                m = add_edge(m, prev, p);
+            } else {
+                first = p;
+                started = true;
+            }
+            prev = p;
+        }
+        if (fp > 0.0) != (fq > 0.0) {
+            let cut = p + (q - p) * (fp / (fp - fq));
+            if started {
+                m = add_edge(m, prev, cut);
+            } else {
+                first = cut;
+                started = true;
+            }
+            prev = cut;
+        }
+        p = q;
+    }
+    if started {
+        m = add_edge(m, prev, first);
+    }
+    return m;
+}
+
+// One piece of a footprint: its share of the pixel, its centroid and covariance as offsets
+// of the phases (a, e) in cycles from the pixel centre's.
+struct Piece {
+    weight: f32,
+    centre: vec2<f32>,
+    // (aa, ae, ee), cycles^2.
+    cov: vec3<f32>,
+}
+
+// The piece with moments m, mapped into phase offsets by the footprint's edges fa (of a) and
+// fe (of e) per unit of s and t.
+fn piece_from(m: Moments, fa: vec2<f32>, fe: vec2<f32>) -> Piece {
+    let area = max(m.area, 1e-12);
+    let c = clamp(m.first / area, vec2<f32>(-0.5), vec2<f32>(0.5));
+    let ss = clamp(m.second.x / area - c.x * c.x, 0.0, 0.25);
+    let tt = clamp(m.second.z / area - c.y * c.y, 0.0, 0.25);
+    let st = clamp(m.second.y / area - c.x * c.y, -sqrt(ss * tt), sqrt(ss * tt));
+    let cov = vec3<f32>(
+        fa.x * fa.x * ss + 2.0 * fa.x * fa.y * st + fa.y * fa.y * tt,
+        fa.x * fe.x * ss + (fa.x * fe.y + fa.y * fe.x) * st + fa.y * fe.y * tt,
+        fe.x * fe.x * ss + 2.0 * fe.x * fe.y * st + fe.y * fe.y * tt,
+    );
+    return Piece(max(m.area, 0.0), vec2<f32>(dot(fa, c), dot(fe, c)), cov);
+}
+
+// The whole footprint as one piece: centroid 0, the square's covariance 1/12.
+fn whole_piece(fa: vec2<f32>, fe: vec2<f32>) -> Piece {
+    let cov = vec3<f32>(dot(fa, fa), dot(fa, fe), dot(fe, fe)) / 12.0;
+    return Piece(1.0, vec2<f32>(0.0), cov);
 }
 
 // The pattern at p: point-sampled, or band-limited over the footprint (dx, dy).
@@ -727,16 +886,13 @@ struct Geometry {
     sigma_t: vec3<f32>,
 }
 
-// The surface at one pattern sample: tangent-space normal, height and warp indicator; for
-// the band-limited analytic gradient also its mean and spread (normals to average), both per
-// unit of surface length. The screen method's derivatives need uniform control flow: every
-// caller is reached through branches on uniforms and constants only.
+// The surface at one pattern sample: tangent-space normal, height and warp indicator. The
+// screen method's derivatives need uniform control flow: every caller is reached through
+// branches on uniforms and constants only.
 struct Surface {
     n_tangent: vec3<f32>,
     height: f32,
     warp: f32,
-    gradient: vec2<f32>,
-    spread: mat2x2<f32>,
 }
 
 // Sigma points per axis (`bl_sigma_points`): K x K normals are shaded and averaged. 3 x 3
@@ -749,25 +905,30 @@ fn sigma_count() -> u32 {
 // L: g + L (z_i, z_j), z the K-point Gauss-Chebyshev nodes sqrt 2 cos((2j + 1) pi / 2K)
 // (mean 0, variance 1; exact for a fully averaged sinusoid's arcsine distribution up to
 // degree 2K - 1; K = 2 gives +-1).
-fn sigma_normal(g: vec2<f32>, s: mat2x2<f32>, i: u32) -> vec3<f32> {
-    let k = sigma_count();
-    let j = vec2<f32>(f32(i % k), f32(i / k));
-    let z = sqrt(2.0) * cos((2.0 * j + 1.0) * (PI / (2.0 * f32(k))));
+fn sigma_normal(g: vec2<f32>, s: mat2x2<f32>, k: u32, i: u32) -> vec3<f32> {
+    let z = vec2<f32>(chebyshev_node(i % k, k), chebyshev_node(i / k, k));
     return bump_normal(g + s * z, params.bump);
+}
+
+// Node j of the K-point rule above, for K = 1, 2 or 4.
+fn chebyshev_node(j: u32, k: u32) -> f32 {
+    let side = select(-1.0, 1.0, 2u * j + 1u < k);
+    let outer = j == 0u || j == k - 1u;
+    // sqrt 2 cos(pi / 8) and sqrt 2 cos(3 pi / 8).
+    let four = select(0.5411961, 1.3065630, outer);
+    return side * select(select(0.0, 1.0, k == 2u), four, k == 4u);
 }
 
 fn surface_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>, g: Geometry) -> Surface {
     let pat = pattern_at(p, dx, dy);
     // The slopes per unit of surface length: pattern units are surface length only where
-    // the metric is 1. The one place the analytic, band-limited and supersampled paths
-    // meet it.
+    // the metric is 1 (`shade_bandlimited` and `shade_piece` divide by it likewise).
     let gradient = pat.gradient / g.metric;
     var n_t = vec3<f32>(0.0, 0.0, 1.0);
-    var spread = NO_SPREAD;
     if !bump_mapping {
-        return Surface(n_t, pat.height, pat.warp, gradient, spread);
+        return Surface(n_t, pat.height, pat.warp);
     }
-    switch params.normal_mode {
+    switch normal_mode {
         case NORMAL_MODE_PAPER: {
             if aa_mode == AA_MODE_BANDLIMIT {
                 // The paper's vector from the filtered derivatives and height.
@@ -793,21 +954,10 @@ fn surface_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>, g: Geometry) -> Surfac
             n_t = bump_normal(screen_gradient(dh, g), params.bump);
         }
         default: {
-            // The spread's factor in surface units too: each gradient component (a row of
-            // the factor) per unit of surface length.
-            spread = mat2x2<f32>(pat.spread[0] / g.metric, pat.spread[1] / g.metric);
-            if has_spread(spread) {
-                n_t = vec3<f32>(0.0);
-                let count = sigma_count() * sigma_count();
-                for (var i = 0u; i < count; i++) {
-                    n_t += sigma_normal(gradient, spread, i) / f32(count);
-                }
-            } else {
-                n_t = bump_normal(gradient, params.bump);
-            }
+            n_t = bump_normal(gradient, params.bump);
         }
     }
-    return Surface(n_t, pat.height, pat.warp, gradient, spread);
+    return Surface(n_t, pat.height, pat.warp);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -825,94 +975,320 @@ fn hash_u32(v: u32) -> u32 {
     return x;
 }
 
+// Seeds of the warp's and the weft's thread hashes.
+const WARP_SEED: u32 = 0x9e3779b9u;
+const WEFT_SEED: u32 = 0x85ebca6bu;
+
 // A factor in [1 - v, 1 + v] per thread id.
 fn thread_tint(id: i32, seed: u32, v: f32) -> f32 {
     let h = f32(hash_u32(bitcast<u32>(id) ^ seed) >> 8u) / 16777216.0;
     return 1.0 + v * (2.0 * h - 1.0);
 }
 
-// The yarn colour at p. Each warp thread fills half a cycle of a and each weft thread half a
-// cycle of e, so a thread's id is 2 x (whole cycles) + (which half): exact at any distance
-// from the origin, as the phase is.
-fn albedo_at(p: vec2<f32>, warp: f32) -> vec3<f32> {
+// Each warp thread fills half a cycle of a and each weft thread half a cycle of e, so a
+// thread's id is 2 x (whole cycles) + (which half): exact at any distance from the origin,
+// as the phase is. Ids live in [0, 2^25): the neighbour of id 0 below it is 2^25 - 1.
+const THREAD_ID_MASK: i32 = 0x1ffffff;
+
+// The tint of the threads across a box `width` cycles wide centred on phase t (cycles past
+// whole cycle `whole`), each thread weighted by its share of the box; a point for width 0.
+// Threads wholly inside a box that holds three or more are taken at their mean tint, 1:
+// what that leaves out is their own sampling noise, v / sqrt(3 m) for m of them.
+fn tint_filtered(t: f32, whole: i32, width: f32, seed: u32, v: f32) -> f32 {
+    let lo = t - 0.5 * width;
+    let hi = t + 0.5 * width;
+    let first = floor(2.0 * lo);
+    let last = floor(2.0 * hi);
+    let tint_first = thread_tint((2 * whole + i32(first)) & THREAD_ID_MASK, seed, v);
+    let tint_last = thread_tint((2 * whole + i32(last)) & THREAD_ID_MASK, seed, v);
+    let head = 0.5 * (first + 1.0) - lo;
+    let tail = hi - 0.5 * last;
+    let inside = 0.5 * max(last - first - 1.0, 0.0);
+    let mean = (tint_first * head + tint_last * tail + inside) / max(head + tail + inside, 1e-30);
+    return select(mean, tint_first, last == first);
+}
+
+// The yarn colour at p where the warp shows by `warp`, the tints averaged over boxes of
+// `widths` cycles of a and of e (0: at the point).
+fn albedo_at(p: vec2<f32>, warp: f32, widths: vec2<f32>) -> vec3<f32> {
     if !thread_colors {
         return params.warp_color;
     }
     let c = pattern_cycles(p);
-    let warp_id = 2 * c[0].whole + select(0, 1, c[0].part >= 0.5);
-    let weft_id = 2 * c[1].whole + select(0, 1, c[1].part >= 0.5);
     let v = params.thread_variation;
-    let warp_c = params.warp_color * thread_tint(warp_id, 0x9e3779b9u, v);
-    let weft_c = params.weft_color * thread_tint(weft_id, 0x85ebca6bu, v);
+    let warp_c = params.warp_color * tint_filtered(c[0].part, c[0].whole, widths.x, WARP_SEED, v);
+    let weft_c = params.weft_color * tint_filtered(c[1].part, c[1].whole, widths.y, WEFT_SEED, v);
     return mix(weft_c, warp_c, warp);
 }
 
-// What the light sees at a sample: the yarn colour, the direction the yarn runs (warp along
-// the frame's B, weft along T) and the height (for the grooves' occlusion).
+// What the light sees at a sample: the yarn colour, the direction the yarn runs in tangent
+// space (warp along B, weft along T) and the height (for the grooves' occlusion).
 struct Material {
     albedo: vec3<f32>,
     yarn: vec3<f32>,
     height: f32,
 }
 
-// n: geometric normal; n_bump: the bumped one (unit).
-fn shade(n: vec3<f32>, n_bump: vec3<f32>, m: Material, view_dir: vec3<f32>) -> vec3<f32> {
+// The yarn's direction in tangent space where the warp shows by `warp` (0: weft, 1: warp).
+fn yarn_direction(warp: f32) -> vec3<f32> {
+    return safe_normalize(vec3<f32>(1.0 - warp, warp, 0.0), vec3<f32>(1.0, 0.0, 0.0));
+}
+
+// The light at a pixel in its tangent frame (T, B, N): towards the light (l), the half
+// vector (h), and the intensity where the geometric surface faces the light, 0 elsewhere, so
+// that bumps do not glint from behind (lit). Every normal of the pixel is lit by it, in
+// tangent space, with no transform per normal.
+struct Light {
+    l: vec3<f32>,
+    h: vec3<f32>,
+    lit: f32,
+}
+
+// n: the geometric normal; tbn: the frame (without tangents, only its N is set, and every
+// normal is N).
+fn pixel_light(n: vec3<f32>, tbn: mat3x3<f32>, view_dir: vec3<f32>) -> Light {
     let l = frame.light.xyz;
-    var light_in = params.ambient;
+    let h = safe_normalize(l + view_dir, n);
+    let to_tangent = transpose(tbn);
+    return Light(to_tangent * l, to_tangent * h, select(0.0, frame.light.w, dot(n, l) > 0.0));
+}
+
+// What the unit tangent-space normal nb receives of the light: the diffuse cosine (x), the
+// Blinn-Phong lobe (y) and the Kajiya-Kay sheen lobe (z) of a fibre along `yarn`. The colour
+// is linear in them (`shade`), so the normals of one material average here, before it.
+fn light_terms(nb: vec3<f32>, light: Light, yarn: vec3<f32>) -> vec3<f32> {
+    var terms = vec3<f32>(0.0);
     if diffuse {
-        light_in += frame.light.w * max(dot(n_bump, l), 0.0);
+        terms.x = max(dot(nb, light.l), 0.0);
     }
+    if blinn_phong {
+        terms.y = pow(max(dot(nb, light.h), 0.0), params.shininess);
+    }
+    if yarn_sheen {
+        // Kajiya-Kay: a fibre reflects in a cone around its direction, so the highlight runs
+        // across the yarn. The direction is kept tangent to the bumped surface.
+        let t = safe_normalize(yarn - nb * dot(nb, yarn), vec3<f32>(0.0));
+        let t_h = dot(t, light.h);
+        let sin_th = sqrt(max(1.0 - t_h * t_h, 0.0));
+        let facing = clamp(4.0 * dot(nb, light.l), 0.0, 1.0);
+        terms.z = pow(sin_th, params.aniso_shininess) * facing;
+    }
+    return terms;
+}
+
+// The colour of material m under (averaged) light terms.
+fn shade(terms: vec3<f32>, m: Material, light: Light) -> vec3<f32> {
+    var light_in = params.ambient + frame.light.w * terms.x;
     if groove_occlusion {
         // The grooves (height 0) see less of the sky and of the light than the crowns.
         light_in *= mix(1.0 - params.occlusion_strength, 1.0, m.height);
     }
     var colour = m.albedo * light_in;
-    // Highlights only where the light reaches the geometric surface, so bumps do not glint
-    // from behind.
-    let lit = select(0.0, frame.light.w, dot(n, l) > 0.0);
-    let half_vec = safe_normalize(l + view_dir, n_bump);
     if blinn_phong {
-        colour += vec3<f32>(params.specular * pow(max(dot(n_bump, half_vec), 0.0), params.shininess) * lit);
+        colour += vec3<f32>(params.specular * terms.y * light.lit);
     }
     if yarn_sheen {
-        // Kajiya-Kay: a fibre reflects in a cone around its direction, so the highlight runs
-        // across the yarn. The direction is kept tangent to the bumped surface.
-        let t = safe_normalize(m.yarn - n_bump * dot(n_bump, m.yarn), vec3<f32>(0.0));
-        let t_h = dot(t, half_vec);
-        let sin_th = sqrt(max(1.0 - t_h * t_h, 0.0));
-        let facing = clamp(4.0 * dot(n_bump, l), 0.0, 1.0);
-        colour += m.albedo * (params.aniso_strength * pow(sin_th, params.aniso_shininess) * lit * facing);
+        colour += m.albedo * (params.aniso_strength * terms.z * light.lit);
     }
     return colour;
 }
 
-// The colour of a surface sample; a spread gradient is shaded at its sigma points.
-fn shade_surface(
-    n: vec3<f32>,
-    tbn: mat3x3<f32>,
-    s: Surface,
-    m: Material,
-    view_dir: vec3<f32>,
-) -> vec3<f32> {
-    if has_spread(s.spread) {
-        var c = vec3<f32>(0.0);
-        let count = sigma_count() * sigma_count();
-        for (var i = 0u; i < count; i++) {
-            let nb = safe_normalize(tbn * sigma_normal(s.gradient, s.spread, i), n);
-            c += shade(n, nb, m, view_dir) / f32(count);
-        }
-        return c;
-    }
-    return shade(n, safe_normalize(tbn * s.n_tangent, n), m, view_dir);
+// The colour of a surface sample.
+fn shade_surface(s: Surface, m: Material, light: Light) -> vec3<f32> {
+    return shade(light_terms(s.n_tangent, light, m.yarn), m, light);
 }
 
-fn material_at(p: vec2<f32>, s: Surface, tbn: mat3x3<f32>) -> Material {
-    var m = Material(vec3<f32>(0.0), vec3<f32>(0.0), s.height);
-    m.albedo = albedo_at(p, s.warp);
+fn material_at(p: vec2<f32>, s: Surface) -> Material {
+    var m = Material(albedo_at(p, s.warp, vec2<f32>(0.0)), vec3<f32>(0.0), s.height);
     if yarn_sheen {
-        m.yarn = safe_normalize(mix(tbn[0], tbn[1], s.warp), tbn[0]);
+        m.yarn = yarn_direction(s.warp);
     }
     return m;
+}
+
+// What a pixel shows: its colour, and for the debug views the mean bumped normal (before
+// normalising) and the mean height.
+struct Shaded {
+    colour: vec3<f32>,
+    n_avg: vec3<f32>,
+    height: f32,
+}
+
+
+// Below this (normal tilt across a piece)^2 x (sharpness of the lobes) one normal shades a
+// piece as well as its sigma points would (the second-order term is under an 8-bit step).
+const SPREAD_NEGLIGIBLE: f32 = 1e-3;
+
+// How sharply the shading bends with the normal: 1 for Lambert, plus the highlights' lobes.
+fn shading_sharpness() -> f32 {
+    var s = 1.0;
+    if blinn_phong {
+        s += params.specular * params.shininess;
+    }
+    if yarn_sheen {
+        s += params.aniso_strength * params.aniso_shininess;
+    }
+    return s;
+}
+
+// The normals of a gradient g with spread L (both per unit of surface length), lit with
+// material m and averaged: `count` x `count` sigma points g + L (z_i, z_j) (see
+// `sigma_normal`), or g alone where the spread is negligible.
+fn shade_spread(
+    tbn: mat3x3<f32>,
+    g: vec2<f32>,
+    spread: mat2x2<f32>,
+    count: u32,
+    m: Material,
+    light: Light,
+) -> Shaded {
+    if !bump_mapping || normal_mode == NORMAL_MODE_FLAT {
+        let up = vec3<f32>(0.0, 0.0, 1.0);
+        return Shaded(shade(light_terms(up, light, m.yarn), m, light), tbn[2], m.height);
+    }
+    let tilt = params.bump * (length(spread[0]) + length(spread[1]));
+    // The count is a loop bound, not an `if`: a SIMD rasteriser that runs both sides of a
+    // branch (llvmpipe does) still ends a loop when no pixel of the group needs another
+    // pass, so the sigma points cost only where some pixel needs them.
+    let per_axis = select(count, 1u, tilt * tilt * shading_sharpness() < SPREAD_NEGLIGIBLE);
+    let total = per_axis * per_axis;
+    var terms = vec3<f32>(0.0);
+    var normals = vec3<f32>(0.0);
+    for (var i = 0u; i < total; i++) {
+        let nb = sigma_normal(g, spread, per_axis, i);
+        terms += light_terms(nb, light, m.yarn);
+        normals += nb;
+    }
+    let w = 1.0 / f32(total);
+    return Shaded(shade(terms * w, m, light), tbn * (normals * w), m.height);
+}
+
+// What the shading needs of a footprint or of one piece of it: the mean gradient and its
+// spread (per unit of surface length), the sigma points per axis, the material.
+struct Lit {
+    gradient: vec2<f32>,
+    spread: mat2x2<f32>,
+    per_axis: u32,
+    material: Material,
+}
+
+// One piece of a footprint (see `Piece`), on the side `sigma` = sign(sin e) of the jump and
+// in weft thread `weft_id`: its pattern through its centroid's phase and its covariance.
+// `t` is the pixel centre's phase, `whole_a` its whole cycles of a.
+fn piece_surface(
+    piece: Piece,
+    sigma: f32,
+    weft_id: i32,
+    t: vec2<f32>,
+    whole_a: i32,
+    metric: vec2<f32>,
+) -> Lit {
+    let ta = t.x + piece.centre.x;
+    let te = t.y + piece.centre.y;
+    // The mean of a plane wave over the piece: its value at the centroid, attenuated by
+    // the Gaussian of the piece's covariance (exact to second order in the piece's size).
+    let sc_a = sincos_cycles(ta) * exp(-2.0 * PI * PI * piece.cov.x);
+    let sc_e = sincos_cycles(te) * exp(-2.0 * PI * PI * piece.cov.z);
+    let r = params.r;
+    let norm = 1.0 / (2.0 + r);
+    let height = clamp((sigma * (sc_a.x + r * sc_e.x) + 1.0) * norm, 0.0, 1.0);
+    // f_w = sigma (sin a + r sin e): its slope per unit of surface length, and how that
+    // slope moves across the piece (d cos / d phase = -2 pi sin, linearised).
+    let amp = sigma * norm * pattern_frequency() * vec2<f32>(1.0, r) / metric;
+    let gradient = amp * vec2<f32>(sc_a.y, sc_e.y);
+    let j = amp * TAU * vec2<f32>(sc_a.x, sc_e.x);
+    let spread = cholesky2(j.x * j.x * piece.cov.x, j.x * j.y * piece.cov.y, j.y * j.y * piece.cov.z);
+
+    // The warp shows where sign(sin a) sign(sin e) > 0; the edge in a is softened by
+    // WARP_EDGE and widened by the piece's extent in a (a box of the same variance).
+    let width_a2 = 12.0 * piece.cov.x;
+    let warp = 0.5 + 0.5 * sigma * square_filtered(ta, sqrt(width_a2 + WARP_EDGE * WARP_EDGE));
+    var m = Material(params.warp_color, vec3<f32>(0.0), height);
+    if thread_colors {
+        // The warp threads across the piece, through the same box.
+        let v = params.thread_variation;
+        let warp_tint = tint_filtered(ta, whole_a, sqrt(width_a2), WARP_SEED, v);
+        let weft_c = params.weft_color * thread_tint(weft_id, WEFT_SEED, v);
+        m.albedo = mix(weft_c, params.warp_color * warp_tint, warp);
+    }
+    if yarn_sheen {
+        m.yarn = yarn_direction(warp);
+    }
+    return Lit(gradient, spread, sigma_count(), m);
+}
+
+// The band-limited pixel (analytic or flat normals). A footprint narrow in e (less than
+// half a cycle: at most one jump line) is cut along the jump into its pieces; a wider one,
+// where many threads meet in a pixel, is filtered whole by `pattern_filtered`. Either way
+// each piece is then shaded at its sigma points by the same loop, so a SIMD rasteriser that
+// runs both sides of a branch (llvmpipe) shades a pixel's normals once, not once per path.
+fn shade_bandlimited(
+    p: vec2<f32>,
+    dx: vec2<f32>,
+    dy: vec2<f32>,
+    geo: Geometry,
+    light: Light,
+) -> Shaded {
+    let k = pattern_frequency() / TAU;
+    let fa = k.x * vec2<f32>(dx.x, dy.x);
+    let fe = k.y * vec2<f32>(dx.y, dy.y);
+    let reach_e = 0.5 * (abs(fe.x) + abs(fe.y));
+    let wide = reach_e >= 0.25;
+    var whole = Lit(vec2<f32>(0.0), NO_SPREAD, 1u, Material(vec3<f32>(0.0), vec3<f32>(0.0), 0.0));
+    if wide {
+        let pat = pattern_filtered(p, dx, dy);
+        let spread = mat2x2<f32>(pat.spread[0] / geo.metric, pat.spread[1] / geo.metric);
+        // The tints over boxes of the footprint's spread in a and in e.
+        let widths = vec2<f32>(length(fa), length(fe));
+        var m = Material(albedo_at(p, pat.warp, widths), vec3<f32>(0.0), pat.height);
+        if yarn_sheen {
+            m.yarn = yarn_direction(pat.warp);
+        }
+        whole = Lit(pat.gradient / geo.metric, spread, sigma_count(), m);
+    }
+    let c = pattern_cycles(p);
+    let t = vec2<f32>(c[0].part, c[1].part);
+    // The nearest jump line, `beyond` cycles of e below the centre; sign(sin e) just past
+    // it, and the weft threads either side of it.
+    let halves = floor(2.0 * t.y + 0.5);
+    let beyond = t.y - 0.5 * halves;
+    let sign_after = select(-1.0, 1.0, halves - 2.0 * floor(0.5 * halves) == 0.0);
+    let id_after = (2 * c[1].whole + i32(halves)) & THREAD_ID_MASK;
+    let id_before = (id_after - 1) & THREAD_ID_MASK;
+    // Two pieces where the line crosses a narrow footprint, else one; a narrow footprint's
+    // piece 0 is on the centre's side. A loop, so only groups of pixels with a crossing
+    // take the second pass.
+    let pieces = select(1u, 2u, !wide && abs(beyond) < reach_e);
+    var sum = Shaded(vec3<f32>(0.0), vec3<f32>(0.0), 0.0);
+    var weight = 0.0;
+    for (var i = 0u; i < pieces; i++) {
+        var lit = whole;
+        var share = 1.0;
+        if !wide {
+            let past = (i == 0u) == (beyond >= 0.0);
+            let side = select(-1.0, 1.0, past);
+            var piece = whole_piece(fa, fe);
+            if pieces == 2u {
+                // The e offset over the footprint is dot(fe, (s, t)); the line is where it
+                // is -beyond.
+                piece = piece_from(clipped_square(side * fe, -side * beyond), fa, fe);
+            }
+            lit = piece_surface(
+                piece,
+                side * sign_after,
+                select(id_before, id_after, past),
+                t,
+                c[0].whole,
+                geo.metric,
+            );
+            share = piece.weight;
+        }
+        let s = shade_spread(geo.tbn, lit.gradient, lit.spread, lit.per_axis, lit.material, light);
+        sum = Shaded(sum.colour + s.colour * share, sum.n_avg + s.n_avg * share, sum.height + s.height * share);
+        weight += share;
+    }
+    let w = 1.0 / max(weight, 1e-12);
+    return Shaded(sum.colour * w, sum.n_avg * w, sum.height * w);
 }
 
 // Parallax occlusion mapping: where the view ray through p first meets the height field
@@ -983,6 +1359,7 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
     if parallax {
         p = parallax_shift(p, geo, view_dir);
     }
+    let light = pixel_light(n, tbn, view_dir);
 
     var colour = vec3<f32>(0.0);
     var n_avg = vec3<f32>(0.0);
@@ -996,7 +1373,7 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
                 let o = (vec2<f32>(f32(i), f32(j)) + 0.5) * inv - 0.5;
                 let q = p + o.x * dx + o.y * dy;
                 let s = surface_at(q, dx, dy, geo);
-                colour += shade_surface(n, tbn, s, material_at(q, s, tbn), view_dir);
+                colour += shade_surface(s, material_at(q, s), light);
                 n_avg += tbn * s.n_tangent;
                 height += s.height;
             }
@@ -1005,10 +1382,17 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
         colour *= w;
         n_avg *= w;
         height *= w;
+    } else if aa_mode == AA_MODE_BANDLIMIT
+        && (!bump_mapping || normal_mode == NORMAL_MODE_ANALYTIC
+        || normal_mode == NORMAL_MODE_FLAT) {
+        let s = shade_bandlimited(p, dx, dy, geo, light);
+        colour = s.colour;
+        n_avg = s.n_avg;
+        height = s.height;
     } else {
         let s = surface_at(p, dx, dy, geo);
         n_avg = tbn * s.n_tangent;
-        colour = shade_surface(n, tbn, s, material_at(p, s, tbn), view_dir);
+        colour = shade_surface(s, material_at(p, s), light);
         height = s.height;
     }
     return view_colour(colour, n_avg, safe_normalize(n_avg, n), height, tbn, p);

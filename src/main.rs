@@ -236,7 +236,7 @@ struct ParamArgs {
     /// Weft roundness r.
     #[arg(long, allow_hyphen_values = true)]
     r: Option<String>,
-    /// Any shader parameter, NAME=VALUE (repeatable), e.g. `--param normal_mode=paper`.
+    /// Any shader parameter, NAME=VALUE (repeatable), e.g. `--param r=0.5`.
     #[arg(long = "param", value_name = "NAME=VALUE")]
     params: Vec<String>,
     /// Any effect, NAME=VALUE (repeatable), e.g. `--effect parallax=on --effect aa_mode=bandlimit`

@@ -213,11 +213,11 @@ mod tests {
         for (name, value) in [
             ("so", ParamValue::Number(123.0)),
             ("r", ParamValue::Number(0.3)),
-            ("normal_mode", ParamValue::Text("central".into())),
             ("warp_color", ParamValue::Vector(vec![0.1, 0.5, 0.9])),
         ] {
             scene.set_param(layout, name, &value).unwrap();
         }
+        scene.set_text(layout, "normal_mode", "central").unwrap();
         scene.set_text(layout, "parallax", "on").unwrap();
         scene.set_text(layout, "aa_mode", "bandlimit").unwrap();
         scene
@@ -250,8 +250,8 @@ mod tests {
             ("mesh = \"plane\"\n[params]\nso = nan\n", "parameter `so`"),
             ("mesh = \"plane\"\n[camera]\npitch = 95.0\n", "camera.pitch"),
             (
-                "mesh = \"plane\"\n[params]\nnormal_mode = \"x\"\n",
-                "normal_mode",
+                "mesh = \"plane\"\n[params]\nphase_mode = \"x\"\n",
+                "phase_mode",
             ),
             ("mesh = \"plane\"\n[params\n", "line 2"),
             (

@@ -183,7 +183,7 @@ fn screenshots_and_presets_restore_scenes() {
     let mut scene = Scene::new(MeshKind::Cylinder);
     scene.camera.yaw = 77.0;
     scene
-        .set_param(&layout, "normal_mode", &ParamValue::Text("paper".into()))
+        .set_effect(&layout, "normal_mode", &ParamValue::Text("paper".into()))
         .unwrap();
     let meta = punos::scene_file::ShotMetadata {
         scene: scene.clone(),
@@ -197,7 +197,7 @@ fn screenshots_and_presets_restore_scenes() {
     assert_eq!(h.state().scene().mesh, MeshKind::Cylinder);
     assert_eq!(h.state().scene().camera.yaw, 77.0);
     assert_eq!(
-        layout.value(&h.state().scene().params, "normal_mode"),
+        layout.effect_value(&h.state().scene().effects, "normal_mode"),
         Some(ParamValue::Text("paper".into()))
     );
 

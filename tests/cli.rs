@@ -161,7 +161,7 @@ fn bad_scales_are_refused_naming_the_parameter() {
         "render",
         "--out",
         out.to_str().unwrap(),
-        "--param",
+        "--effect",
         "normal_mode=bogus",
     ]);
     assert_eq!(o.status.code(), Some(1));

@@ -330,7 +330,7 @@ mod tests {
         assert_eq!(by("warp_color").widget, Widget::ColorPicker);
         assert_eq!(by("warp_color").offset, 32);
         assert!(
-            matches!(by("normal_mode").widget, Widget::ComboBox { ref options } if options.len() == 5)
+            matches!(by("frame_mode").widget, Widget::ComboBox { ref options } if options.len() == 3)
         );
     }
 

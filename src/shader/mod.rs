@@ -297,7 +297,7 @@ mod tests {
         let so = shader.layout.field("so").unwrap();
         assert_eq!(so.offset, 0);
         assert!(matches!(so.kind, ParamKind::Float { log: true, .. }));
-        let normal = shader.layout.field("normal_mode").unwrap();
+        let normal = &shader.layout.effect("normal_mode").unwrap().field;
         match &normal.kind {
             ParamKind::Choice { options, default } => {
                 assert_eq!(options, &["analytic", "paper", "central", "screen", "flat"]);
@@ -485,10 +485,10 @@ mod tests {
             assert_eq!(e.name, "so");
         }
         assert!(so.check(&ParamValue::Number(40.0)).is_ok());
-        let mode = shader.layout.field("normal_mode").unwrap();
+        let mode = shader.layout.field("phase_mode").unwrap();
         assert_eq!(
-            mode.parse_text("paper").unwrap(),
-            ParamValue::Text("paper".into())
+            mode.parse_text("naive").unwrap(),
+            ParamValue::Text("naive".into())
         );
         assert!(mode.parse_text("bogus").is_err());
     }
