@@ -591,8 +591,12 @@ fn pattern_filtered(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
         * (1.0 + wave_attenuation(vec2<f32>(0.0), fe, 2.0, one, one, he2_x, he2_y) * ee2.x);
     let exy = amp_x * amp_y * 0.5 * (att_first.x * first[0].x + att_first.y * first[1].x);
     let spread = cholesky2(exx - gx * gx, exy - gx * gy, eyy - gy * gy);
-    let warp = 0.5 + 0.5 * square_filtered(t.x, sqrt(dot(fa, fa) + WARP_EDGE * WARP_EDGE))
-        * square_e;
+    // The warp shows where sign(sin a) sign(sin e) > 0 (`warp_visibility`): the first
+    // harmonic of its softened square wave in a, (4/pi) sinc(WARP_EDGE) sin a, times the one in
+    // e is sin_sq, exact over the footprint; the rest of the wave in a is taken separably.
+    let first_a = 4.0 / PI * sinc(WARP_EDGE);
+    let rest_a = square_filtered(t.x, sqrt(dot(fa, fa) + WARP_EDGE * WARP_EDGE)) - first_a * att_a * ea.y;
+    let warp = clamp(0.5 + 0.5 * (first_a * sin_sq + rest_a * square_e), 0.0, 1.0);
     return Pattern(height, vec2<f32>(gx, gy), spread, warp);
 }
 
@@ -1185,19 +1189,35 @@ fn piece_surface(
 ) -> Lit {
     let ta = t.x + piece.centre.x;
     let te = t.y + piece.centre.y;
-    // The mean of a plane wave over the piece: its value at the centroid, attenuated by
-    // the Gaussian of the piece's covariance (exact to second order in the piece's size).
-    let sc_a = sincos_cycles(ta) * exp(-2.0 * PI * PI * piece.cov.x);
-    let sc_e = sincos_cycles(te) * exp(-2.0 * PI * PI * piece.cov.z);
+    // The mean of a plane wave over the piece: its value at the centroid, attenuated as by
+    // a box of the piece's variance along it, sinc(sqrt(12 var)): exact to second order in
+    // the piece's size, and exact for the long, even pieces of a grazing footprint (a
+    // Gaussian would not fall to zero across a whole cycle).
+    let ca = cis_cycles(ta);
+    let ce = cis_cycles(te);
+    let box = sqrt(12.0 * max(vec3<f32>(piece.cov.x, piece.cov.z, 0.0), vec3<f32>(0.0)));
+    let att_a = sinc(box.x);
+    let att_e = sinc(box.y);
     let r = params.r;
     let norm = 1.0 / (2.0 + r);
-    let height = clamp((sigma * (sc_a.x + r * sc_e.x) + 1.0) * norm, 0.0, 1.0);
-    // f_w = sigma (sin a + r sin e): its slope per unit of surface length, and how that
-    // slope moves across the piece (d cos / d phase = -2 pi sin, linearised).
+    let height = clamp((sigma * (att_a * ca.y + r * att_e * ce.y) + 1.0) * norm, 0.0, 1.0);
+    // f_w = sigma (sin a + r sin e): its slope per unit of surface length, cos a and cos e
+    // scaled, and their covariance across the piece from the waves 2a, 2e, a -+ e.
     let amp = sigma * norm * pattern_frequency() * vec2<f32>(1.0, r) / metric;
-    let gradient = amp * vec2<f32>(sc_a.y, sc_e.y);
-    let j = amp * TAU * vec2<f32>(sc_a.x, sc_e.x);
-    let spread = cholesky2(j.x * j.x * piece.cov.x, j.x * j.y * piece.cov.y, j.y * j.y * piece.cov.z);
+    let cos_a = att_a * ca.x;
+    let cos_e = att_e * ce.x;
+    let gradient = amp * vec2<f32>(cos_a, cos_e);
+    let cos2_a = 0.5 * (1.0 + sinc(2.0 * box.x) * cmul(ca, ca).x);
+    let cos2_e = 0.5 * (1.0 + sinc(2.0 * box.y) * cmul(ce, ce).x);
+    let var_minus = piece.cov.x - 2.0 * piece.cov.y + piece.cov.z;
+    let var_plus = piece.cov.x + 2.0 * piece.cov.y + piece.cov.z;
+    let cos_ae = 0.5 * (sinc(sqrt(12.0 * max(var_minus, 0.0))) * cmul(ca, conj(ce)).x
+        + sinc(sqrt(12.0 * max(var_plus, 0.0))) * cmul(ca, ce).x);
+    let spread = cholesky2(
+        amp.x * amp.x * (cos2_a - cos_a * cos_a),
+        amp.x * amp.y * (cos_ae - cos_a * cos_e),
+        amp.y * amp.y * (cos2_e - cos_e * cos_e),
+    );
 
     // The warp shows where sign(sin a) sign(sin e) > 0; the edge in a is softened by
     // WARP_EDGE and widened by the piece's extent in a (a box of the same variance).
