@@ -533,11 +533,157 @@ pub fn pattern_filtered(x: f64, y: f64, p: &WeaveParams, f: &Footprint, harmonic
         * amp_y
         * 0.5
         * (att(1.0, -1.0) * wave(1.0, -1.0).1 + att(1.0, 1.0) * wave(1.0, 1.0).1);
+    // The warp indicator: the first harmonic of its softened square wave in a times the
+    // square wave in e is sin_sq, exact; the rest in a separable.
+    let first_a = 4.0 / PI * sinc(WARP_EDGE);
+    let rest_a =
+        square_filtered(ta, (fa[0].hypot(fa[1])).hypot(WARP_EDGE)) - first_a * att_a * sin_a;
     Pattern {
         height,
         gradient: [gx, gy],
         spread: cholesky2(exx - gx * gx, exy - gx * gy, eyy - gy * gy),
-        warp: 0.5 + 0.5 * square_filtered(ta, (fa[0].hypot(fa[1])).hypot(WARP_EDGE)) * square_e,
+        warp: (0.5 + 0.5 * (first_a * sin_sq + rest_a * square_e)).clamp(0.0, 1.0),
+    }
+}
+
+/// Area, first moments (of s, t) and second moments (s^2, s t, t^2) of a region of the
+/// pixel square.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Moments {
+    pub area: f64,
+    pub first: [f64; 2],
+    pub second: [f64; 3],
+}
+
+/// The moments of the part of the pixel square [-1/2, 1/2]^2 where w . (s, t) > d: the
+/// square clipped by the half-plane, the moments summed over the clipped polygon's edges
+/// (Green's theorem). The shader's `clipped_square`.
+pub fn clipped_square(w: [f64; 2], d: f64) -> Moments {
+    let corners = [[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]];
+    let inside = |c: [f64; 2]| w[0] * c[0] + w[1] * c[1] - d;
+    let mut polygon = Vec::new();
+    for i in 0..4 {
+        let (p, q) = (corners[i], corners[(i + 1) % 4]);
+        let (fp, fq) = (inside(p), inside(q));
+        if fp > 0.0 {
+            polygon.push(p);
+        }
+        if (fp > 0.0) != (fq > 0.0) {
+            let u = fp / (fp - fq);
+            polygon.push([p[0] + (q[0] - p[0]) * u, p[1] + (q[1] - p[1]) * u]);
+        }
+    }
+    let mut m = Moments::default();
+    for i in 0..polygon.len() {
+        let (p, q) = (polygon[i], polygon[(i + 1) % polygon.len()]);
+        let c = p[0] * q[1] - q[0] * p[1];
+        m.area += 0.5 * c;
+        m.first[0] += (p[0] + q[0]) * c / 6.0;
+        m.first[1] += (p[1] + q[1]) * c / 6.0;
+        m.second[0] += (p[0] * p[0] + p[0] * q[0] + q[0] * q[0]) * c / 12.0;
+        m.second[1] += (0.5 * (p[0] * q[1] + q[0] * p[1]) + p[0] * p[1] + q[0] * q[1]) * c / 12.0;
+        m.second[2] += (p[1] * p[1] + p[1] * q[1] + q[1] * q[1]) * c / 12.0;
+    }
+    m
+}
+
+/// One piece of a footprint: its share of the pixel, its centroid and covariance as offsets
+/// of the phases (a, e) in cycles (the shader's `Piece`), and sign(sin e) on it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Piece {
+    pub weight: f64,
+    pub centre: [f64; 2],
+    /// (aa, ae, ee), cycles^2.
+    pub cov: [f64; 3],
+    pub sign_e: f64,
+}
+
+/// The footprint's edges in cycles of a (`.0`) and of e (`.1`) per unit of s and t.
+fn footprint_cycles(p: &WeaveParams, f: &Footprint) -> ([f64; 2], [f64; 2]) {
+    let (kx, ky) = (cycles_per_unit(p.da_dx()), cycles_per_unit(p.de_dy()));
+    ([kx * f.dx[0], kx * f.dy[0]], [ky * f.dx[1], ky * f.dy[1]])
+}
+
+/// Whether the band-limiting filters the footprint whole (it spans half a cycle of e or
+/// more, so more than one jump line may cross it) rather than cutting it into pieces.
+pub fn is_wide(p: &WeaveParams, f: &Footprint) -> bool {
+    let (_, fe) = footprint_cycles(p, f);
+    0.5 * (fe[0].abs() + fe[1].abs()) >= 0.25
+}
+
+/// The pieces of a footprint narrow in e (see [`is_wide`]): the whole footprint where the
+/// nearest jump line of the weave (sin e = 0) misses it, else the two sides of that line.
+/// The shader's `shade_bandlimited`.
+pub fn footprint_pieces(x: f64, y: f64, p: &WeaveParams, f: &Footprint) -> Vec<Piece> {
+    let (fa, fe) = footprint_cycles(p, f);
+    let reach = 0.5 * (fe[0].abs() + fe[1].abs());
+    let te = pattern_phase(x, y, p)[1];
+    let (beyond, sign_after) = nearest_edge(te);
+    let piece = |m: Moments, sign_e: f64| {
+        let area = m.area.max(1e-300);
+        let c = [m.first[0] / area, m.first[1] / area];
+        let ss = (m.second[0] / area - c[0] * c[0]).max(0.0);
+        let tt = (m.second[2] / area - c[1] * c[1]).max(0.0);
+        let st = m.second[1] / area - c[0] * c[1];
+        let quad = |u: [f64; 2], v: [f64; 2]| {
+            u[0] * v[0] * ss + (u[0] * v[1] + u[1] * v[0]) * st + u[1] * v[1] * tt
+        };
+        Piece {
+            weight: m.area,
+            centre: [fa[0] * c[0] + fa[1] * c[1], fe[0] * c[0] + fe[1] * c[1]],
+            cov: [quad(fa, fa), quad(fa, fe), quad(fe, fe)],
+            sign_e,
+        }
+    };
+    if beyond.abs() >= reach {
+        let whole = Moments {
+            area: 1.0,
+            first: [0.0; 2],
+            second: [1.0 / 12.0, 0.0, 1.0 / 12.0],
+        };
+        let sign = if beyond >= 0.0 {
+            sign_after
+        } else {
+            -sign_after
+        };
+        return vec![piece(whole, sign)];
+    }
+    // The e offset over the footprint is fe . (s, t); the line is where it is -beyond.
+    vec![
+        piece(clipped_square(fe, -beyond), sign_after),
+        piece(clipped_square([-fe[0], -fe[1]], beyond), -sign_after),
+    ]
+}
+
+/// The weave over one piece (the shader's `piece_surface`): on it f_w = sign_e (sin a + r
+/// sin e) is smooth, and each wave's mean is its value at the centroid attenuated as by a
+/// box of the piece's variance along it; the gradient's covariance comes from the waves 2a,
+/// 2e and a -+ e alike. Gradient per pattern unit.
+pub fn piece_pattern(x: f64, y: f64, p: &WeaveParams, piece: &Piece) -> Pattern {
+    let [ta, te] = pattern_phase(x, y, p);
+    let (a, e) = (TAU * (ta + piece.centre[0]), TAU * (te + piece.centre[1]));
+    let [vaa, vae, vee] = piece.cov;
+    let att = |var: f64| sinc((12.0 * var.max(0.0)).sqrt());
+    let (box_a, box_e) = ((12.0 * vaa.max(0.0)).sqrt(), (12.0 * vee.max(0.0)).sqrt());
+    let (sign, norm) = (piece.sign_e, 1.0 / (2.0 + p.r));
+    let height =
+        ((sign * (att(vaa) * a.sin() + p.r * att(vee) * e.sin()) + 1.0) * norm).clamp(0.0, 1.0);
+    let amp = [sign * norm * p.da_dx(), sign * norm * p.r * p.de_dy()];
+    let (cos_a, cos_e) = (att(vaa) * a.cos(), att(vee) * e.cos());
+    let cos2_a = 0.5 * (1.0 + sinc(2.0 * box_a) * (2.0 * a).cos());
+    let cos2_e = 0.5 * (1.0 + sinc(2.0 * box_e) * (2.0 * e).cos());
+    let cos_ae = 0.5
+        * (att(vaa - 2.0 * vae + vee) * (a - e).cos() + att(vaa + 2.0 * vae + vee) * (a + e).cos());
+    let width_a = (12.0 * vaa.max(0.0)).sqrt();
+    Pattern {
+        height,
+        gradient: [amp[0] * cos_a, amp[1] * cos_e],
+        spread: cholesky2(
+            amp[0] * amp[0] * (cos2_a - cos_a * cos_a),
+            amp[0] * amp[1] * (cos_ae - cos_a * cos_e),
+            amp[1] * amp[1] * (cos2_e - cos_e * cos_e),
+        ),
+        warp: 0.5 + 0.5 * sign * square_filtered(ta + piece.centre[0], width_a.hypot(WARP_EDGE)),
     }
 }
 

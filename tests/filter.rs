@@ -19,11 +19,19 @@ fn period() -> f64 {
 }
 
 /// Mean, over the parallelogram p + s dx + t dy (s, t in [-1/2, 1/2]), of the point
-/// height, gradient, squared gradient components and their product. The inner integral runs
-/// along the edge that crosses the jumps (multiples of half a period of e) and is split at
-/// them, 8-point Gauss-Legendre on each smooth piece; the outer one, over a continuous
-/// integrand, is a midpoint rule of `outer` steps.
+/// height, gradient, squared gradient components and their product.
 fn brute_force(x: f64, y: f64, f: &Footprint, outer: usize) -> [f64; 6] {
+    let [above, below] = brute_force_sides(x, y, f, outer);
+    std::array::from_fn(|i| above[i + 1] + below[i + 1])
+}
+
+/// The same integrals, over the part of the footprint where sin e > 0 (first) and where
+/// sin e < 0, each led by that part's share of the footprint: [share, height, gx, gy, gx^2,
+/// gy^2, gx gy], the integrals not yet divided by the share. The inner integral runs along
+/// the edge that crosses the jumps (multiples of half a period of e) and is split at them,
+/// 8-point Gauss-Legendre on each smooth piece (which lies on one side); the outer one, over
+/// a continuous integrand, is a midpoint rule of `outer` steps.
+fn brute_force_sides(x: f64, y: f64, f: &Footprint, outer: usize) -> [[f64; 7]; 2] {
     // The inner direction is the one along which y moves most.
     let (inner, across) = if f.dy[1].abs() >= f.dx[1].abs() {
         (f.dy, f.dx)
@@ -43,7 +51,7 @@ fn brute_force(x: f64, y: f64, f: &Footprint, outer: usize) -> [f64; 6] {
         0.101_228_536_290_376_3,
     ];
     let half_e = 0.5 / (P.so / P.se / TAU);
-    let mut sum = [0.0; 6];
+    let mut sum = [[0.0; 7]; 2];
     for i in 0..outer {
         let s = (i as f64 + 0.5) / outer as f64 - 0.5;
         let (x0, y0) = (x + s * across[0], y + s * across[1]);
@@ -61,11 +69,13 @@ fn brute_force(x: f64, y: f64, f: &Footprint, outer: usize) -> [f64; 6] {
         breaks.sort_by(f64::total_cmp);
         for w in breaks.windows(2) {
             let (mid, rad) = (0.5 * (w[0] + w[1]), 0.5 * (w[1] - w[0]));
+            let y_mid = y0 + mid * inner[1];
+            let side = usize::from((y_mid * P.so / P.se).sin() < 0.0);
             for (node, weight) in NODES.iter().zip(WEIGHTS) {
                 for t in [mid - rad * node, mid + rad * node] {
                     let [h, gx, gy] = weave::weave_sample(x0 + t * inner[0], y0 + t * inner[1], &P);
-                    let v = [h, gx, gy, gx * gx, gy * gy, gx * gy];
-                    for (acc, v) in sum.iter_mut().zip(v) {
+                    let v = [1.0, h, gx, gy, gx * gx, gy * gy, gx * gy];
+                    for (acc, v) in sum[side].iter_mut().zip(v) {
                         *acc += weight * rad * v / outer as f64;
                     }
                 }
@@ -308,4 +318,172 @@ fn sigma_point_rule_against_supersampled_shading() {
         worst[2] < 0.1 && worst[0] < 0.25 && worst[2] < 0.5 * worst[0],
         "{worst:?}"
     );
+}
+
+/// The moments of the pixel square clipped by a half-plane against the region integrated
+/// column by column: at each of `N` midpoints in s the clipped interval of t is exact, so
+/// its integrals of 1, t, t^2 are too, and the midpoint rule in s errs by O(1 / N^2).
+#[test]
+fn the_clipped_square_has_the_regions_moments() {
+    const N: usize = 4000;
+    let cases = [
+        ([0.3, 0.8], 0.1),
+        ([-1.0, 0.2], -0.3),
+        ([0.0, 1.0], 0.25),
+        ([1.0, 0.0], -0.5),
+        ([1.0, 1.0], 0.999),
+        ([0.7, -0.7], 0.0),
+        ([2.0, 3.0], 4.0),
+        ([0.0, 0.0], -1.0),
+        ([1e-9, 1.0], 0.2),
+    ];
+    for (w, d) in cases {
+        let m = weave::clipped_square(w, d);
+        let mut want = [0.0f64; 6];
+        for i in 0..N {
+            let s = (i as f64 + 0.5) / N as f64 - 0.5;
+            // w0 s + w1 t > d on t in [-1/2, 1/2].
+            let (lo, hi) = if w[1] > 0.0 {
+                (((d - w[0] * s) / w[1]).max(-0.5), 0.5)
+            } else if w[1] < 0.0 {
+                (-0.5, ((d - w[0] * s) / w[1]).min(0.5))
+            } else if w[0] * s > d {
+                (-0.5, 0.5)
+            } else {
+                (0.0, 0.0)
+            };
+            if hi <= lo {
+                continue;
+            }
+            let (l1, l2, l3) = (
+                hi - lo,
+                (hi * hi - lo * lo) / 2.0,
+                (hi.powi(3) - lo.powi(3)) / 3.0,
+            );
+            let ds = 1.0 / N as f64;
+            for (acc, v) in want
+                .iter_mut()
+                .zip([l1, s * l1, l2, s * s * l1, s * l2, l3])
+            {
+                *acc += v * ds;
+            }
+        }
+        let got = [
+            m.area,
+            m.first[0],
+            m.first[1],
+            m.second[0],
+            m.second[1],
+            m.second[2],
+        ];
+        for (g, w_) in got.iter().zip(want) {
+            assert!((g - w_).abs() < 1e-6, "w {w:?} d {d}: {got:?} vs {want:?}");
+        }
+    }
+}
+
+/// Footprints narrow in e, in periods, and the bounds of their pieces against brute force
+/// (about twice what is measured): height of the whole, each piece's gradient and covariance
+/// as fractions of the gradient's amplitude (squared).
+fn narrow_footprints() -> Vec<(&'static str, Footprint, f64, f64, f64)> {
+    let l = period();
+    vec![
+        (
+            "turned 30 degrees, 0.05 period",
+            turned(30.0, 0.05, 0.05),
+            2e-5,
+            5e-5,
+            1.5e-4,
+        ),
+        (
+            "turned 45 degrees, 0.2 period",
+            turned(45.0, 0.2, 0.2),
+            1e-3,
+            2e-3,
+            8e-3,
+        ),
+        (
+            "sheared, 0.3 x 0.15",
+            Footprint {
+                dx: [0.3 * l, 0.05 * l],
+                dy: [0.1 * l, 0.12 * l],
+            },
+            3e-3,
+            1e-2,
+            3.5e-2,
+        ),
+        // The approximation's limit: pieces a few cycles long in a are triangles and trapezoids,
+        // whose waves the box of the same variance attenuates only roughly.
+        (
+            "long in a, 3 x 0.02 periods",
+            turned(5.0, 3.0, 0.02),
+            6e-3,
+            4e-2,
+            0.7,
+        ),
+    ]
+}
+
+/// Where the nearest jump line (sin e = 0 at y = 0) crosses each narrow footprint, and where
+/// it misses it: the pieces' shares are the regions', and each piece's mean height,
+/// gradient and gradient covariance those of the exact point surface over its side of the
+/// line, within the stated bounds.
+#[test]
+fn a_narrow_footprint_is_cut_at_the_jump_into_its_pieces() {
+    let amp = P.da_dx() / (2.0 + P.r);
+    for (name, f, bound_h, bound_g, bound_c) in narrow_footprints() {
+        assert!(!weave::is_wide(&P, &f), "{name}");
+        let (mut eh, mut eg, mut ec, mut split) = (0.0f64, 0.0f64, 0.0f64, 0);
+        for i in 0..25 {
+            // Centres from 0.15 period below the line to 0.15 above it, and along x.
+            let (x, y) = (
+                0.0137 + 0.0291 * i as f64,
+                (i as f64 - 12.0) / 80.0 * period(),
+            );
+            let pieces = weave::footprint_pieces(x, y, &P, &f);
+            let sides = brute_force_sides(x, y, &f, 300);
+            split += usize::from(pieces.len() == 2);
+            let mut height = 0.0;
+            for piece in &pieces {
+                let side = &sides[usize::from(piece.sign_e < 0.0)];
+                // Within the outer midpoint rule's O(1 / 300^2).
+                assert!(
+                    (piece.weight - side[0]).abs() < 1e-5,
+                    "{name}: {piece:?} vs {side:?}"
+                );
+                let got = weave::piece_pattern(x, y, &P, piece);
+                height += piece.weight * got.height;
+                if side[0] < 1e-3 {
+                    continue;
+                }
+                let mean = |k: usize| side[k] / side[0];
+                eg = eg.max(
+                    (got.gradient[0] - mean(2))
+                        .abs()
+                        .max((got.gradient[1] - mean(3)).abs())
+                        / amp,
+                );
+                let [l0, l1] = got.spread;
+                let cov = [
+                    l0[0] * l0[0] + l1[0] * l1[0],
+                    l0[0] * l0[1] + l1[0] * l1[1],
+                    l0[1] * l0[1] + l1[1] * l1[1],
+                ];
+                let want = [
+                    mean(4) - mean(2) * mean(2),
+                    mean(6) - mean(2) * mean(3),
+                    mean(5) - mean(3) * mean(3),
+                ];
+                for (c, w) in cov.iter().zip(want) {
+                    ec = ec.max((c - w).abs() / (amp * amp));
+                }
+            }
+            eh = eh.max((height - sides[0][1] - sides[1][1]).abs());
+        }
+        eprintln!(
+            "{name}: {split} of 25 cut; height {eh:.2e}, gradient {eg:.2e}, covariance {ec:.2e}"
+        );
+        assert!(split > 0 && split < 25, "{name}: {split} of 25 cut");
+        assert!(eh <= bound_h && eg <= bound_g && ec <= bound_c, "{name}");
+    }
 }
