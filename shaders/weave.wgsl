@@ -315,7 +315,9 @@ fn warp_visibility(p: vec2<f32>) -> f32 {
 // narrow (sin a barely changes over it). Filtering commutes with differentiation, so the
 // gradient is the filtered analytic gradient; its covariance inside the footprint (plane
 // waves too) is kept as a Cholesky factor L, and the shading averages K x K normals at
-// mean + L (z_i, z_j), z the K-point Gauss-Chebyshev nodes (see `sigma_normal`).
+// mean + L (z_i, z_j), z the K-point Gauss-Chebyshev nodes (see `sigma_normal`). That is
+// the filter of a footprint wide in e (half a cycle or more); a narrower one is cut at the
+// jump instead (see `shade_bandlimited`).
 // ---------------------------------------------------------------------------------------
 
 // sin(pi z) / (pi z), with the argument of sin kept in [-pi, pi].
@@ -1303,7 +1305,11 @@ fn shade_bandlimited(
             );
             share = piece.weight;
         }
-        let s = shade_spread(geo.tbn, lit.gradient, lit.spread, lit.per_axis, lit.material, light);
+        // The second piece is the side without the centre: never more than half the pixel
+        // (a line that misses the centre of a parallelogram leaves it the smaller part), so
+        // 2 x 2 sigma points do for it what 4 x 4 do for the first.
+        let per_axis = select(lit.per_axis, min(lit.per_axis, 2u), i == 1u);
+        let s = shade_spread(geo.tbn, lit.gradient, lit.spread, per_axis, lit.material, light);
         sum = Shaded(sum.colour + s.colour * share, sum.n_avg + s.n_avg * share, sum.height + s.height * share);
         weight += share;
     }

@@ -903,7 +903,8 @@ mod tests {
             assert!((got.gradient[0] - want[1]).abs() < 1e-7 * P.da_dx());
             assert!((got.gradient[1] - want[2]).abs() < 1e-7 * P.de_dy());
             assert!(got.spread.iter().flatten().all(|s| s.abs() < 1e-6));
-            assert_eq!(got.warp, warp_visibility(x, y, &P));
+            // The same expression but for the first harmonic taken apart and put back.
+            assert!((got.warp - warp_visibility(x, y, &P)).abs() < 1e-12);
         }
     }
 

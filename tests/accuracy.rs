@@ -71,6 +71,36 @@ fn error_against_reference_is_zero_for_the_reference_only() {
     assert!(heat.pixels().any(|p| p[0] > 0));
 }
 
+/// Band-limiting against 4x4 supersampling at the benchmark's size on every benchmark scene:
+/// its RMSE is no larger, nor its 1 - SSIM but on the sphere, where it stays within 2x
+/// (docs/ACCURACY.md: the figures of a full run). A model that lost the jump's cut, the
+/// exact harmonics or the warp's first harmonic fails here.
+#[test]
+fn band_limiting_reaches_four_by_four_supersampling() {
+    let layout = &common::shared().shader.layout;
+    let mut r = common::renderer();
+    let settings = accuracy::settings(false);
+    let setting = |name: &str| settings.iter().find(|s| s.name == name).unwrap();
+    let (w, h) = (320, 240);
+    for bench in accuracy::scenes(layout).unwrap() {
+        let render = |s: &accuracy::Setting, r: &mut punos::gpu::Renderer| {
+            let scene = s.apply(&bench.scene, layout).unwrap();
+            r.render_image(&scene, w, h).unwrap()
+        };
+        let reference = render(&accuracy::reference_setting(), &mut r);
+        let compare = |image| punos::measure::error::compare_images(&image, &reference).unwrap();
+        let band = compare(render(setting("analytic/bandlimit"), &mut r));
+        let four = compare(render(setting("ss4x4"), &mut r));
+        eprintln!("{}: band-limited {band:?}, 4x4 {four:?}", bench.name);
+        let ssim_bound = if bench.name == "sphere" { 2.0 } else { 1.0 };
+        assert!(
+            band.rmse <= four.rmse && band.dssim <= ssim_bound * four.dssim,
+            "{}: band-limited {band:?}, 4x4 {four:?}",
+            bench.name
+        );
+    }
+}
+
 #[test]
 fn bench_commands_print_their_figures_and_refuse_bad_input() {
     let run = |args: &[&str]| {
