@@ -518,13 +518,12 @@ fn wave_attenuation(
 // The weave at p averaged over the footprint spanned by dx = dpdx(p) and dy = dpdy(p).
 // Every wave is a product of a few exp(i phase): the harmonics' waves and attenuations come
 // from powers taken by complex products, six sines and cosines in all.
-fn pattern_filtered(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
+fn pattern_filtered(t: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
     let k = pattern_frequency() / TAU;
     // The footprint's edges in cycles of a and of e: what one pixel step moves each phase by.
     let fa = k.x * vec2<f32>(dx.x, dy.x);
     let fe = k.y * vec2<f32>(dx.y, dy.y);
     let widths_e = abs(fe);
-    let t = pattern_phase(p);
     let ea = cis_cycles(t.x);
     let ee = cis_cycles(t.y);
     let ee2 = cmul(ee, ee);
@@ -706,7 +705,7 @@ fn whole_piece(fa: vec2<f32>, fe: vec2<f32>) -> Piece {
 // The pattern at p: point-sampled, or band-limited over the footprint (dx, dy).
 fn pattern_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
     if aa_mode == AA_MODE_BANDLIMIT {
-        return pattern_filtered(p, dx, dy);
+        return pattern_filtered(pattern_phase(p), dx, dy);
     }
     let s = weave_sample(p);
     return Pattern(s.x, s.yz, NO_SPREAD, warp_visibility(p));
@@ -1017,10 +1016,14 @@ fn tint_filtered(t: f32, whole: i32, width: f32, seed: u32, v: f32) -> f32 {
 // The yarn colour at p where the warp shows by `warp`, the tints averaged over boxes of
 // `widths` cycles of a and of e (0: at the point).
 fn albedo_at(p: vec2<f32>, warp: f32, widths: vec2<f32>) -> vec3<f32> {
+    return albedo_of(pattern_cycles(p), warp, widths);
+}
+
+// The same from the phases at p.
+fn albedo_of(c: array<Cycles, 2>, warp: f32, widths: vec2<f32>) -> vec3<f32> {
     if !thread_colors {
         return params.warp_color;
     }
-    let c = pattern_cycles(p);
     let v = params.thread_variation;
     let warp_c = params.warp_color * tint_filtered(c[0].part, c[0].whole, widths.x, WARP_SEED, v);
     let weft_c = params.weft_color * tint_filtered(c[1].part, c[1].whole, widths.y, WEFT_SEED, v);
@@ -1256,20 +1259,20 @@ fn shade_bandlimited(
     let fe = k.y * vec2<f32>(dx.y, dy.y);
     let reach_e = 0.5 * (abs(fe.x) + abs(fe.y));
     let wide = reach_e >= 0.25;
+    let c = pattern_cycles(p);
+    let t = vec2<f32>(c[0].part, c[1].part);
     var whole = Lit(vec2<f32>(0.0), NO_SPREAD, 1u, Material(vec3<f32>(0.0), vec3<f32>(0.0), 0.0));
     if wide {
-        let pat = pattern_filtered(p, dx, dy);
+        let pat = pattern_filtered(t, dx, dy);
         let spread = mat2x2<f32>(pat.spread[0] / geo.metric, pat.spread[1] / geo.metric);
         // The tints over boxes of the footprint's spread in a and in e.
         let widths = vec2<f32>(length(fa), length(fe));
-        var m = Material(albedo_at(p, pat.warp, widths), vec3<f32>(0.0), pat.height);
+        var m = Material(albedo_of(c, pat.warp, widths), vec3<f32>(0.0), pat.height);
         if yarn_sheen {
             m.yarn = yarn_direction(pat.warp);
         }
         whole = Lit(pat.gradient / geo.metric, spread, sigma_count(), m);
     }
-    let c = pattern_cycles(p);
-    let t = vec2<f32>(c[0].part, c[1].part);
     // The nearest jump line, `beyond` cycles of e below the centre; sign(sin e) just past
     // it, and the weft threads either side of it.
     let halves = floor(2.0 * t.y + 0.5);

@@ -101,7 +101,7 @@ enum BenchCommand {
     },
     /// Render every quality setting, time it, compare it with a reference; writes
     /// accuracy.md, accuracy.csv and accuracy.png. Default size 320x240 and 20 timed frames
-    /// per setting after warm-up (quick: 96x72, 3).
+    /// per setting after warm-up, the median of 3 rounds (quick: 96x72, 3 frames, 1 round).
     Accuracy {
         /// Scenes to measure (repeatable): dense, dense-45, grazing, grazing-45, fill, sphere; default all.
         #[arg(long = "scene")]
@@ -111,6 +111,9 @@ enum BenchCommand {
         /// Small pictures, few frames, fewer settings: a sanity run.
         #[arg(long)]
         quick: bool,
+        /// Rounds in which the settings are timed in turn (default 3, quick 1).
+        #[arg(long)]
+        rounds: Option<usize>,
         #[command(flatten)]
         size: BenchSize,
         #[command(flatten)]
@@ -373,11 +376,13 @@ fn main() -> ExitCode {
             scenes,
             out,
             quick,
+            rounds,
             size,
             shader,
         }) => {
             let mut options = punos::bench::accuracy::Options::new(quick);
             options.scenes = scenes;
+            options.rounds = rounds.unwrap_or(options.rounds).max(1);
             (options.width, options.height, options.frames) =
                 size.or((options.width, options.height, options.frames));
             bench_accuracy(&options, &out, &shader)

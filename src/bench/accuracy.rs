@@ -230,6 +230,9 @@ pub struct Options {
     pub height: u32,
     pub warmup: usize,
     pub frames: usize,
+    /// Rounds in which a scene's settings are timed in turn; a setting's time is its median
+    /// round (see [`run`]).
+    pub rounds: usize,
     pub quick: bool,
 }
 
@@ -243,6 +246,7 @@ impl Options {
                 height: 72,
                 warmup: 1,
                 frames: 3,
+                rounds: 1,
                 quick,
             }
         } else {
@@ -252,6 +256,7 @@ impl Options {
                 height: 240,
                 warmup: 5,
                 frames: 20,
+                rounds: 3,
                 quick,
             }
         }
@@ -322,7 +327,16 @@ pub fn normal_cost(
     })
 }
 
-/// Runs the benchmark; `progress` hears about each row as it is measured.
+/// The round with the median frame time.
+fn median_round(mut rounds: Vec<TimingStats>) -> TimingStats {
+    rounds.sort_by(|a, b| a.best_ms().total_cmp(&b.best_ms()));
+    rounds[(rounds.len() - 1) / 2]
+}
+
+/// Runs the benchmark; `progress` hears about each row as it is measured. A scene's settings
+/// are rendered and compared first, then timed in `rounds` rounds, each setting in turn: on
+/// a software rasteriser a setting's first frames after another's can run at half speed, and
+/// a slow spell of the machine then hits one round of every setting rather than one setting.
 pub fn run(
     renderer: &mut Renderer,
     adapter: &str,
@@ -351,23 +365,36 @@ pub fn run(
         let reference = renderer.render_image(&reference_scene, w, h)?;
         let mut list = vec![reference_setting()];
         list.extend(settings(options.quick));
-        for (i, setting) in list.iter().enumerate() {
+        let mut measured = Vec::new();
+        for setting in &list {
             let scene = setting.apply(&bench.scene, &layout)?;
             let image = renderer.render_image(&scene, w, h)?;
             let linear = renderer.render_linear(&scene, w, h)?;
-            // The reference (first) is for comparison, not a choice: a few frames time it.
-            let (warmup, frames) = if i == 0 {
-                (1, options.frames.min(3))
-            } else {
-                (options.warmup, options.frames)
-            };
-            let timing = measure_frames(renderer, &scene, w, h, warmup, frames)?;
+            let error = compare_images(&image, &reference)?;
+            measured.push((setting, scene, error, bad_pixels(&linear), Vec::new()));
+        }
+        for round in 0..options.rounds.max(1) {
+            for (i, (_, scene, _, _, times)) in measured.iter_mut().enumerate() {
+                // The reference (first) is for comparison, not a choice: a few frames of
+                // one round time it.
+                if i == 0 && round > 0 {
+                    continue;
+                }
+                let (warmup, frames) = if i == 0 {
+                    (1, options.frames.min(3))
+                } else {
+                    (options.warmup, options.frames)
+                };
+                times.push(measure_frames(renderer, scene, w, h, warmup, frames)?);
+            }
+        }
+        for (setting, _, error, bad_pixels, times) in measured {
             let row = Row {
                 scene: bench.name,
                 setting: setting.name.clone(),
-                timing,
-                error: compare_images(&image, &reference)?,
-                bad_pixels: bad_pixels(&linear),
+                timing: median_round(times),
+                error,
+                bad_pixels,
             };
             progress(&row);
             rows.push(row);
@@ -506,14 +533,16 @@ impl Report {
     pub fn markdown(&self) -> String {
         let o = &self.options;
         let mut md = format!(
-            "Adapter: {}\n\nSize {}x{}; time: median of {} frames after {} warm-up ({}).\n\
+            "Adapter: {}\n\nSize {}x{}; time: median of {} frames after {} warm-up ({}), the median \
+             of {} rounds in which a scene's settings take turns.\n\
              Reference: {REFERENCE}.\nError: {METRIC}.\n\n",
             self.adapter,
             o.width,
             o.height,
             o.frames,
             o.warmup,
-            self.timing_source()
+            self.timing_source(),
+            o.rounds
         );
         md += &format!("Goals:\n\n{}\n", self.goals());
         for bench in &self.scenes {
