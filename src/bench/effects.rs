@@ -129,13 +129,15 @@ impl Variant {
         Ok(())
     }
 
+    /// One untimed frame, then the timed ones: the first frame after another variant's
+    /// carries the switch.
     fn measure(&mut self, o: &Options) -> Result<TimingStats, EffectsError> {
         let t = measure_frames(
             &mut self.renderer,
             &self.scene,
             o.width,
             o.height,
-            0,
+            1,
             o.frames,
         )?;
         self.times.push(t.best_ms());
@@ -192,8 +194,13 @@ pub fn run(
         for v in variants.iter_mut() {
             v.warm_up(options)?;
         }
-        for _ in 0..options.rounds {
-            for v in variants.iter_mut() {
+        // The variants take turns, each round starting one further along: on lavapipe the
+        // frame after another pipeline's can be slower, and so no variant always follows the
+        // same one (the expensive `on` would otherwise slow `off` in every round).
+        for round in 0..options.rounds {
+            for k in 0..variants.len() {
+                let n = variants.len();
+                let v = &mut variants[(round + k) % n];
                 timing = v.measure(options)?.source();
             }
         }
