@@ -631,13 +631,30 @@ fn add_edge(m: Moments, p: vec2<f32>, q: vec2<f32>) -> Moments {
     );
 }
 
+// A polygon's moments summed edge by edge as its vertices come (`clipped_square`).
+struct Outline {
+    m: Moments,
+    first: vec2<f32>,
+    prev: vec2<f32>,
+    started: bool,
+}
+
+fn outline_to(o: Outline, v: vec2<f32>) -> Outline {
+    var out = o;
+    if o.started {
+        out.m = add_edge(o.m, o.prev, v);
+    } else {
+        out.first = v;
+        out.started = true;
+    }
+    out.prev = v;
+    return out;
+}
+
 // The moments of the part of the pixel square [-1/2, 1/2]^2 where dot(w, (s, t)) > d: the
 // square clipped by the half-plane (Sutherland-Hodgman), its edges summed as they come.
 fn clipped_square(w: vec2<f32>, d: f32) -> Moments {
-    var m = Moments(0.0, vec2<f32>(0.0), vec3<f32>(0.0));
-    var first = vec2<f32>(0.0);
-    var prev = vec2<f32>(0.0);
-    var started = false;
+    var o = Outline(Moments(0.0, vec2<f32>(0.0), vec3<f32>(0.0)), vec2<f32>(0.0), vec2<f32>(0.0), false);
     var p = vec2<f32>(-0.5, -0.5);
     for (var i = 0u; i < 4u; i++) {
         // The next corner, counter-clockwise.
@@ -645,30 +662,17 @@ fn clipped_square(w: vec2<f32>, d: f32) -> Moments {
         let fp = dot(w, p) - d;
         let fq = dot(w, q) - d;
         if fp > 0.0 {
-            if started {
-                m = add_edge(m, prev, p);
-            } else {
-                first = p;
-                started = true;
-            }
-            prev = p;
+            o = outline_to(o, p);
         }
         if (fp > 0.0) != (fq > 0.0) {
-            let cut = p + (q - p) * (fp / (fp - fq));
-            if started {
-                m = add_edge(m, prev, cut);
-            } else {
-                first = cut;
-                started = true;
-            }
-            prev = cut;
+            o = outline_to(o, p + (q - p) * (fp / (fp - fq)));
         }
         p = q;
     }
-    if started {
-        m = add_edge(m, prev, first);
+    if o.started {
+        o.m = add_edge(o.m, o.prev, o.first);
     }
-    return m;
+    return o.m;
 }
 
 // One piece of a footprint: its share of the pixel, its centroid and covariance as offsets
