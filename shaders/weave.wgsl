@@ -1176,6 +1176,43 @@ fn shade_spread(
     return Shaded(shade(terms * w, m, light), tbn * (normals * w), m.height);
 }
 
+// The integral from 0 to u of the warp's softened edge clamp(2 v / WARP_EDGE, -1, 1) (the
+// box-filtered square wave next to its edge): even in u.
+fn edge_integral(u: f32) -> f32 {
+    let d = abs(u);
+    return select(d - 0.25 * WARP_EDGE, d * d / WARP_EDGE, d <= 0.5 * WARP_EDGE);
+}
+
+// The warp over a piece that spans a box `width` cycles wide in a around phase ta, on the
+// side `sigma` of the jump: its share of the piece (x) and that share weighted by the warp
+// threads' tints (y). Near an edge of a (every half cycle: where the warp thread changes and
+// the softened edge of `warp_visibility` is centred) each side of it is integrated on its
+// own, so each thread's tint goes with its own share of the warp; a box too wide for one
+// edge takes the share and the tints through boxes, apart.
+fn warp_over(ta: f32, width: f32, sigma: f32, whole_a: i32) -> vec2<f32> {
+    let v = select(0.0, params.thread_variation, thread_colors);
+    let halves = floor(2.0 * ta + 0.5);
+    let x = ta - 0.5 * halves;
+    let side = sigma * select(-1.0, 1.0, halves - 2.0 * floor(0.5 * halves) == 0.0);
+    let after = (2 * whole_a + i32(halves)) & THREAD_ID_MASK;
+    let tint_after = thread_tint(after, WARP_SEED, v);
+    let tint_before = thread_tint((after - 1) & THREAD_ID_MASK, WARP_SEED, v);
+    let lo = x - 0.5 * width;
+    let hi = x + 0.5 * width;
+    let past = 0.5 * (max(hi, 0.0) - max(lo, 0.0))
+        + 0.5 * side * (edge_integral(max(hi, 0.0)) - edge_integral(max(lo, 0.0)));
+    let before = 0.5 * (min(hi, 0.0) - min(lo, 0.0))
+        + 0.5 * side * (edge_integral(min(hi, 0.0)) - edge_integral(min(lo, 0.0)));
+    let near = vec2<f32>(past + before, tint_after * past + tint_before * before) / max(width, 1e-30);
+    let at_point = 0.5 + 0.5 * side * clamp(2.0 * x / WARP_EDGE, -1.0, 1.0);
+    let point = vec2<f32>(at_point, at_point * select(tint_before, tint_after, x >= 0.0));
+    // Wide enough to reach the next edge (a quarter cycle off at most, less half the soft
+    // edge): the share and the tints apart.
+    let share = 0.5 + 0.5 * sigma * square_filtered(ta, sqrt(width * width + WARP_EDGE * WARP_EDGE));
+    let wide = vec2<f32>(share, share * tint_filtered(ta, whole_a, width, WARP_SEED, v));
+    return select(select(near, point, width < 1e-6), wide, width > 0.4);
+}
+
 // What the shading needs of a footprint or of one piece of it: the mean gradient and its
 // spread (per unit of surface length), the sigma points per axis, the material.
 struct Lit {
@@ -1228,20 +1265,15 @@ fn piece_surface(
         amp.y * amp.y * (cos2_e - cos_e * cos_e),
     );
 
-    // The warp shows where sign(sin a) sign(sin e) > 0; the edge in a is softened by
-    // WARP_EDGE and widened by the piece's extent in a (a box of the same variance).
-    let width_a2 = 12.0 * piece.cov.x;
-    let warp = 0.5 + 0.5 * sigma * square_filtered(ta, sqrt(width_a2 + WARP_EDGE * WARP_EDGE));
+    // The warp over the piece, in a a box of the piece's variance.
+    let warp = warp_over(ta, sqrt(12.0 * piece.cov.x), sigma, whole_a);
     var m = Material(params.warp_color, vec3<f32>(0.0), height);
     if thread_colors {
-        // The warp threads across the piece, through the same box.
-        let v = params.thread_variation;
-        let warp_tint = tint_filtered(ta, whole_a, sqrt(width_a2), WARP_SEED, v);
-        let weft_c = params.weft_color * thread_tint(weft_id, WEFT_SEED, v);
-        m.albedo = mix(weft_c, params.warp_color * warp_tint, warp);
+        let weft_c = params.weft_color * thread_tint(weft_id, WEFT_SEED, params.thread_variation);
+        m.albedo = weft_c * (1.0 - warp.x) + params.warp_color * warp.y;
     }
     if yarn_sheen {
-        m.yarn = yarn_direction(warp);
+        m.yarn = yarn_direction(warp.x);
     }
     return Lit(gradient, spread, sigma_count(), m);
 }

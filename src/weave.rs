@@ -683,8 +683,35 @@ pub fn piece_pattern(x: f64, y: f64, p: &WeaveParams, piece: &Piece) -> Pattern 
             amp[0] * amp[1] * (cos_ae - cos_a * cos_e),
             amp[1] * amp[1] * (cos2_e - cos_e * cos_e),
         ),
-        warp: 0.5 + 0.5 * sign * square_filtered(ta + piece.centre[0], width_a.hypot(WARP_EDGE)),
+        warp: warp_share(ta + piece.centre[0], width_a, sign),
     }
+}
+
+/// The warp's share of a piece that spans a box `width` cycles wide in a around phase ta, on
+/// the side `sign_e` of the jump (the shader's `warp_over`, without the tints): near an edge
+/// of a (every half cycle), the softened edge of [`warp_visibility`] integrated across the
+/// box exactly; a box that may reach the next edge through a box of the summed variances.
+pub fn warp_share(ta: f64, width: f64, sign_e: f64) -> f64 {
+    let (x, after) = nearest_edge(ta);
+    let side = sign_e * after;
+    if width > 0.4 {
+        return 0.5 + 0.5 * sign_e * square_filtered(ta, width.hypot(WARP_EDGE));
+    }
+    if width < 1e-6 {
+        return 0.5 + 0.5 * side * (2.0 * x / WARP_EDGE).clamp(-1.0, 1.0);
+    }
+    // The integral from 0 to u of clamp(2 v / WARP_EDGE, -1, 1).
+    let edge = |u: f64| {
+        let d = u.abs();
+        if d <= 0.5 * WARP_EDGE {
+            d * d / WARP_EDGE
+        } else {
+            d - 0.25 * WARP_EDGE
+        }
+    };
+    let (lo, hi) = (x - 0.5 * width, x + 0.5 * width);
+    let ramp = edge(hi.max(0.0)) - edge(lo.max(0.0)) + edge(hi.min(0.0)) - edge(lo.min(0.0));
+    0.5 + 0.5 * side * ramp / width
 }
 
 /// Columns of a lower-triangular L with L L^T = [[xx, xy], [xy, yy]], the matrix first made

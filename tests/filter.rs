@@ -27,11 +27,11 @@ fn brute_force(x: f64, y: f64, f: &Footprint, outer: usize) -> [f64; 6] {
 
 /// The same integrals, over the part of the footprint where sin e > 0 (first) and where
 /// sin e < 0, each led by that part's share of the footprint: [share, height, gx, gy, gx^2,
-/// gy^2, gx gy], the integrals not yet divided by the share. The inner integral runs along
+/// gy^2, gx gy, warp indicator], the integrals not yet divided by the share. The inner integral runs along
 /// the edge that crosses the jumps (multiples of half a period of e) and is split at them,
 /// 8-point Gauss-Legendre on each smooth piece (which lies on one side); the outer one, over
 /// a continuous integrand, is a midpoint rule of `outer` steps.
-fn brute_force_sides(x: f64, y: f64, f: &Footprint, outer: usize) -> [[f64; 7]; 2] {
+fn brute_force_sides(x: f64, y: f64, f: &Footprint, outer: usize) -> [[f64; 8]; 2] {
     // The inner direction is the one along which y moves most.
     let (inner, across) = if f.dy[1].abs() >= f.dx[1].abs() {
         (f.dy, f.dx)
@@ -51,7 +51,7 @@ fn brute_force_sides(x: f64, y: f64, f: &Footprint, outer: usize) -> [[f64; 7]; 
         0.101_228_536_290_376_3,
     ];
     let half_e = 0.5 / (P.so / P.se / TAU);
-    let mut sum = [[0.0; 7]; 2];
+    let mut sum = [[0.0; 8]; 2];
     for i in 0..outer {
         let s = (i as f64 + 0.5) / outer as f64 - 0.5;
         let (x0, y0) = (x + s * across[0], y + s * across[1]);
@@ -73,8 +73,10 @@ fn brute_force_sides(x: f64, y: f64, f: &Footprint, outer: usize) -> [[f64; 7]; 
             let side = usize::from((y_mid * P.so / P.se).sin() < 0.0);
             for (node, weight) in NODES.iter().zip(WEIGHTS) {
                 for t in [mid - rad * node, mid + rad * node] {
-                    let [h, gx, gy] = weave::weave_sample(x0 + t * inner[0], y0 + t * inner[1], &P);
-                    let v = [1.0, h, gx, gy, gx * gx, gy * gy, gx * gy];
+                    let (px, py) = (x0 + t * inner[0], y0 + t * inner[1]);
+                    let [h, gx, gy] = weave::weave_sample(px, py, &P);
+                    let warp = weave::warp_visibility(px, py, &P);
+                    let v = [1.0, h, gx, gy, gx * gx, gy * gy, gx * gy, warp];
                     for (acc, v) in sum[side].iter_mut().zip(v) {
                         *acc += weight * rad * v / outer as f64;
                     }
@@ -384,23 +386,19 @@ fn the_clipped_square_has_the_regions_moments() {
 
 /// Footprints narrow in e, in periods, and the bounds of their pieces against brute force
 /// (about twice what is measured): height of the whole, each piece's gradient and covariance
-/// as fractions of the gradient's amplitude (squared).
-fn narrow_footprints() -> Vec<(&'static str, Footprint, f64, f64, f64)> {
+/// as fractions of the gradient's amplitude (squared), its warp indicator.
+fn narrow_footprints() -> Vec<(&'static str, Footprint, [f64; 4])> {
     let l = period();
     vec![
         (
             "turned 30 degrees, 0.05 period",
             turned(30.0, 0.05, 0.05),
-            2e-5,
-            5e-5,
-            1.5e-4,
+            [2e-5, 5e-5, 1.5e-4, 5e-3],
         ),
         (
             "turned 45 degrees, 0.2 period",
             turned(45.0, 0.2, 0.2),
-            1e-3,
-            2e-3,
-            8e-3,
+            [1e-3, 2e-3, 8e-3, 4.5e-2],
         ),
         (
             "sheared, 0.3 x 0.15",
@@ -408,32 +406,28 @@ fn narrow_footprints() -> Vec<(&'static str, Footprint, f64, f64, f64)> {
                 dx: [0.3 * l, 0.05 * l],
                 dy: [0.1 * l, 0.12 * l],
             },
-            3e-3,
-            1e-2,
-            3.5e-2,
+            [3e-3, 1e-2, 3.5e-2, 8e-2],
         ),
         // The approximation's limit: pieces a few cycles long in a are triangles and trapezoids,
         // whose waves the box of the same variance attenuates only roughly.
         (
             "long in a, 3 x 0.02 periods",
             turned(5.0, 3.0, 0.02),
-            6e-3,
-            4e-2,
-            0.7,
+            [6e-3, 4e-2, 0.7, 0.2],
         ),
     ]
 }
 
 /// Where the nearest jump line (sin e = 0 at y = 0) crosses each narrow footprint, and where
 /// it misses it: the pieces' shares are the regions', and each piece's mean height,
-/// gradient and gradient covariance those of the exact point surface over its side of the
-/// line, within the stated bounds.
+/// gradient, gradient covariance and warp indicator those of the exact point surface over its
+/// side of the line, within the stated bounds.
 #[test]
 fn a_narrow_footprint_is_cut_at_the_jump_into_its_pieces() {
     let amp = P.da_dx() / (2.0 + P.r);
-    for (name, f, bound_h, bound_g, bound_c) in narrow_footprints() {
+    for (name, f, [bound_h, bound_g, bound_c, bound_w]) in narrow_footprints() {
         assert!(!weave::is_wide(&P, &f), "{name}");
-        let (mut eh, mut eg, mut ec, mut split) = (0.0f64, 0.0f64, 0.0f64, 0);
+        let (mut eh, mut eg, mut ec, mut ew, mut split) = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0);
         for i in 0..25 {
             // Centres from 0.15 period below the line to 0.15 above it, and along x.
             let (x, y) = (
@@ -457,6 +451,7 @@ fn a_narrow_footprint_is_cut_at_the_jump_into_its_pieces() {
                     continue;
                 }
                 let mean = |k: usize| side[k] / side[0];
+                ew = ew.max((got.warp - mean(7)).abs());
                 eg = eg.max(
                     (got.gradient[0] - mean(2))
                         .abs()
@@ -481,9 +476,12 @@ fn a_narrow_footprint_is_cut_at_the_jump_into_its_pieces() {
             eh = eh.max((height - sides[0][1] - sides[1][1]).abs());
         }
         eprintln!(
-            "{name}: {split} of 25 cut; height {eh:.2e}, gradient {eg:.2e}, covariance {ec:.2e}"
+            "{name}: {split} of 25 cut; height {eh:.2e}, gradient {eg:.2e}, covariance {ec:.2e}, warp {ew:.2e}"
         );
         assert!(split > 0 && split < 25, "{name}: {split} of 25 cut");
-        assert!(eh <= bound_h && eg <= bound_g && ec <= bound_c, "{name}");
+        assert!(
+            eh <= bound_h && eg <= bound_g && ec <= bound_c && ew <= bound_w,
+            "{name}"
+        );
     }
 }
