@@ -157,6 +157,16 @@ fn footprints() -> Vec<(&'static str, Footprint, f64, f64)> {
     ]
 }
 
+/// The gradient covariance the sigma points reproduce, L L^T: (xx, xy, yy).
+fn covariance(p: &weave::Pattern) -> [f64; 3] {
+    let [l0, l1] = p.spread;
+    [
+        l0[0] * l0[0] + l1[0] * l1[0],
+        l0[0] * l0[1] + l1[0] * l1[1],
+        l0[1] * l0[1] + l1[1] * l1[1],
+    ]
+}
+
 /// The shader's default `bl_harmonics`.
 const DEFAULT_HARMONICS: u32 = 4;
 
@@ -176,13 +186,7 @@ fn worst_errors(f: &Footprint, harmonics: u32) -> (f64, f64, f64) {
                 .max((got.gradient[1] - gy).abs())
                 / amp,
         );
-        // The covariance the sigma points reproduce: L L^T.
-        let [l0, l1] = got.spread;
-        let cov = [
-            l0[0] * l0[0] + l1[0] * l1[0],
-            l0[0] * l0[1] + l1[0] * l1[1],
-            l0[1] * l0[1] + l1[1] * l1[1],
-        ];
+        let cov = covariance(&got);
         let want = [gxx - gx * gx, gxy - gx * gy, gyy - gy * gy];
         for (c, w) in cov.iter().zip(want) {
             es = es.max((c - w).abs() / (amp * amp));
@@ -458,12 +462,7 @@ fn a_narrow_footprint_is_cut_at_the_jump_into_its_pieces() {
                         .max((got.gradient[1] - mean(3)).abs())
                         / amp,
                 );
-                let [l0, l1] = got.spread;
-                let cov = [
-                    l0[0] * l0[0] + l1[0] * l1[0],
-                    l0[0] * l0[1] + l1[0] * l1[1],
-                    l0[1] * l0[1] + l1[1] * l1[1],
-                ];
+                let cov = covariance(&got);
                 let want = [
                     mean(4) - mean(2) * mean(2),
                     mean(6) - mean(2) * mean(3),
