@@ -607,7 +607,7 @@ fn pattern_filtered(t: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
 // weave is smooth: f_w = sigma (sin a + r sin e) with sigma = sign(sin e) constant. There
 // the footprint is cut along that line and each piece is filtered and shaded on its own:
 // its area, centroid and covariance exactly (the pixel square clipped by a half-plane), its
-// plane waves attenuated by the Gaussian of that covariance, its normals from its own
+// plane waves attenuated as by a box of that covariance, its normals from its own
 // gradient, its colour from its own threads. A resolved weave's pixel thus never averages
 // the normals of both sides of the jump into one cloud.
 // ---------------------------------------------------------------------------------------
@@ -673,6 +673,11 @@ fn clipped_square(w: vec2<f32>, d: f32) -> Moments {
         o.m = add_edge(o.m, o.prev, o.first);
     }
     return o.m;
+}
+
+// The width of a box (a uniform distribution) of the given variance, in the same units.
+fn box_width(variance: f32) -> f32 {
+    return sqrt(12.0 * max(variance, 0.0));
 }
 
 // One piece of a footprint: its share of the pixel, its centroid and covariance as offsets
@@ -931,7 +936,7 @@ fn chebyshev_node(j: u32, k: u32) -> f32 {
 fn surface_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>, g: Geometry) -> Surface {
     let pat = pattern_at(p, dx, dy);
     // The slopes per unit of surface length: pattern units are surface length only where
-    // the metric is 1 (`shade_bandlimited` and `shade_piece` divide by it likewise).
+    // the metric is 1 (`shade_bandlimited` and `piece_surface` divide by it likewise).
     let gradient = pat.gradient / g.metric;
     var n_t = vec3<f32>(0.0, 0.0, 1.0);
     if !bump_mapping {
@@ -1191,10 +1196,10 @@ fn edge_integral(u: f32) -> f32 {
 // edge takes the share and the tints through boxes, apart.
 fn warp_over(ta: f32, width: f32, sigma: f32, whole_a: i32) -> vec2<f32> {
     let v = select(0.0, params.thread_variation, thread_colors);
-    let halves = floor(2.0 * ta + 0.5);
-    let x = ta - 0.5 * halves;
-    let side = sigma * select(-1.0, 1.0, halves - 2.0 * floor(0.5 * halves) == 0.0);
-    let after = (2 * whole_a + i32(halves)) & THREAD_ID_MASK;
+    let edge = nearest_edge(ta);
+    let x = edge.x;
+    let side = sigma * edge.y;
+    let after = (2 * whole_a + i32(round(2.0 * (ta - x)))) & THREAD_ID_MASK;
     let tint_after = thread_tint(after, WARP_SEED, v);
     let tint_before = thread_tint((after - 1) & THREAD_ID_MASK, WARP_SEED, v);
     let lo = x - 0.5 * width;
@@ -1214,11 +1219,10 @@ fn warp_over(ta: f32, width: f32, sigma: f32, whole_a: i32) -> vec2<f32> {
 }
 
 // What the shading needs of a footprint or of one piece of it: the mean gradient and its
-// spread (per unit of surface length), the sigma points per axis, the material.
+// spread (per unit of surface length), the material.
 struct Lit {
     gradient: vec2<f32>,
     spread: mat2x2<f32>,
-    per_axis: u32,
     material: Material,
 }
 
@@ -1241,7 +1245,7 @@ fn piece_surface(
     // Gaussian would not fall to zero across a whole cycle).
     let ca = cis_cycles(ta);
     let ce = cis_cycles(te);
-    let box = sqrt(12.0 * max(vec3<f32>(piece.cov.x, piece.cov.z, 0.0), vec3<f32>(0.0)));
+    let box = vec2<f32>(box_width(piece.cov.x), box_width(piece.cov.z));
     let att_a = sinc(box.x);
     let att_e = sinc(box.y);
     let r = params.r;
@@ -1257,8 +1261,8 @@ fn piece_surface(
     let cos2_e = 0.5 * (1.0 + sinc(2.0 * box.y) * cmul(ce, ce).x);
     let var_minus = piece.cov.x - 2.0 * piece.cov.y + piece.cov.z;
     let var_plus = piece.cov.x + 2.0 * piece.cov.y + piece.cov.z;
-    let cos_ae = 0.5 * (sinc(sqrt(12.0 * max(var_minus, 0.0))) * cmul(ca, conj(ce)).x
-        + sinc(sqrt(12.0 * max(var_plus, 0.0))) * cmul(ca, ce).x);
+    let cos_ae = 0.5 * (sinc(box_width(var_minus)) * cmul(ca, conj(ce)).x
+        + sinc(box_width(var_plus)) * cmul(ca, ce).x);
     let spread = cholesky2(
         amp.x * amp.x * (cos2_a - cos_a * cos_a),
         amp.x * amp.y * (cos_ae - cos_a * cos_e),
@@ -1266,7 +1270,7 @@ fn piece_surface(
     );
 
     // The warp over the piece, in a a box of the piece's variance.
-    let warp = warp_over(ta, sqrt(12.0 * piece.cov.x), sigma, whole_a);
+    let warp = warp_over(ta, box.x, sigma, whole_a);
     var m = Material(params.warp_color, vec3<f32>(0.0), height);
     if thread_colors {
         let weft_c = params.weft_color * thread_tint(weft_id, WEFT_SEED, params.thread_variation);
@@ -1275,7 +1279,7 @@ fn piece_surface(
     if yarn_sheen {
         m.yarn = yarn_direction(warp.x);
     }
-    return Lit(gradient, spread, sigma_count(), m);
+    return Lit(gradient, spread, m);
 }
 
 // The band-limited pixel (analytic or flat normals). A footprint narrow in e (less than
@@ -1297,7 +1301,7 @@ fn shade_bandlimited(
     let wide = reach_e >= 0.25;
     let c = pattern_cycles(p);
     let t = vec2<f32>(c[0].part, c[1].part);
-    var whole = Lit(vec2<f32>(0.0), NO_SPREAD, 1u, Material(vec3<f32>(0.0), vec3<f32>(0.0), 0.0));
+    var whole = Lit(vec2<f32>(0.0), NO_SPREAD, Material(vec3<f32>(0.0), vec3<f32>(0.0), 0.0));
     if wide {
         let pat = pattern_filtered(t, dx, dy);
         let spread = mat2x2<f32>(pat.spread[0] / geo.metric, pat.spread[1] / geo.metric);
@@ -1307,14 +1311,14 @@ fn shade_bandlimited(
         if yarn_sheen {
             m.yarn = yarn_direction(pat.warp);
         }
-        whole = Lit(pat.gradient / geo.metric, spread, sigma_count(), m);
+        whole = Lit(pat.gradient / geo.metric, spread, m);
     }
     // The nearest jump line, `beyond` cycles of e below the centre; sign(sin e) just past
     // it, and the weft threads either side of it.
-    let halves = floor(2.0 * t.y + 0.5);
-    let beyond = t.y - 0.5 * halves;
-    let sign_after = select(-1.0, 1.0, halves - 2.0 * floor(0.5 * halves) == 0.0);
-    let id_after = (2 * c[1].whole + i32(halves)) & THREAD_ID_MASK;
+    let edge = nearest_edge(t.y);
+    let beyond = edge.x;
+    let sign_after = edge.y;
+    let id_after = (2 * c[1].whole + i32(round(2.0 * (t.y - beyond)))) & THREAD_ID_MASK;
     let id_before = (id_after - 1) & THREAD_ID_MASK;
     // Two pieces where the line crosses a narrow footprint, else one; a narrow footprint's
     // piece 0 is on the centre's side. A loop, so only groups of pixels with a crossing
@@ -1347,7 +1351,7 @@ fn shade_bandlimited(
         // The second piece is the side without the centre: never more than half the pixel
         // (a line that misses the centre of a parallelogram leaves it the smaller part), so
         // 2 x 2 sigma points do for it what 4 x 4 do for the first.
-        let per_axis = select(lit.per_axis, min(lit.per_axis, 2u), i == 1u);
+        let per_axis = select(sigma_count(), min(sigma_count(), 2u), i == 1u);
         let s = shade_spread(geo.tbn, lit.gradient, lit.spread, per_axis, lit.material, light);
         sum = Shaded(sum.colour + s.colour * share, sum.n_avg + s.n_avg * share, sum.height + s.height * share);
         weight += share;

@@ -604,11 +604,20 @@ fn footprint_cycles(p: &WeaveParams, f: &Footprint) -> ([f64; 2], [f64; 2]) {
     ([kx * f.dx[0], kx * f.dy[0]], [ky * f.dx[1], ky * f.dy[1]])
 }
 
+/// How far the footprint reaches from its centre in cycles of e.
+fn reach_e(fe: [f64; 2]) -> f64 {
+    0.5 * (fe[0].abs() + fe[1].abs())
+}
+
 /// Whether the band-limiting filters the footprint whole (it spans half a cycle of e or
 /// more, so more than one jump line may cross it) rather than cutting it into pieces.
 pub fn is_wide(p: &WeaveParams, f: &Footprint) -> bool {
-    let (_, fe) = footprint_cycles(p, f);
-    0.5 * (fe[0].abs() + fe[1].abs()) >= 0.25
+    reach_e(footprint_cycles(p, f).1) >= 0.25
+}
+
+/// The width of a box (a uniform distribution) of the given variance.
+fn box_width(variance: f64) -> f64 {
+    (12.0 * variance.max(0.0)).sqrt()
 }
 
 /// The pieces of a footprint narrow in e (see [`is_wide`]): the whole footprint where the
@@ -616,7 +625,7 @@ pub fn is_wide(p: &WeaveParams, f: &Footprint) -> bool {
 /// The shader's `shade_bandlimited`.
 pub fn footprint_pieces(x: f64, y: f64, p: &WeaveParams, f: &Footprint) -> Vec<Piece> {
     let (fa, fe) = footprint_cycles(p, f);
-    let reach = 0.5 * (fe[0].abs() + fe[1].abs());
+    let reach = reach_e(fe);
     let te = pattern_phase(x, y, p)[1];
     let (beyond, sign_after) = nearest_edge(te);
     let piece = |m: Moments, sign_e: f64| {
@@ -663,8 +672,8 @@ pub fn piece_pattern(x: f64, y: f64, p: &WeaveParams, piece: &Piece) -> Pattern 
     let [ta, te] = pattern_phase(x, y, p);
     let (a, e) = (TAU * (ta + piece.centre[0]), TAU * (te + piece.centre[1]));
     let [vaa, vae, vee] = piece.cov;
-    let att = |var: f64| sinc((12.0 * var.max(0.0)).sqrt());
-    let (box_a, box_e) = ((12.0 * vaa.max(0.0)).sqrt(), (12.0 * vee.max(0.0)).sqrt());
+    let att = |var: f64| sinc(box_width(var));
+    let (box_a, box_e) = (box_width(vaa), box_width(vee));
     let (sign, norm) = (piece.sign_e, 1.0 / (2.0 + p.r));
     let height =
         ((sign * (att(vaa) * a.sin() + p.r * att(vee) * e.sin()) + 1.0) * norm).clamp(0.0, 1.0);
@@ -674,7 +683,6 @@ pub fn piece_pattern(x: f64, y: f64, p: &WeaveParams, piece: &Piece) -> Pattern 
     let cos2_e = 0.5 * (1.0 + sinc(2.0 * box_e) * (2.0 * e).cos());
     let cos_ae = 0.5
         * (att(vaa - 2.0 * vae + vee) * (a - e).cos() + att(vaa + 2.0 * vae + vee) * (a + e).cos());
-    let width_a = (12.0 * vaa.max(0.0)).sqrt();
     Pattern {
         height,
         gradient: [amp[0] * cos_a, amp[1] * cos_e],
@@ -683,7 +691,7 @@ pub fn piece_pattern(x: f64, y: f64, p: &WeaveParams, piece: &Piece) -> Pattern 
             amp[0] * amp[1] * (cos_ae - cos_a * cos_e),
             amp[1] * amp[1] * (cos2_e - cos_e * cos_e),
         ),
-        warp: warp_share(ta + piece.centre[0], width_a, sign),
+        warp: warp_share(ta + piece.centre[0], box_a, sign),
     }
 }
 

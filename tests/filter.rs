@@ -27,10 +27,10 @@ fn brute_force(x: f64, y: f64, f: &Footprint, outer: usize) -> [f64; 6] {
 
 /// The same integrals, over the part of the footprint where sin e > 0 (first) and where
 /// sin e < 0, each led by that part's share of the footprint: [share, height, gx, gy, gx^2,
-/// gy^2, gx gy, warp indicator], the integrals not yet divided by the share. The inner integral runs along
-/// the edge that crosses the jumps (multiples of half a period of e) and is split at them,
-/// 8-point Gauss-Legendre on each smooth piece (which lies on one side); the outer one, over
-/// a continuous integrand, is a midpoint rule of `outer` steps.
+/// gy^2, gx gy, warp indicator], the integrals not yet divided by the share. The inner
+/// integral runs along the edge that crosses the jumps (multiples of half a period of e) and
+/// is split at them, 8-point Gauss-Legendre on each smooth piece (which lies on one side);
+/// the outer one, over a continuous integrand, is a midpoint rule of `outer` steps.
 fn brute_force_sides(x: f64, y: f64, f: &Footprint, outer: usize) -> [[f64; 8]; 2] {
     // The inner direction is the one along which y moves most.
     let (inner, across) = if f.dy[1].abs() >= f.dx[1].abs() {

@@ -111,87 +111,55 @@ pub struct BenchScene {
 /// against the weave's axes, a plane covering every pixel (where shading cost dominates the
 /// frame) and the default sphere (curved, mostly resolved).
 pub fn scenes(layout: &ParamLayout) -> Result<Vec<BenchScene>, ParamError> {
-    let with = |mesh, camera: OrbitCamera, so: f64| -> Result<Scene, ParamError> {
-        let mut scene = Scene::new(mesh);
-        scene.camera = camera;
+    // A plane seen from (yaw, pitch, distance), with overall scale s_o.
+    let plane = |yaw: f32, pitch: f32, distance: f32, so: f64| -> Result<Scene, ParamError> {
+        let mut scene = Scene::new(MeshKind::Plane);
+        scene.camera = OrbitCamera {
+            yaw,
+            pitch,
+            distance,
+            ..Default::default()
+        };
         scene.set_param(layout, "so", &ParamValue::Number(so))?;
         Ok(scene)
     };
+    let bench = |name, description, scene| BenchScene {
+        name,
+        description,
+        scene,
+    };
+    let default_yaw = OrbitCamera::default().yaw;
     Ok(vec![
-        BenchScene {
-            name: "dense",
-            description: "plane, s_o = 400 (127 weave periods across), seen from 4.5 units, yaw 20",
-            scene: with(
-                MeshKind::Plane,
-                OrbitCamera {
-                    yaw: 20.0,
-                    pitch: 40.0,
-                    distance: 4.5,
-                    ..Default::default()
-                },
-                400.0,
-            )?,
-        },
-        BenchScene {
-            name: "dense-45",
-            description: "the dense scene turned 45 degrees against the weave (yaw 45)",
-            scene: with(
-                MeshKind::Plane,
-                OrbitCamera {
-                    yaw: 45.0,
-                    pitch: 40.0,
-                    distance: 4.5,
-                    ..Default::default()
-                },
-                400.0,
-            )?,
-        },
-        BenchScene {
-            name: "grazing",
-            description: "plane, s_o = 80, camera 6 degrees above the surface, yaw 20",
-            scene: with(
-                MeshKind::Plane,
-                OrbitCamera {
-                    yaw: 20.0,
-                    pitch: 6.0,
-                    distance: 2.2,
-                    ..Default::default()
-                },
-                80.0,
-            )?,
-        },
-        BenchScene {
-            name: "grazing-45",
-            description: "the grazing scene turned 45 degrees against the weave (yaw 45)",
-            scene: with(
-                MeshKind::Plane,
-                OrbitCamera {
-                    yaw: 45.0,
-                    pitch: 6.0,
-                    distance: 2.2,
-                    ..Default::default()
-                },
-                80.0,
-            )?,
-        },
-        BenchScene {
-            name: "fill",
-            description: "plane filling the picture from above, s_o = 120: every pixel shaded",
-            scene: with(
-                MeshKind::Plane,
-                OrbitCamera {
-                    pitch: 89.0,
-                    distance: 0.9,
-                    ..Default::default()
-                },
-                120.0,
-            )?,
-        },
-        BenchScene {
-            name: "sphere",
-            description: "sphere, default weave (s_o = 40)",
-            scene: Scene::new(MeshKind::Sphere),
-        },
+        bench(
+            "dense",
+            "plane, s_o = 400 (127 weave periods across), seen from 4.5 units, yaw 20",
+            plane(20.0, 40.0, 4.5, 400.0)?,
+        ),
+        bench(
+            "dense-45",
+            "the dense scene turned 45 degrees against the weave (yaw 45)",
+            plane(45.0, 40.0, 4.5, 400.0)?,
+        ),
+        bench(
+            "grazing",
+            "plane, s_o = 80, camera 6 degrees above the surface, yaw 20",
+            plane(20.0, 6.0, 2.2, 80.0)?,
+        ),
+        bench(
+            "grazing-45",
+            "the grazing scene turned 45 degrees against the weave (yaw 45)",
+            plane(45.0, 6.0, 2.2, 80.0)?,
+        ),
+        bench(
+            "fill",
+            "plane filling the picture from above, s_o = 120: every pixel shaded",
+            plane(default_yaw, 89.0, 0.9, 120.0)?,
+        ),
+        bench(
+            "sphere",
+            "sphere, default weave (s_o = 40)",
+            Scene::new(MeshKind::Sphere),
+        ),
     ])
 }
 

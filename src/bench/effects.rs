@@ -197,9 +197,9 @@ pub fn run(
         // The variants take turns, each round starting one further along: on lavapipe the
         // frame after another pipeline's can be slower, and so no variant always follows the
         // same one (the expensive `on` would otherwise slow `off` in every round).
+        let n = variants.len();
         for round in 0..options.rounds {
-            for k in 0..variants.len() {
-                let n = variants.len();
+            for k in 0..n {
                 let v = &mut variants[(round + k) % n];
                 timing = v.measure(options)?.source();
             }

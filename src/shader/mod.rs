@@ -290,6 +290,11 @@ fn required_params(file: &str, source: &str, layout: &ParamLayout) -> Vec<Diagno
 mod tests {
     use super::*;
 
+    /// The 1-based number of the first line of `src` that contains `needle`.
+    fn line_of(src: &str, needle: &str) -> u32 {
+        src.lines().position(|l| l.contains(needle)).unwrap() as u32 + 1
+    }
+
     #[test]
     fn shipped_shader_compiles_with_its_layout() {
         let shader =
@@ -382,11 +387,7 @@ mod tests {
         let src = crate::DEFAULT_SHADER
             .replace("override aa_mode: u32 = 0u;", "override aa_mode: u32 = 7u;");
         let errs = compile("weave.wgsl", &src).unwrap_err();
-        let line = src
-            .lines()
-            .position(|l| l.contains("options=none|bandlimit"))
-            .unwrap() as u32
-            + 1;
+        let line = line_of(&src, "options=none|bandlimit");
         assert_eq!(errs[0].line, line, "{errs:?}");
         assert!(errs[0].message.contains("aa_mode"), "{errs:?}");
 
@@ -397,9 +398,6 @@ mod tests {
 
     #[test]
     fn option_constants_must_match_the_options() {
-        let line_of = |src: &str, needle: &str| {
-            src.lines().position(|l| l.contains(needle)).unwrap() as u32 + 1
-        };
         // A constant that drifted from its option's index.
         let src = crate::DEFAULT_SHADER.replace(
             "const FRAME_MODE_DUFF: u32 = 2u;",
@@ -440,11 +438,7 @@ mod tests {
         for bad in ["0", "-1", "inf", "101"] {
             let src = with(bad);
             let errs = compile("weave.wgsl", &src).unwrap_err();
-            let line = src
-                .lines()
-                .position(|l| l.contains("default=1 step="))
-                .unwrap() as u32
-                + 1;
+            let line = line_of(&src, "default=1 step=");
             assert_eq!(errs[0].line, line, "{bad}: {errs:?}");
         }
     }
@@ -453,7 +447,7 @@ mod tests {
     fn errors_carry_line_and_column() {
         let src = crate::DEFAULT_SHADER.replacen("let x_lo = x - x_hi;", "let x_lo = x - ;", 1);
         let errs = compile("weave.wgsl", &src).unwrap_err();
-        let line = src.lines().position(|l| l.contains("x - ;")).unwrap() as u32 + 1;
+        let line = line_of(&src, "x - ;");
         assert_eq!(errs[0].line, line);
         assert!(errs[0].column > 1);
         assert!(errs[0].snippet.contains("x - ;"));
@@ -472,7 +466,7 @@ mod tests {
             "// @ui label=\"Bump strength\" range=10..0",
         );
         let errs = compile("weave.wgsl", &src).unwrap_err();
-        let line = src.lines().position(|l| l.contains("range=10..0")).unwrap() as u32 + 1;
+        let line = line_of(&src, "range=10..0");
         assert_eq!(errs[0].line, line, "{errs:?}");
     }
 
