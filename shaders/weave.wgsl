@@ -110,6 +110,12 @@ override debug_view: u32 = 0u;
 // Set by the renderer, not a scene: true when an effect that is on needs the tangent frame.
 // Without it the mesh's tangents are neither uploaded nor read (`vs_plain`).
 override with_tangents: bool = true;
+// Set by the renderer, not a scene: which of band-limiting's two paths a draw takes. 0: each
+// pixel its own (one draw); 1: the wide filter only; 2: the cut only. A rasteriser that runs
+// both sides of a branch for a group of pixels (llvmpipe) pays for both paths at every pixel
+// in one draw; there the renderer marks the wide pixels in the stencil (`fs_classify`) and
+// draws each path on its own pixels.
+override bandlimit_path: u32 = 0u;
 
 // Written by the renderer each frame; not user-tunable. Must match `gpu::FrameUniform`.
 struct Frame {
@@ -849,7 +855,7 @@ struct PlainVertexIn {
 }
 
 struct VertexOut {
-    @builtin(position) clip: vec4<f32>,
+    @invariant @builtin(position) clip: vec4<f32>,
     @location(0) world: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) tangent: vec4<f32>,
@@ -1072,14 +1078,15 @@ fn pixel_light(n: vec3<f32>, tbn: mat3x3<f32>, view_dir: vec3<f32>) -> Light {
 }
 
 // What the unit tangent-space normal nb receives of the light: the diffuse cosine (x), the
-// Blinn-Phong lobe (y) and the Kajiya-Kay sheen lobe (z) of a fibre along `yarn`. The colour
-// is linear in them (`shade`), so the normals of one material average here, before it.
-fn light_terms(nb: vec3<f32>, light: Light, yarn: vec3<f32>) -> vec3<f32> {
+// Blinn-Phong lobe (y, where `highlight` asks for it) and the Kajiya-Kay sheen lobe (z) of a
+// fibre along `yarn`. The colour is linear in them (`shade`), so the normals of one material
+// average here, before it.
+fn light_terms(nb: vec3<f32>, light: Light, yarn: vec3<f32>, highlight: bool) -> vec3<f32> {
     var terms = vec3<f32>(0.0);
     if diffuse {
         terms.x = max(dot(nb, light.l), 0.0);
     }
-    if blinn_phong {
+    if blinn_phong && highlight {
         terms.y = pow(max(dot(nb, light.h), 0.0), params.shininess);
     }
     if yarn_sheen {
@@ -1113,7 +1120,7 @@ fn shade(terms: vec3<f32>, m: Material, light: Light) -> vec3<f32> {
 
 // The colour of a surface sample.
 fn shade_surface(s: Surface, m: Material, light: Light) -> vec3<f32> {
-    return shade(light_terms(s.n_tangent, light, m.yarn), m, light);
+    return shade(light_terms(s.n_tangent, light, m.yarn, true), m, light);
 }
 
 fn material_at(p: vec2<f32>, s: Surface) -> Material {
@@ -1132,6 +1139,10 @@ struct Shaded {
     height: f32,
 }
 
+
+// A highlight under this (linear colour) is dropped: half an 8-bit step of sRGB where it is
+// steepest (1 / (2 x 255 x 12.92), at black), so no pixel changes by it.
+const HIGHLIGHT_UNSEEN: f32 = 1.5e-4;
 
 // Below this (normal tilt across a piece)^2 x (sharpness of the lobes) one normal shades a
 // piece as well as its sigma points would (the second-order term is under an 8-bit step).
@@ -1162,7 +1173,7 @@ fn shade_spread(
 ) -> Shaded {
     if !bump_mapping || normal_mode == NORMAL_MODE_FLAT {
         let up = vec3<f32>(0.0, 0.0, 1.0);
-        return Shaded(shade(light_terms(up, light, m.yarn), m, light), tbn[2], m.height);
+        return Shaded(shade(light_terms(up, light, m.yarn, true), m, light), tbn[2], m.height);
     }
     let tilt = params.bump * (length(spread[0]) + length(spread[1]));
     // The count is a loop bound, not an `if`: a SIMD rasteriser that runs both sides of a
@@ -1172,10 +1183,21 @@ fn shade_spread(
     let total = per_axis * per_axis;
     var terms = vec3<f32>(0.0);
     var normals = vec3<f32>(0.0);
+    var nh_max = 0.0;
     for (var i = 0u; i < total; i++) {
         let nb = sigma_normal(g, spread, per_axis, i);
-        terms += light_terms(nb, light, m.yarn);
+        terms += light_terms(nb, light, m.yarn, false);
         normals += nb;
+        nh_max = max(nh_max, dot(nb, light.h));
+    }
+    // The highlight's lobes, where one of the normals sees it: where none does, each lobe,
+    // and so their mean, adds less than HIGHLIGHT_UNSEEN to the colour. A loop bound, so a
+    // group of pixels none of which sees the highlight takes one masked pass, not `total`.
+    let seen = params.specular * pow(nh_max, params.shininess) * light.lit > HIGHLIGHT_UNSEEN;
+    let lobes = select(0u, total, blinn_phong && seen);
+    for (var i = 0u; i < lobes; i++) {
+        let nb = sigma_normal(g, spread, per_axis, i);
+        terms.y += pow(max(dot(nb, light.h), 0.0), params.shininess);
     }
     let w = 1.0 / f32(total);
     return Shaded(shade(terms * w, m, light), tbn * (normals * w), m.height);
@@ -1282,6 +1304,14 @@ fn piece_surface(
     return Lit(gradient, spread, m);
 }
 
+// How far the footprint p + s dx + t dy (s, t in [-1/2, 1/2]) reaches from its centre in
+// cycles of e. Under a quarter cycle it holds at most one jump line and is cut there;
+// otherwise it is filtered whole.
+fn reach_in_e(dx: vec2<f32>, dy: vec2<f32>) -> f32 {
+    let fe = pattern_frequency().y / TAU * vec2<f32>(dx.y, dy.y);
+    return 0.5 * (abs(fe.x) + abs(fe.y));
+}
+
 // The band-limited pixel (analytic or flat normals). A footprint narrow in e (less than
 // half a cycle: at most one jump line) is cut along the jump into its pieces; a wider one,
 // where many threads meet in a pixel, is filtered whole by `pattern_filtered`. Either way
@@ -1297,8 +1327,11 @@ fn shade_bandlimited(
     let k = pattern_frequency() / TAU;
     let fa = k.x * vec2<f32>(dx.x, dy.x);
     let fe = k.y * vec2<f32>(dx.y, dy.y);
-    let reach_e = 0.5 * (abs(fe.x) + abs(fe.y));
-    let wide = reach_e >= 0.25;
+    let reach_e = reach_in_e(dx, dy);
+    var wide = reach_e >= 0.25;
+    if bandlimit_path != 0u {
+        wide = bandlimit_path == 1u;
+    }
     let c = pattern_cycles(p);
     let t = vec2<f32>(c[0].part, c[1].part);
     var whole = Lit(vec2<f32>(0.0), NO_SPREAD, Material(vec3<f32>(0.0), vec3<f32>(0.0), 0.0));
@@ -1396,6 +1429,21 @@ fn ss_grid_size() -> u32 {
 }
 
 const MAGENTA: vec4<f32> = vec4<f32>(1.0, 0.0, 1.0, 1.0);
+
+// The split draw (see `bandlimit_path`): the depth alone first (colour writes off), then
+// the stencil marked where the footprint is wide, as `shade_bandlimited` decides.
+@fragment
+fn fs_depth() -> @location(0) vec4<f32> {
+    return vec4<f32>(0.0);
+}
+
+@fragment
+fn fs_classify(in: VertexOut) -> @location(0) vec4<f32> {
+    if !(reach_in_e(dpdx(in.pattern), dpdy(in.pattern)) >= 0.25) {
+        discard;
+    }
+    return vec4<f32>(0.0);
+}
 
 @fragment
 fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {

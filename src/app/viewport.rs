@@ -2,7 +2,7 @@
 //! offscreen texture, egui shows that texture as an image. Nothing else in the app touches
 //! wgpu.
 
-use crate::gpu::{RenderError, Renderer, SrgbEncode, Target};
+use crate::gpu::{PathDraw, RenderError, Renderer, SrgbEncode, Target};
 use crate::scene::Scene;
 use eframe::egui_wgpu;
 // web_time: std::time::Instant panics in the browser; on native it is std's.
@@ -38,7 +38,11 @@ const DRAW: wgpu::TextureFormat = SrgbEncode::DRAWN;
 
 impl Viewport {
     pub fn new(render_state: egui_wgpu::RenderState) -> Viewport {
-        let renderer = Renderer::new(&render_state.device, &render_state.queue);
+        let renderer = Renderer::new(
+            &render_state.device,
+            &render_state.queue,
+            PathDraw::for_adapter(&render_state.adapter.get_info()),
+        );
         Viewport {
             render_state,
             renderer,

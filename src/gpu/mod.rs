@@ -10,7 +10,7 @@ mod timing;
 pub use error::{BuildError, RenderError};
 pub use probe::ProbeSample;
 pub use renderer::{
-    BuildTiming, FrameUniform, Offscreen, Renderer, ShaderBuild, Target, MAX_PICTURE_SIDE,
+    BuildTiming, FrameUniform, Offscreen, PathDraw, Renderer, ShaderBuild, Target, MAX_PICTURE_SIDE,
 };
 pub use srgb_encode::SrgbEncode;
 pub use timing::FrameTiming;
@@ -107,7 +107,11 @@ impl Gpu {
     }
 
     pub fn renderer(&self) -> Renderer {
-        Renderer::new(&self.device, &self.queue)
+        Renderer::new(
+            &self.device,
+            &self.queue,
+            PathDraw::for_adapter(&self.adapter.get_info()),
+        )
     }
 }
 

@@ -1,5 +1,5 @@
 //! The one renderer: draws a [`Scene`] with the current shader into any colour target, with
-//! a depth buffer, and reads pictures back. The window, screenshots, tests, benchmarks and
+//! a depth and stencil buffer, and reads pictures back. The window, screenshots, tests, benchmarks and
 //! the web build all use it.
 
 use super::error::{BuildError, RenderError};
@@ -132,7 +132,72 @@ struct GpuMesh {
 
 /// What a render pipeline is specialised for: the target's colour format and the effect
 /// set (`ParamLayout::effect_key`).
-type PipelineKey = (wgpu::TextureFormat, Vec<u32>);
+type PipelineKey = (wgpu::TextureFormat, Vec<u32>, DrawPass);
+
+/// How a frame whose pixels take one of two paths (band-limiting: the wide filter or the cut)
+/// is drawn. A GPU runs a branch only for the groups of pixels that take it, so one draw
+/// costs each pixel its own path (`OneDraw`). A rasteriser that runs both sides of a branch
+/// for a group (llvmpipe, on the CPU) makes every pixel pay for both; there `Split` draws
+/// the depth alone, marks the wide pixels in the stencil, then draws each path, compiled on
+/// its own, where the stencil says; llvmpipe skips a group of pixels the stencil test
+/// rejects before it shades them. Both give the same picture.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PathDraw {
+    OneDraw,
+    Split,
+}
+
+impl PathDraw {
+    /// `Split` on a CPU adapter, `OneDraw` elsewhere.
+    pub fn for_adapter(info: &wgpu::AdapterInfo) -> PathDraw {
+        if info.device_type == wgpu::DeviceType::Cpu {
+            PathDraw::Split
+        } else {
+            PathDraw::OneDraw
+        }
+    }
+}
+
+/// One draw of a frame: the whole frame, or one of the split draw's four.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+enum DrawPass {
+    Whole,
+    Depth,
+    Classify,
+    Wide,
+    Narrow,
+}
+
+const SPLIT_PASSES: [DrawPass; 4] = [
+    DrawPass::Depth,
+    DrawPass::Classify,
+    DrawPass::Wide,
+    DrawPass::Narrow,
+];
+
+impl DrawPass {
+    /// The shader's `bandlimit_path` for this draw.
+    fn path(self) -> f64 {
+        match self {
+            DrawPass::Wide => 1.0,
+            DrawPass::Narrow => 2.0,
+            _ => 0.0,
+        }
+    }
+
+    fn fragment_entry(self) -> &'static str {
+        match self {
+            DrawPass::Depth => "fs_depth",
+            DrawPass::Classify => "fs_classify",
+            _ => "fs_main",
+        }
+    }
+
+    /// Whether the draw writes colour.
+    fn shades(self) -> bool {
+        !matches!(self, DrawPass::Depth | DrawPass::Classify)
+    }
+}
 
 /// The shader that draws, with everything built from it.
 struct Active {
@@ -153,6 +218,7 @@ struct PipelineSpec {
     constants: Vec<(String, f64)>,
     /// Reads the tangent buffer (`vs_main`) or not (`vs_plain`).
     tangents: bool,
+    pass: DrawPass,
 }
 
 impl PipelineSpec {
@@ -160,11 +226,15 @@ impl PipelineSpec {
         layout: &crate::shader::ParamLayout,
         format: wgpu::TextureFormat,
         effects: &crate::shader::ParamValues,
+        pass: DrawPass,
     ) -> PipelineSpec {
+        let mut constants = layout.constants(effects);
+        constants.push((crate::shader::PATH_OVERRIDE.to_string(), pass.path()));
         PipelineSpec {
             format,
-            constants: layout.constants(effects),
+            constants,
             tangents: layout.needs_tangents(effects),
+            pass,
         }
     }
 }
@@ -201,6 +271,15 @@ fn create_weave_pipeline(
     } else {
         vec![plain]
     };
+    let targets = [Some(wgpu::ColorTargetState {
+        format: spec.format,
+        blend: None,
+        write_mask: if spec.pass.shades() {
+            wgpu::ColorWrites::ALL
+        } else {
+            wgpu::ColorWrites::empty()
+        },
+    })];
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some("punos weave"),
         layout: Some(layout),
@@ -216,23 +295,63 @@ fn create_weave_pipeline(
             cull_mode: None,
             ..Default::default()
         },
-        depth_stencil: Some(wgpu::DepthStencilState {
-            format: DEPTH_FORMAT,
-            depth_write_enabled: Some(true),
-            depth_compare: Some(wgpu::CompareFunction::Less),
-            stencil: Default::default(),
-            bias: Default::default(),
-        }),
+        depth_stencil: Some(depth_stencil(spec.pass)),
         multisample: Default::default(),
         fragment: Some(wgpu::FragmentState {
             module,
-            entry_point: Some("fs_main"),
+            entry_point: Some(spec.pass.fragment_entry()),
             compilation_options: options,
-            targets: &[Some(spec.format.into())],
+            targets: &targets,
         }),
         multiview_mask: None,
         cache: None,
     })
+}
+
+/// The depth and stencil tests of a draw. A split frame writes the depth in its first draw
+/// only and the stencil (1: wide) in its second; each later draw keeps to the nearest
+/// surface (depth equal) and its path then to the pixels the stencil gives it.
+fn depth_stencil(pass: DrawPass) -> wgpu::DepthStencilState {
+    let face = |compare, pass_op| wgpu::StencilFaceState {
+        compare,
+        fail_op: wgpu::StencilOperation::Keep,
+        depth_fail_op: wgpu::StencilOperation::Keep,
+        pass_op,
+    };
+    let keep = wgpu::StencilOperation::Keep;
+    let (depth_write, depth_compare, stencil) = match pass {
+        DrawPass::Whole | DrawPass::Depth => (true, wgpu::CompareFunction::Less, None),
+        DrawPass::Classify => (
+            false,
+            wgpu::CompareFunction::Equal,
+            Some(face(
+                wgpu::CompareFunction::Always,
+                wgpu::StencilOperation::Replace,
+            )),
+        ),
+        DrawPass::Wide => (
+            false,
+            wgpu::CompareFunction::Equal,
+            Some(face(wgpu::CompareFunction::Equal, keep)),
+        ),
+        DrawPass::Narrow => (
+            false,
+            wgpu::CompareFunction::Equal,
+            Some(face(wgpu::CompareFunction::NotEqual, keep)),
+        ),
+    };
+    wgpu::DepthStencilState {
+        format: DEPTH_FORMAT,
+        depth_write_enabled: Some(depth_write),
+        depth_compare: Some(depth_compare),
+        stencil: stencil.map_or_else(Default::default, |f| wgpu::StencilState {
+            front: f,
+            back: f,
+            read_mask: 0xff,
+            write_mask: 0xff,
+        }),
+        bias: Default::default(),
+    }
 }
 
 /// [`create_weave_pipeline`] inside an error scope: wgpu's verdict on it.
@@ -257,11 +376,11 @@ pub struct BuildTiming {
     pub finished: Instant,
 }
 
-/// What wgpu made of a shader text: its module, and the pipeline of the last frame when
-/// there was one.
+/// What wgpu made of a shader text: its module, and the pipelines of the last frame's draws
+/// when there was one.
 struct GpuBuild {
     module: wgpu::ShaderModule,
-    pipeline: Option<(PipelineSpec, Result<wgpu::RenderPipeline, RenderError>)>,
+    pipelines: Vec<(PipelineSpec, Result<wgpu::RenderPipeline, RenderError>)>,
     timing: BuildTiming,
 }
 
@@ -270,7 +389,7 @@ fn build_on_gpu(
     device: &wgpu::Device,
     layout: &wgpu::PipelineLayout,
     source: &str,
-    spec: Option<PipelineSpec>,
+    specs: Vec<PipelineSpec>,
 ) -> Result<GpuBuild, BuildError> {
     let started = Instant::now();
     let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
@@ -281,13 +400,16 @@ fn build_on_gpu(
     if let Some(err) = scope_error(scope) {
         return Err(BuildError::Refused(err));
     }
-    let pipeline = spec.map(|spec| {
-        let pipeline = scoped_weave_pipeline(device, layout, &module, &spec);
-        (spec, pipeline)
-    });
+    let pipelines = specs
+        .into_iter()
+        .map(|spec| {
+            let pipeline = scoped_weave_pipeline(device, layout, &module, &spec);
+            (spec, pipeline)
+        })
+        .collect();
     Ok(GpuBuild {
         module,
-        pipeline,
+        pipelines,
         timing: BuildTiming {
             started,
             finished: Instant::now(),
@@ -313,7 +435,7 @@ pub(super) struct ProbeParts<'a> {
     pub frame: &'a wgpu::Buffer,
 }
 
-pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth24PlusStencil8;
 
 pub struct Renderer {
     device: wgpu::Device,
@@ -333,6 +455,7 @@ pub struct Renderer {
     last_drawn: Option<(wgpu::TextureFormat, crate::shader::ParamValues)>,
     /// Frame timestamps, where the device has them (see `timing`).
     timer: Option<GpuTimer>,
+    paths: PathDraw,
 }
 
 fn pipeline_layout(
@@ -374,7 +497,9 @@ fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
 }
 
 impl Renderer {
-    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue) -> Self {
+    /// A renderer on `device`; `paths` says how it draws a frame of two paths (see
+    /// [`PathDraw::for_adapter`]).
+    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, paths: PathDraw) -> Self {
         let uniforms_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("punos uniforms"),
             entries: &[uniform_entry(0), uniform_entry(1)],
@@ -398,11 +523,21 @@ impl Renderer {
             pipelines_built: 0,
             last_drawn: None,
             timer: GpuTimer::new(device, queue),
+            paths,
         }
     }
 
     pub fn device(&self) -> &wgpu::Device {
         &self.device
+    }
+
+    pub fn path_draw(&self) -> PathDraw {
+        self.paths
+    }
+
+    /// Draws frames of two paths as `paths` says from now on (the benchmark compares both).
+    pub fn set_path_draw(&mut self, paths: PathDraw) {
+        self.paths = paths;
     }
 
     pub fn queue(&self) -> &wgpu::Queue {
@@ -439,27 +574,49 @@ impl Renderer {
     /// second thread to overlap with: there the work waits for `finish_build`, so a text naga
     /// refuses never reaches the page's GPU.
     pub fn start_build(&self, source: &str) -> ShaderBuild {
-        let spec = self.active.as_ref().and_then(|a| self.last_spec(&a.shader));
+        let specs = self
+            .active
+            .as_ref()
+            .map(|a| self.last_specs(&a.shader))
+            .unwrap_or_default();
         ShaderBuild {
             source: source.to_string(),
-            built: (!cfg!(target_arch = "wasm32")).then(|| self.build_now(source, spec)),
+            built: (!cfg!(target_arch = "wasm32")).then(|| self.build_now(source, specs)),
         }
     }
 
-    /// The pipeline of the last frame, for `shader`'s effects.
-    fn last_spec(&self, shader: &CompiledShader) -> Option<PipelineSpec> {
-        let (format, effects) = self.last_drawn.as_ref()?;
-        Some(PipelineSpec::new(&shader.layout, *format, effects))
+    /// The draws of a frame with `effects` by a shader with `layout`.
+    fn passes(
+        &self,
+        layout: &crate::shader::ParamLayout,
+        effects: &crate::shader::ParamValues,
+    ) -> &'static [DrawPass] {
+        if self.paths == PathDraw::Split && layout.has_two_paths(effects) {
+            &SPLIT_PASSES
+        } else {
+            &[DrawPass::Whole]
+        }
     }
 
-    fn build_now(&self, source: &str, spec: Option<PipelineSpec>) -> Result<GpuBuild, BuildError> {
+    /// The pipelines of the last frame's draws, for `shader`'s effects.
+    fn last_specs(&self, shader: &CompiledShader) -> Vec<PipelineSpec> {
+        let Some((format, effects)) = self.last_drawn.as_ref() else {
+            return Vec::new();
+        };
+        self.passes(&shader.layout, effects)
+            .iter()
+            .map(|&pass| PipelineSpec::new(&shader.layout, *format, effects, pass))
+            .collect()
+    }
+
+    fn build_now(&self, source: &str, specs: Vec<PipelineSpec>) -> Result<GpuBuild, BuildError> {
         if source.len() > crate::shader::MAX_SOURCE_BYTES {
             return Err(BuildError::TooLarge);
         }
         // wgpu sees texts naga has not vetted: a panic in its parser must not take the editor
         // session down (the error scope pops itself on the way out).
         std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            build_on_gpu(&self.device, &self.draw_layout, source, spec)
+            build_on_gpu(&self.device, &self.draw_layout, source, specs)
         }))
         .unwrap_or_else(|_| Err(BuildError::Panicked))
     }
@@ -483,7 +640,7 @@ impl Renderer {
     ) -> Result<BuildTiming, RenderError> {
         let built = match built {
             Some(built) => built,
-            None => self.build_now(&shader.source, self.last_spec(shader)),
+            None => self.build_now(&shader.source, self.last_specs(shader)),
         };
         let gpu = built?;
         let params = self.device.create_buffer(&wgpu::BufferDescriptor {
@@ -514,18 +671,24 @@ impl Renderer {
             pipelines: HashMap::new(),
             probe: None,
         };
-        // The pipeline of the last frame is ready, so the switch costs no frame later; other
-        // effect sets are built when a scene asks for them again.
+        // The pipelines of the last frame are ready, so the switch costs no frame later;
+        // other effect sets are built when a scene asks for them again.
         if let Some((format, effects)) = self.last_drawn.clone() {
-            let spec = PipelineSpec::new(&shader.layout, format, &effects);
-            let pipeline = match gpu.pipeline {
-                Some((built_for, pipeline)) if built_for == spec => pipeline?,
-                // The text changed the effects: its own pipeline, here.
-                _ => scoped_weave_pipeline(&self.device, &self.draw_layout, &next.module, &spec)?,
-            };
-            self.pipelines_built += 1;
-            next.pipelines
-                .insert((format, shader.layout.effect_key(&effects)), pipeline);
+            let mut built = gpu.pipelines;
+            for spec in self.last_specs(shader) {
+                let pipeline = match built.iter().position(|(b, _)| *b == spec) {
+                    Some(i) => built.swap_remove(i).1?,
+                    // The text changed the effects: its own pipeline, here.
+                    None => {
+                        scoped_weave_pipeline(&self.device, &self.draw_layout, &next.module, &spec)?
+                    }
+                };
+                self.pipelines_built += 1;
+                next.pipelines.insert(
+                    (format, shader.layout.effect_key(&effects), spec.pass),
+                    pipeline,
+                );
+            }
         }
         self.active = Some(next);
         Ok(gpu.timing)
@@ -617,17 +780,19 @@ impl Renderer {
         let Some(mut active) = self.active.take() else {
             return Err(RenderError::NoShader);
         };
-        let key = (
-            target.format,
-            active.shader.layout.effect_key(&scene.effects),
-        );
+        let effect_key = active.shader.layout.effect_key(&scene.effects);
+        let passes = self.passes(&active.shader.layout, &scene.effects);
         let tangents = active.shader.layout.needs_tangents(&scene.effects);
-        if !active.pipelines.contains_key(&key) {
-            let spec = PipelineSpec::new(&active.shader.layout, target.format, &scene.effects);
-            let pipeline =
-                create_weave_pipeline(&self.device, &self.draw_layout, &active.module, &spec);
-            self.pipelines_built += 1;
-            active.pipelines.insert(key.clone(), pipeline);
+        for &pass in passes {
+            let key = (target.format, effect_key.clone(), pass);
+            if !active.pipelines.contains_key(&key) {
+                let spec =
+                    PipelineSpec::new(&active.shader.layout, target.format, &scene.effects, pass);
+                let pipeline =
+                    create_weave_pipeline(&self.device, &self.draw_layout, &active.module, &spec);
+                self.pipelines_built += 1;
+                active.pipelines.insert(key, pipeline);
+            }
         }
         self.active = Some(active);
         self.last_drawn = Some((target.format, scene.effects.clone()));
@@ -673,13 +838,15 @@ impl Renderer {
                     load: wgpu::LoadOp::Clear(1.0),
                     store: wgpu::StoreOp::Discard,
                 }),
-                stencil_ops: None,
+                stencil_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(0),
+                    store: wgpu::StoreOp::Discard,
+                }),
             }),
             timestamp_writes,
             occlusion_query_set: None,
             multiview_mask: None,
         });
-        pass.set_pipeline(&active.pipelines[&key]);
         pass.set_bind_group(0, &active.bind_group, &[]);
         pass.set_vertex_buffer(0, mesh.vertices.slice(..));
         if tangents {
@@ -687,7 +854,11 @@ impl Renderer {
             pass.set_vertex_buffer(1, t.slice(..));
         }
         pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-        pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+        pass.set_stencil_reference(1);
+        for &draw in passes {
+            pass.set_pipeline(&active.pipelines[&(target.format, effect_key.clone(), draw)]);
+            pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+        }
         Ok(())
     }
 

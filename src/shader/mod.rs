@@ -12,17 +12,20 @@ pub mod strip;
 pub use diagnostics::Diagnostic;
 pub use params::{
     EffectField, ParamError, ParamField, ParamKind, ParamLayout, ParamValue, ParamValues,
-    TANGENTS_OVERRIDE,
+    PATH_OVERRIDE, TANGENTS_OVERRIDE,
 };
 
 use sha2::{Digest, Sha256};
 
 /// Entry points the renderer and the probe call, with their stages. `vs_plain` is the
-/// vertex stage for effect sets that need no tangent frame (it reads no tangents).
-pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 4] = [
+/// vertex stage for effect sets that need no tangent frame (it reads no tangents);
+/// `fs_depth` and `fs_classify` begin the split draw (see [`PATH_OVERRIDE`]).
+pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 6] = [
     ("vs_main", naga::ShaderStage::Vertex),
     ("vs_plain", naga::ShaderStage::Vertex),
     ("fs_main", naga::ShaderStage::Fragment),
+    ("fs_depth", naga::ShaderStage::Fragment),
+    ("fs_classify", naga::ShaderStage::Fragment),
     ("probe", naga::ShaderStage::Compute),
 ];
 
@@ -137,7 +140,20 @@ fn check_contract(
 ) -> Result<ParamLayout, Vec<Diagnostic>> {
     let mut errors = check_entry_points(file, source, module);
     errors.extend(check_frame_uniform(file, source, module));
-    errors.extend(check_tangents_override(file, module));
+    errors.extend(check_renderer_override(
+        file,
+        module,
+        TANGENTS_OVERRIDE,
+        naga::ScalarKind::Bool,
+        "whether the mesh's tangents are bound",
+    ));
+    errors.extend(check_renderer_override(
+        file,
+        module,
+        PATH_OVERRIDE,
+        naga::ScalarKind::Uint,
+        "the band-limiting path a draw takes: 0 each pixel's own, 1 the wide filter, 2 the cut",
+    ));
     let effects = match reflect::reflect_effects(file, source, module) {
         Ok(e) => e,
         Err(mut e) => {
@@ -231,18 +247,28 @@ fn check_frame_uniform(file: &str, source: &str, module: &naga::Module) -> Optio
     ))
 }
 
-/// The `bool` override the renderer sets to say whether the mesh's tangents are bound.
-fn check_tangents_override(file: &str, module: &naga::Module) -> Option<Diagnostic> {
-    let tangents_ok = module.overrides.iter().any(|(_, o)| {
-        o.name.as_deref() == Some(TANGENTS_OVERRIDE)
-            && matches!(module.types[o.ty].inner, naga::TypeInner::Scalar(s) if s.kind == naga::ScalarKind::Bool)
+/// An override the renderer sets itself (`name`, of scalar `kind`: what it says is `what`).
+fn check_renderer_override(
+    file: &str,
+    module: &naga::Module,
+    name: &str,
+    kind: naga::ScalarKind,
+    what: &str,
+) -> Option<Diagnostic> {
+    let ok = module.overrides.iter().any(|(_, o)| {
+        o.name.as_deref() == Some(name)
+            && matches!(module.types[o.ty].inner, naga::TypeInner::Scalar(s) if s.kind == kind)
     });
-    (!tangents_ok).then(|| {
+    let ty = match kind {
+        naga::ScalarKind::Bool => "bool",
+        _ => "u32",
+    };
+    (!ok).then(|| {
         Diagnostic::at(
             file,
             1,
             1,
-            format!("missing `override {TANGENTS_OVERRIDE}: bool` (the renderer sets it: whether the mesh's tangents are bound)"),
+            format!("missing `override {name}: {ty}` (the renderer sets it: {what})"),
         )
     })
 }
@@ -348,7 +374,7 @@ mod tests {
             names.contains(&"bump_mapping") && names.contains(&"aa_mode"),
             "{names:?}"
         );
-        assert!(!names.contains(&TANGENTS_OVERRIDE));
+        assert!(!names.contains(&TANGENTS_OVERRIDE) && !names.contains(&PATH_OVERRIDE));
         let bump = layout.effect("bump_mapping").unwrap();
         assert_eq!(bump.field.kind, ParamKind::Toggle { default: true });
         assert_eq!(bump.tangents, [ParamValue::Bool(true)]);

@@ -63,6 +63,14 @@ pub struct ParamLayout {
 /// The override the renderer sets itself: whether the tangent frame is bound.
 pub const TANGENTS_OVERRIDE: &str = "with_tangents";
 
+/// The other override the renderer sets: which band-limiting path a draw takes (0 each
+/// pixel its own, 1 the wide filter, 2 the cut), for the split draw.
+pub const PATH_OVERRIDE: &str = "bandlimit_path";
+
+/// The effect value whose pixels take one of two paths, the draw that the renderer may
+/// split (`PATH_OVERRIDE`).
+pub const TWO_PATHS: (&str, &str) = ("aa_mode", "bandlimit");
+
 /// A parameter value as scenes store it: numbers, names of options, booleans, vectors.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
@@ -318,6 +326,12 @@ impl ParamLayout {
                 }
             })
             .collect()
+    }
+
+    /// Whether an effect set's pixels take one of two paths ([`TWO_PATHS`]).
+    pub fn has_two_paths(&self, effects: &ParamValues) -> bool {
+        self.effect_value(effects, TWO_PATHS.0)
+            .is_some_and(|v| v == ParamValue::Text(TWO_PATHS.1.to_string()))
     }
 
     /// Whether an effect set needs the mesh's tangent frame.

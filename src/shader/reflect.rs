@@ -9,7 +9,7 @@ use super::annotation::{
     annotations_in, effect_annotations, parse_annotation, Annotation, AnnotationError,
 };
 use super::params::{
-    EffectField, ParamField, ParamKind, ParamLayout, ParamValue, TANGENTS_OVERRIDE,
+    EffectField, ParamField, ParamKind, ParamLayout, ParamValue, PATH_OVERRIDE, TANGENTS_OVERRIDE,
 };
 use super::Diagnostic;
 
@@ -54,8 +54,8 @@ enum FieldError {
     TangentsPlace,
 }
 
-/// The effects: every `override` but the renderer's own `with_tangents`, with its
-/// annotation. Defaults are the overrides' initialisers.
+/// The effects: every `override` but the renderer's own `with_tangents` and
+/// `bandlimit_path`, with its annotation. Defaults are the overrides' initialisers.
 pub fn reflect_effects(
     file: &str,
     source: &str,
@@ -66,7 +66,7 @@ pub fn reflect_effects(
     let mut errors = Vec::new();
     for (_, o) in module.overrides.iter() {
         let name = o.name.clone().unwrap_or_default();
-        if name == TANGENTS_OVERRIDE {
+        if name == TANGENTS_OVERRIDE || name == PATH_OVERRIDE {
             continue;
         }
         let (at, text) = annotations.get(&name).cloned().unwrap_or_else(|| {

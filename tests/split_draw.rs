@@ -1,0 +1,114 @@
+//! The split draw (`PathDraw::Split`, band-limiting's two paths drawn apart through the
+//! stencil) shows exactly what one draw shows, on every mesh and on views where both paths
+//! meet, and builds its pipelines once.
+
+mod common;
+
+use punos::bench::accuracy::scenes;
+use punos::gpu::{PathDraw, Renderer};
+use punos::mesh::MeshKind;
+use punos::scene::{OrbitCamera, Scene};
+
+const W: u32 = 160;
+const H: u32 = 120;
+
+fn renderer(paths: PathDraw) -> Renderer {
+    let shared = common::shared();
+    let mut r = shared.gpu.renderer();
+    r.set_path_draw(paths);
+    r.set_shader(&shared.shader).unwrap();
+    r
+}
+
+fn band_limited(scene: &Scene) -> Scene {
+    let mut s = scene.clone();
+    s.set_text(&common::shared().shader.layout, "aa_mode", "bandlimit")
+        .unwrap();
+    s
+}
+
+/// The benchmark's views (wide pixels only, both paths, cut pixels only), the cylinder from
+/// where its inside shows, and the sphere.
+fn views() -> Vec<(String, Scene)> {
+    let layout = &common::shared().shader.layout;
+    let mut out: Vec<(String, Scene)> = scenes(layout)
+        .unwrap()
+        .into_iter()
+        .map(|b| (b.name.to_string(), b.scene))
+        .collect();
+    let mut cylinder = Scene::new(MeshKind::Cylinder);
+    cylinder.camera = OrbitCamera {
+        yaw: 30.0,
+        pitch: 55.0,
+        distance: 2.5,
+        ..Default::default()
+    };
+    out.push(("cylinder".into(), cylinder));
+    out
+}
+
+#[test]
+fn the_split_draw_shows_what_one_draw_shows() {
+    let mut one = renderer(PathDraw::OneDraw);
+    let mut split = renderer(PathDraw::Split);
+    for (name, view) in views() {
+        let scene = band_limited(&view);
+        let a = one.render_image(&scene, W, H).unwrap();
+        let b = split.render_image(&scene, W, H).unwrap();
+        let differing = a.pixels().zip(b.pixels()).filter(|(p, q)| p != q).count();
+        assert_eq!(differing, 0, "{name}: {differing} pixels differ");
+    }
+}
+
+#[test]
+fn a_classification_that_marks_no_pixel_wide_is_seen() {
+    // The control for the test above: with `fs_classify` discarding every pixel the cut
+    // draws all of them, and the views with wide pixels change.
+    let source = punos::DEFAULT_SHADER.replace(
+        "if !(reach_in_e(dpdx(in.pattern), dpdy(in.pattern)) >= 0.25) {",
+        "if true {",
+    );
+    assert_ne!(
+        source,
+        punos::DEFAULT_SHADER,
+        "the classification is where it was"
+    );
+    let broken = punos::shader::compile("weave.wgsl", &source).unwrap();
+    let mut one = renderer(PathDraw::OneDraw);
+    let mut split = renderer(PathDraw::Split);
+    split.set_shader(&broken).unwrap();
+    let with_wide_pixels = ["dense", "dense-45", "grazing", "grazing-45"];
+    for (name, view) in views() {
+        if !with_wide_pixels.contains(&name.as_str()) {
+            continue;
+        }
+        let scene = band_limited(&view);
+        let a = one.render_image(&scene, W, H).unwrap();
+        let b = split.render_image(&scene, W, H).unwrap();
+        assert_ne!(a, b, "{name}: its wide pixels were cut and nothing changed");
+    }
+}
+
+#[test]
+fn a_split_frame_builds_its_four_pipelines_once() {
+    let mut r = renderer(PathDraw::Split);
+    let plain = Scene::new(MeshKind::Sphere);
+    r.render_image(&plain, 32, 24).unwrap();
+    let before = r.pipelines_built();
+    let scene = band_limited(&plain);
+    r.render_image(&scene, 32, 24).unwrap();
+    assert_eq!(
+        r.pipelines_built(),
+        before + 4,
+        "depth, classify, wide, cut"
+    );
+    r.render_image(&plain, 32, 24).unwrap();
+    r.render_image(&scene, 32, 24).unwrap();
+    assert_eq!(r.pipelines_built(), before + 4, "reused");
+    // Without band-limiting a frame is one draw whatever the renderer's choice.
+    let mut one = renderer(PathDraw::OneDraw);
+    one.render_image(&plain, 32, 24).unwrap();
+    let start = one.pipelines_built();
+    one.render_image(&scene, 32, 24).unwrap();
+    assert_eq!(one.pipelines_built(), start + 1);
+}
