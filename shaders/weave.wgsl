@@ -711,12 +711,6 @@ fn piece_from(m: Moments, fa: vec2<f32>, fe: vec2<f32>) -> Piece {
     return Piece(max(m.area, 0.0), vec2<f32>(dot(fa, c), dot(fe, c)), cov);
 }
 
-// The whole footprint as one piece: centroid 0, the square's covariance 1/12.
-fn whole_piece(fa: vec2<f32>, fe: vec2<f32>) -> Piece {
-    let cov = vec3<f32>(dot(fa, fa), dot(fa, fe), dot(fe, fe)) / 12.0;
-    return Piece(1.0, vec2<f32>(0.0), cov);
-}
-
 // The pattern at p: point-sampled, or band-limited over the footprint (dx, dy).
 fn pattern_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
     if aa_mode == AA_MODE_BANDLIMIT {
@@ -1357,6 +1351,17 @@ fn shade_bandlimited(
     // piece 0 is on the centre's side. A loop, so only groups of pixels with a crossing
     // take the second pass.
     let pieces = select(1u, 2u, !wide && abs(beyond) < reach_e);
+    // The e offset over the footprint is dot(fe, (s, t)); the line is where it is -beyond.
+    // Piece 1, the side without the centre, is clipped (none of the square where the line
+    // misses it); piece 0 is the rest of the square, whose moments are well conditioned as
+    // a difference since it holds at least half of it.
+    let side_0 = select(-1.0, 1.0, beyond >= 0.0);
+    let far = clipped_square(-side_0 * fe, side_0 * beyond);
+    let near = Moments(
+        1.0 - far.area,
+        -far.first,
+        vec3<f32>(1.0 / 12.0, 0.0, 1.0 / 12.0) - far.second,
+    );
     var sum = Shaded(vec3<f32>(0.0), vec3<f32>(0.0), 0.0);
     var weight = 0.0;
     for (var i = 0u; i < pieces; i++) {
@@ -1365,12 +1370,11 @@ fn shade_bandlimited(
         if !wide {
             let past = (i == 0u) == (beyond >= 0.0);
             let side = select(-1.0, 1.0, past);
-            var piece = whole_piece(fa, fe);
-            if pieces == 2u {
-                // The e offset over the footprint is dot(fe, (s, t)); the line is where it
-                // is -beyond.
-                piece = piece_from(clipped_square(side * fe, -side * beyond), fa, fe);
+            var moments = near;
+            if i == 1u {
+                moments = far;
             }
+            let piece = piece_from(moments, fa, fe);
             lit = piece_surface(
                 piece,
                 side * sign_after,

@@ -1,7 +1,7 @@
 //! Accuracy against cost: every quality knob of the shader rendered, timed and compared with
 //! a reference of much higher quality ([`crate::measure::error`] says which and how).
 
-use crate::gpu::{RenderError, Renderer};
+use crate::gpu::{PathDraw, RenderError, Renderer};
 use crate::measure::error::compare_images;
 use crate::measure::timing::{measure_frames, TimingStats};
 use crate::measure::{median, MeasureError};
@@ -74,6 +74,18 @@ pub fn settings(quick: bool) -> Vec<Setting> {
     if !quick {
         out.extend(["0", "1", "2", "8", "16"].map(harmonics));
         out.push(sigma_points("2x2"));
+        // Both paths in one draw, where the renderer would split them (same pictures).
+        out.push(
+            Setting::new(
+                "analytic/bandlimit/one-draw",
+                &[
+                    ("aa_mode", "bandlimit"),
+                    ("normal_mode", "analytic"),
+                    ("phase_mode", "reduced"),
+                ],
+            )
+            .drawn(PathDraw::OneDraw),
+        );
     }
     let grids: &[&'static str] = if quick {
         &["2x2", "3x3", "4x4"]
@@ -327,6 +339,7 @@ pub fn run(
         .filter(|s| options.scenes.is_empty() || options.scenes.iter().any(|w| w == s.name))
         .collect();
     let (w, h) = (options.width, options.height);
+    let own_draw = renderer.path_draw();
     let mut rows = Vec::new();
     for bench in &chosen {
         let reference_scene = reference_setting().apply(&bench.scene, &layout)?;
@@ -336,13 +349,14 @@ pub fn run(
         let mut measured = Vec::new();
         for setting in &list {
             let scene = setting.apply(&bench.scene, &layout)?;
+            renderer.set_path_draw(setting.paths.unwrap_or(own_draw));
             let image = renderer.render_image(&scene, w, h)?;
             let linear = renderer.render_linear(&scene, w, h)?;
             let error = compare_images(&image, &reference)?;
             measured.push((setting, scene, error, bad_pixels(&linear), Vec::new()));
         }
         for round in 0..options.rounds.max(1) {
-            for (i, (_, scene, _, _, times)) in measured.iter_mut().enumerate() {
+            for (i, (setting, scene, _, _, times)) in measured.iter_mut().enumerate() {
                 // The reference (first) is for comparison, not a choice: a few frames of
                 // one round time it.
                 if i == 0 && round > 0 {
@@ -353,9 +367,11 @@ pub fn run(
                 } else {
                     (options.warmup, options.frames)
                 };
+                renderer.set_path_draw(setting.paths.unwrap_or(own_draw));
                 times.push(measure_frames(renderer, scene, w, h, warmup, frames)?);
             }
         }
+        renderer.set_path_draw(own_draw);
         for (setting, _, error, bad_pixels, times) in measured {
             let row = Row {
                 scene: bench.name,

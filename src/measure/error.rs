@@ -6,7 +6,7 @@
 //! 8-bit sRGB pictures, as a user sees them.
 
 use super::{compare, MeasureError};
-use crate::gpu::Renderer;
+use crate::gpu::{PathDraw, Renderer};
 use crate::scene::Scene;
 use crate::shader::{ParamError, ParamLayout};
 use image::RgbaImage;
@@ -18,11 +18,13 @@ pub const REFERENCE: &str =
 pub const METRIC: &str =
     "1 - SSIM (image-compare MSSIMSimple, worst of R,G,B) and RMSE of the 8-bit sRGB images";
 
-/// One combination of quality knobs: parameter overrides on top of a scene.
+/// One combination of quality knobs: parameter overrides on top of a scene, and how the
+/// renderer draws it (`None`: its own choice for the adapter).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Setting {
     pub name: String,
     pub values: Vec<(&'static str, &'static str)>,
+    pub paths: Option<PathDraw>,
 }
 
 impl Setting {
@@ -30,7 +32,14 @@ impl Setting {
         Setting {
             name: name.to_string(),
             values: values.to_vec(),
+            paths: None,
         }
+    }
+
+    /// This setting drawn as `paths` says.
+    pub fn drawn(mut self, paths: PathDraw) -> Self {
+        self.paths = Some(paths);
+        self
     }
 
     /// `scene` with this setting's knobs (parameters or effects), each checked against the
