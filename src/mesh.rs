@@ -34,6 +34,12 @@ impl MeshKind {
         }
     }
 
+    /// Whether every pixel sees at most one surface of the mesh from any camera: a plane
+    /// never hides part of itself (the renderer's split draw then needs no depth of its own).
+    pub fn one_surface_per_pixel(self) -> bool {
+        self == MeshKind::Plane
+    }
+
     /// The mesh at the resolution the renderer uses.
     pub fn build(self) -> Mesh {
         match self {

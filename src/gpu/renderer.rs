@@ -158,29 +158,37 @@ impl PathDraw {
     }
 }
 
-/// One draw of a frame: the whole frame, or one of the split draw's four.
+/// One draw of a frame: the whole frame, or one of the split draw's. `on_depth`: after the
+/// depth alone (`Depth`), keeping to the nearest surface; a mesh with one surface per pixel
+/// needs no such draw (see [`MeshKind::one_surface_per_pixel`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 enum DrawPass {
     Whole,
     Depth,
-    Classify,
-    Wide,
-    Narrow,
+    Classify { on_depth: bool },
+    Wide { on_depth: bool },
+    Narrow { on_depth: bool },
 }
 
-const SPLIT_PASSES: [DrawPass; 4] = [
+const SPLIT_ON_DEPTH: [DrawPass; 4] = [
     DrawPass::Depth,
-    DrawPass::Classify,
-    DrawPass::Wide,
-    DrawPass::Narrow,
+    DrawPass::Classify { on_depth: true },
+    DrawPass::Wide { on_depth: true },
+    DrawPass::Narrow { on_depth: true },
+];
+
+const SPLIT_ONE_SURFACE: [DrawPass; 3] = [
+    DrawPass::Classify { on_depth: false },
+    DrawPass::Wide { on_depth: false },
+    DrawPass::Narrow { on_depth: false },
 ];
 
 impl DrawPass {
     /// The shader's `bandlimit_path` for this draw.
     fn path(self) -> f64 {
         match self {
-            DrawPass::Wide => 1.0,
-            DrawPass::Narrow => 2.0,
+            DrawPass::Wide { .. } => 1.0,
+            DrawPass::Narrow { .. } => 2.0,
             _ => 0.0,
         }
     }
@@ -188,14 +196,14 @@ impl DrawPass {
     fn fragment_entry(self) -> &'static str {
         match self {
             DrawPass::Depth => "fs_depth",
-            DrawPass::Classify => "fs_classify",
+            DrawPass::Classify { .. } => "fs_classify",
             _ => "fs_main",
         }
     }
 
     /// Whether the draw writes colour.
     fn shades(self) -> bool {
-        !matches!(self, DrawPass::Depth | DrawPass::Classify)
+        !matches!(self, DrawPass::Depth | DrawPass::Classify { .. })
     }
 }
 
@@ -308,9 +316,11 @@ fn create_weave_pipeline(
     })
 }
 
-/// The depth and stencil tests of a draw. A split frame writes the depth in its first draw
-/// only and the stencil (1: wide) in its second; each later draw keeps to the nearest
-/// surface (depth equal) and its path then to the pixels the stencil gives it.
+/// The depth and stencil tests of a draw. The split draw marks the wide pixels in the
+/// stencil (1), then draws each path where the stencil gives it its pixels. After the depth
+/// alone every draw keeps to the nearest surface (depth equal) and writes no depth; on a
+/// mesh with one surface per pixel the classification needs no depth test and the paths
+/// test and write it as one draw would.
 fn depth_stencil(pass: DrawPass) -> wgpu::DepthStencilState {
     let face = |compare, pass_op| wgpu::StencilFaceState {
         compare,
@@ -319,24 +329,32 @@ fn depth_stencil(pass: DrawPass) -> wgpu::DepthStencilState {
         pass_op,
     };
     let keep = wgpu::StencilOperation::Keep;
-    let (depth_write, depth_compare, stencil) = match pass {
-        DrawPass::Whole | DrawPass::Depth => (true, wgpu::CompareFunction::Less, None),
-        DrawPass::Classify => (
-            false,
-            wgpu::CompareFunction::Equal,
+    let later = |on_depth: bool| {
+        if on_depth {
+            (false, wgpu::CompareFunction::Equal)
+        } else {
+            (true, wgpu::CompareFunction::Less)
+        }
+    };
+    let ((depth_write, depth_compare), stencil) = match pass {
+        DrawPass::Whole | DrawPass::Depth => ((true, wgpu::CompareFunction::Less), None),
+        DrawPass::Classify { on_depth } => (
+            if on_depth {
+                (false, wgpu::CompareFunction::Equal)
+            } else {
+                (false, wgpu::CompareFunction::Always)
+            },
             Some(face(
                 wgpu::CompareFunction::Always,
                 wgpu::StencilOperation::Replace,
             )),
         ),
-        DrawPass::Wide => (
-            false,
-            wgpu::CompareFunction::Equal,
+        DrawPass::Wide { on_depth } => (
+            later(on_depth),
             Some(face(wgpu::CompareFunction::Equal, keep)),
         ),
-        DrawPass::Narrow => (
-            false,
-            wgpu::CompareFunction::Equal,
+        DrawPass::Narrow { on_depth } => (
+            later(on_depth),
             Some(face(wgpu::CompareFunction::NotEqual, keep)),
         ),
     };
@@ -451,8 +469,8 @@ pub struct Renderer {
     active: Option<Active>,
     /// Render pipelines created since the renderer was made (cache misses).
     pipelines_built: u64,
-    /// The colour format and effect set of the last frame drawn.
-    last_drawn: Option<(wgpu::TextureFormat, crate::shader::ParamValues)>,
+    /// The colour format, effect set and mesh of the last frame drawn.
+    last_drawn: Option<(wgpu::TextureFormat, crate::shader::ParamValues, MeshKind)>,
     /// Frame timestamps, where the device has them (see `timing`).
     timer: Option<GpuTimer>,
     paths: PathDraw,
@@ -585,14 +603,19 @@ impl Renderer {
         }
     }
 
-    /// The draws of a frame with `effects` by a shader with `layout`.
+    /// The draws of a frame of `mesh` with `effects` by a shader with `layout`.
     fn passes(
         &self,
         layout: &crate::shader::ParamLayout,
         effects: &crate::shader::ParamValues,
+        mesh: MeshKind,
     ) -> &'static [DrawPass] {
         if self.paths == PathDraw::Split && layout.has_two_paths(effects) {
-            &SPLIT_PASSES
+            if mesh.one_surface_per_pixel() {
+                &SPLIT_ONE_SURFACE
+            } else {
+                &SPLIT_ON_DEPTH
+            }
         } else {
             &[DrawPass::Whole]
         }
@@ -600,10 +623,10 @@ impl Renderer {
 
     /// The pipelines of the last frame's draws, for `shader`'s effects.
     fn last_specs(&self, shader: &CompiledShader) -> Vec<PipelineSpec> {
-        let Some((format, effects)) = self.last_drawn.as_ref() else {
+        let Some((format, effects, mesh)) = self.last_drawn.as_ref() else {
             return Vec::new();
         };
-        self.passes(&shader.layout, effects)
+        self.passes(&shader.layout, effects, *mesh)
             .iter()
             .map(|&pass| PipelineSpec::new(&shader.layout, *format, effects, pass))
             .collect()
@@ -673,7 +696,7 @@ impl Renderer {
         };
         // The pipelines of the last frame are ready, so the switch costs no frame later;
         // other effect sets are built when a scene asks for them again.
-        if let Some((format, effects)) = self.last_drawn.clone() {
+        if let Some((format, effects, _)) = self.last_drawn.clone() {
             let mut built = gpu.pipelines;
             for spec in self.last_specs(shader) {
                 let pipeline = match built.iter().position(|(b, _)| *b == spec) {
@@ -781,7 +804,7 @@ impl Renderer {
             return Err(RenderError::NoShader);
         };
         let effect_key = active.shader.layout.effect_key(&scene.effects);
-        let passes = self.passes(&active.shader.layout, &scene.effects);
+        let passes = self.passes(&active.shader.layout, &scene.effects, scene.mesh);
         let tangents = active.shader.layout.needs_tangents(&scene.effects);
         for &pass in passes {
             let key = (target.format, effect_key.clone(), pass);
@@ -795,7 +818,7 @@ impl Renderer {
             }
         }
         self.active = Some(active);
-        self.last_drawn = Some((target.format, scene.effects.clone()));
+        self.last_drawn = Some((target.format, scene.effects.clone(), scene.mesh));
         let wrap_x = self.mesh(scene.mesh, tangents).wrap_x;
         let depth = self.depth_view(target.width, target.height);
         let active = self.active.as_ref().expect("put back above");
