@@ -476,9 +476,30 @@ impl Report {
                 Some(_) => "; not 8x8",
                 None => "",
             };
+            // Where the default is not the fastest way to 4x4's error: the fastest that is.
+            let at_four = |r: &&Row| r.error.dssim <= s.error.dssim && r.error.rmse <= s.error.rmse;
+            let fastest = self
+                .rows
+                .iter()
+                .filter(|r| r.scene == scene && r.setting.starts_with("analytic/bandlimit"))
+                .filter(at_four)
+                .min_by(|x, y| x.timing.best_ms().total_cmp(&y.timing.best_ms()));
+            let best = match fastest {
+                Some(f) if f.setting != b.setting => {
+                    let speed = s.timing.best_ms() / f.timing.best_ms();
+                    format!(
+                        " Fastest band-limited setting at 4x4's error: {} at {speed:.1}x ({:.2} ms): goal {}.",
+                        f.setting,
+                        f.timing.best_ms(),
+                        if speed >= 5.0 { "met" } else { "missed" }
+                    )
+                }
+                Some(_) => String::new(),
+                None => " No band-limited setting reaches 4x4's error.".to_string(),
+            };
             md += &format!(
                 "- Band-limiting vs 4x4 supersampling ({scene}): 1 - SSIM {:.4} vs {:.4}, RMSE {:.4} vs {:.4} \
-                 ({}), at {:.1}x less time ({:.2} vs {:.2} ms): goal (same error, >= 5x less time) {}{eight}.\n",
+                 ({}), at {:.1}x less time ({:.2} vs {:.2} ms): goal (same error, >= 5x less time) {}{eight}.{best}\n",
                 b.error.dssim,
                 s.error.dssim,
                 b.error.rmse,

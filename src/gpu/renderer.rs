@@ -1,6 +1,6 @@
 //! The one renderer: draws a [`Scene`] with the current shader into any colour target, with
-//! a depth and stencil buffer, and reads pictures back. The window, screenshots, tests, benchmarks and
-//! the web build all use it.
+//! a depth and stencil buffer, and reads pictures back. The window, screenshots, tests,
+//! benchmarks and the web build all use it.
 
 use super::error::{BuildError, RenderError};
 use super::readback::TextureReadback;
