@@ -9,7 +9,8 @@
 // sphere's parallels). The paper's eq. 2.7-2.8 vector is kept as `normal_mode = paper`.
 //
 // Entry points: `vs_main` (builds the tangent frame), `vs_plain` (the same without tangents,
-// when no effect needs the frame), `fs_main` (shades), `probe` (compute:
+// when no effect needs the frame), `fs_main` (shades), `fs_depth` and `fs_classify` (the first
+// draws of a band-limited frame drawn split, see `bandlimit_path`), `probe` (compute:
 // evaluates `weave_sample` at given points so tests can compare it with the f64 twin in
 // src/weave.rs, which uses the same function names).
 //
