@@ -1135,8 +1135,8 @@ struct Shaded {
 }
 
 
-// A highlight under this (linear colour) is dropped: half an 8-bit step of sRGB where it is
-// steepest (1 / (2 x 255 x 12.92), at black), so no pixel changes by it.
+// A highlight under this (linear colour) is dropped: half an 8-bit step of sRGB where sRGB is
+// steepest (1 / (2 x 255 x 12.92), at black), so what is dropped moves no pixel by as much.
 const HIGHLIGHT_UNSEEN: f32 = 1.5e-4;
 
 // Below this (normal tilt across a piece)^2 x (sharpness of the lobes) one normal shades a
@@ -1300,11 +1300,16 @@ fn piece_surface(
 }
 
 // How far the footprint p + s dx + t dy (s, t in [-1/2, 1/2]) reaches from its centre in
-// cycles of e. Under a quarter cycle it holds at most one jump line and is cut there;
-// otherwise it is filtered whole.
+// cycles of e.
 fn reach_in_e(dx: vec2<f32>, dy: vec2<f32>) -> f32 {
     let fe = pattern_frequency().y / TAU * vec2<f32>(dx.y, dy.y);
     return 0.5 * (abs(fe.x) + abs(fe.y));
+}
+
+// Whether a footprint reaching `reach` cycles of e is filtered whole: under a quarter cycle
+// it holds at most one jump line and is cut there instead (a non-finite reach is cut).
+fn is_wide(reach: f32) -> bool {
+    return reach >= 0.25;
 }
 
 // The band-limited pixel (analytic or flat normals). A footprint narrow in e (less than
@@ -1323,7 +1328,7 @@ fn shade_bandlimited(
     let fa = k.x * vec2<f32>(dx.x, dy.x);
     let fe = k.y * vec2<f32>(dx.y, dy.y);
     let reach_e = reach_in_e(dx, dy);
-    var wide = reach_e >= 0.25;
+    var wide = is_wide(reach_e);
     if bandlimit_path != 0u {
         wide = bandlimit_path == 1u;
     }
@@ -1444,7 +1449,7 @@ fn fs_depth() -> @location(0) vec4<f32> {
 
 @fragment
 fn fs_classify(in: VertexOut) -> @location(0) vec4<f32> {
-    if !(reach_in_e(dpdx(in.pattern), dpdy(in.pattern)) >= 0.25) {
+    if !is_wide(reach_in_e(dpdx(in.pattern), dpdy(in.pattern))) {
         discard;
     }
     return vec4<f32>(0.0);

@@ -65,7 +65,7 @@ fn a_classification_that_marks_no_pixel_wide_is_seen() {
     // The control for the test above: with `fs_classify` discarding every pixel the cut
     // draws all of them, and the views with wide pixels change.
     let source = punos::DEFAULT_SHADER.replace(
-        "if !(reach_in_e(dpdx(in.pattern), dpdy(in.pattern)) >= 0.25) {",
+        "if !is_wide(reach_in_e(dpdx(in.pattern), dpdy(in.pattern))) {",
         "if true {",
     );
     assert_ne!(
