@@ -198,9 +198,30 @@ pub enum BenchError {
 pub struct Row {
     pub scene: &'static str,
     pub setting: String,
+    /// The median round's frame times.
     pub timing: TimingStats,
+    /// Each round's frame time (`TimingStats::best_ms`), in the order the rounds ran.
+    pub round_ms: Vec<f64>,
     pub error: ErrorFigures,
     pub bad_pixels: usize,
+}
+
+impl Row {
+    /// How many times less time this row takes than `base`: the median of the rounds' ratios,
+    /// each from one round in which both took their turn, so a slow spell of the machine
+    /// hits both sides of a ratio alike.
+    pub fn speedup_over(&self, base: &Row) -> f64 {
+        if self.round_ms.len() != base.round_ms.len() || self.round_ms.is_empty() {
+            return base.timing.best_ms() / self.timing.best_ms();
+        }
+        let ratios: Vec<f64> = base
+            .round_ms
+            .iter()
+            .zip(&self.round_ms)
+            .map(|(b, t)| b / t)
+            .collect();
+        median(&ratios)
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -376,6 +397,7 @@ pub fn run(
             let row = Row {
                 scene: bench.name,
                 setting: setting.name.clone(),
+                round_ms: times.iter().map(TimingStats::best_ms).collect(),
                 timing: median_round(times),
                 error,
                 bad_pixels,
@@ -468,7 +490,7 @@ impl Report {
                 continue;
             };
             let reached = b.error.dssim <= s.error.dssim && b.error.rmse <= s.error.rmse;
-            let speed = s.timing.best_ms() / b.timing.best_ms();
+            let speed = b.speedup_over(s);
             let eight = match self.row(scene, "ss8x8") {
                 Some(e) if b.error.dssim <= e.error.dssim && b.error.rmse <= e.error.rmse => {
                     "; reaches 8x8"
@@ -483,10 +505,10 @@ impl Report {
                 .iter()
                 .filter(|r| r.scene == scene && r.setting.starts_with("analytic/bandlimit"))
                 .filter(at_four)
-                .min_by(|x, y| x.timing.best_ms().total_cmp(&y.timing.best_ms()));
+                .max_by(|x, y| x.speedup_over(s).total_cmp(&y.speedup_over(s)));
             let best = match fastest {
                 Some(f) if f.setting != b.setting => {
-                    let speed = s.timing.best_ms() / f.timing.best_ms();
+                    let speed = f.speedup_over(s);
                     format!(
                         " Fastest band-limited setting at 4x4's error: {} at {speed:.1}x ({:.2} ms): goal {}.",
                         f.setting,
@@ -499,7 +521,8 @@ impl Report {
             };
             md += &format!(
                 "- Band-limiting vs 4x4 supersampling ({scene}): 1 - SSIM {:.4} vs {:.4}, RMSE {:.4} vs {:.4} \
-                 ({}), at {:.1}x less time ({:.2} vs {:.2} ms): goal (same error, >= 5x less time) {}{eight}.{best}\n",
+                 ({}), at {:.1}x less time (the median of the rounds' ratios; {:.2} vs {:.2} ms): goal (same error, \
+                 >= 5x less time) {}{eight}.{best}\n",
                 b.error.dssim,
                 s.error.dssim,
                 b.error.rmse,
@@ -621,5 +644,39 @@ impl Report {
             }
         }
         front
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(round_ms: &[f64]) -> Row {
+        Row {
+            scene: "dense",
+            setting: "s".into(),
+            timing: TimingStats {
+                frames: 1,
+                gpu_ms: Some(median(round_ms)),
+                wall_ms: median(round_ms),
+            },
+            round_ms: round_ms.to_vec(),
+            error: ErrorFigures {
+                dssim: 0.0,
+                rmse: 0.0,
+            },
+            bad_pixels: 0,
+        }
+    }
+
+    #[test]
+    fn a_speedup_pairs_the_rounds() {
+        // A slow spell in round 2 hits both settings: the paired ratios are 4, 4 and 3, where
+        // the medians' ratio, 4.2 / 1.4, would be 3.
+        let base = row(&[4.0, 8.0, 4.2]);
+        let fast = row(&[1.0, 2.0, 1.4]);
+        assert_eq!(fast.speedup_over(&base), 4.0);
+        // Rounds that do not pair (the reference is timed once) fall back to the medians.
+        assert_eq!(row(&[2.1]).speedup_over(&base), 2.0);
     }
 }
