@@ -46,6 +46,29 @@ for (const [name, query, expected] of [
   });
 }
 
+// Band-limited: split into its own draws where the adapter says it is a CPU (depth, the
+// stencil classification, each path), one draw elsewhere; either way the weave, no error.
+for (const [name, query] of [["WebGPU", ""], ["WebGL2", "?backend=webgl"]]) {
+  test(`band-limiting draws the weave on ${name}`, async () => {
+    const { page, messages } = await open(chrome.context, server.url + query);
+    const point = await shot(page);
+    const shipped = server.read();
+    const limited = shipped.replace("override aa_mode: u32 = 0u;", "override aa_mode: u32 = 1u;");
+    assert.notEqual(limited, shipped);
+    try {
+      server.write(limited);
+      const { picture } = await until(page, (p) => changed(point, p), "new pixels with band-limiting", 20000);
+      await shot(page, `bandlimit-${name}`);
+      assert.ok(woven(picture), `not the weave: ${JSON.stringify(measure(picture, viewport(picture)))}`);
+      assert.doesNotMatch(await shaderStatus(page), /error/i);
+      assert.ok(!messages.some((m) => /error/i.test(m)), messages.join("\n"));
+    } finally {
+      server.write(shipped);
+    }
+    await page.close();
+  });
+}
+
 // The App's controls, where egui lays them out in a 1100x720 page (egui ships its fonts, so
 // this layout is the same on every machine).
 const UI = {
