@@ -50,12 +50,17 @@ impl OrbitCamera {
         Vec3::from_array(self.target) + dir * self.distance
     }
 
+    /// The near plane's distance from the eye.
+    pub fn near(&self) -> f32 {
+        (self.distance * 0.01).max(1e-4)
+    }
+
     /// Projection (wgpu depth range 0..1) times view.
     pub fn view_proj(&self, aspect: f32) -> Mat4 {
         let eye = self.eye();
         let view =
             glam::camera::rh::view::look_at_mat4(eye, Vec3::from_array(self.target), Vec3::Y);
-        let near = (self.distance * 0.01).max(1e-4);
+        let near = self.near();
         let far = self.distance * 10.0 + 10.0;
         // wgpu's clip space: depth 0..1, y up (what glam calls the DirectX convention).
         glam::camera::rh::proj::directx::perspective(self.fov.to_radians(), aspect, near, far)
@@ -167,6 +172,19 @@ impl Default for Scene {
 }
 
 impl Scene {
+    /// Whether every back face of the mesh lies behind a front face from this camera: the
+    /// sphere (closed, convex, centred at the origin) wholly beyond the near plane, so the eye
+    /// is outside it and no front face is clipped open. The renderer then culls them.
+    pub fn back_faces_hidden(&self) -> bool {
+        if self.mesh != MeshKind::Sphere {
+            return false;
+        }
+        let eye = self.camera.eye();
+        let forward = (Vec3::from_array(self.camera.target) - eye).normalize_or_zero();
+        // The sphere's nearest point along the view axis.
+        (-eye).dot(forward) - crate::mesh::SPHERE_RADIUS > self.camera.near()
+    }
+
     pub fn new(mesh: MeshKind) -> Self {
         let camera = match mesh {
             MeshKind::Plane => OrbitCamera {
@@ -272,5 +290,36 @@ impl Scene {
             se: get("se"),
             r: get("r"),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sphere_from(distance: f32) -> Scene {
+        let mut s = Scene::new(MeshKind::Sphere);
+        s.camera.distance = distance;
+        s
+    }
+
+    #[test]
+    fn back_faces_are_hidden_only_from_outside_the_sphere_and_its_near_plane() {
+        assert!(Scene::new(MeshKind::Sphere).back_faces_hidden());
+        assert!(sphere_from(1.05).back_faces_hidden());
+        // Inside: every face seen is a back face.
+        assert!(!sphere_from(0.5).back_faces_hidden());
+        // Just outside, the near plane (1 % of the distance) would clip the front faces open.
+        assert!(!sphere_from(1.005).back_faces_hidden());
+        // Looking away from the sphere, its nearest point is behind the eye.
+        let mut away = Scene::new(MeshKind::Sphere);
+        away.camera.target = [0.0, 0.0, 5.0];
+        away.camera.distance = 2.0;
+        away.camera.yaw = 180.0;
+        away.camera.pitch = 0.0;
+        assert!(!away.back_faces_hidden());
+        // The plane is seen from below, the open cylinder from inside.
+        assert!(!Scene::new(MeshKind::Plane).back_faces_hidden());
+        assert!(!Scene::new(MeshKind::Cylinder).back_faces_hidden());
     }
 }

@@ -132,7 +132,27 @@ struct GpuMesh {
 
 /// What a render pipeline is specialised for: the target's colour format and the effect
 /// set (`ParamLayout::effect_key`).
-type PipelineKey = (wgpu::TextureFormat, Vec<u32>, DrawPass);
+type PipelineKey = (wgpu::TextureFormat, Vec<u32>, DrawPass, bool);
+
+/// What the depth test has to sort out in a frame of a scene.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+struct Surfaces {
+    /// Back faces are culled: every one lies behind a front face ([`Scene::back_faces_hidden`]),
+    /// so drawing them would only shade pixels that are drawn again.
+    cull_back: bool,
+    /// At most one surface is drawn at each pixel: the split draw needs no depth of its own.
+    one_per_pixel: bool,
+}
+
+impl Surfaces {
+    fn of(scene: &Scene) -> Surfaces {
+        let cull_back = scene.back_faces_hidden();
+        Surfaces {
+            cull_back,
+            one_per_pixel: cull_back || scene.mesh.one_surface_per_pixel(),
+        }
+    }
+}
 
 /// How a frame whose pixels take one of two paths (band-limiting: the wide filter or the cut)
 /// is drawn. A GPU runs a branch only for the groups of pixels that take it, so one draw
@@ -160,7 +180,7 @@ impl PathDraw {
 
 /// One draw of a frame: the whole frame, or one of the split draw's. `on_depth`: after the
 /// depth alone (`Depth`), keeping to the nearest surface; a mesh with one surface per pixel
-/// needs no such draw (see [`MeshKind::one_surface_per_pixel`]).
+/// needs no such draw (see [`Surfaces`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 enum DrawPass {
     Whole,
@@ -227,6 +247,7 @@ struct PipelineSpec {
     /// Reads the tangent buffer (`vs_main`) or not (`vs_plain`).
     tangents: bool,
     pass: DrawPass,
+    cull_back: bool,
 }
 
 impl PipelineSpec {
@@ -235,6 +256,7 @@ impl PipelineSpec {
         format: wgpu::TextureFormat,
         effects: &crate::shader::ParamValues,
         pass: DrawPass,
+        cull_back: bool,
     ) -> PipelineSpec {
         let mut constants = layout.constants(effects);
         constants.push((crate::shader::PATH_OVERRIDE.to_string(), pass.path()));
@@ -243,6 +265,7 @@ impl PipelineSpec {
             constants,
             tangents: layout.needs_tangents(effects),
             pass,
+            cull_back,
         }
     }
 }
@@ -298,9 +321,9 @@ fn create_weave_pipeline(
             buffers: &buffers,
         },
         primitive: wgpu::PrimitiveState {
-            // Both faces: the open cylinder shows its inside; the shader flips the normal on
-            // back faces.
-            cull_mode: None,
+            // Both faces but where back faces are hidden (`Surfaces`): the open cylinder
+            // shows its inside; the shader flips the normal on back faces.
+            cull_mode: spec.cull_back.then_some(wgpu::Face::Back),
             ..Default::default()
         },
         depth_stencil: Some(depth_stencil(spec.pass)),
@@ -469,8 +492,8 @@ pub struct Renderer {
     active: Option<Active>,
     /// Render pipelines created since the renderer was made (cache misses).
     pipelines_built: u64,
-    /// The colour format, effect set and mesh of the last frame drawn.
-    last_drawn: Option<(wgpu::TextureFormat, crate::shader::ParamValues, MeshKind)>,
+    /// The colour format, effect set and surfaces of the last frame drawn.
+    last_drawn: Option<(wgpu::TextureFormat, crate::shader::ParamValues, Surfaces)>,
     /// Frame timestamps, where the device has them (see `timing`).
     timer: Option<GpuTimer>,
     paths: PathDraw,
@@ -603,15 +626,15 @@ impl Renderer {
         }
     }
 
-    /// The draws of a frame of `mesh` with `effects` by a shader with `layout`.
+    /// The draws of a frame of `surfaces` with `effects` by a shader with `layout`.
     fn passes(
         &self,
         layout: &crate::shader::ParamLayout,
         effects: &crate::shader::ParamValues,
-        mesh: MeshKind,
+        surfaces: Surfaces,
     ) -> &'static [DrawPass] {
         if self.paths == PathDraw::Split && layout.has_two_paths(effects) {
-            if mesh.one_surface_per_pixel() {
+            if surfaces.one_per_pixel {
                 &SPLIT_ONE_SURFACE
             } else {
                 &SPLIT_ON_DEPTH
@@ -623,12 +646,14 @@ impl Renderer {
 
     /// The pipelines of the last frame's draws, for `shader`'s effects.
     fn last_specs(&self, shader: &CompiledShader) -> Vec<PipelineSpec> {
-        let Some((format, effects, mesh)) = self.last_drawn.as_ref() else {
+        let Some((format, effects, surfaces)) = self.last_drawn.as_ref() else {
             return Vec::new();
         };
-        self.passes(&shader.layout, effects, *mesh)
+        self.passes(&shader.layout, effects, *surfaces)
             .iter()
-            .map(|&pass| PipelineSpec::new(&shader.layout, *format, effects, pass))
+            .map(|&pass| {
+                PipelineSpec::new(&shader.layout, *format, effects, pass, surfaces.cull_back)
+            })
             .collect()
     }
 
@@ -708,7 +733,12 @@ impl Renderer {
                 };
                 self.pipelines_built += 1;
                 next.pipelines.insert(
-                    (format, shader.layout.effect_key(&effects), spec.pass),
+                    (
+                        format,
+                        shader.layout.effect_key(&effects),
+                        spec.pass,
+                        spec.cull_back,
+                    ),
                     pipeline,
                 );
             }
@@ -804,13 +834,19 @@ impl Renderer {
             return Err(RenderError::NoShader);
         };
         let effect_key = active.shader.layout.effect_key(&scene.effects);
-        let passes = self.passes(&active.shader.layout, &scene.effects, scene.mesh);
+        let surfaces = Surfaces::of(scene);
+        let passes = self.passes(&active.shader.layout, &scene.effects, surfaces);
         let tangents = active.shader.layout.needs_tangents(&scene.effects);
         for &pass in passes {
-            let key = (target.format, effect_key.clone(), pass);
+            let key = (target.format, effect_key.clone(), pass, surfaces.cull_back);
             if !active.pipelines.contains_key(&key) {
-                let spec =
-                    PipelineSpec::new(&active.shader.layout, target.format, &scene.effects, pass);
+                let spec = PipelineSpec::new(
+                    &active.shader.layout,
+                    target.format,
+                    &scene.effects,
+                    pass,
+                    surfaces.cull_back,
+                );
                 let pipeline =
                     create_weave_pipeline(&self.device, &self.draw_layout, &active.module, &spec);
                 self.pipelines_built += 1;
@@ -818,7 +854,7 @@ impl Renderer {
             }
         }
         self.active = Some(active);
-        self.last_drawn = Some((target.format, scene.effects.clone(), scene.mesh));
+        self.last_drawn = Some((target.format, scene.effects.clone(), surfaces));
         let wrap_x = self.mesh(scene.mesh, tangents).wrap_x;
         let depth = self.depth_view(target.width, target.height);
         let active = self.active.as_ref().expect("put back above");
@@ -879,7 +915,8 @@ impl Renderer {
         pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
         pass.set_stencil_reference(1);
         for &draw in passes {
-            pass.set_pipeline(&active.pipelines[&(target.format, effect_key.clone(), draw)]);
+            let key = (target.format, effect_key.clone(), draw, surfaces.cull_back);
+            pass.set_pipeline(&active.pipelines[&key]);
             pass.draw_indexed(0..mesh.index_count, 0, 0..1);
         }
         Ok(())

@@ -1,6 +1,7 @@
-//! The split draw (`PathDraw::Split`, band-limiting's two paths drawn apart through the
-//! stencil) shows exactly what one draw shows, on every mesh and on views where both paths
-//! meet, and builds its pipelines once.
+//! How the renderer draws a frame. The split draw (`PathDraw::Split`, band-limiting's two
+//! paths drawn apart through the stencil) shows exactly what one draw shows, on every mesh
+//! and on views where both paths meet, and builds its pipelines once. Back faces are culled
+//! only where they are hidden: from inside, the sphere still shows.
 
 mod common;
 
@@ -90,9 +91,10 @@ fn a_classification_that_marks_no_pixel_wide_is_seen() {
 }
 
 #[test]
-fn a_split_frame_builds_its_four_pipelines_once() {
+fn a_split_frame_builds_its_pipelines_once() {
     let mut r = renderer(PathDraw::Split);
-    let plain = Scene::new(MeshKind::Sphere);
+    // The cylinder can show two of its surfaces at a pixel: depth, classify, wide, cut.
+    let plain = Scene::new(MeshKind::Cylinder);
     r.render_image(&plain, 32, 24).unwrap();
     let before = r.pipelines_built();
     let scene = band_limited(&plain);
@@ -105,10 +107,32 @@ fn a_split_frame_builds_its_four_pipelines_once() {
     r.render_image(&plain, 32, 24).unwrap();
     r.render_image(&scene, 32, 24).unwrap();
     assert_eq!(r.pipelines_built(), before + 4, "reused");
+    // The sphere from outside, its back faces culled, shows one surface: no depth draw.
+    let sphere = band_limited(&Scene::new(MeshKind::Sphere));
+    let start = r.pipelines_built();
+    r.render_image(&sphere, 32, 24).unwrap();
+    assert_eq!(r.pipelines_built(), start + 3, "classify, wide, cut");
     // Without band-limiting a frame is one draw whatever the renderer's choice.
     let mut one = renderer(PathDraw::OneDraw);
     one.render_image(&plain, 32, 24).unwrap();
     let start = one.pipelines_built();
     one.render_image(&scene, 32, 24).unwrap();
     assert_eq!(one.pipelines_built(), start + 1);
+}
+
+#[test]
+fn from_inside_the_sphere_its_back_faces_are_drawn() {
+    // Every face seen from inside is a back face: culled, the picture would be background.
+    let mut inside = Scene::new(MeshKind::Sphere);
+    inside.camera.distance = 0.5;
+    assert!(!inside.back_faces_hidden());
+    let mut r = renderer(PathDraw::OneDraw);
+    let picture = r.render_image(&inside, 64, 48).unwrap();
+    let background = picture.get_pixel(0, 0);
+    let woven = picture.pixels().filter(|p| *p != background).count();
+    assert!(
+        woven > 64 * 48 / 2,
+        "{woven} of {} pixels show the sphere",
+        64 * 48
+    );
 }
