@@ -134,6 +134,16 @@ struct GpuMesh {
 /// set (`ParamLayout::effect_key`).
 type PipelineKey = (wgpu::TextureFormat, Vec<u32>, DrawPass, bool);
 
+/// The pipeline of `pass` for `format`, an effect key and whether back faces are culled.
+fn pipeline_key(
+    format: wgpu::TextureFormat,
+    effect_key: &[u32],
+    pass: DrawPass,
+    cull_back: bool,
+) -> PipelineKey {
+    (format, effect_key.to_vec(), pass, cull_back)
+}
+
 /// What the depth test has to sort out in a frame of a scene.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 struct Surfaces {
@@ -352,6 +362,7 @@ fn depth_stencil(pass: DrawPass) -> wgpu::DepthStencilState {
         pass_op,
     };
     let keep = wgpu::StencilOperation::Keep;
+    // A path's draw after the depth alone, or as one draw would test and write it.
     let later = |on_depth: bool| {
         if on_depth {
             (false, wgpu::CompareFunction::Equal)
@@ -362,11 +373,14 @@ fn depth_stencil(pass: DrawPass) -> wgpu::DepthStencilState {
     let ((depth_write, depth_compare), stencil) = match pass {
         DrawPass::Whole | DrawPass::Depth => ((true, wgpu::CompareFunction::Less), None),
         DrawPass::Classify { on_depth } => (
-            if on_depth {
-                (false, wgpu::CompareFunction::Equal)
-            } else {
-                (false, wgpu::CompareFunction::Always)
-            },
+            (
+                false,
+                if on_depth {
+                    wgpu::CompareFunction::Equal
+                } else {
+                    wgpu::CompareFunction::Always
+                },
+            ),
             Some(face(
                 wgpu::CompareFunction::Always,
                 wgpu::StencilOperation::Replace,
@@ -723,6 +737,7 @@ impl Renderer {
         // other effect sets are built when a scene asks for them again.
         if let Some((format, effects, _)) = self.last_drawn.clone() {
             let mut built = gpu.pipelines;
+            let effect_key = shader.layout.effect_key(&effects);
             for spec in self.last_specs(shader) {
                 let pipeline = match built.iter().position(|(b, _)| *b == spec) {
                     Some(i) => built.swap_remove(i).1?,
@@ -733,12 +748,7 @@ impl Renderer {
                 };
                 self.pipelines_built += 1;
                 next.pipelines.insert(
-                    (
-                        format,
-                        shader.layout.effect_key(&effects),
-                        spec.pass,
-                        spec.cull_back,
-                    ),
+                    pipeline_key(format, &effect_key, spec.pass, spec.cull_back),
                     pipeline,
                 );
             }
@@ -837,9 +847,12 @@ impl Renderer {
         let surfaces = Surfaces::of(scene);
         let passes = self.passes(&active.shader.layout, &scene.effects, surfaces);
         let tangents = active.shader.layout.needs_tangents(&scene.effects);
-        for &pass in passes {
-            let key = (target.format, effect_key.clone(), pass, surfaces.cull_back);
-            if !active.pipelines.contains_key(&key) {
+        let keys: Vec<PipelineKey> = passes
+            .iter()
+            .map(|&pass| pipeline_key(target.format, &effect_key, pass, surfaces.cull_back))
+            .collect();
+        for (&pass, key) in passes.iter().zip(&keys) {
+            if !active.pipelines.contains_key(key) {
                 let spec = PipelineSpec::new(
                     &active.shader.layout,
                     target.format,
@@ -850,7 +863,7 @@ impl Renderer {
                 let pipeline =
                     create_weave_pipeline(&self.device, &self.draw_layout, &active.module, &spec);
                 self.pipelines_built += 1;
-                active.pipelines.insert(key, pipeline);
+                active.pipelines.insert(key.clone(), pipeline);
             }
         }
         self.active = Some(active);
@@ -914,9 +927,8 @@ impl Renderer {
         }
         pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
         pass.set_stencil_reference(1);
-        for &draw in passes {
-            let key = (target.format, effect_key.clone(), draw, surfaces.cull_back);
-            pass.set_pipeline(&active.pipelines[&key]);
+        for key in &keys {
+            pass.set_pipeline(&active.pipelines[key]);
             pass.draw_indexed(0..mesh.index_count, 0, 0..1);
         }
         Ok(())
