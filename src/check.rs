@@ -187,6 +187,7 @@ pub fn write_golden(
         shader_hash: shader.hash.clone(),
         width,
         height,
+        drawn: Vec::new(),
     };
     let inputs = serde_json::to_string(&Inputs::resolve(shader, scene)).expect("serialises");
     let png =

@@ -218,7 +218,7 @@ struct TurntableArgs {
     fps: u32,
 }
 
-#[derive(Args)]
+#[derive(Args, Default)]
 struct ShaderArg {
     /// Shader file; default `shaders/weave.wgsl` if present, else the built-in copy.
     #[arg(long)]
@@ -447,12 +447,12 @@ fn validate(file: &Path, format: Format) -> ExitCode {
             Err(e) => {
                 let at = e.utf8_error().valid_up_to();
                 let text = String::from_utf8_lossy(&e.as_bytes()[..at]).into_owned();
-                Err(vec![Diagnostic::at_offset(
-                    &label,
-                    &text,
-                    at,
-                    "the shader is not valid UTF-8",
-                )])
+                let file = shader::SourceFile {
+                    name: label.clone(),
+                    text,
+                };
+                Err(vec![shader::Composed::new(file, Vec::new())
+                    .at(at, "the shader is not valid UTF-8")])
             }
             Ok(source) => shader::compile(&label, &source),
         },
@@ -514,6 +514,28 @@ fn gpu_with(shader: &CompiledShader) -> Result<(Gpu, punos::gpu::Renderer)> {
     Ok((gpu, renderer))
 }
 
+/// The shader a scene file is drawn with where no `--shader` is given: the shipped weave it
+/// names (its file in this checkout where there is one, else the copy built in), or the
+/// default weave file.
+fn shader_for_scene(path: &Path) -> Result<CompiledShader> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    let Some(name) = punos::scene_file::pattern_named(&bytes)
+        .with_context(|| format!("{}", path.display()))?
+    else {
+        return load_shader(&ShaderArg::default());
+    };
+    let Some(pattern) = punos::pattern_named(&name) else {
+        let shipped: Vec<&str> = punos::PATTERNS.iter().map(|p| p.name).collect();
+        anyhow::bail!(
+            "{}: the scene names the weave `{name}`, which punos does not ship (it ships {})",
+            path.display(),
+            shipped.join(", ")
+        );
+    };
+    let source = std::fs::read_to_string(pattern.path).unwrap_or_else(|_| pattern.source.to_string());
+    shader::compile(pattern.path, &source).map_err(|diagnostics| not_compiled(&diagnostics))
+}
+
 /// The scene in a punos PNG or a TOML preset, checked against `shader`.
 fn scene_from_file(path: &Path, shader: &CompiledShader) -> Result<Scene> {
     let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
@@ -544,7 +566,10 @@ fn render(
     shader_arg: &ShaderArg,
     params: &ParamArgs,
 ) -> Result<()> {
-    let shader = load_shader(shader_arg)?;
+    let shader = match (from, &shader_arg.shader) {
+        (Some(path), None) => shader_for_scene(path)?,
+        _ => load_shader(shader_arg)?,
+    };
     let mut scene = match from {
         Some(path) => scene_from_file(path, &shader)?,
         None => Scene::new(mesh.unwrap_or(MeshKind::Plane)),
@@ -565,6 +590,11 @@ fn render(
             out,
         );
     }
+    // What the loaded pattern cannot be drawn with, said before the picture is made.
+    let (_, substitutions) = renderer.drawn_effects(&scene)?;
+    for s in &substitutions {
+        eprintln!("{s}");
+    }
     let started = Instant::now();
     let mut progress = Progress::new("tiles", 0);
     let image = renderer.render_image_progress(&scene, width, height, &mut |done, total| {
@@ -579,6 +609,7 @@ fn render(
         shader_hash: shader.hash.clone(),
         width,
         height,
+        drawn: substitutions.iter().map(ToString::to_string).collect(),
     };
     let png = punos::scene_file::encode_png(&image, &meta)?;
     std::fs::write(out, png).with_context(|| format!("writing {}", out.display()))?;
@@ -875,10 +906,7 @@ fn probe(points_path: &Path, out: &Path, shader_arg: &ShaderArg, params: &ParamA
     params.apply(&shader, &mut scene)?;
     let file = std::fs::File::open(points_path)
         .with_context(|| format!("reading {}", points_path.display()))?;
-    let k = scene
-        .weave_params(&shader.layout)
-        .cycles_per_unit()
-        .map(|k| k.to_f64());
+    let k = punos::phase::Repeat::of(&shader, &scene.params).frequency_f64();
     let points = punos::points::read_points(file, &points_path.display().to_string(), k)?;
     let (_gpu, mut renderer) = gpu_with(&shader)?;
     let samples = renderer.probe(&scene, &points)?;

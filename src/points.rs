@@ -13,7 +13,7 @@ pub struct PointsError {
 
 /// Reads `x,y` rows; any malformed or non-finite (in f32) value is an error naming its line,
 /// and so is a coordinate whose phase at `cycles_per_unit` (of x, of y) is beyond what the
-/// reduction keeps to its bound (`weave::check_phase_reach`).
+/// reduction keeps to its bound (`phase::check_phase_reach`).
 pub fn read_points(
     mut input: impl Read,
     file: &str,
@@ -68,7 +68,7 @@ pub fn read_points(
             if !v32.is_finite() {
                 return Err(err(line, format!("{name} `{text}` is not a finite f32")));
             }
-            crate::weave::check_phase_reach(name, v32, cycles_per_unit[i])
+            crate::phase::check_phase_reach(name, v32, cycles_per_unit[i])
                 .map_err(|e| err(line, e.to_string()))?;
             xy[i] = v32;
         }
@@ -103,7 +103,7 @@ mod tests {
         );
         // The limit is |v| k <= 2^27 cycles, per axis with its own frequency.
         let k = [1e6, 1e-3];
-        let edge = (crate::weave::MAX_PHASE_CYCLES / k[0]) as f32;
+        let edge = (crate::phase::MAX_PHASE_CYCLES / k[0]) as f32;
         let text = format!("x,y\n{edge},1e10\n");
         assert!(read_points(text.as_bytes(), "p.csv", k).is_ok());
         let text = format!("x,y\n0,0\n{},0\n", edge * 1.001);

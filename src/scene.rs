@@ -151,6 +151,10 @@ impl Light {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Scene {
     pub mesh: MeshKind,
+    /// The shipped weave (`punos::PATTERNS`, by name) the scene is drawn with; none: the
+    /// weave file loaded. `render --from` and the window load it where no shader is named.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pattern: Option<String>,
     #[serde(default)]
     pub camera: OrbitCamera,
     #[serde(default)]
@@ -205,6 +209,7 @@ impl Scene {
         };
         Scene {
             mesh,
+            pattern: None,
             camera,
             light: Light::default(),
             params: ParamValues::new(),
@@ -279,17 +284,6 @@ impl Scene {
             }
         }
         Ok(())
-    }
-
-    /// The weave model's parameters as the shader sees them (f32 values widened).
-    pub fn weave_params(&self, layout: &ParamLayout) -> crate::weave::WeaveParams {
-        let get = |n: &str| layout.float(&self.params, n).unwrap_or(1.0) as f64;
-        crate::weave::WeaveParams {
-            so: get("so"),
-            sa: get("sa"),
-            se: get("se"),
-            r: get("r"),
-        }
     }
 }
 

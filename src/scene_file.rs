@@ -30,6 +30,10 @@ pub struct ShotMetadata {
     pub shader_hash: String,
     pub width: u32,
     pub height: u32,
+    /// What the picture was drawn with instead of what the scene asks, and why (`asked
+    /// bandlimit, drawn supersample: ...`); empty where the scene was drawn as it asks.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub drawn: Vec<String>,
 }
 
 /// Numbers as short as f32 allows (`0.78`, not `0.7799999713897705`): values are f32 on the
@@ -45,6 +49,29 @@ fn tidy(scene: &Scene) -> Scene {
         }
     }
     out
+}
+
+/// The shipped weave a preset (TOML) or screenshot (PNG) names, read before its scene is
+/// checked against a shader (the shader to check it against may be that weave's).
+pub fn pattern_named(bytes: &[u8]) -> Result<Option<String>, SceneFileError> {
+    #[derive(Deserialize)]
+    struct Named {
+        #[serde(default)]
+        pattern: Option<String>,
+    }
+    #[derive(Deserialize)]
+    struct Shot {
+        scene: Named,
+    }
+    if bytes.starts_with(b"\x89PNG") {
+        let json = png_text(bytes, PNG_KEY)?.ok_or(SceneFileError::NoScene)?;
+        let shot: Shot =
+            serde_json::from_str(&json).map_err(|e| SceneFileError::Syntax(e.to_string()))?;
+        return Ok(shot.scene.pattern);
+    }
+    let text = std::str::from_utf8(bytes).map_err(|e| SceneFileError::Syntax(e.to_string()))?;
+    let named: Named = toml::from_str(text).map_err(|e| SceneFileError::Syntax(e.to_string()))?;
+    Ok(named.pattern)
 }
 
 /// A preset file's text.
@@ -189,10 +216,14 @@ pub fn scene_from_png(bytes: &[u8], layout: &ParamLayout) -> Result<ShotMetadata
 }
 
 /// Presets shipped with punos, embedded so they are there in any build (the web one too).
-pub const BUILTIN_PRESETS: [(&str, &str); 3] = [
+pub const BUILTIN_PRESETS: [(&str, &str); 7] = [
     ("tatami", include_str!("../assets/presets/tatami.toml")),
     ("basket", include_str!("../assets/presets/basket.toml")),
     ("linen", include_str!("../assets/presets/linen.toml")),
+    ("denim", include_str!("../assets/presets/denim.toml")),
+    ("drill", include_str!("../assets/presets/drill.toml")),
+    ("hopsack", include_str!("../assets/presets/hopsack.toml")),
+    ("satin", include_str!("../assets/presets/satin.toml")),
 ];
 
 #[cfg(test)]
@@ -278,6 +309,7 @@ mod tests {
             shader_hash: "abc123".into(),
             width: 7,
             height: 5,
+            drawn: Vec::new(),
         };
         let bytes = encode_png(&image, &meta).unwrap();
         // Ordinary readers still see the picture.
@@ -314,6 +346,14 @@ mod tests {
     fn builtin_presets_are_valid() {
         let layout = layout();
         for (name, text) in BUILTIN_PRESETS {
+            // Each against the weave it names.
+            let layout = match pattern_named(text.as_bytes()).unwrap() {
+                Some(p) => {
+                    let pattern = crate::pattern_named(&p).unwrap_or_else(|| panic!("{name}: {p}"));
+                    crate::shader::compile(pattern.path, pattern.source).unwrap().layout
+                }
+                None => layout.clone(),
+            };
             from_toml(text, &layout).unwrap_or_else(|e| panic!("{name}: {e}"));
         }
     }

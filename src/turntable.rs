@@ -152,6 +152,7 @@ impl Writer {
             shader_hash: shader_hash.to_string(),
             width,
             height,
+            drawn: Vec::new(),
         }
     }
 

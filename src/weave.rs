@@ -1,10 +1,8 @@
-//! The f64 twin of the weave functions in `shaders/weave.wgsl`, with the same names.
+//! The seed pattern's f64 twin: the plain weave of `shaders/weave.wgsl` and its analytic
+//! filter (`shaders/lib/plain_weave.wgsl`), with the shader's function names.
 //!
-//! Tests compare the GPU (through the probe) against these. Where the shader does something
-//! deliberately in f32 (the phase reduction), the f32 algorithm is mirrored here too
-//! ([`cycles_split`], [`pattern_cycles`]), together with the CPU half of it
-//! ([`cycle_pieces`], [`reduce_offset`], in double-double), and [`reference_cycles`] is the
-//! high-precision truth both are held to ([`phase_bound`]).
+//! Tests compare the GPU (through the probe) against these; the renderer never reads them.
+//! The phase reduction both share is production code, in [`crate::phase`].
 
 use crate::double_double::DoubleDouble;
 use std::f64::consts::{PI, TAU};
@@ -23,6 +21,18 @@ pub struct WeaveParams {
 }
 
 impl WeaveParams {
+    /// The seed's parameters from the values of a shader with its field names (f32 values
+    /// widened, as the shader sees them).
+    pub fn of(values: &crate::shader::ParamValues, layout: &crate::shader::ParamLayout) -> WeaveParams {
+        let get = |n: &str| layout.float(values, n).unwrap_or(1.0) as f64;
+        WeaveParams {
+            so: get("so"),
+            sa: get("sa"),
+            se: get("se"),
+            r: get("r"),
+        }
+    }
+
     /// Radians of `a` per pattern unit of x.
     pub fn da_dx(&self) -> f64 {
         self.so / self.sa
@@ -39,13 +49,11 @@ impl WeaveParams {
     }
 
     /// The parameters as drawn on a surface that closes on itself after `wrap_x` pattern
-    /// units (None: an open surface, unchanged): the warp spacing adjusted so that the warp
-    /// makes a whole number of cycles around it, at least one, and the pattern meets itself at
-    /// the seam. The renderer's phase and every chain-rule factor follow from this one
-    /// adjustment, so the slope is that of the height drawn.
+    /// units (None: an open surface, unchanged): the warp spacing that gives the renderer's
+    /// snapped repeat (`phase::Repeat::on_surface`), a whole number of cycles around it.
     pub fn on_surface(self, wrap_x: Option<f64>) -> WeaveParams {
         let Some(wrap) = wrap_x else { return self };
-        let cycles = (cycles_per_unit(self.da_dx()) * wrap).round().max(1.0);
+        let cycles = crate::phase::snapped_repeats(cycles_per_unit(self.da_dx()), wrap);
         WeaveParams {
             sa: self.so * wrap / (TAU * cycles),
             ..self
@@ -138,155 +146,6 @@ pub fn phase_cycles(x: f64, cycles_per_unit: f64) -> f64 {
 /// Cycles per pattern unit: the frequency the reduction works with.
 pub fn cycles_per_unit(radians_per_unit: f64) -> f64 {
     radians_per_unit / TAU
-}
-
-/// Keeps the top 12 significant bits of an f32 (the rest of the mantissa zeroed).
-fn top12(v: f32) -> f32 {
-    f32::from_bits(v.to_bits() & 0xffff_f000)
-}
-
-/// v rounded to the nearest number of 12 significant bits (Veltkamp's split: c - (c - v)
-/// keeps 53 - 41 bits).
-fn round12(v: f64) -> f64 {
-    let c = v * (2f64.powi(41) + 1.0);
-    c - (c - v)
-}
-
-/// Splits a frequency (cycles per unit) into four f32 pieces of 12 significant bits each,
-/// each the remainder so far rounded to nearest, so they sum to it within 2^-48 relative:
-/// the uniform data behind the shader's `cycles_split`. With 12-bit pieces and a 12-bit
-/// split of x, every product is exact. The remainder is kept in double-double, so a
-/// frequency computed in it ([`WeaveParams::cycles_per_unit`]) loses nothing to f64 here.
-pub fn cycle_pieces(k: impl Into<DoubleDouble>) -> [f32; 4] {
-    let mut rest = k.into();
-    let mut out = [0.0f32; 4];
-    for piece in &mut out {
-        *piece = round12(rest.hi) as f32;
-        rest = rest - DoubleDouble::from(*piece as f64);
-    }
-    out
-}
-
-/// Whole cycles are kept modulo 2^24, where f32 integers are exact (`WHOLE_CYCLES`).
-pub const WHOLE_CYCLES: f32 = 16_777_216.0;
-
-/// The pattern offset times the frequency k as (whole cycles mod 2^24, part in [0, 1)),
-/// computed in double-double on the CPU: at offset 1e5 and k 1.6e7 that is 1.6e12 cycles,
-/// which an f32 product of the shader or an f64 frequency (1e-16 relative) could not keep
-/// to a part of a cycle. The part is rounded to f32 once (2^-25 cycles at most).
-pub fn reduce_offset(offset: f64, k: DoubleDouble) -> (i32, f32) {
-    let t = k.mul_f64(offset);
-    let whole = t.floor();
-    let mut part = (t - whole).to_f64() as f32;
-    let mut whole = whole.to_f64().rem_euclid(WHOLE_CYCLES as f64);
-    if part >= 1.0 {
-        // Rounded up to a full cycle.
-        part = 0.0;
-        whole = (whole + 1.0).rem_euclid(WHOLE_CYCLES as f64);
-    }
-    (whole as i32, part)
-}
-
-/// c plus v cycles, as the shader's `add_cycles`: (whole mod 2^24, part in [0, 1)).
-fn add_cycles((whole_in, part): (i32, f32), v: f32) -> (i32, f32) {
-    let whole = v.floor();
-    let s = part + (v - whole);
-    let carry = s.floor();
-    let wrapped = whole - WHOLE_CYCLES * (whole / WHOLE_CYCLES).floor();
-    (
-        (whole_in + wrapped as i32 + carry as i32) & 0xff_ffff,
-        s - carry,
-    )
-}
-
-/// The sum of two phases in cycles, as the shader's `cycles_sum`.
-fn cycles_sum(a: (i32, f32), b: (i32, f32)) -> (i32, f32) {
-    let s = a.1 + b.1;
-    let carry = s.floor();
-    ((a.0 + b.0 + carry as i32) & 0xff_ffff, s - carry)
-}
-
-/// x k in cycles the way the shader computes it, in f32: the mirror of the WGSL
-/// `cycles_split` (whole cycles mod 2^24, the part in [0, 1)), for property tests of the
-/// f32 algorithm itself.
-pub fn cycles_split(x: f32, k: [f32; 4]) -> (i32, f32) {
-    let x_hi = top12(x);
-    let x_lo = x - x_hi;
-    let mut c = add_cycles((0, 0.0), x_hi * k[0]);
-    c = add_cycles(c, x_hi * k[1]);
-    c = add_cycles(c, x_lo * k[0]);
-    c = add_cycles(c, x_hi * k[2]);
-    c = add_cycles(c, x_lo * k[1]);
-    add_cycles(c, x_hi * k[3] + x_lo * k[2] + x_lo * k[3])
-}
-
-/// (x + offset) k in cycles as the shader's `pattern_cycles` computes it: x reduced in f32
-/// by `cycles_split`, the offset's reduction ([`reduce_offset`]) added.
-pub fn pattern_cycles(x: f32, k: [f32; 4], offset: (i32, f32)) -> (i32, f32) {
-    cycles_sum(cycles_split(x, k), offset)
-}
-
-/// The truth the reduction is held to: (x + offset) k in cycles as (whole cycles mod 2^24,
-/// part in [0, 1)), in double-double, in one product, without the split into pieces or any
-/// f32 step.
-pub fn reference_cycles(x: f64, offset: f64, k: DoubleDouble) -> (f64, f64) {
-    let t = (DoubleDouble::from(x) + DoubleDouble::from(offset)) * k;
-    let whole = t.floor();
-    (
-        whole.to_f64().rem_euclid(WHOLE_CYCLES as f64),
-        (t - whole).to_f64(),
-    )
-}
-
-/// The bound on the reduced phase's error in cycles at |x k| cycles of the local
-/// coordinate (the offset's own size does not enter): six f32 roundings of a part below 2
-/// (2^-24 each: five in `cycles_split`, one adding the offset), the offset's part rounded
-/// to f32 (2^-25), and the frequency's pieces, 2^-48 relative, times |x k|, with 2^-9 of
-/// that for the rounding of the last, smallest partial products. docs/NUMERICS.md derives
-/// it and gives the measured errors.
-pub fn phase_bound(xk: f64) -> f64 {
-    6.5 * 2f64.powi(-24) + (1.0 + 2f64.powi(-9)) * 2f64.powi(-48) * xk.abs()
-}
-
-/// The phase error the reduction is held to at every accepted point, in cycles.
-pub const PHASE_TOLERANCE: f64 = 1e-6;
-
-/// The largest |x k| (cycles) accepted from a probe point: 2^27, where [`phase_bound`]
-/// is 8.65e-7 cycles, inside [`PHASE_TOLERANCE`] (it would reach it at 1.7e8).
-pub const MAX_PHASE_CYCLES: f64 = 134_217_728.0;
-
-/// A coordinate whose phase is beyond [`MAX_PHASE_CYCLES`]; the message gives the limit.
-#[derive(Debug, thiserror::Error)]
-#[error(
-    "{name} = {v:e} is beyond the phase precision: {cycles:.3e} cycles at {k:.3e} cycles per \
-     unit; the most is 2^27 cycles (|{name}| <= {limit:.3e} here), where the phase error bound \
-     reaches {bound:.1e} cycles",
-    cycles = *.v as f64 * .k,
-    limit = MAX_PHASE_CYCLES / .k,
-    bound = phase_bound(MAX_PHASE_CYCLES)
-)]
-pub struct PhaseReachError {
-    pub name: String,
-    pub v: f32,
-    pub k: f64,
-}
-
-/// Refuses a coordinate whose phase v k (k in cycles per unit) is beyond
-/// [`MAX_PHASE_CYCLES`].
-pub fn check_phase_reach(name: &str, v: f32, k: f64) -> Result<(), PhaseReachError> {
-    if (v as f64 * k).abs() <= MAX_PHASE_CYCLES {
-        return Ok(());
-    }
-    Err(PhaseReachError {
-        name: name.to_string(),
-        v,
-        k,
-    })
-}
-
-/// fract(x k) in [0, 1) the way the shader computes it: the part of `cycles_split`.
-pub fn cycles_reduced(x: f32, k: [f32; 4]) -> f32 {
-    cycles_split(x, k).1
 }
 
 /// Width in cycles of the soft edge between warp and weft colour (`WARP_EDGE`).
@@ -743,6 +602,7 @@ pub fn cycle_distance(a: f64, b: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::phase::*;
 
     const P: WeaveParams = WeaveParams {
         so: 40.0,

@@ -27,8 +27,8 @@ fn harness() -> (Harness<'static, PunosApp>, MemoryHandle) {
 }
 
 fn broken_shader() -> (String, u32) {
-    let src = punos::DEFAULT_SHADER.replacen("let x_lo = x - x_hi;", "let x_lo = x - ;", 1);
-    let line = src.lines().position(|l| l.contains("x - ;")).unwrap() as u32 + 1;
+    let src = punos::DEFAULT_SHADER.replacen("let r = params.weave.r;", "let r = params.weave.r - ;", 1);
+    let line = src.lines().position(|l| l.contains("r - ;")).unwrap() as u32 + 1;
     (src, line)
 }
 
@@ -50,7 +50,7 @@ fn a_field_added_to_the_shader_gets_its_control() {
         layout.field("sheen").unwrap().offset,
         layout.field("bl_sigma_points").unwrap().offset + 4
     );
-    assert_eq!(app.renderer_shader_hash(), Some(shader::source_hash(&text)));
+    assert_eq!(app.renderer_shader_hash(), Some(shader::program_hash(&text)));
     // The new field's default reaches the uniform buffer at its offset.
     let bytes = layout.encode(&app.scene().params);
     let at = layout.field("sheen").unwrap().offset as usize;
@@ -60,7 +60,7 @@ fn a_field_added_to_the_shader_gets_its_control() {
 #[test]
 fn hot_reload_good_broken_good_keeps_the_last_good_shader() {
     let (mut h, source) = harness();
-    let good = shader::source_hash(punos::DEFAULT_SHADER);
+    let good = shader::program_hash(punos::DEFAULT_SHADER);
     assert_eq!(h.state().renderer_shader_hash(), Some(good.clone()));
 
     let (broken, line) = broken_shader();
@@ -75,29 +75,29 @@ fn hot_reload_good_broken_good_keeps_the_last_good_shader() {
         .query_all_by_label_contains(&format!("weave.wgsl:{line}:{}:", errors[0].column))
         .next()
         .is_some());
-    assert!(h.query_all_by_label_contains("x - ;").next().is_some());
+    assert!(h.query_all_by_label_contains("r - ;").next().is_some());
     // The viewport still draws with the good shader.
     assert!(h
         .query_all_by_label_contains("last good shader")
         .next()
         .is_some());
 
-    let fixed = punos::DEFAULT_SHADER.replace("default=0.12", "default=0.2");
+    let fixed = punos::DEFAULT_SHADER.replace("default=0.78,0.66,0.36", "default=0.7,0.66,0.36");
     source.push(SourceEvent::Changed(fixed.clone()));
     h.run();
     assert!(h.state().errors().is_empty());
     assert_eq!(
         h.state().renderer_shader_hash(),
-        Some(shader::source_hash(&fixed))
+        Some(shader::program_hash(&fixed))
     );
-    assert!(h.query_all_by_label_contains("x - ;").next().is_none());
+    assert!(h.query_all_by_label_contains("r - ;").next().is_none());
 
     source.push(SourceEvent::Unavailable("weave.wgsl is gone".into()));
     h.run();
     assert!(h.query_all_by_label("weave.wgsl is gone").next().is_some());
     assert_eq!(
         h.state().renderer_shader_hash(),
-        Some(shader::source_hash(&fixed))
+        Some(shader::program_hash(&fixed))
     );
 }
 
@@ -156,13 +156,13 @@ fn editor_edits_apply_live_and_save_once() {
     // ...then applied after the pause.
     assert_eq!(h.state().errors()[0].line, line);
 
-    let fixed = punos::DEFAULT_SHADER.replace("default=0.12", "default=0.25");
+    let fixed = punos::DEFAULT_SHADER.replace("default=0.78,0.66,0.36", "default=0.72,0.66,0.36");
     h.state_mut().type_in_editor(&fixed);
     h.run_steps(4);
     assert!(h.state().errors().is_empty());
     assert_eq!(
         h.state().renderer_shader_hash(),
-        Some(shader::source_hash(&fixed))
+        Some(shader::program_hash(&fixed))
     );
     h.state_mut().save_editor();
     h.run();
@@ -190,6 +190,7 @@ fn screenshots_and_presets_restore_scenes() {
         shader_hash: h.state().shader().hash.clone(),
         width: 4,
         height: 4,
+        drawn: Vec::new(),
     };
     let png = punos::scene_file::encode_png(&image::RgbaImage::new(4, 4), &meta).unwrap();
     h.state_mut().open_scene_file("shot.png", &png);

@@ -27,8 +27,8 @@ fn temp(name: &str) -> PathBuf {
 
 /// The shipped shader with one line broken; returns its path and the broken line number.
 fn broken_shader() -> (PathBuf, usize) {
-    let src = punos::DEFAULT_SHADER.replacen("let x_lo = x - x_hi;", "let x_lo = x - ;", 1);
-    let line = src.lines().position(|l| l.contains("x - ;")).unwrap() + 1;
+    let src = punos::DEFAULT_SHADER.replacen("let r = params.weave.r;", "let r = params.weave.r - ;", 1);
+    let line = src.lines().position(|l| l.contains("r - ;")).unwrap() + 1;
     let path = temp("broken.wgsl");
     std::fs::write(&path, src).unwrap();
     (path, line)
@@ -59,7 +59,7 @@ fn validate_reports_a_broken_shader_with_line_and_column() {
         .parse()
         .unwrap();
     assert!(column > 1, "{first}");
-    assert!(out.contains("x - ;"), "annotated snippet missing:\n{out}");
+    assert!(out.contains("r - ;"), "annotated snippet missing:\n{out}");
 
     let o = punos(&["validate", file, "--format", "json"]);
     assert_eq!(o.status.code(), Some(1));

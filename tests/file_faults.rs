@@ -86,9 +86,9 @@ impl Fixture {
 
     /// The good shader comes back: the message clears and the new text draws.
     fn assert_recovers(&mut self, what: &str) {
-        let text = punos::DEFAULT_SHADER.replace("default=0.12 effect", "default=0.13 effect");
+        let text = punos::DEFAULT_SHADER.replace("default=0.62,0.52,0.26 effect", "default=0.63,0.52,0.26 effect");
         std::fs::write(&self.path, &text).unwrap();
-        let want = shader::source_hash(&text);
+        let want = shader::program_hash(&text);
         let ok = self.settle(|a| a.renderer_shader_hash() == Some(want.clone()));
         assert!(ok, "{what}: the fixed file did not reload");
         assert!(
@@ -105,7 +105,7 @@ impl Drop for Fixture {
 }
 
 fn shipped_hash() -> Option<String> {
-    Some(shader::source_hash(punos::DEFAULT_SHADER))
+    Some(shader::program_hash(punos::DEFAULT_SHADER))
 }
 
 #[test]
@@ -187,7 +187,7 @@ fn a_hundred_changes_in_a_second_end_on_the_last() {
     }
     let took = writer.join().unwrap();
     assert!(took < Duration::from_secs(2), "100 saves took {took:?}");
-    let want = shader::source_hash(&last);
+    let want = shader::program_hash(&last);
     assert!(
         f.settle(|a| a.renderer_shader_hash() == Some(want.clone())),
         "the last of 100 saves draws"
@@ -237,7 +237,7 @@ fn fill(dir: &Path) {
 /// Types an edit, saves, and checks it was refused with `needle` while the file and the
 /// editor each kept their text.
 fn save_refused(f: &mut Fixture, needle: &str) {
-    let edit = punos::DEFAULT_SHADER.replace("default=0.12 effect", "default=0.5 effect");
+    let edit = punos::DEFAULT_SHADER.replace("default=0.62,0.52,0.26 effect", "default=0.5,0.52,0.26 effect");
     f.h.state_mut().type_in_editor(&edit);
     f.h.state_mut().save_editor();
     let needle_owned = needle.to_string();

@@ -206,6 +206,7 @@ fn a_plain_screenshot_is_a_golden_with_its_shader_hash_as_the_record() {
         shader_hash: shipped.hash.clone(),
         width: 64,
         height: 48,
+        drawn: Vec::new(),
     };
     let png = punos::scene_file::encode_png(&image, &meta).unwrap();
     std::fs::write(dir.join("shot.png"), png).unwrap();

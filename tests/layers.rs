@@ -11,6 +11,7 @@ const LAYERS: &[(&str, u32)] = &[
     ("mesh", 1),
     ("shader", 1),
     ("weave", 1),
+    ("phase", 1),
     ("points", 1),
     ("scene", 1),
     ("scene_file", 1),

@@ -5,6 +5,7 @@
 mod common;
 
 use proptest::prelude::*;
+use punos::phase;
 use punos::measure::error::bad_pixels;
 use punos::mesh::MeshKind;
 use punos::robustness;
@@ -308,7 +309,7 @@ proptest! {
                 }
             }
         }
-        let p = s.weave_params(layout());
+        let p = WeaveParams::of(&s.params, layout());
         prop_assert!(p.so > 0.0 && p.sa > 0.0 && p.se > 0.0 && p.r >= 0.0);
         prop_assert!(p.so.is_finite() && p.sa.is_finite() && p.se.is_finite() && p.r.is_finite());
     }
@@ -368,7 +369,7 @@ proptest! {
     ) {
         let k = weave::cycles_per_unit(radians_per_unit);
         let x = (radians / radians_per_unit) as f32;
-        let got = weave::cycles_reduced(x, weave::cycle_pieces(k));
+        let got = phase::cycles_reduced(x, phase::cycle_pieces(k));
         prop_assert!((0.0..1.0).contains(&got), "{}", got);
         let exact = weave::phase_cycles(x as f64, k);
         prop_assert!(weave::cycle_distance(got as f64, exact) <= 1e-6,
@@ -380,7 +381,7 @@ proptest! {
         x in -1e5f32..1e5,
         radians_per_unit in 1e-8f64..1e8,
     ) {
-        let got = weave::cycles_reduced(x, weave::cycle_pieces(weave::cycles_per_unit(radians_per_unit)));
+        let got = phase::cycles_reduced(x, phase::cycle_pieces(weave::cycles_per_unit(radians_per_unit)));
         prop_assert!((0.0..1.0).contains(&got), "{}", got);
     }
 }
@@ -416,7 +417,7 @@ fn a_1000_m_floor_keeps_its_weave() {
         MeshKind::Plane,
         &[("so", "4000"), ("thread_variation", "0")],
     );
-    let p = reduced.weave_params(layout());
+    let p = WeaveParams::of(&reduced.params, layout());
     let (kx, ky) = (
         weave::cycles_per_unit(p.da_dx()),
         weave::cycles_per_unit(p.de_dy()),
@@ -465,7 +466,7 @@ fn a_1000_m_floor_keeps_its_weave() {
 #[test]
 fn probe_with_offset_matches_the_twin_far_away() {
     let s = scene(MeshKind::Plane, &[("so", "4000"), ("offset_x", "1000")]);
-    let p = s.weave_params(layout());
+    let p = WeaveParams::of(&s.params, layout());
     let k = weave::cycles_per_unit(p.da_dx());
     let points: Vec<[f32; 2]> = (0..512).map(|i| [i as f32 * 1.7e-4, 0.0]).collect();
     let got = common::renderer().probe(&s, &points).unwrap();
@@ -482,7 +483,7 @@ fn probe_is_finite_on_the_jump_and_the_crease() {
     // and |sin e| has its crease, for r = 0, 1 and 100.
     for r in ["0", "1", "100"] {
         let s = scene(MeshKind::Plane, &[("so", "40"), ("r", r)]);
-        let p = s.weave_params(layout());
+        let p = WeaveParams::of(&s.params, layout());
         let mut points = Vec::new();
         for k in -20i32..20 {
             let y = (k as f64 * std::f64::consts::PI / p.de_dy()) as f32;

@@ -2,6 +2,7 @@
 
 mod common;
 
+use punos::phase;
 use punos::mesh::MeshKind;
 use punos::scene::Scene;
 use punos::shader::ParamValue;
@@ -28,7 +29,7 @@ struct Errors {
 /// Worst height error and worst gradient error relative to (s_o/s_a)/(2+r), over points
 /// away from the floor jump (|sin e| >= 1e-3).
 fn compare(scene: &Scene, points: &[[f32; 2]]) -> Errors {
-    let p: WeaveParams = scene.weave_params(&common::shared().shader.layout);
+    let p: WeaveParams = WeaveParams::of(&scene.params, &common::shared().shader.layout);
     let got = common::renderer().probe(scene, points).unwrap();
     let scale = p.da_dx() / (2.0 + p.r);
     let mut e = Errors {
@@ -78,7 +79,7 @@ fn probe_matches_the_twin_up_to_1e5_radians() {
         (1000.0, 2.0, 0.5, 4.0),
     ] {
         let scene = scene_with(&[("so", so), ("sa", sa), ("se", se), ("r", r)]);
-        let p = scene.weave_params(&common::shared().shader.layout);
+        let p = WeaveParams::of(&scene.params, &common::shared().shader.layout);
         for max_phase in [10.0, 1e3, 1e4, 1e5] {
             let e = compare(
                 &scene,
@@ -99,7 +100,7 @@ fn probe_matches_the_twin_up_to_1e5_radians() {
 #[test]
 fn probe_matches_the_twin_at_hard_points() {
     let scene = scene_with(&[("so", 40.0), ("r", 1.0)]);
-    let p = scene.weave_params(&common::shared().shader.layout);
+    let p = WeaveParams::of(&scene.params, &common::shared().shader.layout);
     let quarter = std::f64::consts::FRAC_PI_2;
     let mut points = Vec::new();
     for k in -50i32..50 {
@@ -130,7 +131,7 @@ fn naive_phase_fails_where_the_reduction_holds() {
     // The floor of the core issue: naive f32 sin(x s_o / s_a) loses the phase from ~1e4 rad.
     let layout = &common::shared().shader.layout;
     let mut scene = scene_with(&[("so", 40.0)]);
-    let p = scene.weave_params(layout);
+    let p = WeaveParams::of(&scene.params, layout);
     let points = random_points(1e5, &p, 4096, 7);
     let reduced = compare(&scene, &points);
     scene
@@ -150,18 +151,18 @@ fn gpu_reduction_matches_its_f32_mirror() {
     // The WGSL cycles_split and its Rust mirror run the same f32 algorithm; the heights
     // they imply agree to float rounding of sin.
     let scene = scene_with(&[("so", 40.0), ("r", 0.0)]);
-    let p = scene.weave_params(&common::shared().shader.layout);
-    let [kx, ky] = p.cycles_per_unit().map(weave::cycle_pieces);
+    let p = WeaveParams::of(&scene.params, &common::shared().shader.layout);
+    let [kx, ky] = p.cycles_per_unit().map(phase::cycle_pieces);
     let pieces = kx;
     let points = random_points(1e6, &p, 2048, 11);
     let got = common::renderer().probe(&scene, &points).unwrap();
     for (pt, s) in points.iter().zip(&got) {
-        let te = weave::cycles_reduced(pt[1], ky) as f64;
+        let te = phase::cycles_reduced(pt[1], ky) as f64;
         let sin_e = (te * std::f64::consts::TAU).sin();
         if sin_e.abs() < 1e-3 {
             continue;
         }
-        let ta = weave::cycles_reduced(pt[0], pieces) as f64 + 0.5 * weave::box_wave(sin_e);
+        let ta = phase::cycles_reduced(pt[0], pieces) as f64 + 0.5 * weave::box_wave(sin_e);
         let want = ((ta * std::f64::consts::TAU).sin() + 1.0) / 2.0;
         assert!(
             (s.height as f64 - want).abs() < 2e-6,
@@ -172,10 +173,10 @@ fn gpu_reduction_matches_its_f32_mirror() {
 }
 
 /// Coordinates out to the largest a probe point may have at frequency k (the reduction's
-/// limit, `weave::MAX_PHASE_CYCLES`), both signs, over every magnitude.
+/// limit, `phase::MAX_PHASE_CYCLES`), both signs, over every magnitude.
 fn coordinates_to_the_limit(k: f64, n: usize) -> Vec<f32> {
-    let mut max = (weave::MAX_PHASE_CYCLES / k) as f32;
-    while weave::check_phase_reach("x", max, k).is_err() {
+    let mut max = (phase::MAX_PHASE_CYCLES / k) as f32;
+    while phase::check_phase_reach("x", max, k).is_err() {
         max = max.next_down();
     }
     let mut rng = rand::rngs::StdRng::seed_from_u64(k.to_bits());
@@ -201,16 +202,16 @@ fn probe_phase_keeps_its_bound_at_the_range_ends() {
                 scene
                     .set_param(layout, "offset_x", &ParamValue::Number(offset))
                     .unwrap();
-                let p = scene.weave_params(layout);
+                let p = WeaveParams::of(&scene.params, layout);
                 let [kx, ky] = p.cycles_per_unit();
                 let xs = coordinates_to_the_limit(kx.to_f64(), 2000);
                 let points: Vec<[f32; 2]> = xs.iter().map(|&x| [x, 0.3]).collect();
                 let got = common::renderer().probe(&scene, &points).unwrap();
                 let (mut worst_x, mut ratio) = (0.0f64, 0.0f64);
                 for (pt, s) in points.iter().zip(&got) {
-                    let want = weave::reference_cycles(pt[0] as f64, offset, kx).1;
+                    let want = phase::reference_cycles(pt[0] as f64, offset, kx).1;
                     let e = weave::cycle_distance(s.phase as f64, want);
-                    let bound = weave::phase_bound(pt[0] as f64 * kx.to_f64());
+                    let bound = phase::phase_bound(pt[0] as f64 * kx.to_f64());
                     assert!(
                         e <= bound,
                         "so={so} s_a={spacing} offset {offset} x={}: {e:e} > {bound:e}",
@@ -235,9 +236,9 @@ fn probe_phase_keeps_its_bound_at_the_range_ends() {
                     let abs_sin = 3.0 * s.height as f64 - 1.0;
                     let signed_cos = 3.0 * s.dhdy as f64 / (std::f64::consts::TAU * ky.to_f64());
                     let half = abs_sin.atan2(signed_cos) / std::f64::consts::TAU;
-                    let want = weave::reference_cycles(pt[1] as f64, offset, ky).1;
+                    let want = phase::reference_cycles(pt[1] as f64, offset, ky).1;
                     let e = 0.5 * weave::cycle_distance(2.0 * half, 2.0 * want);
-                    let bound = weave::phase_bound(pt[1] as f64 * ky.to_f64()) + 2e-7;
+                    let bound = phase::phase_bound(pt[1] as f64 * ky.to_f64()) + 2e-7;
                     assert!(
                         e <= bound,
                         "so={so} s_e={spacing} offset {offset} y={}: {e:e} > {bound:e} ({s:?})",
@@ -258,11 +259,10 @@ fn probe_phase_keeps_its_bound_at_the_range_ends() {
 #[test]
 fn probe_refuses_points_beyond_the_phase_precision() {
     let scene = scene_with(&[("so", 1e5), ("sa", 1e-3)]);
-    let k = scene
-        .weave_params(&common::shared().shader.layout)
+    let k = WeaveParams::of(&scene.params, &common::shared().shader.layout)
         .cycles_per_unit()[0]
         .to_f64();
-    let limit = (weave::MAX_PHASE_CYCLES / k) as f32;
+    let limit = (phase::MAX_PHASE_CYCLES / k) as f32;
     let e = common::renderer()
         .probe(&scene, &[[0.0, 0.0], [2.0 * limit, 0.0]])
         .unwrap_err();

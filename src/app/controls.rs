@@ -328,7 +328,7 @@ mod tests {
         );
         assert_eq!(by("so").offset, 0);
         assert_eq!(by("warp_color").widget, Widget::ColorPicker);
-        assert_eq!(by("warp_color").offset, 32);
+        assert_eq!(by("warp_color").offset, 16);
         assert!(
             matches!(by("frame_mode").widget, Widget::ComboBox { ref options } if options.len() == 3)
         );
@@ -337,14 +337,14 @@ mod tests {
     #[test]
     fn an_added_field_gets_a_control_at_its_offset() {
         let src = crate::DEFAULT_SHADER.replace(
-            "    bl_sigma_points: u32,\n}",
-            "    bl_sigma_points: u32,\n    // @ui label=\"Fibre sheen\" toggle default=true\n    sheen: u32,\n    // @ui label=\"Tint\" color default=1,0,0\n    tint: vec3<f32>,\n}",
+            "    r: f32,\n",
+            "    r: f32,\n    // @ui label=\"Fibre sheen\" toggle default=true\n    sheen: u32,\n    // @ui label=\"Tint\" color default=1,0,0\n    tint: vec3<f32>,\n",
         );
         let shader = crate::shader::compile("weave.wgsl", &src).unwrap();
         let cs = controls(&shader.layout);
         let last = cs
             .iter()
-            .find(|c| c.name == "bl_sigma_points")
+            .find(|c| c.name == "r")
             .unwrap()
             .offset;
         let sheen = cs.iter().find(|c| c.name == "sheen").unwrap();

@@ -279,7 +279,53 @@ impl PunosApp {
         }
     }
 
+    /// The shipped weaves: one click puts a weave's file into the editor, as an edit of the
+    /// weave file (drawn at once; Save writes it there), so a shipped weave and the user's
+    /// own edits take one path.
+    fn patterns_ui(&mut self, ui: &mut egui::Ui) {
+        let mut chosen = None;
+        ui.horizontal_wrapped(|ui| {
+            ui.label("Pattern:");
+            for p in &crate::PATTERNS {
+                let current = self.reload.good().user_source == p.source;
+                if ui
+                    .selectable_label(current, p.name)
+                    .on_hover_text(p.path)
+                    .clicked()
+                {
+                    chosen = Some(p);
+                }
+            }
+        });
+        if let Some(p) = chosen {
+            self.select_pattern(p);
+        }
+    }
+
+    fn select_pattern(&mut self, pattern: &crate::Pattern) {
+        self.editor.text = pattern.source.to_string();
+        self.apply_text(pattern.source, Origin::Editor);
+        self.scene.pattern = Some(pattern.name.to_string());
+        self.note(format!(
+            "weave `{}` ({}) in the editor; Save writes it to the weave file",
+            pattern.name, pattern.path
+        ));
+    }
+
     fn load_preset(&mut self, name: &str, text: &str) {
+        // A preset of a shipped weave brings that weave along.
+        if let Ok(Some(p)) = scene_file::pattern_named(text.as_bytes()) {
+            match crate::pattern_named(&p) {
+                Some(pattern) if self.reload.good().user_source != pattern.source => {
+                    self.select_pattern(pattern)
+                }
+                Some(_) => {}
+                None => {
+                    self.note(format!("preset `{name}` names the weave `{p}`, which punos does not ship; nothing changed"));
+                    return;
+                }
+            }
+        }
         match scene_file::from_toml(text, &self.reload.good().layout) {
             Ok(scene) => {
                 self.scene = scene;
@@ -378,6 +424,7 @@ impl PunosApp {
                     shader_hash: self.reload.good().hash.clone(),
                     width: image.width(),
                     height: image.height(),
+                    drawn: Vec::new(),
                 };
                 let ms = started.elapsed().as_secs_f64() * 1e3;
                 self.note(format!("rendered {w}x{h} in {ms:.0} ms; writing the PNG"));
@@ -483,6 +530,7 @@ impl PunosApp {
             self.effect_costs_ui(ui);
             ui.separator();
             ui.heading("Weave");
+            self.patterns_ui(ui);
             controls::show(ui, &layout, &mut self.scene, &mut self.param_notes);
             if ui.button("Defaults").clicked() {
                 self.scene.params.clear();
@@ -692,6 +740,11 @@ impl PunosApp {
                         }
                     }
                 });
+        }
+        if let Some(v) = &self.viewport {
+            for s in &v.substitutions {
+                ui.colored_label(ui.visuals().warn_fg_color, s.to_string());
+            }
         }
         ui.horizontal_wrapped(|ui| {
             self.frame_cost_ui(ui);

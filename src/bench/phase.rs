@@ -4,17 +4,18 @@
 //! With r = 0 and y = 0 the probe returns h = (sin a' + 1) / 2 and dh/dx = cos a' s_o / 2
 //! (s_a = 1), so a' = atan2(2h - 1, 2 (dh/dx) / s_o) is the phase the GPU evaluated, sin's own
 //! argument reduction included. The probe's fourth channel gives the phase in cycles before
-//! sin; the f32 mirror `weave::cycles_reduced` runs the same reduction on the CPU. The
-//! truth is `weave::reference_cycles`, in double-double.
+//! sin; the f32 mirror `phase::cycles_reduced` runs the same reduction on the CPU. The
+//! truth is `phase::reference_cycles`, in double-double.
 //!
 //! [`measure_range_ends`] takes the reduced phase to every corner of the documented ranges
-//! (s_o, s_a, the offset) out to the largest accepted x, against `weave::phase_bound`.
+//! (s_o, s_a, the offset) out to the largest accepted x, against `phase::phase_bound`.
 
 use crate::gpu::{RenderError, Renderer};
 use crate::mesh::MeshKind;
 use crate::scene::Scene;
 use crate::shader::{ParamError, ParamValue};
-use crate::weave;
+use crate::phase::{self, Repeat};
+use crate::weave::{self, WeaveParams};
 use rand::{Rng, SeedableRng};
 
 /// Overall scale used for the measurement (radians per pattern unit).
@@ -81,9 +82,10 @@ pub fn measure(
     reduced.set_param(&layout, "phase_mode", &ParamValue::Text("reduced".into()))?;
     let mut naive = reduced.clone();
     naive.set_param(&layout, "phase_mode", &ParamValue::Text("naive".into()))?;
-    let p = reduced.weave_params(&layout);
-    let k_exact = p.cycles_per_unit()[0];
-    let pieces = weave::cycle_pieces(k_exact);
+    let shader = renderer.shader().ok_or(crate::gpu::RenderError::NoShader)?.clone();
+    let k_exact = Repeat::of(&shader, &reduced.params).frequency[0];
+    let p = WeaveParams::of(&reduced.params, &layout);
+    let pieces = phase::cycle_pieces(k_exact);
 
     let mut rows = Vec::new();
     let mut rng = rand::rngs::StdRng::seed_from_u64(0x9e37);
@@ -100,7 +102,7 @@ pub fn measure(
             (Stats::new(), Stats::new(), Stats::new(), Stats::new());
         for (i, pt) in points.iter().enumerate() {
             // The truth for the exact f32 input the GPU received.
-            let exact = weave::reference_cycles(pt[0] as f64, 0.0, k_exact).1;
+            let exact = phase::reference_cycles(pt[0] as f64, 0.0, k_exact).1;
             let effective = |s: &crate::gpu::ProbeSample| {
                 let sin = 2.0 * s.height as f64 - 1.0;
                 let cos = 2.0 * s.dhdx as f64 / p.da_dx();
@@ -110,7 +112,7 @@ pub fn measure(
             r.add(weave::cycle_distance(effective(&got_reduced[i]), exact));
             rc.add(weave::cycle_distance(got_reduced[i].phase as f64, exact));
             mirror.add(weave::cycle_distance(
-                weave::cycles_reduced(pt[0], pieces) as f64,
+                phase::cycles_reduced(pt[0], pieces) as f64,
                 exact,
             ));
         }
@@ -165,7 +167,7 @@ pub struct RangeEndRow {
     pub gpu_max: f64,
     /// The f32 mirror, max error in cycles.
     pub mirror_max: f64,
-    /// The largest error / `weave::phase_bound(|x k|)` over the GPU's points.
+    /// The largest error / `phase::phase_bound(|x k|)` over the GPU's points.
     pub gpu_bound_ratio: f64,
     /// The bound at the limit.
     pub bound_at_limit: f64,
@@ -178,6 +180,7 @@ pub fn measure_range_ends(
     samples: usize,
 ) -> Result<Vec<RangeEndRow>, PhaseError> {
     let layout = renderer.layout()?;
+    let shader = renderer.shader().ok_or(crate::gpu::RenderError::NoShader)?.clone();
     let mut rng = rand::rngs::StdRng::seed_from_u64(0x5eed);
     let mut rows = Vec::new();
     for so in [1e-3, 1e5] {
@@ -188,9 +191,9 @@ pub fn measure_range_ends(
                     scene.set_param(&layout, name, &ParamValue::Number(v))?;
                 }
                 let offset = layout.float(&scene.params, "offset_x").unwrap_or(0.0) as f64;
-                let k = scene.weave_params(&layout).cycles_per_unit()[0];
-                let mut limit = (weave::MAX_PHASE_CYCLES / k.to_f64()) as f32;
-                while weave::check_phase_reach("x", limit, k.to_f64()).is_err() {
+                let k = Repeat::of(&shader, &scene.params).frequency[0];
+                let mut limit = (phase::MAX_PHASE_CYCLES / k.to_f64()) as f32;
+                while phase::check_phase_reach("x", limit, k.to_f64()).is_err() {
                     limit = limit.next_down();
                 }
                 let mut points = vec![[limit, 0.0], [-limit, 0.0]];
@@ -200,14 +203,14 @@ pub fn measure_range_ends(
                     [x as f32 * sign, 0.0]
                 }));
                 let got = renderer.probe(&scene, &points)?;
-                let (pieces, reduced) = (weave::cycle_pieces(k), weave::reduce_offset(offset, k));
+                let (pieces, reduced) = (phase::cycle_pieces(k), phase::reduce_offset(offset, k));
                 let (mut gpu, mut mirror, mut ratio) = (0.0f64, 0.0f64, 0.0f64);
                 for (pt, s) in points.iter().zip(&got) {
-                    let want = weave::reference_cycles(pt[0] as f64, offset, k).1;
+                    let want = phase::reference_cycles(pt[0] as f64, offset, k).1;
                     let e = weave::cycle_distance(s.phase as f64, want);
                     gpu = gpu.max(e);
-                    ratio = ratio.max(e / weave::phase_bound(pt[0] as f64 * k.to_f64()));
-                    let m = weave::pattern_cycles(pt[0], pieces, reduced).1;
+                    ratio = ratio.max(e / phase::phase_bound(pt[0] as f64 * k.to_f64()));
+                    let m = phase::pattern_cycles(pt[0], pieces, reduced).1;
                     mirror = mirror.max(weave::cycle_distance(m as f64, want));
                 }
                 let max_cycles = limit as f64 * k.to_f64();
@@ -220,7 +223,7 @@ pub fn measure_range_ends(
                     gpu_max: gpu,
                     mirror_max: mirror,
                     gpu_bound_ratio: ratio,
-                    bound_at_limit: weave::phase_bound(max_cycles),
+                    bound_at_limit: phase::phase_bound(max_cycles),
                 });
             }
         }

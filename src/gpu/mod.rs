@@ -10,7 +10,8 @@ mod timing;
 pub use error::{BuildError, RenderError};
 pub use probe::ProbeSample;
 pub use renderer::{
-    BuildTiming, FrameUniform, Offscreen, PathDraw, Renderer, ShaderBuild, Target, MAX_PICTURE_SIDE,
+    BuildTiming, FrameUniform, Offscreen, PathDraw, Renderer, ShaderBuild, Substitution, Target,
+    MAX_PICTURE_SIDE,
 };
 pub use srgb_encode::SrgbEncode;
 pub use timing::FrameTiming;

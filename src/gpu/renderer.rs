@@ -7,8 +7,8 @@ use super::readback::TextureReadback;
 use super::timing::{FrameTiming, GpuTimer};
 use crate::mesh::{FrameVertex, Mesh, MeshKind, PlainVertex, TANGENT_ATTRIBUTES};
 use crate::scene::Scene;
-use crate::shader::CompiledShader;
-use crate::weave;
+use crate::shader::{CompiledShader, ParamValue, ParamValues};
+use crate::phase::{self, Repeat};
 use std::collections::HashMap;
 use web_time::Instant;
 use wgpu::util::DeviceExt;
@@ -22,25 +22,25 @@ pub struct FrameUniform {
     pub light: [f32; 4],
     pub cycles_x: [f32; 4],
     pub cycles_y: [f32; 4],
-    /// (whole cycles mod 2^24, part) of offset_x, then of offset_y (`weave::reduce_offset`).
+    /// (whole cycles mod 2^24, part) of offset_x, then of offset_y (`phase::reduce_offset`).
     pub offset_cycles: [f32; 4],
+    /// Threads per repeat along x and y, the plain weave's roundness, 0.
+    pub pattern: [f32; 4],
 }
 
 const _: () = assert!(std::mem::size_of::<FrameUniform>() == crate::shader::FRAME_SIZE as usize);
 
 impl FrameUniform {
-    /// The per-frame constants of `scene` at the given aspect ratio. `wrap_x` is the mesh's
-    /// closing length: the warp frequency is snapped to whole cycles over it, so the
-    /// pattern meets itself at the seam.
-    pub fn new(scene: &Scene, shader: &CompiledShader, aspect: f32, wrap_x: Option<f32>) -> Self {
-        let p = scene
-            .weave_params(&shader.layout)
-            .on_surface(wrap_x.map(f64::from));
-        let [kx, ky] = p.cycles_per_unit();
+    /// The per-frame constants of `scene` at the given aspect ratio. `wraps` are the mesh's
+    /// closing lengths along x and y: the repeat is snapped to whole repeats over them, so
+    /// the pattern meets itself at the seams.
+    pub fn new(scene: &Scene, shader: &CompiledShader, aspect: f32, wraps: [Option<f32>; 2]) -> Self {
+        let repeat = Repeat::of(shader, &scene.params).on_surface(wraps.map(|w| w.map(f64::from)));
+        let [kx, ky] = repeat.frequency;
         let offset = |name: &str| shader.layout.float(&scene.params, name).unwrap_or(0.0) as f64;
         let (ox, oy) = (
-            weave::reduce_offset(offset("offset_x"), kx),
-            weave::reduce_offset(offset("offset_y"), ky),
+            phase::reduce_offset(offset("offset_x"), kx),
+            phase::reduce_offset(offset("offset_y"), ky),
         );
         let eye = scene.camera.eye();
         let l = scene.light.direction();
@@ -48,10 +48,16 @@ impl FrameUniform {
             view_proj: scene.camera.view_proj(aspect).to_cols_array_2d(),
             eye: [eye.x, eye.y, eye.z, 1.0],
             light: [l.x, l.y, l.z, scene.light.intensity],
-            cycles_x: weave::cycle_pieces(kx),
-            cycles_y: weave::cycle_pieces(ky),
-            // Whole cycles below 2^24 are exact in f32.
+            cycles_x: phase::cycle_pieces(kx),
+            cycles_y: phase::cycle_pieces(ky),
+            // Whole repeats below 2^24 are exact in f32.
             offset_cycles: [ox.0 as f32, ox.1, oy.0 as f32, oy.1],
+            pattern: [
+                repeat.threads[0] as f32,
+                repeat.threads[1] as f32,
+                repeat.roundness.unwrap_or(0.0) as f32,
+                0.0,
+            ],
         }
     }
 }
@@ -188,6 +194,29 @@ impl PathDraw {
     }
 }
 
+/// An effect value a frame is drawn without, what it is drawn with instead, and why: the
+/// plain weave's analytic filter and the paper's normal exist for that weave alone, so for any
+/// other pattern they give way to what follows the loaded pattern.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Substitution {
+    pub effect: &'static str,
+    pub asked: &'static str,
+    pub drawn: &'static str,
+    pub why: String,
+}
+
+impl std::fmt::Display for Substitution {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "asked {}, drawn {}: {}", self.asked, self.drawn, self.why)
+    }
+}
+
+/// The effect values that exist for the plain weave alone, and what each gives way to.
+const PLAIN_WEAVE_ONLY: [(&str, &str, &str); 2] = [
+    ("aa_mode", "bandlimit", "supersample"),
+    ("normal_mode", "paper", "analytic"),
+];
+
 /// One draw of a frame: the whole frame, or one of the split draw's. `on_depth`: after the
 /// depth alone (`Depth`), keeping to the nearest surface; a mesh with one surface per pixel
 /// needs no such draw (see [`Surfaces`]).
@@ -245,7 +274,11 @@ struct Active {
     bind_group: wgpu::BindGroup,
     /// Render pipelines built so far for this shader: toggling an effect back is a lookup.
     pipelines: HashMap<PipelineKey, wgpu::RenderPipeline>,
-    probe: Option<wgpu::ComputePipeline>,
+    /// Compute pipelines built so far (the probe, the plain weave's check), by entry point.
+    compute: HashMap<&'static str, wgpu::ComputePipeline>,
+    /// The plain weave's check at the last parameter values it ran for (their uniform
+    /// bytes): `Err(why)` where the analytic filter is not the loaded pattern.
+    plain_weave: Option<(Vec<u8>, Result<(), String>)>,
 }
 
 /// What a render pipeline is made of besides the shader module.
@@ -264,7 +297,7 @@ impl PipelineSpec {
     fn new(
         layout: &crate::shader::ParamLayout,
         format: wgpu::TextureFormat,
-        effects: &crate::shader::ParamValues,
+        effects: &ParamValues,
         pass: DrawPass,
         cull_back: bool,
     ) -> PipelineSpec {
@@ -507,7 +540,7 @@ pub struct Renderer {
     /// Render pipelines created since the renderer was made (cache misses).
     pipelines_built: u64,
     /// The colour format, effect set and surfaces of the last frame drawn.
-    last_drawn: Option<(wgpu::TextureFormat, crate::shader::ParamValues, Surfaces)>,
+    last_drawn: Option<(wgpu::TextureFormat, ParamValues, Surfaces)>,
     /// Frame timestamps, where the device has them (see `timing`).
     timer: Option<GpuTimer>,
     paths: PathDraw,
@@ -628,7 +661,8 @@ impl Renderer {
     /// text that changes them gets its own in [`Renderer::finish_build`]. A browser has no
     /// second thread to overlap with: there the work waits for `finish_build`, so a text naga
     /// refuses never reaches the page's GPU.
-    pub fn start_build(&self, source: &str) -> ShaderBuild {
+    pub fn start_build(&self, user_source: &str) -> ShaderBuild {
+        let source = &crate::shader::program_text(user_source);
         let specs = self
             .active
             .as_ref()
@@ -644,7 +678,7 @@ impl Renderer {
     fn passes(
         &self,
         layout: &crate::shader::ParamLayout,
-        effects: &crate::shader::ParamValues,
+        effects: &ParamValues,
         surfaces: Surfaces,
     ) -> &'static [DrawPass] {
         if self.paths == PathDraw::Split && layout.has_two_paths(effects) {
@@ -731,7 +765,8 @@ impl Renderer {
             params,
             bind_group,
             pipelines: HashMap::new(),
-            probe: None,
+            compute: HashMap::new(),
+            plain_weave: None,
         };
         // The pipelines of the last frame are ready, so the switch costs no frame later;
         // other effect sets are built when a scene asks for them again.
@@ -820,6 +855,55 @@ impl Renderer {
         }
     }
 
+    /// The effects a frame of `scene` is drawn with: the scene's, less what holds for the
+    /// plain weave alone where the loaded pattern is not it (see [`Substitution`]). The
+    /// check runs only when the scene asks for such an effect, once per shader and
+    /// parameter values.
+    pub fn drawn_effects(
+        &mut self,
+        scene: &Scene,
+    ) -> Result<(ParamValues, Vec<Substitution>), RenderError> {
+        let active = self.active.as_ref().ok_or(RenderError::NoShader)?;
+        let layout = &active.shader.layout;
+        let asked: Vec<_> = PLAIN_WEAVE_ONLY
+            .into_iter()
+            .filter(|(effect, value, _)| {
+                layout.effect_value(&scene.effects, effect)
+                    == Some(ParamValue::Text(value.to_string()))
+            })
+            .collect();
+        if asked.is_empty() {
+            return Ok((scene.effects.clone(), Vec::new()));
+        }
+        let key = layout.encode(&scene.params);
+        let verdict = match &active.plain_weave {
+            Some((k, verdict)) if *k == key => verdict.clone(),
+            _ => {
+                let verdict = self.check_plain_weave(scene)?;
+                let active = self.active.as_mut().expect("checked above");
+                active.plain_weave = Some((key, verdict.clone()));
+                verdict
+            }
+        };
+        let Err(why) = verdict else {
+            return Ok((scene.effects.clone(), Vec::new()));
+        };
+        let mut effects = scene.effects.clone();
+        let substitutions = asked
+            .into_iter()
+            .map(|(effect, asked, drawn)| {
+                effects.insert(effect.to_string(), ParamValue::Text(drawn.to_string()));
+                Substitution {
+                    effect,
+                    asked,
+                    drawn,
+                    why: why.clone(),
+                }
+            })
+            .collect();
+        Ok((effects, substitutions))
+    }
+
     /// Writes the uniforms for `scene` and records its draw into `encoder`.
     pub fn encode(
         &mut self,
@@ -840,13 +924,14 @@ impl Renderer {
         timestamp_writes: Option<wgpu::RenderPassTimestampWrites>,
         window: Option<&TileWindow>,
     ) -> Result<(), RenderError> {
+        let (effects, _) = self.drawn_effects(scene)?;
         let Some(mut active) = self.active.take() else {
             return Err(RenderError::NoShader);
         };
-        let effect_key = active.shader.layout.effect_key(&scene.effects);
+        let effect_key = active.shader.layout.effect_key(&effects);
         let surfaces = Surfaces::of(scene);
-        let passes = self.passes(&active.shader.layout, &scene.effects, surfaces);
-        let tangents = active.shader.layout.needs_tangents(&scene.effects);
+        let passes = self.passes(&active.shader.layout, &effects, surfaces);
+        let tangents = active.shader.layout.needs_tangents(&effects);
         let keys: Vec<PipelineKey> = passes
             .iter()
             .map(|&pass| pipeline_key(target.format, &effect_key, pass, surfaces.cull_back))
@@ -856,7 +941,7 @@ impl Renderer {
                 let spec = PipelineSpec::new(
                     &active.shader.layout,
                     target.format,
-                    &scene.effects,
+                    &effects,
                     pass,
                     surfaces.cull_back,
                 );
@@ -867,14 +952,14 @@ impl Renderer {
             }
         }
         self.active = Some(active);
-        self.last_drawn = Some((target.format, scene.effects.clone(), surfaces));
+        self.last_drawn = Some((target.format, effects.clone(), surfaces));
         let wrap_x = self.mesh(scene.mesh, tangents).wrap_x;
         let depth = self.depth_view(target.width, target.height);
         let active = self.active.as_ref().expect("put back above");
         let aspect = window.map_or(target.width as f32 / target.height.max(1) as f32, |w| {
             w.aspect
         });
-        let mut frame = FrameUniform::new(scene, &active.shader, aspect, wrap_x);
+        let mut frame = FrameUniform::new(scene, &active.shader, aspect, [wrap_x, None]);
         if let Some(w) = window {
             frame.view_proj =
                 (w.clip * glam::Mat4::from_cols_array_2d(&frame.view_proj)).to_cols_array_2d();
@@ -1151,8 +1236,9 @@ impl Renderer {
         self.timer.is_some()
     }
 
-    /// The probe's pipeline for the drawing shader (built on first use) and what it binds.
-    pub(super) fn probe_parts(&mut self) -> Result<ProbeParts<'_>, RenderError> {
+    /// The pipeline of compute entry point `entry` for the drawing shader (built on first use)
+    /// and what it binds.
+    pub(super) fn probe_parts(&mut self, entry: &'static str) -> Result<ProbeParts<'_>, RenderError> {
         let active = self.active.as_ref().ok_or(RenderError::NoShader)?;
         let limits = self.device.limits();
         if limits.max_storage_buffers_per_shader_stage < 2
@@ -1163,7 +1249,7 @@ impl Renderer {
                  the probe needs them",
             ));
         }
-        if active.probe.is_none() {
+        if !active.compute.contains_key(entry) {
             if self.probe_layout.is_none() {
                 self.probe_layout = Some(self.device.create_bind_group_layout(
                     &wgpu::BindGroupLayoutDescriptor {
@@ -1182,18 +1268,22 @@ impl Renderer {
             let pipeline = self
                 .device
                 .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some("punos probe"),
+                    label: Some(entry),
                     layout: Some(&layout),
                     module: &active.module,
-                    entry_point: Some("probe"),
+                    entry_point: Some(entry),
                     compilation_options: Default::default(),
                     cache: None,
                 });
-            self.active.as_mut().expect("checked above").probe = Some(pipeline);
+            self.active
+                .as_mut()
+                .expect("checked above")
+                .compute
+                .insert(entry, pipeline);
         }
         let active = self.active.as_ref().expect("checked above");
         Ok(ProbeParts {
-            pipeline: active.probe.as_ref().expect("built above"),
+            pipeline: &active.compute[entry],
             io_layout: self.probe_layout.as_ref().expect("built above"),
             uniforms: &active.bind_group,
             params: &active.params,

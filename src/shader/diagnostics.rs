@@ -1,6 +1,7 @@
 //! Shader errors as users and scripts read them: `FILE:LINE:COL: message`, naga's
 //! annotated snippet, and JSON.
 
+use super::compose::Composed;
 use serde::Serialize;
 use std::fmt;
 
@@ -13,7 +14,8 @@ pub struct Diagnostic {
     /// 1-based, in bytes of the line.
     pub column: u32,
     pub message: String,
-    /// naga's annotated source excerpt (empty for punos's own checks without a span).
+    /// The annotated line of the file it lies in (empty for punos's own checks without a
+    /// span).
     #[serde(skip)]
     pub snippet: String,
 }
@@ -29,29 +31,22 @@ impl Diagnostic {
         }
     }
 
-    /// A diagnostic at a byte offset of `source`.
-    pub fn at_offset(file: &str, source: &str, offset: usize, message: impl Into<String>) -> Self {
-        let loc = naga::Span::new(offset as u32, offset as u32).location(source);
-        Diagnostic::at(file, loc.line_number, loc.line_position, message)
+    /// naga's parse error, placed in the file (user's or library's) it points into.
+    pub fn from_parse_error(program: &Composed, err: &naga::front::wgsl::ParseError) -> Self {
+        let (span, label) = err
+            .labels()
+            .next()
+            .map_or((0..0, ""), |(span, label)| {
+                (span.to_range().unwrap_or(0..0), label)
+            });
+        program.at_span(span, err.message(), label)
     }
 
-    pub fn from_parse_error(file: &str, source: &str, err: &naga::front::wgsl::ParseError) -> Self {
-        let loc = err.location(source);
-        Diagnostic {
-            file: file.to_string(),
-            line: loc.map_or(1, |l| l.line_number),
-            column: loc.map_or(1, |l| l.line_position),
-            message: err.message().to_string(),
-            snippet: err.emit_to_string_with_path(source, file),
-        }
-    }
-
+    /// naga's validation error, placed likewise, its message with the whole cause chain.
     pub fn from_validation_error(
-        file: &str,
-        source: &str,
+        program: &Composed,
         err: &naga::WithSpan<naga::valid::ValidationError>,
     ) -> Self {
-        let loc = err.location(source);
         // ValidationError's own text is shallow ("Function 'x' is invalid"); the cause
         // chain holds the useful part.
         let mut message = err.as_inner().to_string();
@@ -61,12 +56,11 @@ impl Diagnostic {
             message.push_str(&inner.to_string());
             cause = inner.source();
         }
-        Diagnostic {
-            file: file.to_string(),
-            line: loc.map_or(1, |l| l.line_number),
-            column: loc.map_or(1, |l| l.line_position),
-            message,
-            snippet: err.emit_to_string_with_path(source, file),
+        match err.spans().next() {
+            Some((span, label)) => {
+                program.at_span(span.to_range().unwrap_or(0..0), message, label)
+            }
+            None => Diagnostic::at(&program.user().name, 1, 1, message),
         }
     }
 

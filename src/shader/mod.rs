@@ -2,46 +2,53 @@
 //! relies on (entry points, `Params`, `Frame`), and the parameter layout.
 
 mod annotation;
+pub mod compose;
 mod diagnostics;
 mod params;
+pub mod pattern_decl;
 mod reflect;
 // naga writes WGSL only in native builds.
 #[cfg(not(target_arch = "wasm32"))]
 pub mod strip;
 
+pub use compose::{Composed, SourceFile};
 pub use diagnostics::Diagnostic;
 pub use params::{
     EffectField, ParamError, ParamField, ParamKind, ParamLayout, ParamValue, ParamValues,
     PATH_OVERRIDE, TANGENTS_OVERRIDE,
 };
+pub use pattern_decl::{Analytic, PatternDecl};
 
 use sha2::{Digest, Sha256};
 
 /// Entry points the renderer and the probe call, with their stages. `vs_plain` is the
 /// vertex stage for effect sets that need no tangent frame (it reads no tangents);
-/// `fs_depth` and `fs_classify` begin the split draw (see [`PATH_OVERRIDE`]).
-pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 6] = [
+/// `fs_depth` and `fs_classify` begin the split draw (see [`PATH_OVERRIDE`]);
+/// `check_plain_weave` compares the loaded pattern with the plain weave's analytic filter.
+pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 7] = [
     ("vs_main", naga::ShaderStage::Vertex),
     ("vs_plain", naga::ShaderStage::Vertex),
     ("fs_main", naga::ShaderStage::Fragment),
     ("fs_depth", naga::ShaderStage::Fragment),
     ("fs_classify", naga::ShaderStage::Fragment),
     ("probe", naga::ShaderStage::Compute),
+    ("check_plain_weave", naga::ShaderStage::Compute),
 ];
 
-/// Params fields the renderer itself reads (to derive the phase constants).
-pub const REQUIRED_PARAMS: [&str; 4] = ["so", "sa", "se", "r"];
+/// The entry point that checks the plain weave's analytic filter against the loaded pattern.
+pub const PLAIN_WEAVE_CHECK: &str = "check_plain_weave";
 
-/// `Frame` as the renderer writes it: (member, offset); total size 144 bytes.
-pub const FRAME_MEMBERS: [(&str, u32); 6] = [
+/// `Frame` as the renderer writes it: (member, offset); total size 160 bytes.
+pub const FRAME_MEMBERS: [(&str, u32); 7] = [
     ("view_proj", 0),
     ("eye", 64),
     ("light", 80),
     ("cycles_x", 96),
     ("cycles_y", 112),
     ("offset_cycles", 128),
+    ("pattern", 144),
 ];
-pub const FRAME_SIZE: u32 = 144;
+pub const FRAME_SIZE: u32 = 160;
 
 /// The largest shader text punos compiles: the file layer's limit, one for the watcher, the
 /// server and the compiler.
@@ -50,23 +57,42 @@ pub use punos_files::MAX_SOURCE_BYTES;
 /// A shader that passed every check: ready for the renderer.
 #[derive(Clone, Debug)]
 pub struct CompiledShader {
+    /// The whole program: the weave file and the library, composed.
     pub source: String,
+    /// The weave file's own text.
+    pub user_source: String,
     pub layout: ParamLayout,
-    /// SHA-256 of the source, hex: identifies the shader a picture was made with.
+    /// The weave file's repeat and the analytic filter it claims.
+    pub pattern: PatternDecl,
+    /// SHA-256 of the program, hex: identifies the shader a picture was made with.
     pub hash: String,
 }
 
-/// Parses, validates and reflects `source`. `file` names it in diagnostics. Never panics:
-/// a panic inside naga on hostile input becomes a diagnostic, so an editor session survives it.
+/// Composes the weave file `source` (named `file` in diagnostics) with the library built
+/// into punos, then parses, validates and reflects the program. Never panics: a panic inside
+/// naga on hostile input becomes a diagnostic, so an editor session survives it.
 pub fn compile(file: &str, source: &str) -> Result<CompiledShader, Vec<Diagnostic>> {
-    std::panic::catch_unwind(|| compile_unguarded(file, source)).unwrap_or_else(|panic| {
+    let user = SourceFile {
+        name: file.to_string(),
+        text: source.to_string(),
+    };
+    compile_files(user, compose::library())
+}
+
+/// [`compile`] with the library given: the library's own files, read from disk.
+pub fn compile_files(
+    user: SourceFile,
+    library: Vec<SourceFile>,
+) -> Result<CompiledShader, Vec<Diagnostic>> {
+    let file = user.name.clone();
+    std::panic::catch_unwind(|| compile_unguarded(user, library)).unwrap_or_else(|panic| {
         let what = panic
             .downcast_ref::<&str>()
             .map(|s| s.to_string())
             .or_else(|| panic.downcast_ref::<String>().cloned())
             .unwrap_or_default();
         Err(vec![Diagnostic::at(
-            file,
+            &file,
             1,
             1,
             format!("internal error in the shader compiler (naga): {what}"),
@@ -74,33 +100,42 @@ pub fn compile(file: &str, source: &str) -> Result<CompiledShader, Vec<Diagnosti
     })
 }
 
-fn compile_unguarded(file: &str, source: &str) -> Result<CompiledShader, Vec<Diagnostic>> {
-    if source.len() > MAX_SOURCE_BYTES {
+/// One pass down: compose, parse, validate, read the annotations into the parameter model,
+/// then check the contract on that model.
+fn compile_unguarded(
+    user: SourceFile,
+    library: Vec<SourceFile>,
+) -> Result<CompiledShader, Vec<Diagnostic>> {
+    if user.text.len() > MAX_SOURCE_BYTES {
         return Err(vec![Diagnostic::at(
-            file,
+            &user.name,
             1,
             1,
             format!(
                 "the shader is {:.1} MB; punos compiles shaders up to {} KiB",
-                source.len() as f64 / 1e6,
+                user.text.len() as f64 / 1e6,
                 MAX_SOURCE_BYTES / 1024
             ),
         )]);
     }
-    let module = naga::front::wgsl::parse_str(source)
-        .map_err(|e| vec![Diagnostic::from_parse_error(file, source, &e)])?;
+    let user_source = user.text.clone();
+    let program = Composed::new(user, library);
+    let module = naga::front::wgsl::parse_str(&program.text)
+        .map_err(|e| vec![Diagnostic::from_parse_error(&program, &e)])?;
     let mut validator = naga::valid::Validator::new(
         naga::valid::ValidationFlags::all(),
         naga::valid::Capabilities::default(),
     );
     validator
         .validate(&module)
-        .map_err(|e| vec![Diagnostic::from_validation_error(file, source, &e)])?;
-    let layout = check_contract(file, source, &module)?;
+        .map_err(|e| vec![Diagnostic::from_validation_error(&program, &e)])?;
+    let (layout, pattern) = check_contract(&program, &module)?;
     Ok(CompiledShader {
-        source: source.to_string(),
+        hash: source_hash(&program.text),
+        source: program.text,
+        user_source,
         layout,
-        hash: source_hash(source),
+        pattern,
     })
 }
 
@@ -109,6 +144,21 @@ pub fn source_hash(source: &str) -> String {
         .iter()
         .map(|b| format!("{b:02x}"))
         .collect()
+}
+
+/// The hash a weave file's program has when composed with the library built into punos:
+/// what [`CompiledShader::hash`] is for it.
+pub fn program_hash(user_source: &str) -> String {
+    source_hash(&program_text(user_source))
+}
+
+/// The program a weave file makes with the library built into punos (what the GPU builds).
+pub fn program_text(user_source: &str) -> String {
+    let user = SourceFile {
+        name: String::new(),
+        text: user_source.to_string(),
+    };
+    Composed::new(user, compose::library()).text
 }
 
 /// A shader hash as people read it: its first 12 hex digits.
@@ -125,48 +175,44 @@ fn uniform_at(module: &naga::Module, binding: u32) -> Option<naga::Handle<naga::
     })
 }
 
-/// Location of the first `needle` in `source`, for contract errors.
-fn locate(file: &str, source: &str, needle: &str, message: String) -> Diagnostic {
-    let offset = source.find(needle).unwrap_or(0);
-    Diagnostic::at_offset(file, source, offset, message)
+/// Location of the first `needle` (in the weave file if it is there), for contract errors.
+fn locate(program: &Composed, needle: &str, message: String) -> Diagnostic {
+    program.at(program.find(needle).unwrap_or(0), message)
 }
 
-/// Everything the renderer relies on: the entry points, the `Frame` uniform, the tangents
-/// override, and the `Params` layout with the effects. All errors are reported at once.
+/// Everything the renderer relies on: the entry points, the `Frame` uniform, the renderer's
+/// overrides, the `Params` layout with the effects, and the weave file's `@pattern`. All
+/// errors are reported at once.
 fn check_contract(
-    file: &str,
-    source: &str,
+    program: &Composed,
     module: &naga::Module,
-) -> Result<ParamLayout, Vec<Diagnostic>> {
-    let mut errors = check_entry_points(file, source, module);
-    errors.extend(check_frame_uniform(file, source, module));
+) -> Result<(ParamLayout, PatternDecl), Vec<Diagnostic>> {
+    let mut errors = check_entry_points(program, module);
+    errors.extend(check_frame_uniform(program, module));
     errors.extend(check_renderer_override(
-        file,
+        program,
         module,
         TANGENTS_OVERRIDE,
         naga::ScalarKind::Bool,
         "whether the mesh's tangents are bound",
     ));
     errors.extend(check_renderer_override(
-        file,
+        program,
         module,
         PATH_OVERRIDE,
         naga::ScalarKind::Uint,
         "the band-limiting path a draw takes: 0 each pixel's own, 1 the wide filter, 2 the cut",
     ));
-    let effects = match reflect::reflect_effects(file, source, module) {
+    let effects = match reflect::reflect_effects(program, module) {
         Ok(e) => e,
         Err(mut e) => {
             errors.append(&mut e);
             Vec::new()
         }
     };
-    let layout = match reflect_layout(file, source, module, effects) {
+    let layout = match reflect_layout(program, module, effects) {
         Ok(layout) => {
-            errors.extend(required_params(file, source, &layout));
-            errors.extend(reflect::check_option_constants(
-                file, source, module, &layout,
-            ));
+            errors.extend(reflect::check_option_constants(program, module, &layout));
             Some(layout)
         }
         Err(mut e) => {
@@ -174,26 +220,43 @@ fn check_contract(
             None
         }
     };
-    match layout {
-        Some(layout) if errors.is_empty() => Ok(layout),
+    let pattern = layout
+        .as_ref()
+        .and_then(|layout| match pattern_declaration(program, layout) {
+            Ok(p) => Some(p),
+            Err(e) => {
+                errors.push(e);
+                None
+            }
+        });
+    match (layout, pattern) {
+        (Some(layout), Some(pattern)) if errors.is_empty() => Ok((layout, pattern)),
         _ => Err(errors),
     }
 }
 
+/// The weave file's `// @pattern` line, its names checked against the f32 parameters.
+fn pattern_declaration(program: &Composed, layout: &ParamLayout) -> Result<PatternDecl, Diagnostic> {
+    let user = &program.user().text;
+    let (at, text) = pattern_decl::pattern_line(user)
+        .map_err(|e| program.at(program.find("fn weave_pattern").unwrap_or(0), e.to_string()))?;
+    let is_float = |name: &str| {
+        matches!(
+            layout.field(name).map(|f| &f.kind),
+            Some(ParamKind::Float { .. })
+        )
+    };
+    PatternDecl::parse(&text, is_float).map_err(|e| program.at(at, format!("@pattern: {e}")))
+}
+
 /// Each of [`ENTRY_POINTS`] present, with its stage.
-fn check_entry_points(file: &str, source: &str, module: &naga::Module) -> Vec<Diagnostic> {
+fn check_entry_points(program: &Composed, module: &naga::Module) -> Vec<Diagnostic> {
     let mut errors = Vec::new();
     for (name, stage) in ENTRY_POINTS {
         match module.entry_points.iter().find(|e| e.name == name) {
-            None => errors.push(Diagnostic::at(
-                file,
-                1,
-                1,
-                format!("missing entry point `{name}` ({stage:?})"),
-            )),
+            None => errors.push(program.at(0, format!("missing entry point `{name}` ({stage:?})"))),
             Some(e) if e.stage != stage => errors.push(locate(
-                file,
-                source,
+                program,
                 &format!("fn {name}"),
                 format!(
                     "entry point `{name}` must be a {stage:?} shader, found {:?}",
@@ -207,12 +270,10 @@ fn check_entry_points(file: &str, source: &str, module: &naga::Module) -> Vec<Di
 }
 
 /// The `Frame` uniform at binding 1, member for member as the renderer writes it.
-fn check_frame_uniform(file: &str, source: &str, module: &naga::Module) -> Option<Diagnostic> {
+fn check_frame_uniform(program: &Composed, module: &naga::Module) -> Option<Diagnostic> {
     let Some(ty) = uniform_at(module, 1) else {
-        return Some(Diagnostic::at(
-            file,
-            1,
-            1,
+        return Some(program.at(
+            0,
             "missing `var<uniform> frame: Frame` at @group(0) @binding(1)",
         ));
     };
@@ -237,8 +298,7 @@ fn check_frame_uniform(file: &str, source: &str, module: &naga::Module) -> Optio
         .map(|(n, o)| format!("{n}@{o}"))
         .collect();
     Some(locate(
-        file,
-        source,
+        program,
         "struct Frame",
         format!(
             "`Frame` must match the renderer: members {} and size {FRAME_SIZE}",
@@ -249,7 +309,7 @@ fn check_frame_uniform(file: &str, source: &str, module: &naga::Module) -> Optio
 
 /// An override the renderer sets itself (`name`, of scalar `kind`: what it says is `what`).
 fn check_renderer_override(
-    file: &str,
+    program: &Composed,
     module: &naga::Module,
     name: &str,
     kind: naga::ScalarKind,
@@ -264,10 +324,8 @@ fn check_renderer_override(
         _ => "u32",
     };
     (!ok).then(|| {
-        Diagnostic::at(
-            file,
-            1,
-            1,
+        program.at(
+            0,
             format!("missing `override {name}: {ty}` (the renderer sets it: {what})"),
         )
     })
@@ -275,41 +333,17 @@ fn check_renderer_override(
 
 /// The `Params` uniform at binding 0, reflected with `effects`.
 fn reflect_layout(
-    file: &str,
-    source: &str,
+    program: &Composed,
     module: &naga::Module,
     effects: Vec<EffectField>,
 ) -> Result<ParamLayout, Vec<Diagnostic>> {
     let Some(ty) = uniform_at(module, 0) else {
-        return Err(vec![Diagnostic::at(
-            file,
-            1,
-            1,
+        return Err(vec![program.at(
+            0,
             "missing `var<uniform> params: Params` at @group(0) @binding(0)",
         )]);
     };
-    reflect::reflect_params(file, source, module, ty, effects)
-}
-
-/// The f32 fields of [`REQUIRED_PARAMS`], which the weave model reads.
-fn required_params(file: &str, source: &str, layout: &ParamLayout) -> Vec<Diagnostic> {
-    REQUIRED_PARAMS
-        .iter()
-        .filter(|name| {
-            !matches!(
-                layout.field(name).map(|f| &f.kind),
-                Some(ParamKind::Float { .. })
-            )
-        })
-        .map(|name| {
-            locate(
-                file,
-                source,
-                "struct Params",
-                format!("`Params` needs the f32 field `{name}` (the weave model's parameters)"),
-            )
-        })
-        .collect()
+    reflect::reflect_params(program, module, ty, effects)
 }
 
 #[cfg(test)]
@@ -321,6 +355,29 @@ mod tests {
         src.lines().position(|l| l.contains(needle)).unwrap() as u32 + 1
     }
 
+    /// The library with `from` replaced by `to` in `file`, and that file's new text.
+    fn library_with(file: &str, from: &str, to: &str) -> (Vec<SourceFile>, String) {
+        let mut library = compose::library();
+        let f = library.iter_mut().find(|f| f.name.ends_with(file)).unwrap();
+        assert!(f.text.contains(from), "{from:?} not in {file}");
+        f.text = f.text.replacen(from, to, 1);
+        let text = f.text.clone();
+        (library, text)
+    }
+
+    fn seed() -> SourceFile {
+        SourceFile {
+            name: "shaders/weave.wgsl".into(),
+            text: crate::DEFAULT_SHADER.into(),
+        }
+    }
+
+    /// The shipped weave file with the library edited.
+    fn compile_library_edit(file: &str, from: &str, to: &str) -> (Result<CompiledShader, Vec<Diagnostic>>, String) {
+        let (library, text) = library_with(file, from, to);
+        (compile_files(seed(), library), text)
+    }
+
     #[test]
     fn shipped_shader_compiles_with_its_layout() {
         let shader =
@@ -328,6 +385,10 @@ mod tests {
         let so = shader.layout.field("so").unwrap();
         assert_eq!(so.offset, 0);
         assert!(matches!(so.kind, ParamKind::Float { log: true, .. }));
+        // The library's fields follow the weave's (three vec4 slots: s_o..r, two colours).
+        assert_eq!(shader.layout.field("bump").unwrap().offset, 48);
+        assert_eq!(shader.pattern.threads, [2, 2]);
+        assert!(shader.pattern.analytic.is_some());
         let normal = &shader.layout.effect("normal_mode").unwrap().field;
         match &normal.kind {
             ParamKind::Choice { options, default } => {
@@ -345,12 +406,12 @@ mod tests {
     #[test]
     fn a_new_field_is_reflected_with_its_offset() {
         let src = crate::DEFAULT_SHADER.replace(
-            "    bl_sigma_points: u32,\n}",
-            "    bl_sigma_points: u32,\n    // @ui label=\"Fuzz\" range=0..2 default=0.5\n    fuzz: f32,\n}",
+            "    r: f32,\n",
+            "    r: f32,\n    // @ui label=\"Fuzz\" range=0..2 default=0.5\n    fuzz: f32,\n",
         );
         let shader = compile("weave.wgsl", &src).unwrap();
         let fuzz = shader.layout.field("fuzz").unwrap();
-        let last = shader.layout.field("bl_sigma_points").unwrap();
+        let last = shader.layout.field("r").unwrap();
         assert_eq!(fuzz.offset, last.offset + 4);
         assert_eq!(fuzz.label, "Fuzz");
         let bytes = shader.layout.encode(&shader.layout.defaults());
@@ -401,46 +462,52 @@ mod tests {
 
     #[test]
     fn an_added_override_becomes_an_effect_and_bad_ones_are_located() {
-        let src = crate::DEFAULT_SHADER.replace(
-            "override diffuse: bool = true;",
-            "override diffuse: bool = true;\n// @effect label=\"Fuzz\"\noverride fuzz: bool = false;",
+        let src = format!(
+            "{}\n// @effect label=\"Fuzz\"\noverride fuzz: bool = false;\n",
+            crate::DEFAULT_SHADER
         );
         let shader = compile("weave.wgsl", &src).unwrap();
         let fuzz = shader.layout.effect("fuzz").unwrap();
         assert_eq!(fuzz.field.label, "Fuzz");
         assert_eq!(fuzz.field.kind, ParamKind::Toggle { default: false });
 
-        let src = crate::DEFAULT_SHADER
-            .replace("override aa_mode: u32 = 0u;", "override aa_mode: u32 = 7u;");
-        let errs = compile("weave.wgsl", &src).unwrap_err();
-        let line = line_of(&src, "options=none|bandlimit");
-        assert_eq!(errs[0].line, line, "{errs:?}");
+        let (errs, lib) = compile_library_edit(
+            "bindings.wgsl",
+            "override aa_mode: u32 = 0u;",
+            "override aa_mode: u32 = 7u;",
+        );
+        let errs = errs.unwrap_err();
+        assert_eq!(errs[0].file, "shaders/lib/bindings.wgsl", "{errs:?}");
+        assert_eq!(errs[0].line, line_of(&lib, "options=none|bandlimit"), "{errs:?}");
         assert!(errs[0].message.contains("aa_mode"), "{errs:?}");
 
-        let src = crate::DEFAULT_SHADER.replace("effect=groove_occlusion", "effect=nothing");
+        let src = crate::DEFAULT_SHADER.replace("effect=thread_colors", "effect=nothing");
         let errs = compile("weave.wgsl", &src).unwrap_err();
         assert!(errs[0].message.contains("no such effect"), "{errs:?}");
+        assert_eq!(errs[0].file, "weave.wgsl", "{errs:?}");
+        assert_eq!(errs[0].line, line_of(&src, "effect=nothing"), "{errs:?}");
     }
 
     #[test]
     fn option_constants_must_match_the_options() {
         // A constant that drifted from its option's index.
-        let src = crate::DEFAULT_SHADER.replace(
+        let (errs, lib) = compile_library_edit(
+            "bindings.wgsl",
             "const FRAME_MODE_DUFF: u32 = 2u;",
             "const FRAME_MODE_DUFF: u32 = 7u;",
         );
-        let errs = compile("weave.wgsl", &src).unwrap_err();
+        let errs = errs.unwrap_err();
         assert_eq!(errs.len(), 1, "{errs:?}");
-        assert_eq!(errs[0].line, line_of(&src, "const FRAME_MODE_DUFF"));
+        assert_eq!(errs[0].line, line_of(&lib, "const FRAME_MODE_DUFF"));
         assert_eq!(errs[0].column, 1);
         assert!(errs[0].message.contains("must be 2u"), "{errs:?}");
         // An option renamed in the list but not in the shader (and the other way round).
-        let src = crate::DEFAULT_SHADER.replace("|duff default=uv", "|duf default=uv");
-        let errs = compile("weave.wgsl", &src).unwrap_err();
+        let (errs, lib) = compile_library_edit("bindings.wgsl", "|duff default=uv", "|duf default=uv");
+        let errs = errs.unwrap_err();
         assert!(
             errs.iter()
                 .any(|e| e.message.contains("`FRAME_MODE_DUFF` names no option")
-                    && e.line == line_of(&src, "const FRAME_MODE_DUFF")),
+                    && e.line == line_of(&lib, "const FRAME_MODE_DUFF")),
             "{errs:?}"
         );
     }
@@ -470,30 +537,63 @@ mod tests {
     }
 
     #[test]
-    fn errors_carry_line_and_column() {
-        let src = crate::DEFAULT_SHADER.replacen("let x_lo = x - x_hi;", "let x_lo = x - ;", 1);
-        let errs = compile("weave.wgsl", &src).unwrap_err();
-        let line = line_of(&src, "x - ;");
-        assert_eq!(errs[0].line, line);
-        assert!(errs[0].column > 1);
-        assert!(errs[0].snippet.contains("x - ;"));
+    fn errors_land_in_the_file_that_has_them() {
+        // In the weave file: its own name, line and column, and its own line quoted.
+        let src = crate::DEFAULT_SHADER.replacen("let r = params.weave.r;", "let r = params.weave.r - ;", 1);
+        let errs = compile("shaders/weave.wgsl", &src).unwrap_err();
+        assert_eq!(errs[0].file, "shaders/weave.wgsl", "{errs:?}");
+        assert_eq!(errs[0].line, line_of(&src, "params.weave.r - ;"));
+        assert_eq!(errs[0].column, 1 + src.lines().nth(errs[0].line as usize - 1).unwrap().find("- ;").unwrap() as u32 + 2);
+        assert!(errs[0].snippet.contains("params.weave.r - ;"), "{}", errs[0].snippet);
+        // In a library module: that module's name and line.
+        let (errs, lib) = compile_library_edit("waves.wgsl", "let x_lo = x - x_hi;", "let x_lo = x - ;");
+        let errs = errs.unwrap_err();
+        assert_eq!(errs[0].file, "shaders/lib/waves.wgsl", "{errs:?}");
+        assert_eq!(errs[0].line, line_of(&lib, "x - ;"));
+        assert!(errs[0].snippet.contains("x - ;"), "{}", errs[0].snippet);
+        // A validation error (an unknown name) in the weave file.
+        let src = crate::DEFAULT_SHADER.replacen("abs(e.x)", "abs(e.q)", 1);
+        let errs = compile("shaders/weave.wgsl", &src).unwrap_err();
+        assert_eq!((errs[0].file.as_str(), errs[0].line), ("shaders/weave.wgsl", line_of(&src, "abs(e.q)")), "{errs:?}");
+    }
+
+    #[test]
+    fn the_pattern_declaration_is_checked() {
+        let drop = |from: &str, to: &str| {
+            let src = crate::DEFAULT_SHADER.replacen(from, to, 1);
+            let errs = compile("w.wgsl", &src).unwrap_err();
+            (errs, src)
+        };
+        let (errs, _) = drop("\n// @pattern", "\n// pattern");
+        assert!(errs[0].message.contains("@pattern"), "{errs:?}");
+        // A renamed parameter that the frequency still names.
+        let (errs, src) = drop("    so: f32,", "    scale: f32,");
+        assert!(errs.iter().any(|e| e.message.contains("`so` is not an f32 field") && e.line == line_of(&src, "// @pattern frequency_x")), "{errs:?}");
+        // Renamed in both places, it compiles, and the frequency follows the new name.
+        let src = crate::DEFAULT_SHADER
+            .replacen("    so: f32,", "    scale: f32,", 1)
+            .replace("so / (tau", "scale / (tau")
+            .replace("params.weave.so", "params.weave.scale");
+        let shader = compile("w.wgsl", &src).unwrap();
+        assert!(shader.layout.field("scale").is_some());
     }
 
     #[test]
     fn contract_violations_are_reported() {
-        let src = crate::DEFAULT_SHADER.replace("fn probe(", "fn probe2(");
-        let errs = compile("weave.wgsl", &src).unwrap_err();
+        let (errs, _) = compile_library_edit("entry.wgsl", "fn probe(", "fn probe2(");
+        let errs = errs.unwrap_err();
         assert!(
             errs.iter().any(|e| e.message.contains("`probe`")),
             "{errs:?}"
         );
-        let src = crate::DEFAULT_SHADER.replace(
+        let (errs, lib) = compile_library_edit(
+            "bindings.wgsl",
             "// @ui label=\"Bump strength\" range=0..10",
             "// @ui label=\"Bump strength\" range=10..0",
         );
-        let errs = compile("weave.wgsl", &src).unwrap_err();
-        let line = line_of(&src, "range=10..0");
-        assert_eq!(errs[0].line, line, "{errs:?}");
+        let errs = errs.unwrap_err();
+        let line = line_of(&lib, "range=10..0");
+        assert_eq!((errs[0].file.as_str(), errs[0].line), ("shaders/lib/bindings.wgsl", line), "{errs:?}");
     }
 
     #[test]

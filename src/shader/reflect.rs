@@ -11,6 +11,7 @@ use super::annotation::{
 use super::params::{
     EffectField, ParamField, ParamKind, ParamLayout, ParamValue, PATH_OVERRIDE, TANGENTS_OVERRIDE,
 };
+use super::compose::Composed;
 use super::Diagnostic;
 
 /// What is wrong with one annotated field or effect (the caller adds where and which).
@@ -57,11 +58,10 @@ enum FieldError {
 /// The effects: every `override` but the renderer's own `with_tangents` and
 /// `bandlimit_path`, with its annotation. Defaults are the overrides' initialisers.
 pub fn reflect_effects(
-    file: &str,
-    source: &str,
+    program: &Composed,
     module: &naga::Module,
 ) -> Result<Vec<EffectField>, Vec<Diagnostic>> {
-    let annotations = effect_annotations(source);
+    let annotations = effect_annotations(&program.text);
     let mut effects = Vec::new();
     let mut errors = Vec::new();
     for (_, o) in module.overrides.iter() {
@@ -70,16 +70,12 @@ pub fn reflect_effects(
             continue;
         }
         let (at, text) = annotations.get(&name).cloned().unwrap_or_else(|| {
-            let at = source.find(&format!("override {name}")).unwrap_or(0);
+            let at = program.text.find(&format!("override {name}")).unwrap_or(0);
             (at, String::new())
         });
         match reflect_effect(module, o, &name, &text) {
             Ok(effect) => effects.push(effect),
-            Err(e) => errors.push(Diagnostic::at_offset(
-                file,
-                source,
-                at,
-                format!("effect `{name}`: {e}"),
+            Err(e) => errors.push(program.at(at, format!("effect `{name}`: {e}"),
             )),
         }
     }
@@ -176,43 +172,21 @@ fn effect_gate(
     Ok((name.clone(), value))
 }
 
-/// Builds the layout of `struct_name` from the module and the annotations in `source`.
+/// Builds the layout of the uniform struct `ty` from the module and the annotations in the
+/// program. A member that is itself a struct (`Params.weave: Weave`, the weave file's own)
+/// contributes its fields, at their offsets inside it, with its own annotations.
 pub fn reflect_params(
-    file: &str,
-    source: &str,
+    program: &Composed,
     module: &naga::Module,
     ty: naga::Handle<naga::Type>,
     effects: Vec<EffectField>,
 ) -> Result<ParamLayout, Vec<Diagnostic>> {
-    let t = &module.types[ty];
-    let struct_name = t.name.clone().unwrap_or_default();
-    let naga::TypeInner::Struct { members, span } = &t.inner else {
-        return Err(vec![Diagnostic::at(
-            file,
-            1,
-            1,
-            "the parameter uniform must be a struct",
-        )]);
+    let naga::TypeInner::Struct { span, .. } = &module.types[ty].inner else {
+        return Err(vec![program.at(0, "the parameter uniform must be a struct")]);
     };
-    let annotations = annotations_in(source, &struct_name);
     let mut fields = Vec::new();
     let mut errors = Vec::new();
-    for m in members {
-        let name = m.name.clone().unwrap_or_default();
-        let (at, text) = annotations
-            .get(&name)
-            .cloned()
-            .unwrap_or((0, String::new()));
-        match reflect_field(module, m, &name, &text, &effects) {
-            Ok(field) => fields.push(field),
-            Err(e) => errors.push(Diagnostic::at_offset(
-                file,
-                source,
-                at,
-                format!("field `{name}`: {e}"),
-            )),
-        }
-    }
+    struct_fields(program, module, ty, 0, &effects, &mut fields, &mut errors);
     if errors.is_empty() {
         Ok(ParamLayout {
             fields,
@@ -221,6 +195,45 @@ pub fn reflect_params(
         })
     } else {
         Err(errors)
+    }
+}
+
+/// The fields of struct `ty` placed at byte `base`, nested structs flattened into them.
+fn struct_fields(
+    program: &Composed,
+    module: &naga::Module,
+    ty: naga::Handle<naga::Type>,
+    base: u32,
+    effects: &[EffectField],
+    fields: &mut Vec<ParamField>,
+    errors: &mut Vec<Diagnostic>,
+) {
+    let t = &module.types[ty];
+    let naga::TypeInner::Struct { members, .. } = &t.inner else {
+        return;
+    };
+    let annotations = annotations_in(&program.text, t.name.as_deref().unwrap_or_default());
+    for m in members {
+        if matches!(module.types[m.ty].inner, naga::TypeInner::Struct { .. }) {
+            struct_fields(program, module, m.ty, base + m.offset, effects, fields, errors);
+            continue;
+        }
+        let name = m.name.clone().unwrap_or_default();
+        let (at, text) = annotations
+            .get(&name)
+            .cloned()
+            .unwrap_or((0, String::new()));
+        if fields.iter().any(|f| f.name == name) {
+            errors.push(program.at(at, format!("field `{name}`: another parameter has this name (`Weave` and `Params` share one set of names)")));
+            continue;
+        }
+        match reflect_field(module, m, &name, &text, effects) {
+            Ok(mut field) => {
+                field.offset += base;
+                fields.push(field);
+            }
+            Err(e) => errors.push(program.at(at, format!("field `{name}`: {e}"))),
+        }
     }
 }
 
@@ -377,8 +390,7 @@ fn option_constant(field: &str, option: &str) -> String {
 /// that option's index, and a `const` with such a prefix must name one of its options: the
 /// shader's names for the modes and the `options=` lists cannot drift apart.
 pub fn check_option_constants(
-    file: &str,
-    source: &str,
+    program: &Composed,
     module: &naga::Module,
     layout: &ParamLayout,
 ) -> Vec<Diagnostic> {
@@ -398,8 +410,8 @@ pub fn check_option_constants(
             let Some(name) = c.name.as_deref().filter(|n| n.starts_with(&prefix)) else {
                 continue;
             };
-            let at = source.find(&format!("const {name}")).unwrap_or(0);
-            let err = |msg: String| Diagnostic::at_offset(file, source, at, msg);
+            let at = program.text.find(&format!("const {name}")).unwrap_or(0);
+            let err = |msg: String| program.at(at, msg);
             let Some(index) = options
                 .iter()
                 .position(|o| option_constant(field, o) == name)

@@ -91,7 +91,9 @@ pub fn without_effect(
     Ok(CompiledShader {
         hash: super::source_hash(&wgsl),
         source: wgsl,
+        user_source: shader.user_source.clone(),
         layout,
+        pattern: shader.pattern.clone(),
     })
 }
 

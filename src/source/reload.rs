@@ -42,7 +42,7 @@ impl Reload {
     pub fn new(label: &str, initial: CompiledShader) -> Reload {
         Reload {
             label: label.to_string(),
-            latest: initial.source.clone(),
+            latest: initial.user_source.clone(),
             good: initial,
             errors: Vec::new(),
             errors_text: String::new(),
@@ -160,7 +160,7 @@ impl Reload {
             1,
             format!("the GPU refused the shader: {message}"),
         )];
-        self.errors_text = shader.source.clone();
+        self.errors_text = shader.user_source.clone();
     }
 }
 
@@ -180,17 +180,17 @@ mod tests {
         assert!(r.offer(crate::DEFAULT_SHADER, Origin::File).is_none());
         assert_eq!(r.status(), Status::Current);
 
-        let broken = crate::DEFAULT_SHADER.replacen("let x_lo = x - x_hi;", "let x_lo = x - ;", 1);
-        let line = broken.lines().position(|l| l.contains("x - ;")).unwrap() as u32 + 1;
+        let broken = crate::DEFAULT_SHADER.replacen("let r = params.weave.r;", "let r = params.weave.r - ;", 1);
+        let line = broken.lines().position(|l| l.contains("r - ;")).unwrap() as u32 + 1;
         assert!(r.offer(&broken, Origin::Editor).is_none());
         assert_eq!(r.status(), Status::Broken);
         assert_eq!(r.errors()[0].line, line);
         assert!(r.errors()[0].column > 1);
-        assert!(r.errors()[0].snippet.contains("x - ;"));
+        assert!(r.errors()[0].snippet.contains("r - ;"));
         assert_eq!(r.good().hash, first_hash, "the last good shader stays");
         assert_eq!(r.errors_text(), broken);
 
-        let fixed = crate::DEFAULT_SHADER.replace("default=0.12", "default=0.2");
+        let fixed = crate::DEFAULT_SHADER.replace("default=0.78,0.66,0.36", "default=0.7,0.66,0.36");
         let next = r.offer(&fixed, Origin::File).expect("compiles");
         r.accept(next);
         assert_eq!(r.status(), Status::Current);
@@ -202,12 +202,12 @@ mod tests {
     #[test]
     fn a_gpu_refusal_keeps_the_old_shader() {
         let mut r = Reload::new("weave.wgsl", initial());
-        let text = crate::DEFAULT_SHADER.replace("default=0.12", "default=0.3");
+        let text = crate::DEFAULT_SHADER.replace("default=0.78,0.66,0.36", "default=0.75,0.66,0.36");
         let candidate = r.offer(&text, Origin::File).unwrap();
         r.reject(&candidate, "device lost".into());
         assert_eq!(r.status(), Status::Broken);
         assert!(r.errors()[0].message.contains("device lost"));
-        assert_eq!(r.good().hash, shader::source_hash(crate::DEFAULT_SHADER));
+        assert_eq!(r.good().hash, shader::program_hash(crate::DEFAULT_SHADER));
     }
 
     #[test]
@@ -219,11 +219,11 @@ mod tests {
             .is_none());
         assert_eq!(builds, 0, "the same text builds nothing");
 
-        let text = crate::DEFAULT_SHADER.replace("default=0.12", "default=0.25");
+        let text = crate::DEFAULT_SHADER.replace("default=0.78,0.66,0.36", "default=0.72,0.66,0.36");
         let (compiled, built_on) = r
             .offer_while(&text, Origin::File, std::thread::current)
             .expect("compiles");
-        assert_eq!(compiled.source, text);
+        assert_eq!(compiled.user_source, text);
         assert_eq!(
             built_on.id(),
             std::thread::current().id(),
@@ -231,12 +231,12 @@ mod tests {
         );
         assert!(r.compile_time().is_some());
 
-        let broken = text.replacen("let x_lo = x - x_hi;", "let x_lo = x - ;", 1);
+        let broken = text.replacen("let r = params.weave.r;", "let r = params.weave.r - ;", 1);
         assert!(r
             .offer_while(&broken, Origin::Editor, || builds += 1)
             .is_none());
         assert_eq!(builds, 1, "a new text is built even if naga refuses it");
         assert_eq!(r.status(), Status::Broken);
-        assert!(r.errors()[0].snippet.contains("x - ;"));
+        assert!(r.errors()[0].snippet.contains("r - ;"));
     }
 }

@@ -130,8 +130,8 @@ test("the page follows the shader file on disk, and keeps the last good image on
   figures.push(`disk change to new pixels: ${ms} ms`);
 
   // A broken shader: the page names line and column, and the last good picture stays.
-  const broken = tinted.replace("let x_lo = x - x_hi;", "let x_lo = x - ;");
-  const line = broken.split("\n").findIndex((l) => l.includes("x - ;")) + 1;
+  const broken = tinted.replace("let r = params.weave.r;", "let r = params.weave.r - ;");
+  const line = broken.split("\n").findIndex((l) => l.includes("r - ;")) + 1;
   server.write(broken);
   await page.waitForFunction(() => document.querySelector("#shader-status.error"), null, { timeout: 10000 });
   const status = await shaderStatus(page);

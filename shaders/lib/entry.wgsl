@@ -1,0 +1,249 @@
+// The entry points: the vertex stages, the fragment stages of a frame (and of a band-limited
+// frame drawn split, see `bandlimit_path`), parallax, supersampling, the debug views and the
+// probe.
+
+struct VertexIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) tangent: vec4<f32>,
+    @location(3) pattern: vec2<f32>,
+    // (|dP/dx|, |dP/dy|): surface length per pattern unit along T and B (see src/mesh.rs).
+    @location(4) metric: vec2<f32>,
+}
+
+// A vertex without its tangent and metric: what `vs_plain` reads when no effect needs the
+// frame.
+struct PlainVertexIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(3) pattern: vec2<f32>,
+}
+
+struct VertexOut {
+    @invariant @builtin(position) clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) tangent: vec4<f32>,
+    @location(3) pattern: vec2<f32>,
+    @location(4) metric: vec2<f32>,
+}
+
+fn vertex_out(position: vec3<f32>, normal: vec3<f32>, pattern: vec2<f32>) -> VertexOut {
+    // The mesh lives in world space (identity model matrix).
+    var out: VertexOut;
+    out.clip = frame.view_proj * vec4<f32>(position, 1.0);
+    out.world = position;
+    out.normal = safe_normalize(normal, vec3<f32>(0.0, 0.0, 1.0));
+    out.tangent = vec4<f32>(0.0);
+    out.pattern = pattern;
+    out.metric = vec2<f32>(1.0);
+    return out;
+}
+
+@vertex
+fn vs_main(v: VertexIn) -> VertexOut {
+    // The frame is made orthonormal here; the fragment stage re-orthonormalises after
+    // interpolation.
+    var out = vertex_out(v.position, v.normal, v.pattern);
+    let frame_vs = tangent_frame(out.normal, v.tangent);
+    out.tangent = vec4<f32>(frame_vs[0], select(1.0, -1.0, v.tangent.w < 0.0));
+    out.metric = v.metric;
+    return out;
+}
+
+@vertex
+fn vs_plain(v: PlainVertexIn) -> VertexOut {
+    return vertex_out(v.position, v.normal, v.pattern);
+}
+
+fn finite3(v: vec3<f32>) -> bool {
+    // NaN fails every comparison; the bound catches Inf.
+    return all(abs(v) < vec3<f32>(1e30));
+}
+
+// Parallax occlusion mapping: where the view ray through p first meets the height field
+// sunk `parallax_depth` below the surface, found in `parallax_steps` layers and refined
+// linearly between the last two. A fixed trip count keeps control flow uniform (the screen
+// normal needs derivatives later); grazing rays are limited to 4 depths of travel, so the
+// shift stays bounded and finite. The ray's run along the surface becomes pattern units
+// through the metric.
+fn parallax_shift(p: vec2<f32>, g: Geometry, view_dir: vec3<f32>) -> vec2<f32> {
+    let tbn = g.tbn;
+    let v = vec3<f32>(dot(view_dir, tbn[0]), dot(view_dir, tbn[1]), dot(view_dir, tbn[2]));
+    let steps = u32(clamp(round(params.parallax_steps), 1.0, 64.0));
+    let layer = 1.0 / f32(steps);
+    let delta = -v.xy / g.metric / max(v.z, 0.25) * params.parallax_depth * layer;
+    var q = p;
+    var gap = 1.0 - weave_height(q);
+    var prev_q = p;
+    var prev_gap = gap;
+    for (var i = 1u; i <= steps; i++) {
+        if gap > 0.0 {
+            prev_q = q;
+            prev_gap = gap;
+            q = p + f32(i) * delta;
+            gap = (1.0 - weave_height(q)) - f32(i) * layer;
+        }
+    }
+    if gap <= 0.0 && prev_gap > 0.0 {
+        return mix(prev_q, q, prev_gap / (prev_gap - gap));
+    }
+    return q;
+}
+
+// Samples per axis of the supersampling option (`ss_grid` indexes 2x2 .. 8x8, 16x16).
+fn ss_grid_size() -> u32 {
+    return select(min(params.ss_grid, 6u) + 2u, 16u, params.ss_grid >= 7u);
+}
+
+const MAGENTA: vec4<f32> = vec4<f32>(1.0, 0.0, 1.0, 1.0);
+
+// The split draw (see `bandlimit_path`): the depth alone first (colour writes off), then
+// the stencil marked where the footprint is wide, as `shade_bandlimited` decides.
+@fragment
+fn fs_depth() -> @location(0) vec4<f32> {
+    return vec4<f32>(0.0);
+}
+
+@fragment
+fn fs_classify(in: VertexOut) -> @location(0) vec4<f32> {
+    if !is_wide(reach_in_e(dpdx(in.pattern), dpdy(in.pattern))) {
+        discard;
+    }
+    return vec4<f32>(0.0);
+}
+
+@fragment
+fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    // The pixel footprint in pattern space and in the world, taken first, in uniform
+    // control flow.
+    let dx = dpdx(in.pattern);
+    let dy = dpdy(in.pattern);
+    let sigma_s = dpdx(in.world);
+    let sigma_t = dpdy(in.world);
+    // Interpolated normals can shrink to zero between opposite vertices; back faces see the
+    // flipped normal so the bump still faces the viewer, and the flipped handedness, so that
+    // B = N x T w still points along increasing pattern y.
+    let view_dir = safe_normalize(frame.eye.xyz - in.world, vec3<f32>(0.0, 0.0, 1.0));
+    var n = safe_normalize(in.normal, view_dir);
+    var tangent = in.tangent;
+    if !front {
+        n = -n;
+        tangent.w = -tangent.w;
+    }
+    // Without the tangent frame, tbn * (0, 0, 1) is still the normal.
+    var tbn = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), n);
+    if with_tangents {
+        tbn = tangent_frame(n, tangent);
+    }
+    // Surface length per pattern unit along T and B. Set to 1 it is the unit-tangent bump,
+    // which tests/normal_reference.rs shows failing on the sphere.
+    let metric = in.metric;
+    let geo = Geometry(tbn, metric, sigma_s, sigma_t);
+    var p = in.pattern;
+    if parallax {
+        p = parallax_shift(p, geo, view_dir);
+    }
+    let light = pixel_light(n, tbn, view_dir);
+
+    var colour = vec3<f32>(0.0);
+    var n_avg = vec3<f32>(0.0);
+    var height = 0.0;
+    if aa_mode == AA_MODE_SUPERSAMPLE {
+        // n x n samples of the pattern on a grid over the footprint, shaded and averaged.
+        let g = ss_grid_size();
+        let inv = 1.0 / f32(g);
+        for (var j = 0u; j < g; j++) {
+            for (var i = 0u; i < g; i++) {
+                let o = (vec2<f32>(f32(i), f32(j)) + 0.5) * inv - 0.5;
+                let q = p + o.x * dx + o.y * dy;
+                let s = surface_at(q, dx, dy, geo);
+                colour += shade_surface(s, material_at(q, s), light);
+                n_avg += tbn * s.n_tangent;
+                height += s.height;
+            }
+        }
+        let w = inv * inv;
+        colour *= w;
+        n_avg *= w;
+        height *= w;
+    } else if aa_mode == AA_MODE_BANDLIMIT
+        && (!bump_mapping || normal_mode == NORMAL_MODE_ANALYTIC
+        || normal_mode == NORMAL_MODE_FLAT) {
+        let s = shade_bandlimited(p, dx, dy, geo, light);
+        colour = s.colour;
+        n_avg = s.n_avg;
+        height = s.height;
+    } else {
+        let s = surface_at(p, dx, dy, geo);
+        n_avg = tbn * s.n_tangent;
+        colour = shade_surface(s, material_at(p, s), light);
+        height = s.height;
+    }
+    return view_colour(colour, n_avg, safe_normalize(n_avg, n), height, tbn, p);
+}
+
+// What the `debug_view` effect shows of a shaded pixel: the colour, or one of its inputs.
+// `n_avg` is the (mean) bumped normal before normalising, `n_world` after.
+fn view_colour(
+    colour: vec3<f32>,
+    n_avg: vec3<f32>,
+    n_world: vec3<f32>,
+    height: f32,
+    tbn: mat3x3<f32>,
+    p: vec2<f32>,
+) -> vec4<f32> {
+    // An if chain on the override, not a switch: the code-absent builds of `bench effects`
+    // drop the branches of an `if` on a constant.
+    if debug_view == DEBUG_VIEW_HEIGHT {
+        return vec4<f32>(vec3<f32>(height), 1.0);
+    }
+    if debug_view == DEBUG_VIEW_NORMAL {
+        return vec4<f32>(n_world * 0.5 + 0.5, 1.0);
+    }
+    if debug_view == DEBUG_VIEW_TANGENT {
+        // The tangent frame: T in red-green-blue as a direction.
+        return vec4<f32>(tbn[0] * 0.5 + 0.5, 1.0);
+    }
+    if debug_view == DEBUG_VIEW_UV {
+        return vec4<f32>(fract(p), 0.0, 1.0);
+    }
+    if debug_view == DEBUG_VIEW_CHECK {
+        // Check: magenta where anything is non-finite or outside its range (height outside
+        // [0, 1], a (mean) normal longer than 1, a negative colour); cyan where the colour
+        // clips above 1 on an 8-bit display; elsewhere the picture in grey.
+        let bad = !finite3(colour) || !finite3(n_avg) || !(abs(height - 0.5) <= 0.5001)
+            || !(dot(n_avg, n_avg) <= 1.001) || any(colour < vec3<f32>(0.0));
+        if bad {
+            return MAGENTA;
+        }
+        if any(colour > vec3<f32>(1.0)) {
+            return vec4<f32>(0.0, 1.0, 1.0, 1.0);
+        }
+        return vec4<f32>(vec3<f32>(0.8 * dot(colour, vec3<f32>(0.2126, 0.7152, 0.0722))), 1.0);
+    }
+    if !finite3(colour) {
+        // Never put NaN on screen: a non-finite result shows as magenta.
+        return MAGENTA;
+    }
+    return vec4<f32>(colour, 1.0);
+}
+
+
+// ---------------------------------------------------------------------------------------
+// Probe: weave_sample at each input point, for tests against the f64 twin; the fourth
+// channel is the phase of a in cycles as the shader feeds it to sin (see `pattern_phase`).
+// ---------------------------------------------------------------------------------------
+
+@group(1) @binding(0) var<storage, read> probe_points: array<vec2<f32>>;
+@group(1) @binding(1) var<storage, read_write> probe_values: array<vec4<f32>>;
+
+@compute @workgroup_size(64)
+fn probe(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= arrayLength(&probe_points) {
+        return;
+    }
+    let s = weave_sample(probe_points[i]);
+    probe_values[i] = vec4<f32>(s, pattern_phase(probe_points[i]).x);
+}

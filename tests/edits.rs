@@ -1,0 +1,216 @@
+//! Edits of the weave file are followed by every path: each edited shader, drawn on every
+//! mesh in every anti-aliasing mode and in the height view, stays as close to its own 16x16
+//! supersampled reference as the shipped weave stays to its own; or the mode is reported as
+//! not applicable and what is drawn instead is held to the same bound.
+
+mod common;
+
+use punos::gpu::Renderer;
+use punos::measure::compare::rmse;
+use punos::mesh::MeshKind;
+use punos::scene::Scene;
+use punos::shader::{self, CompiledShader, ParamValue};
+
+const SIZE: [u32; 2] = [96, 72];
+
+/// An edit a user makes to the weave file: a name and the text after it.
+struct Edit {
+    name: &'static str,
+    text: String,
+    /// Whether the weave drawn is still the shipped one (the analytic filter still applies).
+    same_weave: bool,
+}
+
+fn replaced(pairs: &[(&str, &str)]) -> String {
+    let mut text = punos::DEFAULT_SHADER.to_string();
+    for (from, to) in pairs {
+        assert!(text.contains(from), "{from:?} is not in the weave file");
+        text = text.replace(from, to);
+    }
+    text
+}
+
+fn edits() -> Vec<Edit> {
+    let mut edits = vec![
+        Edit {
+            name: "weft profile r sin^2 e",
+            text: replaced(&[
+                ("r * abs(e.x)", "r * e.x * e.x"),
+                ("r * sign0(e.x) * e.y", "r * 2.0 * e.x * e.y"),
+            ]),
+            same_weave: false,
+        },
+        Edit {
+            name: "warp shift dropped",
+            text: replaced(&[("sincos_cycles(t.x + warp_shift(e.x))", "sincos_cycles(t.x)")]),
+            same_weave: false,
+        },
+        Edit {
+            name: "roundness hard-coded at its default",
+            text: replaced(&[("let r = params.weave.r;", "let r = 1.0;")]),
+            same_weave: true,
+        },
+        Edit {
+            name: "s_o renamed",
+            text: replaced(&[
+                ("    so: f32,", "    scale: f32,"),
+                ("\"so / (tau", "\"scale / (tau"),
+            ]),
+            same_weave: true,
+        },
+    ];
+    for (name, text) in punos::PATTERNS.iter().map(|p| (p.name, p.source)) {
+        if text != punos::DEFAULT_SHADER {
+            edits.push(Edit {
+                name,
+                text: text.to_string(),
+                same_weave: false,
+            });
+        }
+    }
+    edits
+}
+
+/// The modes compared, as (aa_mode, debug_view).
+const MODES: [&str; 3] = ["none", "bandlimit", "supersample"];
+const VIEWS: [&str; 2] = ["shaded", "height"];
+
+fn scene(shader: &CompiledShader, mesh: MeshKind, aa: &str, view: &str) -> Scene {
+    let mut s = Scene::new(mesh);
+    let layout = &shader.layout;
+    s.set_effect(layout, "aa_mode", &ParamValue::Text(aa.into()))
+        .unwrap();
+    s.set_effect(layout, "debug_view", &ParamValue::Text(view.into()))
+        .unwrap();
+    s
+}
+
+/// One picture's error: where and how it was asked for, what drew it, its RMSE to the same
+/// shader's 16x16 reference.
+struct Measured {
+    mesh: MeshKind,
+    view: &'static str,
+    asked: &'static str,
+    /// What drew it instead of `asked`, where something did.
+    drawn: Option<&'static str>,
+    rmse: f64,
+}
+
+impl Measured {
+    /// Mesh, view and the mode that drew it.
+    fn key(&self) -> String {
+        format!("{} {} {}", self.mesh.name(), self.view, self.drawn.unwrap_or(self.asked))
+    }
+}
+
+fn errors(r: &mut Renderer, shader: &CompiledShader) -> Vec<Measured> {
+    r.set_shader(shader).unwrap();
+    let mut out = Vec::new();
+    for mesh in MeshKind::ALL {
+        for view in VIEWS {
+            let mut reference = scene(shader, mesh, "supersample", view);
+            reference
+                .set_param(&shader.layout, "ss_grid", &ParamValue::Text("16x16".into()))
+                .unwrap();
+            let truth = r.render_image(&reference, SIZE[0], SIZE[1]).unwrap();
+            for asked in MODES {
+                let s = scene(shader, mesh, asked, view);
+                let (_, subs) = r.drawn_effects(&s).unwrap();
+                let image = r.render_image(&s, SIZE[0], SIZE[1]).unwrap();
+                out.push(Measured {
+                    mesh,
+                    view,
+                    asked,
+                    drawn: subs.iter().find(|x| x.effect == "aa_mode").map(|x| x.drawn),
+                    rmse: rmse(&image, &truth).unwrap(),
+                });
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn every_mode_follows_an_edit_or_says_what_it_draws_instead() {
+    let mut r = common::renderer();
+    let seed = errors(&mut r, &common::shared().shader);
+    assert!(seed.iter().all(|m| m.drawn.is_none()));
+    let seed_rmse = |key: &str| {
+        seed.iter()
+            .find(|m| m.key() == key)
+            .map(|m| m.rmse)
+            .unwrap_or_else(|| panic!("no seed figure for {key}"))
+    };
+    let mut report = Vec::new();
+    let mut failed = Vec::new();
+    for edit in edits() {
+        let shader = shader::compile("shaders/weave.wgsl", &edit.text)
+            .unwrap_or_else(|e| panic!("{}: {e:?}", edit.name));
+        for m in errors(&mut r, &shader) {
+            // Where band-limiting gives way, the seed in the mode drawn instead is the bar.
+            let bound = 1.5 * seed_rmse(&m.key()) + 0.004;
+            let line = format!(
+                "{:<36} {:<34} RMSE {:.4} (bound {bound:.4}){}",
+                edit.name,
+                m.key(),
+                m.rmse,
+                m.drawn.map_or(String::new(), |d| format!(", asked {}, drawn {d}", m.asked))
+            );
+            if m.rmse > bound {
+                failed.push(line.clone());
+            }
+            report.push(line);
+            // Band-limiting gives way exactly where the weave is not the seed's.
+            let gave_way = m.drawn.is_some();
+            let expected = m.asked == "bandlimit" && !edit.same_weave;
+            assert_eq!(gave_way, expected, "{}: {}", edit.name, m.key());
+        }
+    }
+    eprintln!("{}", report.join("\n"));
+    assert!(failed.is_empty(), "beyond the bound:\n{}", failed.join("\n"));
+}
+#[test]
+fn the_analytic_filter_is_checked_against_the_loaded_pattern() {
+    let mut r = common::renderer();
+    let check = |r: &mut Renderer, text: &str, params: &[(&str, f64)]| {
+        let shader = shader::compile("shaders/weave.wgsl", text).unwrap();
+        r.set_shader(&shader).unwrap();
+        let mut s = scene(&shader, MeshKind::Plane, "bandlimit", "shaded");
+        for (name, v) in params {
+            s.set_param(&shader.layout, name, &ParamValue::Number(*v))
+                .unwrap();
+        }
+        r.check_plain_weave(&s).unwrap()
+    };
+    assert_eq!(check(&mut r, punos::DEFAULT_SHADER, &[]), Ok(()));
+    for edit in edits() {
+        let verdict = check(&mut r, &edit.text, &[]);
+        assert_eq!(verdict.is_ok(), edit.same_weave, "{}: {verdict:?}", edit.name);
+    }
+    // At the ends of the ranges, the shipped weave is still its own filter's.
+    for (r_value, so) in [(0.0, 0.001), (100.0, 100000.0), (0.5, 40.0)] {
+        assert_eq!(
+            check(&mut r, punos::DEFAULT_SHADER, &[("r", r_value), ("so", so)]),
+            Ok(()),
+            "r {r_value}, s_o {so}"
+        );
+    }
+    // A parameter hard-coded in the pattern but not in the declaration: the check follows
+    // the parameter, and fails once they part.
+    let hard = replaced(&[("let r = params.weave.r;", "let r = 1.0;")]);
+    assert_eq!(check(&mut r, &hard, &[("r", 1.0)]), Ok(()));
+    let why = check(&mut r, &hard, &[("r", 2.0)]).unwrap_err();
+    assert!(why.contains("not the plain weave"), "{why}");
+    // The paper's normal gives way as band-limiting does.
+    let shader = shader::compile("shaders/weave.wgsl", &hard).unwrap();
+    r.set_shader(&shader).unwrap();
+    let mut s = scene(&shader, MeshKind::Plane, "none", "shaded");
+    s.set_effect(&shader.layout, "normal_mode", &ParamValue::Text("paper".into()))
+        .unwrap();
+    s.set_param(&shader.layout, "r", &ParamValue::Number(2.0))
+        .unwrap();
+    let (effects, subs) = r.drawn_effects(&s).unwrap();
+    assert_eq!(subs.len(), 1, "{subs:?}");
+    assert_eq!(subs[0].to_string().split(':').next(), Some("asked paper, drawn analytic"));
+    assert_eq!(effects.get("normal_mode"), Some(&ParamValue::Text("analytic".into())));
+}
