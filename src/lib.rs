@@ -76,7 +76,9 @@ pub const PATTERNS: [Pattern; 5] = [
     },
 ];
 
-/// The shipped weave called `name`.
-pub fn pattern_named(name: &str) -> Option<&'static Pattern> {
-    PATTERNS.iter().find(|p| p.name == name)
+impl Pattern {
+    /// The shipped weave called `name`.
+    pub fn named(name: &str) -> Option<&'static Pattern> {
+        PATTERNS.iter().find(|p| p.name == name)
+    }
 }

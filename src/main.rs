@@ -451,8 +451,9 @@ fn validate(file: &Path, format: Format) -> ExitCode {
                     name: label.clone(),
                     text,
                 };
-                Err(vec![shader::Composed::new(file, Vec::new())
-                    .at(at, "the shader is not valid UTF-8")])
+                Err(vec![
+                    shader::Composed::new(file, Vec::new()).at(at, "the shader is not valid UTF-8")
+                ])
             }
             Ok(source) => shader::compile(&label, &source),
         },
@@ -519,12 +520,12 @@ fn gpu_with(shader: &CompiledShader) -> Result<(Gpu, punos::gpu::Renderer)> {
 /// default weave file.
 fn shader_for_scene(path: &Path) -> Result<CompiledShader> {
     let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-    let Some(name) = punos::scene_file::pattern_named(&bytes)
-        .with_context(|| format!("{}", path.display()))?
+    let Some(name) =
+        punos::scene_file::pattern_named(&bytes).with_context(|| format!("{}", path.display()))?
     else {
         return load_shader(&ShaderArg::default());
     };
-    let Some(pattern) = punos::pattern_named(&name) else {
+    let Some(pattern) = punos::Pattern::named(&name) else {
         let shipped: Vec<&str> = punos::PATTERNS.iter().map(|p| p.name).collect();
         anyhow::bail!(
             "{}: the scene names the weave `{name}`, which punos does not ship (it ships {})",
@@ -532,7 +533,8 @@ fn shader_for_scene(path: &Path) -> Result<CompiledShader> {
             shipped.join(", ")
         );
     };
-    let source = std::fs::read_to_string(pattern.path).unwrap_or_else(|_| pattern.source.to_string());
+    let source =
+        std::fs::read_to_string(pattern.path).unwrap_or_else(|_| pattern.source.to_string());
     shader::compile(pattern.path, &source).map_err(|diagnostics| not_compiled(&diagnostics))
 }
 

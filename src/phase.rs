@@ -26,7 +26,10 @@ impl Repeat {
         let value = |name: &str| shader.layout.float(values, name).unwrap_or(0.0) as f64;
         let decl = &shader.pattern;
         Repeat {
-            frequency: [decl.frequency[0].eval(&value), decl.frequency[1].eval(&value)],
+            frequency: [
+                decl.frequency[0].eval(&value),
+                decl.frequency[1].eval(&value),
+            ],
             threads: decl.threads,
             roundness: decl.analytic.as_ref().map(|a| match a {
                 Analytic::PlainWeave { roundness } => roundness.eval(&value).to_f64(),
@@ -43,7 +46,8 @@ impl Repeat {
         let mut out = self;
         for (k, wrap) in out.frequency.iter_mut().zip(wraps) {
             if let Some(wrap) = wrap {
-                *k = DoubleDouble::from(snapped_repeats(k.to_f64(), wrap)) / DoubleDouble::from(wrap);
+                *k = DoubleDouble::from(snapped_repeats(k.to_f64(), wrap))
+                    / DoubleDouble::from(wrap);
             }
         }
         out

@@ -61,11 +61,21 @@ pub fn png_metadata(data: &[u8]) {
     }
 }
 
-/// Errors point inside the text they are about (line 1..=lines + 1, column >= 1).
-fn assert_located(source: &str, errors: &[shader::Diagnostic]) {
+/// Errors point inside the file they name (line 1..=lines + 1, column >= 1): `source` for
+/// its own name, else the library module.
+fn assert_located(name: &str, source: &str, errors: &[shader::Diagnostic]) {
     assert!(!errors.is_empty(), "a refused shader says why");
-    let lines = source.lines().count() as u32 + 1;
     for e in errors {
+        let text = if e.file == name {
+            source
+        } else {
+            shader::compose::LIBRARY
+                .iter()
+                .find(|(file, _)| *file == e.file)
+                .unwrap_or_else(|| panic!("an error in `{}`, no file of the program", e.file))
+                .1
+        };
+        let lines = text.lines().count() as u32 + 1;
         assert!(
             e.line >= 1 && e.line <= lines && e.column >= 1,
             "{}:{} outside the file ({lines} lines): {}",
@@ -91,7 +101,7 @@ pub fn shader_source(data: &[u8]) {
             assert_finite_uniforms(layout, &defaults);
             let _ = layout.constants(&defaults.effects);
         }
-        Err(errors) => assert_located(source, &errors),
+        Err(errors) => assert_located("fuzz.wgsl", source, &errors),
     }
 }
 
@@ -101,9 +111,13 @@ pub fn annotations(data: &[u8]) {
         return;
     };
     let line = text.replace(['\n', '\r'], " ");
-    let base = crate::DEFAULT_SHADER;
-    let param = "// @ui label=\"Bump strength\" range=0..10 default=1 effect=bump_mapping";
-    let effect = "// @effect label=\"Bump mapping\" tangents";
+    // The weave file with an effect of its own, as a user may add one.
+    let effect = "// @effect label=\"Fuzz\" tangents";
+    let base = format!(
+        "{}\n{effect}\noverride fuzz_effect: bool = false;\n",
+        crate::DEFAULT_SHADER
+    );
+    let param = "// @ui label=\"Weft roundness r\" range=0..100 default=1";
     for (old, new) in [
         (param, format!("// @ui {line}")),
         (effect, format!("// @effect {line}")),

@@ -349,8 +349,11 @@ mod tests {
             // Each against the weave it names.
             let layout = match pattern_named(text.as_bytes()).unwrap() {
                 Some(p) => {
-                    let pattern = crate::pattern_named(&p).unwrap_or_else(|| panic!("{name}: {p}"));
-                    crate::shader::compile(pattern.path, pattern.source).unwrap().layout
+                    let pattern =
+                        crate::Pattern::named(&p).unwrap_or_else(|| panic!("{name}: {p}"));
+                    crate::shader::compile(pattern.path, pattern.source)
+                        .unwrap()
+                        .layout
                 }
                 None => layout.clone(),
             };

@@ -23,7 +23,10 @@ pub struct WeaveParams {
 impl WeaveParams {
     /// The seed's parameters from the values of a shader with its field names (f32 values
     /// widened, as the shader sees them).
-    pub fn of(values: &crate::shader::ParamValues, layout: &crate::shader::ParamLayout) -> WeaveParams {
+    pub fn of(
+        values: &crate::shader::ParamValues,
+        layout: &crate::shader::ParamLayout,
+    ) -> WeaveParams {
         let get = |n: &str| layout.float(values, n).unwrap_or(1.0) as f64;
         WeaveParams {
             so: get("so"),

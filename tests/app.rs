@@ -27,7 +27,8 @@ fn harness() -> (Harness<'static, PunosApp>, MemoryHandle) {
 }
 
 fn broken_shader() -> (String, u32) {
-    let src = punos::DEFAULT_SHADER.replacen("let r = params.weave.r;", "let r = params.weave.r - ;", 1);
+    let src =
+        punos::DEFAULT_SHADER.replacen("let r = params.weave.r;", "let r = params.weave.r - ;", 1);
     let line = src.lines().position(|l| l.contains("r - ;")).unwrap() as u32 + 1;
     (src, line)
 }
@@ -38,8 +39,8 @@ fn a_field_added_to_the_shader_gets_its_control() {
     assert!(h.query_all_by_label("Overall scale s_o").next().is_some());
     assert!(h.query_all_by_label("Fibre sheen").next().is_none());
     let text = punos::DEFAULT_SHADER.replace(
-        "    bl_sigma_points: u32,\n}",
-        "    bl_sigma_points: u32,\n    // @ui label=\"Fibre sheen\" toggle default=true\n    sheen: u32,\n}",
+        "    r: f32,\n",
+        "    r: f32,\n    // @ui label=\"Fibre sheen\" toggle default=true\n    sheen: u32,\n",
     );
     source.push(SourceEvent::Changed(text.clone()));
     h.run();
@@ -48,9 +49,12 @@ fn a_field_added_to_the_shader_gets_its_control() {
     let layout = &app.shader().layout;
     assert_eq!(
         layout.field("sheen").unwrap().offset,
-        layout.field("bl_sigma_points").unwrap().offset + 4
+        layout.field("r").unwrap().offset + 4
     );
-    assert_eq!(app.renderer_shader_hash(), Some(shader::program_hash(&text)));
+    assert_eq!(
+        app.renderer_shader_hash(),
+        Some(shader::program_hash(&text))
+    );
     // The new field's default reaches the uniform buffer at its offset.
     let bytes = layout.encode(&app.scene().params);
     let at = layout.field("sheen").unwrap().offset as usize;

@@ -27,7 +27,8 @@ fn temp(name: &str) -> PathBuf {
 
 /// The shipped shader with one line broken; returns its path and the broken line number.
 fn broken_shader() -> (PathBuf, usize) {
-    let src = punos::DEFAULT_SHADER.replacen("let r = params.weave.r;", "let r = params.weave.r - ;", 1);
+    let src =
+        punos::DEFAULT_SHADER.replacen("let r = params.weave.r;", "let r = params.weave.r - ;", 1);
     let line = src.lines().position(|l| l.contains("r - ;")).unwrap() + 1;
     let path = temp("broken.wgsl");
     std::fs::write(&path, src).unwrap();
@@ -72,7 +73,7 @@ fn validate_reports_a_broken_shader_with_line_and_column() {
 }
 
 #[test]
-fn validate_reports_a_missing_file_and_a_missing_entry_point() {
+fn validate_reports_a_missing_file_and_a_missing_part_of_the_pattern_interface() {
     let o = punos(&["validate", "no/such.wgsl"]);
     assert_eq!(o.status.code(), Some(1));
     assert!(
@@ -80,16 +81,21 @@ fn validate_reports_a_missing_file_and_a_missing_entry_point() {
         "{}",
         text(&o)
     );
-    let path = temp("noprobe.wgsl");
+    let path = temp("nopattern.wgsl");
     std::fs::write(
         &path,
-        punos::DEFAULT_SHADER.replace("fn probe(", "fn probe_gone("),
+        punos::DEFAULT_SHADER.replace("fn weave_pattern(", "fn my_pattern("),
     )
     .unwrap();
     let o = punos(&["validate", path.to_str().unwrap(), "--format", "json"]);
     assert_eq!(o.status.code(), Some(1));
+    let error: serde_json::Value = serde_json::from_str(text(&o).lines().next().unwrap()).unwrap();
+    assert_eq!(error["file"], path.to_str().unwrap(), "{}", text(&o));
     assert!(
-        text(&o).contains("missing entry point `probe`"),
+        error["message"]
+            .as_str()
+            .unwrap()
+            .contains("must declare `fn weave_pattern(t: vec2<f32>) -> Yarn"),
         "{}",
         text(&o)
     );
@@ -621,12 +627,12 @@ fn a_turntable_turns_in_order_closes_the_circle_and_each_frame_restores() {
 fn check_fails_a_shader_that_goes_out_of_range_on_a_hard_case() {
     // Negative colour at huge scales only: the goldens still pass, the numerics gate must not.
     let shader = temp("negative-far.wgsl");
-    let line = "return view_colour(colour, n_avg, safe_normalize(n_avg, n), height, tbn, p);";
+    let line = "return select(params.weave.weft_color, params.weave.warp_color, warp);";
     assert!(punos::DEFAULT_SHADER.contains(line));
     let source = punos::DEFAULT_SHADER.replacen(
         line,
-        "return view_colour(select(colour, -colour, params.so > 50000.0), n_avg, \
-         safe_normalize(n_avg, n), height, tbn, p);",
+        "let c = select(params.weave.weft_color, params.weave.warp_color, warp);\n    \
+         return select(c, -c, params.weave.so > 50000.0);",
         1,
     );
     std::fs::write(&shader, source).unwrap();

@@ -65,16 +65,11 @@ fn the_split_draw_shows_what_one_draw_shows() {
 fn a_classification_that_marks_no_pixel_wide_is_seen() {
     // The control for the test above: with `fs_classify` discarding every pixel the cut
     // draws all of them, and the views with wide pixels change.
-    let source = punos::DEFAULT_SHADER.replace(
+    let broken = common::with_library_edit(
+        "entry.wgsl",
         "if !is_wide(reach_in_e(dpdx(in.pattern), dpdy(in.pattern))) {",
         "if true {",
     );
-    assert_ne!(
-        source,
-        punos::DEFAULT_SHADER,
-        "the classification is where it was"
-    );
-    let broken = punos::shader::compile("weave.wgsl", &source).unwrap();
     let mut one = renderer(PathDraw::OneDraw);
     let mut split = renderer(PathDraw::Split);
     split.set_shader(&broken).unwrap();

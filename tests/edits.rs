@@ -99,7 +99,12 @@ struct Measured {
 impl Measured {
     /// Mesh, view and the mode that drew it.
     fn key(&self) -> String {
-        format!("{} {} {}", self.mesh.name(), self.view, self.drawn.unwrap_or(self.asked))
+        format!(
+            "{} {} {}",
+            self.mesh.name(),
+            self.view,
+            self.drawn.unwrap_or(self.asked)
+        )
     }
 }
 
@@ -154,7 +159,8 @@ fn every_mode_follows_an_edit_or_says_what_it_draws_instead() {
                 edit.name,
                 m.key(),
                 m.rmse,
-                m.drawn.map_or(String::new(), |d| format!(", asked {}, drawn {d}", m.asked))
+                m.drawn
+                    .map_or(String::new(), |d| format!(", asked {}, drawn {d}", m.asked))
             );
             if m.rmse > bound {
                 failed.push(line.clone());
@@ -167,7 +173,11 @@ fn every_mode_follows_an_edit_or_says_what_it_draws_instead() {
         }
     }
     eprintln!("{}", report.join("\n"));
-    assert!(failed.is_empty(), "beyond the bound:\n{}", failed.join("\n"));
+    assert!(
+        failed.is_empty(),
+        "beyond the bound:\n{}",
+        failed.join("\n")
+    );
 }
 #[test]
 fn the_analytic_filter_is_checked_against_the_loaded_pattern() {
@@ -185,7 +195,12 @@ fn the_analytic_filter_is_checked_against_the_loaded_pattern() {
     assert_eq!(check(&mut r, punos::DEFAULT_SHADER, &[]), Ok(()));
     for edit in edits() {
         let verdict = check(&mut r, &edit.text, &[]);
-        assert_eq!(verdict.is_ok(), edit.same_weave, "{}: {verdict:?}", edit.name);
+        assert_eq!(
+            verdict.is_ok(),
+            edit.same_weave,
+            "{}: {verdict:?}",
+            edit.name
+        );
     }
     // At the ends of the ranges, the shipped weave is still its own filter's.
     for (r_value, so) in [(0.0, 0.001), (100.0, 100000.0), (0.5, 40.0)] {
@@ -205,12 +220,22 @@ fn the_analytic_filter_is_checked_against_the_loaded_pattern() {
     let shader = shader::compile("shaders/weave.wgsl", &hard).unwrap();
     r.set_shader(&shader).unwrap();
     let mut s = scene(&shader, MeshKind::Plane, "none", "shaded");
-    s.set_effect(&shader.layout, "normal_mode", &ParamValue::Text("paper".into()))
-        .unwrap();
+    s.set_effect(
+        &shader.layout,
+        "normal_mode",
+        &ParamValue::Text("paper".into()),
+    )
+    .unwrap();
     s.set_param(&shader.layout, "r", &ParamValue::Number(2.0))
         .unwrap();
     let (effects, subs) = r.drawn_effects(&s).unwrap();
     assert_eq!(subs.len(), 1, "{subs:?}");
-    assert_eq!(subs[0].to_string().split(':').next(), Some("asked paper, drawn analytic"));
-    assert_eq!(effects.get("normal_mode"), Some(&ParamValue::Text("analytic".into())));
+    assert_eq!(
+        subs[0].to_string().split(':').next(),
+        Some("asked paper, drawn analytic")
+    );
+    assert_eq!(
+        effects.get("normal_mode"),
+        Some(&ParamValue::Text("analytic".into()))
+    );
 }

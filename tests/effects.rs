@@ -231,12 +231,20 @@ fn a_reload_that_changes_the_effects_draws_its_own_pipeline() {
     // drawing shader's effects; a text that changes them must still draw as itself.
     let shared = common::shared();
     let scene = Scene::new(MeshKind::Plane);
-    let text = shared.shader.source.replacen(
-        "override parallax: bool = false;",
-        "override parallax: bool = true;",
-        1,
+    // The weave file gains an effect of its own, on by default: halving the yarn colour.
+    let colour = "return select(params.weave.weft_color, params.weave.warp_color, warp);";
+    assert!(
+        shared.shader.user_source.contains(colour),
+        "the yarn colour moved"
     );
-    assert_ne!(text, shared.shader.source, "the parallax switch moved");
+    let text = format!(
+        "{}\n// @effect label=\"Dim\"\noverride dim: bool = true;\n",
+        shared.shader.user_source.replacen(
+            colour,
+            "return select(params.weave.weft_color, params.weave.warp_color, warp) * select(1.0, 0.5, dim);",
+            1,
+        )
+    );
     let changed = punos::shader::compile("weave.wgsl", &text).unwrap();
 
     let mut reloaded = shared.gpu.renderer();
@@ -262,11 +270,11 @@ fn a_reload_that_changes_the_effects_draws_its_own_pipeline() {
     );
     assert!(
         max_diff(&before, &after) > 8,
-        "parallax changed the picture"
+        "the new effect changed the picture"
     );
 
     // A build made for another text is not used for this one.
-    let stale = reloaded.start_build(&shared.shader.source);
+    let stale = reloaded.start_build(&shared.shader.user_source);
     reloaded.finish_build(&changed, stale).unwrap();
     let again = reloaded.render_image(&scene, W, H).unwrap();
     assert!(max_diff(&again, &direct) <= 1);

@@ -86,7 +86,10 @@ impl Fixture {
 
     /// The good shader comes back: the message clears and the new text draws.
     fn assert_recovers(&mut self, what: &str) {
-        let text = punos::DEFAULT_SHADER.replace("default=0.62,0.52,0.26 effect", "default=0.63,0.52,0.26 effect");
+        let text = punos::DEFAULT_SHADER.replace(
+            "default=0.62,0.52,0.26 effect",
+            "default=0.63,0.52,0.26 effect",
+        );
         std::fs::write(&self.path, &text).unwrap();
         let want = shader::program_hash(&text);
         let ok = self.settle(|a| a.renderer_shader_hash() == Some(want.clone()));
@@ -237,7 +240,10 @@ fn fill(dir: &Path) {
 /// Types an edit, saves, and checks it was refused with `needle` while the file and the
 /// editor each kept their text.
 fn save_refused(f: &mut Fixture, needle: &str) {
-    let edit = punos::DEFAULT_SHADER.replace("default=0.62,0.52,0.26 effect", "default=0.5,0.52,0.26 effect");
+    let edit = punos::DEFAULT_SHADER.replace(
+        "default=0.62,0.52,0.26 effect",
+        "default=0.5,0.52,0.26 effect",
+    );
     f.h.state_mut().type_in_editor(&edit);
     f.h.state_mut().save_editor();
     let needle_owned = needle.to_string();

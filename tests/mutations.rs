@@ -1,7 +1,8 @@
 //! A corpus of broken shaders, derived from the shipped one: every variant goes the app's
 //! way, to the GPU (wgpu sees each text while naga checks it) and through compilation (naga +
 //! contract + reflection); it draws only when it compiles. Nothing
-//! may panic; every error is located inside the file; a variant that fails leaves the last
+//! may panic; every error is located inside the file it names (the weave file or a library
+//! module); a variant that fails leaves the last
 //! good shader drawing, and the parameter layout always belongs to the shader that draws.
 
 mod common;
@@ -96,26 +97,20 @@ fn variants(src: &str, n_random: usize) -> Vec<(String, String)> {
             ));
         }
     }
-    // Entry points renamed or moved to another stage.
+    // The pattern interface broken: its functions renamed or retyped, its struct renamed.
     for (from, to) in [
-        ("fn vs_main(", "fn vs_mian("),
-        ("fn fs_main(", "fn main("),
-        ("fn probe(", "fn probe_values_fn("),
-        ("@vertex", "@fragment"),
-        ("@compute @workgroup_size(64)", "@fragment"),
-        (
-            "@group(0) @binding(1) var<uniform> frame",
-            "@group(0) @binding(2) var<uniform> frame",
-        ),
-        (
-            "@group(0) @binding(0) var<uniform> params",
-            "@group(2) @binding(0) var<uniform> params",
-        ),
+        ("fn weave_pattern(", "fn weave_patern("),
+        ("fn yarn_colour(", "fn yarn_color("),
+        ("-> Yarn {", "-> vec3<f32> {"),
+        ("t: vec2<f32>) -> Yarn", "t: vec3<f32>) -> Yarn"),
+        ("struct Weave {", "struct Weaves {"),
+        ("threads=2,2", "threads=2"),
+        ("frequency_x=", "frequency="),
     ] {
         out.push((format!("`{from}` -> `{to}`"), src.replacen(from, to, 1)));
     }
     // The parameter struct changed: fields removed, retyped, duplicated, annotations broken.
-    let params_block = src.find("struct Params {").expect("Params exists");
+    let params_block = src.find("struct Weave {").expect("Weave exists");
     let params_end = params_block + src[params_block..].find('}').unwrap();
     let fields: Vec<&str> = src[params_block..params_end]
         .lines()
@@ -136,11 +131,11 @@ fn variants(src: &str, n_random: usize) -> Vec<(String, String)> {
         ));
     }
     for (from, to) in [
-        ("range=0..10", "range=10..0"),
+        ("range=0..100", "range=100..0"),
         ("default=40", "default=lots"),
-        ("options=analytic|paper", "options=analytic||paper"),
+        ("color default=0.78", "color default=red"),
         ("log", "logarithmic"),
-        ("label=\"Bump strength\"", "label=\"Bump strength"),
+        ("label=\"Overall scale s_o\"", "label=\"Overall scale s_o"),
     ] {
         out.push((
             format!("annotation `{from}` -> `{to}`"),
@@ -159,7 +154,7 @@ fn variants(src: &str, n_random: usize) -> Vec<(String, String)> {
 #[test]
 fn five_hundred_mutants_never_crash_and_keep_the_last_good_shader() {
     let good = punos::DEFAULT_SHADER;
-    let all = variants(good, 450);
+    let all = variants(good, 470);
     assert!(all.len() >= 500, "only {} variants", all.len());
     let mut renderer = common::renderer();
     let baseline = shader::compile("weave.wgsl", good).unwrap();
@@ -167,7 +162,6 @@ fn five_hundred_mutants_never_crash_and_keep_the_last_good_shader() {
     let scene = Scene::new(MeshKind::Sphere);
     let (mut broken, mut accepted) = (0, 0);
     for (what, src) in &all {
-        let lines = src.lines().count().max(1) as u32;
         let drawing_before = renderer.shader().unwrap().hash.clone();
         let build = renderer.start_build(src);
         match shader::compile("weave.wgsl", src) {
@@ -175,12 +169,23 @@ fn five_hundred_mutants_never_crash_and_keep_the_last_good_shader() {
                 broken += 1;
                 assert!(!diagnostics.is_empty(), "{what}: no diagnostics");
                 for d in &diagnostics {
+                    // Each error lies in the file it names: the weave file or a library module.
+                    let file = if d.file == "weave.wgsl" {
+                        src.as_str()
+                    } else {
+                        shader::compose::LIBRARY
+                            .iter()
+                            .find(|(name, _)| *name == d.file)
+                            .unwrap_or_else(|| panic!("{what}: no file {}", d.file))
+                            .1
+                    };
+                    let lines = file.lines().count().max(1) as u32;
                     assert!(
                         d.line >= 1 && d.line <= lines + 1,
                         "{what}: line {} of {lines}: {d}",
                         d.line
                     );
-                    let line_len = src.lines().nth(d.line as usize - 1).map_or(0, str::len) as u32;
+                    let line_len = file.lines().nth(d.line as usize - 1).map_or(0, str::len) as u32;
                     assert!(
                         d.column >= 1 && d.column <= line_len + 1,
                         "{what}: column {} of {line_len}: {d}",

@@ -401,13 +401,7 @@ const UNIT_TANGENT_LINE: &str = "    let metric = vec2<f32>(1.0);\n";
 
 #[test]
 fn the_unit_tangent_bump_fails_the_reference() {
-    let source = punos::DEFAULT_SHADER;
-    assert_eq!(source.matches(METRIC_LINE).count(), 1, "the metric line");
-    let old = punos::shader::compile(
-        "weave.wgsl",
-        &source.replace(METRIC_LINE, UNIT_TANGENT_LINE),
-    )
-    .expect("the unit-tangent variant compiles");
+    let old = common::with_library_edit("entry.wgsl", METRIC_LINE, UNIT_TANGENT_LINE);
     let case = cases()
         .into_iter()
         .find(|c| c.mesh == MeshKind::Sphere)

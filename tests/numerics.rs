@@ -5,9 +5,9 @@
 mod common;
 
 use proptest::prelude::*;
-use punos::phase;
 use punos::measure::error::bad_pixels;
 use punos::mesh::MeshKind;
+use punos::phase;
 use punos::robustness;
 use punos::scene::Scene;
 use punos::shader::{ParamKind, ParamLayout, ParamValue, ParamValues};

@@ -2,8 +2,8 @@
 
 mod common;
 
-use punos::phase;
 use punos::mesh::MeshKind;
+use punos::phase;
 use punos::scene::Scene;
 use punos::shader::ParamValue;
 use punos::weave::{self, WeaveParams};
@@ -259,8 +259,7 @@ fn probe_phase_keeps_its_bound_at_the_range_ends() {
 #[test]
 fn probe_refuses_points_beyond_the_phase_precision() {
     let scene = scene_with(&[("so", 1e5), ("sa", 1e-3)]);
-    let k = WeaveParams::of(&scene.params, &common::shared().shader.layout)
-        .cycles_per_unit()[0]
+    let k = WeaveParams::of(&scene.params, &common::shared().shader.layout).cycles_per_unit()[0]
         .to_f64();
     let limit = (phase::MAX_PHASE_CYCLES / k) as f32;
     let e = common::renderer()

@@ -12,9 +12,9 @@
 //   . X X X X
 
 struct Weave {
-    // @ui label="Warp threads per unit" range=0.001..100000 default=24 log
+    // @ui label="Warp threads per unit" range=0.001..100000 default=12 log
     warp_density: f32,
-    // @ui label="Weft threads per unit" range=0.001..100000 default=24 log
+    // @ui label="Weft threads per unit" range=0.001..100000 default=12 log
     weft_density: f32,
     // @ui label="Sink under a crossing" range=0..1 default=0.45
     depth: f32,

@@ -342,11 +342,7 @@ mod tests {
         );
         let shader = crate::shader::compile("weave.wgsl", &src).unwrap();
         let cs = controls(&shader.layout);
-        let last = cs
-            .iter()
-            .find(|c| c.name == "r")
-            .unwrap()
-            .offset;
+        let last = cs.iter().find(|c| c.name == "r").unwrap().offset;
         let sheen = cs.iter().find(|c| c.name == "sheen").unwrap();
         assert_eq!((sheen.offset, &sheen.widget), (last + 4, &Widget::Checkbox));
         let tint = cs.iter().find(|c| c.name == "tint").unwrap();

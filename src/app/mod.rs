@@ -315,7 +315,7 @@ impl PunosApp {
     fn load_preset(&mut self, name: &str, text: &str) {
         // A preset of a shipped weave brings that weave along.
         if let Ok(Some(p)) = scene_file::pattern_named(text.as_bytes()) {
-            match crate::pattern_named(&p) {
+            match crate::Pattern::named(&p) {
                 Some(pattern) if self.reload.good().user_source != pattern.source => {
                     self.select_pattern(pattern)
                 }

@@ -12,9 +12,9 @@
 
 use crate::gpu::{RenderError, Renderer};
 use crate::mesh::MeshKind;
+use crate::phase::{self, Repeat};
 use crate::scene::Scene;
 use crate::shader::{ParamError, ParamValue};
-use crate::phase::{self, Repeat};
 use crate::weave::{self, WeaveParams};
 use rand::{Rng, SeedableRng};
 
@@ -82,7 +82,10 @@ pub fn measure(
     reduced.set_param(&layout, "phase_mode", &ParamValue::Text("reduced".into()))?;
     let mut naive = reduced.clone();
     naive.set_param(&layout, "phase_mode", &ParamValue::Text("naive".into()))?;
-    let shader = renderer.shader().ok_or(crate::gpu::RenderError::NoShader)?.clone();
+    let shader = renderer
+        .shader()
+        .ok_or(crate::gpu::RenderError::NoShader)?
+        .clone();
     let k_exact = Repeat::of(&shader, &reduced.params).frequency[0];
     let p = WeaveParams::of(&reduced.params, &layout);
     let pieces = phase::cycle_pieces(k_exact);
@@ -180,7 +183,10 @@ pub fn measure_range_ends(
     samples: usize,
 ) -> Result<Vec<RangeEndRow>, PhaseError> {
     let layout = renderer.layout()?;
-    let shader = renderer.shader().ok_or(crate::gpu::RenderError::NoShader)?.clone();
+    let shader = renderer
+        .shader()
+        .ok_or(crate::gpu::RenderError::NoShader)?
+        .clone();
     let mut rng = rand::rngs::StdRng::seed_from_u64(0x5eed);
     let mut rows = Vec::new();
     for so in [1e-3, 1e5] {

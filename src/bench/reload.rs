@@ -93,14 +93,17 @@ pub struct Report {
     pub samples: Vec<Sample>,
 }
 
-/// The shader with the fragment's final colour nudged by `i` (a new pipeline every save,
-/// the same picture to the eye).
+/// The weave file with its yarn colour nudged by `i` (a new pipeline every save, the same
+/// picture to the eye).
 fn variant(i: usize) -> String {
-    let needle = "return vec4<f32>(colour, 1.0);";
+    let needle = "return select(params.weave.weft_color, params.weave.warp_color, warp);";
     assert!(crate::DEFAULT_SHADER.contains(needle), "bench marker moved");
     crate::DEFAULT_SHADER.replacen(
         needle,
-        &format!("return vec4<f32>(colour * (1.0 + {}e-9), 1.0);", i + 1),
+        &format!(
+            "return select(params.weave.weft_color, params.weave.warp_color, warp) * (1.0 + {}e-9);",
+            i + 1
+        ),
         1,
     )
 }

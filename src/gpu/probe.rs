@@ -4,8 +4,8 @@
 use super::error::RenderError;
 use super::readback::read_buffer;
 use super::renderer::{FrameUniform, ProbeParts, Renderer};
-use crate::scene::Scene;
 use crate::phase::{self, Repeat};
+use crate::scene::Scene;
 use wgpu::util::DeviceExt;
 
 /// f_wn and its gradient at one point, as the GPU computed them.
@@ -60,13 +60,17 @@ impl Renderer {
     pub fn check_plain_weave(&mut self, scene: &Scene) -> Result<Result<(), String>, RenderError> {
         let shader = self.shader().ok_or(RenderError::NoShader)?.clone();
         if shader.pattern.analytic.is_none() {
-            return Ok(Err("the weave file claims no analytic filter (`@pattern analytic=`)".into()));
+            return Ok(Err(
+                "the weave file claims no analytic filter (`@pattern analytic=`)".into(),
+            ));
         }
         let points = check_points();
         let diffs = match self.run_points(crate::shader::PLAIN_WEAVE_CHECK, scene, &points) {
             Ok(d) => d,
             Err(RenderError::Unsupported(why)) => {
-                return Ok(Err(format!("the check of the analytic filter cannot run here: {why}")))
+                return Ok(Err(format!(
+                    "the check of the analytic filter cannot run here: {why}"
+                )))
             }
             Err(e) => return Err(e),
         };

@@ -6,9 +6,9 @@ use super::error::{BuildError, RenderError};
 use super::readback::TextureReadback;
 use super::timing::{FrameTiming, GpuTimer};
 use crate::mesh::{FrameVertex, Mesh, MeshKind, PlainVertex, TANGENT_ATTRIBUTES};
+use crate::phase::{self, Repeat};
 use crate::scene::Scene;
 use crate::shader::{CompiledShader, ParamValue, ParamValues};
-use crate::phase::{self, Repeat};
 use std::collections::HashMap;
 use web_time::Instant;
 use wgpu::util::DeviceExt;
@@ -34,7 +34,12 @@ impl FrameUniform {
     /// The per-frame constants of `scene` at the given aspect ratio. `wraps` are the mesh's
     /// closing lengths along x and y: the repeat is snapped to whole repeats over them, so
     /// the pattern meets itself at the seams.
-    pub fn new(scene: &Scene, shader: &CompiledShader, aspect: f32, wraps: [Option<f32>; 2]) -> Self {
+    pub fn new(
+        scene: &Scene,
+        shader: &CompiledShader,
+        aspect: f32,
+        wraps: [Option<f32>; 2],
+    ) -> Self {
         let repeat = Repeat::of(shader, &scene.params).on_surface(wraps.map(|w| w.map(f64::from)));
         let [kx, ky] = repeat.frequency;
         let offset = |name: &str| shader.layout.float(&scene.params, name).unwrap_or(0.0) as f64;
@@ -207,7 +212,11 @@ pub struct Substitution {
 
 impl std::fmt::Display for Substitution {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "asked {}, drawn {}: {}", self.asked, self.drawn, self.why)
+        write!(
+            f,
+            "asked {}, drawn {}: {}",
+            self.asked, self.drawn, self.why
+        )
     }
 }
 
@@ -1238,7 +1247,10 @@ impl Renderer {
 
     /// The pipeline of compute entry point `entry` for the drawing shader (built on first use)
     /// and what it binds.
-    pub(super) fn probe_parts(&mut self, entry: &'static str) -> Result<ProbeParts<'_>, RenderError> {
+    pub(super) fn probe_parts(
+        &mut self,
+        entry: &'static str,
+    ) -> Result<ProbeParts<'_>, RenderError> {
         let active = self.active.as_ref().ok_or(RenderError::NoShader)?;
         let limits = self.device.limits();
         if limits.max_storage_buffers_per_shader_stage < 2

@@ -43,7 +43,9 @@ pub enum AnnotationError {
 }
 
 /// Splits `key=value key="quoted value" flag` into pairs.
-pub(super) fn annotation_tokens(text: &str) -> Result<Vec<(String, Option<String>)>, AnnotationError> {
+pub(super) fn annotation_tokens(
+    text: &str,
+) -> Result<Vec<(String, Option<String>)>, AnnotationError> {
     let mut out = Vec::new();
     let mut chars = text.chars().peekable();
     loop {

@@ -61,6 +61,19 @@ pub fn library() -> Vec<SourceFile> {
         .collect()
 }
 
+/// The library with `from` replaced by `to` (once) in the module whose name ends with
+/// `module`; None where that module has no `from`. For tests and benchmarks that compile a
+/// variant of the renderer's machinery.
+pub fn library_edited(module: &str, from: &str, to: &str) -> Option<Vec<SourceFile>> {
+    let mut files = library();
+    let file = files.iter_mut().find(|f| f.name.ends_with(module))?;
+    if !file.text.contains(from) {
+        return None;
+    }
+    file.text = file.text.replacen(from, to, 1);
+    Some(files)
+}
+
 /// The program and where each of its files starts in it.
 #[derive(Clone, Debug)]
 pub struct Composed {
@@ -109,7 +122,10 @@ impl Composed {
     /// Where byte `offset` of the program was written.
     pub fn place(&self, offset: usize) -> Place<'_> {
         let offset = offset.min(self.text.len().saturating_sub(1));
-        let i = self.starts.partition_point(|&s| s <= offset).saturating_sub(1);
+        let i = self
+            .starts
+            .partition_point(|&s| s <= offset)
+            .saturating_sub(1);
         let file = &self.files[i];
         let local = (offset - self.starts[i]).min(file.text.len());
         let before = &file.text[..floor_char_boundary(&file.text, local)];
@@ -147,9 +163,16 @@ impl Composed {
     ) -> Diagnostic {
         let message = message.into();
         let p = self.place(range.start);
-        let file = &self.files.iter().find(|f| f.name == p.file).expect("placed").text;
+        let file = &self
+            .files
+            .iter()
+            .find(|f| f.name == p.file)
+            .expect("placed")
+            .text;
         let line_start = file[..p.offset].rfind('\n').map_or(0, |n| n + 1);
-        let line_end = file[p.offset..].find('\n').map_or(file.len(), |n| p.offset + n);
+        let line_end = file[p.offset..]
+            .find('\n')
+            .map_or(file.len(), |n| p.offset + n);
         let line_text = &file[line_start..line_end];
         let width = (range.end.saturating_sub(range.start))
             .clamp(1, line_end.saturating_sub(p.offset).max(1));
@@ -198,7 +221,10 @@ mod tests {
             vec![file("lib/x.wgsl", "x\n\nyz\n")],
         );
         let at = |needle: &str| c.place(c.text.find(needle).unwrap());
-        assert_eq!((at("bc").file, at("bc").line, at("bc").column), ("user.wgsl", 2, 1));
+        assert_eq!(
+            (at("bc").file, at("bc").line, at("bc").column),
+            ("user.wgsl", 2, 1)
+        );
         assert_eq!(c.place(c.text.find("bc").unwrap() + 1).column, 2);
         let yz = at("yz");
         assert_eq!((yz.file, yz.line, yz.column), ("lib/x.wgsl", 3, 1));

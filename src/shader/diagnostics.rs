@@ -33,12 +33,9 @@ impl Diagnostic {
 
     /// naga's parse error, placed in the file (user's or library's) it points into.
     pub fn from_parse_error(program: &Composed, err: &naga::front::wgsl::ParseError) -> Self {
-        let (span, label) = err
-            .labels()
-            .next()
-            .map_or((0..0, ""), |(span, label)| {
-                (span.to_range().unwrap_or(0..0), label)
-            });
+        let (span, label) = err.labels().next().map_or((0..0, ""), |(span, label)| {
+            (span.to_range().unwrap_or(0..0), label)
+        });
         program.at_span(span, err.message(), label)
     }
 
@@ -57,9 +54,7 @@ impl Diagnostic {
             cause = inner.source();
         }
         match err.spans().next() {
-            Some((span, label)) => {
-                program.at_span(span.to_range().unwrap_or(0..0), message, label)
-            }
+            Some((span, label)) => program.at_span(span.to_range().unwrap_or(0..0), message, label),
             None => Diagnostic::at(&program.user().name, 1, 1, message),
         }
     }

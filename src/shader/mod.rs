@@ -118,6 +118,10 @@ fn compile_unguarded(
             ),
         )]);
     }
+    let missing = missing_interface(&user);
+    if !missing.is_empty() {
+        return Err(missing);
+    }
     let user_source = user.text.clone();
     let program = Composed::new(user, library);
     let module = naga::front::wgsl::parse_str(&program.text)
@@ -137,6 +141,48 @@ fn compile_unguarded(
         layout,
         pattern,
     })
+}
+
+/// What the library calls in the weave file (`shaders/lib/bindings.wgsl` says what each is).
+const INTERFACE: [(&str, &str); 3] = [
+    (
+        "struct Weave",
+        "struct Weave { ... }: the weave's parameters",
+    ),
+    (
+        "fn weave_pattern",
+        "fn weave_pattern(t: vec2<f32>) -> Yarn: the weave over one repeat",
+    ),
+    (
+        "fn yarn_colour",
+        "fn yarn_colour(warp: bool) -> vec3<f32>: a thread's colour",
+    ),
+];
+
+/// The parts of the pattern interface the weave file does not declare, each an error in it
+/// (caught before naga, which would report them where the library uses them).
+fn missing_interface(user: &SourceFile) -> Vec<Diagnostic> {
+    let declares = |needle: &str| {
+        user.text.lines().any(|line| {
+            let code = line.split("//").next().unwrap_or_default();
+            code.match_indices(needle).any(|(at, _)| {
+                let next = code[at + needle.len()..].chars().next();
+                !next.is_some_and(|c| c.is_alphanumeric() || c == '_')
+            })
+        })
+    };
+    INTERFACE
+        .iter()
+        .filter(|(needle, _)| !declares(needle))
+        .map(|(_, what)| {
+            Diagnostic::at(
+                &user.name,
+                1,
+                1,
+                format!("the weave file must declare `{what}` (see the top of shaders/weave.wgsl)"),
+            )
+        })
+        .collect()
 }
 
 pub fn source_hash(source: &str) -> String {
@@ -236,7 +282,10 @@ fn check_contract(
 }
 
 /// The weave file's `// @pattern` line, its names checked against the f32 parameters.
-fn pattern_declaration(program: &Composed, layout: &ParamLayout) -> Result<PatternDecl, Diagnostic> {
+fn pattern_declaration(
+    program: &Composed,
+    layout: &ParamLayout,
+) -> Result<PatternDecl, Diagnostic> {
     let user = &program.user().text;
     let (at, text) = pattern_decl::pattern_line(user)
         .map_err(|e| program.at(program.find("fn weave_pattern").unwrap_or(0), e.to_string()))?;
@@ -357,11 +406,14 @@ mod tests {
 
     /// The library with `from` replaced by `to` in `file`, and that file's new text.
     fn library_with(file: &str, from: &str, to: &str) -> (Vec<SourceFile>, String) {
-        let mut library = compose::library();
-        let f = library.iter_mut().find(|f| f.name.ends_with(file)).unwrap();
-        assert!(f.text.contains(from), "{from:?} not in {file}");
-        f.text = f.text.replacen(from, to, 1);
-        let text = f.text.clone();
+        let library = compose::library_edited(file, from, to)
+            .unwrap_or_else(|| panic!("{from:?} not in {file}"));
+        let text = library
+            .iter()
+            .find(|f| f.name.ends_with(file))
+            .unwrap()
+            .text
+            .clone();
         (library, text)
     }
 
@@ -373,7 +425,11 @@ mod tests {
     }
 
     /// The shipped weave file with the library edited.
-    fn compile_library_edit(file: &str, from: &str, to: &str) -> (Result<CompiledShader, Vec<Diagnostic>>, String) {
+    fn compile_library_edit(
+        file: &str,
+        from: &str,
+        to: &str,
+    ) -> (Result<CompiledShader, Vec<Diagnostic>>, String) {
         let (library, text) = library_with(file, from, to);
         (compile_files(seed(), library), text)
     }
@@ -478,7 +534,11 @@ mod tests {
         );
         let errs = errs.unwrap_err();
         assert_eq!(errs[0].file, "shaders/lib/bindings.wgsl", "{errs:?}");
-        assert_eq!(errs[0].line, line_of(&lib, "options=none|bandlimit"), "{errs:?}");
+        assert_eq!(
+            errs[0].line,
+            line_of(&lib, "options=none|bandlimit"),
+            "{errs:?}"
+        );
         assert!(errs[0].message.contains("aa_mode"), "{errs:?}");
 
         let src = crate::DEFAULT_SHADER.replace("effect=thread_colors", "effect=nothing");
@@ -502,7 +562,8 @@ mod tests {
         assert_eq!(errs[0].column, 1);
         assert!(errs[0].message.contains("must be 2u"), "{errs:?}");
         // An option renamed in the list but not in the shader (and the other way round).
-        let (errs, lib) = compile_library_edit("bindings.wgsl", "|duff default=uv", "|duf default=uv");
+        let (errs, lib) =
+            compile_library_edit("bindings.wgsl", "|duff default=uv", "|duf default=uv");
         let errs = errs.unwrap_err();
         assert!(
             errs.iter()
@@ -539,14 +600,32 @@ mod tests {
     #[test]
     fn errors_land_in_the_file_that_has_them() {
         // In the weave file: its own name, line and column, and its own line quoted.
-        let src = crate::DEFAULT_SHADER.replacen("let r = params.weave.r;", "let r = params.weave.r - ;", 1);
+        let src = crate::DEFAULT_SHADER.replacen(
+            "let r = params.weave.r;",
+            "let r = params.weave.r - ;",
+            1,
+        );
         let errs = compile("shaders/weave.wgsl", &src).unwrap_err();
         assert_eq!(errs[0].file, "shaders/weave.wgsl", "{errs:?}");
         assert_eq!(errs[0].line, line_of(&src, "params.weave.r - ;"));
-        assert_eq!(errs[0].column, 1 + src.lines().nth(errs[0].line as usize - 1).unwrap().find("- ;").unwrap() as u32 + 2);
-        assert!(errs[0].snippet.contains("params.weave.r - ;"), "{}", errs[0].snippet);
+        assert_eq!(
+            errs[0].column,
+            1 + src
+                .lines()
+                .nth(errs[0].line as usize - 1)
+                .unwrap()
+                .find("- ;")
+                .unwrap() as u32
+                + 2
+        );
+        assert!(
+            errs[0].snippet.contains("params.weave.r - ;"),
+            "{}",
+            errs[0].snippet
+        );
         // In a library module: that module's name and line.
-        let (errs, lib) = compile_library_edit("waves.wgsl", "let x_lo = x - x_hi;", "let x_lo = x - ;");
+        let (errs, lib) =
+            compile_library_edit("waves.wgsl", "let x_lo = x - x_hi;", "let x_lo = x - ;");
         let errs = errs.unwrap_err();
         assert_eq!(errs[0].file, "shaders/lib/waves.wgsl", "{errs:?}");
         assert_eq!(errs[0].line, line_of(&lib, "x - ;"));
@@ -554,7 +633,11 @@ mod tests {
         // A validation error (an unknown name) in the weave file.
         let src = crate::DEFAULT_SHADER.replacen("abs(e.x)", "abs(e.q)", 1);
         let errs = compile("shaders/weave.wgsl", &src).unwrap_err();
-        assert_eq!((errs[0].file.as_str(), errs[0].line), ("shaders/weave.wgsl", line_of(&src, "abs(e.q)")), "{errs:?}");
+        assert_eq!(
+            (errs[0].file.as_str(), errs[0].line),
+            ("shaders/weave.wgsl", line_of(&src, "abs(e.q)")),
+            "{errs:?}"
+        );
     }
 
     #[test]
@@ -568,7 +651,12 @@ mod tests {
         assert!(errs[0].message.contains("@pattern"), "{errs:?}");
         // A renamed parameter that the frequency still names.
         let (errs, src) = drop("    so: f32,", "    scale: f32,");
-        assert!(errs.iter().any(|e| e.message.contains("`so` is not an f32 field") && e.line == line_of(&src, "// @pattern frequency_x")), "{errs:?}");
+        assert!(
+            errs.iter()
+                .any(|e| e.message.contains("`so` is not an f32 field")
+                    && e.line == line_of(&src, "// @pattern frequency_x")),
+            "{errs:?}"
+        );
         // Renamed in both places, it compiles, and the frequency follows the new name.
         let src = crate::DEFAULT_SHADER
             .replacen("    so: f32,", "    scale: f32,", 1)
@@ -593,7 +681,11 @@ mod tests {
         );
         let errs = errs.unwrap_err();
         let line = line_of(&lib, "range=10..0");
-        assert_eq!((errs[0].file.as_str(), errs[0].line), ("shaders/lib/bindings.wgsl", line), "{errs:?}");
+        assert_eq!(
+            (errs[0].file.as_str(), errs[0].line),
+            ("shaders/lib/bindings.wgsl", line),
+            "{errs:?}"
+        );
     }
 
     #[test]

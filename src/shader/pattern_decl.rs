@@ -44,7 +44,9 @@ pub enum PatternDeclError {
     Threads(String),
     #[error("`analytic={0}`: the only analytic filter is `plain_weave`")]
     UnknownAnalytic(String),
-    #[error("`analytic=plain_weave` needs `roundness=\"EXPR\"` and `threads=2,2` (the plain weave's)")]
+    #[error(
+        "`analytic=plain_weave` needs `roundness=\"EXPR\"` and `threads=2,2` (the plain weave's)"
+    )]
     PlainWeaveShape,
     #[error(transparent)]
     Annotation(#[from] super::annotation::AnnotationError),
@@ -318,10 +320,18 @@ mod tests {
                 name: "q".into()
             }
         );
-        assert!(matches!(err(r#"frequency_x="so" frequency_y="so" threads=0,2"#), PatternDeclError::Threads(_)));
-        assert!(matches!(err(r#"frequency_x="so" threads=2,2"#), PatternDeclError::MissingKey(_)));
+        assert!(matches!(
+            err(r#"frequency_x="so" frequency_y="so" threads=0,2"#),
+            PatternDeclError::Threads(_)
+        ));
+        assert!(matches!(
+            err(r#"frequency_x="so" threads=2,2"#),
+            PatternDeclError::MissingKey(_)
+        ));
         assert_eq!(
-            err(r#"frequency_x="so" frequency_y="so" threads=4,4 analytic=plain_weave roundness="r""#),
+            err(
+                r#"frequency_x="so" frequency_y="so" threads=4,4 analytic=plain_weave roundness="r""#
+            ),
             PatternDeclError::PlainWeaveShape
         );
         assert_eq!(pattern_line("x\n"), Err(PatternDeclError::Missing));

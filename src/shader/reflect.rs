@@ -8,10 +8,10 @@
 use super::annotation::{
     annotations_in, effect_annotations, parse_annotation, Annotation, AnnotationError,
 };
+use super::compose::Composed;
 use super::params::{
     EffectField, ParamField, ParamKind, ParamLayout, ParamValue, PATH_OVERRIDE, TANGENTS_OVERRIDE,
 };
-use super::compose::Composed;
 use super::Diagnostic;
 
 /// What is wrong with one annotated field or effect (the caller adds where and which).
@@ -75,8 +75,7 @@ pub fn reflect_effects(
         });
         match reflect_effect(module, o, &name, &text) {
             Ok(effect) => effects.push(effect),
-            Err(e) => errors.push(program.at(at, format!("effect `{name}`: {e}"),
-            )),
+            Err(e) => errors.push(program.at(at, format!("effect `{name}`: {e}"))),
         }
     }
     if errors.is_empty() {
@@ -215,7 +214,15 @@ fn struct_fields(
     let annotations = annotations_in(&program.text, t.name.as_deref().unwrap_or_default());
     for m in members {
         if matches!(module.types[m.ty].inner, naga::TypeInner::Struct { .. }) {
-            struct_fields(program, module, m.ty, base + m.offset, effects, fields, errors);
+            struct_fields(
+                program,
+                module,
+                m.ty,
+                base + m.offset,
+                effects,
+                fields,
+                errors,
+            );
             continue;
         }
         let name = m.name.clone().unwrap_or_default();

@@ -180,7 +180,11 @@ mod tests {
         assert!(r.offer(crate::DEFAULT_SHADER, Origin::File).is_none());
         assert_eq!(r.status(), Status::Current);
 
-        let broken = crate::DEFAULT_SHADER.replacen("let r = params.weave.r;", "let r = params.weave.r - ;", 1);
+        let broken = crate::DEFAULT_SHADER.replacen(
+            "let r = params.weave.r;",
+            "let r = params.weave.r - ;",
+            1,
+        );
         let line = broken.lines().position(|l| l.contains("r - ;")).unwrap() as u32 + 1;
         assert!(r.offer(&broken, Origin::Editor).is_none());
         assert_eq!(r.status(), Status::Broken);
@@ -190,7 +194,8 @@ mod tests {
         assert_eq!(r.good().hash, first_hash, "the last good shader stays");
         assert_eq!(r.errors_text(), broken);
 
-        let fixed = crate::DEFAULT_SHADER.replace("default=0.78,0.66,0.36", "default=0.7,0.66,0.36");
+        let fixed =
+            crate::DEFAULT_SHADER.replace("default=0.78,0.66,0.36", "default=0.7,0.66,0.36");
         let next = r.offer(&fixed, Origin::File).expect("compiles");
         r.accept(next);
         assert_eq!(r.status(), Status::Current);
@@ -202,7 +207,8 @@ mod tests {
     #[test]
     fn a_gpu_refusal_keeps_the_old_shader() {
         let mut r = Reload::new("weave.wgsl", initial());
-        let text = crate::DEFAULT_SHADER.replace("default=0.78,0.66,0.36", "default=0.75,0.66,0.36");
+        let text =
+            crate::DEFAULT_SHADER.replace("default=0.78,0.66,0.36", "default=0.75,0.66,0.36");
         let candidate = r.offer(&text, Origin::File).unwrap();
         r.reject(&candidate, "device lost".into());
         assert_eq!(r.status(), Status::Broken);
@@ -219,7 +225,8 @@ mod tests {
             .is_none());
         assert_eq!(builds, 0, "the same text builds nothing");
 
-        let text = crate::DEFAULT_SHADER.replace("default=0.78,0.66,0.36", "default=0.72,0.66,0.36");
+        let text =
+            crate::DEFAULT_SHADER.replace("default=0.78,0.66,0.36", "default=0.72,0.66,0.36");
         let (compiled, built_on) = r
             .offer_while(&text, Origin::File, std::thread::current)
             .expect("compiles");

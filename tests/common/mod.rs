@@ -35,3 +35,14 @@ pub fn renderer() -> MutexGuard<'static, Renderer> {
     let guard = shared().renderer.lock().unwrap_or_else(|p| p.into_inner());
     guard
 }
+
+/// The shipped weave file composed with a library whose `module` has `from` replaced by `to`.
+pub fn with_library_edit(module: &str, from: &str, to: &str) -> CompiledShader {
+    let library = shader::compose::library_edited(module, from, to)
+        .unwrap_or_else(|| panic!("{from:?} is not in {module}"));
+    let user = shader::SourceFile {
+        name: "shaders/weave.wgsl".into(),
+        text: punos::DEFAULT_SHADER.into(),
+    };
+    shader::compile_files(user, library).unwrap_or_else(|e| panic!("{e:?}"))
+}
