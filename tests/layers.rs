@@ -4,7 +4,8 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
-/// Each top-level module of the library and its layer (0: the crates under `crates/`).
+/// Each top-level module of the library and its layer (0: the crates under `crates/`); `cli`
+/// is the binary's.
 const LAYERS: &[(&str, u32)] = &[
     ("serve", 0),
     ("double_double", 1),
@@ -25,6 +26,7 @@ const LAYERS: &[(&str, u32)] = &[
     ("app", 3),
     ("web", 3),
     ("bench", 3),
+    ("cli", 3),
 ];
 
 fn layer(module: &str) -> u32 {

@@ -1,0 +1,83 @@
+//! `punos app`: the playground window.
+
+use super::scene_from_file;
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Args, Default)]
+pub struct AppArgs {
+    /// The shader file to watch and edit.
+    #[arg(long, default_value = punos::DEFAULT_SHADER_PATH)]
+    pub shader: PathBuf,
+    /// Open with the scene of a punos screenshot (PNG) or a preset (TOML).
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+    /// Window inner size in points, WIDTHxHEIGHT.
+    #[arg(long, default_value = "1400x860")]
+    pub size: String,
+    /// Once the viewport first shows the scene, write its rectangle (window pixels) and the
+    /// scene there as JSON: for scripts that photograph the window.
+    #[arg(long)]
+    pub ready_file: Option<PathBuf>,
+}
+
+fn parse_size(text: &str) -> Result<[f32; 2]> {
+    let (w, h) = text
+        .split_once('x')
+        .with_context(|| format!("size `{text}` is not WIDTHxHEIGHT"))?;
+    let side = |s: &str| -> Result<f32> {
+        let v: f32 = s.trim().parse().with_context(|| format!("size `{text}`"))?;
+        if !(100.0..=16384.0).contains(&v) {
+            bail!("size `{text}`: each side must be in 100..16384");
+        }
+        Ok(v)
+    };
+    Ok([side(w)?, side(h)?])
+}
+
+pub fn run(args: AppArgs) -> Result<()> {
+    use punos::source::FileSource;
+    let size = parse_size(&args.size)?;
+    let mut options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title("punos")
+            .with_inner_size(size)
+            .with_drag_and_drop(true),
+        renderer: eframe::Renderer::Wgpu,
+        centered: true,
+        ..Default::default()
+    };
+    // Timestamp queries where the adapter has them, so the status line shows GPU pass time.
+    if let eframe::egui_wgpu::WgpuSetup::CreateNew(setup) = &mut options.wgpu_options.wgpu_setup {
+        let base = setup.device_descriptor.clone();
+        setup.device_descriptor = std::sync::Arc::new(move |adapter| {
+            let mut descriptor = base(adapter);
+            descriptor.required_features |= adapter.features() & wgpu::Features::TIMESTAMP_QUERY;
+            descriptor
+        });
+    }
+    eframe::run_native(
+        "punos",
+        options,
+        Box::new(move |cc| {
+            let ctx = cc.egui_ctx.clone();
+            let source = FileSource::new(&args.shader, Box::new(move || ctx.request_repaint()))?;
+            let mut app = punos::app::PunosApp::new(cc, Box::new(source));
+            if let Some(path) = &args.scene {
+                let shader = app.shader().clone();
+                app.set_scene(scene_from_file(path, &shader)?)?;
+            }
+            if let Some(path) = args.ready_file.clone() {
+                app.on_shown(move |shown| {
+                    let json = serde_json::to_string(shown).expect("serialises");
+                    if let Err(e) = std::fs::write(&path, json) {
+                        eprintln!("error: writing {}: {e}", path.display());
+                    }
+                });
+            }
+            Ok(Box::new(app))
+        }),
+    )
+    .map_err(|e| anyhow::anyhow!("the window did not open: {e}"))
+}

@@ -1,0 +1,214 @@
+//! `punos check`: the visual regression gate over goldens, then the numerics gate.
+
+use super::progress::Progress;
+use super::validate::{print_diagnostics, Format};
+use super::{gpu_with, not_compiled, report, shader_source, ShaderArg};
+use anyhow::{bail, Result};
+use clap::{Args, ValueEnum};
+use punos::shader::{self, CompiledShader};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum CheckFormat {
+    Text,
+    /// Failures also as GitHub Actions workflow commands (`::error file=GOLDEN::...`).
+    Github,
+}
+
+#[derive(Args)]
+pub struct CheckArgs {
+    /// The folder of golden PNGs (punos screenshots: each carries its scene).
+    #[arg(long)]
+    golden: PathBuf,
+    /// Where heat maps and golden | now | diff pictures of failures go.
+    #[arg(long, default_value = "check-out")]
+    out: PathBuf,
+    /// SSIM (worst channel) below which a golden fails.
+    #[arg(long, default_value_t = punos::check::MIN_SSIM)]
+    threshold: f64,
+    /// RMSE (worst channel, 0..1) above which a golden fails.
+    #[arg(long, default_value_t = punos::check::MAX_RMSE)]
+    max_rmse: f64,
+    /// Rewrite every golden from its scene with the current shader.
+    #[arg(long)]
+    bless: bool,
+    #[arg(long, value_enum, default_value_t = CheckFormat::Text)]
+    format: CheckFormat,
+    #[command(flatten)]
+    shader: ShaderArg,
+}
+
+/// Exit status 0: all pass, 1: any fails, 2: cannot run.
+pub fn run(args: &CheckArgs) -> ExitCode {
+    match run_check(args) {
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(1),
+        Err(e) => {
+            let message = report(&e);
+            if args.format == CheckFormat::Github {
+                let at = punos::github::Location {
+                    title: Some("punos check cannot run".into()),
+                    ..Default::default()
+                };
+                println!(
+                    "{}",
+                    punos::github::command(punos::github::Level::Error, &at, &message)
+                );
+            }
+            eprintln!("error: {message}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// The gate; `Ok(false)` where a golden or a hard case fails.
+fn run_check(args: &CheckArgs) -> Result<bool> {
+    use punos::check;
+    use punos::github::{self, Level, Location};
+    if !(args.threshold > 0.0 && args.threshold <= 1.0) {
+        bail!("--threshold {}: an SSIM floor is in (0, 1]", args.threshold);
+    }
+    if !(0.0..=1.0).contains(&args.max_rmse) {
+        bail!("--max-rmse {}: an RMSE bound is in [0, 1]", args.max_rmse);
+    }
+    let floors = check::Floors {
+        min_ssim: args.threshold,
+        max_rmse: args.max_rmse,
+    };
+    let (label, source) = shader_source(&args.shader)?;
+    let shader = shader::compile(&label, &source).map_err(|diagnostics| {
+        if args.format == CheckFormat::Github {
+            print_diagnostics(&diagnostics, Format::Github);
+        }
+        not_compiled(&diagnostics)
+    })?;
+    let paths = check::golden_paths(&args.golden)?;
+    let (_gpu, mut renderer) = gpu_with(&shader)?;
+    let annotate = |file: &Path, title: &str, message: &str| {
+        if args.format == CheckFormat::Github {
+            let at = Location {
+                file: Some(file.display().to_string()),
+                title: Some(title.to_string()),
+                ..Default::default()
+            };
+            println!("{}", github::command(Level::Error, &at, message));
+        }
+    };
+    let failed = check_goldens(args, &mut renderer, &shader, &paths, floors, &annotate)?;
+    let bad = numerics_gate(&mut renderer, &shader, &label, &annotate)?;
+    Ok(failed == 0 && bad == 0)
+}
+
+/// Where `check` reports a failure: a workflow command under `--format github`.
+type Annotate<'a> = dyn Fn(&Path, &str, &str) + 'a;
+
+/// Re-renders (or, with `--bless`, rewrites) every golden; returns how many failed.
+fn check_goldens(
+    args: &CheckArgs,
+    renderer: &mut punos::gpu::Renderer,
+    shader: &CompiledShader,
+    paths: &[PathBuf],
+    floors: punos::check::Floors,
+    annotate: &Annotate,
+) -> Result<usize> {
+    use punos::check::{self, CheckError, Golden};
+    let started = Instant::now();
+    let mut failed = 0;
+    let mut progress = Progress::new("goldens", paths.len() as u64);
+    for (i, path) in paths.iter().enumerate() {
+        let golden = match Golden::read(path, &shader.layout) {
+            Ok(golden) => golden,
+            // The shader no longer takes the golden's scene: the change broke it.
+            Err(CheckError::Scene {
+                source: source @ punos::scene_file::SceneFileError::Invalid(_),
+                ..
+            }) => {
+                failed += 1;
+                let message = format!(
+                    "{}: FAILED, its scene does not fit the shader: {source}",
+                    path.display()
+                );
+                progress.println(&message);
+                annotate(path, "visual regression", &message);
+                continue;
+            }
+            Err(e) => return Err(e.into()),
+        };
+        if args.bless {
+            check::bless(renderer, shader, &golden)?;
+            progress.println(&format!("{}: blessed", path.display()));
+        } else {
+            let outcome = check::check_golden(renderer, shader, &golden, floors, &args.out)?;
+            let mut line = outcome.summary(floors);
+            if let (Some(diff), Some(side)) = (&outcome.heatmap, &outcome.side_by_side) {
+                line.push_str(&format!(
+                    "; heat map {}, golden | now | diff {}",
+                    diff.display(),
+                    side.display()
+                ));
+            }
+            progress.println(&line);
+            if !outcome.passed {
+                failed += 1;
+                annotate(path, "visual regression", &line);
+            }
+        }
+        progress.set(i as u64 + 1);
+    }
+    progress.finish();
+    let goldens_s = started.elapsed().as_secs_f64();
+    let verb = if args.bless { "blessed" } else { "checked" };
+    println!(
+        "{verb} {} goldens in {goldens_s:.1} s{}",
+        paths.len(),
+        if failed > 0 {
+            format!(": {failed} FAILED (pictures in {})", args.out.display())
+        } else {
+            String::new()
+        }
+    );
+
+    Ok(failed)
+}
+
+/// The `check` view over the hard-case grid; returns how many cases had a bad pixel.
+fn numerics_gate(
+    renderer: &mut punos::gpu::Renderer,
+    shader: &CompiledShader,
+    label: &str,
+    annotate: &Annotate,
+) -> Result<usize> {
+    use punos::check;
+    let started = Instant::now();
+    let cases = check::numerics_cases(shader)?;
+    let mut bad = Vec::new();
+    let mut progress = Progress::new("hard cases", cases.len() as u64);
+    for (i, case) in cases.iter().enumerate() {
+        if let Some(b) = check::numerics_case(renderer, shader, case)? {
+            bad.push(b);
+        }
+        progress.set(i as u64 + 1);
+    }
+    progress.finish();
+    for b in &bad {
+        let message = format!(
+            "{}: {} pixels non-finite or out of range in the check view",
+            b.what, b.bad_pixels
+        );
+        println!("numerics gate FAILED: {message}");
+        annotate(Path::new(label), "numerics gate", &message);
+    }
+    println!(
+        "numerics gate: {} hard cases through the check view in {:.1} s, {}",
+        cases.len(),
+        started.elapsed().as_secs_f64(),
+        if bad.is_empty() {
+            "all clean".to_string()
+        } else {
+            format!("{} FAILED", bad.len())
+        }
+    );
+    Ok(bad.len())
+}

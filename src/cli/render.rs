@@ -1,0 +1,151 @@
+//! `punos render`: a scene into a PNG, or a turntable into a folder.
+
+use super::progress::Progress;
+use super::{gpu_with, load_shader, not_compiled, scene_from_file, ParamArgs, ShaderArg};
+use anyhow::{Context, Result};
+use clap::Args;
+use punos::mesh::MeshKind;
+use punos::scene::Scene;
+use punos::shader::{self, CompiledShader};
+use std::path::Path;
+use std::time::Instant;
+
+#[derive(Args)]
+pub struct TurntableArgs {
+    /// Render N frames around the camera's target (frame k turned by k*360/N degrees) into
+    /// the folder --out: frame-000.png ... each with its scene, and turntable.png animated.
+    #[arg(long, value_name = "N")]
+    turntable: Option<u32>,
+    /// With --turntable: the light stays fixed, or turns with the camera.
+    #[arg(long, value_enum, default_value_t = punos::turntable::Light::Fixed)]
+    light: punos::turntable::Light,
+    /// With --turntable: frames per second of the animated PNG.
+    #[arg(long, default_value_t = punos::turntable::DEFAULT_FPS)]
+    fps: u32,
+}
+
+/// The shader a scene file is drawn with where no `--shader` is given: the shipped weave it
+/// names (its file in this checkout where there is one, else the copy built in), or the
+/// default weave file.
+fn shader_for_scene(path: &Path) -> Result<CompiledShader> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    let Some(name) =
+        punos::scene_file::pattern_named(&bytes).with_context(|| format!("{}", path.display()))?
+    else {
+        return load_shader(&ShaderArg::default());
+    };
+    let Some(pattern) = punos::Pattern::named(&name) else {
+        let shipped: Vec<&str> = punos::PATTERNS.iter().map(|p| p.name).collect();
+        anyhow::bail!(
+            "{}: the scene names the weave `{name}`, which punos does not ship (it ships {})",
+            path.display(),
+            shipped.join(", ")
+        );
+    };
+    let source =
+        std::fs::read_to_string(pattern.path).unwrap_or_else(|_| pattern.source.to_string());
+    shader::compile(pattern.path, &source).map_err(|diagnostics| not_compiled(&diagnostics))
+}
+
+pub fn run(
+    from: Option<&Path>,
+    mesh: Option<MeshKind>,
+    out: &Path,
+    [width, height]: [u32; 2],
+    turntable: &TurntableArgs,
+    shader_arg: &ShaderArg,
+    params: &ParamArgs,
+) -> Result<()> {
+    let shader = match (from, &shader_arg.shader) {
+        (Some(path), None) => shader_for_scene(path)?,
+        _ => load_shader(shader_arg)?,
+    };
+    let mut scene = match from {
+        Some(path) => scene_from_file(path, &shader)?,
+        None => Scene::new(mesh.unwrap_or(MeshKind::Plane)),
+    };
+    if let Some(mesh) = mesh {
+        scene.mesh = mesh;
+    }
+    params.apply(&shader, &mut scene)?;
+    let (_gpu, mut renderer) = gpu_with(&shader)?;
+    if let Some(frames) = turntable.turntable {
+        return render_turntable(
+            &mut renderer,
+            &shader,
+            &scene,
+            frames,
+            [width, height],
+            turntable,
+            out,
+        );
+    }
+    // What the loaded pattern cannot be drawn with, said before the picture is made.
+    let (_, substitutions) = renderer.drawn_effects(&scene)?;
+    for s in &substitutions {
+        eprintln!("{s}");
+    }
+    let started = Instant::now();
+    let mut progress = Progress::new("tiles", 0);
+    let image = renderer.render_image_progress(&scene, width, height, &mut |done, total| {
+        progress.set_total(total as u64);
+        progress.set(done as u64);
+    })?;
+    progress.finish();
+    let render_ms = started.elapsed().as_secs_f64() * 1e3;
+    // The picture carries its scene, so `render --from` and the app can restore it.
+    let meta = punos::scene_file::ShotMetadata {
+        scene: scene.clone(),
+        shader_hash: shader.hash.clone(),
+        width,
+        height,
+        drawn: substitutions.iter().map(ToString::to_string).collect(),
+    };
+    let png = punos::scene_file::encode_png(&image, &meta)?;
+    std::fs::write(out, png).with_context(|| format!("writing {}", out.display()))?;
+    println!(
+        "rendered {} {width}x{height} to {} in {render_ms:.1} ms (render and read-back)",
+        scene.mesh.name(),
+        out.display()
+    );
+    Ok(())
+}
+
+fn render_turntable(
+    renderer: &mut punos::gpu::Renderer,
+    shader: &CompiledShader,
+    scene: &Scene,
+    frames: u32,
+    [width, height]: [u32; 2],
+    args: &TurntableArgs,
+    out: &Path,
+) -> Result<()> {
+    use punos::turntable;
+    let spec = turntable::Spec {
+        frames,
+        light: args.light,
+        width,
+        height,
+    };
+    let started = Instant::now();
+    let first = turntable::frame(scene, 0, frames, args.light);
+    let mut writer = turntable::Writer::create(out, &first, &shader.hash, spec, args.fps)?;
+    let mut progress = Progress::new("frames", frames as u64);
+    turntable::render(renderer, scene, spec, |k, at, image| -> Result<()> {
+        writer.frame(k, &at, &image)?;
+        progress.set(k as u64 + 1);
+        Ok(())
+    })?;
+    progress.finish();
+    let animation = writer.finish()?;
+    let seconds = started.elapsed().as_secs_f64();
+    println!(
+        "turntable: {frames} frames {width}x{height} of {} in {} and {} in {seconds:.1} s \
+         ({:.0} ms a frame: render, read-back, PNG encoding)",
+        scene.mesh.name(),
+        out.display(),
+        animation.display(),
+        1e3 * seconds / frames as f64
+    );
+    Ok(())
+}
