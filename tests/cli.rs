@@ -538,6 +538,17 @@ fn the_workflow_runs_what_ci_runs_and_it_passes() {
         .filter_map(|l| l.trim().strip_prefix("run: cargo run --quiet -- "))
         .collect();
     assert_eq!(commands.len(), 2, "validate and check");
+    // The loop over the other weaves: the same lines in both files.
+    let trimmed: Vec<&str> = ci.lines().map(str::trim).collect();
+    let looped: Vec<&str> = workflow
+        .lines()
+        .map(str::trim)
+        .filter(|l| l.starts_with("cargo run --quiet -- ") || l.starts_with("for weave in"))
+        .collect();
+    assert_eq!(looped.len(), 3, "the loop over shaders/patterns");
+    for line in looped {
+        assert!(trimmed.contains(&line), "`{line}` is not in .ci/run");
+    }
     for command in &commands {
         let line = format!("cargo run --quiet -- {command}");
         assert!(ci.lines().any(|l| l == line), "`{line}` is not in .ci/run");

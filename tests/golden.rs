@@ -1,6 +1,7 @@
-//! One golden image per mesh (`tests/golden/*.png`), through the same gate as `punos check`:
-//! each golden carries its scene, is drawn again from it and compared by SSIM (not bytes:
-//! drivers round differently). Regenerate with `PUNOS_BLESS=1 cargo test --test golden`.
+//! One golden image per mesh (`tests/golden/*.png`) and per mesh of every other shipped weave
+//! (`tests/golden/<weave>/*.png`), through the same gate as `punos check`: each golden carries
+//! its scene, is drawn again from it and compared by SSIM (not bytes: drivers round
+//! differently). Regenerate with `PUNOS_BLESS=1 cargo test --test golden`.
 
 mod common;
 
@@ -39,6 +40,43 @@ fn check_all(
             check::check_golden(renderer, shader, &golden, Floors::default(), out).unwrap()
         })
         .collect()
+}
+
+#[test]
+fn every_shipped_weave_matches_its_golden_images() {
+    // A renderer of its own: the shared one keeps drawing the seed for the other tests.
+    let mut renderer = common::shared().gpu.renderer();
+    let mut failures = Vec::new();
+    for pattern in punos::PATTERNS
+        .iter()
+        .filter(|p| p.source != punos::DEFAULT_SHADER)
+    {
+        let shader = shader::compile(pattern.path, pattern.source).unwrap();
+        renderer.set_shader(&shader).unwrap();
+        let dir = golden_dir().join(pattern.name);
+        if std::env::var_os("PUNOS_BLESS").is_some() {
+            std::fs::create_dir_all(&dir).unwrap();
+            for mesh in MeshKind::ALL {
+                let path = dir.join(format!("{}.png", mesh.name()));
+                check::write_golden(&mut renderer, &shader, &Scene::new(mesh), SIZE, &path)
+                    .unwrap();
+            }
+        }
+        let out = scratch(pattern.name);
+        let outcomes = check_all(&mut renderer, &shader, &dir, &out);
+        assert_eq!(outcomes.len(), MeshKind::ALL.len(), "{}", pattern.name);
+        for o in outcomes {
+            eprintln!("{}: {}", pattern.name, o.summary(Floors::default()));
+            if !o.passed {
+                failures.push(format!(
+                    "{}: {}",
+                    pattern.name,
+                    o.summary(Floors::default())
+                ));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
 }
 
 #[test]

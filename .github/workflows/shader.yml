@@ -18,6 +18,13 @@ jobs:
         run: cargo run --quiet -- validate shaders/weave.wgsl --format github
       - name: Visual regression and numerics gate
         run: cargo run --quiet -- check --golden tests/golden --out check-out --format github
+      - name: The other shipped weaves, each against its goldens
+        run: |
+          for weave in shaders/patterns/*.wgsl; do
+            name=$(basename "$weave" .wgsl)
+            cargo run --quiet -- validate "$weave" --format github
+            cargo run --quiet -- check --golden "tests/golden/$name" --shader "$weave" --out "check-out/$name" --format github
+          done
       - name: Heat maps of failed goldens
         if: failure()
         uses: actions/upload-artifact@v4
