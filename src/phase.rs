@@ -213,3 +213,45 @@ pub fn check_phase_reach(name: &str, v: f32, k: f64) -> Result<(), PhaseReachErr
 pub fn cycles_reduced(x: f32, k: [f32; 4]) -> f32 {
     cycles_split(x, k).1
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn shader(source: &str) -> CompiledShader {
+        crate::shader::compile("w.wgsl", source).unwrap()
+    }
+
+    #[test]
+    fn the_repeat_is_the_declared_frequency_snapped_to_whole_repeats() {
+        let seed = shader(crate::DEFAULT_SHADER);
+        let values = ParamValues::new();
+        let open = Repeat::of(&seed, &values);
+        // s_o 40, s_a 1: 40 / tau repeats per unit, as the twin has it.
+        let twin = crate::weave::WeaveParams::of(&values, &seed.layout).cycles_per_unit();
+        for (k, t) in open.frequency.iter().zip(twin) {
+            assert!(((*k - t).to_f64()).abs() <= 1e-30 * t.to_f64(), "{k:?} {t:?}");
+        }
+        assert_eq!(open.threads, [2, 2]);
+        assert_eq!(open.roundness, Some(1.0));
+        // Around a closed surface of 1.3 units along x (and open along y): a whole number.
+        let wrap = 1.3;
+        let closed = open.on_surface([Some(wrap), None]);
+        let repeats = closed.frequency[0].to_f64() * wrap;
+        assert_eq!(repeats, (open.frequency[0].to_f64() * wrap).round());
+        assert_eq!(closed.frequency[1], open.frequency[1]);
+        // A weave of another repeat snaps its own repeat (4 threads), not the seed's.
+        let twill = crate::Pattern::named("twill_2_2").unwrap();
+        let twill = shader(twill.source);
+        let r = Repeat::of(&twill, &ParamValues::new()).on_surface([Some(wrap), Some(wrap)]);
+        for k in r.frequency {
+            let n = k.to_f64() * wrap;
+            assert!((n - n.round()).abs() < 1e-12 && n >= 1.0, "{n}");
+        }
+        assert_eq!(r.threads, [4, 4]);
+        assert_eq!(r.roundness, None);
+        // At least one repeat, however coarse the weave.
+        let tiny = open.on_surface([Some(1e-6), None]);
+        assert!((tiny.frequency[0].to_f64() * 1e-6 - 1.0).abs() < 1e-12);
+    }
+}

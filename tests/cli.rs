@@ -145,24 +145,36 @@ fn a_successful_render_without_a_session_prints_no_error() {
 #[test]
 fn bad_scales_are_refused_naming_the_parameter() {
     let out = temp("bad.png");
-    for (flag, value) in [
-        ("--so", "0"),
-        ("--sa", "-1"),
-        ("--se", "nan"),
-        ("--so", "inf"),
-        ("--r", "-0.5"),
-        ("--so", "abc"),
+    for (name, value) in [
+        ("so", "0"),
+        ("sa", "-1"),
+        ("se", "nan"),
+        ("so", "inf"),
+        ("r", "-0.5"),
+        ("so", "abc"),
     ] {
-        let o = punos(&["render", "--out", out.to_str().unwrap(), flag, value]);
-        assert_eq!(o.status.code(), Some(1), "{flag} {value}: {}", text(&o));
-        let name = flag.trim_start_matches("--");
+        let param = format!("{name}={value}");
+        let o = punos(&["render", "--out", out.to_str().unwrap(), "--param", &param]);
+        assert_eq!(o.status.code(), Some(1), "{param}: {}", text(&o));
         assert!(
             text(&o).contains(&format!("parameter `{name}`")),
-            "{flag} {value}: {}",
+            "{param}: {}",
             text(&o)
         );
         assert!(!text(&o).contains("panicked"), "{}", text(&o));
     }
+    // A weave without the seed's parameters refuses them by name too.
+    let o = punos(&[
+        "render",
+        "--out",
+        out.to_str().unwrap(),
+        "--shader",
+        "shaders/patterns/twill_2_2.wgsl",
+        "--param",
+        "so=40",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).contains("`so`"), "{}", text(&o));
     let o = punos(&[
         "render",
         "--out",
@@ -189,14 +201,14 @@ fn probe_round_trips_a_csv_against_the_twin() {
         input.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
-        "--so",
-        "40",
-        "--sa",
-        "1",
-        "--se",
-        "1",
-        "--r",
-        "1",
+        "--param",
+        "so=40",
+        "--param",
+        "sa=1",
+        "--param",
+        "se=1",
+        "--param",
+        "r=1",
     ]);
     assert!(o.status.success(), "{}", text(&o));
     let mut reader = csv::Reader::from_path(&out).unwrap();

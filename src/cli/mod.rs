@@ -26,19 +26,8 @@ pub struct ShaderArg {
 
 #[derive(Args)]
 pub struct ParamArgs {
-    /// Overall scale s_o.
-    #[arg(long, allow_hyphen_values = true)]
-    so: Option<String>,
-    /// Warp spacing s_a.
-    #[arg(long, allow_hyphen_values = true)]
-    sa: Option<String>,
-    /// Weft width s_e.
-    #[arg(long, allow_hyphen_values = true)]
-    se: Option<String>,
-    /// Weft roundness r.
-    #[arg(long, allow_hyphen_values = true)]
-    r: Option<String>,
-    /// Any shader parameter, NAME=VALUE (repeatable), e.g. `--param r=0.5`.
+    /// Any parameter of the weave file or the renderer, NAME=VALUE (repeatable), e.g.
+    /// `--param r=0.5`.
     #[arg(long = "param", value_name = "NAME=VALUE")]
     params: Vec<String>,
     /// Any effect, NAME=VALUE (repeatable), e.g. `--effect parallax=on --effect aa_mode=bandlimit`
@@ -58,16 +47,7 @@ fn name_value(flag: &str, text: &str) -> Result<(String, String)> {
 impl ParamArgs {
     /// Applies every given value to `scene`, each checked against the shader's layout.
     pub fn apply(&self, shader: &CompiledShader, scene: &mut Scene) -> Result<()> {
-        let named = [
-            ("so", &self.so),
-            ("sa", &self.sa),
-            ("se", &self.se),
-            ("r", &self.r),
-        ];
-        let mut pairs: Vec<(String, String)> = named
-            .iter()
-            .filter_map(|(n, v)| v.as_ref().map(|v| (n.to_string(), v.clone())))
-            .collect();
+        let mut pairs = Vec::new();
         let flagged = self.params.iter().map(|p| ("param", p));
         for (flag, text) in flagged.chain(self.effects.iter().map(|e| ("effect", e))) {
             pairs.push(name_value(flag, text)?);

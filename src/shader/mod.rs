@@ -234,6 +234,8 @@ fn check_contract(
     module: &naga::Module,
 ) -> Result<(ParamLayout, PatternDecl), Vec<Diagnostic>> {
     let mut errors = check_entry_points(program, module);
+    errors.extend(check_vertex_inputs(program, module));
+    errors.extend(check_probe_bindings(program, module));
     errors.extend(check_frame_uniform(program, module));
     errors.extend(check_renderer_override(
         program,
@@ -313,6 +315,122 @@ fn check_entry_points(program: &Composed, module: &naga::Module) -> Vec<Diagnost
                 ),
             )),
             Some(_) => {}
+        }
+    }
+    errors
+}
+
+/// The vertex format of a naga type, as wgpu names it (None: not a vertex attribute type).
+fn vertex_format(inner: &naga::TypeInner) -> Option<wgpu::VertexFormat> {
+    use naga::{ScalarKind, TypeInner, VectorSize};
+    match inner {
+        TypeInner::Scalar(s) if s.kind == ScalarKind::Float && s.width == 4 => {
+            Some(wgpu::VertexFormat::Float32)
+        }
+        TypeInner::Vector { size, scalar } if scalar.kind == ScalarKind::Float && scalar.width == 4 => {
+            Some(match size {
+                VectorSize::Bi => wgpu::VertexFormat::Float32x2,
+                VectorSize::Tri => wgpu::VertexFormat::Float32x3,
+                VectorSize::Quad => wgpu::VertexFormat::Float32x4,
+            })
+        }
+        _ => None,
+    }
+}
+
+/// The (location, format) pairs an entry point reads, its struct arguments flattened.
+fn entry_inputs(module: &naga::Module, entry: &naga::EntryPoint) -> Vec<(u32, Option<wgpu::VertexFormat>)> {
+    let mut out = Vec::new();
+    let mut add = |binding: &Option<naga::Binding>, ty: naga::Handle<naga::Type>| {
+        if let Some(naga::Binding::Location { location, .. }) = binding {
+            out.push((*location, vertex_format(&module.types[ty].inner)));
+        }
+    };
+    for arg in &entry.function.arguments {
+        match &module.types[arg.ty].inner {
+            naga::TypeInner::Struct { members, .. } => {
+                for m in members {
+                    add(&m.binding, m.ty);
+                }
+            }
+            _ => add(&arg.binding, arg.ty),
+        }
+    }
+    out.sort_by_key(|(l, _)| *l);
+    out
+}
+
+/// The vertex stages read exactly what the renderer's vertex buffers hold: `vs_plain` the
+/// plain vertex (`mesh::PlainVertex::ATTRIBUTES`), `vs_main` that and the tangent buffer.
+fn check_vertex_inputs(program: &Composed, module: &naga::Module) -> Vec<Diagnostic> {
+    use crate::mesh::{PlainVertex, TANGENT_ATTRIBUTES};
+    let plain: Vec<_> = PlainVertex::ATTRIBUTES.to_vec();
+    let full: Vec<_> = plain.iter().chain(&TANGENT_ATTRIBUTES).copied().collect();
+    let mut errors = Vec::new();
+    for (name, attributes) in [("vs_plain", plain), ("vs_main", full)] {
+        let Some(entry) = module.entry_points.iter().find(|e| e.name == name) else {
+            continue;
+        };
+        let mut want: Vec<_> = attributes
+            .iter()
+            .map(|a| (a.shader_location, Some(a.format)))
+            .collect();
+        want.sort_by_key(|(l, _)| *l);
+        let got = entry_inputs(module, entry);
+        if got != want {
+            let show = |v: &[(u32, Option<wgpu::VertexFormat>)]| {
+                v.iter()
+                    .map(|(l, f)| format!("@location({l}) {}", f.map_or("?".into(), |f| format!("{f:?}"))))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            errors.push(locate(
+                program,
+                &format!("fn {name}"),
+                format!(
+                    "`{name}` must read the renderer's vertex buffers: {} (it reads {})",
+                    show(&want),
+                    show(&got)
+                ),
+            ));
+        }
+    }
+    errors
+}
+
+/// The probe's bindings as the renderer makes them: @group(1) @binding(0) the points
+/// (read-only storage, array<vec2<f32>>), @binding(1) the values (read-write, array<vec4<f32>>).
+fn check_probe_bindings(program: &Composed, module: &naga::Module) -> Vec<Diagnostic> {
+    let want = [
+        (0, naga::StorageAccess::LOAD, naga::VectorSize::Bi, "probe_points"),
+        (
+            1,
+            naga::StorageAccess::LOAD | naga::StorageAccess::STORE,
+            naga::VectorSize::Quad,
+            "probe_values",
+        ),
+    ];
+    let mut errors = Vec::new();
+    for (binding, access, size, name) in want {
+        let ok = module.global_variables.iter().any(|(_, gv)| {
+            let at = gv.binding.as_ref();
+            at.is_some_and(|b| b.group == 1 && b.binding == binding)
+                && gv.space == (naga::AddressSpace::Storage { access })
+                && matches!(&module.types[gv.ty].inner, naga::TypeInner::Array { base, .. }
+                    if matches!(module.types[*base].inner, naga::TypeInner::Vector { size: s, .. } if s == size))
+        });
+        if !ok {
+            let (ty, mode) = match size {
+                naga::VectorSize::Bi => ("vec2<f32>", "read"),
+                _ => ("vec4<f32>", "read_write"),
+            };
+            errors.push(locate(
+                program,
+                &format!("var<storage, {mode}> {name}"),
+                format!(
+                    "the probe binds `@group(1) @binding({binding}) var<storage, {mode}> {name}: array<{ty}>`"
+                ),
+            ));
         }
     }
     errors
@@ -686,6 +804,43 @@ mod tests {
             ("shaders/lib/bindings.wgsl", line),
             "{errs:?}"
         );
+    }
+
+    #[test]
+    fn vertex_inputs_and_probe_bindings_are_part_of_the_contract() {
+        let (errs, lib) = compile_library_edit(
+            "entry.wgsl",
+            "@location(4) metric: vec2<f32>,",
+            "@location(5) metric: vec2<f32>,",
+        );
+        let errs = errs.unwrap_err();
+        assert!(
+            errs.iter().any(|e| e.message.contains("`vs_main` must read the renderer's vertex buffers")
+                && e.file == "shaders/lib/entry.wgsl"
+                && e.line == line_of(&lib, "fn vs_main")),
+            "{errs:?}"
+        );
+        let (errs, _) = compile_library_edit(
+            "entry.wgsl",
+            "@location(3) pattern: vec2<f32>,\n}",
+            "@location(5) pattern: vec2<f32>,\n}",
+        );
+        let errs = errs.unwrap_err();
+        assert!(errs.iter().any(|e| e.message.contains("`vs_plain`")), "{errs:?}");
+        let (errs, _) = compile_library_edit(
+            "entry.wgsl",
+            "var<storage, read_write> probe_values: array<vec4<f32>>",
+            "var<storage, read_write> probe_values: array<vec2<f32>>",
+        );
+        // The probe writes vec4s: naga refuses the store itself, or the contract the binding.
+        assert!(errs.is_err());
+        let (errs, _) = compile_library_edit(
+            "entry.wgsl",
+            "@group(1) @binding(0) var<storage, read> probe_points",
+            "@group(1) @binding(2) var<storage, read> probe_points",
+        );
+        let errs = errs.unwrap_err();
+        assert!(errs.iter().any(|e| e.message.contains("@binding(0) var<storage, read> probe_points")), "{errs:?}");
     }
 
     #[test]
