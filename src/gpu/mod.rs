@@ -1,19 +1,23 @@
-//! GPU side: device setup, the renderer, read-back, the probe, frame timing and the errors.
+//! GPU side: device setup, the renderer and its pipelines, read-back, the probe, frame timing
+//! and the errors.
 
 mod error;
+mod frame;
+mod pipeline;
 mod probe;
 mod readback;
 mod renderer;
 mod srgb_encode;
+mod substitute;
 mod timing;
 
 pub use error::{BuildError, RenderError};
+pub use frame::{FrameUniform, MAX_PICTURE_SIDE};
+pub use pipeline::{BuildTiming, PathDraw, ShaderBuild};
 pub use probe::ProbeSample;
-pub use renderer::{
-    BuildTiming, FrameUniform, Offscreen, PathDraw, Renderer, ShaderBuild, Substitution, Target,
-    MAX_PICTURE_SIDE,
-};
+pub use renderer::{Offscreen, Renderer, Target};
 pub use srgb_encode::SrgbEncode;
+pub use substitute::Substitution;
 pub use timing::FrameTiming;
 
 /// A single-level 2D texture: every texture punos makes (depth, offscreen targets, the

@@ -3,106 +3,23 @@
 //! benchmarks and the web build all use it.
 
 use super::error::{BuildError, RenderError};
+use super::frame::{TileWindow, MAX_PICTURE_SIDE};
+use super::pipeline::{
+    build_on_gpu, create_weave_pipeline, pipeline_key, pipeline_layout, scope_error,
+    scoped_weave_pipeline, storage_entry, uniform_entry, BuildTiming, GpuBuild, PathDraw,
+    PipelineKey, PipelineSpec, ShaderBuild, Surfaces, DEPTH_FORMAT,
+};
 use super::readback::TextureReadback;
+use super::substitute::{self, Substitution};
 use super::timing::{FrameTiming, GpuTimer};
-use crate::mesh::{FrameVertex, Mesh, MeshKind, PlainVertex, TANGENT_ATTRIBUTES};
-use crate::phase::{self, Repeat};
+use crate::mesh::{FrameVertex, Mesh, MeshKind, PlainVertex};
 use crate::scene::Scene;
-use crate::shader::{CompiledShader, ParamValue, ParamValues};
+use crate::shader::{CompiledShader, ParamValues};
+// pub(super): the probe imports the frame uniform from here.
+pub(super) use super::frame::FrameUniform;
 use std::collections::HashMap;
 use web_time::Instant;
 use wgpu::util::DeviceExt;
-
-/// The `Frame` uniform of the shader (checked against it by `shader::FRAME_MEMBERS`).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct FrameUniform {
-    pub view_proj: [[f32; 4]; 4],
-    pub eye: [f32; 4],
-    pub light: [f32; 4],
-    pub cycles_x: [f32; 4],
-    pub cycles_y: [f32; 4],
-    /// (whole cycles mod 2^24, part) of offset_x, then of offset_y (`phase::reduce_offset`).
-    pub offset_cycles: [f32; 4],
-    /// Threads per repeat along x and y, the plain weave's roundness, 0.
-    pub pattern: [f32; 4],
-}
-
-const _: () = assert!(std::mem::size_of::<FrameUniform>() == crate::shader::FRAME_SIZE as usize);
-
-impl FrameUniform {
-    /// The per-frame constants of `scene` at the given aspect ratio. `wraps` are the mesh's
-    /// closing lengths along x and y: the repeat is snapped to whole repeats over them, so
-    /// the pattern meets itself at the seams.
-    pub fn new(
-        scene: &Scene,
-        shader: &CompiledShader,
-        aspect: f32,
-        wraps: [Option<f32>; 2],
-    ) -> Self {
-        let repeat = Repeat::of(shader, &scene.params).on_surface(wraps.map(|w| w.map(f64::from)));
-        let [kx, ky] = repeat.frequency;
-        let offset = |name: &str| shader.layout.float(&scene.params, name).unwrap_or(0.0) as f64;
-        let (ox, oy) = (
-            phase::reduce_offset(offset("offset_x"), kx),
-            phase::reduce_offset(offset("offset_y"), ky),
-        );
-        let eye = scene.camera.eye();
-        let l = scene.light.direction();
-        FrameUniform {
-            view_proj: scene.camera.view_proj(aspect).to_cols_array_2d(),
-            eye: [eye.x, eye.y, eye.z, 1.0],
-            light: [l.x, l.y, l.z, scene.light.intensity],
-            cycles_x: phase::cycle_pieces(kx),
-            cycles_y: phase::cycle_pieces(ky),
-            // Whole repeats below 2^24 are exact in f32.
-            offset_cycles: [ox.0 as f32, ox.1, oy.0 as f32, oy.1],
-            pattern: [
-                repeat.threads[0] as f32,
-                repeat.threads[1] as f32,
-                repeat.roundness.unwrap_or(0.0) as f32,
-                0.0,
-            ],
-        }
-    }
-}
-
-/// The largest picture side `render_image` makes (in tiles beyond the adapter's texture
-/// limit): 16384 x 16384 is 1 GiB of RGBA.
-pub const MAX_PICTURE_SIDE: u32 = 16384;
-
-/// One tile of a larger picture: the target shows pixels `x0..x0 + w`, `y0..y0 + h` of a
-/// `full_w` x `full_h` frame. The projection is moved off-centre and scaled so the tile's part
-/// of the frame fills the target; each pixel sees the same footprint as in one piece.
-#[derive(Clone, Copy, Debug)]
-pub(super) struct TileWindow {
-    aspect: f32,
-    clip: glam::Mat4,
-}
-
-impl TileWindow {
-    fn new(full_w: u32, full_h: u32, x0: u32, y0: u32, w: u32, h: u32) -> TileWindow {
-        let (fw, fh) = (full_w as f32, full_h as f32);
-        let nx0 = -1.0 + 2.0 * x0 as f32 / fw;
-        let nx1 = -1.0 + 2.0 * (x0 + w) as f32 / fw;
-        // Pixel rows go down, NDC y goes up.
-        let ny_top = 1.0 - 2.0 * y0 as f32 / fh;
-        let ny_bottom = 1.0 - 2.0 * (y0 + h) as f32 / fh;
-        let sx = 2.0 / (nx1 - nx0);
-        let sy = 2.0 / (ny_top - ny_bottom);
-        let ox = -(nx1 + nx0) / (nx1 - nx0);
-        let oy = -(ny_top + ny_bottom) / (ny_top - ny_bottom);
-        TileWindow {
-            aspect: fw / fh,
-            clip: glam::Mat4::from_cols(
-                glam::Vec4::new(sx, 0.0, 0.0, 0.0),
-                glam::Vec4::new(0.0, sy, 0.0, 0.0),
-                glam::Vec4::Z,
-                glam::Vec4::new(ox, oy, 0.0, 1.0),
-            ),
-        }
-    }
-}
 
 /// A texture to render into and read back, with its view.
 pub struct Offscreen {
@@ -141,140 +58,6 @@ struct GpuMesh {
     wrap_x: Option<f32>,
 }
 
-/// What a render pipeline is specialised for: the target's colour format and the effect
-/// set (`ParamLayout::effect_key`).
-type PipelineKey = (wgpu::TextureFormat, Vec<u32>, DrawPass, bool);
-
-/// The pipeline of `pass` for `format`, an effect key and whether back faces are culled.
-fn pipeline_key(
-    format: wgpu::TextureFormat,
-    effect_key: &[u32],
-    pass: DrawPass,
-    cull_back: bool,
-) -> PipelineKey {
-    (format, effect_key.to_vec(), pass, cull_back)
-}
-
-/// What the depth test has to sort out in a frame of a scene.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-struct Surfaces {
-    /// Back faces are culled: every one lies behind a front face ([`Scene::back_faces_hidden`]),
-    /// so drawing them would only shade pixels that are drawn again.
-    cull_back: bool,
-    /// At most one surface is drawn at each pixel: the split draw needs no depth of its own.
-    one_per_pixel: bool,
-}
-
-impl Surfaces {
-    fn of(scene: &Scene) -> Surfaces {
-        let cull_back = scene.back_faces_hidden();
-        Surfaces {
-            cull_back,
-            one_per_pixel: cull_back || scene.mesh.one_surface_per_pixel(),
-        }
-    }
-}
-
-/// How a frame whose pixels take one of two paths (band-limiting: the wide filter or the cut)
-/// is drawn. A GPU runs a branch only for the groups of pixels that take it, so one draw
-/// costs each pixel its own path (`OneDraw`). A rasteriser that runs both sides of a branch
-/// for a group (llvmpipe, on the CPU) makes every pixel pay for both; there `Split` draws
-/// the depth alone, marks the wide pixels in the stencil, then draws each path, compiled on
-/// its own, where the stencil says; llvmpipe skips a group of pixels the stencil test
-/// rejects before it shades them. Both give the same picture.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum PathDraw {
-    OneDraw,
-    Split,
-}
-
-impl PathDraw {
-    /// `Split` on a CPU adapter, `OneDraw` elsewhere.
-    pub fn for_adapter(info: &wgpu::AdapterInfo) -> PathDraw {
-        if info.device_type == wgpu::DeviceType::Cpu {
-            PathDraw::Split
-        } else {
-            PathDraw::OneDraw
-        }
-    }
-}
-
-/// An effect value a frame is drawn without, what it is drawn with instead, and why: the
-/// plain weave's analytic filter and the paper's normal exist for that weave alone, so for any
-/// other pattern they give way to what follows the loaded pattern.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Substitution {
-    pub effect: &'static str,
-    pub asked: &'static str,
-    pub drawn: &'static str,
-    pub why: String,
-}
-
-impl std::fmt::Display for Substitution {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "asked {}, drawn {}: {}",
-            self.asked, self.drawn, self.why
-        )
-    }
-}
-
-/// The effect values that exist for the plain weave alone, and what each gives way to.
-const PLAIN_WEAVE_ONLY: [(&str, &str, &str); 2] = [
-    ("aa_mode", "bandlimit", "supersample"),
-    ("normal_mode", "paper", "analytic"),
-];
-
-/// One draw of a frame: the whole frame, or one of the split draw's. `on_depth`: after the
-/// depth alone (`Depth`), keeping to the nearest surface; a mesh with one surface per pixel
-/// needs no such draw (see [`Surfaces`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-enum DrawPass {
-    Whole,
-    Depth,
-    Classify { on_depth: bool },
-    Wide { on_depth: bool },
-    Narrow { on_depth: bool },
-}
-
-const SPLIT_ON_DEPTH: [DrawPass; 4] = [
-    DrawPass::Depth,
-    DrawPass::Classify { on_depth: true },
-    DrawPass::Wide { on_depth: true },
-    DrawPass::Narrow { on_depth: true },
-];
-
-const SPLIT_ONE_SURFACE: [DrawPass; 3] = [
-    DrawPass::Classify { on_depth: false },
-    DrawPass::Wide { on_depth: false },
-    DrawPass::Narrow { on_depth: false },
-];
-
-impl DrawPass {
-    /// The shader's `bandlimit_path` for this draw.
-    fn path(self) -> f64 {
-        match self {
-            DrawPass::Wide { .. } => 1.0,
-            DrawPass::Narrow { .. } => 2.0,
-            _ => 0.0,
-        }
-    }
-
-    fn fragment_entry(self) -> &'static str {
-        match self {
-            DrawPass::Depth => "fs_depth",
-            DrawPass::Classify { .. } => "fs_classify",
-            _ => "fs_main",
-        }
-    }
-
-    /// Whether the draw writes colour.
-    fn shades(self) -> bool {
-        !matches!(self, DrawPass::Depth | DrawPass::Classify { .. })
-    }
-}
-
 /// The shader that draws, with everything built from it.
 struct Active {
     shader: CompiledShader,
@@ -290,237 +73,6 @@ struct Active {
     plain_weave: Option<(Vec<u8>, Result<(), String>)>,
 }
 
-/// What a render pipeline is made of besides the shader module.
-#[derive(Clone, Debug, PartialEq)]
-struct PipelineSpec {
-    format: wgpu::TextureFormat,
-    /// The effect set as override constants, `with_tangents` included.
-    constants: Vec<(String, f64)>,
-    /// Reads the tangent buffer (`vs_main`) or not (`vs_plain`).
-    tangents: bool,
-    pass: DrawPass,
-    cull_back: bool,
-}
-
-impl PipelineSpec {
-    fn new(
-        layout: &crate::shader::ParamLayout,
-        format: wgpu::TextureFormat,
-        effects: &ParamValues,
-        pass: DrawPass,
-        cull_back: bool,
-    ) -> PipelineSpec {
-        let mut constants = layout.constants(effects);
-        constants.push((crate::shader::PATH_OVERRIDE.to_string(), pass.path()));
-        PipelineSpec {
-            format,
-            constants,
-            tangents: layout.needs_tangents(effects),
-            pass,
-            cull_back,
-        }
-    }
-}
-
-/// The weave pipeline for `spec`: every effect an override constant, and without the
-/// tangent buffer (`vs_plain`) when no effect needs the frame.
-fn create_weave_pipeline(
-    device: &wgpu::Device,
-    layout: &wgpu::PipelineLayout,
-    module: &wgpu::ShaderModule,
-    spec: &PipelineSpec,
-) -> wgpu::RenderPipeline {
-    let constants: Vec<(&str, f64)> = spec
-        .constants
-        .iter()
-        .map(|(n, v)| (n.as_str(), *v))
-        .collect();
-    let options = wgpu::PipelineCompilationOptions {
-        constants: &constants,
-        ..Default::default()
-    };
-    let plain = Some(wgpu::VertexBufferLayout {
-        array_stride: std::mem::size_of::<PlainVertex>() as u64,
-        step_mode: wgpu::VertexStepMode::Vertex,
-        attributes: &PlainVertex::ATTRIBUTES,
-    });
-    let tangent = Some(wgpu::VertexBufferLayout {
-        array_stride: std::mem::size_of::<FrameVertex>() as u64,
-        step_mode: wgpu::VertexStepMode::Vertex,
-        attributes: &TANGENT_ATTRIBUTES,
-    });
-    let buffers = if spec.tangents {
-        vec![plain, tangent]
-    } else {
-        vec![plain]
-    };
-    let targets = [Some(wgpu::ColorTargetState {
-        format: spec.format,
-        blend: None,
-        write_mask: if spec.pass.shades() {
-            wgpu::ColorWrites::ALL
-        } else {
-            wgpu::ColorWrites::empty()
-        },
-    })];
-    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-        label: Some("punos weave"),
-        layout: Some(layout),
-        vertex: wgpu::VertexState {
-            module,
-            entry_point: Some(if spec.tangents { "vs_main" } else { "vs_plain" }),
-            compilation_options: options.clone(),
-            buffers: &buffers,
-        },
-        primitive: wgpu::PrimitiveState {
-            // Both faces but where back faces are hidden (`Surfaces`): the open cylinder
-            // shows its inside; the shader flips the normal on back faces.
-            cull_mode: spec.cull_back.then_some(wgpu::Face::Back),
-            ..Default::default()
-        },
-        depth_stencil: Some(depth_stencil(spec.pass)),
-        multisample: Default::default(),
-        fragment: Some(wgpu::FragmentState {
-            module,
-            entry_point: Some(spec.pass.fragment_entry()),
-            compilation_options: options,
-            targets: &targets,
-        }),
-        multiview_mask: None,
-        cache: None,
-    })
-}
-
-/// The depth and stencil tests of a draw. The split draw marks the wide pixels in the
-/// stencil (1), then draws each path where the stencil gives it its pixels. After the depth
-/// alone every draw keeps to the nearest surface (depth equal) and writes no depth; on a
-/// mesh with one surface per pixel the classification needs no depth test and the paths
-/// test and write it as one draw would.
-fn depth_stencil(pass: DrawPass) -> wgpu::DepthStencilState {
-    let face = |compare, pass_op| wgpu::StencilFaceState {
-        compare,
-        fail_op: wgpu::StencilOperation::Keep,
-        depth_fail_op: wgpu::StencilOperation::Keep,
-        pass_op,
-    };
-    let keep = wgpu::StencilOperation::Keep;
-    // A path's draw after the depth alone, or as one draw would test and write it.
-    let later = |on_depth: bool| {
-        if on_depth {
-            (false, wgpu::CompareFunction::Equal)
-        } else {
-            (true, wgpu::CompareFunction::Less)
-        }
-    };
-    let ((depth_write, depth_compare), stencil) = match pass {
-        DrawPass::Whole | DrawPass::Depth => ((true, wgpu::CompareFunction::Less), None),
-        DrawPass::Classify { on_depth } => (
-            (
-                false,
-                if on_depth {
-                    wgpu::CompareFunction::Equal
-                } else {
-                    wgpu::CompareFunction::Always
-                },
-            ),
-            Some(face(
-                wgpu::CompareFunction::Always,
-                wgpu::StencilOperation::Replace,
-            )),
-        ),
-        DrawPass::Wide { on_depth } => (
-            later(on_depth),
-            Some(face(wgpu::CompareFunction::Equal, keep)),
-        ),
-        DrawPass::Narrow { on_depth } => (
-            later(on_depth),
-            Some(face(wgpu::CompareFunction::NotEqual, keep)),
-        ),
-    };
-    wgpu::DepthStencilState {
-        format: DEPTH_FORMAT,
-        depth_write_enabled: Some(depth_write),
-        depth_compare: Some(depth_compare),
-        stencil: stencil.map_or_else(Default::default, |f| wgpu::StencilState {
-            front: f,
-            back: f,
-            read_mask: 0xff,
-            write_mask: 0xff,
-        }),
-        bias: Default::default(),
-    }
-}
-
-/// [`create_weave_pipeline`] inside an error scope: wgpu's verdict on it.
-fn scoped_weave_pipeline(
-    device: &wgpu::Device,
-    layout: &wgpu::PipelineLayout,
-    module: &wgpu::ShaderModule,
-    spec: &PipelineSpec,
-) -> Result<wgpu::RenderPipeline, RenderError> {
-    let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-    let pipeline = create_weave_pipeline(device, layout, module, spec);
-    match scope_error(scope) {
-        None => Ok(pipeline),
-        Some(err) => Err(RenderError::Wgpu(err)),
-    }
-}
-
-/// When the GPU side of a shader build started and ended.
-#[derive(Clone, Copy, Debug)]
-pub struct BuildTiming {
-    pub started: Instant,
-    pub finished: Instant,
-}
-
-/// What wgpu made of a shader text: its module, and the pipelines of the last frame's draws
-/// when there was one.
-struct GpuBuild {
-    module: wgpu::ShaderModule,
-    pipelines: Vec<(PipelineSpec, Result<wgpu::RenderPipeline, RenderError>)>,
-    timing: BuildTiming,
-}
-
-/// The GPU side of a shader build; see [`Renderer::start_build`].
-fn build_on_gpu(
-    device: &wgpu::Device,
-    layout: &wgpu::PipelineLayout,
-    source: &str,
-    specs: Vec<PipelineSpec>,
-) -> Result<GpuBuild, BuildError> {
-    let started = Instant::now();
-    let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some("weave.wgsl"),
-        source: wgpu::ShaderSource::Wgsl(source.into()),
-    });
-    if let Some(err) = scope_error(scope) {
-        return Err(BuildError::Refused(err));
-    }
-    let pipelines = specs
-        .into_iter()
-        .map(|spec| {
-            let pipeline = scoped_weave_pipeline(device, layout, &module, &spec);
-            (spec, pipeline)
-        })
-        .collect();
-    Ok(GpuBuild {
-        module,
-        pipelines,
-        timing: BuildTiming {
-            started,
-            finished: Instant::now(),
-        },
-    })
-}
-
-/// What the GPU made of a shader text ([`Renderer::start_build`]), waiting for punos's own
-/// verdict on the same text. `None`: not built yet (in a browser).
-pub struct ShaderBuild {
-    source: String,
-    built: Option<Result<GpuBuild, BuildError>>,
-}
-
 /// What the probe dispatch needs from the renderer ([`Renderer::probe_parts`]).
 pub(super) struct ProbeParts<'a> {
     pub pipeline: &'a wgpu::ComputePipeline,
@@ -531,8 +83,6 @@ pub(super) struct ProbeParts<'a> {
     pub params: &'a wgpu::Buffer,
     pub frame: &'a wgpu::Buffer,
 }
-
-pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth24PlusStencil8;
 
 pub struct Renderer {
     device: wgpu::Device,
@@ -553,44 +103,6 @@ pub struct Renderer {
     /// Frame timestamps, where the device has them (see `timing`).
     timer: Option<GpuTimer>,
     paths: PathDraw,
-}
-
-fn pipeline_layout(
-    device: &wgpu::Device,
-    groups: &[&wgpu::BindGroupLayout],
-) -> wgpu::PipelineLayout {
-    let groups: Vec<Option<&wgpu::BindGroupLayout>> = groups.iter().copied().map(Some).collect();
-    device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-        label: Some("punos"),
-        bind_group_layouts: &groups,
-        immediate_size: 0,
-    })
-}
-
-fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::VERTEX_FRAGMENT | wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Uniform,
-            has_dynamic_offset: false,
-            min_binding_size: None,
-        },
-        count: None,
-    }
-}
-
-fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Storage { read_only },
-            has_dynamic_offset: false,
-            min_binding_size: None,
-        },
-        count: None,
-    }
 }
 
 impl Renderer {
@@ -683,30 +195,13 @@ impl Renderer {
         }
     }
 
-    /// The draws of a frame of `surfaces` with `effects` by a shader with `layout`.
-    fn passes(
-        &self,
-        layout: &crate::shader::ParamLayout,
-        effects: &ParamValues,
-        surfaces: Surfaces,
-    ) -> &'static [DrawPass] {
-        if self.paths == PathDraw::Split && layout.has_two_paths(effects) {
-            if surfaces.one_per_pixel {
-                &SPLIT_ONE_SURFACE
-            } else {
-                &SPLIT_ON_DEPTH
-            }
-        } else {
-            &[DrawPass::Whole]
-        }
-    }
-
     /// The pipelines of the last frame's draws, for `shader`'s effects.
     fn last_specs(&self, shader: &CompiledShader) -> Vec<PipelineSpec> {
         let Some((format, effects, surfaces)) = self.last_drawn.as_ref() else {
             return Vec::new();
         };
-        self.passes(&shader.layout, effects, *surfaces)
+        self.paths
+            .passes(&shader.layout, effects, *surfaces)
             .iter()
             .map(|&pass| {
                 PipelineSpec::new(&shader.layout, *format, effects, pass, surfaces.cull_back)
@@ -874,13 +369,7 @@ impl Renderer {
     ) -> Result<(ParamValues, Vec<Substitution>), RenderError> {
         let active = self.active.as_ref().ok_or(RenderError::NoShader)?;
         let layout = &active.shader.layout;
-        let asked: Vec<_> = PLAIN_WEAVE_ONLY
-            .into_iter()
-            .filter(|(effect, value, _)| {
-                layout.effect_value(&scene.effects, effect)
-                    == Some(ParamValue::Text(value.to_string()))
-            })
-            .collect();
+        let asked = substitute::plain_weave_only(layout, &scene.effects);
         if asked.is_empty() {
             return Ok((scene.effects.clone(), Vec::new()));
         }
@@ -897,20 +386,7 @@ impl Renderer {
         let Err(why) = verdict else {
             return Ok((scene.effects.clone(), Vec::new()));
         };
-        let mut effects = scene.effects.clone();
-        let substitutions = asked
-            .into_iter()
-            .map(|(effect, asked, drawn)| {
-                effects.insert(effect.to_string(), ParamValue::Text(drawn.to_string()));
-                Substitution {
-                    effect,
-                    asked,
-                    drawn,
-                    why: why.clone(),
-                }
-            })
-            .collect();
-        Ok((effects, substitutions))
+        Ok(substitute::substitute(&scene.effects, asked, &why))
     }
 
     /// Writes the uniforms for `scene` and records its draw into `encoder`.
@@ -939,7 +415,7 @@ impl Renderer {
         };
         let effect_key = active.shader.layout.effect_key(&effects);
         let surfaces = Surfaces::of(scene);
-        let passes = self.passes(&active.shader.layout, &effects, surfaces);
+        let passes = self.paths.passes(&active.shader.layout, &effects, surfaces);
         let tangents = active.shader.layout.needs_tangents(&effects);
         let keys: Vec<PipelineKey> = passes
             .iter()
@@ -1301,25 +777,5 @@ impl Renderer {
             params: &active.params,
             frame: &self.frame,
         })
-    }
-}
-
-/// What an error scope caught. Native waits for the answer; a browser cannot block, so there
-/// the answer goes to the log when it comes (naga has validated the shader before, so a
-/// GPU-side refusal is rare).
-fn scope_error(scope: wgpu::ErrorScopeGuard) -> Option<wgpu::Error> {
-    #[cfg(not(target_arch = "wasm32"))]
-    {
-        pollster::block_on(scope.pop())
-    }
-    #[cfg(target_arch = "wasm32")]
-    {
-        let popped = scope.pop();
-        wasm_bindgen_futures::spawn_local(async move {
-            if let Some(e) = popped.await {
-                log::error!("GPU error: {e}");
-            }
-        });
-        None
     }
 }

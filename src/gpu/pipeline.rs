@@ -1,0 +1,429 @@
+//! The render pipelines of the weave: what each is specialised for (format, effect set, the
+//! draw of a split frame, culling), its depth and stencil tests, the GPU side of a shader
+//! build, and the layouts they share.
+
+use super::error::{BuildError, RenderError};
+use crate::mesh::{FrameVertex, PlainVertex, TANGENT_ATTRIBUTES};
+use crate::scene::Scene;
+use crate::shader::{ParamLayout, ParamValues};
+use web_time::Instant;
+
+/// What a render pipeline is specialised for: the target's colour format and the effect
+/// set (`ParamLayout::effect_key`).
+pub(super) type PipelineKey = (wgpu::TextureFormat, Vec<u32>, DrawPass, bool);
+
+/// The pipeline of `pass` for `format`, an effect key and whether back faces are culled.
+pub(super) fn pipeline_key(
+    format: wgpu::TextureFormat,
+    effect_key: &[u32],
+    pass: DrawPass,
+    cull_back: bool,
+) -> PipelineKey {
+    (format, effect_key.to_vec(), pass, cull_back)
+}
+
+/// What the depth test has to sort out in a frame of a scene.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub(super) struct Surfaces {
+    /// Back faces are culled: every one lies behind a front face ([`Scene::back_faces_hidden`]),
+    /// so drawing them would only shade pixels that are drawn again.
+    pub(super) cull_back: bool,
+    /// At most one surface is drawn at each pixel: the split draw needs no depth of its own.
+    pub(super) one_per_pixel: bool,
+}
+
+impl Surfaces {
+    pub(super) fn of(scene: &Scene) -> Surfaces {
+        let cull_back = scene.back_faces_hidden();
+        Surfaces {
+            cull_back,
+            one_per_pixel: cull_back || scene.mesh.one_surface_per_pixel(),
+        }
+    }
+}
+
+/// How a frame whose pixels take one of two paths (band-limiting: the wide filter or the cut)
+/// is drawn. A GPU runs a branch only for the groups of pixels that take it, so one draw
+/// costs each pixel its own path (`OneDraw`). A rasteriser that runs both sides of a branch
+/// for a group (llvmpipe, on the CPU) makes every pixel pay for both; there `Split` draws
+/// the depth alone, marks the wide pixels in the stencil, then draws each path, compiled on
+/// its own, where the stencil says; llvmpipe skips a group of pixels the stencil test
+/// rejects before it shades them. Both give the same picture.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PathDraw {
+    OneDraw,
+    Split,
+}
+
+impl PathDraw {
+    /// `Split` on a CPU adapter, `OneDraw` elsewhere.
+    pub fn for_adapter(info: &wgpu::AdapterInfo) -> PathDraw {
+        if info.device_type == wgpu::DeviceType::Cpu {
+            PathDraw::Split
+        } else {
+            PathDraw::OneDraw
+        }
+    }
+
+    /// The draws of a frame of `surfaces` with `effects` by a shader with `layout`.
+    pub(super) fn passes(
+        self,
+        layout: &ParamLayout,
+        effects: &ParamValues,
+        surfaces: Surfaces,
+    ) -> &'static [DrawPass] {
+        if self == PathDraw::Split && layout.has_two_paths(effects) {
+            if surfaces.one_per_pixel {
+                &SPLIT_ONE_SURFACE
+            } else {
+                &SPLIT_ON_DEPTH
+            }
+        } else {
+            &[DrawPass::Whole]
+        }
+    }
+}
+
+/// One draw of a frame: the whole frame, or one of the split draw's. `on_depth`: after the
+/// depth alone (`Depth`), keeping to the nearest surface; a mesh with one surface per pixel
+/// needs no such draw (see [`Surfaces`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub(super) enum DrawPass {
+    Whole,
+    Depth,
+    Classify { on_depth: bool },
+    Wide { on_depth: bool },
+    Narrow { on_depth: bool },
+}
+
+const SPLIT_ON_DEPTH: [DrawPass; 4] = [
+    DrawPass::Depth,
+    DrawPass::Classify { on_depth: true },
+    DrawPass::Wide { on_depth: true },
+    DrawPass::Narrow { on_depth: true },
+];
+
+const SPLIT_ONE_SURFACE: [DrawPass; 3] = [
+    DrawPass::Classify { on_depth: false },
+    DrawPass::Wide { on_depth: false },
+    DrawPass::Narrow { on_depth: false },
+];
+
+impl DrawPass {
+    /// The shader's `bandlimit_path` for this draw.
+    fn path(self) -> f64 {
+        match self {
+            DrawPass::Wide { .. } => 1.0,
+            DrawPass::Narrow { .. } => 2.0,
+            _ => 0.0,
+        }
+    }
+
+    fn fragment_entry(self) -> &'static str {
+        match self {
+            DrawPass::Depth => "fs_depth",
+            DrawPass::Classify { .. } => "fs_classify",
+            _ => "fs_main",
+        }
+    }
+
+    /// Whether the draw writes colour.
+    fn shades(self) -> bool {
+        !matches!(self, DrawPass::Depth | DrawPass::Classify { .. })
+    }
+}
+
+/// What a render pipeline is made of besides the shader module.
+#[derive(Clone, Debug, PartialEq)]
+pub(super) struct PipelineSpec {
+    format: wgpu::TextureFormat,
+    /// The effect set as override constants, `with_tangents` included.
+    constants: Vec<(String, f64)>,
+    /// Reads the tangent buffer (`vs_main`) or not (`vs_plain`).
+    tangents: bool,
+    pub(super) pass: DrawPass,
+    pub(super) cull_back: bool,
+}
+
+impl PipelineSpec {
+    pub(super) fn new(
+        layout: &ParamLayout,
+        format: wgpu::TextureFormat,
+        effects: &ParamValues,
+        pass: DrawPass,
+        cull_back: bool,
+    ) -> PipelineSpec {
+        let mut constants = layout.constants(effects);
+        constants.push((crate::shader::PATH_OVERRIDE.to_string(), pass.path()));
+        PipelineSpec {
+            format,
+            constants,
+            tangents: layout.needs_tangents(effects),
+            pass,
+            cull_back,
+        }
+    }
+}
+
+/// The weave pipeline for `spec`: every effect an override constant, and without the
+/// tangent buffer (`vs_plain`) when no effect needs the frame.
+pub(super) fn create_weave_pipeline(
+    device: &wgpu::Device,
+    layout: &wgpu::PipelineLayout,
+    module: &wgpu::ShaderModule,
+    spec: &PipelineSpec,
+) -> wgpu::RenderPipeline {
+    let constants: Vec<(&str, f64)> = spec
+        .constants
+        .iter()
+        .map(|(n, v)| (n.as_str(), *v))
+        .collect();
+    let options = wgpu::PipelineCompilationOptions {
+        constants: &constants,
+        ..Default::default()
+    };
+    let plain = Some(wgpu::VertexBufferLayout {
+        array_stride: std::mem::size_of::<PlainVertex>() as u64,
+        step_mode: wgpu::VertexStepMode::Vertex,
+        attributes: &PlainVertex::ATTRIBUTES,
+    });
+    let tangent = Some(wgpu::VertexBufferLayout {
+        array_stride: std::mem::size_of::<FrameVertex>() as u64,
+        step_mode: wgpu::VertexStepMode::Vertex,
+        attributes: &TANGENT_ATTRIBUTES,
+    });
+    let buffers = if spec.tangents {
+        vec![plain, tangent]
+    } else {
+        vec![plain]
+    };
+    let targets = [Some(wgpu::ColorTargetState {
+        format: spec.format,
+        blend: None,
+        write_mask: if spec.pass.shades() {
+            wgpu::ColorWrites::ALL
+        } else {
+            wgpu::ColorWrites::empty()
+        },
+    })];
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some("punos weave"),
+        layout: Some(layout),
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some(if spec.tangents { "vs_main" } else { "vs_plain" }),
+            compilation_options: options.clone(),
+            buffers: &buffers,
+        },
+        primitive: wgpu::PrimitiveState {
+            // Both faces but where back faces are hidden (`Surfaces`): the open cylinder
+            // shows its inside; the shader flips the normal on back faces.
+            cull_mode: spec.cull_back.then_some(wgpu::Face::Back),
+            ..Default::default()
+        },
+        depth_stencil: Some(depth_stencil(spec.pass)),
+        multisample: Default::default(),
+        fragment: Some(wgpu::FragmentState {
+            module,
+            entry_point: Some(spec.pass.fragment_entry()),
+            compilation_options: options,
+            targets: &targets,
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
+/// The depth and stencil tests of a draw. The split draw marks the wide pixels in the
+/// stencil (1), then draws each path where the stencil gives it its pixels. After the depth
+/// alone every draw keeps to the nearest surface (depth equal) and writes no depth; on a
+/// mesh with one surface per pixel the classification needs no depth test and the paths
+/// test and write it as one draw would.
+fn depth_stencil(pass: DrawPass) -> wgpu::DepthStencilState {
+    let face = |compare, pass_op| wgpu::StencilFaceState {
+        compare,
+        fail_op: wgpu::StencilOperation::Keep,
+        depth_fail_op: wgpu::StencilOperation::Keep,
+        pass_op,
+    };
+    let keep = wgpu::StencilOperation::Keep;
+    // A path's draw after the depth alone, or as one draw would test and write it.
+    let later = |on_depth: bool| {
+        if on_depth {
+            (false, wgpu::CompareFunction::Equal)
+        } else {
+            (true, wgpu::CompareFunction::Less)
+        }
+    };
+    let ((depth_write, depth_compare), stencil) = match pass {
+        DrawPass::Whole | DrawPass::Depth => ((true, wgpu::CompareFunction::Less), None),
+        DrawPass::Classify { on_depth } => (
+            (
+                false,
+                if on_depth {
+                    wgpu::CompareFunction::Equal
+                } else {
+                    wgpu::CompareFunction::Always
+                },
+            ),
+            Some(face(
+                wgpu::CompareFunction::Always,
+                wgpu::StencilOperation::Replace,
+            )),
+        ),
+        DrawPass::Wide { on_depth } => (
+            later(on_depth),
+            Some(face(wgpu::CompareFunction::Equal, keep)),
+        ),
+        DrawPass::Narrow { on_depth } => (
+            later(on_depth),
+            Some(face(wgpu::CompareFunction::NotEqual, keep)),
+        ),
+    };
+    wgpu::DepthStencilState {
+        format: DEPTH_FORMAT,
+        depth_write_enabled: Some(depth_write),
+        depth_compare: Some(depth_compare),
+        stencil: stencil.map_or_else(Default::default, |f| wgpu::StencilState {
+            front: f,
+            back: f,
+            read_mask: 0xff,
+            write_mask: 0xff,
+        }),
+        bias: Default::default(),
+    }
+}
+
+/// [`create_weave_pipeline`] inside an error scope: wgpu's verdict on it.
+pub(super) fn scoped_weave_pipeline(
+    device: &wgpu::Device,
+    layout: &wgpu::PipelineLayout,
+    module: &wgpu::ShaderModule,
+    spec: &PipelineSpec,
+) -> Result<wgpu::RenderPipeline, RenderError> {
+    let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let pipeline = create_weave_pipeline(device, layout, module, spec);
+    match scope_error(scope) {
+        None => Ok(pipeline),
+        Some(err) => Err(RenderError::Wgpu(err)),
+    }
+}
+
+/// When the GPU side of a shader build started and ended.
+#[derive(Clone, Copy, Debug)]
+pub struct BuildTiming {
+    pub started: Instant,
+    pub finished: Instant,
+}
+
+/// What wgpu made of a shader text: its module, and the pipelines of the last frame's draws
+/// when there was one.
+pub(super) struct GpuBuild {
+    pub(super) module: wgpu::ShaderModule,
+    pub(super) pipelines: Vec<(PipelineSpec, Result<wgpu::RenderPipeline, RenderError>)>,
+    pub(super) timing: BuildTiming,
+}
+
+/// The GPU side of a shader build; see [`Renderer::start_build`].
+///
+/// [`Renderer::start_build`]: super::Renderer::start_build
+pub(super) fn build_on_gpu(
+    device: &wgpu::Device,
+    layout: &wgpu::PipelineLayout,
+    source: &str,
+    specs: Vec<PipelineSpec>,
+) -> Result<GpuBuild, BuildError> {
+    let started = Instant::now();
+    let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("weave.wgsl"),
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    });
+    if let Some(err) = scope_error(scope) {
+        return Err(BuildError::Refused(err));
+    }
+    let pipelines = specs
+        .into_iter()
+        .map(|spec| {
+            let pipeline = scoped_weave_pipeline(device, layout, &module, &spec);
+            (spec, pipeline)
+        })
+        .collect();
+    Ok(GpuBuild {
+        module,
+        pipelines,
+        timing: BuildTiming {
+            started,
+            finished: Instant::now(),
+        },
+    })
+}
+
+/// What the GPU made of a shader text ([`Renderer::start_build`]), waiting for punos's own
+/// verdict on the same text. `None`: not built yet (in a browser).
+///
+/// [`Renderer::start_build`]: super::Renderer::start_build
+pub struct ShaderBuild {
+    pub(super) source: String,
+    pub(super) built: Option<Result<GpuBuild, BuildError>>,
+}
+
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth24PlusStencil8;
+
+pub(super) fn pipeline_layout(
+    device: &wgpu::Device,
+    groups: &[&wgpu::BindGroupLayout],
+) -> wgpu::PipelineLayout {
+    let groups: Vec<Option<&wgpu::BindGroupLayout>> = groups.iter().copied().map(Some).collect();
+    device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("punos"),
+        bind_group_layouts: &groups,
+        immediate_size: 0,
+    })
+}
+
+pub(super) fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::VERTEX_FRAGMENT | wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+pub(super) fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+/// What an error scope caught. Native waits for the answer; a browser cannot block, so there
+/// the answer goes to the log when it comes (naga has validated the shader before, so a
+/// GPU-side refusal is rare).
+pub(super) fn scope_error(scope: wgpu::ErrorScopeGuard) -> Option<wgpu::Error> {
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        pollster::block_on(scope.pop())
+    }
+    #[cfg(target_arch = "wasm32")]
+    {
+        let popped = scope.pop();
+        wasm_bindgen_futures::spawn_local(async move {
+            if let Some(e) = popped.await {
+                log::error!("GPU error: {e}");
+            }
+        });
+        None
+    }
+}

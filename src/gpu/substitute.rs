@@ -1,0 +1,67 @@
+//! Effect values a frame is drawn without: what exists for the plain weave alone gives way
+//! where the loaded pattern is not it.
+
+use crate::shader::{ParamLayout, ParamValue, ParamValues};
+
+/// An effect value a frame is drawn without, what it is drawn with instead, and why: the
+/// plain weave's analytic filter and the paper's normal exist for that weave alone, so for any
+/// other pattern they give way to what follows the loaded pattern.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Substitution {
+    pub effect: &'static str,
+    pub asked: &'static str,
+    pub drawn: &'static str,
+    pub why: String,
+}
+
+impl std::fmt::Display for Substitution {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "asked {}, drawn {}: {}",
+            self.asked, self.drawn, self.why
+        )
+    }
+}
+
+/// The effect values that exist for the plain weave alone, and what each gives way to.
+const PLAIN_WEAVE_ONLY: [(&str, &str, &str); 2] = [
+    ("aa_mode", "bandlimit", "supersample"),
+    ("normal_mode", "paper", "analytic"),
+];
+
+/// The values of [`PLAIN_WEAVE_ONLY`] that `effects` asks for: (effect, asked, drawn).
+pub(super) fn plain_weave_only(
+    layout: &ParamLayout,
+    effects: &ParamValues,
+) -> Vec<(&'static str, &'static str, &'static str)> {
+    PLAIN_WEAVE_ONLY
+        .into_iter()
+        .filter(|(effect, value, _)| {
+            layout.effect_value(effects, effect) == Some(ParamValue::Text(value.to_string()))
+        })
+        .collect()
+}
+
+/// `effects` with each value of `asked` ([`plain_weave_only`]) given way to what it is drawn
+/// with instead, and the substitutions, each for `why`.
+pub(super) fn substitute(
+    effects: &ParamValues,
+    asked: Vec<(&'static str, &'static str, &'static str)>,
+    why: &str,
+) -> (ParamValues, Vec<Substitution>) {
+    let mut effects = effects.clone();
+    let substitutions = asked
+        .into_iter()
+        .map(|(effect, asked, drawn)| {
+            effects.insert(effect.to_string(), ParamValue::Text(drawn.to_string()));
+            Substitution {
+                effect,
+                asked,
+                drawn,
+                why: why.to_string(),
+            }
+        })
+        .collect();
+    (effects, substitutions)
+}
