@@ -227,10 +227,13 @@ mod tests {
         let seed = shader(crate::DEFAULT_SHADER);
         let values = ParamValues::new();
         let open = Repeat::of(&seed, &values);
-        // s_o 40, s_a 1: 40 / tau repeats per unit, as the twin has it.
-        let twin = crate::weave::WeaveParams::of(&values, &seed.layout).cycles_per_unit();
-        for (k, t) in open.frequency.iter().zip(twin) {
-            assert!(((*k - t).to_f64()).abs() <= 1e-30 * t.to_f64(), "{k:?} {t:?}");
+        // s_o 40, s_a = s_e = 1: 40 / tau repeats per unit along each axis, in double-double.
+        let want = DoubleDouble::from(40.0) / DoubleDouble::TAU;
+        for (k, t) in open.frequency.iter().zip([want, want]) {
+            assert!(
+                ((*k - t).to_f64()).abs() <= 1e-30 * t.to_f64(),
+                "{k:?} {t:?}"
+            );
         }
         assert_eq!(open.threads, [2, 2]);
         assert_eq!(open.roundness, Some(1.0));

@@ -327,7 +327,9 @@ fn vertex_format(inner: &naga::TypeInner) -> Option<wgpu::VertexFormat> {
         TypeInner::Scalar(s) if s.kind == ScalarKind::Float && s.width == 4 => {
             Some(wgpu::VertexFormat::Float32)
         }
-        TypeInner::Vector { size, scalar } if scalar.kind == ScalarKind::Float && scalar.width == 4 => {
+        TypeInner::Vector { size, scalar }
+            if scalar.kind == ScalarKind::Float && scalar.width == 4 =>
+        {
             Some(match size {
                 VectorSize::Bi => wgpu::VertexFormat::Float32x2,
                 VectorSize::Tri => wgpu::VertexFormat::Float32x3,
@@ -339,7 +341,10 @@ fn vertex_format(inner: &naga::TypeInner) -> Option<wgpu::VertexFormat> {
 }
 
 /// The (location, format) pairs an entry point reads, its struct arguments flattened.
-fn entry_inputs(module: &naga::Module, entry: &naga::EntryPoint) -> Vec<(u32, Option<wgpu::VertexFormat>)> {
+fn entry_inputs(
+    module: &naga::Module,
+    entry: &naga::EntryPoint,
+) -> Vec<(u32, Option<wgpu::VertexFormat>)> {
     let mut out = Vec::new();
     let mut add = |binding: &Option<naga::Binding>, ty: naga::Handle<naga::Type>| {
         if let Some(naga::Binding::Location { location, .. }) = binding {
@@ -380,7 +385,12 @@ fn check_vertex_inputs(program: &Composed, module: &naga::Module) -> Vec<Diagnos
         if got != want {
             let show = |v: &[(u32, Option<wgpu::VertexFormat>)]| {
                 v.iter()
-                    .map(|(l, f)| format!("@location({l}) {}", f.map_or("?".into(), |f| format!("{f:?}"))))
+                    .map(|(l, f)| {
+                        format!(
+                            "@location({l}) {}",
+                            f.map_or("?".into(), |f| format!("{f:?}"))
+                        )
+                    })
                     .collect::<Vec<_>>()
                     .join(", ")
             };
@@ -402,7 +412,12 @@ fn check_vertex_inputs(program: &Composed, module: &naga::Module) -> Vec<Diagnos
 /// (read-only storage, array<vec2<f32>>), @binding(1) the values (read-write, array<vec4<f32>>).
 fn check_probe_bindings(program: &Composed, module: &naga::Module) -> Vec<Diagnostic> {
     let want = [
-        (0, naga::StorageAccess::LOAD, naga::VectorSize::Bi, "probe_points"),
+        (
+            0,
+            naga::StorageAccess::LOAD,
+            naga::VectorSize::Bi,
+            "probe_points",
+        ),
         (
             1,
             naga::StorageAccess::LOAD | naga::StorageAccess::STORE,
@@ -815,7 +830,9 @@ mod tests {
         );
         let errs = errs.unwrap_err();
         assert!(
-            errs.iter().any(|e| e.message.contains("`vs_main` must read the renderer's vertex buffers")
+            errs.iter().any(|e| e
+                .message
+                .contains("`vs_main` must read the renderer's vertex buffers")
                 && e.file == "shaders/lib/entry.wgsl"
                 && e.line == line_of(&lib, "fn vs_main")),
             "{errs:?}"
@@ -826,7 +843,10 @@ mod tests {
             "@location(5) pattern: vec2<f32>,\n}",
         );
         let errs = errs.unwrap_err();
-        assert!(errs.iter().any(|e| e.message.contains("`vs_plain`")), "{errs:?}");
+        assert!(
+            errs.iter().any(|e| e.message.contains("`vs_plain`")),
+            "{errs:?}"
+        );
         let (errs, _) = compile_library_edit(
             "entry.wgsl",
             "var<storage, read_write> probe_values: array<vec4<f32>>",
@@ -840,7 +860,12 @@ mod tests {
             "@group(1) @binding(2) var<storage, read> probe_points",
         );
         let errs = errs.unwrap_err();
-        assert!(errs.iter().any(|e| e.message.contains("@binding(0) var<storage, read> probe_points")), "{errs:?}");
+        assert!(
+            errs.iter().any(|e| e
+                .message
+                .contains("@binding(0) var<storage, read> probe_points")),
+            "{errs:?}"
+        );
     }
 
     #[test]
