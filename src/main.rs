@@ -157,7 +157,6 @@ fn main() -> ExitCode {
     cli::ensure_runtime_dir();
     let cli = Cli::parse();
     let command = cli.command.unwrap_or(Command::App(AppArgs {
-        shader: punos::DEFAULT_SHADER_PATH.into(),
         size: "1400x860".into(),
         ..Default::default()
     }));

@@ -7,9 +7,10 @@ use std::path::PathBuf;
 
 #[derive(Args, Default)]
 pub struct AppArgs {
-    /// The shader file to watch and edit.
-    #[arg(long, default_value = punos::DEFAULT_SHADER_PATH)]
-    pub shader: PathBuf,
+    /// The weave file to watch and edit; default the one the `--scene` names (a shipped
+    /// weave's file), else `shaders/weave.wgsl`.
+    #[arg(long)]
+    pub shader: Option<PathBuf>,
     /// Open with the scene of a punos screenshot (PNG) or a preset (TOML).
     #[arg(long)]
     pub scene: Option<PathBuf>,
@@ -39,6 +40,13 @@ fn parse_size(text: &str) -> Result<[f32; 2]> {
 pub fn run(args: AppArgs) -> Result<()> {
     use punos::source::FileSource;
     let size = parse_size(&args.size)?;
+    let shader_path = match (&args.shader, &args.scene) {
+        (Some(path), _) => path.clone(),
+        (None, Some(scene)) => super::scene_pattern(scene)?
+            .map_or(punos::DEFAULT_SHADER_PATH, |p| p.path)
+            .into(),
+        (None, None) => punos::DEFAULT_SHADER_PATH.into(),
+    };
     let mut options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_title("punos")
@@ -62,7 +70,7 @@ pub fn run(args: AppArgs) -> Result<()> {
         options,
         Box::new(move |cc| {
             let ctx = cc.egui_ctx.clone();
-            let source = FileSource::new(&args.shader, Box::new(move || ctx.request_repaint()))?;
+            let source = FileSource::new(&shader_path, Box::new(move || ctx.request_repaint()))?;
             let mut app = punos::app::PunosApp::new(cc, Box::new(source));
             if let Some(path) = &args.scene {
                 let shader = app.shader().clone();

@@ -156,3 +156,25 @@ pub fn report(e: &anyhow::Error) -> String {
     }
     line
 }
+
+/// The shipped weave a scene file (preset or screenshot) names, if it names one; a name punos
+/// does not ship is an error listing those it does.
+pub fn scene_pattern(path: &Path) -> Result<Option<&'static punos::Pattern>> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    let Some(name) =
+        punos::scene_file::pattern_named(&bytes).with_context(|| format!("{}", path.display()))?
+    else {
+        return Ok(None);
+    };
+    match punos::Pattern::named(&name) {
+        Some(pattern) => Ok(Some(pattern)),
+        None => {
+            let shipped: Vec<&str> = punos::PATTERNS.iter().map(|p| p.name).collect();
+            anyhow::bail!(
+                "{}: the scene names the weave `{name}`, which punos does not ship (it ships {})",
+                path.display(),
+                shipped.join(", ")
+            )
+        }
+    }
+}

@@ -28,19 +28,8 @@ pub struct TurntableArgs {
 /// names (its file in this checkout where there is one, else the copy built in), or the
 /// default weave file.
 fn shader_for_scene(path: &Path) -> Result<CompiledShader> {
-    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-    let Some(name) =
-        punos::scene_file::pattern_named(&bytes).with_context(|| format!("{}", path.display()))?
-    else {
+    let Some(pattern) = super::scene_pattern(path)? else {
         return load_shader(&ShaderArg::default());
-    };
-    let Some(pattern) = punos::Pattern::named(&name) else {
-        let shipped: Vec<&str> = punos::PATTERNS.iter().map(|p| p.name).collect();
-        anyhow::bail!(
-            "{}: the scene names the weave `{name}`, which punos does not ship (it ships {})",
-            path.display(),
-            shipped.join(", ")
-        );
     };
     let source =
         std::fs::read_to_string(pattern.path).unwrap_or_else(|_| pattern.source.to_string());
