@@ -38,6 +38,8 @@ pub enum ReloadBenchError {
     Unavailable(String),
     #[error("no file event within 5 s of the save")]
     NoEvent,
+    #[error("the built-in shader fails the plain weave's check: {0}")]
+    PlainWeaveCheck(String),
 }
 
 type Result<T, E = ReloadBenchError> = std::result::Result<T, E>;
@@ -91,7 +93,13 @@ pub struct Report {
     pub adapter: String,
     pub options: Options,
     pub samples: Vec<Sample>,
+    /// The plain weave's GPU check (`Renderer::check_plain_weave`), milliseconds each: what a
+    /// load or a parameter change adds to the next frame of a band-limited scene.
+    pub check: Vec<f64>,
 }
+
+/// Runs of the plain weave's check timed after the saves.
+const CHECK_RUNS: usize = 20;
 
 /// The weave file with its yarn colour nudged by `i` (a new pipeline every save, the same
 /// picture to the eye).
@@ -191,10 +199,21 @@ pub fn run(options: Options) -> Result<Report> {
         Ok(samples)
     })();
     let _ = std::fs::remove_dir_all(&dir);
+    let samples = result?;
+    let mut check = Vec::new();
+    let scene = Scene::new(MeshKind::Plane);
+    for _ in 0..CHECK_RUNS {
+        let t0 = Instant::now();
+        renderer
+            .check_plain_weave(&scene)?
+            .map_err(ReloadBenchError::PlainWeaveCheck)?;
+        check.push(t0.elapsed().as_secs_f64() * 1e3);
+    }
     Ok(Report {
         adapter: gpu.describe(),
         options,
-        samples: result?,
+        samples,
+        check,
     })
 }
 
@@ -310,15 +329,23 @@ impl Report {
             ),
             ("serial baseline: total", Path::Serial, |s| s.total),
         ];
-        for (name, path, f) in rows {
-            let v: Vec<f64> = self.samples(path).map(f).collect();
+        let print_row = |name: &str, v: &[f64]| {
             let max = v.iter().copied().fold(f64::NAN, f64::max);
             println!(
                 "{name:<58} {:>8.2} {:>8.2} {:>8.2}",
-                percentile(&v, 0.5),
-                percentile(&v, 0.95),
+                percentile(v, 0.5),
+                percentile(v, 0.95),
                 max
             );
+        };
+        for (name, path, f) in rows {
+            let v: Vec<f64> = self.samples(path).map(f).collect();
+            print_row(name, &v);
         }
+        // Not on the reload's path: only a band-limited scene runs it, on its next frame.
+        print_row(
+            "plain weave's GPU check (band-limited scenes only)",
+            &self.check,
+        );
     }
 }
