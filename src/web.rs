@@ -79,13 +79,39 @@ impl eframe::App for WebApp {
     }
 }
 
-/// `?backend=webgl` forces WebGL2, to try the fallback in a browser that has WebGPU.
-fn forced_webgl() -> bool {
+fn query() -> Option<web_sys::UrlSearchParams> {
     web_sys::window()
         .and_then(|w| w.location().search().ok())
         .and_then(|q| web_sys::UrlSearchParams::new_with_str(&q).ok())
+}
+
+/// `?backend=webgl` forces WebGL2, to try the fallback in a browser that has WebGPU.
+fn forced_webgl() -> bool {
+    query()
         .and_then(|p| p.get("backend"))
         .is_some_and(|b| b.eq_ignore_ascii_case("webgl") || b.eq_ignore_ascii_case("webgl2"))
+}
+
+/// `?effect=NAME=VALUE` (repeatable) opens the page with those effects, as `--effect` does on
+/// the command line; a value the shader refuses is logged and left out.
+fn start_effects(app: &mut PunosApp) {
+    let Some(params) = query() else { return };
+    let mut scene = app.scene().clone();
+    for entry in params.get_all("effect").iter() {
+        let Some(text) = entry.as_string() else {
+            continue;
+        };
+        let Some((name, value)) = text.split_once('=') else {
+            log::error!("?effect={text} is not NAME=VALUE");
+            continue;
+        };
+        if let Err(e) = scene.set_text(&app.shader().layout, name.trim(), value.trim()) {
+            log::error!("?effect={text}: {e}");
+        }
+    }
+    if let Err(e) = app.set_scene(scene) {
+        log::error!("?effect: {e}");
+    }
 }
 
 async fn run() {
@@ -120,6 +146,7 @@ async fn run() {
                 }
                 let source = WebSource::new(cc.egui_ctx.clone());
                 let mut app = PunosApp::new(cc, Box::new(source));
+                start_effects(&mut app);
                 app.on_shown(|shown| {
                     let [x, y, w, h] = shown.viewport;
                     set_attribute("punos", "data-viewport", &format!("{x},{y},{w},{h}"));

@@ -46,22 +46,23 @@ for (const [name, query, expected] of [
   });
 }
 
-// Band-limited: split into its own draws where the adapter says it is a CPU (depth, the
-// stencil classification, each path), one draw elsewhere; either way the weave, no error.
-for (const [name, query] of [["WebGPU", ""], ["WebGL2", "?backend=webgl"]]) {
+// Band-limiting asked for (`?effect=aa_mode=bandlimit`): the page cannot read back the GPU
+// check that the loaded weave is the plain weave band-limiting is exact for, so it draws the
+// weave supersampled instead, and no error; the weave file edited, it draws the edit.
+for (const [name, query] of [["WebGPU", ""], ["WebGL2", "&backend=webgl"]]) {
   test(`band-limiting draws the weave on ${name}`, async () => {
-    const { page, messages } = await open(chrome.context, server.url + query);
-    const point = await shot(page);
+    const { page, messages } = await open(chrome.context, server.url + "?effect=aa_mode=bandlimit" + query);
+    const limited = await shot(page, `bandlimit-${name}`);
+    assert.ok(woven(limited), `not the weave: ${JSON.stringify(measure(limited, viewport(limited)))}`);
+    assert.doesNotMatch(await shaderStatus(page), /error/i);
+    assert.ok(!messages.some((m) => /error/i.test(m)), messages.join("\n"));
     const shipped = server.read();
-    const limited = shipped.replace("override aa_mode: u32 = 0u;", "override aa_mode: u32 = 1u;");
-    assert.notEqual(limited, shipped);
+    const shift = "sincos_cycles(t.x + warp_shift(e.x))";
+    assert.ok(shipped.includes(shift));
     try {
-      server.write(limited);
-      const { picture } = await until(page, (p) => changed(point, p), "new pixels with band-limiting", 20000);
-      await shot(page, `bandlimit-${name}`);
-      assert.ok(woven(picture), `not the weave: ${JSON.stringify(measure(picture, viewport(picture)))}`);
-      assert.doesNotMatch(await shaderStatus(page), /error/i);
-      assert.ok(!messages.some((m) => /error/i.test(m)), messages.join("\n"));
+      server.write(shipped.replace(shift, "sincos_cycles(t.x)"));
+      const { picture } = await until(page, (p) => changed(limited, p), "new pixels after the edit", 20000);
+      assert.ok(woven(picture), `the edited weave: ${JSON.stringify(measure(picture, viewport(picture)))}`);
     } finally {
       server.write(shipped);
     }
@@ -119,7 +120,8 @@ test("the page follows the shader file on disk, and keeps the last good image on
   const shipped = server.read();
 
   // A different colour: the page must recompile and show it.
-  const tinted = shipped.replace("return vec4<f32>(colour, 1.0);", "return vec4<f32>(colour.bgr, 1.0);");
+  const colour = "return select(params.weave.weft_color, params.weave.warp_color, warp);";
+  const tinted = shipped.replace(colour, colour.replace(");", ").bgr;"));
   assert.notEqual(tinted, shipped);
   server.write(tinted);
   const { picture: after, ms } = await until(page, (p) => changed(before, p), "new pixels after the file changed", 10000);
