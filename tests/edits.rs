@@ -164,7 +164,7 @@ fn every_mode_follows_an_edit_or_says_what_it_draws_instead() {
             );
             // Point sampling (`none`) in the normal view measures how much the weave aliases,
             // not whether it is followed: the drafts' creases alias more than the seed's sines
-            // (RMSE 0.080-0.085 on the cylinder, where the seed's is 0.041); every filtered mode and
+            // (RMSE 0.079-0.085 on the cylinder, where the seed's is 0.041); every filtered mode and
             // every other view is held to the bound.
             let aliasing_only = m.asked == "none" && m.view == "normal" && !edit.same_weave;
             if m.rmse > bound && !aliasing_only {

@@ -322,7 +322,7 @@ impl PunosApp {
                 });
         }
         if let Some(v) = &self.viewport {
-            for s in &v.substitutions {
+            for s in v.renderer.substitutions() {
                 ui.colored_label(ui.visuals().warn_fg_color, s.to_string());
             }
         }

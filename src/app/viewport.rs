@@ -2,7 +2,7 @@
 //! offscreen texture, egui shows that texture as an image. Nothing else in the app touches
 //! wgpu.
 
-use crate::gpu::{PathDraw, RenderError, Renderer, SrgbEncode, Substitution, Target};
+use crate::gpu::{PathDraw, RenderError, Renderer, SrgbEncode, Target};
 use crate::scene::Scene;
 use eframe::egui_wgpu;
 // web_time: std::time::Instant panics in the browser; on native it is std's.
@@ -29,8 +29,6 @@ pub struct Viewport {
     pub last_cpu: Option<Duration>,
     /// GPU time of the last weave pass, from timestamp queries (None: the adapter has none).
     pub last_gpu_ms: Option<f64>,
-    /// What the last frame was drawn with instead of what the scene asks, and why.
-    pub substitutions: Vec<Substitution>,
 }
 
 /// The texture is stored as plain RGBA8 (what egui samples for native textures) and drawn
@@ -54,7 +52,6 @@ impl Viewport {
             draws: 0,
             last_cpu: None,
             last_gpu_ms: None,
-            substitutions: Vec::new(),
         }
     }
 
@@ -97,7 +94,6 @@ impl Viewport {
         if resized {
             self.make_texture(size);
         }
-        self.substitutions = self.renderer.drawn_effects(scene)?.1;
         let (texture, id) = self.texture.as_ref().expect("made above");
         let started = Instant::now();
         let target = |view| Target {

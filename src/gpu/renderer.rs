@@ -103,6 +103,8 @@ pub struct Renderer {
     /// Frame timestamps, where the device has them (see `timing`).
     timer: Option<GpuTimer>,
     paths: PathDraw,
+    /// What the last frame was drawn with instead of what its scene asks.
+    substituted: Vec<Substitution>,
 }
 
 impl Renderer {
@@ -133,6 +135,7 @@ impl Renderer {
             last_drawn: None,
             timer: GpuTimer::new(device, queue),
             paths,
+            substituted: Vec::new(),
         }
     }
 
@@ -155,6 +158,11 @@ impl Renderer {
 
     /// How many render pipelines have been created: a scene drawn again with an effect set
     /// seen before builds none.
+    /// What the last frame encoded was drawn with instead of what its scene asks, and why.
+    pub fn substitutions(&self) -> &[Substitution] {
+        &self.substituted
+    }
+
     pub fn pipelines_built(&self) -> u64 {
         self.pipelines_built
     }
@@ -409,7 +417,8 @@ impl Renderer {
         timestamp_writes: Option<wgpu::RenderPassTimestampWrites>,
         window: Option<&TileWindow>,
     ) -> Result<(), RenderError> {
-        let (effects, _) = self.drawn_effects(scene)?;
+        let (effects, substituted) = self.drawn_effects(scene)?;
+        self.substituted = substituted;
         let Some(mut active) = self.active.take() else {
             return Err(RenderError::NoShader);
         };
