@@ -206,6 +206,12 @@ impl Scene {
                 distance: 3.0,
                 ..Default::default()
             },
+            // High enough to look into the hole, at the saddle of the inner ring.
+            MeshKind::Torus => OrbitCamera {
+                pitch: 40.0,
+                distance: 3.0,
+                ..Default::default()
+            },
         };
         Scene {
             mesh,

@@ -6,8 +6,9 @@
 //! term k h dN; bump mapping neglects it, and so does this reference.
 //!
 //! The reference is an f64 ray caster: through each pixel centre a ray from the orbit camera
-//! (its view-projection inverted in f64) meets the analytic plane, cylinder or sphere that
-//! the mesh approximates. The hit's pattern coordinates come from inverting the mesh's
+//! (its view-projection inverted in f64) meets the analytic plane, cylinder, sphere or torus
+//! that the mesh approximates (the torus by sphere tracing its distance function, then
+//! Newton's method along the ray). The hit's pattern coordinates come from inverting the mesh's
 //! mapping (`src/mesh.rs`), the height from the weave formula at the frequency the renderer
 //! draws (the warp snapped to whole cycles around a closed surface, recomputed here), and
 //! grad_s h from central differences of that height along two orthonormal world-space
@@ -21,7 +22,10 @@
 mod common;
 
 use glam::{DMat4, DVec2, DVec3, DVec4};
-use punos::mesh::{MeshKind, CYLINDER_HEIGHT, CYLINDER_RADIUS, PLANE_SIZE, SPHERE_RADIUS};
+use punos::mesh::{
+    MeshKind, CYLINDER_HEIGHT, CYLINDER_RADIUS, PLANE_SIZE, SPHERE_RADIUS, TORUS_MAJOR_RADIUS,
+    TORUS_MINOR_RADIUS,
+};
 use punos::scene::Scene;
 use std::f64::consts::{PI, TAU};
 
@@ -86,7 +90,40 @@ fn intersect(mesh: MeshKind, o: DVec3, d: DVec3) -> Option<Hit> {
             let p = o + t * d;
             Some(oriented(p, p / r, d))
         }
+        MeshKind::Torus => {
+            // Sphere tracing never steps past the first hit: the distance is exact.
+            let mut t = 0.0;
+            for _ in 0..2000 {
+                let dist = torus_distance(o + t * d);
+                if dist < 1e-9 {
+                    break;
+                }
+                t += dist;
+                if t > 100.0 {
+                    return None;
+                }
+            }
+            for _ in 0..4 {
+                let p = o + t * d;
+                t -= torus_distance(p) / torus_outward(p).dot(d);
+            }
+            let p = o + t * d;
+            (torus_distance(p).abs() < 1e-12).then(|| oriented(p, torus_outward(p), d))
+        }
     }
+}
+
+/// The nearest point of the torus's centre line (a point off the y axis).
+fn torus_centre(q: DVec3) -> DVec3 {
+    DVec3::new(q.x, 0.0, q.z) * (TORUS_MAJOR_RADIUS as f64 / q.x.hypot(q.z))
+}
+
+fn torus_distance(q: DVec3) -> f64 {
+    (q - torus_centre(q)).length() - TORUS_MINOR_RADIUS as f64
+}
+
+fn torus_outward(q: DVec3) -> DVec3 {
+    (q - torus_centre(q)).normalize()
 }
 
 /// The nearest point of the analytic surface (for points near it).
@@ -98,7 +135,13 @@ fn project(mesh: MeshKind, q: DVec3) -> DVec3 {
             DVec3::new(q.x * s, q.y, q.z * s)
         }
         MeshKind::Sphere => q * (SPHERE_RADIUS as f64 / q.length()),
+        MeshKind::Torus => torus_centre(q) + TORUS_MINOR_RADIUS as f64 * torus_outward(q),
     }
+}
+
+/// The torus's angle around its tube in (-pi, pi]: 0 on the outer ring, pi on the inner.
+fn around_tube(q: DVec3) -> f64 {
+    q.y.atan2(q.x.hypot(q.z) - TORUS_MAJOR_RADIUS as f64)
 }
 
 /// Angle around the y axis in [0, 2 pi): the mesh's column angle (position r (sin, ., cos)).
@@ -108,7 +151,7 @@ fn around_y(q: DVec3) -> f64 {
 
 /// The mesh's pattern coordinates of a surface point, by inverting its mapping: plane
 /// (u, 0, -v) -> (u, v); cylinder x = r angle, y = height; sphere x = R longitude, y = R
-/// latitude.
+/// latitude; torus x = R angle around y, y = r angle around the tube.
 fn pattern(mesh: MeshKind, q: DVec3) -> DVec2 {
     match mesh {
         MeshKind::Plane => DVec2::new(q.x, -q.z),
@@ -120,6 +163,10 @@ fn pattern(mesh: MeshKind, q: DVec3) -> DVec2 {
                 r * (q.y / q.length()).clamp(-1.0, 1.0).asin(),
             )
         }
+        MeshKind::Torus => DVec2::new(
+            TORUS_MAJOR_RADIUS as f64 * around_y(q),
+            TORUS_MINOR_RADIUS as f64 * around_tube(q),
+        ),
     }
 }
 
@@ -131,21 +178,29 @@ struct Weave {
 }
 
 impl Weave {
-    /// The paper's eq. 2.1-2.6 with the warp frequency snapped to a whole number of cycles
-    /// (at least one) around a closed surface, as the renderer does so the seam closes.
+    /// The paper's eq. 2.1-2.6 with each frequency snapped to a whole number of cycles (at
+    /// least one) around a closed surface, as the renderer does so the seams close.
     fn new(mesh: MeshKind, so: f64, r: f64) -> Weave {
         let (sa, se) = (1.0, 1.0);
-        let closing_radius = match mesh {
-            MeshKind::Plane => None,
-            MeshKind::Cylinder => Some(CYLINDER_RADIUS as f64),
-            MeshKind::Sphere => Some(SPHERE_RADIUS as f64),
+        // The radii of the circles the pattern's x and y close around.
+        let closing_radii = match mesh {
+            MeshKind::Plane => [None, None],
+            MeshKind::Cylinder => [Some(CYLINDER_RADIUS as f64), None],
+            MeshKind::Sphere => [Some(SPHERE_RADIUS as f64), None],
+            MeshKind::Torus => [
+                Some(TORUS_MAJOR_RADIUS as f64),
+                Some(TORUS_MINOR_RADIUS as f64),
+            ],
         };
-        let ka = match closing_radius {
-            None => so / sa,
-            // Cycles around: (so / sa) (2 pi radius) / (2 pi).
-            Some(radius) => (so / sa * radius).round().max(1.0) / radius,
+        // Cycles around: (so / s) (2 pi radius) / (2 pi).
+        let snap = |k: f64, radius: Option<f64>| {
+            radius.map_or(k, |radius| (k * radius).round().max(1.0) / radius)
         };
-        Weave { ka, ke: so / se, r }
+        Weave {
+            ka: snap(so / sa, closing_radii[0]),
+            ke: snap(so / se, closing_radii[1]),
+            r,
+        }
     }
 
     fn height(&self, x: DVec2) -> f64 {
@@ -232,6 +287,14 @@ fn cases() -> Vec<Case> {
             latitudes: (35.0, 80.0),
             ..base("sphere, latitudes 35-80", MeshKind::Sphere, 6.0, 55.0)
         },
+        // 6 * 0.8 = 4.8 cycles along the centre line, drawn as 5; 6 * 0.35 = 2.1 around the
+        // tube, drawn as 2. Pitch 40 sees the outer ring and the saddle of the inner one.
+        base(
+            "torus, snapped 4.8 -> 5, 2.1 -> 2",
+            MeshKind::Torus,
+            6.0,
+            40.0,
+        ),
     ]
 }
 
@@ -300,7 +363,9 @@ fn reference(case: &Case) -> Vec<Option<DVec3>> {
                 }
                 let other = hits[(nj * W as i64 + ni) as usize]?;
                 let y = pattern(case.mesh, other.p);
-                let seam = closed && (around_y(other.p) - around_y(hit.p)).abs() > PI;
+                let seam = closed && (around_y(other.p) - around_y(hit.p)).abs() > PI
+                    || case.mesh == MeshKind::Torus
+                        && (around_tube(other.p) - around_tube(hit.p)).abs() > PI;
                 if other.outside != hit.outside || (weave.sin_e(y) > 0.0) != side || seam {
                     return None;
                 }

@@ -55,7 +55,7 @@ struct GpuMesh {
     cpu_tangents: Vec<FrameVertex>,
     indices: wgpu::Buffer,
     index_count: u32,
-    wrap_x: Option<f32>,
+    wrap: [Option<f32>; 2],
 }
 
 /// The shader that draws, with everything built from it.
@@ -311,7 +311,7 @@ impl Renderer {
             let Mesh {
                 vertices,
                 indices,
-                wrap_x,
+                wrap,
             } = kind.build();
             let plain: Vec<PlainVertex> = vertices.iter().map(|v| v.plain()).collect();
             GpuMesh {
@@ -328,7 +328,7 @@ impl Renderer {
                     usage: wgpu::BufferUsages::INDEX,
                 }),
                 index_count: indices.len() as u32,
-                wrap_x,
+                wrap,
             }
         });
         if tangents && mesh.tangents.is_none() {
@@ -447,13 +447,13 @@ impl Renderer {
         }
         self.active = Some(active);
         self.last_drawn = Some((target.format, effects.clone(), surfaces));
-        let wrap_x = self.mesh(scene.mesh, tangents).wrap_x;
+        let wrap = self.mesh(scene.mesh, tangents).wrap;
         let depth = self.depth_view(target.width, target.height);
         let active = self.active.as_ref().expect("put back above");
         let aspect = window.map_or(target.width as f32 / target.height.max(1) as f32, |w| {
             w.aspect
         });
-        let mut frame = FrameUniform::new(scene, &active.shader, aspect, [wrap_x, None]);
+        let mut frame = FrameUniform::new(scene, &active.shader, aspect, wrap);
         if let Some(w) = window {
             frame.view_proj =
                 (w.clip * glam::Mat4::from_cols_array_2d(&frame.view_proj)).to_cols_array_2d();

@@ -1,14 +1,19 @@
-//! The three surfaces: a plane (flat), a cylinder (curved in one direction) and a sphere
-//! (curved in two). World space is y-up. Pattern coordinates are arc length along the
-//! surface, so the weave keeps its size where the surface allows it:
+//! The built-in surfaces: a plane (flat), a cylinder (curved in one direction), a sphere
+//! (curved in two, positive Gaussian curvature) and a torus (positive outside, negative on
+//! the inner ring: the saddle). World space is y-up. Pattern coordinates are arc length along
+//! the surface, so the weave keeps its size where the surface allows it:
 //! - plane and cylinder: exact (both are developable);
 //! - sphere: v = arc length along meridians (exact), u = arc length along the equator; along
 //!   other parallels u is compressed by cos(latitude) (a sphere cannot be woven without
-//!   distortion), pinching at the poles, where each column keeps its own vertex and tangent.
+//!   distortion), pinching at the poles, where each column keeps its own vertex and tangent;
+//! - torus: v = arc length around the tube (exact), u = arc length along the tube's centre
+//!   line, stretched by 1 + (r / R) cos(phi) towards the outer ring and compressed on the
+//!   inner one.
 //!
-//! All three parametrisations are orthogonal (dP/dx . dP/dy = 0), so the lengths of dP/dx and
+//! All four parametrisations are orthogonal (dP/dx . dP/dy = 0), so the lengths of dP/dx and
 //! dP/dy (the metric, [`Vertex::metric`]) are all the bump needs to turn a slope per pattern
-//! unit into a slope per unit of surface length.
+//! unit into a slope per unit of surface length. A user's mesh ([`load`]) takes its metric
+//! from its UV layout instead.
 
 use serde::{Deserialize, Serialize};
 use std::f32::consts::{PI, TAU};
@@ -21,16 +26,23 @@ pub enum MeshKind {
     Plane,
     Cylinder,
     Sphere,
+    Torus,
 }
 
 impl MeshKind {
-    pub const ALL: [MeshKind; 3] = [MeshKind::Plane, MeshKind::Cylinder, MeshKind::Sphere];
+    pub const ALL: [MeshKind; 4] = [
+        MeshKind::Plane,
+        MeshKind::Cylinder,
+        MeshKind::Sphere,
+        MeshKind::Torus,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
             MeshKind::Plane => "plane",
             MeshKind::Cylinder => "cylinder",
             MeshKind::Sphere => "sphere",
+            MeshKind::Torus => "torus",
         }
     }
 
@@ -46,6 +58,7 @@ impl MeshKind {
             MeshKind::Plane => plane(PLANE_SIZE, 1),
             MeshKind::Cylinder => cylinder(CYLINDER_RADIUS, CYLINDER_HEIGHT, 128, 8),
             MeshKind::Sphere => sphere(SPHERE_RADIUS, 128, 64),
+            MeshKind::Torus => torus(TORUS_MAJOR_RADIUS, TORUS_MINOR_RADIUS, 192, 96),
         }
     }
 }
@@ -54,6 +67,9 @@ pub const PLANE_SIZE: f32 = 2.0;
 pub const CYLINDER_RADIUS: f32 = 0.6;
 pub const CYLINDER_HEIGHT: f32 = 1.8;
 pub const SPHERE_RADIUS: f32 = 1.0;
+/// The torus: the radius of the tube's centre line and of the tube.
+pub const TORUS_MAJOR_RADIUS: f32 = 0.8;
+pub const TORUS_MINOR_RADIUS: f32 = 0.35;
 
 /// One vertex as the shader's `VertexIn` reads it.
 #[repr(C)]
@@ -123,10 +139,11 @@ impl Vertex {
 pub struct Mesh {
     pub vertices: Vec<Vertex>,
     pub indices: Vec<u32>,
-    /// Length of pattern x after which the surface closes on itself (the circumference of
-    /// the cylinder and of the sphere's equator); None on the plane. The renderer snaps the
-    /// warp frequency to a whole number of cycles over it so the seam shows no jump.
-    pub wrap_x: Option<f32>,
+    /// Lengths of pattern x and y after which the surface closes on itself (the
+    /// circumference of the cylinder, of the sphere's equator, of the torus's centre line and
+    /// of its tube); None where it is open that way. The renderer snaps the pattern's repeat
+    /// to a whole number over each, so the seams show no jump.
+    pub wrap: [Option<f32>; 2],
 }
 
 impl Mesh {
@@ -164,7 +181,7 @@ pub fn plane(size: f32, segments: u32) -> Mesh {
     Mesh {
         vertices,
         indices: Mesh::grid_indices(segments, segments),
-        wrap_x: None,
+        wrap: [None, None],
     }
 }
 
@@ -188,7 +205,7 @@ pub fn cylinder(radius: f32, height: f32, columns: u32, rows: u32) -> Mesh {
     Mesh {
         vertices,
         indices: Mesh::grid_indices(columns, rows),
-        wrap_x: Some(radius * TAU),
+        wrap: [Some(radius * TAU), None],
     }
 }
 
@@ -242,8 +259,43 @@ pub fn sphere(radius: f32, columns: u32, rows: u32) -> Mesh {
     Mesh {
         vertices,
         indices,
-        wrap_x: Some(radius * TAU),
+        wrap: [Some(radius * TAU), None],
     }
+}
+
+/// A torus around the y axis: the tube's centre line of radius `major` in the x-z plane, the
+/// tube of radius `minor`. Column i goes around the centre line (pattern x = major theta),
+/// row j around the tube (pattern y = minor phi, phi from -pi on the inner ring through 0 on
+/// the outer one, so the tube's seam hides on the inner ring). Both seams repeat their first
+/// row or column bit for bit.
+pub fn torus(major: f32, minor: f32, columns: u32, rows: u32) -> Mesh {
+    let mut vertices = Vec::new();
+    for j in 0..=rows {
+        // Rows 0 and `rows` are the same ring (phi = -pi and pi).
+        let (sin_phi, cos_phi) = ring_angle_from(j % rows, rows, -PI);
+        let phi = -PI + TAU * j as f32 / rows as f32;
+        for i in 0..=columns {
+            let (s, c) = ring_angle(i, columns);
+            let ring = major + minor * cos_phi;
+            vertices.push(Vertex {
+                position: [ring * s, minor * sin_phi, ring * c],
+                normal: [cos_phi * s, sin_phi, cos_phi * c],
+                tangent: [c, 0.0, -s, 1.0],
+                pattern: [major * TAU * i as f32 / columns as f32, minor * phi],
+                metric: [ring / major, 1.0],
+            });
+        }
+    }
+    Mesh {
+        vertices,
+        indices: Mesh::grid_indices(columns, rows),
+        wrap: [Some(major * TAU), Some(minor * TAU)],
+    }
+}
+
+/// (sin, cos) of `start` + 2 pi i / n.
+fn ring_angle_from(i: u32, n: u32, start: f32) -> (f32, f32) {
+    (start + TAU * i as f32 / n as f32).sin_cos()
 }
 
 /// (sin, cos) of column i of n around a ring, with the last column bit-identical to the
@@ -297,24 +349,34 @@ mod tests {
 
     #[test]
     fn seams_close_without_cracks() {
-        for kind in [MeshKind::Cylinder, MeshKind::Sphere] {
+        for kind in [MeshKind::Cylinder, MeshKind::Sphere, MeshKind::Torus] {
             let mesh = kind.build();
-            let wrap = mesh.wrap_x.unwrap();
-            let first: Vec<_> = mesh
-                .vertices
-                .iter()
-                .filter(|v| v.pattern[0] == 0.0)
-                .collect();
-            let last: Vec<_> = mesh
-                .vertices
-                .iter()
-                .filter(|v| (v.pattern[0] - wrap).abs() < 1e-5)
-                .collect();
-            assert_eq!(first.len(), last.len());
-            for (a, b) in first.iter().zip(&last) {
-                assert_eq!(a.position, b.position, "{kind:?}");
-                assert_eq!(a.normal, b.normal, "{kind:?}");
-                assert_eq!(a.pattern[1], b.pattern[1], "{kind:?}");
+            for axis in 0..2 {
+                let Some(wrap) = mesh.wrap[axis] else {
+                    continue;
+                };
+                let start = mesh
+                    .vertices
+                    .iter()
+                    .map(|v| v.pattern[axis])
+                    .fold(f32::INFINITY, f32::min);
+                let on = |at: f32| -> Vec<&Vertex> {
+                    let mut v: Vec<_> = mesh
+                        .vertices
+                        .iter()
+                        .filter(|v| (v.pattern[axis] - at).abs() < 1e-5)
+                        .collect();
+                    v.sort_by(|a, b| a.pattern[1 - axis].total_cmp(&b.pattern[1 - axis]));
+                    v
+                };
+                let (first, last) = (on(start), on(start + wrap));
+                assert!(!first.is_empty(), "{kind:?} axis {axis}");
+                assert_eq!(first.len(), last.len(), "{kind:?} axis {axis}");
+                for (a, b) in first.iter().zip(&last) {
+                    assert_eq!(a.position, b.position, "{kind:?} axis {axis}");
+                    assert_eq!(a.normal, b.normal, "{kind:?} axis {axis}");
+                    assert_eq!(a.pattern[1 - axis], b.pattern[1 - axis], "{kind:?}");
+                }
             }
         }
     }
@@ -353,11 +415,12 @@ mod tests {
             ("plane", plane(2.0, 4), 4, 4),
             ("cylinder", cylinder(0.6, 1.8, 128, 8), 128, 8),
             ("sphere", sphere(1.0, 128, 64), 128, 64),
+            ("torus", torus(0.8, 0.35, 192, 96), 192, 96),
         ] {
             // The sphere's pole rows are the metric's stated exception (tested below); on the
             // closed meshes the seam columns repeat the first (`seams_close_without_cracks`),
             // where one-sided chords would turn by half a column.
-            let inner_rows = if name == "sphere" {
+            let inner_rows = if matches!(name, "sphere" | "torus") {
                 1..rows
             } else {
                 0..rows + 1
