@@ -9,7 +9,7 @@ use cli::check::CheckArgs;
 use cli::render::TurntableArgs;
 use cli::validate::Format;
 use cli::{ParamArgs, ShaderArg};
-use punos::mesh::MeshKind;
+use punos::mesh::MeshSource;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -43,9 +43,11 @@ enum Command {
         /// as well override it.
         #[arg(long)]
         from: Option<PathBuf>,
-        /// Surface [default: plane, or the one in --from].
-        #[arg(long, value_enum)]
-        mesh: Option<MeshKind>,
+        /// Surface: plane, cylinder, sphere, torus, or a mesh file (.gltf, .glb, .obj: a path,
+        /// which is anything with an extension or a slash) [default: plane, or the one in
+        /// --from].
+        #[arg(long, value_parser = MeshSource::parse)]
+        mesh: Option<MeshSource>,
         /// The PNG, or with --turntable the folder for the frames.
         #[arg(long)]
         out: PathBuf,

@@ -1,7 +1,7 @@
 //! Scene: everything needed to reproduce a picture. Presets, PNG metadata, the CLI and the
 //! UI all read and write this one type; parameter values are checked where they enter it.
 
-use crate::mesh::MeshKind;
+use crate::mesh::{MeshKind, MeshSource};
 use crate::shader::{ParamError, ParamLayout, ParamValue, ParamValues};
 use glam::{Mat4, Vec3};
 use serde::{Deserialize, Serialize};
@@ -37,6 +37,18 @@ impl Default for OrbitCamera {
 pub const MAX_PITCH: f32 = 89.9;
 
 impl OrbitCamera {
+    /// A camera whose view holds the sphere at `centre` with `radius`.
+    pub fn framing(centre: Vec3, radius: f32) -> OrbitCamera {
+        let camera = OrbitCamera {
+            target: centre.to_array(),
+            ..Default::default()
+        };
+        OrbitCamera {
+            distance: radius / (camera.fov.to_radians() * 0.5).sin(),
+            ..camera
+        }
+    }
+
     pub fn eye(&self) -> Vec3 {
         let (yaw, pitch) = (
             self.yaw.to_radians(),
@@ -150,7 +162,15 @@ impl Light {
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Scene {
-    pub mesh: MeshKind,
+    pub mesh: MeshSource,
+    /// A mesh file's SHA-256 (`mesh::load::LoadedMesh::hash`): `render --from` refuses a
+    /// file that changed since.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh_hash: Option<String>,
+    /// A mesh file's pattern units per UV unit (the weave's texel density); none: the
+    /// mesh's own, which keeps the weave the size it has on the built-in meshes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uv_size: Option<f32>,
     /// The shipped weave (`punos::PATTERNS`, by name) the scene is drawn with; none: the
     /// weave file loaded. `render --from` and the window load it where no shader is named.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -189,6 +209,16 @@ impl Scene {
         (-eye).dot(forward) - crate::mesh::SPHERE_RADIUS > self.camera.near()
     }
 
+    /// The camera a scene starts from and resets to: a built-in mesh's own, or one that frames
+    /// a mesh file (`file`, where it is loaded).
+    pub fn home_camera(&self, file: Option<&crate::mesh::load::LoadedMesh>) -> OrbitCamera {
+        match (self.mesh.builtin(), file) {
+            (Some(kind), _) => Scene::new(kind).camera,
+            (None, Some(file)) => OrbitCamera::framing(file.centre, file.radius),
+            (None, None) => OrbitCamera::default(),
+        }
+    }
+
     pub fn new(mesh: MeshKind) -> Self {
         let camera = match mesh {
             MeshKind::Plane => OrbitCamera {
@@ -214,7 +244,9 @@ impl Scene {
             },
         };
         Scene {
-            mesh,
+            mesh: mesh.into(),
+            mesh_hash: None,
+            uv_size: None,
             pattern: None,
             camera,
             light: Light::default(),

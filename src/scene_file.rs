@@ -36,6 +36,38 @@ pub struct ShotMetadata {
     pub drawn: Vec<String>,
 }
 
+/// Reads the mesh file `scene` names (a path relative to `base`, the folder of the scene
+/// file it came from), refusing a file whose hash is not the one the scene recorded, and
+/// records its hash and full path in the scene. None: the scene draws a built-in mesh.
+#[cfg(not(target_arch = "wasm32"))]
+pub fn load_scene_mesh(
+    scene: &mut Scene,
+    base: &std::path::Path,
+) -> Result<Option<crate::mesh::load::LoadedMesh>, crate::mesh::load::MeshError> {
+    use crate::mesh::{load, MeshSource};
+    let MeshSource::File(written) = &scene.mesh else {
+        return Ok(None);
+    };
+    let path = base.join(written);
+    let mesh = load::load_file(&path)?;
+    if let Some(recorded) = &scene.mesh_hash {
+        if *recorded != mesh.hash {
+            return Err(load::MeshError {
+                file: path.display().to_string(),
+                message: format!(
+                    "the mesh changed since the scene was saved (its hash was {}, it is {} now); \
+                     restore the file, or name the mesh again to draw it as it is",
+                    crate::shader::short_hash(recorded),
+                    crate::shader::short_hash(&mesh.hash)
+                ),
+            });
+        }
+    }
+    scene.mesh = MeshSource::File(std::fs::canonicalize(&path).unwrap_or(path));
+    scene.mesh_hash = Some(mesh.hash.clone());
+    Ok(Some(mesh))
+}
+
 /// Numbers as short as f32 allows (`0.78`, not `0.7799999713897705`): values are f32 on the
 /// GPU, so nothing is lost, and preset files stay readable.
 fn tidy(scene: &Scene) -> Scene {

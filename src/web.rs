@@ -49,6 +49,7 @@ fn set_attribute(id: &str, name: &str, value: &str) {
 struct WebApp {
     app: PunosApp,
     status: String,
+    mesh_status: String,
 }
 
 impl eframe::App for WebApp {
@@ -69,6 +70,21 @@ impl eframe::App for WebApp {
                 errors.len()
             ),
         };
+        let scene = self.app.scene();
+        let mesh_status = match (scene.mesh.builtin(), self.app.mesh_file()) {
+            (Some(kind), _) => format!("mesh: {}", kind.name()),
+            (None, Some(m)) => format!("mesh: {} ({} triangles)", m.name, m.triangle_count()),
+            (None, None) => format!("mesh: {} (not loaded)", scene.mesh),
+        };
+        let last = self.app.messages().last().map_or("", |m| m.as_str());
+        let mesh_status = match last.starts_with("mesh ") || last.contains("the mesh that draws") {
+            true => format!("{mesh_status} · {last}"),
+            false => mesh_status,
+        };
+        if mesh_status != self.mesh_status {
+            set_text("mesh-status", &mesh_status);
+            self.mesh_status = mesh_status;
+        }
         if status != self.status {
             set_text("shader-status", &status);
             if let Some(e) = document().and_then(|d| d.get_element_by_id("shader-status")) {
@@ -90,6 +106,48 @@ fn forced_webgl() -> bool {
     query()
         .and_then(|p| p.get("backend"))
         .is_some_and(|b| b.eq_ignore_ascii_case("webgl") || b.eq_ignore_ascii_case("webgl2"))
+}
+
+/// Opens the page's file picker for a mesh (`<input id="mesh-file">`); what is chosen
+/// arrives in the app's inbox ([`watch_mesh_picker`]).
+pub fn pick_mesh_file() {
+    if let Some(input) = document()
+        .and_then(|d| d.get_element_by_id("mesh-file"))
+        .and_then(|e| e.dyn_into::<web_sys::HtmlInputElement>().ok())
+    {
+        input.click();
+    }
+}
+
+/// Reads each file chosen in `<input id="mesh-file">` into `inbox` (tests set the input's
+/// files directly, as a user's choice does).
+fn watch_mesh_picker(inbox: crate::app::mesh_files::Inbox, ctx: egui::Context) {
+    let Some(input) = document()
+        .and_then(|d| d.get_element_by_id("mesh-file"))
+        .and_then(|e| e.dyn_into::<web_sys::HtmlInputElement>().ok())
+    else {
+        return;
+    };
+    let target = input.clone();
+    let on_change = Closure::<dyn FnMut()>::new(move || {
+        let Some(file) = target.files().and_then(|f| f.get(0)) else {
+            return;
+        };
+        target.set_value("");
+        let (inbox, ctx) = (inbox.clone(), ctx.clone());
+        wasm_bindgen_futures::spawn_local(async move {
+            match JsFuture::from(file.array_buffer()).await {
+                Ok(buffer) => {
+                    let bytes = js_sys::Uint8Array::new(&buffer).to_vec();
+                    inbox.lock().expect("inbox").push((file.name(), bytes));
+                }
+                Err(e) => log::error!("{}: {e:?}", file.name()),
+            }
+            ctx.request_repaint();
+        });
+    });
+    input.set_onchange(Some(on_change.as_ref().unchecked_ref()));
+    on_change.forget();
 }
 
 /// `?effect=NAME=VALUE` (repeatable) opens the page with those effects, as `--effect` does on
@@ -147,6 +205,7 @@ async fn run() {
                 let source = WebSource::new(cc.egui_ctx.clone());
                 let mut app = PunosApp::new(cc, Box::new(source));
                 start_effects(&mut app);
+                watch_mesh_picker(app.inbox(), cc.egui_ctx.clone());
                 app.on_shown(|shown| {
                     let [x, y, w, h] = shown.viewport;
                     set_attribute("punos", "data-viewport", &format!("{x},{y},{w},{h}"));
@@ -154,6 +213,7 @@ async fn run() {
                 Ok(Box::new(WebApp {
                     app,
                     status: String::new(),
+                    mesh_status: String::new(),
                 }))
             }),
         )

@@ -202,7 +202,7 @@ fn every_effect_at_once_stays_finite_on_hard_views() {
         for (pitch, distance) in [(1.0, 2.5), (89.9, 0.02), (-60.0, 3.0)] {
             for aa in ["none", "bandlimit", "supersample"] {
                 let mut s = sphere_with_everything();
-                s.mesh = mesh;
+                s.mesh = mesh.into();
                 s.camera.pitch = pitch;
                 s.camera.distance = distance;
                 s.set_text(layout(), "aa_mode", aa).unwrap();

@@ -93,12 +93,9 @@ fn every_mesh_matches_its_golden_image() {
     let mut meshes = Vec::new();
     for path in check::golden_paths(&dir).unwrap() {
         let golden = Golden::read(&path, &shader.layout).unwrap();
-        assert_eq!(
-            golden.meta.scene,
-            Scene::new(golden.meta.scene.mesh),
-            "{path:?}"
-        );
-        meshes.push(golden.meta.scene.mesh);
+        let mesh = golden.meta.scene.mesh.builtin().expect("goldens are of built-in meshes");
+        assert_eq!(golden.meta.scene, Scene::new(mesh), "{path:?}");
+        meshes.push(mesh);
     }
     assert_eq!(meshes.len(), MeshKind::ALL.len());
     assert!(MeshKind::ALL.iter().all(|m| meshes.contains(m)));

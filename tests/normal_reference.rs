@@ -476,15 +476,23 @@ fn the_unit_tangent_bump_fails_the_reference() {
     r.set_shader(&old).unwrap();
     let rendered = ["analytic", "central"]
         .map(|method| (method, r.render_linear(&scene(&case, method), W, H)));
+    // The mesh file's metric comes from its UV layout: without it the reference fails there
+    // too.
+    let (mut file_scene, loaded, file_want) = mesh_file_case();
+    r.add_mesh(std::sync::Arc::new(loaded));
+    let layout = &common::shared().shader.layout;
+    file_scene.set_text(layout, "normal_mode", "analytic").unwrap();
+    let file_rendered = r.render_linear(&file_scene, W, H);
     r.set_shader(&common::shared().shader).unwrap();
     drop(r);
-    for (method, px) in rendered {
-        let s = stats(angles(&px.unwrap(), &want).0);
-        eprintln!(
-            "{} {method}, unit-tangent bump: mean {:.3} deg  p90 {:.3} deg",
-            case.name, s.0, s.1
-        );
-        assert!(!within_bounds(s), "{method}: the old model passes: {s:?}");
+    for (name, method, px, want) in rendered
+        .into_iter()
+        .map(|(m, px)| (case.name, m, px, &want))
+        .chain([("basket.glb", "analytic", file_rendered, &file_want)])
+    {
+        let s = stats(angles(&px.unwrap(), want).0);
+        eprintln!("{name} {method}, unit-tangent bump: mean {:.3} deg  p90 {:.3} deg", s.0, s.1);
+        assert!(!within_bounds(s), "{name} {method}: the old model passes: {s:?}");
     }
 }
 
@@ -533,4 +541,216 @@ fn central_differences_resolve_the_finest_weave() {
     let median = a[a.len() / 2];
     eprintln!("s_o / s_a = 1e8: central vs analytic median {median:.3} deg");
     assert!(median < 1.0, "median {median} deg");
+}
+
+/// A ray's first hit on a triangle mesh (f64): the triangle and the hit's barycentrics.
+struct TriangleHit {
+    triangle: usize,
+    bary: [f64; 3],
+    p: DVec3,
+}
+
+/// Möller-Trumbore: the distance along `d` and the barycentrics of (b, c).
+fn ray_triangle(o: DVec3, d: DVec3, [a, b, c]: [DVec3; 3]) -> Option<(f64, f64, f64)> {
+    let (e1, e2) = (b - a, c - a);
+    let q = d.cross(e2);
+    let det = e1.dot(q);
+    if det.abs() < 1e-14 {
+        return None;
+    }
+    let s = o - a;
+    let u = s.dot(q) / det;
+    let r = s.cross(e1);
+    let v = d.dot(r) / det;
+    let t = e2.dot(r) / det;
+    (u >= 0.0 && v >= 0.0 && u + v <= 1.0 && t > 0.0).then_some((t, u, v))
+}
+
+/// The bump normal on the shipped sample mesh (a file, through the loader) against a
+/// reference that casts rays at its triangles in f64: the hit's pattern coordinates are the
+/// triangle's UVs interpolated (times the mesh's UV size), the shading normal its vertex
+/// normals interpolated, and grad_s h central differences of the weave's height along two
+/// directions in the triangle's plane (so the gradient is exact for the flat triangle, with
+/// no metric, tangent or chain rule), made tangent to the shading normal. Compared as on
+/// the built-in meshes, skipping silhouettes, the height's jump and UV seams (a neighbour
+/// whose pattern coordinates are far off).
+/// The sample mesh's scene (normal view, analytic normals), its loaded mesh, and the reference
+/// normal of every pixel compared.
+fn mesh_file_case() -> (Scene, punos::mesh::load::LoadedMesh, Vec<Option<DVec3>>) {
+    use punos::mesh::MeshSource;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/meshes/basket.glb");
+    let loaded = punos::mesh::load::load_file(&path).unwrap();
+    let mesh = loaded.mesh(None);
+    let layout = &common::shared().shader.layout;
+    let mut s = Scene::new(MeshKind::Plane);
+    s.mesh = MeshSource::File(path.clone());
+    s.mesh_hash = Some(loaded.hash.clone());
+    s.camera = punos::scene::OrbitCamera {
+        pitch: 30.0,
+        ..punos::scene::OrbitCamera::framing(loaded.centre, loaded.radius)
+    };
+    let (so, bump) = (8.0, 0.2);
+    for (name, value) in [
+        ("so", so.to_string()),
+        ("r", "1".to_string()),
+        ("bump", bump.to_string()),
+        ("aa_mode", "none".to_string()),
+        ("debug_view", "normal".to_string()),
+    ] {
+        s.set_text(layout, name, &value).unwrap();
+    }
+    let weave = Weave {
+        ka: so,
+        ke: so,
+        r: 1.0,
+    };
+
+    let m = s.camera.view_proj(W as f32 / H as f32).to_cols_array();
+    let view_proj = DMat4::from_cols_array(&m.map(f64::from));
+    let inv = view_proj.inverse();
+    let eye = s.camera.eye().as_dvec3();
+    let vertex = |k: u32| &mesh.vertices[k as usize];
+    let pos = |k: u32| DVec3::from_array(vertex(k).position.map(f64::from));
+    // Triangles binned by the pixels their screen bounding box covers.
+    let mut bins: Vec<Vec<usize>> = vec![Vec::new(); (W * H) as usize];
+    for (t, tri) in mesh.indices.chunks_exact(3).enumerate() {
+        let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+        for &k in tri {
+            let c = view_proj * pos(k).extend(1.0);
+            let px = DVec2::new(
+                (c.x / c.w * 0.5 + 0.5) * W as f64,
+                (0.5 - c.y / c.w * 0.5) * H as f64,
+            );
+            lo = lo.min(px);
+            hi = hi.max(px);
+        }
+        let (i0, j0) = ((lo.x.floor().max(0.0)) as u32, (lo.y.floor().max(0.0)) as u32);
+        let (i1, j1) = ((hi.x.ceil() as u32).min(W - 1), (hi.y.ceil() as u32).min(H - 1));
+        for j in j0..=j1 {
+            for i in i0..=i1 {
+                bins[(j * W + i) as usize].push(t);
+            }
+        }
+    }
+    let hits: Vec<Option<TriangleHit>> = (0..W * H)
+        .map(|k| {
+            let (i, j) = (k % W, k / W);
+            let ndc = DVec4::new(
+                (i as f64 + 0.5) / W as f64 * 2.0 - 1.0,
+                1.0 - (j as f64 + 0.5) / H as f64 * 2.0,
+                0.5,
+                1.0,
+            );
+            let q = inv * ndc;
+            let d = (q.truncate() / q.w - eye).normalize();
+            let mut best: Option<(f64, TriangleHit)> = None;
+            for &t in &bins[k as usize] {
+                let tri = &mesh.indices[3 * t..3 * t + 3];
+                if let Some((dist, u, v)) =
+                    ray_triangle(eye, d, [pos(tri[0]), pos(tri[1]), pos(tri[2])])
+                {
+                    if best.as_ref().is_none_or(|(b, _)| dist < *b) {
+                        let hit = TriangleHit {
+                            triangle: t,
+                            bary: [1.0 - u - v, u, v],
+                            p: eye + dist * d,
+                        };
+                        best = Some((dist, hit));
+                    }
+                }
+            }
+            best.map(|(_, h)| h)
+        })
+        .collect();
+    let interpolate = |hit: &TriangleHit, at: DVec3| -> (DVec2, DVec3) {
+        let tri = &mesh.indices[3 * hit.triangle..3 * hit.triangle + 3];
+        let [a, b, c] = [pos(tri[0]), pos(tri[1]), pos(tri[2])];
+        // Barycentrics of `at` in the triangle's plane (extended past its edges).
+        let (e1, e2, w) = (b - a, c - a, at - a);
+        let (d11, d12, d22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+        let (w1, w2) = (w.dot(e1), w.dot(e2));
+        let det = d11 * d22 - d12 * d12;
+        let (u, v) = ((d22 * w1 - d12 * w2) / det, (d11 * w2 - d12 * w1) / det);
+        let bary = [1.0 - u - v, u, v];
+        let mut x = DVec2::ZERO;
+        let mut n = DVec3::ZERO;
+        for (k, &idx) in tri.iter().enumerate() {
+            x += bary[k] * DVec2::from_array(vertex(idx).pattern.map(f64::from));
+            n += bary[k] * DVec3::from_array(vertex(idx).normal.map(f64::from));
+        }
+        (x, n.normalize())
+    };
+    let face_normal = |hit: &TriangleHit| {
+        let tri = &mesh.indices[3 * hit.triangle..3 * hit.triangle + 3];
+        (pos(tri[1]) - pos(tri[0]))
+            .cross(pos(tri[2]) - pos(tri[0]))
+            .normalize()
+    };
+    let mut want: Vec<Option<DVec3>> = Vec::with_capacity(hits.len());
+    for k in 0..(W * H) as i64 {
+        let (i, j) = (k % W as i64, k / W as i64);
+        let reference = (|| {
+            let hit = hits[k as usize].as_ref()?;
+            let _ = hit.bary;
+            let (x, n) = interpolate(hit, hit.p);
+            let view = (eye - hit.p).normalize();
+            let n = if n.dot(view) < 0.0 { -n } else { n };
+            if n.dot(view) < MIN_FACING {
+                return None;
+            }
+            let side = weave.sin_e(x) > 0.0;
+            for (di, dj) in (-1..=1).flat_map(|a| (-1..=1).map(move |b| (a, b))) {
+                let (ni, nj) = (i + di, j + dj);
+                if ni < 0 || nj < 0 || ni >= W as i64 || nj >= H as i64 {
+                    return None;
+                }
+                let other = hits[(nj * W as i64 + ni) as usize].as_ref()?;
+                let (y, _) = interpolate(other, other.p);
+                // A UV seam: the neighbour's pattern coordinates jump.
+                if (y - x).length() > 0.05 || (weave.sin_e(y) > 0.0) != side {
+                    return None;
+                }
+            }
+            let f = face_normal(hit);
+            let helper = if f.x.abs() < 0.9 { DVec3::X } else { DVec3::Y };
+            let t1 = (helper - f * f.dot(helper)).normalize();
+            let t2 = f.cross(t1);
+            let step = 1e-5;
+            let mut grad = DVec3::ZERO;
+            for t in [t1, t2] {
+                let (plus, _) = interpolate(hit, hit.p + step * t);
+                let (minus, _) = interpolate(hit, hit.p - step * t);
+                grad += (weave.height(plus) - weave.height(minus)) / (2.0 * step) * t;
+            }
+            let grad = grad - n * n.dot(grad);
+            Some((n - bump * grad).normalize())
+        })();
+        want.push(reference);
+    }
+    (s, loaded, want)
+}
+
+#[test]
+fn bump_normals_on_a_mesh_file_match_the_reference() {
+    let (mut s, loaded, want) = mesh_file_case();
+    let layout = &common::shared().shader.layout;
+    let mut r = common::renderer();
+    r.add_mesh(std::sync::Arc::new(loaded));
+    let mut failures = Vec::new();
+    for method in METHODS {
+        s.set_text(layout, "normal_mode", method).unwrap();
+        let px = r.render_linear(&s, W, H).unwrap();
+        let (a, background) = angles(&px, &want);
+        let n = a.len();
+        let st = stats(a);
+        eprintln!(
+            "{:<30} {method:<8} mean {:6.3} deg  p90 {:6.3} deg  ({n} pixels, {background} \
+             background)",
+            "basket.glb (mesh file)", st.0, st.1
+        );
+        if !within_bounds(st) || n < MIN_PIXELS || background > n / 100 {
+            failures.push(format!("basket.glb {method}: {st:.3?} over {n} pixels"));
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
 }

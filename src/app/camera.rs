@@ -53,13 +53,13 @@ impl Gesture {
         g
     }
 
-    /// Applies the gesture to `scene`; `viewport_height` in points sets the pan scale.
-    /// Returns true when something moved.
-    pub fn apply(&self, scene: &mut Scene, viewport_height: f32) -> bool {
+    /// Applies the gesture to `scene`; `viewport_height` in points sets the pan scale, `home`
+    /// is the camera a reset goes back to. Returns true when something moved.
+    pub fn apply(&self, scene: &mut Scene, viewport_height: f32, home: OrbitCamera) -> bool {
         let before = (scene.camera, scene.light);
         let cam = &mut scene.camera;
         if self.reset {
-            *cam = Scene::new(scene.mesh).camera;
+            *cam = home;
         }
         if self.rotate != [0.0, 0.0] {
             cam.yaw = (cam.yaw - self.rotate[0] * ROTATE_SPEED).rem_euclid(360.0);
@@ -109,7 +109,7 @@ mod tests {
             zoom: 1.0,
             ..Default::default()
         };
-        assert!(g.apply(&mut scene, 600.0));
+        assert!(g.apply(&mut scene, 600.0, Scene::new(MeshKind::Plane).camera));
         assert_eq!(scene.camera.pitch, -MAX_PITCH);
         assert!((scene.camera.yaw - (start.yaw - 3.5)).abs() < 1e-4);
         let zoom_in = Gesture {
@@ -117,14 +117,14 @@ mod tests {
             zoom: 1.0,
             ..Default::default()
         };
-        zoom_in.apply(&mut scene, 600.0);
+        zoom_in.apply(&mut scene, 600.0, Scene::new(MeshKind::Plane).camera);
         assert_eq!(scene.camera.distance, MIN_DISTANCE);
         let pan = Gesture {
             pan: [100.0, 0.0],
             zoom: 1.0,
             ..Default::default()
         };
-        pan.apply(&mut scene, 600.0);
+        pan.apply(&mut scene, 600.0, Scene::new(MeshKind::Plane).camera);
         assert_ne!(scene.camera.target, start.target);
         scene.camera.check().unwrap();
         let reset = Gesture {
@@ -132,7 +132,7 @@ mod tests {
             zoom: 1.0,
             ..Default::default()
         };
-        reset.apply(&mut scene, 600.0);
+        reset.apply(&mut scene, 600.0, Scene::new(MeshKind::Plane).camera);
         assert_eq!(scene.camera, start);
         // No input leaves even an unnormalised angle alone.
         scene.camera.yaw = -33.5;
@@ -140,6 +140,6 @@ mod tests {
             zoom: 1.0,
             ..Default::default()
         };
-        assert!(!nothing.apply(&mut scene, 600.0));
+        assert!(!nothing.apply(&mut scene, 600.0, Scene::new(MeshKind::Plane).camera));
     }
 }

@@ -6,6 +6,7 @@
 pub mod camera;
 pub mod controls;
 pub mod editor;
+pub mod mesh_files;
 mod panels;
 mod viewport;
 
@@ -66,6 +67,13 @@ pub struct PunosApp {
     #[cfg(not(target_arch = "wasm32"))]
     preset_name: String,
     shot: ShotSettings,
+    /// The mesh file the renderer has, the last one opened (`mesh_files`).
+    mesh_file: Option<std::sync::Arc<crate::mesh::load::LoadedMesh>>,
+    /// Files read in the background, opened on the next frame.
+    inbox: mesh_files::Inbox,
+    /// The "Open mesh..." path being typed, while its field is open.
+    #[cfg(not(target_arch = "wasm32"))]
+    mesh_path: Option<String>,
     viewport_px: [u32; 2],
     last_reload: Option<Duration>,
     ui_cpu: Option<Duration>,
@@ -127,6 +135,10 @@ impl PunosApp {
                 width: 3840,
                 height: 2160,
             },
+            mesh_file: None,
+            inbox: Default::default(),
+            #[cfg(not(target_arch = "wasm32"))]
+            mesh_path: None,
             viewport_px: [0, 0],
             last_reload: None,
             ui_cpu: None,
@@ -153,9 +165,11 @@ impl PunosApp {
         &self.scene
     }
 
-    /// Replaces the scene after checking it against the drawing shader.
+    /// Replaces the scene after checking it against the drawing shader; a scene on a mesh
+    /// file needs that file added first ([`PunosApp::add_mesh`]).
     pub fn set_scene(&mut self, scene: Scene) -> Result<(), ParamError> {
         scene.check(&self.reload.good().layout)?;
+        self.check_mesh(&scene)?;
         self.scene = scene;
         self.ctx.request_repaint();
         Ok(())
@@ -304,7 +318,11 @@ impl PunosApp {
             }
         }
         match scene_file::from_toml(text, &self.reload.good().layout) {
-            Ok(scene) => {
+            Ok(mut scene) => {
+                if let Err(e) = self.mesh_for(&mut scene, name) {
+                    self.note(format!("preset `{name}` not loaded: {e}; nothing changed"));
+                    return;
+                }
                 self.scene = scene;
                 self.param_notes.clear();
                 self.note(format!("loaded preset `{name}`"));
@@ -318,7 +336,11 @@ impl PunosApp {
         let layout = &self.reload.good().layout;
         if bytes.starts_with(b"\x89PNG") {
             match scene_file::scene_from_png(bytes, layout) {
-                Ok(meta) => {
+                Ok(mut meta) => {
+                    if let Err(e) = self.mesh_for(&mut meta.scene, name) {
+                        self.note(format!("{name}: {e}; nothing changed"));
+                        return;
+                    }
                     let same = meta.shader_hash == self.reload.good().hash;
                     self.scene = meta.scene;
                     self.note(if same {
@@ -422,14 +444,7 @@ impl PunosApp {
             )
         });
         for file in dropped {
-            let name = file.path().display().to_string();
-            #[cfg(not(target_arch = "wasm32"))]
-            match file.bytes() {
-                Ok(bytes) => self.open_scene_file(&name, &bytes),
-                Err(e) => self.note(format!("{name}: {e}")),
-            }
-            #[cfg(target_arch = "wasm32")]
-            let _ = name;
+            self.open_dropped(file);
         }
         if shot {
             self.take_screenshot();
@@ -457,7 +472,8 @@ impl PunosApp {
                         .sense(egui::Sense::click_and_drag()),
                 );
                 let gesture = camera::Gesture::from_response(ui, &response);
-                if gesture.apply(&mut self.scene, rect.height()) {
+                let home = self.scene.home_camera(self.mesh_file.as_deref());
+                if gesture.apply(&mut self.scene, rect.height(), home) {
                     ui.ctx().request_repaint();
                 }
                 if let Some(hook) = self.shown_hook.take() {
@@ -515,6 +531,7 @@ impl eframe::App for PunosApp {
             self.note(message);
         }
         self.handle_input();
+        self.open_inbox();
     }
 
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {

@@ -3,8 +3,6 @@
 //! panel at the bottom.
 
 use super::{controls, PunosApp};
-use crate::mesh::MeshKind;
-use crate::scene::Scene;
 use crate::source::reload::Status;
 use std::collections::BTreeMap;
 use web_time::Duration;
@@ -43,9 +41,7 @@ impl PunosApp {
         ui.horizontal(|ui| {
             ui.strong("punos");
             ui.separator();
-            for kind in MeshKind::ALL {
-                ui.selectable_value(&mut self.scene.mesh, kind, kind.name());
-            }
+            self.mesh_menu(ui);
             ui.separator();
             ui.toggle_value(&mut self.show_editor, "Shader editor");
             if ui.button("Screenshot").on_hover_text("F12").clicked() {
@@ -98,7 +94,28 @@ impl PunosApp {
                 .on_hover_text("or double-click the view")
                 .clicked()
             {
-                self.scene.camera = Scene::new(self.scene.mesh).camera;
+                self.scene.camera = self.scene.home_camera(self.mesh_file.as_deref());
+            }
+            if let Some(mesh) = self.mesh_file.clone().filter(|_| self.scene.mesh.builtin().is_none()) {
+                let mut size = self.scene.uv_size.unwrap_or(mesh.uv_unit);
+                let own = mesh.uv_unit;
+                if ui
+                    .add(
+                        egui::Slider::new(&mut size, own / 16.0..=own * 16.0)
+                            .logarithmic(true)
+                            .text("UV size"),
+                    )
+                    .on_hover_text(format!(
+                        "pattern units per UV unit (the weave's texel density); the mesh's own \
+                         is {own:.4}, which keeps the weave the size it has on the built-in meshes"
+                    ))
+                    .changed()
+                {
+                    self.scene.uv_size = Some(size);
+                }
+                if self.scene.uv_size.is_some() && ui.small_button("mesh's own UV size").clicked() {
+                    self.scene.uv_size = None;
+                }
             }
             ui.small("drag: rotate · right/shift-drag: pan · wheel: zoom · ctrl-drag: light");
             ui.separator();

@@ -14,6 +14,9 @@ pub struct AppArgs {
     /// Open with the scene of a punos screenshot (PNG) or a preset (TOML).
     #[arg(long)]
     pub scene: Option<PathBuf>,
+    /// Open with this mesh file (.gltf, .glb or .obj) drawn, as "Open mesh..." does.
+    #[arg(long)]
+    pub mesh: Option<PathBuf>,
     /// Window inner size in points, WIDTHxHEIGHT.
     #[arg(long, default_value = "1400x860")]
     pub size: String,
@@ -74,7 +77,15 @@ pub fn run(args: AppArgs) -> Result<()> {
             let mut app = punos::app::PunosApp::new(cc, Box::new(source));
             if let Some(path) = &args.scene {
                 let shader = app.shader().clone();
-                app.set_scene(scene_from_file(path, &shader)?)?;
+                let mut scene = scene_from_file(path, &shader)?;
+                let base = path.parent().map(|p| p.to_path_buf()).unwrap_or_default();
+                if let Some(mesh) = punos::scene_file::load_scene_mesh(&mut scene, &base)? {
+                    app.add_mesh(mesh);
+                }
+                app.set_scene(scene)?;
+            }
+            if let Some(mesh) = &args.mesh {
+                app.open_mesh(&mesh.display().to_string(), &[], Some(mesh));
             }
             if let Some(path) = args.ready_file.clone() {
                 app.on_shown(move |shown| {

@@ -4,7 +4,7 @@ use super::progress::Progress;
 use super::{gpu_with, load_shader, not_compiled, scene_from_file, ParamArgs, ShaderArg};
 use anyhow::{Context, Result};
 use clap::Args;
-use punos::mesh::MeshKind;
+use punos::mesh::{MeshKind, MeshSource};
 use punos::scene::Scene;
 use punos::shader::{self, CompiledShader};
 use std::path::Path;
@@ -38,7 +38,7 @@ fn shader_for_scene(path: &Path) -> Result<CompiledShader> {
 
 pub fn run(
     from: Option<&Path>,
-    mesh: Option<MeshKind>,
+    mesh: Option<MeshSource>,
     out: &Path,
     [width, height]: [u32; 2],
     turntable: &TurntableArgs,
@@ -51,13 +51,32 @@ pub fn run(
     };
     let mut scene = match from {
         Some(path) => scene_from_file(path, &shader)?,
-        None => Scene::new(mesh.unwrap_or(MeshKind::Plane)),
+        None => Scene::new(mesh.as_ref().and_then(MeshSource::builtin).unwrap_or(MeshKind::Plane)),
+    };
+    // A mesh named on the command line is read from the working folder, as it is now; one
+    // a scene file names, from the scene file's folder, as it was when saved.
+    let base = match (&mesh, from) {
+        (Some(_), _) | (None, None) => std::path::PathBuf::new(),
+        (None, Some(path)) => path.parent().map(Path::to_path_buf).unwrap_or_default(),
     };
     if let Some(mesh) = mesh {
         scene.mesh = mesh;
+        scene.mesh_hash = None;
     }
     params.apply(&shader, &mut scene)?;
+    let file = punos::scene_file::load_scene_mesh(&mut scene, &base)?;
+    if let Some(file) = &file {
+        for note in &file.notes {
+            eprintln!("note: {}: {note}", file.name);
+        }
+        if from.is_none() {
+            scene.camera = scene.home_camera(Some(file));
+        }
+    }
     let (_gpu, mut renderer) = gpu_with(&shader)?;
+    if let Some(file) = file {
+        renderer.add_mesh(std::sync::Arc::new(file));
+    }
     if let Some(frames) = turntable.turntable {
         return render_turntable(
             &mut renderer,
@@ -94,7 +113,7 @@ pub fn run(
     std::fs::write(out, png).with_context(|| format!("writing {}", out.display()))?;
     println!(
         "rendered {} {width}x{height} to {} in {render_ms:.1} ms (render and read-back)",
-        scene.mesh.name(),
+        scene.mesh,
         out.display()
     );
     Ok(())
@@ -131,7 +150,7 @@ fn render_turntable(
     println!(
         "turntable: {frames} frames {width}x{height} of {} in {} and {} in {seconds:.1} s \
          ({:.0} ms a frame: render, read-back, PNG encoding)",
-        scene.mesh.name(),
+        scene.mesh,
         out.display(),
         animation.display(),
         1e3 * seconds / frames as f64

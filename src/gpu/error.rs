@@ -23,6 +23,8 @@ pub enum RenderError {
     Unsupported(&'static str),
     #[error("{0}")]
     Size(String),
+    #[error("the mesh {0} is not loaded")]
+    MeshNotLoaded(String),
 }
 
 /// Why wgpu could not build a shader text into a module (and the pipeline of the last frame).

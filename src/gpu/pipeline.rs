@@ -3,7 +3,7 @@
 //! build, and the layouts they share.
 
 use super::error::{BuildError, RenderError};
-use crate::mesh::{FrameVertex, PlainVertex, TANGENT_ATTRIBUTES};
+use crate::mesh::{FrameVertex, MeshKind, PlainVertex, TANGENT_ATTRIBUTES};
 use crate::scene::Scene;
 use crate::shader::{ParamLayout, ParamValues};
 use web_time::Instant;
@@ -37,7 +37,8 @@ impl Surfaces {
         let cull_back = scene.back_faces_hidden();
         Surfaces {
             cull_back,
-            one_per_pixel: cull_back || scene.mesh.one_surface_per_pixel(),
+            one_per_pixel: cull_back
+                || scene.mesh.builtin().is_some_and(MeshKind::one_surface_per_pixel),
         }
     }
 }

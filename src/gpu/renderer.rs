@@ -12,12 +12,14 @@ use super::pipeline::{
 use super::readback::TextureReadback;
 use super::substitute::{self, Substitution};
 use super::timing::{FrameTiming, GpuTimer};
-use crate::mesh::{FrameVertex, Mesh, MeshKind, PlainVertex};
+use crate::mesh::load::LoadedMesh;
+use crate::mesh::{FrameVertex, Mesh, MeshKind, MeshSource, PlainVertex};
 use crate::scene::Scene;
 use crate::shader::{CompiledShader, ParamValues};
 // pub(super): the probe imports the frame uniform from here.
 pub(super) use super::frame::FrameUniform;
 use std::collections::HashMap;
+use std::sync::Arc;
 use web_time::Instant;
 use wgpu::util::DeviceExt;
 
@@ -45,6 +47,13 @@ pub struct Target<'a> {
     pub format: wgpu::TextureFormat,
     pub width: u32,
     pub height: u32,
+}
+
+/// A mesh on the GPU: a built-in, or a file at one UV scale (bits of the f32; 0: its own).
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+enum MeshKey {
+    Builtin(MeshKind),
+    File(String, u32),
 }
 
 struct GpuMesh {
@@ -93,7 +102,9 @@ pub struct Renderer {
     /// Built on the first probe: storage buffers do not exist on every backend (WebGL2).
     probe_layout: Option<wgpu::BindGroupLayout>,
     frame: wgpu::Buffer,
-    meshes: HashMap<MeshKind, GpuMesh>,
+    meshes: HashMap<MeshKey, GpuMesh>,
+    /// Mesh files added with [`Renderer::add_mesh`], by their hash.
+    files: HashMap<String, Arc<LoadedMesh>>,
     depth: Option<(u32, u32, wgpu::TextureView)>,
     active: Option<Active>,
     /// Render pipelines created since the renderer was made (cache misses).
@@ -129,6 +140,7 @@ impl Renderer {
             probe_layout: None,
             frame,
             meshes: HashMap::new(),
+            files: HashMap::new(),
             depth: None,
             active: None,
             pipelines_built: 0,
@@ -304,33 +316,46 @@ impl Renderer {
         Ok(gpu.timing)
     }
 
+    /// Makes a mesh file drawable: a scene whose `mesh_hash` is its hash draws it.
+    pub fn add_mesh(&mut self, mesh: Arc<LoadedMesh>) {
+        self.files.insert(mesh.hash.clone(), mesh);
+    }
+
+    /// The mesh a scene draws, as the renderer keys it; an error names a mesh file that was
+    /// not added.
+    fn mesh_key(&self, scene: &Scene) -> Result<MeshKey, RenderError> {
+        match &scene.mesh {
+            MeshSource::Builtin(kind) => Ok(MeshKey::Builtin(*kind)),
+            MeshSource::File(path) => match &scene.mesh_hash {
+                Some(hash) if self.files.contains_key(hash) => Ok(MeshKey::File(
+                    hash.clone(),
+                    scene.uv_size.map_or(0, f32::to_bits),
+                )),
+                _ => Err(RenderError::MeshNotLoaded(path.display().to_string())),
+            },
+        }
+    }
+
     /// The mesh on the GPU, with its tangent buffer when `tangents` asks for it.
-    fn mesh(&mut self, kind: MeshKind, tangents: bool) -> &GpuMesh {
+    fn mesh(&mut self, key: &MeshKey, tangents: bool) -> &GpuMesh {
+        if !self.meshes.contains_key(key) {
+            let (label, mesh) = match key {
+                MeshKey::Builtin(kind) => (kind.name().to_string(), kind.build()),
+                MeshKey::File(hash, size) => {
+                    // One UV scale of a file on the GPU at a time: a dragged slider would
+                    // leave a mesh behind per value.
+                    self.meshes
+                        .retain(|k, _| !matches!(k, MeshKey::File(h, _) if h == hash));
+                    let file = &self.files[hash];
+                    let uv_size = (*size != 0).then(|| f32::from_bits(*size));
+                    (file.name.clone(), file.mesh(uv_size))
+                }
+            };
+            let gpu = self.upload(&label, mesh);
+            self.meshes.insert(key.clone(), gpu);
+        }
         let device = &self.device;
-        let mesh = self.meshes.entry(kind).or_insert_with(|| {
-            let Mesh {
-                vertices,
-                indices,
-                wrap,
-            } = kind.build();
-            let plain: Vec<PlainVertex> = vertices.iter().map(|v| v.plain()).collect();
-            GpuMesh {
-                vertices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some(kind.name()),
-                    contents: bytemuck::cast_slice(&plain),
-                    usage: wgpu::BufferUsages::VERTEX,
-                }),
-                tangents: None,
-                cpu_tangents: vertices.iter().map(|v| v.frame()).collect(),
-                indices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some(kind.name()),
-                    contents: bytemuck::cast_slice(&indices),
-                    usage: wgpu::BufferUsages::INDEX,
-                }),
-                index_count: indices.len() as u32,
-                wrap,
-            }
-        });
+        let mesh = self.meshes.get_mut(key).expect("inserted above");
         if tangents && mesh.tangents.is_none() {
             mesh.tangents = Some(
                 device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -343,9 +368,40 @@ impl Renderer {
         mesh
     }
 
+    fn upload(&self, label: &str, mesh: Mesh) -> GpuMesh {
+        let Mesh {
+            vertices,
+            indices,
+            wrap,
+        } = mesh;
+        let plain: Vec<PlainVertex> = vertices.iter().map(|v| v.plain()).collect();
+        GpuMesh {
+            vertices: self
+                .device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(label),
+                    contents: bytemuck::cast_slice(&plain),
+                    usage: wgpu::BufferUsages::VERTEX,
+                }),
+            tangents: None,
+            cpu_tangents: vertices.iter().map(|v| v.frame()).collect(),
+            indices: self
+                .device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(label),
+                    contents: bytemuck::cast_slice(&indices),
+                    usage: wgpu::BufferUsages::INDEX,
+                }),
+            index_count: indices.len() as u32,
+            wrap,
+        }
+    }
+
     /// Whether `kind`'s tangents are on the GPU (they go up only when an effect needs them).
     pub fn tangents_uploaded(&self, kind: MeshKind) -> bool {
-        self.meshes.get(&kind).is_some_and(|m| m.tangents.is_some())
+        self.meshes
+            .get(&MeshKey::Builtin(kind))
+            .is_some_and(|m| m.tangents.is_some())
     }
 
     fn depth_view(&mut self, width: u32, height: u32) -> wgpu::TextureView {
@@ -417,6 +473,7 @@ impl Renderer {
         timestamp_writes: Option<wgpu::RenderPassTimestampWrites>,
         window: Option<&TileWindow>,
     ) -> Result<(), RenderError> {
+        let mesh_key = self.mesh_key(scene)?;
         let (effects, substituted) = self.drawn_effects(scene)?;
         self.substituted = substituted;
         let Some(mut active) = self.active.take() else {
@@ -447,7 +504,7 @@ impl Renderer {
         }
         self.active = Some(active);
         self.last_drawn = Some((target.format, effects.clone(), surfaces));
-        let wrap = self.mesh(scene.mesh, tangents).wrap;
+        let wrap = self.mesh(&mesh_key, tangents).wrap;
         let depth = self.depth_view(target.width, target.height);
         let active = self.active.as_ref().expect("put back above");
         let aspect = window.map_or(target.width as f32 / target.height.max(1) as f32, |w| {
@@ -466,7 +523,7 @@ impl Renderer {
             &active.shader.layout.encode(&scene.params),
         );
 
-        let mesh = &self.meshes[&scene.mesh];
+        let mesh = &self.meshes[&mesh_key];
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("punos weave"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {

@@ -15,6 +15,10 @@
 //! unit into a slope per unit of surface length. A user's mesh ([`load`]) takes its metric
 //! from its UV layout instead.
 
+pub mod load;
+pub mod sample;
+pub mod write;
+
 use serde::{Deserialize, Serialize};
 use std::f32::consts::{PI, TAU};
 
@@ -60,6 +64,79 @@ impl MeshKind {
             MeshKind::Sphere => sphere(SPHERE_RADIUS, 128, 64),
             MeshKind::Torus => torus(TORUS_MAJOR_RADIUS, TORUS_MINOR_RADIUS, 192, 96),
         }
+    }
+}
+
+/// What a scene is drawn on: a built-in surface, or a mesh file (glTF or OBJ, [`load`]).
+/// Written as text: a built-in's name, else a path, which is anything with an extension or
+/// a slash (`basket.glb`, `./plane`); a built-in's name wins.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub enum MeshSource {
+    Builtin(MeshKind),
+    File(std::path::PathBuf),
+}
+
+impl MeshSource {
+    pub fn parse(text: &str) -> Result<MeshSource, String> {
+        if let Some(kind) = MeshKind::ALL.into_iter().find(|k| k.name() == text) {
+            return Ok(MeshSource::Builtin(kind));
+        }
+        let path = std::path::Path::new(text);
+        if text.contains(['/', '\\']) || path.extension().is_some() {
+            return Ok(MeshSource::File(path.to_path_buf()));
+        }
+        let names: Vec<_> = MeshKind::ALL.iter().map(|k| k.name()).collect();
+        Err(format!(
+            "{text:?} is neither a built-in mesh ({}) nor a mesh file (a path with an \
+             extension or a slash)",
+            names.join(", ")
+        ))
+    }
+
+    pub fn builtin(&self) -> Option<MeshKind> {
+        match self {
+            MeshSource::Builtin(kind) => Some(*kind),
+            MeshSource::File(_) => None,
+        }
+    }
+
+    /// The path as written (for a file), else the built-in's name.
+    pub fn text(&self) -> String {
+        match self {
+            MeshSource::Builtin(kind) => kind.name().to_string(),
+            MeshSource::File(path) => path.display().to_string(),
+        }
+    }
+}
+
+impl From<MeshKind> for MeshSource {
+    fn from(kind: MeshKind) -> Self {
+        MeshSource::Builtin(kind)
+    }
+}
+
+impl PartialEq<MeshKind> for MeshSource {
+    fn eq(&self, other: &MeshKind) -> bool {
+        self.builtin() == Some(*other)
+    }
+}
+
+impl std::fmt::Display for MeshSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.text())
+    }
+}
+
+impl Serialize for MeshSource {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(&self.text())
+    }
+}
+
+impl<'de> Deserialize<'de> for MeshSource {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let text = String::deserialize(deserializer)?;
+        MeshSource::parse(&text).map_err(serde::de::Error::custom)
     }
 }
 

@@ -1,0 +1,238 @@
+//! The window's mesh files: opened from the mesh menu, dropped on the window, or named by a
+//! scene. A file that cannot be read leaves the mesh that draws as it is, with a message.
+
+use super::PunosApp;
+use crate::mesh::load::{self, LoadedMesh};
+use crate::mesh::{MeshKind, MeshSource};
+use crate::scene::Scene;
+use crate::shader::ParamError;
+use std::sync::{Arc, Mutex};
+
+/// Files read in the background (a browser reads a dropped or picked file asynchronously),
+/// waiting for the next frame: a name and its bytes.
+pub type Inbox = Arc<Mutex<Vec<(String, Vec<u8>)>>>;
+
+/// Extensions of the files read as meshes (anything else dropped is a scene file).
+const MESH_EXTENSIONS: [&str; 3] = ["gltf", "glb", "obj"];
+
+pub fn is_mesh_file(name: &str) -> bool {
+    std::path::Path::new(name)
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| MESH_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
+}
+
+impl PunosApp {
+    /// Where background reads leave their files (the web page's file picker writes here).
+    pub fn inbox(&self) -> Inbox {
+        self.inbox.clone()
+    }
+
+    /// The mesh file the renderer has, if one was opened.
+    pub fn mesh_file(&self) -> Option<&LoadedMesh> {
+        self.mesh_file.as_deref()
+    }
+
+    /// Makes `mesh` drawable, without switching the scene to it.
+    pub fn add_mesh(&mut self, mesh: LoadedMesh) {
+        let mesh = Arc::new(mesh);
+        if let Some(v) = &mut self.viewport {
+            v.renderer.add_mesh(mesh.clone());
+        }
+        self.mesh_file = Some(mesh);
+    }
+
+    /// Reads a mesh from its bytes and draws the scene on it. `path`, where the file has one,
+    /// lets a `.gltf` read its external buffers and is what the scene records.
+    pub fn open_mesh(&mut self, name: &str, bytes: &[u8], path: Option<&std::path::Path>) {
+        #[cfg(not(target_arch = "wasm32"))]
+        let loaded = match path {
+            Some(path) => load::load_file(path),
+            None => load::load_bytes(name, bytes, &no_external_files),
+        };
+        #[cfg(target_arch = "wasm32")]
+        let loaded = load::load_bytes(name, bytes, &no_external_files);
+        match loaded {
+            Ok(mesh) => {
+                let mut notes = format!(
+                    "mesh {}: {} triangles, {} vertices, tangents from {}",
+                    mesh.name,
+                    mesh.triangle_count(),
+                    mesh.vertex_count(),
+                    match mesh.tangents {
+                        load::TangentSource::File => "the file",
+                        load::TangentSource::MikkTSpace => "MikkTSpace",
+                    }
+                );
+                for note in &mesh.notes {
+                    notes.push_str("; ");
+                    notes.push_str(note);
+                }
+                self.scene.mesh = MeshSource::File(
+                    path.map_or_else(|| name.into(), |p| p.to_path_buf()),
+                );
+                self.scene.mesh_hash = Some(mesh.hash.clone());
+                self.scene.uv_size = None;
+                self.scene.camera = crate::scene::OrbitCamera::framing(mesh.centre, mesh.radius);
+                self.add_mesh(mesh);
+                self.note(notes);
+            }
+            Err(e) => self.note(format!("{e}; the mesh that draws stays")),
+        }
+    }
+
+    /// Switches to a built-in mesh, with its camera.
+    pub(super) fn select_builtin(&mut self, kind: MeshKind) {
+        if self.scene.mesh != kind {
+            self.scene.mesh = kind.into();
+            self.scene.mesh_hash = None;
+            self.scene.camera = Scene::new(kind).camera;
+        }
+    }
+
+    /// Switches back to the mesh file opened last.
+    pub(super) fn select_mesh_file(&mut self) {
+        let Some(mesh) = &self.mesh_file else { return };
+        if self.scene.mesh_hash.as_ref() != Some(&mesh.hash) {
+            self.scene.mesh = MeshSource::File(mesh.name.clone().into());
+            self.scene.mesh_hash = Some(mesh.hash.clone());
+            self.scene.camera = crate::scene::OrbitCamera::framing(mesh.centre, mesh.radius);
+        }
+    }
+
+    /// Refuses a scene on a mesh file the renderer does not have.
+    pub(super) fn check_mesh(&self, scene: &Scene) -> Result<(), ParamError> {
+        if scene.mesh.builtin().is_some() {
+            return Ok(());
+        }
+        let loaded = self.mesh_file.as_ref().map(|m| &m.hash);
+        if scene.mesh_hash.is_some() && scene.mesh_hash.as_ref() == loaded {
+            return Ok(());
+        }
+        Err(ParamError {
+            name: "mesh".into(),
+            reason: format!("the mesh file {} is not loaded", scene.mesh),
+        })
+    }
+
+    /// Makes sure the mesh file a restored scene (from `origin`, a dropped or chosen file)
+    /// names is loaded: read from beside `origin` where the platform can, refused otherwise.
+    pub(super) fn mesh_for(&mut self, scene: &mut Scene, origin: &str) -> Result<(), String> {
+        if self.check_mesh(scene).is_ok() {
+            return Ok(());
+        }
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            let base = std::path::Path::new(origin)
+                .parent()
+                .map(|p| p.to_path_buf())
+                .unwrap_or_default();
+            let mesh = crate::scene_file::load_scene_mesh(scene, &base)
+                .map_err(|e| e.to_string())?
+                .expect("a scene on a mesh file");
+            self.add_mesh(mesh);
+            Ok(())
+        }
+        #[cfg(target_arch = "wasm32")]
+        {
+            let _ = origin;
+            Err(format!(
+                "the scene is drawn on the mesh file {}: open that file first",
+                scene.mesh
+            ))
+        }
+    }
+
+    /// A file dropped on the window: a mesh, else a scene (PNG or preset).
+    pub(super) fn open_dropped(&mut self, file: egui::DroppedFileHandle) {
+        let name = file.path().display().to_string();
+        #[cfg(not(target_arch = "wasm32"))]
+        match file.bytes() {
+            Ok(bytes) if is_mesh_file(&name) => self.open_mesh(&name, &bytes, Some(file.path())),
+            Ok(bytes) => self.open_scene_file(&name, &bytes),
+            Err(e) => self.note(format!("{name}: {e}")),
+        }
+        #[cfg(target_arch = "wasm32")]
+        {
+            let (inbox, ctx) = (self.inbox.clone(), self.ctx.clone());
+            wasm_bindgen_futures::spawn_local(async move {
+                match file.bytes_async().await {
+                    Ok(bytes) => inbox.lock().expect("inbox").push((name, bytes)),
+                    Err(e) => log::warn!("{name}: {e}"),
+                }
+                ctx.request_repaint();
+            });
+        }
+    }
+
+    /// Opens what background reads have left in the inbox.
+    pub(super) fn open_inbox(&mut self) {
+        let files = std::mem::take(&mut *self.inbox.lock().expect("inbox"));
+        for (name, bytes) in files {
+            if is_mesh_file(&name) {
+                self.open_mesh(&name, &bytes, None);
+            } else {
+                self.open_scene_file(&name, &bytes);
+            }
+        }
+    }
+
+    /// The mesh menu: the built-ins, the opened file, and "Open mesh...".
+    pub(super) fn mesh_menu(&mut self, ui: &mut egui::Ui) {
+        for kind in MeshKind::ALL {
+            if ui
+                .selectable_label(self.scene.mesh == kind, kind.name())
+                .clicked()
+            {
+                self.select_builtin(kind);
+            }
+        }
+        if let Some(name) = self.mesh_file.as_ref().map(|m| m.name.clone()) {
+            let on = self.scene.mesh.builtin().is_none();
+            if ui.selectable_label(on, &name).clicked() {
+                self.select_mesh_file();
+            }
+        }
+        let open = ui
+            .button("Open mesh...")
+            .on_hover_text("a glTF (.gltf, .glb) or OBJ with UVs; or drop one on the window");
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            if open.clicked() {
+                self.mesh_path = Some(self.mesh_path.take().unwrap_or_default());
+            }
+            let mut chosen = None;
+            if let Some(path) = &mut self.mesh_path {
+                let field = ui.add(
+                    egui::TextEdit::singleline(path)
+                        .hint_text("path to .gltf, .glb or .obj")
+                        .desired_width(220.0),
+                );
+                if open.clicked() {
+                    field.request_focus();
+                }
+                if field.lost_focus() {
+                    chosen = Some(ui.input(|i| i.key_pressed(egui::Key::Enter)).then(|| path.clone()));
+                }
+            }
+            if let Some(chosen) = chosen {
+                self.mesh_path = None;
+                let Some(path) = chosen else { return };
+                let path = std::path::PathBuf::from(path.trim());
+                let name = path.display().to_string();
+                self.open_mesh(&name, &[], Some(&path));
+            }
+        }
+        #[cfg(target_arch = "wasm32")]
+        if open.clicked() {
+            crate::web::pick_mesh_file();
+        }
+    }
+}
+
+fn no_external_files(uri: &str) -> Result<Vec<u8>, String> {
+    Err(format!(
+        "{uri} is a separate file, which cannot be read here: use a .glb, or a .gltf with \
+         its buffers embedded"
+    ))
+}

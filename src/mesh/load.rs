@@ -1,0 +1,814 @@
+//! A user's mesh: glTF 2.0 (`.gltf`, `.glb`) or Wavefront OBJ, read with the `gltf` and
+//! `tobj` crates into the vertices the renderer draws.
+//!
+//! The mesh's first UV set is its pattern coordinates, with v pointing up (glTF's v, which
+//! points down its textures, is negated; OBJ's already points up). Tangents come from the
+//! file where it has them, else from MikkTSpace (`bevy_mikktspace`, byte for byte the
+//! reference implementation Blender, Unity and Unreal bake normal maps with). The metric
+//! comes from each triangle's UV Jacobian, averaged per vertex: vertices split at a UV seam
+//! are separate vertices, so a seam never averages the two sides.
+//!
+//! Everything a file gets wrong is refused with a message that names the file and the
+//! place (accessor, vertex, triangle), or repaired with a note ([`LoadedMesh::notes`]).
+
+use super::{Mesh, Vertex};
+use glam::{Mat3, Mat4, Vec2, Vec3};
+use sha2::{Digest, Sha256};
+use std::fmt;
+
+/// The most triangles punos draws from a file: 4,194,304 (about 200 MiB of vertex data once
+/// unwelded at UV seams, within every adapter's buffer limit).
+pub const MAX_TRIANGLES: usize = 1 << 22;
+
+/// The largest mesh file read (1 GiB).
+pub const MAX_FILE_BYTES: u64 = 1 << 30;
+
+/// Why a mesh file was refused: the file and what is wrong, where.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct MeshError {
+    pub file: String,
+    pub message: String,
+}
+
+impl fmt::Display for MeshError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.file, self.message)
+    }
+}
+
+impl std::error::Error for MeshError {}
+
+/// Where the tangents of a loaded mesh come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TangentSource {
+    File,
+    MikkTSpace,
+}
+
+/// A mesh read from a file, with its pattern coordinates in UV units (see [`LoadedMesh::mesh`]
+/// for the scale).
+#[derive(Clone, Debug)]
+pub struct LoadedMesh {
+    /// The file name it was read from (no folder).
+    pub name: String,
+    /// SHA-256 of the file's bytes and of every external buffer it reads, in hex.
+    pub hash: String,
+    /// Pattern = UV (v up), metric = surface length per UV unit.
+    vertices: Vec<Vertex>,
+    indices: Vec<u32>,
+    /// Pattern units per UV unit that keep the weave at the size it has on the built-in
+    /// meshes: sqrt(surface area / UV area), so one pattern unit is one world unit on average.
+    pub uv_unit: f32,
+    /// The centre and radius of the bounding box's sphere (the camera frames it).
+    pub centre: Vec3,
+    pub radius: f32,
+    pub tangents: TangentSource,
+    /// What was repaired, in words (empty: the file was used as it is).
+    pub notes: Vec<String>,
+}
+
+impl LoadedMesh {
+    pub fn triangle_count(&self) -> usize {
+        self.indices.len() / 3
+    }
+
+    pub fn vertex_count(&self) -> usize {
+        self.vertices.len()
+    }
+
+    /// The mesh as drawn, with `uv_size` pattern units per UV unit (None: [`Self::uv_unit`]).
+    /// A user's mesh is open: its UV seams are where the artist cut it, so nothing is snapped.
+    pub fn mesh(&self, uv_size: Option<f32>) -> Mesh {
+        let s = uv_size.unwrap_or(self.uv_unit);
+        Mesh {
+            vertices: self
+                .vertices
+                .iter()
+                .map(|v| Vertex {
+                    pattern: [v.pattern[0] * s, v.pattern[1] * s],
+                    metric: [v.metric[0] / s, v.metric[1] / s],
+                    ..*v
+                })
+                .collect(),
+            indices: self.indices.clone(),
+            wrap: [None, None],
+        }
+    }
+
+    /// The vertices and triangles in UV units (for references that cast rays at them).
+    pub fn triangles(&self) -> (&[Vertex], &[u32]) {
+        (&self.vertices, &self.indices)
+    }
+}
+
+/// Reads a mesh file; a `.gltf`'s external buffers are read relative to it.
+#[cfg(not(target_arch = "wasm32"))]
+pub fn load_file(path: &std::path::Path) -> Result<LoadedMesh, MeshError> {
+    let name = path
+        .file_name()
+        .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into());
+    let fail = |message: String| MeshError {
+        file: path.display().to_string(),
+        message,
+    };
+    let len = std::fs::metadata(path)
+        .map_err(|e| fail(format!("cannot read it: {e}")))?
+        .len();
+    if len > MAX_FILE_BYTES {
+        return Err(fail(format!(
+            "{len} bytes, more than the {MAX_FILE_BYTES} punos reads"
+        )));
+    }
+    let bytes = std::fs::read(path).map_err(|e| fail(format!("cannot read it: {e}")))?;
+    let base = path.parent().map(|p| p.to_path_buf()).unwrap_or_default();
+    load_bytes(&name, &bytes, &|uri: &str| {
+        let file = base.join(uri);
+        std::fs::read(&file).map_err(|e| format!("{}: {e}", file.display()))
+    })
+    .map_err(|e| MeshError {
+        file: path.display().to_string(),
+        ..e
+    })
+}
+
+/// Reads a mesh from its bytes. `name` says the format (by its extension) and names the mesh;
+/// `external` reads a `.gltf`'s buffers by URI (the web page has none: it says so).
+pub fn load_bytes(
+    name: &str,
+    bytes: &[u8],
+    external: &dyn Fn(&str) -> Result<Vec<u8>, String>,
+) -> Result<LoadedMesh, MeshError> {
+    let fail = |message: String| MeshError {
+        file: name.to_string(),
+        message,
+    };
+    let lower = name.to_ascii_lowercase();
+    let mut hasher = Sha256::new();
+    hasher.update(bytes);
+    let soup = if bytes.starts_with(b"glTF") || lower.ends_with(".gltf") || lower.ends_with(".glb")
+    {
+        read_gltf(bytes, external, &mut hasher).map_err(fail)?
+    } else if lower.ends_with(".obj") {
+        read_obj(bytes).map_err(fail)?
+    } else {
+        return Err(fail(
+            "not a mesh punos reads: expected a .gltf, .glb or .obj file".into(),
+        ));
+    };
+    let hash = hasher
+        .finalize()
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    build(name, hash, soup).map_err(fail)
+}
+
+/// Triangles as a file gives them, before checks and repairs.
+#[derive(Default)]
+struct Soup {
+    positions: Vec<Vec3>,
+    normals: Option<Vec<Vec3>>,
+    tangents: Option<Vec<[f32; 4]>>,
+    uvs: Option<Vec<Vec2>>,
+    indices: Vec<u32>,
+    notes: Vec<String>,
+}
+
+impl Soup {
+    /// Appends `other`, its indices moved past this soup's vertices. An attribute only some
+    /// parts have is dropped (normals and tangents are then computed for all).
+    fn append(&mut self, other: Soup) -> Result<(), String> {
+        let base = self.positions.len();
+        let first = base == 0 && self.indices.is_empty();
+        fn merge<T: Clone>(
+            first: bool,
+            mine: &mut Option<Vec<T>>,
+            theirs: Option<Vec<T>>,
+            base: usize,
+        ) {
+            match (first, mine.as_mut(), theirs) {
+                (true, _, theirs) => *mine = theirs,
+                (false, Some(m), Some(t)) if m.len() == base => m.extend(t),
+                _ => *mine = None,
+            }
+        }
+        merge(first, &mut self.normals, other.normals, base);
+        merge(first, &mut self.tangents, other.tangents, base);
+        merge(first, &mut self.uvs, other.uvs, base);
+        self.positions.extend(other.positions);
+        if self.positions.len() > u32::MAX as usize {
+            return Err("more vertices than 32-bit indices reach".into());
+        }
+        self.indices
+            .extend(other.indices.into_iter().map(|i| i + base as u32));
+        self.notes.extend(other.notes);
+        Ok(())
+    }
+}
+
+fn read_gltf(
+    bytes: &[u8],
+    external: &dyn Fn(&str) -> Result<Vec<u8>, String>,
+    hasher: &mut Sha256,
+) -> Result<Soup, String> {
+    use base64::Engine as _;
+    let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| format!("not a valid glTF: {e}"))?;
+    let mut blob = gltf.blob.clone();
+    let mut buffers = Vec::new();
+    for buffer in gltf.buffers() {
+        let data = match buffer.source() {
+            gltf::buffer::Source::Bin => blob
+                .take()
+                .ok_or_else(|| format!("buffer {} is the GLB's BIN chunk, which is missing", buffer.index()))?,
+            gltf::buffer::Source::Uri(uri) => {
+                if let Some(rest) = uri.strip_prefix("data:") {
+                    let (_, data) = rest
+                        .split_once(";base64,")
+                        .ok_or_else(|| format!("buffer {}: a data URI that is not base64", buffer.index()))?;
+                    base64::engine::general_purpose::STANDARD
+                        .decode(data)
+                        .map_err(|e| format!("buffer {}: bad base64: {e}", buffer.index()))?
+                } else {
+                    let uri = percent_decoded(uri);
+                    let data = external(&uri).map_err(|e| {
+                        format!("buffer {} ({uri}) is missing: {e}", buffer.index())
+                    })?;
+                    hasher.update(&data);
+                    data
+                }
+            }
+        };
+        if data.len() < buffer.length() {
+            return Err(format!(
+                "buffer {} holds {} bytes, the file says {}",
+                buffer.index(),
+                data.len(),
+                buffer.length()
+            ));
+        }
+        buffers.push(data);
+    }
+
+    let mut soup = Soup::default();
+    let mut skipped_modes = 0;
+    let scene = gltf.default_scene().or_else(|| gltf.scenes().next());
+    let mut stack: Vec<(gltf::Node, Mat4)> = match &scene {
+        Some(scene) => scene.nodes().map(|n| (n, Mat4::IDENTITY)).collect(),
+        None => Vec::new(),
+    };
+    let mut visited = 0usize;
+    let mut parts: Vec<(gltf::Mesh, Mat4)> = Vec::new();
+    while let Some((node, parent)) = stack.pop() {
+        visited += 1;
+        if visited > gltf.nodes().len() {
+            return Err("its node hierarchy has a cycle".into());
+        }
+        let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        if let Some(mesh) = node.mesh() {
+            parts.push((mesh, world));
+        }
+        stack.extend(node.children().map(|c| (c, world)));
+    }
+    if scene.is_none() {
+        parts = gltf.meshes().map(|m| (m, Mat4::IDENTITY)).collect();
+    }
+    let declared: usize = parts
+        .iter()
+        .flat_map(|(m, _)| m.primitives())
+        .map(|p| {
+            p.indices()
+                .map_or_else(|| p.get(&gltf::Semantic::Positions).map_or(0, |a| a.count()), |a| a.count())
+        })
+        .fold(0usize, |a, b| a.saturating_add(b));
+    if declared / 3 > MAX_TRIANGLES {
+        return Err(format!(
+            "{} triangles, more than the {MAX_TRIANGLES} punos draws",
+            declared / 3
+        ));
+    }
+    for (mesh, world) in parts {
+        for primitive in mesh.primitives() {
+            if primitive.mode() != gltf::mesh::Mode::Triangles {
+                skipped_modes += 1;
+                continue;
+            }
+            let place = format!("mesh {} primitive {}", mesh.index(), primitive.index());
+            soup.append(read_primitive(&primitive, &buffers, world, &place)?)?;
+        }
+    }
+    if skipped_modes > 0 {
+        soup.notes.push(format!(
+            "{skipped_modes} primitive(s) of points or lines left out"
+        ));
+    }
+    Ok(soup)
+}
+
+/// `%20` and the like in a buffer's URI, as the file system names it.
+fn percent_decoded(uri: &str) -> String {
+    let bytes = uri.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        let hex = |b: u8| (b as char).to_digit(16);
+        match (bytes[i], bytes.get(i + 1).and_then(|&b| hex(b)), bytes.get(i + 2).and_then(|&b| hex(b))) {
+            (b'%', Some(h), Some(l)) => {
+                out.push((h * 16 + l) as u8);
+                i += 3;
+            }
+            (b, _, _) => {
+                out.push(b);
+                i += 1;
+            }
+        }
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}
+
+/// Checks that an accessor's elements lie inside its buffer view and the view inside its
+/// buffer, so the reader never indexes past them (a hostile file can claim any count).
+fn check_accessor(
+    accessor: &gltf::Accessor,
+    buffers: &[Vec<u8>],
+    what: &str,
+    place: &str,
+) -> Result<(), String> {
+    let fail = |why: String| format!("{place}: {what} (accessor {}): {why}", accessor.index());
+    if accessor.count() == 0 {
+        return Err(fail("has no elements".into()));
+    }
+    if accessor.sparse().is_some() {
+        return Err(fail("is sparse, which punos does not read".into()));
+    }
+    let view = accessor
+        .view()
+        .ok_or_else(|| fail("has no buffer view".into()))?;
+    let buffer_len = buffers
+        .get(view.buffer().index())
+        .map_or(0, |b| b.len());
+    let view_end = view.offset().checked_add(view.length());
+    if view_end.is_none_or(|end| end > buffer_len) {
+        return Err(fail(format!(
+            "its buffer view {} ends past its buffer ({buffer_len} bytes)",
+            view.index()
+        )));
+    }
+    let size = accessor.size();
+    let stride = view.stride().unwrap_or(size);
+    let end = (accessor.count() - 1)
+        .checked_mul(stride)
+        .and_then(|b| b.checked_add(accessor.offset()))
+        .and_then(|b| b.checked_add(size));
+    match end {
+        Some(end) if end <= view.length() => Ok(()),
+        _ => Err(fail(format!(
+            "{} elements of {size} bytes do not fit its buffer view {} ({} bytes)",
+            accessor.count(),
+            view.index(),
+            view.length()
+        ))),
+    }
+}
+
+fn read_primitive(
+    primitive: &gltf::Primitive,
+    buffers: &[Vec<u8>],
+    world: Mat4,
+    place: &str,
+) -> Result<Soup, String> {
+    let reader = primitive.reader(|b| buffers.get(b.index()).map(|d| d.as_slice()));
+    let attribute = |semantic: gltf::Semantic, what: &str| -> Result<bool, String> {
+        match primitive.get(&semantic) {
+            Some(a) => check_accessor(&a, buffers, what, place).map(|_| true),
+            None => Ok(false),
+        }
+    };
+    let unreadable = |what: &str| format!("{place}: its {what} cannot be read");
+    if !attribute(gltf::Semantic::Positions, "POSITION")? {
+        return Err(format!("{place} has no POSITION"));
+    }
+    let local: Vec<Vec3> = reader
+        .read_positions()
+        .ok_or_else(|| unreadable("positions"))?
+        .map(Vec3::from_array)
+        .collect();
+    let count = local.len();
+    let normal_matrix = Mat3::from_mat4(world).inverse().transpose();
+    let mirrored = Mat3::from_mat4(world).determinant() < 0.0;
+    let mut soup = Soup {
+        positions: local.iter().map(|&p| world.transform_point3(p)).collect(),
+        ..Soup::default()
+    };
+    let same_count = |n: usize, what: &str| {
+        if n == count {
+            Ok(())
+        } else {
+            Err(format!("{place}: {n} {what} for {count} positions"))
+        }
+    };
+    if attribute(gltf::Semantic::Normals, "NORMAL")? {
+        let n: Vec<Vec3> = reader
+            .read_normals()
+            .ok_or_else(|| unreadable("normals"))?
+            .map(|n| normal_matrix * Vec3::from_array(n))
+            .collect();
+        same_count(n.len(), "normals")?;
+        soup.normals = Some(n);
+    }
+    if attribute(gltf::Semantic::Tangents, "TANGENT")? {
+        let t: Vec<[f32; 4]> = reader
+            .read_tangents()
+            .ok_or_else(|| unreadable("tangents"))?
+            .map(|t| {
+                let xyz = world.transform_vector3(Vec3::new(t[0], t[1], t[2]));
+                let w = if mirrored { -t[3] } else { t[3] };
+                [xyz.x, xyz.y, xyz.z, w]
+            })
+            .collect();
+        same_count(t.len(), "tangents")?;
+        soup.tangents = Some(t);
+    }
+    if attribute(gltf::Semantic::TexCoords(0), "TEXCOORD_0")? {
+        let uv: Vec<Vec2> = reader
+            .read_tex_coords(0)
+            .ok_or_else(|| unreadable("texture coordinates"))?
+            .into_f32()
+            // glTF's v points down the texture; the pattern's y points up.
+            .map(|[u, v]| Vec2::new(u, -v))
+            .collect();
+        same_count(uv.len(), "texture coordinates")?;
+        soup.uvs = Some(uv);
+    }
+    soup.indices = match primitive.indices() {
+        Some(accessor) => {
+            check_accessor(&accessor, buffers, "indices", place)?;
+            reader
+                .read_indices()
+                .ok_or_else(|| unreadable("indices"))?
+                .into_u32()
+                .collect()
+        }
+        None => (0..count as u32).collect(),
+    };
+    if soup.indices.len() % 3 != 0 {
+        return Err(format!(
+            "{place}: {} indices, not a whole number of triangles",
+            soup.indices.len()
+        ));
+    }
+    if let Some((k, &i)) = soup
+        .indices
+        .iter()
+        .enumerate()
+        .find(|(_, &i)| i as usize >= count)
+    {
+        return Err(format!(
+            "{place}: index {k} (triangle {}) is {i}, past its {count} vertices",
+            k / 3
+        ));
+    }
+    if mirrored {
+        for tri in soup.indices.chunks_exact_mut(3) {
+            tri.swap(1, 2);
+        }
+    }
+    Ok(soup)
+}
+
+fn read_obj(bytes: &[u8]) -> Result<Soup, String> {
+    let options = tobj::LoadOptions {
+        single_index: true,
+        triangulate: true,
+        ..Default::default()
+    };
+    // Materials are not read: the weave is the material.
+    let (models, _) = tobj::load_obj_buf(&mut std::io::Cursor::new(bytes), &options, |_| {
+        Err(tobj::LoadError::OpenFileFailed)
+    })
+    .map_err(|e| format!("not a valid OBJ: {e}"))?;
+    let mut soup = Soup::default();
+    for model in models {
+        let m = model.mesh;
+        let triples = |v: &[f32]| -> Vec<Vec3> {
+            v.chunks_exact(3).map(Vec3::from_slice).collect()
+        };
+        let positions = triples(&m.positions);
+        let count = positions.len();
+        let part = Soup {
+            normals: (m.normals.len() == m.positions.len() && count > 0)
+                .then(|| triples(&m.normals)),
+            uvs: (m.texcoords.len() / 2 == count && count > 0).then(|| {
+                m.texcoords
+                    .chunks_exact(2)
+                    .map(|t| Vec2::new(t[0], t[1]))
+                    .collect()
+            }),
+            positions,
+            indices: m.indices,
+            ..Soup::default()
+        };
+        if let Some((k, &i)) = part
+            .indices
+            .iter()
+            .enumerate()
+            .find(|(_, &i)| i as usize >= count)
+        {
+            return Err(format!(
+                "object {:?}: index {k} is {i}, past its {count} vertices",
+                model.name
+            ));
+        }
+        soup.append(part)?;
+    }
+    if soup.indices.len() / 3 > MAX_TRIANGLES {
+        return Err(format!(
+            "{} triangles, more than the {MAX_TRIANGLES} punos draws",
+            soup.indices.len() / 3
+        ));
+    }
+    Ok(soup)
+}
+
+/// Checks and repairs a soup and derives what the shader needs: normals, tangents, metric.
+fn build(name: &str, hash: String, soup: Soup) -> Result<LoadedMesh, String> {
+    let Soup {
+        positions,
+        normals,
+        tangents,
+        uvs,
+        indices,
+        mut notes,
+    } = soup;
+    if indices.is_empty() {
+        return Err("no triangles".into());
+    }
+    if indices.len() / 3 > MAX_TRIANGLES {
+        return Err(format!(
+            "{} triangles, more than the {MAX_TRIANGLES} punos draws",
+            indices.len() / 3
+        ));
+    }
+    if let Some((k, p)) = positions
+        .iter()
+        .enumerate()
+        .find(|(_, p)| !p.is_finite() || p.abs().max_element() > 1e18)
+    {
+        return Err(format!("the position of vertex {k} is {p}, not a finite point"));
+    }
+    let uvs = uvs.ok_or(
+        "no texture coordinates (TEXCOORD_0 / vt): punos draws the weave in the mesh's UV \
+         space; unwrap it first",
+    )?;
+    if let Some((k, uv)) = uvs
+        .iter()
+        .enumerate()
+        .find(|(_, t)| !t.is_finite() || t.abs().max_element() > 1e9)
+    {
+        return Err(format!(
+            "the texture coordinate of vertex {k} is {uv}, not a finite point"
+        ));
+    }
+
+    let triangles: Vec<[usize; 3]> = indices
+        .chunks_exact(3)
+        .map(|t| [t[0] as usize, t[1] as usize, t[2] as usize])
+        .collect();
+    let face_cross = |t: &[usize; 3]| {
+        (positions[t[1]] - positions[t[0]]).cross(positions[t[2]] - positions[t[0]])
+    };
+    let degenerate = triangles
+        .iter()
+        .filter(|t| face_cross(t).length_squared() == 0.0)
+        .count();
+    if degenerate == triangles.len() {
+        return Err("every triangle has zero area".into());
+    }
+    if degenerate > 0 {
+        notes.push(format!("{degenerate} triangle(s) of zero area draw nothing"));
+    }
+
+    // Normals: the file's where they are unit length, else the area-weighted average of
+    // the faces around the point (welded by position, so a UV seam does not crease).
+    let given = normals.unwrap_or_default();
+    let usable = |n: &Vec3| n.is_finite() && n.length_squared() > 1e-12;
+    let mut normals: Vec<Vec3> = if given.len() == positions.len() {
+        given
+            .iter()
+            .map(|n| if usable(n) { n.normalize() } else { Vec3::ZERO })
+            .collect()
+    } else {
+        vec![Vec3::ZERO; positions.len()]
+    };
+    let missing = normals.iter().filter(|n| **n == Vec3::ZERO).count();
+    if missing > 0 {
+        let computed = smooth_normals(&positions, &triangles);
+        for (n, c) in normals.iter_mut().zip(computed) {
+            if *n == Vec3::ZERO {
+                *n = c;
+            }
+        }
+        notes.push(if missing == positions.len() {
+            "the file has no normals: smooth ones computed".to_string()
+        } else {
+            format!("{missing} vertex normal(s) zero or not finite: computed")
+        });
+    }
+    // A vertex that only zero-area triangles touch has no normal to compute.
+    for n in normals.iter_mut().filter(|n| !usable(n)) {
+        *n = Vec3::Y;
+    }
+
+    // The metric, per triangle from its UV Jacobian [dP/du dP/dv], averaged per vertex by
+    // area: |dP/du| along T, and the part of dP/dv across T (what a unit step in v moves
+    // across the tangent), so a slope per UV unit becomes one per surface length.
+    let mut metric_sum = vec![Vec2::ZERO; positions.len()];
+    let mut weight = vec![0.0f32; positions.len()];
+    let (mut area, mut uv_area) = (0.0f64, 0.0f64);
+    let mut flat_uv = 0;
+    for t in &triangles {
+        let (e1, e2) = (
+            positions[t[1]] - positions[t[0]],
+            positions[t[2]] - positions[t[0]],
+        );
+        let (d1, d2) = (uvs[t[1]] - uvs[t[0]], uvs[t[2]] - uvs[t[0]]);
+        let det = d1.perp_dot(d2);
+        let face_area = e1.cross(e2).length();
+        area += 0.5 * face_area as f64;
+        uv_area += 0.5 * det.abs() as f64;
+        if det.abs() <= 1e-12 * d1.length_squared().max(d2.length_squared()) || det == 0.0 {
+            flat_uv += 1;
+            continue;
+        }
+        let p_u = (e1 * d2.y - e2 * d1.y) / det;
+        let p_v = (e2 * d1.x - e1 * d2.x) / det;
+        let along = p_u.length();
+        if !(along.is_finite() && along > 0.0) {
+            flat_uv += 1;
+            continue;
+        }
+        let across = p_u.cross(p_v).length() / along;
+        let m = Vec2::new(along, across);
+        if !m.is_finite() {
+            flat_uv += 1;
+            continue;
+        }
+        for &k in t {
+            metric_sum[k] += m * face_area;
+            weight[k] += face_area;
+        }
+    }
+    if uv_area <= 0.0 {
+        return Err("its texture coordinates cover no area (every UV triangle is flat)".into());
+    }
+    let uv_unit = (area / uv_area).sqrt() as f32;
+    if flat_uv > 0 {
+        notes.push(format!(
+            "{flat_uv} triangle(s) with no UV area: they take their neighbours' metric"
+        ));
+    }
+    let mut orphaned = 0;
+    let metric: Vec<[f32; 2]> = metric_sum
+        .iter()
+        .zip(&weight)
+        .map(|(m, &w)| {
+            if w > 0.0 {
+                (*m / w).to_array()
+            } else {
+                orphaned += 1;
+                [uv_unit; 2]
+            }
+        })
+        .collect();
+    if orphaned > 0 {
+        notes.push(format!(
+            "{orphaned} vertex(es) touch only triangles with no UV area: the mesh's mean metric"
+        ));
+    }
+
+    let file_tangents = tangents.filter(|t| {
+        t.len() == positions.len()
+            && t.iter().all(|t| {
+                let v = Vec3::new(t[0], t[1], t[2]);
+                v.is_finite() && v.length_squared() > 1e-12 && t[3].abs() > 0.5
+            })
+    });
+    let (tangents, source) = match file_tangents {
+        Some(t) => (t, TangentSource::File),
+        None => (
+            mikktspace_tangents(&positions, &normals, &uvs, &triangles),
+            TangentSource::MikkTSpace,
+        ),
+    };
+
+    let mut vertices = Vec::with_capacity(positions.len());
+    for k in 0..positions.len() {
+        let n = normals[k];
+        // The tangent made orthogonal to the normal, as the shader's frame expects.
+        let t = Vec3::new(tangents[k][0], tangents[k][1], tangents[k][2]);
+        let t = (t - n * n.dot(t)).try_normalize().unwrap_or_else(|| n.any_orthonormal_vector());
+        vertices.push(Vertex {
+            position: positions[k].to_array(),
+            normal: n.to_array(),
+            tangent: [t.x, t.y, t.z, if tangents[k][3] < 0.0 { -1.0 } else { 1.0 }],
+            pattern: uvs[k].to_array(),
+            metric: metric[k],
+        });
+    }
+    let (lo, hi) = positions.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    let centre = (lo + hi) * 0.5;
+    Ok(LoadedMesh {
+        name: name.to_string(),
+        hash,
+        vertices,
+        indices,
+        uv_unit,
+        centre,
+        radius: ((hi - lo).length() * 0.5).max(1e-6),
+        tangents: source,
+        notes,
+    })
+}
+
+/// Area-weighted face normals summed at each position (vertices at the same point share
+/// them, so a UV seam is not a crease).
+fn smooth_normals(positions: &[Vec3], triangles: &[[usize; 3]]) -> Vec<Vec3> {
+    use std::collections::HashMap;
+    let mut welded: HashMap<[u32; 3], usize> = HashMap::new();
+    let slot: Vec<usize> = positions
+        .iter()
+        .map(|p| {
+            let n = welded.len();
+            *welded.entry(p.to_array().map(f32::to_bits)).or_insert(n)
+        })
+        .collect();
+    let mut sum = vec![Vec3::ZERO; welded.len()];
+    for t in triangles {
+        let n = (positions[t[1]] - positions[t[0]]).cross(positions[t[2]] - positions[t[0]]);
+        for &k in t {
+            sum[slot[k]] += n;
+        }
+    }
+    slot.iter()
+        .map(|&s| sum[s].normalize_or_zero())
+        .collect()
+}
+
+struct MikkInput<'a> {
+    positions: &'a [Vec3],
+    normals: &'a [Vec3],
+    uvs: &'a [Vec2],
+    triangles: &'a [[usize; 3]],
+    out: Vec<[f32; 4]>,
+}
+
+impl bevy_mikktspace::Geometry for MikkInput<'_> {
+    fn num_faces(&self) -> usize {
+        self.triangles.len()
+    }
+    fn num_vertices_of_face(&self, _face: usize) -> usize {
+        3
+    }
+    fn position(&self, face: usize, vert: usize) -> [f32; 3] {
+        self.positions[self.triangles[face][vert]].to_array()
+    }
+    fn normal(&self, face: usize, vert: usize) -> [f32; 3] {
+        self.normals[self.triangles[face][vert]].to_array()
+    }
+    fn tex_coord(&self, face: usize, vert: usize) -> [f32; 2] {
+        self.uvs[self.triangles[face][vert]].to_array()
+    }
+    fn set_tangent(
+        &mut self,
+        tangent_space: Option<bevy_mikktspace::TangentSpace>,
+        face: usize,
+        vert: usize,
+    ) {
+        if let Some(t) = tangent_space {
+            self.out[self.triangles[face][vert]] = t.tangent_encoded();
+        }
+    }
+}
+
+/// MikkTSpace tangents per vertex. MikkTSpace works per face corner; corners of one vertex
+/// agree except where it splits a vertex at a hard edge, which an indexed mesh cannot draw:
+/// the last corner's is kept there.
+fn mikktspace_tangents(
+    positions: &[Vec3],
+    normals: &[Vec3],
+    uvs: &[Vec2],
+    triangles: &[[usize; 3]],
+) -> Vec<[f32; 4]> {
+    let mut input = MikkInput {
+        positions,
+        normals,
+        uvs,
+        triangles,
+        out: vec![[0.0; 4]; positions.len()],
+    };
+    // The error type has no values: generation cannot fail.
+    let _ = bevy_mikktspace::generate_tangents(&mut input);
+    input.out
+}
