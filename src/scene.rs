@@ -311,6 +311,14 @@ impl Scene {
     pub fn check(&self, layout: &ParamLayout) -> Result<(), ParamError> {
         self.camera.check()?;
         self.light.check()?;
+        if let Some(size) = self.uv_size {
+            if !(size > 0.0 && size.is_finite() && size <= 1e6) {
+                return Err(ParamError {
+                    name: "uv_size".into(),
+                    reason: format!("{size} is not in (0, 1e6]"),
+                });
+            }
+        }
         for (name, value) in &self.params {
             if let Some(field) = layout.field(name) {
                 field.check(value)?;

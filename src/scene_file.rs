@@ -308,7 +308,8 @@ mod tests {
     fn malformed_presets_are_refused_with_the_reason() {
         let layout = layout();
         let cases = [
-            ("mesh = \"torus\"\n", "torus"),
+            ("mesh = \"teapot\"\n", "neither a built-in mesh"),
+            ("mesh = \"plane\"\nuv_size = -1.0\n", "uv_size"),
             ("mesh = \"plane\"\n[params]\nso = 0.0\n", "parameter `so`"),
             ("mesh = \"plane\"\n[params]\nso = nan\n", "parameter `so`"),
             ("mesh = \"plane\"\n[camera]\npitch = 95.0\n", "camera.pitch"),

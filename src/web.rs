@@ -108,17 +108,6 @@ fn forced_webgl() -> bool {
         .is_some_and(|b| b.eq_ignore_ascii_case("webgl") || b.eq_ignore_ascii_case("webgl2"))
 }
 
-/// Opens the page's file picker for a mesh (`<input id="mesh-file">`); what is chosen
-/// arrives in the app's inbox ([`watch_mesh_picker`]).
-pub fn pick_mesh_file() {
-    if let Some(input) = document()
-        .and_then(|d| d.get_element_by_id("mesh-file"))
-        .and_then(|e| e.dyn_into::<web_sys::HtmlInputElement>().ok())
-    {
-        input.click();
-    }
-}
-
 /// Reads each file chosen in `<input id="mesh-file">` into `inbox` (tests set the input's
 /// files directly, as a user's choice does).
 fn watch_mesh_picker(inbox: crate::app::mesh_files::Inbox, ctx: egui::Context) {

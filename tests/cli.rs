@@ -1,5 +1,6 @@
 //! The command-line contracts scripts rely on: exit codes, `FILE:LINE:COL: message`, JSON.
 
+use punos::mesh::MeshKind;
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
@@ -674,7 +675,7 @@ fn check_fails_a_shader_that_goes_out_of_range_on_a_hard_case() {
     let stdout = String::from_utf8_lossy(&o.stdout);
     let goldens = stdout
         .lines()
-        .find(|l| l.starts_with("checked 3 goldens"))
+        .find(|l| l.starts_with(&format!("checked {} goldens", MeshKind::ALL.len())))
         .unwrap();
     assert!(!goldens.contains("FAILED"), "{goldens}");
     let flagged: Vec<&str> = stdout
@@ -693,4 +694,97 @@ fn check_fails_a_shader_that_goes_out_of_range_on_a_hard_case() {
         .filter(|a| a.property("title") == Some("numerics gate"))
         .count();
     assert_eq!(annotations, flagged.len());
+}
+
+/// A mesh file renders, its screenshot records the file and its hash, `render --from`
+/// restores it, and refuses it, naming it, once the file has changed.
+#[test]
+fn render_draws_a_mesh_file_and_refuses_it_once_changed() {
+    let mesh = temp("basket.glb");
+    std::fs::copy("assets/meshes/basket.glb", &mesh).unwrap();
+    let shot = temp("basket.png");
+    let o = punos(&[
+        "render",
+        "--mesh",
+        mesh.to_str().unwrap(),
+        "--out",
+        shot.to_str().unwrap(),
+        "--width",
+        "160",
+        "--height",
+        "120",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let png = std::fs::read(&shot).unwrap();
+    let meta = punos::scene_file::read_png_metadata(&png).unwrap();
+    let hash = meta
+        .scene
+        .mesh_hash
+        .clone()
+        .expect("the mesh's hash is recorded");
+    assert!(
+        meta.scene.mesh.to_string().ends_with("basket.glb"),
+        "{:?}",
+        meta.scene.mesh
+    );
+    let image = image::load_from_memory(&png).unwrap().to_rgba8();
+    let background = *image.get_pixel(0, 0);
+    let covered = image.pixels().filter(|p| **p != background).count();
+    assert!(
+        covered > 160 * 120 / 10,
+        "the basket covers {covered} pixels"
+    );
+
+    let again = temp("again.png");
+    let from = |out: &PathBuf| {
+        punos(&[
+            "render",
+            "--from",
+            shot.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--width",
+            "160",
+            "--height",
+            "120",
+        ])
+    };
+    let o = from(&again);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(
+        std::fs::read(&again).unwrap(),
+        png,
+        "the same scene draws the same picture"
+    );
+
+    // The lowest bit of the first position: the same mesh to the eye, another file.
+    let mut bytes = std::fs::read(&mesh).unwrap();
+    let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    bytes[28 + json_len] ^= 1;
+    std::fs::write(&mesh, &bytes).unwrap();
+    let o = from(&temp("changed.png"));
+    assert!(!o.status.success());
+    let err = text(&o);
+    assert!(
+        err.contains("basket.glb")
+            && err.contains("changed since the scene was saved")
+            && err.contains(punos::shader::short_hash(&hash)),
+        "{err}"
+    );
+
+    for (mesh, want) in [
+        ("teapot", "neither a built-in mesh"),
+        ("notes.txt", "expected a .gltf, .glb or .obj"),
+        ("missing/basket.glb", "cannot read it"),
+    ] {
+        let o = punos(&[
+            "render",
+            "--mesh",
+            mesh,
+            "--out",
+            temp("x.png").to_str().unwrap(),
+        ]);
+        assert!(!o.status.success());
+        assert!(text(&o).contains(want), "{mesh}: {}", text(&o));
+    }
 }

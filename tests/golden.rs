@@ -93,7 +93,12 @@ fn every_mesh_matches_its_golden_image() {
     let mut meshes = Vec::new();
     for path in check::golden_paths(&dir).unwrap() {
         let golden = Golden::read(&path, &shader.layout).unwrap();
-        let mesh = golden.meta.scene.mesh.builtin().expect("goldens are of built-in meshes");
+        let mesh = golden
+            .meta
+            .scene
+            .mesh
+            .builtin()
+            .expect("goldens are of built-in meshes");
         assert_eq!(golden.meta.scene, Scene::new(mesh), "{path:?}");
         meshes.push(mesh);
     }

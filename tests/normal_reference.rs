@@ -481,7 +481,9 @@ fn the_unit_tangent_bump_fails_the_reference() {
     let (mut file_scene, loaded, file_want) = mesh_file_case();
     r.add_mesh(std::sync::Arc::new(loaded));
     let layout = &common::shared().shader.layout;
-    file_scene.set_text(layout, "normal_mode", "analytic").unwrap();
+    file_scene
+        .set_text(layout, "normal_mode", "analytic")
+        .unwrap();
     let file_rendered = r.render_linear(&file_scene, W, H);
     r.set_shader(&common::shared().shader).unwrap();
     drop(r);
@@ -491,8 +493,14 @@ fn the_unit_tangent_bump_fails_the_reference() {
         .chain([("basket.glb", "analytic", file_rendered, &file_want)])
     {
         let s = stats(angles(&px.unwrap(), want).0);
-        eprintln!("{name} {method}, unit-tangent bump: mean {:.3} deg  p90 {:.3} deg", s.0, s.1);
-        assert!(!within_bounds(s), "{name} {method}: the old model passes: {s:?}");
+        eprintln!(
+            "{name} {method}, unit-tangent bump: mean {:.3} deg  p90 {:.3} deg",
+            s.0, s.1
+        );
+        assert!(
+            !within_bounds(s),
+            "{name} {method}: the old model passes: {s:?}"
+        );
     }
 }
 
@@ -624,8 +632,14 @@ fn mesh_file_case() -> (Scene, punos::mesh::load::LoadedMesh, Vec<Option<DVec3>>
             lo = lo.min(px);
             hi = hi.max(px);
         }
-        let (i0, j0) = ((lo.x.floor().max(0.0)) as u32, (lo.y.floor().max(0.0)) as u32);
-        let (i1, j1) = ((hi.x.ceil() as u32).min(W - 1), (hi.y.ceil() as u32).min(H - 1));
+        let (i0, j0) = (
+            (lo.x.floor().max(0.0)) as u32,
+            (lo.y.floor().max(0.0)) as u32,
+        );
+        let (i1, j1) = (
+            (hi.x.ceil() as u32).min(W - 1),
+            (hi.y.ceil() as u32).min(H - 1),
+        );
         for j in j0..=j1 {
             for i in i0..=i1 {
                 bins[(j * W + i) as usize].push(t);

@@ -76,7 +76,8 @@ fn options(name: &str) -> usize {
 
 #[test]
 fn every_method_on_every_mesh_renders_clean() {
-    let expected = 3 * options("normal_mode") * options("frame_mode") * options("aa_mode");
+    let expected =
+        MeshKind::ALL.len() * options("normal_mode") * options("frame_mode") * options("aa_mode");
     assert_all_clean(&robustness::method_grid(layout()), expected);
 }
 
@@ -84,7 +85,7 @@ fn every_method_on_every_mesh_renders_clean() {
 fn extreme_valid_parameters_render_clean() {
     assert_all_clean(
         &robustness::extreme_parameters(layout()),
-        14 * 3 * options("normal_mode"),
+        14 * MeshKind::ALL.len() * options("normal_mode"),
     );
 }
 

@@ -12,16 +12,6 @@ use std::sync::{Arc, Mutex};
 /// waiting for the next frame: a name and its bytes.
 pub type Inbox = Arc<Mutex<Vec<(String, Vec<u8>)>>>;
 
-/// Extensions of the files read as meshes (anything else dropped is a scene file).
-const MESH_EXTENSIONS: [&str; 3] = ["gltf", "glb", "obj"];
-
-pub fn is_mesh_file(name: &str) -> bool {
-    std::path::Path::new(name)
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| MESH_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
-}
-
 impl PunosApp {
     /// Where background reads leave their files (the web page's file picker writes here).
     pub fn inbox(&self) -> Inbox {
@@ -68,9 +58,8 @@ impl PunosApp {
                     notes.push_str("; ");
                     notes.push_str(note);
                 }
-                self.scene.mesh = MeshSource::File(
-                    path.map_or_else(|| name.into(), |p| p.to_path_buf()),
-                );
+                self.scene.mesh =
+                    MeshSource::File(path.map_or_else(|| name.into(), |p| p.to_path_buf()));
                 self.scene.mesh_hash = Some(mesh.hash.clone());
                 self.scene.uv_size = None;
                 self.scene.camera = crate::scene::OrbitCamera::framing(mesh.centre, mesh.radius);
@@ -148,7 +137,9 @@ impl PunosApp {
         let name = file.path().display().to_string();
         #[cfg(not(target_arch = "wasm32"))]
         match file.bytes() {
-            Ok(bytes) if is_mesh_file(&name) => self.open_mesh(&name, &bytes, Some(file.path())),
+            Ok(bytes) if load::is_mesh_name(&name) => {
+                self.open_mesh(&name, &bytes, Some(file.path()))
+            }
             Ok(bytes) => self.open_scene_file(&name, &bytes),
             Err(e) => self.note(format!("{name}: {e}")),
         }
@@ -169,7 +160,7 @@ impl PunosApp {
     pub(super) fn open_inbox(&mut self) {
         let files = std::mem::take(&mut *self.inbox.lock().expect("inbox"));
         for (name, bytes) in files {
-            if is_mesh_file(&name) {
+            if load::is_mesh_name(&name) {
                 self.open_mesh(&name, &bytes, None);
             } else {
                 self.open_scene_file(&name, &bytes);
@@ -212,7 +203,10 @@ impl PunosApp {
                     field.request_focus();
                 }
                 if field.lost_focus() {
-                    chosen = Some(ui.input(|i| i.key_pressed(egui::Key::Enter)).then(|| path.clone()));
+                    chosen = Some(
+                        ui.input(|i| i.key_pressed(egui::Key::Enter))
+                            .then(|| path.clone()),
+                    );
                 }
             }
             if let Some(chosen) = chosen {
@@ -225,8 +219,22 @@ impl PunosApp {
         }
         #[cfg(target_arch = "wasm32")]
         if open.clicked() {
-            crate::web::pick_mesh_file();
+            pick_mesh_file();
         }
+    }
+}
+
+/// Opens the page's file picker for a mesh (`<input id="mesh-file">`); the page reads what
+/// is chosen into the inbox.
+#[cfg(target_arch = "wasm32")]
+fn pick_mesh_file() {
+    use wasm_bindgen::JsCast;
+    if let Some(input) = web_sys::window()
+        .and_then(|w| w.document())
+        .and_then(|d| d.get_element_by_id("mesh-file"))
+        .and_then(|e| e.dyn_into::<web_sys::HtmlInputElement>().ok())
+    {
+        input.click();
     }
 }
 

@@ -96,7 +96,11 @@ impl PunosApp {
             {
                 self.scene.camera = self.scene.home_camera(self.mesh_file.as_deref());
             }
-            if let Some(mesh) = self.mesh_file.clone().filter(|_| self.scene.mesh.builtin().is_none()) {
+            if let Some(mesh) = self
+                .mesh_file
+                .clone()
+                .filter(|_| self.scene.mesh.builtin().is_none())
+            {
                 let mut size = self.scene.uv_size.unwrap_or(mesh.uv_unit);
                 let own = mesh.uv_unit;
                 if ui

@@ -51,7 +51,11 @@ pub fn run(
     };
     let mut scene = match from {
         Some(path) => scene_from_file(path, &shader)?,
-        None => Scene::new(mesh.as_ref().and_then(MeshSource::builtin).unwrap_or(MeshKind::Plane)),
+        None => Scene::new(
+            mesh.as_ref()
+                .and_then(MeshSource::builtin)
+                .unwrap_or(MeshKind::Plane),
+        ),
     };
     // A mesh named on the command line is read from the working folder, as it is now; one
     // a scene file names, from the scene file's folder, as it was when saved.

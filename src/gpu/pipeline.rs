@@ -38,7 +38,10 @@ impl Surfaces {
         Surfaces {
             cull_back,
             one_per_pixel: cull_back
-                || scene.mesh.builtin().is_some_and(MeshKind::one_surface_per_pixel),
+                || scene
+                    .mesh
+                    .builtin()
+                    .is_some_and(MeshKind::one_surface_per_pixel),
         }
     }
 }

@@ -101,16 +101,33 @@ impl LoadedMesh {
     }
 }
 
+const NOT_A_MESH: &str = "not a mesh punos reads: expected a .gltf, .glb or .obj file";
+
+/// The extensions of the mesh files punos reads.
+pub const EXTENSIONS: [&str; 3] = ["gltf", "glb", "obj"];
+
+/// Whether a file name has one of [`EXTENSIONS`] (in any case).
+pub fn is_mesh_name(name: &str) -> bool {
+    std::path::Path::new(name)
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
+}
+
 /// Reads a mesh file; a `.gltf`'s external buffers are read relative to it.
 #[cfg(not(target_arch = "wasm32"))]
 pub fn load_file(path: &std::path::Path) -> Result<LoadedMesh, MeshError> {
-    let name = path
-        .file_name()
-        .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into());
+    let name = path.file_name().map_or_else(
+        || path.display().to_string(),
+        |n| n.to_string_lossy().into(),
+    );
     let fail = |message: String| MeshError {
         file: path.display().to_string(),
         message,
     };
+    if !is_mesh_name(&name) {
+        return Err(fail(NOT_A_MESH.into()));
+    }
     let len = std::fs::metadata(path)
         .map_err(|e| fail(format!("cannot read it: {e}")))?
         .len();
@@ -151,9 +168,7 @@ pub fn load_bytes(
     } else if lower.ends_with(".obj") {
         read_obj(bytes).map_err(fail)?
     } else {
-        return Err(fail(
-            "not a mesh punos reads: expected a .gltf, .glb or .obj file".into(),
-        ));
+        return Err(fail(NOT_A_MESH.into()));
     };
     let hash = hasher
         .finalize()
@@ -217,14 +232,17 @@ fn read_gltf(
     let mut buffers = Vec::new();
     for buffer in gltf.buffers() {
         let data = match buffer.source() {
-            gltf::buffer::Source::Bin => blob
-                .take()
-                .ok_or_else(|| format!("buffer {} is the GLB's BIN chunk, which is missing", buffer.index()))?,
+            gltf::buffer::Source::Bin => blob.take().ok_or_else(|| {
+                format!(
+                    "buffer {} is the GLB's BIN chunk, which is missing",
+                    buffer.index()
+                )
+            })?,
             gltf::buffer::Source::Uri(uri) => {
                 if let Some(rest) = uri.strip_prefix("data:") {
-                    let (_, data) = rest
-                        .split_once(";base64,")
-                        .ok_or_else(|| format!("buffer {}: a data URI that is not base64", buffer.index()))?;
+                    let (_, data) = rest.split_once(";base64,").ok_or_else(|| {
+                        format!("buffer {}: a data URI that is not base64", buffer.index())
+                    })?;
                     base64::engine::general_purpose::STANDARD
                         .decode(data)
                         .map_err(|e| format!("buffer {}: bad base64: {e}", buffer.index()))?
@@ -276,8 +294,10 @@ fn read_gltf(
         .iter()
         .flat_map(|(m, _)| m.primitives())
         .map(|p| {
-            p.indices()
-                .map_or_else(|| p.get(&gltf::Semantic::Positions).map_or(0, |a| a.count()), |a| a.count())
+            p.indices().map_or_else(
+                || p.get(&gltf::Semantic::Positions).map_or(0, |a| a.count()),
+                |a| a.count(),
+            )
         })
         .fold(0usize, |a, b| a.saturating_add(b));
     if declared / 3 > MAX_TRIANGLES {
@@ -311,7 +331,11 @@ fn percent_decoded(uri: &str) -> String {
     let mut i = 0;
     while i < bytes.len() {
         let hex = |b: u8| (b as char).to_digit(16);
-        match (bytes[i], bytes.get(i + 1).and_then(|&b| hex(b)), bytes.get(i + 2).and_then(|&b| hex(b))) {
+        match (
+            bytes[i],
+            bytes.get(i + 1).and_then(|&b| hex(b)),
+            bytes.get(i + 2).and_then(|&b| hex(b)),
+        ) {
             (b'%', Some(h), Some(l)) => {
                 out.push((h * 16 + l) as u8);
                 i += 3;
@@ -343,9 +367,7 @@ fn check_accessor(
     let view = accessor
         .view()
         .ok_or_else(|| fail("has no buffer view".into()))?;
-    let buffer_len = buffers
-        .get(view.buffer().index())
-        .map_or(0, |b| b.len());
+    let buffer_len = buffers.get(view.buffer().index()).map_or(0, |b| b.len());
     let view_end = view.offset().checked_add(view.length());
     if view_end.is_none_or(|end| end > buffer_len) {
         return Err(fail(format!(
@@ -489,9 +511,8 @@ fn read_obj(bytes: &[u8]) -> Result<Soup, String> {
     let mut soup = Soup::default();
     for model in models {
         let m = model.mesh;
-        let triples = |v: &[f32]| -> Vec<Vec3> {
-            v.chunks_exact(3).map(Vec3::from_slice).collect()
-        };
+        let triples =
+            |v: &[f32]| -> Vec<Vec3> { v.chunks_exact(3).map(Vec3::from_slice).collect() };
         let positions = triples(&m.positions);
         let count = positions.len();
         let part = Soup {
@@ -553,7 +574,9 @@ fn build(name: &str, hash: String, soup: Soup) -> Result<LoadedMesh, String> {
         .enumerate()
         .find(|(_, p)| !p.is_finite() || p.abs().max_element() > 1e18)
     {
-        return Err(format!("the position of vertex {k} is {p}, not a finite point"));
+        return Err(format!(
+            "the position of vertex {k} is {p}, not a finite point"
+        ));
     }
     let uvs = uvs.ok_or(
         "no texture coordinates (TEXCOORD_0 / vt): punos draws the weave in the mesh's UV \
@@ -584,7 +607,9 @@ fn build(name: &str, hash: String, soup: Soup) -> Result<LoadedMesh, String> {
         return Err("every triangle has zero area".into());
     }
     if degenerate > 0 {
-        notes.push(format!("{degenerate} triangle(s) of zero area draw nothing"));
+        notes.push(format!(
+            "{degenerate} triangle(s) of zero area draw nothing"
+        ));
     }
 
     // Normals: the file's where they are unit length, else the area-weighted average of
@@ -705,7 +730,9 @@ fn build(name: &str, hash: String, soup: Soup) -> Result<LoadedMesh, String> {
         let n = normals[k];
         // The tangent made orthogonal to the normal, as the shader's frame expects.
         let t = Vec3::new(tangents[k][0], tangents[k][1], tangents[k][2]);
-        let t = (t - n * n.dot(t)).try_normalize().unwrap_or_else(|| n.any_orthonormal_vector());
+        let t = (t - n * n.dot(t))
+            .try_normalize()
+            .unwrap_or_else(|| n.any_orthonormal_vector());
         vertices.push(Vertex {
             position: positions[k].to_array(),
             normal: n.to_array(),
@@ -751,9 +778,7 @@ fn smooth_normals(positions: &[Vec3], triangles: &[[usize; 3]]) -> Vec<Vec3> {
             sum[slot[k]] += n;
         }
     }
-    slot.iter()
-        .map(|&s| sum[s].normalize_or_zero())
-        .collect()
+    slot.iter().map(|&s| sum[s].normalize_or_zero()).collect()
 }
 
 struct MikkInput<'a> {

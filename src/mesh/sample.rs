@@ -71,7 +71,10 @@ pub fn basket(columns: u32, rows: u32) -> TriangleMesh {
             let theta = TAU * (i % columns) as f32 / columns as f32;
             let (sin, cos) = theta.sin_cos();
             mesh.positions.push([r * sin, y, r * cos]);
-            mesh.normals.as_mut().unwrap().push([nr * sin, ny, nr * cos]);
+            mesh.normals
+                .as_mut()
+                .unwrap()
+                .push([nr * sin, ny, nr * cos]);
             let u = i as f32 / columns as f32;
             let v = s / (TAU * UV_RADIUS);
             // glTF's v points down the texture.
@@ -105,11 +108,17 @@ pub fn basket(columns: u32, rows: u32) -> TriangleMesh {
     }
     let ring = |k: u32, i: u32| base + 1 + (k - 1) * columns + i % columns;
     for i in 0..columns {
-        mesh.indices.extend_from_slice(&[base, ring(1, i + 1), ring(1, i)]);
+        mesh.indices
+            .extend_from_slice(&[base, ring(1, i + 1), ring(1, i)]);
     }
     for k in 1..bottom_rings {
         for i in 0..columns {
-            let (a, b, c, e) = (ring(k, i), ring(k, i + 1), ring(k + 1, i), ring(k + 1, i + 1));
+            let (a, b, c, e) = (
+                ring(k, i),
+                ring(k, i + 1),
+                ring(k + 1, i),
+                ring(k + 1, i + 1),
+            );
             mesh.indices.extend_from_slice(&[a, e, b, a, c, e]);
         }
     }

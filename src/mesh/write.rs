@@ -19,7 +19,13 @@ pub fn glb(mesh: &TriangleMesh) -> Vec<u8> {
     let mut views = Vec::new();
     let mut accessors = Vec::new();
     let mut attributes = serde_json::Map::new();
-    let mut push = |bin: &mut Vec<u8>, bytes: &[u8], count: usize, kind: &str, component: u32, target: u32, bounds: Option<([f32; 3], [f32; 3])>| {
+    let mut push = |bin: &mut Vec<u8>,
+                    bytes: &[u8],
+                    count: usize,
+                    kind: &str,
+                    component: u32,
+                    target: u32,
+                    bounds: Option<([f32; 3], [f32; 3])>| {
         while bin.len() % 4 != 0 {
             bin.push(0);
         }
@@ -49,18 +55,50 @@ pub fn glb(mesh: &TriangleMesh) -> Vec<u8> {
         },
     );
     let n = mesh.positions.len();
-    let a = push(&mut bin, bytemuck::cast_slice(&mesh.positions), n, "VEC3", FLOAT, ARRAY, Some((lo, hi)));
+    let a = push(
+        &mut bin,
+        bytemuck::cast_slice(&mesh.positions),
+        n,
+        "VEC3",
+        FLOAT,
+        ARRAY,
+        Some((lo, hi)),
+    );
     attributes.insert("POSITION".into(), json!(a));
     if let Some(normals) = &mesh.normals {
-        let a = push(&mut bin, bytemuck::cast_slice(normals), n, "VEC3", FLOAT, ARRAY, None);
+        let a = push(
+            &mut bin,
+            bytemuck::cast_slice(normals),
+            n,
+            "VEC3",
+            FLOAT,
+            ARRAY,
+            None,
+        );
         attributes.insert("NORMAL".into(), json!(a));
     }
     if let Some(tangents) = &mesh.tangents {
-        let a = push(&mut bin, bytemuck::cast_slice(tangents), n, "VEC4", FLOAT, ARRAY, None);
+        let a = push(
+            &mut bin,
+            bytemuck::cast_slice(tangents),
+            n,
+            "VEC4",
+            FLOAT,
+            ARRAY,
+            None,
+        );
         attributes.insert("TANGENT".into(), json!(a));
     }
     if let Some(uvs) = &mesh.uvs {
-        let a = push(&mut bin, bytemuck::cast_slice(uvs), n, "VEC2", FLOAT, ARRAY, None);
+        let a = push(
+            &mut bin,
+            bytemuck::cast_slice(uvs),
+            n,
+            "VEC2",
+            FLOAT,
+            ARRAY,
+            None,
+        );
         attributes.insert("TEXCOORD_0".into(), json!(a));
     }
     let indices = push(
