@@ -61,6 +61,38 @@ pub fn png_metadata(data: &[u8]) {
     }
 }
 
+/// A dropped or opened mesh file (read as glTF binary, glTF JSON or OBJ by its first bytes):
+/// refused, or a mesh the renderer can draw: every value finite, every index in range,
+/// unit normals and tangents, a positive metric.
+pub fn mesh_file(data: &[u8]) {
+    let name = if data.starts_with(b"glTF") {
+        "fuzz.glb"
+    } else if data.first() == Some(&b'{') {
+        "fuzz.gltf"
+    } else {
+        "fuzz.obj"
+    };
+    let Ok(loaded) = crate::mesh::load::load_bytes(name, data, &|uri| Err(format!("{uri}: none")))
+    else {
+        return;
+    };
+    let mesh = loaded.mesh(None);
+    assert!(!mesh.indices.is_empty() && mesh.indices.len() % 3 == 0);
+    assert!(mesh
+        .indices
+        .iter()
+        .all(|&i| (i as usize) < mesh.vertices.len()));
+    for v in &mesh.vertices {
+        let unit = |a: &[f32]| (a.iter().map(|x| x * x).sum::<f32>().sqrt() - 1.0).abs() < 1e-3;
+        assert!(
+            v.position.iter().chain(&v.pattern).all(|x| x.is_finite()),
+            "{v:?}"
+        );
+        assert!(v.metric.iter().all(|m| m.is_finite() && *m > 0.0), "{v:?}");
+        assert!(unit(&v.normal) && unit(&v.tangent[..3]), "{v:?}");
+    }
+}
+
 /// Errors point inside the file they name (line 1..=lines + 1, column >= 1): `source` for
 /// its own name, else the library module.
 fn assert_located(name: &str, source: &str, errors: &[shader::Diagnostic]) {

@@ -50,3 +50,8 @@ fn server_request() {
     let server = robustness::ServerHarness::start();
     replay("server_request", |data| server.request(data));
 }
+
+#[test]
+fn mesh_file() {
+    replay("mesh_file", robustness::mesh_file);
+}

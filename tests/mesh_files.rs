@@ -366,3 +366,83 @@ fn external_buffers_are_read_beside_the_file_or_named_when_missing() {
     let mesh = load::load_bytes("embedded.gltf", &embedded, &no_files).unwrap();
     assert_eq!(mesh.triangle_count(), 2);
 }
+
+/// Random damage to a valid file (bytes flipped, cut short, JSON numbers changed) is refused
+/// or loads as a drawable mesh: never a panic (`robustness::mesh_file` says what must hold).
+#[test]
+fn damaged_files_never_panic() {
+    use proptest::prelude::*;
+    let glb = write::glb(&square());
+    let mut runner = proptest::test_runner::TestRunner::new(proptest::test_runner::Config {
+        cases: 3000,
+        failure_persistence: None,
+        ..Default::default()
+    });
+    let strategy = (
+        proptest::collection::vec((0..glb.len(), any::<u8>()), 1..6),
+        0..=glb.len(),
+    );
+    runner
+        .run(&strategy, |(flips, cut)| {
+            let mut bytes = glb.clone();
+            for (at, value) in flips {
+                bytes[at] = value;
+            }
+            bytes.truncate(cut.max(1));
+            punos::robustness::mesh_file(&bytes);
+            Ok(())
+        })
+        .unwrap();
+    let numbers = proptest::collection::vec(
+        prop_oneof![
+            Just(-1i64),
+            Just(0),
+            Just(1),
+            Just(3),
+            Just(u32::MAX as i64),
+            any::<i32>().prop_map(i64::from)
+        ],
+        1..4,
+    );
+    runner
+        .run(
+            &(numbers, proptest::collection::vec(0usize..64, 1..4)),
+            |(values, places)| {
+                // A JSON number of the GLB replaced: counts, offsets, lengths, indices of views.
+                let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+                let text = String::from_utf8(glb[20..20 + json_len].to_vec()).unwrap();
+                let spots: Vec<(usize, usize)> = text
+                    .char_indices()
+                    .filter(|(i, c)| {
+                        c.is_ascii_digit()
+                            && !text[..*i].ends_with(|p: char| p.is_ascii_digit() || p == '.')
+                    })
+                    .map(|(i, _)| {
+                        (
+                            i,
+                            text[i..]
+                                .find(|c: char| !c.is_ascii_digit())
+                                .map_or(text.len(), |n| i + n),
+                        )
+                    })
+                    .collect();
+                let mut edited = text.clone();
+                for (value, place) in values.iter().zip(&places) {
+                    let (a, b) = spots[place % spots.len()];
+                    if b <= edited.len() {
+                        edited.replace_range(a..b, &value.to_string());
+                    }
+                }
+                let bin_start = 20 + json_len;
+                let bin_len =
+                    u32::from_le_bytes(glb[bin_start..bin_start + 4].try_into().unwrap()) as usize;
+                let bytes = write::glb_container(
+                    edited.as_bytes(),
+                    &glb[bin_start + 8..bin_start + 8 + bin_len],
+                );
+                punos::robustness::mesh_file(&bytes);
+                Ok(())
+            },
+        )
+        .unwrap();
+}

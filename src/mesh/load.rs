@@ -472,7 +472,7 @@ fn read_primitive(
         }
         None => (0..count as u32).collect(),
     };
-    if soup.indices.len() % 3 != 0 {
+    if !soup.indices.len().is_multiple_of(3) {
         return Err(format!(
             "{place}: {} indices, not a whole number of triangles",
             soup.indices.len()

@@ -26,7 +26,7 @@ pub fn glb(mesh: &TriangleMesh) -> Vec<u8> {
                     component: u32,
                     target: u32,
                     bounds: Option<([f32; 3], [f32; 3])>| {
-        while bin.len() % 4 != 0 {
+        while !bin.len().is_multiple_of(4) {
             bin.push(0);
         }
         views.push(json!({
@@ -110,7 +110,7 @@ pub fn glb(mesh: &TriangleMesh) -> Vec<u8> {
         34963,
         None,
     );
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let document = json!({

@@ -60,6 +60,7 @@ const FUZZ_TARGETS: &[&str] = &[
     "annotations",
     "probe_csv",
     "server_request",
+    "mesh_file",
 ];
 
 /// libFuzzer through cargo-fuzz (nightly), each target for `seconds` on `fuzz/corpus/TARGET`;
