@@ -281,3 +281,44 @@ fn the_turntable_button_writes_frames_that_carry_their_scenes() {
     let _ = std::fs::remove_dir("screenshots");
     result.unwrap();
 }
+
+/// The mesh menu: the torus is a built-in; "Open mesh..." takes a path; a broken file keeps
+/// the mesh that draws; the opened file stays in the menu beside the built-ins.
+#[test]
+fn the_mesh_menu_opens_mesh_files_and_keeps_the_last_good_one() {
+    let (mut h, _source) = harness();
+    h.get_by_label("torus").click();
+    h.run();
+    assert_eq!(h.state().scene().mesh, MeshKind::Torus);
+
+    let sample = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/meshes/basket.glb");
+    h.get_by_label("Open mesh...").click();
+    h.run();
+    // The path field has the focus once it opens: type into it.
+    h.input_mut().events.push(egui::Event::Text(sample.into()));
+    h.run();
+    h.key_press(egui::Key::Enter);
+    h.run();
+    let scene = h.state().scene().clone();
+    assert!(scene.mesh.builtin().is_none(), "{:?}", scene.mesh);
+    let file = h.state().mesh_file().expect("the mesh file is loaded");
+    assert_eq!(scene.mesh_hash.as_deref(), Some(file.hash.as_str()));
+    let message = h.state().messages().last().unwrap().clone();
+    assert!(message.contains("5312 triangles") && message.contains("MikkTSpace"), "{message}");
+    assert!(h.query_all_by_label("UV size").next().is_some(), "no UV size control");
+
+    // A broken file: a message, and the basket still draws.
+    h.state_mut().open_mesh("broken.glb", b"glTF\x02\x00\x00\x00garbage", None);
+    h.run();
+    assert_eq!(h.state().scene(), &scene);
+    let message = h.state().messages().last().unwrap().clone();
+    assert!(message.contains("broken.glb") && message.contains("the mesh that draws stays"), "{message}");
+
+    // Back to a built-in and to the file, from the menu.
+    h.get_by_label("sphere").click();
+    h.run();
+    assert_eq!(h.state().scene().mesh, MeshKind::Sphere);
+    h.get_by_label("basket.glb").click();
+    h.run();
+    assert_eq!(h.state().scene().mesh_hash, scene.mesh_hash);
+}
