@@ -144,6 +144,16 @@ enum BenchCommand {
         #[command(flatten)]
         shader: ShaderArg,
     },
+    /// Loading a mesh file of about a million triangles, part by part (parse, checks,
+    /// metric, tangents, upload), against the gltf crate's own read of it; the file is
+    /// written into OUT.
+    Mesh {
+        #[arg(long, default_value = "bench-out")]
+        out: PathBuf,
+        /// Runs of each (the first is cold).
+        #[arg(long, default_value_t = 5)]
+        runs: usize,
+    },
     /// Phase error of naive and reduced evaluation on the GPU against f64, 1e2..1e6 rad.
     Phase {
         /// Random points per magnitude.
@@ -216,6 +226,7 @@ fn main() -> ExitCode {
             emit,
             shader,
         }) => cli::bench::effects(quick, rounds, &size, emit, &out, &shader),
+        Command::Bench(BenchCommand::Mesh { out, runs }) => cli::bench::mesh(&out, runs),
         Command::Bench(BenchCommand::Phase { samples, shader }) => {
             cli::bench::phase(samples, &shader)
         }

@@ -304,15 +304,25 @@ fn the_mesh_menu_opens_mesh_files_and_keeps_the_last_good_one() {
     let file = h.state().mesh_file().expect("the mesh file is loaded");
     assert_eq!(scene.mesh_hash.as_deref(), Some(file.hash.as_str()));
     let message = h.state().messages().last().unwrap().clone();
-    assert!(message.contains("5312 triangles") && message.contains("MikkTSpace"), "{message}");
-    assert!(h.query_all_by_label("UV size").next().is_some(), "no UV size control");
+    assert!(
+        message.contains("5312 triangles") && message.contains("MikkTSpace"),
+        "{message}"
+    );
+    assert!(
+        h.query_all_by_label("UV size").next().is_some(),
+        "no UV size control"
+    );
 
     // A broken file: a message, and the basket still draws.
-    h.state_mut().open_mesh("broken.glb", b"glTF\x02\x00\x00\x00garbage", None);
+    h.state_mut()
+        .open_mesh("broken.glb", b"glTF\x02\x00\x00\x00garbage", None);
     h.run();
     assert_eq!(h.state().scene(), &scene);
     let message = h.state().messages().last().unwrap().clone();
-    assert!(message.contains("broken.glb") && message.contains("the mesh that draws stays"), "{message}");
+    assert!(
+        message.contains("broken.glb") && message.contains("the mesh that draws stays"),
+        "{message}"
+    );
 
     // Back to a built-in and to the file, from the menu.
     h.get_by_label("sphere").click();

@@ -115,6 +115,17 @@ fn the_sample_loads_with_the_metric_and_frame_of_its_geometry() {
         }
     }
     assert!(wall > 1000);
+    // Every triangle is counter-clockwise about its vertices' normals (glTF's front faces).
+    let (vertices, indices) = mesh.triangles();
+    for (t, tri) in indices.chunks(3).enumerate() {
+        let p = |k: u32| Vec3::from_array(vertices[k as usize].position);
+        let n: Vec3 = tri
+            .iter()
+            .map(|&k| Vec3::from_array(vertices[k as usize].normal))
+            .sum();
+        let face = (p(tri[1]) - p(tri[0])).cross(p(tri[2]) - p(tri[0]));
+        assert!(face.dot(n) > 0.0, "triangle {t} is wound clockwise");
+    }
     // One pattern unit is one world unit on average.
     let area_ratio = mesh.uv_unit;
     assert!((0.5..8.0).contains(&area_ratio), "{area_ratio}");
@@ -445,4 +456,46 @@ fn damaged_files_never_panic() {
             },
         )
         .unwrap();
+}
+
+/// A large mesh first draws with UV-gradient tangents, MikkTSpace's swapped in later: on the
+/// sample both frames agree (angle between the tangents, same handedness), so the swap does
+/// not change the picture beyond that.
+#[test]
+fn uv_gradient_tangents_agree_with_mikktspace() {
+    let bytes = std::fs::read(sample_path()).unwrap();
+    let early =
+        load::load_bytes_with("basket.glb", &bytes, &no_files, load::Tangents::Deferred).unwrap();
+    assert_eq!(early.tangents, TangentSource::UvGradients);
+    let last = early.with_mikktspace().unwrap();
+    assert_eq!(last.tangents, TangentSource::MikkTSpace);
+    assert!(last.with_mikktspace().is_none());
+    let now = load::load_bytes("basket.glb", &bytes, &no_files).unwrap();
+    assert_eq!(
+        last.triangles().0,
+        now.triangles().0,
+        "deferred or not, the same tangents"
+    );
+    let mut angles: Vec<f32> = early
+        .triangles()
+        .0
+        .iter()
+        .zip(last.triangles().0)
+        .enumerate()
+        .map(|(k, (a, b))| {
+            assert_eq!(
+                a.tangent[3], b.tangent[3],
+                "handedness of vertex {k}: {a:?} {b:?}"
+            );
+            let (a, b) = (
+                Vec3::from_slice(&a.tangent[..3]),
+                Vec3::from_slice(&b.tangent[..3]),
+            );
+            a.dot(b).clamp(-1.0, 1.0).acos().to_degrees()
+        })
+        .collect();
+    angles.sort_by(f32::total_cmp);
+    let (p50, max) = (angles[angles.len() / 2], angles[angles.len() - 1]);
+    eprintln!("UV-gradient against MikkTSpace tangents: median {p50:.4} deg, max {max:.4} deg");
+    assert!(max < 1.0, "max {max} deg");
 }

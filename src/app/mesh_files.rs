@@ -35,24 +35,27 @@ impl PunosApp {
     /// Reads a mesh from its bytes and draws the scene on it. `path`, where the file has one,
     /// lets a `.gltf` read its external buffers and is what the scene records.
     pub fn open_mesh(&mut self, name: &str, bytes: &[u8], path: Option<&std::path::Path>) {
+        // A large mesh draws at once, with MikkTSpace's tangents swapped in when they are
+        // done (`poll_tangents`); a browser has no thread to run it beside the page.
         #[cfg(not(target_arch = "wasm32"))]
         let loaded = match path {
-            Some(path) => load::load_file(path),
-            None => load::load_bytes(name, bytes, &no_external_files),
+            Some(path) => load::load_file_with(path, load::Tangents::Deferred),
+            None => {
+                load::load_bytes_with(name, bytes, &no_external_files, load::Tangents::Deferred)
+            }
         };
         #[cfg(target_arch = "wasm32")]
         let loaded = load::load_bytes(name, bytes, &no_external_files);
         match loaded {
             Ok(mesh) => {
+                #[cfg(not(target_arch = "wasm32"))]
+                let mesh = self.final_tangents(mesh);
                 let mut notes = format!(
                     "mesh {}: {} triangles, {} vertices, tangents from {}",
                     mesh.name,
                     mesh.triangle_count(),
                     mesh.vertex_count(),
-                    match mesh.tangents {
-                        load::TangentSource::File => "the file",
-                        load::TangentSource::MikkTSpace => "MikkTSpace",
-                    }
+                    mesh.tangents.describe()
                 );
                 for note in &mesh.notes {
                     notes.push_str("; ");
@@ -67,6 +70,44 @@ impl PunosApp {
                 self.note(notes);
             }
             Err(e) => self.note(format!("{e}; the mesh that draws stays")),
+        }
+    }
+
+    /// MikkTSpace now for a small mesh; for a large one, on a thread, the mesh drawing with
+    /// its UV-gradient tangents meanwhile.
+    #[cfg(not(target_arch = "wasm32"))]
+    fn final_tangents(&mut self, mesh: LoadedMesh) -> LoadedMesh {
+        if mesh.triangle_count() <= load::DEFER_MIKKTSPACE_ABOVE {
+            return mesh.with_mikktspace().unwrap_or(mesh);
+        }
+        if mesh.tangents == load::TangentSource::UvGradients {
+            let (send, receive) = std::sync::mpsc::channel();
+            let (pending, ctx) = (mesh.clone(), self.ctx.clone());
+            std::thread::spawn(move || {
+                if let Some(done) = pending.with_mikktspace() {
+                    let _ = send.send(done);
+                    ctx.request_repaint();
+                }
+            });
+            self.tangent_job = Some(receive);
+        }
+        mesh
+    }
+
+    /// Swaps in MikkTSpace's tangents for the large mesh opened last, once they are done.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub(super) fn poll_tangents(&mut self) {
+        let Some(job) = &self.tangent_job else { return };
+        let Ok(done) = job.try_recv() else { return };
+        self.tangent_job = None;
+        // Only if that mesh is still the one opened last.
+        if self.mesh_file.as_ref().is_some_and(|m| m.hash == done.hash) {
+            let seconds = done.timing.tangents.as_secs_f64();
+            let name = done.name.clone();
+            self.add_mesh(done);
+            self.note(format!(
+                "mesh {name}: MikkTSpace tangents in after {seconds:.1} s"
+            ));
         }
     }
 

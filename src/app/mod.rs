@@ -69,6 +69,9 @@ pub struct PunosApp {
     shot: ShotSettings,
     /// The mesh file the renderer has, the last one opened (`mesh_files`).
     mesh_file: Option<std::sync::Arc<crate::mesh::load::LoadedMesh>>,
+    /// MikkTSpace running for a large mesh, on a thread of its own.
+    #[cfg(not(target_arch = "wasm32"))]
+    tangent_job: Option<std::sync::mpsc::Receiver<crate::mesh::load::LoadedMesh>>,
     /// Files read in the background, opened on the next frame.
     inbox: mesh_files::Inbox,
     /// The "Open mesh..." path being typed, while its field is open.
@@ -137,6 +140,8 @@ impl PunosApp {
             },
             mesh_file: None,
             inbox: Default::default(),
+            #[cfg(not(target_arch = "wasm32"))]
+            tangent_job: None,
             #[cfg(not(target_arch = "wasm32"))]
             mesh_path: None,
             viewport_px: [0, 0],
@@ -532,6 +537,8 @@ impl eframe::App for PunosApp {
         }
         self.handle_input();
         self.open_inbox();
+        #[cfg(not(target_arch = "wasm32"))]
+        self.poll_tangents();
     }
 
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {

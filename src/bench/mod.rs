@@ -1,8 +1,9 @@
 //! Measurements printed by `punos bench`: accuracy against cost of every quality knob,
-//! what each effect costs, phase precision, and the hot-reload latency.
+//! what each effect costs, phase precision, the hot-reload latency, and loading a large mesh file.
 
 pub mod accuracy;
 pub mod effects;
+pub mod mesh;
 pub mod phase;
 pub mod plot;
 pub mod reload;

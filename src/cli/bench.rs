@@ -31,6 +31,17 @@ impl BenchSize {
     }
 }
 
+pub fn mesh(out: &Path, runs: usize) -> Result<()> {
+    use punos::bench::mesh;
+    let shader = load_shader(&ShaderArg::default())?;
+    let (gpu, mut renderer) = gpu_with(&shader)?;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let path = mesh::write_large(out).with_context(|| format!("writing into {}", out.display()))?;
+    let report = mesh::run(&mut renderer, &path, runs).map_err(anyhow::Error::msg)?;
+    report.print(&gpu.describe());
+    Ok(())
+}
+
 pub fn reload(saves: usize, width: u32, height: u32) -> Result<()> {
     if saves < 30 {
         eprintln!("note: {saves} saves; the reported figures use at least 30");

@@ -316,9 +316,29 @@ impl Renderer {
         Ok(gpu.timing)
     }
 
+    /// Drops every mesh file and its GPU buffers (the built-ins stay); returns the files.
+    pub fn forget_meshes(&mut self) -> Vec<Arc<LoadedMesh>> {
+        self.meshes.retain(|k, _| matches!(k, MeshKey::Builtin(_)));
+        self.files.drain().map(|(_, m)| m).collect()
+    }
+
     /// Makes a mesh file drawable: a scene whose `mesh_hash` is its hash draws it.
+    /// Adding it again (with new tangents, say) replaces what is on the GPU.
     pub fn add_mesh(&mut self, mesh: Arc<LoadedMesh>) {
-        self.files.insert(mesh.hash.clone(), mesh);
+        let hash = mesh.hash.clone();
+        self.meshes
+            .retain(|k, _| !matches!(k, MeshKey::File(h, _) if *h == hash));
+        self.files.insert(hash, mesh);
+    }
+
+    /// Puts the mesh `scene` draws on the GPU now, with its tangents, and waits until it is
+    /// there (otherwise the first frame that draws it does this).
+    pub fn upload_mesh(&mut self, scene: &Scene) -> Result<(), RenderError> {
+        let key = self.mesh_key(scene)?;
+        self.mesh(&key, true);
+        self.queue.submit([]);
+        self.device.poll(wgpu::PollType::wait_indefinitely())?;
+        Ok(())
     }
 
     /// The mesh a scene draws, as the renderer keys it; an error names a mesh file that was

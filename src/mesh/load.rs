@@ -15,6 +15,7 @@ use super::{Mesh, Vertex};
 use glam::{Mat3, Mat4, Vec2, Vec3};
 use sha2::{Digest, Sha256};
 use std::fmt;
+use web_time::{Duration, Instant};
 
 /// The most triangles punos draws from a file: 4,194,304 (about 200 MiB of vertex data once
 /// unwelded at UV seams, within every adapter's buffer limit).
@@ -43,6 +44,46 @@ impl std::error::Error for MeshError {}
 pub enum TangentSource {
     File,
     MikkTSpace,
+    /// Each vertex's area-weighted dP/du, until MikkTSpace replaces them
+    /// ([`Tangents::Deferred`]): the same frame on a smooth UV layout, at a fraction of the
+    /// time.
+    UvGradients,
+}
+
+impl TangentSource {
+    pub fn describe(self) -> &'static str {
+        match self {
+            TangentSource::File => "the file",
+            TangentSource::MikkTSpace => "MikkTSpace",
+            TangentSource::UvGradients => "UV gradients until MikkTSpace is done",
+        }
+    }
+}
+
+/// When MikkTSpace runs, where the file has no tangents.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Tangents {
+    /// During the load.
+    Now,
+    /// Later, by [`LoadedMesh::with_mikktspace`] (the window draws a large mesh at once and
+    /// swaps the tangents in when they are done).
+    Deferred,
+}
+
+/// Above this many triangles the window defers MikkTSpace (about 0.3 s of it here).
+pub const DEFER_MIKKTSPACE_ABOVE: usize = 100_000;
+
+/// Where a load's time went (the bench prints it).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct LoadTiming {
+    /// Parsing the file and reading its attributes (and external buffers).
+    pub parse: Duration,
+    /// Checking every value, and normals where the file has none.
+    pub check: Duration,
+    /// The metric from the UV Jacobians.
+    pub metric: Duration,
+    /// MikkTSpace (zero where the file has tangents).
+    pub tangents: Duration,
 }
 
 /// A mesh read from a file, with its pattern coordinates in UV units (see [`LoadedMesh::mesh`]
@@ -65,6 +106,7 @@ pub struct LoadedMesh {
     pub tangents: TangentSource,
     /// What was repaired, in words (empty: the file was used as it is).
     pub notes: Vec<String>,
+    pub timing: LoadTiming,
 }
 
 impl LoadedMesh {
@@ -95,6 +137,39 @@ impl LoadedMesh {
         }
     }
 
+    /// The mesh with MikkTSpace tangents in place of [`TangentSource::UvGradients`] (None:
+    /// it has its final tangents already).
+    pub fn with_mikktspace(&self) -> Option<LoadedMesh> {
+        if self.tangents != TangentSource::UvGradients {
+            return None;
+        }
+        let started = Instant::now();
+        let positions: Vec<Vec3> = self
+            .vertices
+            .iter()
+            .map(|v| Vec3::from_array(v.position))
+            .collect();
+        let normals: Vec<Vec3> = self
+            .vertices
+            .iter()
+            .map(|v| Vec3::from_array(v.normal))
+            .collect();
+        let uvs: Vec<Vec2> = self
+            .vertices
+            .iter()
+            .map(|v| Vec2::from_array(v.pattern))
+            .collect();
+        let triangles = triangles_of(&self.indices);
+        let tangents = mikktspace_tangents(&positions, &normals, &uvs, &triangles);
+        let mut out = self.clone();
+        for (v, t) in out.vertices.iter_mut().zip(&tangents) {
+            v.tangent = frame_tangent(Vec3::from_array(v.normal), *t);
+        }
+        out.tangents = TangentSource::MikkTSpace;
+        out.timing.tangents = started.elapsed();
+        Some(out)
+    }
+
     /// The vertices and triangles in UV units (for references that cast rays at them).
     pub fn triangles(&self) -> (&[Vertex], &[u32]) {
         (&self.vertices, &self.indices)
@@ -117,6 +192,12 @@ pub fn is_mesh_name(name: &str) -> bool {
 /// Reads a mesh file; a `.gltf`'s external buffers are read relative to it.
 #[cfg(not(target_arch = "wasm32"))]
 pub fn load_file(path: &std::path::Path) -> Result<LoadedMesh, MeshError> {
+    load_file_with(path, Tangents::Now)
+}
+
+/// [`load_file`], with MikkTSpace run now or deferred.
+#[cfg(not(target_arch = "wasm32"))]
+pub fn load_file_with(path: &std::path::Path, tangents: Tangents) -> Result<LoadedMesh, MeshError> {
     let name = path.file_name().map_or_else(
         || path.display().to_string(),
         |n| n.to_string_lossy().into(),
@@ -138,11 +219,11 @@ pub fn load_file(path: &std::path::Path) -> Result<LoadedMesh, MeshError> {
     }
     let bytes = std::fs::read(path).map_err(|e| fail(format!("cannot read it: {e}")))?;
     let base = path.parent().map(|p| p.to_path_buf()).unwrap_or_default();
-    load_bytes(&name, &bytes, &|uri: &str| {
+    let external = |uri: &str| {
         let file = base.join(uri);
         std::fs::read(&file).map_err(|e| format!("{}: {e}", file.display()))
-    })
-    .map_err(|e| MeshError {
+    };
+    load_bytes_with(&name, &bytes, &external, tangents).map_err(|e| MeshError {
         file: path.display().to_string(),
         ..e
     })
@@ -155,27 +236,58 @@ pub fn load_bytes(
     bytes: &[u8],
     external: &dyn Fn(&str) -> Result<Vec<u8>, String>,
 ) -> Result<LoadedMesh, MeshError> {
+    load_bytes_with(name, bytes, external, Tangents::Now)
+}
+
+/// [`load_bytes`], with MikkTSpace run now or deferred.
+pub fn load_bytes_with(
+    name: &str,
+    bytes: &[u8],
+    external: &dyn Fn(&str) -> Result<Vec<u8>, String>,
+    tangents: Tangents,
+) -> Result<LoadedMesh, MeshError> {
     let fail = |message: String| MeshError {
         file: name.to_string(),
         message,
     };
+    let started = Instant::now();
     let lower = name.to_ascii_lowercase();
-    let mut hasher = Sha256::new();
-    hasher.update(bytes);
-    let soup = if bytes.starts_with(b"glTF") || lower.ends_with(".gltf") || lower.ends_with(".glb")
-    {
-        read_gltf(bytes, external, &mut hasher).map_err(fail)?
-    } else if lower.ends_with(".obj") {
-        read_obj(bytes).map_err(fail)?
-    } else {
-        return Err(fail(NOT_A_MESH.into()));
+    // External buffers are part of what the mesh is: their bytes are hashed after the file's.
+    let mut external_bytes = Sha256::new();
+    let mut parse = || -> Result<Soup, String> {
+        if bytes.starts_with(b"glTF") || lower.ends_with(".gltf") || lower.ends_with(".glb") {
+            read_gltf(bytes, external, &mut external_bytes)
+        } else if lower.ends_with(".obj") {
+            read_obj(bytes)
+        } else {
+            Err(NOT_A_MESH.into())
+        }
     };
-    let hash = hasher
-        .finalize()
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect();
-    build(name, hash, soup).map_err(fail)
+    // The file's hash beside the parse, where there is a second thread for it.
+    #[cfg(not(target_arch = "wasm32"))]
+    let (soup, file_hash) = std::thread::scope(|scope| {
+        let hashing = scope.spawn(|| Sha256::digest(bytes));
+        let soup = parse();
+        (soup, hashing.join().expect("hashing does not panic"))
+    });
+    #[cfg(target_arch = "wasm32")]
+    let (soup, file_hash) = (parse(), Sha256::digest(bytes));
+    let soup = soup.map_err(fail)?;
+    // A mesh of one file has that file's SHA-256 (what `sha256sum` prints).
+    let external_hash = external_bytes.finalize();
+    let digest = if soup.external_buffers == 0 {
+        file_hash
+    } else {
+        let mut both = Sha256::new();
+        both.update(file_hash);
+        both.update(external_hash);
+        both.finalize()
+    };
+    let hash = digest.iter().map(|b| format!("{b:02x}")).collect();
+    let parse = started.elapsed();
+    let mut mesh = build(name, hash, soup, tangents).map_err(fail)?;
+    mesh.timing.parse = parse;
+    Ok(mesh)
 }
 
 /// Triangles as a file gives them, before checks and repairs.
@@ -187,6 +299,8 @@ struct Soup {
     uvs: Option<Vec<Vec2>>,
     indices: Vec<u32>,
     notes: Vec<String>,
+    /// Buffers read from files beside a `.gltf`.
+    external_buffers: usize,
 }
 
 impl Soup {
@@ -230,6 +344,7 @@ fn read_gltf(
     let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| format!("not a valid glTF: {e}"))?;
     let mut blob = gltf.blob.clone();
     let mut buffers = Vec::new();
+    let mut external_buffers = 0;
     for buffer in gltf.buffers() {
         let data = match buffer.source() {
             gltf::buffer::Source::Bin => blob.take().ok_or_else(|| {
@@ -252,6 +367,7 @@ fn read_gltf(
                         format!("buffer {} ({uri}) is missing: {e}", buffer.index())
                     })?;
                     hasher.update(&data);
+                    external_buffers += 1;
                     data
                 }
             }
@@ -267,7 +383,10 @@ fn read_gltf(
         buffers.push(data);
     }
 
-    let mut soup = Soup::default();
+    let mut soup = Soup {
+        external_buffers,
+        ..Soup::default()
+    };
     let mut skipped_modes = 0;
     let scene = gltf.default_scene().or_else(|| gltf.scenes().next());
     let mut stack: Vec<(gltf::Node, Mat4)> = match &scene {
@@ -551,7 +670,7 @@ fn read_obj(bytes: &[u8]) -> Result<Soup, String> {
 }
 
 /// Checks and repairs a soup and derives what the shader needs: normals, tangents, metric.
-fn build(name: &str, hash: String, soup: Soup) -> Result<LoadedMesh, String> {
+fn build(name: &str, hash: String, soup: Soup, when: Tangents) -> Result<LoadedMesh, String> {
     let Soup {
         positions,
         normals,
@@ -559,7 +678,16 @@ fn build(name: &str, hash: String, soup: Soup) -> Result<LoadedMesh, String> {
         uvs,
         indices,
         mut notes,
+        external_buffers: _,
     } = soup;
+    let mut timing = LoadTiming::default();
+    let mut clock = Instant::now();
+    let mut lap = || {
+        let now = Instant::now();
+        let took = now - clock;
+        clock = now;
+        took
+    };
     if indices.is_empty() {
         return Err("no triangles".into());
     }
@@ -592,10 +720,7 @@ fn build(name: &str, hash: String, soup: Soup) -> Result<LoadedMesh, String> {
         ));
     }
 
-    let triangles: Vec<[usize; 3]> = indices
-        .chunks_exact(3)
-        .map(|t| [t[0] as usize, t[1] as usize, t[2] as usize])
-        .collect();
+    let triangles = triangles_of(&indices);
     let face_cross = |t: &[usize; 3]| {
         (positions[t[1]] - positions[t[0]]).cross(positions[t[2]] - positions[t[0]])
     };
@@ -643,11 +768,14 @@ fn build(name: &str, hash: String, soup: Soup) -> Result<LoadedMesh, String> {
         *n = Vec3::Y;
     }
 
+    timing.check = lap();
     // The metric, per triangle from its UV Jacobian [dP/du dP/dv], averaged per vertex by
     // area: |dP/du| along T, and the part of dP/dv across T (what a unit step in v moves
     // across the tangent), so a slope per UV unit becomes one per surface length.
     let mut metric_sum = vec![Vec2::ZERO; positions.len()];
     let mut weight = vec![0.0f32; positions.len()];
+    // Area-weighted dP/du and dP/dv: the tangents where MikkTSpace is deferred.
+    let mut gradient_sum = vec![[Vec3::ZERO; 2]; positions.len()];
     let (mut area, mut uv_area) = (0.0f64, 0.0f64);
     let mut flat_uv = 0;
     for t in &triangles {
@@ -680,6 +808,8 @@ fn build(name: &str, hash: String, soup: Soup) -> Result<LoadedMesh, String> {
         for &k in t {
             metric_sum[k] += m * face_area;
             weight[k] += face_area;
+            gradient_sum[k][0] += p_u / along * face_area;
+            gradient_sum[k][1] += p_v * (face_area / along);
         }
     }
     if uv_area <= 0.0 {
@@ -710,6 +840,7 @@ fn build(name: &str, hash: String, soup: Soup) -> Result<LoadedMesh, String> {
         ));
     }
 
+    timing.metric = lap();
     let file_tangents = tangents.filter(|t| {
         t.len() == positions.len()
             && t.iter().all(|t| {
@@ -717,26 +848,32 @@ fn build(name: &str, hash: String, soup: Soup) -> Result<LoadedMesh, String> {
                 v.is_finite() && v.length_squared() > 1e-12 && t[3].abs() > 0.5
             })
     });
-    let (tangents, source) = match file_tangents {
-        Some(t) => (t, TangentSource::File),
-        None => (
+    let (tangents, source) = match (file_tangents, when) {
+        (Some(t), _) => (t, TangentSource::File),
+        (None, Tangents::Now) => (
             mikktspace_tangents(&positions, &normals, &uvs, &triangles),
             TangentSource::MikkTSpace,
         ),
+        (None, Tangents::Deferred) => (
+            gradient_sum
+                .iter()
+                .zip(&normals)
+                .map(|([t, b], n)| {
+                    let w = if n.cross(*t).dot(*b) < 0.0 { -1.0 } else { 1.0 };
+                    [t.x, t.y, t.z, w]
+                })
+                .collect(),
+            TangentSource::UvGradients,
+        ),
     };
 
+    timing.tangents = lap();
     let mut vertices = Vec::with_capacity(positions.len());
     for k in 0..positions.len() {
-        let n = normals[k];
-        // The tangent made orthogonal to the normal, as the shader's frame expects.
-        let t = Vec3::new(tangents[k][0], tangents[k][1], tangents[k][2]);
-        let t = (t - n * n.dot(t))
-            .try_normalize()
-            .unwrap_or_else(|| n.any_orthonormal_vector());
         vertices.push(Vertex {
             position: positions[k].to_array(),
-            normal: n.to_array(),
-            tangent: [t.x, t.y, t.z, if tangents[k][3] < 0.0 { -1.0 } else { 1.0 }],
+            normal: normals[k].to_array(),
+            tangent: frame_tangent(normals[k], tangents[k]),
             pattern: uvs[k].to_array(),
             metric: metric[k],
         });
@@ -756,7 +893,25 @@ fn build(name: &str, hash: String, soup: Soup) -> Result<LoadedMesh, String> {
         radius: ((hi - lo).length() * 0.5).max(1e-6),
         tangents: source,
         notes,
+        timing,
     })
+}
+
+fn triangles_of(indices: &[u32]) -> Vec<[usize; 3]> {
+    indices
+        .chunks_exact(3)
+        .map(|t| [t[0] as usize, t[1] as usize, t[2] as usize])
+        .collect()
+}
+
+/// A tangent made unit and orthogonal to the normal, as the shader's frame expects, with
+/// its handedness +-1.
+fn frame_tangent(n: Vec3, t: [f32; 4]) -> [f32; 4] {
+    let v = Vec3::new(t[0], t[1], t[2]);
+    let v = (v - n * n.dot(v))
+        .try_normalize()
+        .unwrap_or_else(|| n.any_orthonormal_vector());
+    [v.x, v.y, v.z, if t[3] < 0.0 { -1.0 } else { 1.0 }]
 }
 
 /// Area-weighted face normals summed at each position (vertices at the same point share

@@ -119,7 +119,7 @@ pub fn basket(columns: u32, rows: u32) -> TriangleMesh {
                 ring(k + 1, i),
                 ring(k + 1, i + 1),
             );
-            mesh.indices.extend_from_slice(&[a, e, b, a, c, e]);
+            mesh.indices.extend_from_slice(&[a, b, e, a, e, c]);
         }
     }
     mesh
