@@ -38,6 +38,9 @@ impl Run {
     }
 }
 
+/// One row of the report: a figure of a run.
+type Figure = fn(&Run) -> f64;
+
 pub struct Report {
     pub triangles: usize,
     pub file_bytes: usize,
@@ -133,12 +136,12 @@ impl Report {
             self.file_bytes as f64 / 1e6,
             self.runs.len()
         );
-        let column = |f: fn(&Run) -> f64| -> (f64, f64) {
+        let column = |f: Figure| -> (f64, f64) {
             let v: Vec<f64> = self.runs.iter().map(f).collect();
             (v[0], median(&v))
         };
         println!("{:<44} {:>10} {:>10}", "part", "cold ms", "median ms");
-        let rows: [(&str, fn(&Run) -> f64); 11] = [
+        let rows: [(&str, Figure); 11] = [
             ("gltf crate: parse and read every attribute", |r| r.baseline),
             ("punos: read the file", |r| r.read),
             ("punos: parse and read attributes, hash", |r| r.parse),
