@@ -772,6 +772,19 @@ fn render_draws_a_mesh_file_and_refuses_it_once_changed() {
         "{err}"
     );
 
+    // The shipped preset names the sample relative to itself.
+    let o = punos(&[
+        "render",
+        "--from",
+        "assets/presets/basket-mesh.toml",
+        "--out",
+        temp("preset.png").to_str().unwrap(),
+        "--width",
+        "64",
+        "--height",
+        "48",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
     for (mesh, want) in [
         ("teapot", "neither a built-in mesh"),
         ("notes.txt", "expected a .gltf, .glb or .obj"),

@@ -324,7 +324,15 @@ impl PunosApp {
         }
         match scene_file::from_toml(text, &self.reload.good().layout) {
             Ok(mut scene) => {
-                if let Err(e) = self.mesh_for(&mut scene, name) {
+                // A preset of the preset folder names its mesh file relative to that folder.
+                #[cfg(not(target_arch = "wasm32"))]
+                let origin = match name.contains(['/', '\\']) {
+                    true => name.to_string(),
+                    false => format!("{}/{name}.toml", native::PRESET_DIR),
+                };
+                #[cfg(target_arch = "wasm32")]
+                let origin = name.to_string();
+                if let Err(e) = self.mesh_for(&mut scene, &origin) {
                     self.note(format!("preset `{name}` not loaded: {e}; nothing changed"));
                     return;
                 }

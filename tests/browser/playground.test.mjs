@@ -177,3 +177,32 @@ test("served as plain static files, the page runs the built-in shader", async ()
     files.close();
   }
 });
+
+// A mesh file chosen in the page's picker (the sample basket) draws on both backends; a broken
+// one is refused with its name and the basket keeps drawing.
+const SAMPLE_MESH = new URL("../../assets/meshes/basket.glb", import.meta.url).pathname;
+const meshStatus = (page) => page.locator("#mesh-status").textContent();
+for (const [name, query] of [["WebGPU", ""], ["WebGL2", "?backend=webgl"]]) {
+  test(`a mesh file opened on the page draws on ${name}`, async () => {
+    const { page, messages } = await open(chrome.context, server.url + query);
+    const start = await shot(page);
+    await page.setInputFiles("#mesh-file", SAMPLE_MESH);
+    const statusShows = (pattern, timeout) => page.waitForFunction(
+      (source) => new RegExp(source).test(document.getElementById("mesh-status").textContent),
+      pattern.source, { timeout },
+    ).catch((e) => { throw new Error(`${e.message}\n${messages.join("\n")}`); });
+    await statusShows(/basket\.glb \(5312 triangles\)/, 30000);
+    const { picture } = await until(page, (p) => changed(start, p), "new pixels after opening the mesh", 20000);
+    await shot(page, `mesh-${name}`);
+    const m = measure(picture, viewport(picture));
+    assert.ok(m.std > 8 && m.white < 0.5, `the basket: ${JSON.stringify(m)}`);
+    await page.setInputFiles("#mesh-file", {
+      name: "broken.glb", mimeType: "model/gltf-binary", buffer: Buffer.from("glTF\x02\x00\x00\x00garbage"),
+    });
+    await statusShows(/broken\.glb/, 20000);
+    const status = await meshStatus(page);
+    assert.match(status, /^mesh: basket\.glb \(5312 triangles\)/, status);
+    assert.match(status, /not a valid glTF.*the mesh that draws stays/, status);
+    await page.close();
+  });
+}
