@@ -74,7 +74,7 @@ for (const [name, query] of [["WebGPU", ""], ["WebGL2", "&backend=webgl"]]) {
 // this layout is the same on every machine).
 const UI = {
   sphere: { x: 218, y: 12 },
-  editorToggle: { x: 316, y: 12 },
+  editorToggle: { x: 460, y: 12 },
   azimuthHandle: { x: 24, y: 61 },
   editorText: { x: 850, y: 300 },
 };
