@@ -144,6 +144,15 @@ enum BenchCommand {
         #[command(flatten)]
         shader: ShaderArg,
     },
+    /// The viewport's still frame against the frame drawn while dragging, at the preview
+    /// scale the window picks (default: the linen preset, the band-limited sphere, 1050x810).
+    Preview {
+        /// The scene (preset TOML or punos PNG).
+        #[arg(long, default_value = "assets/presets/linen.toml")]
+        from: PathBuf,
+        #[command(flatten)]
+        size: BenchSize,
+    },
     /// Loading a mesh file of about a million triangles, part by part (parse, checks,
     /// metric, tangents, upload), against the gltf crate's own read of it; the file is
     /// written into OUT.
@@ -227,6 +236,7 @@ fn main() -> ExitCode {
             shader,
         }) => cli::bench::effects(quick, rounds, &size, emit, &out, &shader),
         Command::Bench(BenchCommand::Mesh { out, runs }) => cli::bench::mesh(&out, runs),
+        Command::Bench(BenchCommand::Preview { from, size }) => cli::bench::preview(&from, &size),
         Command::Bench(BenchCommand::Phase { samples, shader }) => {
             cli::bench::phase(samples, &shader)
         }

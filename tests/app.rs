@@ -332,3 +332,78 @@ fn the_mesh_menu_opens_mesh_files_and_keeps_the_last_good_one() {
     h.run();
     assert_eq!(h.state().scene().mesh_hash, scene.mesh_hash);
 }
+
+/// While the camera is dragged over a scene too slow for the adapter (the linen preset: the
+/// band-limited sphere; on lavapipe it is), the viewport draws at the preview scale; once the
+/// button is released, the still frame is drawn at full resolution.
+#[test]
+fn a_camera_drag_draws_at_the_preview_scale_and_the_still_frame_at_full_size() {
+    let (mut h, _source) = harness();
+    let linen = punos::scene_file::BUILTIN_PRESETS
+        .iter()
+        .find(|(n, _)| *n == "linen")
+        .unwrap()
+        .1;
+    let scene = punos::scene_file::from_toml(linen, &h.state().shader().layout).unwrap();
+    h.state_mut().set_scene(scene).unwrap();
+    h.run();
+    let full = h.state().viewport_size();
+    assert_eq!(h.state().drawn_frame(), Some((full, false)));
+    let scale = h.state().preview_scale();
+    let lavapipe = h.state().adapter_name().unwrap().contains("llvmpipe");
+    eprintln!("viewport {full:?}, preview scale {scale}");
+    if lavapipe {
+        assert!(
+            scale < 1.0,
+            "the band-limited sphere is interactive at full size on lavapipe?"
+        );
+    }
+
+    // Press in the viewport (right of the side panel, below the top bar) and drag.
+    let at = egui::pos2(900.0, 400.0);
+    h.input_mut().events.push(egui::Event::PointerMoved(at));
+    h.input_mut().events.push(egui::Event::PointerButton {
+        pos: at,
+        button: egui::PointerButton::Primary,
+        pressed: true,
+        modifiers: egui::Modifiers::NONE,
+    });
+    h.step();
+    let yaw = h.state().scene().camera.yaw;
+    for k in 1..=3 {
+        h.input_mut().events.push(egui::Event::PointerMoved(
+            at + egui::vec2(12.0 * k as f32, 0.0),
+        ));
+        h.step();
+    }
+    assert_ne!(
+        h.state().scene().camera.yaw,
+        yaw,
+        "the drag turned the camera"
+    );
+    let (size, previewing) = h.state().drawn_frame().unwrap();
+    if scale < 1.0 {
+        assert!(
+            previewing,
+            "dragging drew {size:?}, the viewport is {full:?}"
+        );
+        assert!(
+            size[0] < full[0] && size[1] < full[1],
+            "{size:?} of {full:?}"
+        );
+    } else {
+        assert!(!previewing);
+    }
+    h.input_mut().events.push(egui::Event::PointerButton {
+        pos: at + egui::vec2(36.0, 0.0),
+        button: egui::PointerButton::Primary,
+        pressed: false,
+        modifiers: egui::Modifiers::NONE,
+    });
+    h.run();
+    assert_eq!(
+        h.state().drawn_frame(),
+        Some((full, false)),
+        "the still frame"
+    );
+}

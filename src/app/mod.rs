@@ -180,6 +180,29 @@ impl PunosApp {
         Ok(())
     }
 
+    /// The size of the viewport's last frame and whether it was a preview (drawn below the
+    /// viewport's size while the user interacts); None without a GPU.
+    pub fn drawn_frame(&self) -> Option<([u32; 2], bool)> {
+        self.viewport.as_ref().map(|v| (v.drawn_size, v.previewing))
+    }
+
+    /// The scale the viewport draws at while the user interacts, from what its frames cost.
+    pub fn preview_scale(&self) -> f32 {
+        self.viewport
+            .as_ref()
+            .map_or(1.0, |v| v.preview_scale(self.viewport_px))
+    }
+
+    /// The adapter's name (None without a GPU).
+    pub fn adapter_name(&self) -> Option<String> {
+        self.viewport.as_ref().map(|v| v.adapter_info().name)
+    }
+
+    /// The viewport's size in pixels, as last laid out.
+    pub fn viewport_size(&self) -> [u32; 2] {
+        self.viewport_px
+    }
+
     /// The shader that draws.
     pub fn shader(&self) -> &CompiledShader {
         self.reload.good()
@@ -477,7 +500,15 @@ impl PunosApp {
             return;
         };
         let drawn_before = v.draws;
-        match v.texture_for(&self.scene, px) {
+        // A drag (of the camera or of any control), a held button or a scroll: a preview.
+        let (interacting, frame_ms) = ui.ctx().input(|i| {
+            (
+                i.pointer.any_down() || i.smooth_scroll_delta != egui::Vec2::ZERO,
+                i.unstable_dt as f64 * 1e3,
+            )
+        });
+        let interacting = interacting || ui.ctx().dragged_id().is_some();
+        match v.texture_for(&self.scene, px, interacting, frame_ms) {
             Ok(id) => {
                 let response = ui.add(
                     egui::Image::new((id, rect.size()))

@@ -367,8 +367,25 @@ impl PunosApp {
             Some(g) => format!("GPU weave pass {g:.2} ms (timestamp queries) · "),
             None => "GPU time: no timestamp queries on this adapter · ".into(),
         };
+        let scale = match self.viewport.as_ref() {
+            Some(v) if v.previewing => format!(
+                "preview {}x{} ({:.0} %) while you interact",
+                v.drawn_size[0],
+                v.drawn_size[1],
+                100.0 * v.drawn_size[0] as f32 / self.viewport_px[0].max(1) as f32
+            ),
+            Some(v) => {
+                let s = v.preview_scale(self.viewport_px);
+                if s < 1.0 {
+                    format!("full resolution (previews at {:.0} %)", 100.0 * s)
+                } else {
+                    "full resolution".into()
+                }
+            }
+            None => String::new(),
+        };
         ui.label(format!(
-            "{gpu}CPU time: UI {} · viewport draw {} · last reload {} (naga {}, overlapped) · {}x{} · draws {}",
+            "{gpu}CPU time: UI {} · viewport draw {} · last reload {} (naga {}, overlapped) · {}x{} {scale} · draws {}",
             ms(self.ui_cpu),
             ms(draw),
             ms(self.last_reload),

@@ -2,6 +2,7 @@
 //! offscreen texture, egui shows that texture as an image. Nothing else in the app touches
 //! wgpu.
 
+use crate::gpu::preview::{self, PreviewScale};
 use crate::gpu::{PathDraw, RenderError, Renderer, SrgbEncode, Target};
 use crate::scene::Scene;
 use eframe::egui_wgpu;
@@ -29,6 +30,14 @@ pub struct Viewport {
     pub last_cpu: Option<Duration>,
     /// GPU time of the last weave pass, from timestamp queries (None: the adapter has none).
     pub last_gpu_ms: Option<f64>,
+    /// What frames cost here, for the scale to draw at while the user interacts.
+    preview: PreviewScale,
+    /// The size of the frame drawn last, and whether it was a preview (below full size).
+    pub drawn_size: [u32; 2],
+    pub previewing: bool,
+    /// A frame whose cost is known only from the time to the next frame (the browser does
+    /// not wait for the GPU): its size.
+    timed_by_next_frame: Option<[u32; 2]>,
 }
 
 /// The texture is stored as plain RGBA8 (what egui samples for native textures) and drawn
@@ -52,7 +61,16 @@ impl Viewport {
             draws: 0,
             last_cpu: None,
             last_gpu_ms: None,
+            preview: PreviewScale::default(),
+            drawn_size: [0, 0],
+            previewing: false,
+            timed_by_next_frame: None,
         }
+    }
+
+    /// The scale a frame of `size` is drawn at while the user interacts.
+    pub fn preview_scale(&self, size: [u32; 2]) -> f32 {
+        self.preview.scale(size)
     }
 
     pub fn adapter_info(&self) -> wgpu::AdapterInfo {
@@ -64,16 +82,30 @@ impl Viewport {
         self.render_state.device.limits().max_texture_dimension_2d
     }
 
-    /// The texture showing `scene` at `size` pixels, drawn only if something changed.
+    /// The texture showing `scene` for a viewport of `size` pixels, drawn only if something
+    /// changed: at full size, or while the user is `interacting` at the preview scale
+    /// ([`preview`]). `frame_ms` is the time since the last frame began: where the frame
+    /// drawn then could not be timed on its own (the browser), it is that frame's cost.
     pub fn texture_for(
         &mut self,
         scene: &Scene,
         size: [u32; 2],
+        interacting: bool,
+        frame_ms: f64,
     ) -> Result<egui::TextureId, RenderError> {
-        let size = [
+        if let Some(drawn) = self.timed_by_next_frame.take() {
+            self.preview.record(drawn, frame_ms);
+        }
+        let full = [
             size[0].clamp(1, self.max_side()),
             size[1].clamp(1, self.max_side()),
         ];
+        let scale = if interacting {
+            self.preview.scale(full)
+        } else {
+            1.0
+        };
+        let size = preview::scaled(full, scale);
         let shader = self
             .renderer
             .shader()
@@ -113,10 +145,15 @@ impl Viewport {
                 // cannot wait for the GPU, so the page draws untimed.
                 #[cfg(not(target_arch = "wasm32"))]
                 {
-                    self.last_gpu_ms = self.renderer.render_timed(scene, &target(&view))?.gpu_ms;
+                    let timing = self.renderer.render_timed(scene, &target(&view))?;
+                    self.last_gpu_ms = timing.gpu_ms;
+                    self.preview.record(size, timing.wall_ms);
                 }
                 #[cfg(target_arch = "wasm32")]
-                self.renderer.render(scene, &target(&view))?;
+                {
+                    self.renderer.render(scene, &target(&view))?;
+                    self.timed_by_next_frame = Some(size);
+                }
             }
             Some(srgb) => {
                 let device = &self.render_state.device;
@@ -125,8 +162,11 @@ impl Viewport {
                     .encode(scene, &target(&srgb.view), &mut encoder)?;
                 srgb.encode(texture, &mut encoder);
                 self.render_state.queue.submit([encoder.finish()]);
+                self.timed_by_next_frame = Some(size);
             }
         }
+        self.drawn_size = size;
+        self.previewing = size != full;
         self.last_cpu = Some(started.elapsed());
         self.draws += 1;
         self.drawn = Some(want);

@@ -31,6 +31,16 @@ impl BenchSize {
     }
 }
 
+pub fn preview(from: &Path, size: &BenchSize) -> Result<()> {
+    let shader = load_shader(&ShaderArg::default())?;
+    let scene = super::scene_from_file(from, &shader)?;
+    let (width, height, frames) = size.or((1050, 810, 5));
+    let (gpu, mut renderer) = gpu_with(&shader)?;
+    let report = punos::bench::preview::run(&mut renderer, &scene, [width, height], frames)?;
+    report.print(&gpu.describe(), &from.display().to_string());
+    Ok(())
+}
+
 pub fn mesh(out: &Path, runs: usize) -> Result<()> {
     use punos::bench::mesh;
     let shader = load_shader(&ShaderArg::default())?;

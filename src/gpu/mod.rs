@@ -4,6 +4,7 @@
 mod error;
 mod frame;
 mod pipeline;
+pub mod preview;
 mod probe;
 mod readback;
 mod renderer;
