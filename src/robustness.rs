@@ -1,8 +1,8 @@
 //! What must hold for any outside input, whatever its bytes: every parser either returns a
 //! value that passed the same checks as the UI's, or an error; none panics. The fuzz targets
-//! (`fuzz/`) call these on libFuzzer's inputs, and `tests/fuzz_corpus.rs` replays the kept
+//! (`fuzz/`) call these on libFuzzer's inputs, and `tests/suite/fuzz_corpus.rs` replays the kept
 //! corpus through them in `cargo test`. And the numerical hard cases: scenes on which the
-//! shader must stay finite and in range (`tests/numerics.rs`, `punos check`).
+//! shader must stay finite and in range (`tests/suite/numerics.rs`, `punos check`).
 
 use crate::gpu::{RenderError, Renderer};
 use crate::mesh::MeshKind;

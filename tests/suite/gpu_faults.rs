@@ -1,7 +1,7 @@
 //! GPU faults and limits: a lost device, pictures larger than one texture or one read-back
 //! buffer, absurd sizes. A clear error or a correct picture, never a panic.
 
-mod common;
+use crate::common;
 
 use punos::gpu::{Gpu, RenderError, MAX_PICTURE_SIDE};
 use punos::mesh::MeshKind;

@@ -5,7 +5,7 @@
 //! module); a variant that fails leaves the last
 //! good shader drawing, and the parameter layout always belongs to the shader that draws.
 
-mod common;
+use crate::common;
 
 use punos::mesh::MeshKind;
 use punos::scene::Scene;

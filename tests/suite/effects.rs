@@ -2,7 +2,7 @@
 //! what the shader without its code draws; toggling reuses pipelines; the tangent frame is
 //! uploaded only when an effect needs it.
 
-mod common;
+use crate::common;
 
 use punos::bench::effects::bench_scene;
 use punos::measure::effects::off_value;

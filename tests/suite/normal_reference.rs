@@ -19,7 +19,7 @@
 //! names) and pixels whose neighbourhood holds the height's jump or crease (sin e changes
 //! sign there). Bound: mean <= 1 degree and p90 <= 2 degrees.
 
-mod common;
+use crate::common;
 
 use glam::{DMat4, DVec2, DVec3, DVec4};
 use punos::mesh::{

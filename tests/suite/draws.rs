@@ -3,7 +3,7 @@
 //! and on views where both paths meet, and builds its pipelines once. Back faces are culled
 //! only where they are hidden: from inside, the sphere still shows.
 
-mod common;
+use crate::common;
 
 use punos::bench::accuracy::scenes;
 use punos::gpu::{PathDraw, Renderer};

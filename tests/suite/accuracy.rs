@@ -1,6 +1,6 @@
 //! The accuracy benchmark at a small size (`--quick`): sanity that holds on any adapter.
 
-mod common;
+use crate::common;
 
 use punos::bench::accuracy::{self, Options};
 

@@ -197,7 +197,7 @@ fn worst_errors(f: &Footprint, harmonics: u32) -> (f64, f64, f64) {
 
 #[test]
 fn the_default_harmonic_count_is_the_shaders() {
-    let shader = include_str!("../shaders/lib/bindings.wgsl");
+    let shader = include_str!("../../shaders/lib/bindings.wgsl");
     let line = shader
         .lines()
         .take_while(|l| !l.contains("bl_harmonics: f32"))

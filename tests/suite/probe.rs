@@ -1,6 +1,6 @@
 //! The shader's own weave function, run on the GPU through the probe, against the f64 twin.
 
-mod common;
+use crate::common;
 
 use punos::mesh::MeshKind;
 use punos::phase;

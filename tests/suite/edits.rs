@@ -3,7 +3,7 @@
 //! supersampled reference as the shipped weave stays to its own; or the mode is reported as
 //! not applicable and what is drawn instead is held to the same bound.
 
-mod common;
+use crate::common;
 
 use punos::gpu::Renderer;
 use punos::measure::compare::rmse;

@@ -2,7 +2,7 @@
 //! phases, discontinuities of the pattern. CPU twin and f32 mirror by property tests; the
 //! GPU by float read-backs that must hold no NaN, Inf or magenta marker pixel.
 
-mod common;
+use crate::common;
 
 use proptest::prelude::*;
 use punos::measure::error::bad_pixels;

@@ -1,5 +1,4 @@
 //! Shared set-up for the GPU tests: one device per test binary (lavapipe in CI).
-#![allow(dead_code)]
 
 use punos::gpu::{Gpu, Renderer};
 use punos::shader::{self, CompiledShader};

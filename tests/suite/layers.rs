@@ -33,7 +33,7 @@ fn layer(module: &str) -> u32 {
     LAYERS
         .iter()
         .find(|(name, _)| *name == module)
-        .unwrap_or_else(|| panic!("module `{module}` has no layer in tests/layers.rs"))
+        .unwrap_or_else(|| panic!("module `{module}` has no layer in tests/suite/layers.rs"))
         .1
 }
 

@@ -1,9 +1,9 @@
 //! One golden image per mesh (`tests/golden/*.png`) and per mesh of every other shipped weave
 //! (`tests/golden/<weave>/*.png`), through the same gate as `punos check`: each golden carries
 //! its scene, is drawn again from it and compared by SSIM (not bytes: drivers round
-//! differently). Regenerate with `PUNOS_BLESS=1 cargo test --test golden`.
+//! differently). Regenerate with `PUNOS_BLESS=1 cargo test --test suite golden`.
 
-mod common;
+use crate::common;
 
 use punos::check::{self, Floors, Golden, MIN_SSIM};
 use punos::mesh::MeshKind;
@@ -35,8 +35,9 @@ fn check_all(
         .unwrap()
         .iter()
         .map(|path| {
-            let golden = Golden::read(path, &shader.layout)
-                .unwrap_or_else(|e| panic!("{e} (run PUNOS_BLESS=1 cargo test --test golden)"));
+            let golden = Golden::read(path, &shader.layout).unwrap_or_else(|e| {
+                panic!("{e} (run PUNOS_BLESS=1 cargo test --test suite golden)")
+            });
             check::check_golden(renderer, shader, &golden, Floors::default(), out).unwrap()
         })
         .collect()
