@@ -194,7 +194,7 @@ fn test() -> Result<()> {
     let xdg = runtime_dir()?;
     step(
         "Rust tests: build and run (`cargo test`)",
-        "the first time about 11 min (mostly building), later under 2 min",
+        "the first time about 18 min on 2 cores (14 of it building), later about 4.5 min",
         || {
             run(Command::new("cargo")
                 .current_dir(root())

@@ -65,7 +65,7 @@ pub fn build() -> Result<PathBuf> {
     ensure_wasm_target()?;
     step(
         "web bundle: the wasm (release build for wasm32)",
-        "the first time about 3 min, then seconds",
+        "the first time about 4 min on 2 cores, then seconds",
         || {
             run(Command::new("cargo").current_dir(root()).args([
                 "rustc",
@@ -97,7 +97,7 @@ pub fn build() -> Result<PathBuf> {
     if !fresh {
         step(
             "web bundle: bindings and wasm-opt",
-            "about 1 min, only when the wasm changed",
+            "about 1.5 min, only when the wasm changed",
             || {
                 bindgen(&wasm, &dist)?;
                 std::fs::copy(&page, dist.join("index.html"))
@@ -151,7 +151,9 @@ fn wasm_opt() -> Result<Option<PathBuf>> {
     Ok(Some(bin))
 }
 
-/// `wasm-opt -Oz`: 18 % off the wasm (gzip makes the rest of the difference on the wire).
+/// `wasm-opt -O1`. Measured on the fat-LTO wasm (9.33 MB from cargo, 2 cores): -O1 took 42 s
+/// for 6.28 MB, 1.83 MB brotli; -O2 79 s, 1.86 MB; -Os 113 s, 1.86 MB; -Oz 107 s for 6.03 MB,
+/// 1.86 MB brotli. Over the wire -O1 is the smallest as well as the quickest.
 /// Skipped with a note where npm is missing: the page works unshrunk.
 fn optimise(wasm: &Path) -> Result<()> {
     let Some(tool) = wasm_opt()? else {
@@ -169,7 +171,7 @@ fn optimise(wasm: &Path) -> Result<()> {
         .arg("-o")
         .arg(&shrunk)
         .args([
-            "-Oz",
+            "-O1",
             "--enable-bulk-memory",
             "--enable-mutable-globals",
             "--enable-nontrapping-float-to-int",
@@ -280,7 +282,7 @@ pub fn browser_tests(xdg: &Path) -> Result<()> {
     tests.sort();
     step(
         "browser tests (headless Chromium, WebGPU and WebGL2)",
-        "about 30 s",
+        "about 1 min",
         || {
             run(Command::new("node")
                 .current_dir(&dir)
