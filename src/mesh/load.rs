@@ -597,23 +597,25 @@ fn read_primitive(
             soup.indices.len()
         ));
     }
-    if let Some((k, &i)) = soup
-        .indices
-        .iter()
-        .enumerate()
-        .find(|(_, &i)| i as usize >= count)
-    {
-        return Err(format!(
-            "{place}: index {k} (triangle {}) is {i}, past its {count} vertices",
-            k / 3
-        ));
-    }
+    check_indices(&soup.indices, count, place)?;
     if mirrored {
         for tri in soup.indices.chunks_exact_mut(3) {
             tri.swap(1, 2);
         }
     }
     Ok(soup)
+}
+
+/// Refuses the first index past `count` vertices, naming it and its triangle.
+fn check_indices(indices: &[u32], count: usize, place: &str) -> Result<(), String> {
+    match indices.iter().position(|&i| i as usize >= count) {
+        Some(k) => Err(format!(
+            "{place}: index {k} (triangle {}) is {}, past its {count} vertices",
+            k / 3,
+            indices[k]
+        )),
+        None => Ok(()),
+    }
 }
 
 fn read_obj(bytes: &[u8]) -> Result<Soup, String> {
@@ -647,17 +649,7 @@ fn read_obj(bytes: &[u8]) -> Result<Soup, String> {
             indices: m.indices,
             ..Soup::default()
         };
-        if let Some((k, &i)) = part
-            .indices
-            .iter()
-            .enumerate()
-            .find(|(_, &i)| i as usize >= count)
-        {
-            return Err(format!(
-                "object {:?}: index {k} is {i}, past its {count} vertices",
-                model.name
-            ));
-        }
+        check_indices(&part.indices, count, &format!("object {:?}", model.name))?;
         soup.append(part)?;
     }
     if soup.indices.len() / 3 > MAX_TRIANGLES {

@@ -235,6 +235,20 @@ fn reference_normal(mesh: MeshKind, weave: &Weave, k: f64, hit: &Hit) -> DVec3 {
     (n - k * grad).normalize()
 }
 
+/// The direction from the eye through the centre of pixel `k` (row-major, W x H), by the
+/// inverted view-projection.
+fn pixel_ray(inv: DMat4, eye: DVec3, k: u32) -> DVec3 {
+    let (i, j) = (k % W, k / W);
+    let ndc = DVec4::new(
+        (i as f64 + 0.5) / W as f64 * 2.0 - 1.0,
+        1.0 - (j as f64 + 0.5) / H as f64 * 2.0,
+        0.5,
+        1.0,
+    );
+    let q = inv * ndc;
+    (q.truncate() / q.w - eye).normalize()
+}
+
 /// One scene to compare.
 #[derive(Clone, Debug)]
 struct Case {
@@ -331,15 +345,7 @@ fn reference(case: &Case) -> Vec<Option<DVec3>> {
     let weave = Weave::new(case.mesh, case.so, case.r);
     let hits: Vec<Option<Hit>> = (0..W * H)
         .map(|k| {
-            let (i, j) = (k % W, k / W);
-            let ndc = DVec4::new(
-                (i as f64 + 0.5) / W as f64 * 2.0 - 1.0,
-                1.0 - (j as f64 + 0.5) / H as f64 * 2.0,
-                0.5,
-                1.0,
-            );
-            let q = inv * ndc;
-            let d = (q.truncate() / q.w - eye).normalize();
+            let d = pixel_ray(inv, eye, k);
             intersect(case.mesh, eye, d).filter(|h| h.n.dot(-d) >= MIN_FACING)
         })
         .collect();
@@ -648,15 +654,7 @@ fn mesh_file_case() -> (Scene, punos::mesh::load::LoadedMesh, Vec<Option<DVec3>>
     }
     let hits: Vec<Option<TriangleHit>> = (0..W * H)
         .map(|k| {
-            let (i, j) = (k % W, k / W);
-            let ndc = DVec4::new(
-                (i as f64 + 0.5) / W as f64 * 2.0 - 1.0,
-                1.0 - (j as f64 + 0.5) / H as f64 * 2.0,
-                0.5,
-                1.0,
-            );
-            let q = inv * ndc;
-            let d = (q.truncate() / q.w - eye).normalize();
+            let d = pixel_ray(inv, eye, k);
             let mut best: Option<(f64, TriangleHit)> = None;
             for &t in &bins[k as usize] {
                 let tri = &mesh.indices[3 * t..3 * t + 3];
