@@ -76,10 +76,9 @@ impl eframe::App for WebApp {
             (None, Some(m)) => format!("mesh: {} ({} triangles)", m.name, m.triangle_count()),
             (None, None) => format!("mesh: {} (not loaded)", scene.mesh),
         };
-        let last = self.app.messages().last().map_or("", |m| m.as_str());
-        let mesh_status = match last.starts_with("mesh ") || last.contains("the mesh that draws") {
-            true => format!("{mesh_status} · {last}"),
-            false => mesh_status,
+        let mesh_status = match self.app.last_mesh_note() {
+            Some(note) => format!("{mesh_status} · {note}"),
+            None => mesh_status,
         };
         if mesh_status != self.mesh_status {
             set_text("mesh-status", &mesh_status);

@@ -23,6 +23,16 @@ impl PunosApp {
         self.mesh_file.as_deref()
     }
 
+    /// The last thing said about a mesh file: what was loaded, repaired or refused.
+    pub fn last_mesh_note(&self) -> Option<&str> {
+        self.last_mesh_note.as_deref()
+    }
+
+    fn mesh_note(&mut self, message: String) {
+        self.last_mesh_note = Some(message.clone());
+        self.note(message);
+    }
+
     /// Makes `mesh` drawable, without switching the scene to it.
     pub fn add_mesh(&mut self, mesh: LoadedMesh) {
         let mesh = Arc::new(mesh);
@@ -61,15 +71,14 @@ impl PunosApp {
                     notes.push_str("; ");
                     notes.push_str(note);
                 }
-                self.scene.mesh =
+                let source =
                     MeshSource::File(path.map_or_else(|| name.into(), |p| p.to_path_buf()));
-                self.scene.mesh_hash = Some(mesh.hash.clone());
+                self.draw_on_file(source, &mesh);
                 self.scene.uv_size = None;
-                self.scene.camera = crate::scene::OrbitCamera::framing(mesh.centre, mesh.radius);
                 self.add_mesh(mesh);
-                self.note(notes);
+                self.mesh_note(notes);
             }
-            Err(e) => self.note(format!("{e}; the mesh that draws stays")),
+            Err(e) => self.mesh_note(format!("{e}; the mesh that draws stays")),
         }
     }
 
@@ -105,14 +114,25 @@ impl PunosApp {
             let seconds = done.timing.tangents.as_secs_f64();
             let name = done.name.clone();
             self.add_mesh(done);
-            self.note(format!(
+            self.mesh_note(format!(
                 "mesh {name}: MikkTSpace tangents in after {seconds:.1} s"
             ));
         }
     }
 
+    /// Puts the scene on a mesh file, with the camera that frames it.
+    fn draw_on_file(&mut self, source: MeshSource, mesh: &LoadedMesh) {
+        self.scene.mesh = source;
+        self.scene.mesh_hash = Some(mesh.hash.clone());
+        self.scene.camera = crate::scene::OrbitCamera::framing(mesh.centre, mesh.radius);
+    }
+
     /// Switches to a built-in mesh, with its camera.
     pub(super) fn select_builtin(&mut self, kind: MeshKind) {
+        if self.scene.mesh.builtin().is_none() {
+            // Kept for the way back (`select_mesh_file`): the path screenshots record.
+            self.file_source = Some(self.scene.mesh.clone());
+        }
         if self.scene.mesh != kind {
             self.scene.mesh = kind.into();
             self.scene.mesh_hash = None;
@@ -122,11 +142,15 @@ impl PunosApp {
 
     /// Switches back to the mesh file opened last.
     pub(super) fn select_mesh_file(&mut self) {
-        let Some(mesh) = &self.mesh_file else { return };
+        let Some(mesh) = self.mesh_file.clone() else {
+            return;
+        };
         if self.scene.mesh_hash.as_ref() != Some(&mesh.hash) {
-            self.scene.mesh = MeshSource::File(mesh.name.clone().into());
-            self.scene.mesh_hash = Some(mesh.hash.clone());
-            self.scene.camera = crate::scene::OrbitCamera::framing(mesh.centre, mesh.radius);
+            let source = self
+                .file_source
+                .clone()
+                .unwrap_or_else(|| MeshSource::File(mesh.name.clone().into()));
+            self.draw_on_file(source, &mesh);
         }
     }
 

@@ -72,6 +72,10 @@ pub struct PunosApp {
     /// MikkTSpace running for a large mesh, on a thread of its own.
     #[cfg(not(target_arch = "wasm32"))]
     tangent_job: Option<std::sync::mpsc::Receiver<crate::mesh::load::LoadedMesh>>,
+    /// The path the scene last drew the mesh file by, while a built-in draws.
+    file_source: Option<crate::mesh::MeshSource>,
+    /// The last message about a mesh file (`mesh_files`).
+    last_mesh_note: Option<String>,
     /// Files read in the background, opened on the next frame.
     inbox: mesh_files::Inbox,
     /// The "Open mesh..." path being typed, while its field is open.
@@ -139,6 +143,8 @@ impl PunosApp {
                 height: 2160,
             },
             mesh_file: None,
+            last_mesh_note: None,
+            file_source: None,
             inbox: Default::default(),
             #[cfg(not(target_arch = "wasm32"))]
             tangent_job: None,

@@ -3,6 +3,7 @@
 
 mod error;
 mod frame;
+mod meshes;
 mod pipeline;
 pub mod preview;
 mod probe;

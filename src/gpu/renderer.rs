@@ -4,6 +4,7 @@
 
 use super::error::{BuildError, RenderError};
 use super::frame::{TileWindow, MAX_PICTURE_SIDE};
+use super::meshes::MeshStore;
 use super::pipeline::{
     build_on_gpu, create_weave_pipeline, pipeline_key, pipeline_layout, scope_error,
     scoped_weave_pipeline, storage_entry, uniform_entry, BuildTiming, GpuBuild, PathDraw,
@@ -13,7 +14,7 @@ use super::readback::TextureReadback;
 use super::substitute::{self, Substitution};
 use super::timing::{FrameTiming, GpuTimer};
 use crate::mesh::load::LoadedMesh;
-use crate::mesh::{FrameVertex, Mesh, MeshKind, MeshSource, PlainVertex};
+use crate::mesh::MeshKind;
 use crate::scene::Scene;
 use crate::shader::{CompiledShader, ParamValues};
 // pub(super): the probe imports the frame uniform from here.
@@ -21,7 +22,6 @@ pub(super) use super::frame::FrameUniform;
 use std::collections::HashMap;
 use std::sync::Arc;
 use web_time::Instant;
-use wgpu::util::DeviceExt;
 
 /// A texture to render into and read back, with its view.
 pub struct Offscreen {
@@ -47,24 +47,6 @@ pub struct Target<'a> {
     pub format: wgpu::TextureFormat,
     pub width: u32,
     pub height: u32,
-}
-
-/// A mesh on the GPU: a built-in, or a file at one UV scale (bits of the f32; 0: its own).
-#[derive(Clone, Debug, PartialEq, Eq, Hash)]
-enum MeshKey {
-    Builtin(MeshKind),
-    File(String, u32),
-}
-
-struct GpuMesh {
-    vertices: wgpu::Buffer,
-    /// Uploaded on the first draw whose effects need the tangent frame; until then the
-    /// mesh's tangents stay on the CPU (and are dropped there once uploaded).
-    tangents: Option<wgpu::Buffer>,
-    cpu_tangents: Vec<FrameVertex>,
-    indices: wgpu::Buffer,
-    index_count: u32,
-    wrap: [Option<f32>; 2],
 }
 
 /// The shader that draws, with everything built from it.
@@ -102,9 +84,7 @@ pub struct Renderer {
     /// Built on the first probe: storage buffers do not exist on every backend (WebGL2).
     probe_layout: Option<wgpu::BindGroupLayout>,
     frame: wgpu::Buffer,
-    meshes: HashMap<MeshKey, GpuMesh>,
-    /// Mesh files added with [`Renderer::add_mesh`], by their hash.
-    files: HashMap<String, Arc<LoadedMesh>>,
+    meshes: MeshStore,
     depth: Option<(u32, u32, wgpu::TextureView)>,
     active: Option<Active>,
     /// Render pipelines created since the renderer was made (cache misses).
@@ -139,8 +119,7 @@ impl Renderer {
             uniforms_layout,
             probe_layout: None,
             frame,
-            meshes: HashMap::new(),
-            files: HashMap::new(),
+            meshes: MeshStore::new(device),
             depth: None,
             active: None,
             pipelines_built: 0,
@@ -318,110 +297,28 @@ impl Renderer {
 
     /// Drops every mesh file and its GPU buffers (the built-ins stay); returns the files.
     pub fn forget_meshes(&mut self) -> Vec<Arc<LoadedMesh>> {
-        self.meshes.retain(|k, _| matches!(k, MeshKey::Builtin(_)));
-        self.files.drain().map(|(_, m)| m).collect()
+        self.meshes.forget_files()
     }
 
     /// Makes a mesh file drawable: a scene whose `mesh_hash` is its hash draws it.
     /// Adding it again (with new tangents, say) replaces what is on the GPU.
     pub fn add_mesh(&mut self, mesh: Arc<LoadedMesh>) {
-        let hash = mesh.hash.clone();
-        self.meshes
-            .retain(|k, _| !matches!(k, MeshKey::File(h, _) if *h == hash));
-        self.files.insert(hash, mesh);
+        self.meshes.add_file(mesh);
     }
 
     /// Puts the mesh `scene` draws on the GPU now, with its tangents, and waits until it is
     /// there (otherwise the first frame that draws it does this).
     pub fn upload_mesh(&mut self, scene: &Scene) -> Result<(), RenderError> {
-        let key = self.mesh_key(scene)?;
-        self.mesh(&key, true);
+        let key = self.meshes.key(scene)?;
+        self.meshes.on_gpu(&key, true);
         self.queue.submit([]);
         self.device.poll(wgpu::PollType::wait_indefinitely())?;
         Ok(())
     }
 
-    /// The mesh a scene draws, as the renderer keys it; an error names a mesh file that was
-    /// not added.
-    fn mesh_key(&self, scene: &Scene) -> Result<MeshKey, RenderError> {
-        match &scene.mesh {
-            MeshSource::Builtin(kind) => Ok(MeshKey::Builtin(*kind)),
-            MeshSource::File(path) => match &scene.mesh_hash {
-                Some(hash) if self.files.contains_key(hash) => Ok(MeshKey::File(
-                    hash.clone(),
-                    scene.uv_size.map_or(0, f32::to_bits),
-                )),
-                _ => Err(RenderError::MeshNotLoaded(path.display().to_string())),
-            },
-        }
-    }
-
-    /// The mesh on the GPU, with its tangent buffer when `tangents` asks for it.
-    fn mesh(&mut self, key: &MeshKey, tangents: bool) -> &GpuMesh {
-        if !self.meshes.contains_key(key) {
-            let (label, mesh) = match key {
-                MeshKey::Builtin(kind) => (kind.name().to_string(), kind.build()),
-                MeshKey::File(hash, size) => {
-                    // One UV scale of a file on the GPU at a time: a dragged slider would
-                    // leave a mesh behind per value.
-                    self.meshes
-                        .retain(|k, _| !matches!(k, MeshKey::File(h, _) if h == hash));
-                    let file = &self.files[hash];
-                    let uv_size = (*size != 0).then(|| f32::from_bits(*size));
-                    (file.name.clone(), file.mesh(uv_size))
-                }
-            };
-            let gpu = self.upload(&label, mesh);
-            self.meshes.insert(key.clone(), gpu);
-        }
-        let device = &self.device;
-        let mesh = self.meshes.get_mut(key).expect("inserted above");
-        if tangents && mesh.tangents.is_none() {
-            mesh.tangents = Some(
-                device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some("punos tangents"),
-                    contents: bytemuck::cast_slice(&std::mem::take(&mut mesh.cpu_tangents)),
-                    usage: wgpu::BufferUsages::VERTEX,
-                }),
-            );
-        }
-        mesh
-    }
-
-    fn upload(&self, label: &str, mesh: Mesh) -> GpuMesh {
-        let Mesh {
-            vertices,
-            indices,
-            wrap,
-        } = mesh;
-        let plain: Vec<PlainVertex> = vertices.iter().map(|v| v.plain()).collect();
-        GpuMesh {
-            vertices: self
-                .device
-                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some(label),
-                    contents: bytemuck::cast_slice(&plain),
-                    usage: wgpu::BufferUsages::VERTEX,
-                }),
-            tangents: None,
-            cpu_tangents: vertices.iter().map(|v| v.frame()).collect(),
-            indices: self
-                .device
-                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some(label),
-                    contents: bytemuck::cast_slice(&indices),
-                    usage: wgpu::BufferUsages::INDEX,
-                }),
-            index_count: indices.len() as u32,
-            wrap,
-        }
-    }
-
     /// Whether `kind`'s tangents are on the GPU (they go up only when an effect needs them).
     pub fn tangents_uploaded(&self, kind: MeshKind) -> bool {
-        self.meshes
-            .get(&MeshKey::Builtin(kind))
-            .is_some_and(|m| m.tangents.is_some())
+        self.meshes.tangents_uploaded(kind)
     }
 
     fn depth_view(&mut self, width: u32, height: u32) -> wgpu::TextureView {
@@ -493,7 +390,7 @@ impl Renderer {
         timestamp_writes: Option<wgpu::RenderPassTimestampWrites>,
         window: Option<&TileWindow>,
     ) -> Result<(), RenderError> {
-        let mesh_key = self.mesh_key(scene)?;
+        let mesh_key = self.meshes.key(scene)?;
         let (effects, substituted) = self.drawn_effects(scene)?;
         self.substituted = substituted;
         let Some(mut active) = self.active.take() else {
@@ -524,7 +421,7 @@ impl Renderer {
         }
         self.active = Some(active);
         self.last_drawn = Some((target.format, effects.clone(), surfaces));
-        let wrap = self.mesh(&mesh_key, tangents).wrap;
+        let wrap = self.meshes.on_gpu(&mesh_key, tangents).wrap;
         let depth = self.depth_view(target.width, target.height);
         let active = self.active.as_ref().expect("put back above");
         let aspect = window.map_or(target.width as f32 / target.height.max(1) as f32, |w| {
@@ -543,7 +440,7 @@ impl Renderer {
             &active.shader.layout.encode(&scene.params),
         );
 
-        let mesh = &self.meshes[&mesh_key];
+        let mesh = self.meshes.uploaded(&mesh_key);
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("punos weave"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {

@@ -331,6 +331,11 @@ fn the_mesh_menu_opens_mesh_files_and_keeps_the_last_good_one() {
     h.get_by_label("basket.glb").click();
     h.run();
     assert_eq!(h.state().scene().mesh_hash, scene.mesh_hash);
+    assert_eq!(
+        h.state().scene().mesh,
+        scene.mesh,
+        "the path the scene recorded"
+    );
 }
 
 /// While the camera is dragged over a scene too slow for the adapter (the linen preset: the

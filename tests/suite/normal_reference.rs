@@ -214,12 +214,17 @@ impl Weave {
     }
 }
 
+/// Two orthonormal directions perpendicular to the unit vector `n`.
+fn tangent_basis(n: DVec3) -> [DVec3; 2] {
+    let helper = if n.x.abs() < 0.9 { DVec3::X } else { DVec3::Y };
+    let t1 = (helper - n * n.dot(helper)).normalize();
+    [t1, n.cross(t1)]
+}
+
 /// n = normalize(N - k grad_s h), grad_s h by central differences on the surface.
 fn reference_normal(mesh: MeshKind, weave: &Weave, k: f64, hit: &Hit) -> DVec3 {
     let n = hit.n;
-    let helper = if n.x.abs() < 0.9 { DVec3::X } else { DVec3::Y };
-    let t1 = (helper - n * n.dot(helper)).normalize();
-    let t2 = n.cross(t1);
+    let [t1, t2] = tangent_basis(n);
     // World units; the finest period here is ~0.6, so truncation is ~1e-10 and rounding
     // ~1e-11.
     let step = 1e-5;
@@ -557,15 +562,14 @@ fn central_differences_resolve_the_finest_weave() {
     assert!(median < 1.0, "median {median} deg");
 }
 
-/// A ray's first hit on a triangle mesh (f64): the triangle and the hit's barycentrics.
+/// A ray's first hit on a triangle mesh (f64): the triangle and the point.
 struct TriangleHit {
     triangle: usize,
-    bary: [f64; 3],
     p: DVec3,
 }
 
-/// Möller-Trumbore: the distance along `d` and the barycentrics of (b, c).
-fn ray_triangle(o: DVec3, d: DVec3, [a, b, c]: [DVec3; 3]) -> Option<(f64, f64, f64)> {
+/// Möller-Trumbore: the distance along `d` to the triangle, where the ray meets it.
+fn ray_triangle(o: DVec3, d: DVec3, [a, b, c]: [DVec3; 3]) -> Option<f64> {
     let (e1, e2) = (b - a, c - a);
     let q = d.cross(e2);
     let det = e1.dot(q);
@@ -577,7 +581,7 @@ fn ray_triangle(o: DVec3, d: DVec3, [a, b, c]: [DVec3; 3]) -> Option<(f64, f64, 
     let r = s.cross(e1);
     let v = d.dot(r) / det;
     let t = e2.dot(r) / det;
-    (u >= 0.0 && v >= 0.0 && u + v <= 1.0 && t > 0.0).then_some((t, u, v))
+    (u >= 0.0 && v >= 0.0 && u + v <= 1.0 && t > 0.0).then_some(t)
 }
 
 /// The bump normal on the shipped sample mesh (a file, through the loader) against a
@@ -658,13 +662,10 @@ fn mesh_file_case() -> (Scene, punos::mesh::load::LoadedMesh, Vec<Option<DVec3>>
             let mut best: Option<(f64, TriangleHit)> = None;
             for &t in &bins[k as usize] {
                 let tri = &mesh.indices[3 * t..3 * t + 3];
-                if let Some((dist, u, v)) =
-                    ray_triangle(eye, d, [pos(tri[0]), pos(tri[1]), pos(tri[2])])
-                {
+                if let Some(dist) = ray_triangle(eye, d, [pos(tri[0]), pos(tri[1]), pos(tri[2])]) {
                     if best.as_ref().is_none_or(|(b, _)| dist < *b) {
                         let hit = TriangleHit {
                             triangle: t,
-                            bary: [1.0 - u - v, u, v],
                             p: eye + dist * d,
                         };
                         best = Some((dist, hit));
@@ -703,7 +704,6 @@ fn mesh_file_case() -> (Scene, punos::mesh::load::LoadedMesh, Vec<Option<DVec3>>
         let (i, j) = (k % W as i64, k / W as i64);
         let reference = (|| {
             let hit = hits[k as usize].as_ref()?;
-            let _ = hit.bary;
             let (x, n) = interpolate(hit, hit.p);
             let view = (eye - hit.p).normalize();
             let n = if n.dot(view) < 0.0 { -n } else { n };
@@ -724,9 +724,7 @@ fn mesh_file_case() -> (Scene, punos::mesh::load::LoadedMesh, Vec<Option<DVec3>>
                 }
             }
             let f = face_normal(hit);
-            let helper = if f.x.abs() < 0.9 { DVec3::X } else { DVec3::Y };
-            let t1 = (helper - f * f.dot(helper)).normalize();
-            let t2 = f.cross(t1);
+            let [t1, t2] = tangent_basis(f);
             let step = 1e-5;
             let mut grad = DVec3::ZERO;
             for t in [t1, t2] {
