@@ -191,6 +191,7 @@ impl ServerHarness {
         let server = crate::serve::Server::start(crate::serve::Config {
             bundle,
             shader: shader.clone(),
+            library: Vec::new(),
             port: 0,
         })
         .expect("the server starts");

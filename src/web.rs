@@ -5,7 +5,8 @@
 //! routes; it then runs the built-in shader, without live reload or saving.
 //!
 //! The page's status bar shows the backend (also as `<html data-backend>`) and the state of
-//! the shader, so that people and tests can read them outside the canvas.
+//! the shader, the mesh and what the frame is drawn with where the scene asks for what the
+//! loaded pattern does not allow, so that people and tests can read them outside the canvas.
 
 use crate::app::PunosApp;
 use crate::source::{ShaderSource, SourceEvent};
@@ -50,6 +51,8 @@ struct WebApp {
     app: PunosApp,
     status: String,
     mesh_status: String,
+    /// What the frame is drawn with where the scene's effects give way (`Substitution`).
+    drawn_status: String,
 }
 
 impl eframe::App for WebApp {
@@ -80,6 +83,16 @@ impl eframe::App for WebApp {
             Some(note) => format!("{mesh_status} · {note}"),
             None => mesh_status,
         };
+        let drawn = self.app.substitutions();
+        let drawn = if drawn.is_empty() {
+            "drawn as asked".to_string()
+        } else {
+            drawn.join("; ")
+        };
+        if drawn != self.drawn_status {
+            set_text("drawn-status", &drawn);
+            self.drawn_status = drawn;
+        }
         if mesh_status != self.mesh_status {
             set_text("mesh-status", &mesh_status);
             self.mesh_status = mesh_status;
@@ -202,6 +215,7 @@ async fn run() {
                     app,
                     status: String::new(),
                     mesh_status: String::new(),
+                    drawn_status: String::new(),
                 }))
             }),
         )
@@ -232,6 +246,8 @@ struct State {
     /// Whether the event stream is known to be down, so that it is reported once.
     lost: bool,
     file: String,
+    /// The ETag of the library last handed to the App.
+    library_etag: Option<String>,
     ctx: egui::Context,
     _events: Option<web_sys::EventSource>,
 }
@@ -257,6 +273,7 @@ impl WebSource {
             saving: false,
             lost: false,
             file: "shader".into(),
+            library_etag: None,
             ctx,
             _events: None,
         }));
@@ -385,6 +402,36 @@ async fn get_shader() -> Result<(String, String, String), WebError> {
     }
 }
 
+/// The renderer's library files `punos serve` was started with (none: the page keeps the
+/// library built into it), each by its name.
+async fn get_library() -> Result<Vec<crate::shader::SourceFile>, WebError> {
+    let names = response_text(&fetch("GET", "library", &[], None).await?).await?;
+    let mut files = Vec::new();
+    for (i, name) in names.lines().enumerate() {
+        let response = fetch("GET", &format!("library/{i}"), &[], None).await?;
+        if !response.ok() {
+            return Err(WebError::GetShader {
+                status: response.status(),
+                body: response_text(&response).await?.trim().to_string(),
+            });
+        }
+        files.push(crate::shader::SourceFile {
+            name: name.to_string(),
+            text: response_text(&response).await?,
+        });
+    }
+    Ok(files)
+}
+
+/// Fetches the library and hands it to the App (which recompiles where it changed).
+async fn reload_library(state: &Rc<RefCell<State>>) {
+    match get_library().await {
+        Ok(files) if !files.is_empty() => state.borrow_mut().push(SourceEvent::Library(files)),
+        Ok(_) => {}
+        Err(e) => log::warn!("the library did not load ({e}); the built-in one draws"),
+    }
+}
+
 /// Fetches the shader and hands it to the App unless it is the version it already has.
 async fn reload(state: &Rc<RefCell<State>>) {
     match get_shader().await {
@@ -449,6 +496,22 @@ fn listen(state: &Rc<RefCell<State>>) -> Result<(), WebError> {
             }
         })
     };
+    let on_library = {
+        let state = state.clone();
+        Closure::<dyn FnMut(web_sys::MessageEvent)>::new(move |e: web_sys::MessageEvent| {
+            let announced = e.data().as_string().unwrap_or_default();
+            let stale = {
+                let mut s = state.borrow_mut();
+                let stale = s.library_etag.as_deref() != Some(announced.as_str());
+                s.library_etag = Some(announced);
+                stale
+            };
+            if stale {
+                let state = state.clone();
+                wasm_bindgen_futures::spawn_local(async move { reload_library(&state).await });
+            }
+        })
+    };
     let on_unavailable = {
         let state = state.clone();
         Closure::<dyn FnMut(web_sys::MessageEvent)>::new(move |e: web_sys::MessageEvent| {
@@ -476,10 +539,12 @@ fn listen(state: &Rc<RefCell<State>>) -> Result<(), WebError> {
             .map_err(WebError::from)
     };
     listen("shader", on_version.as_ref().unchecked_ref())?;
+    listen("library", on_library.as_ref().unchecked_ref())?;
     listen("unavailable", on_unavailable.as_ref().unchecked_ref())?;
     listen("error", on_error.as_ref().unchecked_ref())?;
     // The listeners live as long as the page.
     on_version.forget();
+    on_library.forget();
     on_unavailable.forget();
     on_error.forget();
     state.borrow_mut()._events = Some(events);

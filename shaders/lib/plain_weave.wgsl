@@ -171,7 +171,15 @@ fn wave_attenuation(
 // The weave at p averaged over the footprint spanned by dx = dpdx(p) and dy = dpdy(p).
 // Every wave is a product of a few exp(i phase): the harmonics' waves and attenuations come
 // from powers taken by complex products, six sines and cosines in all.
-fn pattern_filtered(t: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
+// The square wave's exact harmonics as the user set them (`bl_harmonics`), and the most the
+// filter takes (the check compares the filter at its most exact).
+fn bandlimit_harmonics() -> u32 {
+    return u32(clamp(round(params.bl_harmonics), 0.0, f32(BANDLIMIT_HARMONICS_MAX)));
+}
+const BANDLIMIT_HARMONICS_MAX: u32 = 32u;
+
+// The footprint's filtered pattern with `count` exact harmonics of the square wave.
+fn pattern_filtered(t: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>, count: u32) -> Pattern {
     let k = pattern_frequency();
     // The footprint's edges in cycles of a and of e: what one pixel step moves each phase by.
     let fa = k.x * vec2<f32>(dx.x, dy.x);
@@ -201,7 +209,6 @@ fn pattern_filtered(t: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
     // n = 1: kept for the covariance's cos(a -+ e) below.
     var att_first = vec2<f32>(0.0);
     var first = array<vec2<f32>, 2>(vec2<f32>(0.0), vec2<f32>(0.0));
-    let count = u32(clamp(round(params.bl_harmonics), 0.0, 32.0));
     for (var i = 0u; i < max(count, 1u); i++) {
         let n = f32(2u * i + 1u);
         let plus = cmul(ea, en);
@@ -402,6 +409,8 @@ struct Lit {
     gradient: vec2<f32>,
     spread: mat2x2<f32>,
     material: Material,
+    // The warp's share of the footprint or piece (what the check compares).
+    warp: f32,
 }
 
 // One piece of a footprint (see `Piece`), on the side `sigma` = sign(sin e) of the jump and
@@ -457,7 +466,7 @@ fn piece_surface(
     if yarn_sheen {
         m.yarn = yarn_direction(warp.x);
     }
-    return Lit(gradient, spread, m);
+    return Lit(gradient, spread, m, warp.x);
 }
 
 // How far the footprint p + s dx + t dy (s, t in [-1/2, 1/2]) reaches from its centre in
@@ -473,18 +482,40 @@ fn is_wide(reach: f32) -> bool {
     return reach >= 0.25;
 }
 
-// The band-limited pixel (analytic or flat normals). A footprint narrow in e (less than
-// half a cycle: at most one jump line) is cut along the jump into its pieces; a wider one,
-// where many threads meet in a pixel, is filtered whole by `pattern_filtered`. Either way
-// each piece is then shaded at its sigma points by the same loop, so a SIMD rasteriser that
-// runs both sides of a branch (llvmpipe) shades a pixel's normals once, not once per path.
-fn shade_bandlimited(
-    p: vec2<f32>,
+// A band-limited footprint: filtered whole, or cut along the jump into its pieces. A
+// footprint narrow in e (less than half a cycle: at most one jump line) is cut along the
+// jump; a wider one, where many threads meet in a pixel, is filtered whole by
+// `pattern_filtered` (with `harmonics` exact terms). `footprint_piece` gives each piece; the shading and the check read
+// the same pieces.
+struct Footprint {
+    wide: bool,
+    pieces: u32,
+    // The whole footprint's surface where it is wide.
+    whole: Lit,
+    fa: vec2<f32>,
+    fe: vec2<f32>,
+    t: vec2<f32>,
+    whole_a: i32,
+    // The nearest jump line, `beyond` cycles of e below the centre; sign(sin e) just past it,
+    // and the weft threads either side of it.
+    beyond: f32,
+    sign_after: f32,
+    id_after: i32,
+    id_before: i32,
+    near: Moments,
+    far: Moments,
+    metric: vec2<f32>,
+}
+
+// The footprint p + s dx + t dy (s, t in [-1/2, 1/2]) at phases c, on a surface of the
+// given metric.
+fn bandlimited_footprint(
+    c: array<Cycles, 2>,
     dx: vec2<f32>,
     dy: vec2<f32>,
-    geo: Geometry,
-    light: Light,
-) -> Shaded {
+    metric: vec2<f32>,
+    harmonics: u32,
+) -> Footprint {
     let k = pattern_frequency();
     let fa = k.x * vec2<f32>(dx.x, dy.x);
     let fe = k.y * vec2<f32>(dx.y, dy.y);
@@ -493,30 +524,25 @@ fn shade_bandlimited(
     if bandlimit_path != 0u {
         wide = bandlimit_path == 1u;
     }
-    let c = pattern_cycles(p);
     let t = vec2<f32>(c[0].part, c[1].part);
-    var whole = Lit(vec2<f32>(0.0), NO_SPREAD, Material(vec3<f32>(0.0), vec3<f32>(0.0), 0.0));
+    var whole = Lit(vec2<f32>(0.0), NO_SPREAD, Material(vec3<f32>(0.0), vec3<f32>(0.0), 0.0), 0.0);
     if wide {
-        let pat = pattern_filtered(t, dx, dy);
-        let spread = mat2x2<f32>(pat.spread[0] / geo.metric, pat.spread[1] / geo.metric);
+        let pat = pattern_filtered(t, dx, dy, harmonics);
+        let spread = mat2x2<f32>(pat.spread[0] / metric, pat.spread[1] / metric);
         // The tints over boxes of the footprint's spread in a and in e.
         let widths = vec2<f32>(length(fa), length(fe));
         var m = Material(albedo_of(c, pat.warp, widths), vec3<f32>(0.0), pat.height);
         if yarn_sheen {
             m.yarn = yarn_direction(pat.warp);
         }
-        whole = Lit(pat.gradient / geo.metric, spread, m);
+        whole = Lit(pat.gradient / metric, spread, m, pat.warp);
     }
-    // The nearest jump line, `beyond` cycles of e below the centre; sign(sin e) just past
-    // it, and the weft threads either side of it.
     let edge = nearest_edge(t.y);
     let beyond = edge.x;
-    let sign_after = edge.y;
     let id_after = (2 * c[1].whole + i32(round(2.0 * (t.y - beyond)))) & THREAD_ID_MASK;
-    let id_before = (id_after - 1) & THREAD_ID_MASK;
     // Two pieces where the line crosses a narrow footprint, else one; a narrow footprint's
-    // piece 0 is on the centre's side. A loop, so only groups of pixels with a crossing
-    // take the second pass.
+    // piece 0 is on the centre's side. A loop over them, so only groups of pixels with a
+    // crossing take the second pass.
     let pieces = select(1u, 2u, !wide && abs(beyond) < reach_e);
     // The e offset over the footprint is dot(fe, (s, t)); the line is where it is -beyond.
     // Piece 1, the side without the centre, is clipped (none of the square where the line
@@ -529,36 +555,63 @@ fn shade_bandlimited(
         -far.first,
         vec3<f32>(1.0 / 12.0, 0.0, 1.0 / 12.0) - far.second,
     );
+    return Footprint(
+        wide, pieces, whole, fa, fe, t, c[0].whole,
+        beyond, edge.y, id_after, (id_after - 1) & THREAD_ID_MASK, near, far, metric,
+    );
+}
+
+// Piece i of a footprint and its share of the pixel.
+struct FootprintPiece {
+    lit: Lit,
+    share: f32,
+}
+
+fn footprint_piece(f: Footprint, i: u32) -> FootprintPiece {
+    if f.wide {
+        return FootprintPiece(f.whole, 1.0);
+    }
+    let past = (i == 0u) == (f.beyond >= 0.0);
+    let side = select(-1.0, 1.0, past);
+    var moments = f.near;
+    if i == 1u {
+        moments = f.far;
+    }
+    let piece = piece_from(moments, f.fa, f.fe);
+    let lit = piece_surface(
+        piece,
+        side * f.sign_after,
+        select(f.id_before, f.id_after, past),
+        f.t,
+        f.whole_a,
+        f.metric,
+    );
+    return FootprintPiece(lit, piece.weight);
+}
+
+// The band-limited pixel (analytic or flat normals): each piece of the footprint shaded at
+// its sigma points by the same loop, so a SIMD rasteriser that runs both sides of a branch
+// (llvmpipe) shades a pixel's normals once, not once per path.
+fn shade_bandlimited(
+    p: vec2<f32>,
+    dx: vec2<f32>,
+    dy: vec2<f32>,
+    geo: Geometry,
+    light: Light,
+) -> Shaded {
+    let f = bandlimited_footprint(pattern_cycles(p), dx, dy, geo.metric, bandlimit_harmonics());
     var sum = Shaded(vec3<f32>(0.0), vec3<f32>(0.0), 0.0);
     var weight = 0.0;
-    for (var i = 0u; i < pieces; i++) {
-        var lit = whole;
-        var share = 1.0;
-        if !wide {
-            let past = (i == 0u) == (beyond >= 0.0);
-            let side = select(-1.0, 1.0, past);
-            var moments = near;
-            if i == 1u {
-                moments = far;
-            }
-            let piece = piece_from(moments, fa, fe);
-            lit = piece_surface(
-                piece,
-                side * sign_after,
-                select(id_before, id_after, past),
-                t,
-                c[0].whole,
-                geo.metric,
-            );
-            share = piece.weight;
-        }
+    for (var i = 0u; i < f.pieces; i++) {
+        let piece = footprint_piece(f, i);
+        let lit = piece.lit;
         // The second piece is the side without the centre: never more than half the pixel
         // (a line that misses the centre of a parallelogram leaves it the smaller part), so
         // 2 x 2 sigma points do for it what 4 x 4 do for the first.
         let per_axis = select(sigma_count(), min(sigma_count(), 2u), i == 1u);
         let s = shade_spread(geo.tbn, lit.gradient, lit.spread, per_axis, lit.material, light);
-        sum = Shaded(sum.colour + s.colour * share, sum.n_avg + s.n_avg * share, sum.height + s.height * share);
-        weight += share;
+        sum = Shaded(sum.colour + s.colour * piece.share, sum.n_avg + s.n_avg * piece.share, sum.height + s.height * piece.share);
+        weight += piece.share;
     }
     let w = 1.0 / max(weight, 1e-12);
     return Shaded(sum.colour * w, sum.n_avg * w, sum.height * w);
@@ -591,20 +644,93 @@ fn paper_normal_filtered(pat: Pattern) -> vec3<f32> {
 }
 
 // ---------------------------------------------------------------------------------------
-// The check that the loaded pattern is this weave: at each probe point t (a phase within one
-// repeat), the weave file's pattern against the filter at zero width, as (height, slope per
-// repeat along x and y, warp) differences. The renderer reduces them on the CPU.
+// The check that the loaded pattern is this weave: drawn as bands of texels, one band per
+// footprint the renderer gives (an instance each: its edges in repeats, its rows). Each
+// texel is a phase t within one repeat; it holds the filter's (height, slope per repeat
+// along x and y, warp) over the footprint at t, less the same of the weave file's own
+// pattern averaged over that footprint by a samples x samples midpoint rule (one sample at
+// zero width). A fragment pass, so it runs where compute shaders do not (WebGL2); the
+// renderer reduces the texels on the CPU.
 // ---------------------------------------------------------------------------------------
 
-@compute @workgroup_size(64)
-fn check_plain_weave(@builtin(global_invocation_id) id: vec3<u32>) {
-    let i = id.x;
-    if i >= arrayLength(&probe_points) {
-        return;
+struct CheckBand {
+    @builtin(position) position: vec4<f32>,
+    // The footprint's edges dx (xy) and dy (zw) in repeats.
+    @location(0) @interpolate(flat) footprint: vec4<f32>,
+    // The band's first row and rows, the target's columns and rows.
+    @location(1) @interpolate(flat) rows: vec4<f32>,
+    // The quadrature's points and the lattice's step, and the shear of the phase in y per
+    // column.
+    @location(2) @interpolate(flat) lattice: vec4<f32>,
+}
+
+@vertex
+fn check_vertex(
+    @builtin(vertex_index) corner: u32,
+    @location(0) footprint: vec4<f32>,
+    @location(1) rows: vec4<f32>,
+    @location(2) lattice: vec4<f32>,
+) -> CheckBand {
+    // Two triangles over the band's rows, the full width of the target.
+    let quad = array<vec2<f32>, 6>(
+        vec2<f32>(0.0, 0.0), vec2<f32>(1.0, 0.0), vec2<f32>(0.0, 1.0),
+        vec2<f32>(0.0, 1.0), vec2<f32>(1.0, 0.0), vec2<f32>(1.0, 1.0),
+    );
+    let q = quad[corner];
+    let y = (rows.x + q.y * rows.y) / rows.w;
+    return CheckBand(vec4<f32>(2.0 * q.x - 1.0, 1.0 - 2.0 * y, 0.0, 1.0), footprint, rows, lattice);
+}
+
+@fragment
+fn check_plain_weave(band: CheckBand) -> @location(0) vec4<f32> {
+    let col = floor(band.position.x);
+    let row = floor(band.position.y) - band.rows.x;
+    let t = vec2<f32>(
+        (col + 0.37) / band.rows.z,
+        fract((row + 0.61) / band.rows.y + col * band.lattice.z),
+    );
+    let dx = band.footprint.xy;
+    let dy = band.footprint.zw;
+    // A Fibonacci lattice of n = F_k points with step F_(k-1) over the footprint (n = 1: its
+    // centre): a jump line at any angle is missed by O(log n / n) of its length, where a
+    // square grid aligned with it misses by up to half a strip.
+    let n = max(u32(band.lattice.x), 1u);
+    let step = u32(band.lattice.y);
+    var height = 0.0;
+    var slope = vec2<f32>(0.0);
+    var warp = 0.0;
+    for (var i = 0u; i < n; i++) {
+        let s = vec2<f32>(f32(i) + 0.5, f32((i * step) % n) + 0.5) / f32(n) - 0.5;
+        let y = weave_pattern(fract(t + s.x * dx + s.y * dy));
+        height += y.height;
+        slope += y.slope;
+        warp += y.warp;
     }
-    let t = probe_points[i];
-    let y = weave_pattern(t);
-    let f = pattern_filtered(t, vec2<f32>(0.0), vec2<f32>(0.0));
-    let slope = f.gradient / pattern_frequency();
-    probe_values[i] = vec4<f32>(y.height - f.height, y.slope - slope, y.warp - f.warp);
+    let w = 1.0 / f32(n);
+    // The filter over the same footprint, in pattern units, at the phase t.
+    let k = pattern_frequency();
+    let f = bandlimited_footprint(
+        array<Cycles, 2>(Cycles(0, t.x), Cycles(0, t.y)),
+        dx / k,
+        dy / k,
+        vec2<f32>(1.0),
+        BANDLIMIT_HARMONICS_MAX,
+    );
+    var f_height = 0.0;
+    var f_gradient = vec2<f32>(0.0);
+    var f_warp = 0.0;
+    var share = 0.0;
+    for (var i = 0u; i < f.pieces; i++) {
+        let piece = footprint_piece(f, i);
+        f_height += piece.share * piece.lit.material.height;
+        f_gradient += piece.share * piece.lit.gradient;
+        f_warp += piece.share * piece.lit.warp;
+        share += piece.share;
+    }
+    let fw = 1.0 / max(share, 1e-12);
+    return vec4<f32>(
+        height * w - f_height * fw,
+        slope * w - f_gradient * fw / k,
+        warp * w - f_warp * fw,
+    );
 }

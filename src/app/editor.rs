@@ -1,6 +1,8 @@
 //! The in-app shader editor: the source with error lines marked, edits applied live after a
-//! short pause in typing, Save through the shader source.
+//! short pause in typing, Save through the shader source; and the renderer's library files
+//! beside it, to read (they change on disk, and punos follows them there).
 
+use crate::shader::SourceFile;
 use std::collections::BTreeSet;
 
 /// Typing pause after which an edit is compiled and, if good, drawn.
@@ -17,6 +19,8 @@ pub struct Editor {
     /// decides.
     pub conflict: Option<String>,
     pub saving: bool,
+    /// The library file shown instead of the weave file, by its place in the library.
+    pub viewing: Option<usize>,
 }
 
 #[derive(Debug, PartialEq, Eq)]
@@ -76,8 +80,42 @@ impl Editor {
         }
     }
 
-    pub fn show(&mut self, ui: &mut egui::Ui, error_lines: &BTreeSet<u32>) -> Option<Action> {
+    /// The editor; `label` names the weave file, `library` is what it is composed with.
+    pub fn show(
+        &mut self,
+        ui: &mut egui::Ui,
+        error_lines: &BTreeSet<u32>,
+        label: &str,
+        library: &[SourceFile],
+    ) -> Option<Action> {
         let mut action = None;
+        if self.viewing.is_some_and(|i| i >= library.len()) {
+            self.viewing = None;
+        }
+        let shown = |v: Option<usize>| v.map_or(label, |i| library[i].name.as_str());
+        egui::ComboBox::from_id_salt("editor-file")
+            .selected_text(shown(self.viewing))
+            .width(ui.available_width() - 8.0)
+            .show_ui(ui, |ui| {
+                ui.selectable_value(&mut self.viewing, None, label);
+                for i in 0..library.len() {
+                    ui.selectable_value(&mut self.viewing, Some(i), shown(Some(i)));
+                }
+            });
+        if let Some(i) = self.viewing {
+            ui.label("The renderer's library, read-only here: punos follows edits of it on disk.");
+            egui::ScrollArea::both()
+                .id_salt("library-view")
+                .show(ui, |ui| {
+                    egui::TextEdit::multiline(&mut library[i].text.as_str())
+                        .id_salt("library-text")
+                        .code_editor()
+                        .desired_width(f32::INFINITY)
+                        .desired_rows(40)
+                        .show(ui)
+                });
+            return None;
+        }
         ui.horizontal(|ui| {
             let save = ui.add_enabled(
                 self.dirty() && !self.saving,

@@ -296,6 +296,12 @@ impl PunosApp {
                     self.note(format!("not saved: {why}"));
                 }
                 SourceEvent::Unavailable(why) => self.source_problem = Some(why),
+                SourceEvent::Library(files) => {
+                    if self.reload.set_library(files) {
+                        let text = self.reload.latest().to_string();
+                        self.apply_text(&text, Origin::File);
+                    }
+                }
             }
         }
     }
@@ -312,9 +318,10 @@ impl PunosApp {
             return;
         };
         let renderer = &v.renderer;
+        let program = self.reload.program(text);
         let Some((candidate, build)) = self
             .reload
-            .offer_while(text, origin, || renderer.start_build(text))
+            .offer_while(text, origin, || renderer.start_build(&program))
         else {
             return;
         };
@@ -514,8 +521,14 @@ impl PunosApp {
             )
         });
         let interacting = interacting || ui.ctx().dragged_id().is_some();
+        let shown = v.renderer.substitutions().to_vec();
         match v.texture_for(&self.scene, px, interacting, frame_ms) {
             Ok(id) => {
+                // Drawn again when the check's answer is back; laid out again when what the
+                // status line says of the frame changed (it was laid out before the draw).
+                if v.renderer.checking() || v.renderer.substitutions() != shown {
+                    ui.ctx().request_repaint();
+                }
                 let response = ui.add(
                     egui::Image::new((id, rect.size()))
                         .fit_to_exact_size(rect.size())
@@ -556,6 +569,18 @@ impl PunosApp {
                 ui.colored_label(ui.visuals().error_fg_color, e.to_string());
             }
         }
+    }
+
+    /// What the last frame was drawn with instead of what the scene asks, and why (empty:
+    /// as asked).
+    pub fn substitutions(&self) -> Vec<String> {
+        self.viewport.as_ref().map_or(Vec::new(), |v| {
+            v.renderer
+                .substitutions()
+                .iter()
+                .map(|s| s.to_string())
+                .collect()
+        })
     }
 
     /// Lines of the editor's text that have errors.
@@ -599,7 +624,10 @@ impl eframe::App for PunosApp {
             let action = egui::Panel::right("editor")
                 .resizable(true)
                 .default_size(560.0)
-                .show(ui, |ui| self.editor.show(ui, &lines))
+                .show(ui, |ui| {
+                    let label = self.source.label();
+                    self.editor.show(ui, &lines, &label, self.reload.library())
+                })
                 .inner;
             match action {
                 Some(editor::Action::Save) => self.save_editor(),

@@ -47,11 +47,15 @@ const DRAW: wgpu::TextureFormat = SrgbEncode::DRAWN;
 
 impl Viewport {
     pub fn new(render_state: egui_wgpu::RenderState) -> Viewport {
-        let renderer = Renderer::new(
+        let mut renderer = Renderer::new(
             &render_state.device,
             &render_state.queue,
             PathDraw::for_adapter(&render_state.adapter.get_info()),
         );
+        // The viewport keeps drawing while the plain weave's check runs (and says so), so a
+        // reload or a slider's step never waits for it; the frame after its answer draws
+        // what it allows.
+        renderer.wait_for_checks(false);
         Viewport {
             render_state,
             renderer,
@@ -169,7 +173,8 @@ impl Viewport {
         self.previewing = size != full;
         self.last_cpu = Some(started.elapsed());
         self.draws += 1;
-        self.drawn = Some(want);
+        // Drawn again once the check's answer is back.
+        self.drawn = (!self.renderer.checking()).then_some(want);
         Ok(*id)
     }
 

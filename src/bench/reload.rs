@@ -248,7 +248,9 @@ fn take_in(
         Path::Overlapped => {
             let gpu_side = &*renderer;
             let (candidate, build) = reload
-                .offer_while(text, Origin::File, || gpu_side.start_build(text))
+                .offer_while(text, Origin::File, || {
+                    gpu_side.start_build(&crate::shader::program_text(text))
+                })
                 .ok_or(ReloadBenchError::NudgedShader)?;
             let gpu = renderer.finish_build(&candidate, build)?;
             return Ok((candidate, gpu));
@@ -257,7 +259,7 @@ fn take_in(
             .offer(text, Origin::File)
             .ok_or(ReloadBenchError::NudgedShader)?,
     };
-    let build = renderer.start_build(text);
+    let build = renderer.start_build(&crate::shader::program_text(text));
     let gpu = renderer.finish_build(&candidate, build)?;
     Ok((candidate, gpu))
 }

@@ -78,7 +78,7 @@ fn run_check(args: &CheckArgs) -> Result<bool> {
         max_rmse: args.max_rmse,
     };
     let (label, source) = shader_source(&args.shader)?;
-    let shader = shader::compile(&label, &source).map_err(|diagnostics| {
+    let shader = shader::compile_beside(&label, &source).map_err(|diagnostics| {
         if args.format == CheckFormat::Github {
             print_diagnostics(&diagnostics, Format::Github);
         }

@@ -111,7 +111,7 @@ fn not_compiled(diagnostics: &[Diagnostic]) -> anyhow::Error {
 /// The shader a command works with, compiled; its diagnostics as the error otherwise.
 fn load_shader(arg: &ShaderArg) -> Result<CompiledShader> {
     let (label, source) = shader_source(arg)?;
-    shader::compile(&label, &source).map_err(|diagnostics| not_compiled(&diagnostics))
+    shader::compile_beside(&label, &source).map_err(|diagnostics| not_compiled(&diagnostics))
 }
 
 fn gpu_with(shader: &CompiledShader) -> Result<(Gpu, punos::gpu::Renderer)> {

@@ -33,7 +33,7 @@ fn shader_for_scene(path: &Path) -> Result<CompiledShader> {
     };
     let source =
         std::fs::read_to_string(pattern.path).unwrap_or_else(|_| pattern.source.to_string());
-    shader::compile(pattern.path, &source).map_err(|diagnostics| not_compiled(&diagnostics))
+    shader::compile_beside(pattern.path, &source).map_err(|diagnostics| not_compiled(&diagnostics))
 }
 
 pub fn run(

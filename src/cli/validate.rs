@@ -51,7 +51,7 @@ pub fn run(file: &Path, format: Format) -> ExitCode {
                     shader::Composed::new(file, Vec::new()).at(at, "the shader is not valid UTF-8")
                 ])
             }
-            Ok(source) => shader::compile(&label, &source),
+            Ok(source) => shader::compile_beside(&label, &source),
         },
     };
     match result {

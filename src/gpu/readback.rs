@@ -94,11 +94,67 @@ impl TextureReadback {
     /// Waits for the copy (submitted by the caller) and returns the tightly packed rows.
     pub(crate) fn read(self, device: &wgpu::Device) -> Result<Vec<u8>, RenderError> {
         let bytes = read_buffer(device, &self.buffer)?;
+        Ok(self.unpad(&bytes))
+    }
+
+    /// Starts mapping the buffer (the copy submitted by the caller) without waiting for it.
+    pub(crate) fn start(self) -> PendingRead {
+        let mapped = std::sync::Arc::new(std::sync::Mutex::new(None));
+        let slot = mapped.clone();
+        self.buffer
+            .slice(..)
+            .map_async(wgpu::MapMode::Read, move |r| {
+                *slot.lock().unwrap_or_else(|p| p.into_inner()) = Some(r);
+            });
+        PendingRead {
+            readback: self,
+            mapped,
+        }
+    }
+
+    fn unpad(&self, bytes: &[u8]) -> Vec<u8> {
         let (row, padded) = (self.row as usize, self.padded as usize);
         let mut out = Vec::with_capacity(row * self.height as usize);
         for r in 0..self.height as usize {
             out.extend_from_slice(&bytes[r * padded..r * padded + row]);
         }
-        Ok(out)
+        out
+    }
+}
+
+/// A read-back on its way: a browser cannot wait for the GPU, so the caller asks again on
+/// a later frame.
+pub(crate) struct PendingRead {
+    readback: TextureReadback,
+    mapped: std::sync::Arc<std::sync::Mutex<Option<Result<(), wgpu::BufferAsyncError>>>>,
+}
+
+impl PendingRead {
+    /// The rows once the buffer is mapped, None while it is not; `wait` blocks until it is
+    /// (native only: a browser maps between frames, whatever is asked).
+    pub(crate) fn poll(
+        &self,
+        device: &wgpu::Device,
+        wait: bool,
+    ) -> Option<Result<Vec<u8>, RenderError>> {
+        let kind = if wait && !cfg!(target_arch = "wasm32") {
+            wgpu::PollType::wait_indefinitely()
+        } else {
+            wgpu::PollType::Poll
+        };
+        if let Err(e) = device.poll(kind) {
+            return Some(Err(e.into()));
+        }
+        let mapped = self
+            .mapped
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .take()?;
+        Some(mapped.map_err(RenderError::from).and_then(|()| {
+            let buffer = &self.readback.buffer;
+            let bytes = buffer.get_mapped_range(..)?.to_vec();
+            buffer.unmap();
+            Ok(self.readback.unpad(&bytes))
+        }))
     }
 }

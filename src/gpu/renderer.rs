@@ -10,13 +10,14 @@ use super::pipeline::{
     scoped_weave_pipeline, storage_entry, uniform_entry, BuildTiming, GpuBuild, PathDraw,
     PipelineKey, PipelineSpec, ShaderBuild, Surfaces, DEPTH_FORMAT,
 };
+use super::probe::{finish_check, CheckState};
 use super::readback::TextureReadback;
 use super::substitute::{self, Substitution};
 use super::timing::{FrameTiming, GpuTimer};
 use crate::mesh::load::LoadedMesh;
 use crate::mesh::MeshKind;
 use crate::scene::Scene;
-use crate::shader::{CompiledShader, ParamValues};
+use crate::shader::{CheckBand, CompiledShader, ParamValues};
 // pub(super): the probe imports the frame uniform from here.
 pub(super) use super::frame::FrameUniform;
 use std::collections::HashMap;
@@ -57,11 +58,22 @@ struct Active {
     bind_group: wgpu::BindGroup,
     /// Render pipelines built so far for this shader: toggling an effect back is a lookup.
     pipelines: HashMap<PipelineKey, wgpu::RenderPipeline>,
-    /// Compute pipelines built so far (the probe, the plain weave's check), by entry point.
+    /// Compute pipelines built so far (the probe), by entry point.
     compute: HashMap<&'static str, wgpu::ComputePipeline>,
+    /// The plain weave's check, built on its first use.
+    check: Option<wgpu::RenderPipeline>,
     /// The plain weave's check at the last parameter values it ran for (their uniform
-    /// bytes): `Err(why)` where the analytic filter is not the loaded pattern.
-    plain_weave: Option<(Vec<u8>, Result<(), String>)>,
+    /// bytes).
+    plain_weave: Option<(Vec<u8>, CheckState)>,
+}
+
+/// What the plain weave's check needs from the renderer ([`Renderer::check_parts`]).
+pub(super) struct CheckParts<'a> {
+    pub pipeline: &'a wgpu::RenderPipeline,
+    /// Group 0: the shader's parameters and the frame uniform.
+    pub uniforms: &'a wgpu::BindGroup,
+    pub params: &'a wgpu::Buffer,
+    pub frame: &'a wgpu::Buffer,
 }
 
 /// What the probe dispatch needs from the renderer ([`Renderer::probe_parts`]).
@@ -96,6 +108,7 @@ pub struct Renderer {
     paths: PathDraw,
     /// What the last frame was drawn with instead of what its scene asks.
     substituted: Vec<Substitution>,
+    wait_for_checks: bool,
 }
 
 impl Renderer {
@@ -127,6 +140,7 @@ impl Renderer {
             timer: GpuTimer::new(device, queue),
             paths,
             substituted: Vec::new(),
+            wait_for_checks: true,
         }
     }
 
@@ -174,23 +188,23 @@ impl Renderer {
         self.install(shader, None).map(|_| ())
     }
 
-    /// Hands a shader text to the GPU before punos has checked it: wgpu's own parse and
+    /// Hands a program (a weave file composed with the library: `Reload::program`,
+    /// `shader::program_text`) to the GPU before punos has checked it: wgpu's own parse and
     /// validation, and the pipeline of the last frame, while naga compiles the same text on
     /// another thread (`Reload::offer_while`: a reload waits for the slower of the two, not
     /// for both in turn). The pipeline is specialised for the drawing shader's effects; a
     /// text that changes them gets its own in [`Renderer::finish_build`]. A browser has no
     /// second thread to overlap with: there the work waits for `finish_build`, so a text naga
     /// refuses never reaches the page's GPU.
-    pub fn start_build(&self, user_source: &str) -> ShaderBuild {
-        let source = &crate::shader::program_text(user_source);
+    pub fn start_build(&self, program: &str) -> ShaderBuild {
         let specs = self
             .active
             .as_ref()
             .map(|a| self.last_specs(&a.shader))
             .unwrap_or_default();
         ShaderBuild {
-            source: source.to_string(),
-            built: (!cfg!(target_arch = "wasm32")).then(|| self.build_now(source, specs)),
+            source: program.to_string(),
+            built: (!cfg!(target_arch = "wasm32")).then(|| self.build_now(program, specs)),
         }
     }
 
@@ -269,6 +283,7 @@ impl Renderer {
             bind_group,
             pipelines: HashMap::new(),
             compute: HashMap::new(),
+            check: None,
             plain_weave: None,
         };
         // The pipelines of the last frame are ready, so the switch costs no frame later;
@@ -343,7 +358,8 @@ impl Renderer {
     /// The effects a frame of `scene` is drawn with: the scene's, less what holds for the
     /// plain weave alone where the loaded pattern is not it (see [`Substitution`]). The
     /// check runs only when the scene asks for such an effect, once per shader and
-    /// parameter values.
+    /// parameter values; until its answer is back (a browser, or a renderer that does not
+    /// wait: [`Renderer::wait_for_checks`]) the frame is drawn as for another pattern.
     pub fn drawn_effects(
         &mut self,
         scene: &Scene,
@@ -355,19 +371,43 @@ impl Renderer {
             return Ok((scene.effects.clone(), Vec::new()));
         }
         let key = layout.encode(&scene.params);
-        let verdict = match &active.plain_weave {
-            Some((k, verdict)) if *k == key => verdict.clone(),
-            _ => {
-                let verdict = self.check_plain_weave(scene)?;
-                let active = self.active.as_mut().expect("checked above");
-                active.plain_weave = Some((key, verdict.clone()));
-                verdict
+        if active.plain_weave.as_ref().is_none_or(|(k, _)| *k != key) {
+            let state = self.start_plain_weave_check(scene)?;
+            let active = self.active.as_mut().expect("checked above");
+            active.plain_weave = Some((key, state));
+        }
+        let active = self.active.as_mut().expect("checked above");
+        let (_, state) = active.plain_weave.as_mut().expect("set above");
+        if let CheckState::Running(read) = state {
+            match finish_check(&self.device, read, self.wait_for_checks)? {
+                Some(verdict) => *state = CheckState::Done(verdict),
+                None => {
+                    return Ok(substitute::substitute(
+                        &scene.effects,
+                        asked,
+                        "the check that the loaded pattern is the plain weave is running",
+                    ))
+                }
             }
-        };
-        let Err(why) = verdict else {
-            return Ok((scene.effects.clone(), Vec::new()));
-        };
-        Ok(substitute::substitute(&scene.effects, asked, &why))
+        }
+        match state {
+            CheckState::Done(Err(why)) => Ok(substitute::substitute(&scene.effects, asked, why)),
+            _ => Ok((scene.effects.clone(), Vec::new())),
+        }
+    }
+
+    /// Whether frames wait for the plain weave's check (the default on native: a picture,
+    /// a bench, a test); a window that does not keeps drawing while it runs.
+    pub fn wait_for_checks(&mut self, wait: bool) {
+        self.wait_for_checks = wait;
+    }
+
+    /// Whether the plain weave's check is on its way: the next frame may draw otherwise.
+    pub fn checking(&self) -> bool {
+        self.active
+            .as_ref()
+            .and_then(|a| a.plain_weave.as_ref())
+            .is_some_and(|(_, state)| matches!(state, CheckState::Running(_)))
     }
 
     /// Writes the uniforms for `scene` and records its draw into `encoder`.
@@ -706,6 +746,53 @@ impl Renderer {
 
     /// The pipeline of compute entry point `entry` for the drawing shader (built on first use)
     /// and what it binds.
+    /// The plain weave's check pipeline (built on first use) and what it binds.
+    pub(super) fn check_parts(&mut self) -> Result<CheckParts<'_>, RenderError> {
+        let active = self.active.as_mut().ok_or(RenderError::NoShader)?;
+        if active.check.is_none() {
+            let instances = [Some(wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<CheckBand>() as u64,
+                step_mode: wgpu::VertexStepMode::Instance,
+                attributes: &CheckBand::ATTRIBUTES,
+            })];
+            let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+            let pipeline = self
+                .device
+                .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                    label: Some(crate::shader::PLAIN_WEAVE_CHECK),
+                    layout: Some(&self.draw_layout),
+                    vertex: wgpu::VertexState {
+                        module: &active.module,
+                        entry_point: Some("check_vertex"),
+                        compilation_options: Default::default(),
+                        buffers: &instances,
+                    },
+                    primitive: Default::default(),
+                    depth_stencil: None,
+                    multisample: Default::default(),
+                    fragment: Some(wgpu::FragmentState {
+                        module: &active.module,
+                        entry_point: Some(crate::shader::PLAIN_WEAVE_CHECK),
+                        compilation_options: Default::default(),
+                        targets: &[Some(super::probe::CHECK_FORMAT.into())],
+                    }),
+                    multiview_mask: None,
+                    cache: None,
+                });
+            if let Some(e) = scope_error(scope) {
+                return Err(RenderError::Wgpu(e));
+            }
+            active.check = Some(pipeline);
+        }
+        let active = self.active.as_ref().expect("checked above");
+        Ok(CheckParts {
+            pipeline: active.check.as_ref().expect("built above"),
+            uniforms: &active.bind_group,
+            params: &active.params,
+            frame: &self.frame,
+        })
+    }
+
     pub(super) fn probe_parts(
         &mut self,
         entry: &'static str,

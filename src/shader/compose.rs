@@ -14,7 +14,8 @@ pub struct SourceFile {
     pub text: String,
 }
 
-/// The library modules, by role, in the order they are composed after the user's file.
+/// The library modules, by role, in the order they are composed after the user's file (the
+/// files of [`punos_files::LIBRARY_FILES`], as built into punos).
 pub const LIBRARY: [(&str, &str); 8] = [
     (
         "shaders/lib/bindings.wgsl",
@@ -57,6 +58,26 @@ pub fn library() -> Vec<SourceFile> {
         .map(|(name, text)| SourceFile {
             name: name.to_string(),
             text: text.to_string(),
+        })
+        .collect()
+}
+
+/// The library a weave file at `shader` is composed with: the files beside it on disk
+/// ([`punos_files::library_beside`]), each named by its path, or the library built into
+/// punos where there are none. A library file that cannot be read is a diagnostic at it.
+#[cfg(not(target_arch = "wasm32"))]
+pub fn library_for(shader: &std::path::Path) -> Result<Vec<SourceFile>, Diagnostic> {
+    let Some(paths) = punos_files::library_beside(shader) else {
+        return Ok(library());
+    };
+    paths
+        .iter()
+        .map(|path| {
+            let name = path.display().to_string();
+            match std::fs::read_to_string(path) {
+                Ok(text) => Ok(SourceFile { name, text }),
+                Err(e) => Err(Diagnostic::at(&name, 1, 1, format!("cannot read it: {e}"))),
+            }
         })
         .collect()
 }
@@ -212,6 +233,26 @@ mod tests {
             name: name.into(),
             text: text.into(),
         }
+    }
+
+    /// The library built in is the checkout's `shaders/lib/`, file for file, and read
+    /// from disk beside the shipped weave file it is the same.
+    #[test]
+    fn the_built_in_library_is_the_one_on_disk() {
+        let names: Vec<&str> = LIBRARY
+            .iter()
+            .map(|(name, _)| name.trim_start_matches("shaders/lib/"))
+            .collect();
+        assert_eq!(names, punos_files::LIBRARY_FILES);
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let on_disk = library_for(&root.join("shaders/weave.wgsl")).unwrap();
+        let texts: Vec<&str> = on_disk.iter().map(|f| f.text.as_str()).collect();
+        let built: Vec<&str> = LIBRARY.iter().map(|(_, text)| *text).collect();
+        assert_eq!(texts, built);
+        assert!(on_disk[0].name.ends_with("shaders/lib/bindings.wgsl"));
+        // Elsewhere, the library built in.
+        let elsewhere = library_for(&std::env::temp_dir().join("weave.wgsl")).unwrap();
+        assert_eq!(elsewhere, library());
     }
 
     #[test]

@@ -200,14 +200,38 @@ fn entry_inputs(
     out
 }
 
+/// One band of the plain weave's check (`check_vertex`), an instance: a footprint and the
+/// rows of the target it fills.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct CheckBand {
+    /// The footprint's edges dx (0, 1) and dy (2, 3), in repeats.
+    pub footprint: [f32; 4],
+    /// The band's first row and rows, the target's columns and rows.
+    pub rows: [f32; 4],
+    /// The quadrature's points and its lattice's step, the shear of the phase in y per
+    /// column, and 0.
+    pub lattice: [f32; 4],
+}
+
+impl CheckBand {
+    pub const ATTRIBUTES: [wgpu::VertexAttribute; 3] =
+        wgpu::vertex_attr_array![0 => Float32x4, 1 => Float32x4, 2 => Float32x4];
+}
+
 /// The vertex stages read exactly what the renderer's vertex buffers hold: `vs_plain` the
-/// plain vertex (`mesh::PlainVertex::ATTRIBUTES`), `vs_main` that and the tangent buffer.
+/// plain vertex (`mesh::PlainVertex::ATTRIBUTES`), `vs_main` that and the tangent buffer,
+/// `check_vertex` a [`CheckBand`].
 fn check_vertex_inputs(program: &Composed, module: &naga::Module) -> Vec<Diagnostic> {
     use crate::mesh::{PlainVertex, TANGENT_ATTRIBUTES};
     let plain: Vec<_> = PlainVertex::ATTRIBUTES.to_vec();
     let full: Vec<_> = plain.iter().chain(&TANGENT_ATTRIBUTES).copied().collect();
     let mut errors = Vec::new();
-    for (name, attributes) in [("vs_plain", plain), ("vs_main", full)] {
+    for (name, attributes) in [
+        ("vs_plain", plain),
+        ("vs_main", full),
+        ("check_vertex", CheckBand::ATTRIBUTES.to_vec()),
+    ] {
         let Some(entry) = module.entry_points.iter().find(|e| e.name == name) else {
             continue;
         };

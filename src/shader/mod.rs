@@ -13,6 +13,7 @@ mod reflect;
 pub mod strip;
 
 pub use compose::{Composed, SourceFile};
+pub use contract::CheckBand;
 pub use diagnostics::Diagnostic;
 pub use params::{
     EffectField, ParamError, ParamField, ParamKind, ParamLayout, ParamValue, ParamValues,
@@ -25,15 +26,17 @@ use sha2::{Digest, Sha256};
 /// Entry points the renderer and the probe call, with their stages. `vs_plain` is the
 /// vertex stage for effect sets that need no tangent frame (it reads no tangents);
 /// `fs_depth` and `fs_classify` begin the split draw (see [`PATH_OVERRIDE`]);
-/// `check_plain_weave` compares the loaded pattern with the plain weave's analytic filter.
-pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 7] = [
+/// `check_vertex` and `check_plain_weave` draw the comparison of the loaded pattern with the
+/// plain weave's analytic filter.
+pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 8] = [
     ("vs_main", naga::ShaderStage::Vertex),
     ("vs_plain", naga::ShaderStage::Vertex),
     ("fs_main", naga::ShaderStage::Fragment),
     ("fs_depth", naga::ShaderStage::Fragment),
     ("fs_classify", naga::ShaderStage::Fragment),
     ("probe", naga::ShaderStage::Compute),
-    ("check_plain_weave", naga::ShaderStage::Compute),
+    ("check_vertex", naga::ShaderStage::Vertex),
+    ("check_plain_weave", naga::ShaderStage::Fragment),
 ];
 
 /// The entry point that checks the plain weave's analytic filter against the loaded pattern.
@@ -78,6 +81,19 @@ pub fn compile(file: &str, source: &str) -> Result<CompiledShader, Vec<Diagnosti
         text: source.to_string(),
     };
     compile_files(user, compose::library())
+}
+
+/// [`compile`] with the library beside the weave file `file` on disk where there is one
+/// ([`compose::library_for`]): what the CLI and the window compile, so an edit of the library
+/// is followed as one of the weave file is.
+#[cfg(not(target_arch = "wasm32"))]
+pub fn compile_beside(file: &str, source: &str) -> Result<CompiledShader, Vec<Diagnostic>> {
+    let library = compose::library_for(std::path::Path::new(file)).map_err(|d| vec![d])?;
+    let user = SourceFile {
+        name: file.to_string(),
+        text: source.to_string(),
+    };
+    compile_files(user, library)
 }
 
 /// [`compile`] with the library given: the library's own files, read from disk.

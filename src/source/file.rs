@@ -1,10 +1,11 @@
-//! The native source of the window: the one file watcher ([`punos_files::FileWatch`]) with
-//! its events held for `poll`.
+//! The native source of the window: the one file watcher ([`punos_files::FileWatch`]) on the
+//! weave file and on each library file, with their events held for `poll`.
 
 use super::{ShaderSource, SourceEvent, Waker};
+use crate::shader::SourceFile;
 use punos_files::{FileEvent, FileWatch, WatchError};
 use std::path::Path;
-use std::sync::mpsc;
+use std::sync::{mpsc, Arc, Mutex};
 
 impl From<FileEvent> for SourceEvent {
     fn from(event: FileEvent) -> SourceEvent {
@@ -17,23 +18,69 @@ impl From<FileEvent> for SourceEvent {
     }
 }
 
-/// A shader file watched with [`FileWatch`]; its events wait for `poll`.
+/// A shader file watched with [`FileWatch`], and the renderer's library beside it where
+/// there is one ([`punos_files::library_beside`]), each file watched alike; their events
+/// wait for `poll`.
 pub struct FileSource {
     watch: FileWatch,
+    _library: Vec<FileWatch>,
     from_worker: mpsc::Receiver<SourceEvent>,
 }
 
 impl FileSource {
-    /// Starts watching `path`; its current text arrives as the first `Changed` (or
-    /// `Unavailable`). `waker` is called whenever events are ready.
+    /// Starts watching `path` (and its library); its current text arrives as the first
+    /// `Changed` (or `Unavailable`), the library's as the first `Library`. `waker` is called
+    /// whenever events are ready.
     pub fn new(path: &Path, waker: Waker) -> Result<FileSource, WatchError> {
+        let waker = Arc::new(waker);
         let (outbox, from_worker) = mpsc::channel();
+        let (to_app, wake) = (outbox.clone(), waker.clone());
         let watch = FileWatch::new(path, move |event| {
-            if outbox.send(SourceEvent::from(event)).is_ok() {
-                waker();
+            if to_app.send(SourceEvent::from(event)).is_ok() {
+                wake();
             }
         })?;
-        Ok(FileSource { watch, from_worker })
+        let paths = punos_files::library_beside(path).unwrap_or_default();
+        // The latest text of each library file; the library is reported whole once each
+        // has been read, and again after each change.
+        let texts = Arc::new(Mutex::new(vec![None::<String>; paths.len()]));
+        let names: Arc<Vec<String>> =
+            Arc::new(paths.iter().map(|p| p.display().to_string()).collect());
+        let library = paths
+            .iter()
+            .enumerate()
+            .map(|(i, file)| {
+                let (texts, names, outbox, waker) =
+                    (texts.clone(), names.clone(), outbox.clone(), waker.clone());
+                FileWatch::new(file, move |event| {
+                    let FileEvent::Changed(text) = event else {
+                        return;
+                    };
+                    let mut texts = texts.lock().unwrap_or_else(|p| p.into_inner());
+                    texts[i] = Some(text);
+                    let files: Option<Vec<SourceFile>> = texts
+                        .iter()
+                        .zip(names.iter())
+                        .map(|(text, name)| {
+                            Some(SourceFile {
+                                name: name.clone(),
+                                text: text.clone()?,
+                            })
+                        })
+                        .collect();
+                    if let Some(files) = files {
+                        if outbox.send(SourceEvent::Library(files)).is_ok() {
+                            waker();
+                        }
+                    }
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(FileSource {
+            watch,
+            _library: library,
+            from_worker,
+        })
     }
 }
 
@@ -89,6 +136,64 @@ mod tests {
         assert_eq!(source.poll(), [SourceEvent::Saved]);
         assert_eq!(std::fs::read_to_string(&path).unwrap(), "v2");
         assert!(source.label().ends_with("weave.wgsl"), "{}", source.label());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// The library beside the weave file arrives whole, then again after an edit of one of
+    /// its files; the weave file's own events are as before.
+    #[test]
+    fn the_library_beside_is_watched_too() {
+        let dir = std::env::temp_dir().join(format!("punos-source-lib-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(dir.join("lib")).unwrap();
+        let path = dir.join("weave.wgsl");
+        std::fs::write(&path, "v1").unwrap();
+        for f in punos_files::LIBRARY_FILES {
+            std::fs::write(dir.join("lib").join(f), format!("// {f}")).unwrap();
+        }
+        let (tx, woken) = mpsc::channel();
+        let mut source = FileSource::new(
+            &path,
+            Box::new(move || {
+                let _ = tx.send(());
+            }),
+        )
+        .unwrap();
+        // Events until `done` says the last one is what was awaited (or 5 s pass).
+        let mut until = |done: &dyn Fn(&SourceEvent) -> bool| {
+            let deadline = std::time::Instant::now() + Duration::from_secs(5);
+            let mut all = Vec::new();
+            while std::time::Instant::now() < deadline {
+                let _ = woken.recv_timeout(Duration::from_millis(100));
+                all.extend(source.poll());
+                if all.last().is_some_and(done) {
+                    break;
+                }
+            }
+            all
+        };
+        let first = until(&|e| matches!(e, SourceEvent::Library(_)));
+        assert!(
+            first.contains(&SourceEvent::Changed("v1".into())),
+            "{first:?}"
+        );
+        let Some(SourceEvent::Library(files)) = first.last() else {
+            panic!("no library: {first:?}")
+        };
+        assert_eq!(files.len(), punos_files::LIBRARY_FILES.len());
+        assert!(
+            files[2].name.ends_with("lib/pattern.wgsl"),
+            "{}",
+            files[2].name
+        );
+        assert_eq!(files[2].text, "// pattern.wgsl");
+        std::fs::write(dir.join("lib/shading.wgsl"), "// edited").unwrap();
+        let next = until(&|e| matches!(e, SourceEvent::Library(f) if f[4].text == "// edited"));
+        let Some(SourceEvent::Library(files)) = next.last() else {
+            panic!("no library after the edit: {next:?}")
+        };
+        assert_eq!(files[4].text, "// edited");
+        assert_eq!(files[2].text, "// pattern.wgsl");
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -24,6 +24,9 @@ pub enum SourceEvent {
     SaveFailed(String),
     /// The source cannot be read right now (file removed, unreadable); the last text stays.
     Unavailable(String),
+    /// The renderer's library as it now stands (the files beside the weave file, read-only):
+    /// the first one when the source starts, then after each change of one of them.
+    Library(Vec<crate::shader::SourceFile>),
 }
 
 pub trait ShaderSource {

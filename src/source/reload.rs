@@ -3,7 +3,7 @@
 //! nothing else. It knows nothing of the GPU: the app hands a candidate to the renderer and
 //! reports back with [`Reload::accept`] or [`Reload::reject`].
 
-use crate::shader::{self, CompiledShader, Diagnostic};
+use crate::shader::{self, CompiledShader, Composed, Diagnostic, SourceFile};
 // web_time: std::time::Instant panics in the browser; on native it is std's.
 use web_time::{Duration, Instant};
 
@@ -26,8 +26,12 @@ pub struct Reload {
     label: String,
     good: CompiledShader,
     errors: Vec<Diagnostic>,
-    /// The latest text offered, good or not: the same text twice is not recompiled.
+    /// The latest text offered, good or not: the same text twice is not recompiled, unless
+    /// the library changed since (`stale`).
     latest: String,
+    stale: bool,
+    /// The renderer's library the weave file is composed with.
+    library: Vec<SourceFile>,
     /// The text `errors` belong to.
     errors_text: String,
     pub origin: Origin,
@@ -43,6 +47,8 @@ impl Reload {
         Reload {
             label: label.to_string(),
             latest: initial.user_source.clone(),
+            stale: false,
+            library: shader::compose::library(),
             good: initial,
             errors: Vec::new(),
             errors_text: String::new(),
@@ -77,7 +83,37 @@ impl Reload {
 
     /// Whether `text` differs from the latest one offered (only a new text is compiled).
     fn is_new(&self, text: &str) -> bool {
-        text != self.latest
+        self.stale || text != self.latest
+    }
+
+    /// The latest text offered.
+    pub fn latest(&self) -> &str {
+        &self.latest
+    }
+
+    /// The library from now on (the files on disk, as they change); the next text offered
+    /// is compiled with it even where it is the latest. False where it is the same.
+    pub fn set_library(&mut self, library: Vec<SourceFile>) -> bool {
+        if library == self.library {
+            return false;
+        }
+        self.library = library;
+        self.stale = true;
+        true
+    }
+
+    /// The library the weave file is composed with.
+    pub fn library(&self) -> &[SourceFile] {
+        &self.library
+    }
+
+    /// The program `text` makes with the library: what the GPU builds for it.
+    pub fn program(&self, text: &str) -> String {
+        let user = SourceFile {
+            name: self.label.clone(),
+            text: text.to_string(),
+        };
+        Composed::new(user, self.library.clone()).text
     }
 
     /// A new text: the compiled shader to hand to the renderer, or None (unchanged text, or
@@ -87,9 +123,14 @@ impl Reload {
             return None;
         }
         self.latest = text.to_string();
+        self.stale = false;
         self.origin = origin;
         let started = Instant::now();
-        let compiled = shader::compile(&self.label, text);
+        let user = SourceFile {
+            name: self.label.clone(),
+            text: text.to_string(),
+        };
+        let compiled = shader::compile_files(user, self.library.clone());
         self.compile_time = Some(started.elapsed());
         match compiled {
             Ok(compiled) => Some(compiled),

@@ -1,9 +1,9 @@
 // Shared set-up for the browser tests: `punos serve` on a private copy of the shader, headless
 // Chromium with a software WebGPU/WebGL2 stack, and screenshots of the page's canvas.
 import { spawn } from "node:child_process";
-import { mkdtempSync, readFileSync, rmSync, writeFileSync, renameSync } from "node:fs";
+import { cpSync, mkdtempSync, readFileSync, rmSync, writeFileSync, renameSync } from "node:fs";
 import { tmpdir } from "node:os";
-import { join } from "node:path";
+import { dirname, join } from "node:path";
 import { chromium } from "playwright-core";
 import { decodePng, measure, looksWoven } from "./pixels.mjs";
 
@@ -37,6 +37,8 @@ export async function serve() {
   const dir = mkdtempSync(join(tmpdir(), "punos-browser-"));
   const shader = join(dir, "weave.wgsl");
   writeFileSync(shader, readFileSync(SHIPPED));
+  // The renderer's library beside it, as in a checkout: the server serves it, the page follows it.
+  cpSync(join(dirname(SHIPPED), "lib"), join(dir, "lib"), { recursive: true });
   const child = spawn(BIN, ["serve", "--port", "0", "--shader", shader, "--bundle", BUNDLE], {
     stdio: ["ignore", "pipe", "inherit"],
   });
@@ -64,6 +66,13 @@ export async function serve() {
       renameSync(temp, shader);
     },
     read: () => readFileSync(shader, "utf8"),
+    /// A library file (`lib/NAME`): read it, or replace it as an editor does.
+    readLibrary: (name) => readFileSync(join(dir, "lib", name), "utf8"),
+    writeLibrary(name, text) {
+      const temp = join(dir, "lib", `.${name}.tmp`);
+      writeFileSync(temp, text);
+      renameSync(temp, join(dir, "lib", name));
+    },
     stop() {
       child.kill();
       rmSync(dir, { recursive: true, force: true });
@@ -141,6 +150,8 @@ export async function open(context, url) {
   const messages = [];
   page.on("console", (m) => messages.push(`${m.type()}: ${m.text()}`));
   page.on("pageerror", (e) => messages.push(`pageerror: ${e.message}`));
+  // The console names a failed load but not what it was: the response does.
+  page.on("response", (r) => r.status() >= 400 && messages.push(`http ${r.status()}: ${r.url()}`));
   // What the wasm cost on the wire: its Content-Encoding and the bytes of its body as sent.
   const wasm = new Promise((resolve) => {
     page.on("response", async (r) => {

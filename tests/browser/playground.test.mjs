@@ -46,12 +46,15 @@ for (const [name, query, expected] of [
   });
 }
 
-// Band-limiting asked for (`?effect=aa_mode=bandlimit`): the page cannot read back the GPU
-// check that the loaded weave is the plain weave band-limiting is exact for, so it draws the
-// weave supersampled instead, and no error; the weave file edited, it draws the edit.
+// Band-limiting asked for (`?effect=aa_mode=bandlimit`): the page runs the GPU check that the
+// loaded weave is the plain weave band-limiting is exact for (a fragment pass, read back
+// between frames) and draws band-limited once it passes; the weave file edited, the check
+// fails and the page draws the edit supersampled, and says so.
 for (const [name, query] of [["WebGPU", ""], ["WebGL2", "&backend=webgl"]]) {
-  test(`band-limiting draws the weave on ${name}`, async () => {
+  test(`band-limiting is checked and drawn on ${name}`, async () => {
     const { page, messages } = await open(chrome.context, server.url + "?effect=aa_mode=bandlimit" + query);
+    await page.waitForFunction(() => document.querySelector("#drawn-status")?.textContent === "drawn as asked",
+      null, { timeout: 20000 });
     const limited = await shot(page, `bandlimit-${name}`);
     assert.ok(woven(limited), `not the weave: ${JSON.stringify(measure(limited, viewport(limited)))}`);
     assert.doesNotMatch(await shaderStatus(page), /error/i);
@@ -61,11 +64,17 @@ for (const [name, query] of [["WebGPU", ""], ["WebGL2", "&backend=webgl"]]) {
     assert.ok(shipped.includes(shift));
     try {
       server.write(shipped.replace(shift, "sincos_cycles(t.x)"));
+      await page.waitForFunction(
+        () => /asked bandlimit, drawn supersample: the loaded pattern is not the plain weave/
+          .test(document.querySelector("#drawn-status")?.textContent ?? ""),
+        null, { timeout: 20000 });
       const { picture } = await until(page, (p) => changed(limited, p), "new pixels after the edit", 20000);
       assert.ok(woven(picture), `the edited weave: ${JSON.stringify(measure(picture, viewport(picture)))}`);
     } finally {
       server.write(shipped);
     }
+    await page.waitForFunction(() => document.querySelector("#drawn-status")?.textContent === "drawn as asked",
+      null, { timeout: 20000 });
     await page.close();
   });
 }
@@ -112,6 +121,26 @@ test("a save from the page's editor writes the file on disk", async () => {
   assert.ok(saved.startsWith(original.trimEnd()), "and the rest of the text as it was");
   await page.close();
   server.write(original);
+});
+
+test("the page follows the renderer's library on disk, and names a broken line in it", async () => {
+  const { page } = await open(chrome.context, server.url);
+  const shipped = server.readLibrary("pattern.wgsl");
+  const marker = "// The pattern interface:";
+  assert.ok(shipped.includes(marker));
+  const broken = shipped.replace(marker, "let broken = ;\n" + marker);
+  const line = broken.split("\n").findIndex((l) => l.includes("let broken")) + 1;
+  try {
+    server.writeLibrary("pattern.wgsl", broken);
+    await page.waitForFunction(() => document.querySelector("#shader-status.error"), null, { timeout: 10000 });
+    const status = await shaderStatus(page);
+    assert.match(status, new RegExp(`lib/pattern\\.wgsl:${line}:\\d+: `), status);
+  } finally {
+    server.writeLibrary("pattern.wgsl", shipped);
+  }
+  await page.waitForFunction(() => !document.querySelector("#shader-status.error"), null, { timeout: 10000 });
+  assert.match(await shaderStatus(page), /shader ok/);
+  await page.close();
 });
 
 test("the page follows the shader file on disk, and keeps the last good image on an error", async () => {

@@ -105,6 +105,67 @@ fn hot_reload_good_broken_good_keeps_the_last_good_shader() {
     );
 }
 
+/// The library with `from` replaced by `to` in `module`.
+fn library_with(module: &str, from: &str, to: &str) -> Vec<shader::SourceFile> {
+    shader::compose::library_edited(module, from, to).expect("the marker is in the library")
+}
+
+#[test]
+fn an_edit_of_the_library_is_followed_and_a_broken_one_keeps_the_last_good() {
+    let (mut h, source) = harness();
+    let program = |library: Vec<shader::SourceFile>| {
+        let user = shader::SourceFile {
+            name: "weave.wgsl".into(),
+            text: punos::DEFAULT_SHADER.into(),
+        };
+        shader::source_hash(&shader::Composed::new(user, library).text)
+    };
+    // The same library as built in: nothing to rebuild.
+    source.push(SourceEvent::Library(shader::compose::library()));
+    h.run();
+    assert_eq!(
+        h.state().renderer_shader_hash(),
+        Some(shader::program_hash(punos::DEFAULT_SHADER))
+    );
+    let marker = "// The pattern interface:";
+    let edited = library_with(
+        "pattern.wgsl",
+        marker,
+        "// edited on disk\n// The pattern interface:",
+    );
+    source.push(SourceEvent::Library(edited.clone()));
+    h.run();
+    assert_eq!(
+        h.state().renderer_shader_hash(),
+        Some(program(edited.clone()))
+    );
+    // A broken library file: its own file and line, and the last good program draws.
+    let broken = library_with(
+        "pattern.wgsl",
+        marker,
+        "let broken = ;\n// The pattern interface:",
+    );
+    let line = broken[2]
+        .text
+        .lines()
+        .position(|l| l.contains("broken"))
+        .unwrap() as u32
+        + 1;
+    source.push(SourceEvent::Library(broken));
+    h.run();
+    let errors = h.state().errors().to_vec();
+    assert_eq!(errors.len(), 1, "{errors:?}");
+    assert_eq!(
+        (errors[0].file.as_str(), errors[0].line),
+        ("shaders/lib/pattern.wgsl", line)
+    );
+    assert_eq!(h.state().renderer_shader_hash(), Some(program(edited)));
+    assert!(h
+        .query_all_by_label_contains(&format!("shaders/lib/pattern.wgsl:{line}:"))
+        .next()
+        .is_some());
+}
+
 #[test]
 fn the_viewport_shows_what_the_renderer_draws_and_only_redraws_on_change() {
     let (source, _handle) = MemorySource::new("weave.wgsl", punos::DEFAULT_SHADER);

@@ -73,6 +73,52 @@ fn validate_reports_a_broken_shader_with_line_and_column() {
     assert!(v["message"].as_str().unwrap().len() > 3);
 }
 
+/// A copy of the shipped weave file with the library beside it (`DIR/weave.wgsl`,
+/// `DIR/lib/`), its `module` edited by `from` -> `to`.
+fn weave_with_library_edit(dir: &str, module: &str, from: &str, to: &str) -> PathBuf {
+    let dir = temp(dir);
+    std::fs::create_dir_all(dir.join("lib")).unwrap();
+    let files = punos::shader::compose::library_edited(module, from, to).unwrap();
+    for (file, name) in files.iter().zip(punos_files::LIBRARY_FILES) {
+        std::fs::write(dir.join("lib").join(name), &file.text).unwrap();
+    }
+    let weave = dir.join("weave.wgsl");
+    std::fs::write(&weave, punos::DEFAULT_SHADER).unwrap();
+    weave
+}
+
+/// The CLI composes the weave file with the library beside it on disk: a broken line there
+/// is reported at that file, in every format.
+#[test]
+fn validate_reads_the_library_beside_the_weave_file() {
+    let marker = "// The pattern interface:";
+    let weave = weave_with_library_edit("libbroken", "pattern.wgsl", marker, "let broken = ;\n");
+    let lib = weave.parent().unwrap().join("lib/pattern.wgsl");
+    let line = std::fs::read_to_string(&lib)
+        .unwrap()
+        .lines()
+        .position(|l| l.contains("let broken"))
+        .unwrap()
+        + 1;
+    let o = punos(&["validate", weave.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let prefix = format!("{}:{line}:", lib.display());
+    assert!(text(&o).starts_with(&prefix), "{}", text(&o));
+    for format in ["json", "github"] {
+        let o = punos(&["validate", weave.to_str().unwrap(), "--format", format]);
+        assert_eq!(o.status.code(), Some(1));
+        let expected = match format {
+            "json" => format!("\"file\":\"{}\"", lib.display()),
+            _ => format!("file={},line={line}", lib.display()),
+        };
+        assert!(text(&o).contains(&expected), "{format}: {}", text(&o));
+    }
+    // A library as shipped beside it: valid.
+    let weave = weave_with_library_edit("libgood", "pattern.wgsl", marker, marker);
+    let o = punos(&["validate", weave.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+}
+
 #[test]
 fn validate_reports_a_missing_file_and_a_missing_part_of_the_pattern_interface() {
     let o = punos(&["validate", "no/such.wgsl"]);

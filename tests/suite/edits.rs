@@ -207,14 +207,31 @@ fn the_analytic_filter_is_checked_against_the_loaded_pattern() {
             edit.name
         );
     }
-    // At the ends of the ranges, the shipped weave is still its own filter's.
-    for (r_value, so) in [(0.0, 0.001), (100.0, 100000.0), (0.5, 40.0)] {
+    // At the ends of the ranges, the shipped weave is still its own filter's, whatever
+    // number of harmonics the user draws with (the check filters with all of them).
+    for (r_value, so, harmonics) in [
+        (0.0, 0.001, 0.0),
+        (100.0, 100000.0, 32.0),
+        (0.0, 100000.0, 0.0),
+        (100.0, 0.001, 4.0),
+        (0.5, 40.0, 4.0),
+        (3.0, 40.0, 0.0),
+    ] {
+        let params = [("r", r_value), ("so", so), ("bl_harmonics", harmonics)];
         assert_eq!(
-            check(&mut r, punos::DEFAULT_SHADER, &[("r", r_value), ("so", so)]),
+            check(&mut r, punos::DEFAULT_SHADER, &params),
             Ok(()),
-            "r {r_value}, s_o {so}"
+            "r {r_value}, s_o {so}, {harmonics} harmonics"
         );
     }
+    // An edit between the points of the zero-width grid (every 1/64 of a repeat): only the
+    // footprints see it.
+    let sliver = replaced(&[(
+        "    return Yarn(height, slope, warp);",
+        "    return Yarn(height + select(0.0, 0.5, abs(t.x - 0.3) < 0.002), slope, warp);",
+    )]);
+    let why = check(&mut r, &sliver, &[]).unwrap_err();
+    assert!(why.contains("averaged over the footprint"), "{why}");
     // A parameter hard-coded in the pattern but not in the declaration: the check follows
     // the parameter, and fails once they part.
     let hard = replaced(&[("let r = params.weave.r;", "let r = 1.0;")]);

@@ -251,7 +251,7 @@ fn a_reload_that_changes_the_effects_draws_its_own_pipeline() {
     reloaded.set_shader(&shared.shader).unwrap();
     let before = reloaded.render_image(&scene, W, H).unwrap();
     let built = reloaded.pipelines_built();
-    let build = reloaded.start_build(&text);
+    let build = reloaded.start_build(&punos::shader::program_text(&text));
     reloaded.finish_build(&changed, build).unwrap();
     assert_eq!(
         reloaded.pipelines_built(),
@@ -274,7 +274,7 @@ fn a_reload_that_changes_the_effects_draws_its_own_pipeline() {
     );
 
     // A build made for another text is not used for this one.
-    let stale = reloaded.start_build(&shared.shader.user_source);
+    let stale = reloaded.start_build(&shared.shader.source);
     reloaded.finish_build(&changed, stale).unwrap();
     let again = reloaded.render_image(&scene, W, H).unwrap();
     assert!(max_diff(&again, &direct) <= 1);

@@ -163,7 +163,7 @@ fn five_hundred_mutants_never_crash_and_keep_the_last_good_shader() {
     let (mut broken, mut accepted) = (0, 0);
     for (what, src) in &all {
         let drawing_before = renderer.shader().unwrap().hash.clone();
-        let build = renderer.start_build(src);
+        let build = renderer.start_build(&punos::shader::program_text(src));
         match shader::compile("weave.wgsl", src) {
             Err(diagnostics) => {
                 broken += 1;

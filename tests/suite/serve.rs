@@ -11,6 +11,8 @@ use std::time::{Duration, Instant};
 
 const SHADER: &str = "// the shader under test\nfn f() {}\n";
 const SECRET: &str = "secret outside the bundle";
+/// The library files the fixture's server is started with.
+const LIBRARY: [(&str, &str); 2] = [("a.wgsl", "// library a\n"), ("b.wgsl", "// library b\n")];
 
 struct Fixture {
     dir: PathBuf,
@@ -32,9 +34,19 @@ impl Fixture {
         std::os::unix::fs::symlink(dir.join("secret.txt"), bundle.join("link.txt")).unwrap();
         std::fs::create_dir_all(dir.join("shaders")).unwrap();
         std::fs::write(dir.join("shaders/weave.wgsl"), SHADER).unwrap();
+        std::fs::create_dir_all(dir.join("shaders/lib")).unwrap();
+        let library: Vec<PathBuf> = LIBRARY
+            .iter()
+            .map(|(name, text)| {
+                let path = dir.join("shaders/lib").join(name);
+                std::fs::write(&path, text).unwrap();
+                path
+            })
+            .collect();
         let server = Server::start(Config {
             bundle,
             shader: dir.join("shaders/weave.wgsl"),
+            library,
             port: 0,
         })
         .expect("server starts");
@@ -364,6 +376,9 @@ fn refuses_writes_to_anything_but_the_shader() {
         ("POST", "/shader"),
         ("DELETE", "/shader"),
         ("PUT", "/events"),
+        ("PUT", "/library/0"),
+        ("POST", "/library/1"),
+        ("PUT", "/library"),
     ] {
         let reply = f.request(method, path, &[format!("If-Match: {tag}")], b"overwritten");
         assert_eq!(reply.status, 405, "{method} {path}: {}", reply.text());
@@ -375,6 +390,44 @@ fn refuses_writes_to_anything_but_the_shader() {
     assert!(!f.dir.join("bundle/new.txt").exists());
     assert_eq!(read(&f.dir.join("secret.txt")), SECRET);
     assert_eq!(read(&f.shader_path()), SHADER);
+    assert_eq!(read(&f.dir.join("shaders/lib/a.wgsl")), LIBRARY[0].1);
+}
+
+#[test]
+fn serves_the_library_it_was_started_with_and_nothing_else() {
+    let f = Fixture::new("library");
+    let names = f.get("/library");
+    assert_eq!(names.status, 200);
+    let names = names.text();
+    let names: Vec<&str> = names.lines().collect();
+    assert_eq!(names.len(), 2, "{names:?}");
+    assert!(names[0].ends_with("shaders/lib/a.wgsl"), "{names:?}");
+    for (i, (_, text)) in LIBRARY.iter().enumerate() {
+        let reply = f.get(&format!("/library/{i}"));
+        assert_eq!(reply.status, 200, "{}", reply.text());
+        assert_eq!(reply.text(), *text);
+        assert!(reply
+            .header("x-punos-file")
+            .unwrap()
+            .ends_with(LIBRARY[i].0));
+    }
+    // By number only: no index beyond the list, no names, no way out of it.
+    for path in [
+        "/library/2",
+        "/library/-1",
+        "/library/a.wgsl",
+        "/library/..%2f..%2fsecret.txt",
+        "/library/0/../../secret.txt",
+    ] {
+        let reply = f.get(path);
+        assert!(
+            [400, 404].contains(&reply.status),
+            "{path}: {} {}",
+            reply.status,
+            reply.text()
+        );
+        assert!(!reply.text().contains(SECRET), "{path}");
+    }
 }
 
 #[test]
@@ -534,9 +587,21 @@ fn pushes_an_event_when_the_file_changes_on_disk() {
     let mut status = String::new();
     reader.read_line(&mut status).unwrap();
     assert!(status.contains(" 200 "), "{status}");
+    // The current versions come first: the shader's and the library's, in either order.
     let deadline = Instant::now() + Duration::from_secs(5);
-    let first = next_event(&mut reader, deadline).expect("the current version comes first");
-    assert_eq!(first, ("shader".to_string(), f.etag()));
+    let mut first: Vec<(String, String)> = (0..2)
+        .map(|_| next_event(&mut reader, deadline).expect("the current versions come first"))
+        .collect();
+    first.sort();
+    assert_eq!(first[1], ("shader".to_string(), f.etag()));
+    assert_eq!(first[0].0, "library");
+
+    // A library file changed: a new library version.
+    std::fs::write(f.dir.join("shaders/lib/b.wgsl"), "// library b, edited\n").unwrap();
+    let next = next_event(&mut reader, Instant::now() + Duration::from_secs(5))
+        .expect("a library event within 5 s");
+    assert_eq!(next.0, "library");
+    assert_ne!(next.1, first[0].1);
 
     // Saved the way editors do: a new file renamed over the old one.
     let temp = f.dir.join("shaders/.weave.wgsl.swp");
@@ -562,6 +627,7 @@ fn refuses_to_start_without_a_bundle() {
     let err = Server::start(Config {
         bundle: dir.join("nothing"),
         shader: dir.join("s.wgsl"),
+        library: Vec::new(),
         port: 0,
     })
     .err()
@@ -571,6 +637,7 @@ fn refuses_to_start_without_a_bundle() {
     let err = Server::start(Config {
         bundle: dir.clone(),
         shader: dir.join("missing.wgsl"),
+        library: Vec::new(),
         port: 0,
     });
     let _ = std::fs::remove_dir_all(&dir);

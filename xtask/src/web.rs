@@ -257,9 +257,11 @@ pub fn serve(args: &[String]) -> Result<()> {
         Some(dir) => dir,
         None => build()?,
     };
+    let library = punos_files::library_beside(&shader).unwrap_or_default();
     Ok(punos_serve::run(punos_serve::Config {
         bundle,
         shader,
+        library,
         port,
     })?)
 }

@@ -8,7 +8,9 @@
 //! pages of other origins (DNS rebinding, cross-site requests) can read or write the file.
 //!
 //! Routes: `GET /` and `GET /<file>` (the bundle), `GET /shader`, `PUT /shader` (with
-//! `If-Match`), `GET /events` (SSE: `shader` events carry the new ETag).
+//! `If-Match`), `GET /library` (the names of the renderer's library files it was started
+//! with, one per line) and `GET /library/<n>` (the n-th, read-only), `GET /events` (SSE:
+//! `shader` events carry the new ETag, `library` events the library's).
 
 use axum::body::Bytes;
 use axum::extract::{DefaultBodyLimit, Request, State};
@@ -42,6 +44,9 @@ pub struct Config {
     pub bundle: PathBuf,
     /// The shader file that the page shows, reloads and saves.
     pub shader: PathBuf,
+    /// The renderer's library files composed below it, which the page shows and reloads
+    /// but never saves (empty: the page uses the library built into it).
+    pub library: Vec<PathBuf>,
     /// 0 picks a free port.
     pub port: u16,
 }
@@ -73,6 +78,9 @@ struct Shared {
     /// Serialises saves, so that the If-Match check and the write are one step.
     save_lock: Mutex<()>,
     version: watch::Receiver<Version>,
+    /// The library's files (absolute) and their names as given.
+    library: Vec<(PathBuf, String)>,
+    library_version: watch::Receiver<Version>,
 }
 
 /// A running server; dropping it stops it.
@@ -103,6 +111,13 @@ impl Server {
         let addr = listener.local_addr()?;
         let (version_tx, version) = watch::channel(Some(etag(&first)));
         let watcher = watch_shader(&shader, version_tx)?;
+        let library = config
+            .library
+            .iter()
+            .map(|p| Ok((std::path::absolute(p)?, p.display().to_string())))
+            .collect::<std::io::Result<Vec<_>>>()?;
+        let (library_tx, library_version) = watch::channel(library_etag(&library));
+        let library_watchers = watch_library(&library, library_tx)?;
         let shader_name = HeaderValue::from_str(&config.shader.display().to_string())
             .unwrap_or(HeaderValue::from_static("shader"));
         let shared = Arc::new(Shared {
@@ -115,12 +130,14 @@ impl Server {
             ],
             save_lock: Mutex::new(()),
             version,
+            library,
+            library_version,
         });
         let (shutdown, stop) = tokio::sync::oneshot::channel::<()>();
         let thread = std::thread::Builder::new()
             .name("punos serve".into())
             .spawn(move || {
-                let _watcher = watcher;
+                let _watchers = (watcher, library_watchers);
                 // Not a graceful shutdown: open event streams never end by themselves.
                 runtime.block_on(async {
                     tokio::select! {
@@ -195,6 +212,8 @@ fn compression() -> CompressionLayer {
 fn router(shared: Arc<Shared>) -> Router {
     Router::new()
         .route("/shader", get(get_shader).put(put_shader))
+        .route("/library", get(library_names))
+        .route("/library/{index}", get(library_file))
         .route("/events", get(events))
         .fallback(bundle_file)
         .layer(compression())
@@ -350,12 +369,13 @@ async fn put_shader(
 }
 
 /// `shader` events, each carrying the ETag of the new text (or `unavailable` with the reason
-/// as data while the file cannot be read). The first event is the current version.
+/// as data while the file cannot be read), and `library` events with the library's ETag
+/// (all its files together). The first events are the current versions.
 async fn events(
     State(shared): State<Arc<Shared>>,
 ) -> Sse<impl Stream<Item = Result<Event, Infallible>>> {
     let path = shared.shader.display().to_string();
-    let stream = tokio_stream::wrappers::WatchStream::new(shared.version.clone()).map(move |v| {
+    let shader = tokio_stream::wrappers::WatchStream::new(shared.version.clone()).map(move |v| {
         Ok(match v {
             Some(tag) => Event::default().event("shader").data(tag),
             None => Event::default()
@@ -363,7 +383,101 @@ async fn events(
                 .data(format!("{path} cannot be read")),
         })
     });
-    Sse::new(stream).keep_alive(KeepAlive::default())
+    let library = tokio_stream::wrappers::WatchStream::new(shared.library_version.clone())
+        .filter_map(|v| v.map(|tag| Ok(Event::default().event("library").data(tag))));
+    Sse::new(shader.merge(library)).keep_alive(KeepAlive::default())
+}
+
+/// The library's files by name, one per line, in the order they are composed.
+async fn library_names(State(shared): State<Arc<Shared>>) -> Response {
+    let mut names = String::new();
+    for (_, name) in &shared.library {
+        names.push_str(name);
+        names.push('\n');
+    }
+    (
+        [
+            (header::CONTENT_TYPE, "text/plain; charset=utf-8"),
+            (header::CACHE_CONTROL, "no-store"),
+        ],
+        names,
+    )
+        .into_response()
+}
+
+/// One of the library's files, by its place in [`library_names`]; nothing else on disk.
+async fn library_file(
+    State(shared): State<Arc<Shared>>,
+    axum::extract::Path(index): axum::extract::Path<String>,
+) -> Response {
+    let Some((path, name)) = index
+        .parse::<usize>()
+        .ok()
+        .and_then(|i| shared.library.get(i))
+    else {
+        return refuse(
+            StatusCode::NOT_FOUND,
+            format!(
+                "/library/{index}: the library has {} files, numbered from 0",
+                shared.library.len()
+            ),
+        );
+    };
+    match tokio::fs::read(path).await {
+        Ok(bytes) => (
+            [
+                (
+                    header::CONTENT_TYPE,
+                    HeaderValue::from_static("text/plain; charset=utf-8"),
+                ),
+                (header::CACHE_CONTROL, HeaderValue::from_static("no-store")),
+                (
+                    SHADER_FILE.clone(),
+                    HeaderValue::from_str(name).unwrap_or(HeaderValue::from_static("library")),
+                ),
+            ],
+            bytes,
+        )
+            .into_response(),
+        Err(e) => refuse(StatusCode::NOT_FOUND, format!("cannot read {name}: {e}")),
+    }
+}
+
+/// One ETag over the library's files (None when there are none or one cannot be read).
+fn library_etag(library: &[(PathBuf, String)]) -> Version {
+    if library.is_empty() {
+        return None;
+    }
+    let mut all = Vec::new();
+    for (path, _) in library {
+        all.extend(std::fs::read(path).ok()?);
+        all.push(0);
+    }
+    Some(etag(&all))
+}
+
+/// Publishes each new version of the library, as the one file watcher sees its files.
+fn watch_library(
+    library: &[(PathBuf, String)],
+    version: watch::Sender<Version>,
+) -> Result<Vec<FileWatch>, WatchError> {
+    let version = Arc::new(version);
+    library
+        .iter()
+        .map(|(path, _)| {
+            let (all, version) = (library.to_vec(), version.clone());
+            FileWatch::new(path, move |event| {
+                if let FileEvent::Changed(_) | FileEvent::Unavailable(_) = event {
+                    let now = library_etag(&all);
+                    version.send_if_modified(|v| {
+                        let changed = *v != now;
+                        *v = now;
+                        changed
+                    });
+                }
+            })
+        })
+        .collect()
 }
 
 /// Publishes each new version of the shader file, as the one file watcher sees it.
