@@ -5,7 +5,7 @@
 use super::error::{BuildError, RenderError};
 use crate::mesh::{FrameVertex, MeshKind, PlainVertex, TANGENT_ATTRIBUTES};
 use crate::scene::Scene;
-use crate::shader::{ParamLayout, ParamValues};
+use crate::shader::{CheckBand, ParamLayout, ParamValues};
 use web_time::Instant;
 
 /// What a render pipeline is specialised for: the target's colour format and the effect
@@ -234,6 +234,58 @@ pub(super) fn create_weave_pipeline(
             targets: &targets,
         }),
         multiview_mask: None,
+        cache: None,
+    })
+}
+
+/// The plain weave's check (`check_vertex`, `check_plain_weave`): one instance per band of
+/// the float target, no depth.
+pub(super) fn check_pipeline(
+    device: &wgpu::Device,
+    layout: &wgpu::PipelineLayout,
+    module: &wgpu::ShaderModule,
+) -> wgpu::RenderPipeline {
+    let instances = [Some(wgpu::VertexBufferLayout {
+        array_stride: std::mem::size_of::<CheckBand>() as u64,
+        step_mode: wgpu::VertexStepMode::Instance,
+        attributes: &CheckBand::ATTRIBUTES,
+    })];
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(crate::shader::PLAIN_WEAVE_CHECK),
+        layout: Some(layout),
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some("check_vertex"),
+            compilation_options: Default::default(),
+            buffers: &instances,
+        },
+        primitive: Default::default(),
+        depth_stencil: None,
+        multisample: Default::default(),
+        fragment: Some(wgpu::FragmentState {
+            module,
+            entry_point: Some(crate::shader::PLAIN_WEAVE_CHECK),
+            compilation_options: Default::default(),
+            targets: &[Some(super::probe::CHECK_FORMAT.into())],
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
+/// The compute pipeline of the probe's entry point `entry`.
+pub(super) fn probe_pipeline(
+    device: &wgpu::Device,
+    layout: &wgpu::PipelineLayout,
+    module: &wgpu::ShaderModule,
+    entry: &str,
+) -> wgpu::ComputePipeline {
+    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(entry),
+        layout: Some(layout),
+        module,
+        entry_point: Some(entry),
+        compilation_options: Default::default(),
         cache: None,
     })
 }

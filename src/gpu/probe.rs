@@ -3,11 +3,31 @@
 
 use super::error::RenderError;
 use super::readback::{read_buffer, PendingRead, TextureReadback};
-use super::renderer::{CheckParts, FrameUniform, ProbeParts, Renderer};
+use super::renderer::{FrameUniform, Renderer};
 use crate::phase::{self, Repeat};
 use crate::scene::Scene;
 use crate::shader::CheckBand;
 use wgpu::util::DeviceExt;
+
+/// What the plain weave's check needs from the renderer ([`Renderer::check_parts`]).
+pub(super) struct CheckParts<'a> {
+    pub pipeline: &'a wgpu::RenderPipeline,
+    /// Group 0: the shader's parameters and the frame uniform.
+    pub uniforms: &'a wgpu::BindGroup,
+    pub params: &'a wgpu::Buffer,
+    pub frame: &'a wgpu::Buffer,
+}
+
+/// What the probe dispatch needs from the renderer ([`Renderer::probe_parts`]).
+pub(super) struct ProbeParts<'a> {
+    pub pipeline: &'a wgpu::ComputePipeline,
+    /// Layout of group 1: the points in, the samples out.
+    pub io_layout: &'a wgpu::BindGroupLayout,
+    /// Group 0: the shader's parameters and the frame uniform.
+    pub uniforms: &'a wgpu::BindGroup,
+    pub params: &'a wgpu::Buffer,
+    pub frame: &'a wgpu::Buffer,
+}
 
 /// f_wn and its gradient at one point, as the GPU computed them.
 #[derive(Clone, Copy, Debug, PartialEq)]

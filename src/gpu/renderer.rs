@@ -6,18 +6,18 @@ use super::error::{BuildError, RenderError};
 use super::frame::{TileWindow, MAX_PICTURE_SIDE};
 use super::meshes::MeshStore;
 use super::pipeline::{
-    build_on_gpu, create_weave_pipeline, pipeline_key, pipeline_layout, scope_error,
-    scoped_weave_pipeline, storage_entry, uniform_entry, BuildTiming, GpuBuild, PathDraw,
-    PipelineKey, PipelineSpec, ShaderBuild, Surfaces, DEPTH_FORMAT,
+    build_on_gpu, check_pipeline, create_weave_pipeline, pipeline_key, pipeline_layout,
+    probe_pipeline, scope_error, scoped_weave_pipeline, storage_entry, uniform_entry, BuildTiming,
+    GpuBuild, PathDraw, PipelineKey, PipelineSpec, ShaderBuild, Surfaces, DEPTH_FORMAT,
 };
-use super::probe::{finish_check, CheckState};
+use super::probe::{finish_check, CheckParts, CheckState, ProbeParts};
 use super::readback::TextureReadback;
 use super::substitute::{self, Substitution};
 use super::timing::{FrameTiming, GpuTimer};
 use crate::mesh::load::LoadedMesh;
 use crate::mesh::MeshKind;
 use crate::scene::Scene;
-use crate::shader::{CheckBand, CompiledShader, ParamValues};
+use crate::shader::{CompiledShader, ParamValues};
 // pub(super): the probe imports the frame uniform from here.
 pub(super) use super::frame::FrameUniform;
 use std::collections::HashMap;
@@ -65,26 +65,6 @@ struct Active {
     /// The plain weave's check at the last parameter values it ran for (their uniform
     /// bytes).
     plain_weave: Option<(Vec<u8>, CheckState)>,
-}
-
-/// What the plain weave's check needs from the renderer ([`Renderer::check_parts`]).
-pub(super) struct CheckParts<'a> {
-    pub pipeline: &'a wgpu::RenderPipeline,
-    /// Group 0: the shader's parameters and the frame uniform.
-    pub uniforms: &'a wgpu::BindGroup,
-    pub params: &'a wgpu::Buffer,
-    pub frame: &'a wgpu::Buffer,
-}
-
-/// What the probe dispatch needs from the renderer ([`Renderer::probe_parts`]).
-pub(super) struct ProbeParts<'a> {
-    pub pipeline: &'a wgpu::ComputePipeline,
-    /// Layout of group 1: the points in, the samples out.
-    pub io_layout: &'a wgpu::BindGroupLayout,
-    /// Group 0: the shader's parameters and the frame uniform.
-    pub uniforms: &'a wgpu::BindGroup,
-    pub params: &'a wgpu::Buffer,
-    pub frame: &'a wgpu::Buffer,
 }
 
 pub struct Renderer {
@@ -744,41 +724,12 @@ impl Renderer {
         self.timer.is_some()
     }
 
-    /// The pipeline of compute entry point `entry` for the drawing shader (built on first use)
-    /// and what it binds.
     /// The plain weave's check pipeline (built on first use) and what it binds.
     pub(super) fn check_parts(&mut self) -> Result<CheckParts<'_>, RenderError> {
         let active = self.active.as_mut().ok_or(RenderError::NoShader)?;
         if active.check.is_none() {
-            let instances = [Some(wgpu::VertexBufferLayout {
-                array_stride: std::mem::size_of::<CheckBand>() as u64,
-                step_mode: wgpu::VertexStepMode::Instance,
-                attributes: &CheckBand::ATTRIBUTES,
-            })];
             let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-            let pipeline = self
-                .device
-                .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                    label: Some(crate::shader::PLAIN_WEAVE_CHECK),
-                    layout: Some(&self.draw_layout),
-                    vertex: wgpu::VertexState {
-                        module: &active.module,
-                        entry_point: Some("check_vertex"),
-                        compilation_options: Default::default(),
-                        buffers: &instances,
-                    },
-                    primitive: Default::default(),
-                    depth_stencil: None,
-                    multisample: Default::default(),
-                    fragment: Some(wgpu::FragmentState {
-                        module: &active.module,
-                        entry_point: Some(crate::shader::PLAIN_WEAVE_CHECK),
-                        compilation_options: Default::default(),
-                        targets: &[Some(super::probe::CHECK_FORMAT.into())],
-                    }),
-                    multiview_mask: None,
-                    cache: None,
-                });
+            let pipeline = check_pipeline(&self.device, &self.draw_layout, &active.module);
             if let Some(e) = scope_error(scope) {
                 return Err(RenderError::Wgpu(e));
             }
@@ -793,6 +744,8 @@ impl Renderer {
         })
     }
 
+    /// The pipeline of compute entry point `entry` for the drawing shader (built on first use)
+    /// and what it binds.
     pub(super) fn probe_parts(
         &mut self,
         entry: &'static str,
@@ -808,31 +761,15 @@ impl Renderer {
             ));
         }
         if !active.compute.contains_key(entry) {
-            if self.probe_layout.is_none() {
-                self.probe_layout = Some(self.device.create_bind_group_layout(
-                    &wgpu::BindGroupLayoutDescriptor {
+            let io = self.probe_layout.get_or_insert_with(|| {
+                self.device
+                    .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                         label: Some("punos probe io"),
                         entries: &[storage_entry(0, true), storage_entry(1, false)],
-                    },
-                ));
-            }
-            let layout = pipeline_layout(
-                &self.device,
-                &[
-                    &self.uniforms_layout,
-                    self.probe_layout.as_ref().expect("made above"),
-                ],
-            );
-            let pipeline = self
-                .device
-                .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some(entry),
-                    layout: Some(&layout),
-                    module: &active.module,
-                    entry_point: Some(entry),
-                    compilation_options: Default::default(),
-                    cache: None,
-                });
+                    })
+            });
+            let layout = pipeline_layout(&self.device, &[&self.uniforms_layout, io]);
+            let pipeline = probe_pipeline(&self.device, &layout, &active.module, entry);
             self.active
                 .as_mut()
                 .expect("checked above")

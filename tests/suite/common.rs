@@ -2,6 +2,8 @@
 
 use punos::gpu::{Gpu, Renderer};
 use punos::shader::{self, CompiledShader};
+use std::path::PathBuf;
+use std::process::{Command, Output};
 use std::sync::{Mutex, MutexGuard, OnceLock};
 
 pub struct Shared {
@@ -29,9 +31,15 @@ pub fn shared() -> &'static Shared {
     })
 }
 
-/// The renderer, with the shipped shader drawing.
+/// The renderer, with the shipped shader drawing (put back where a test before left another).
 pub fn renderer() -> MutexGuard<'static, Renderer> {
-    let guard = shared().renderer.lock().unwrap_or_else(|p| p.into_inner());
+    let shared = shared();
+    let mut guard = shared.renderer.lock().unwrap_or_else(|p| p.into_inner());
+    if guard.shader().map(|s| &s.hash) != Some(&shared.shader.hash) {
+        guard
+            .set_shader(&shared.shader)
+            .expect("shader builds on the GPU");
+    }
     guard
 }
 
@@ -44,4 +52,39 @@ pub fn with_library_edit(module: &str, from: &str, to: &str) -> CompiledShader {
         text: punos::DEFAULT_SHADER.into(),
     };
     shader::compile_files(user, library).unwrap_or_else(|e| panic!("{e:?}"))
+}
+
+/// The `punos` binary run in the checkout with `args`.
+pub fn punos(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_punos"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("punos runs")
+}
+
+/// What a run printed, stdout then stderr.
+pub fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// A scratch path of this test binary.
+pub fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("punos-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// The shipped shader with one line broken; returns its path and the broken line number.
+pub fn broken_shader() -> (PathBuf, usize) {
+    let src =
+        punos::DEFAULT_SHADER.replacen("let r = params.weave.r;", "let r = params.weave.r - ;", 1);
+    let line = src.lines().position(|l| l.contains("r - ;")).unwrap() + 1;
+    let path = temp("broken.wgsl");
+    std::fs::write(&path, src).unwrap();
+    (path, line)
 }

@@ -24,4 +24,5 @@ mod normal_reference;
 mod numerics;
 mod probe;
 mod serve;
+mod validate;
 mod window;
