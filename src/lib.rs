@@ -6,6 +6,7 @@
 //! benchmarks, tests) drives that same path.
 
 pub mod app;
+pub mod bake;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod bench;
 #[cfg(not(target_arch = "wasm32"))]

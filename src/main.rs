@@ -62,6 +62,8 @@ enum Command {
         #[command(flatten)]
         params: ParamArgs,
     },
+    /// Bake the weave into tileable material maps (and a glTF material) in a folder.
+    Bake(cli::bake::BakeArgs),
     /// Evaluate the shader's weave function on the GPU at points from a CSV file.
     Probe {
         /// CSV with header `x,y` (pattern coordinates).
@@ -185,6 +187,7 @@ fn main() -> ExitCode {
         Command::App(args) => cli::app::run(args),
         Command::Validate { file, format } => return cli::validate::run(&file, format),
         Command::Check(args) => return cli::check::run(&args),
+        Command::Bake(args) => cli::bake::run(&args),
         Command::Render {
             from,
             mesh,

@@ -140,6 +140,73 @@ pub fn encode_png_with(
     Ok(out)
 }
 
+/// A PNG encoder of `color` and `depth` with `meta` (and `extra`) in iTXt chunks; `srgb`
+/// marks the pixels as sRGB colour (a normal or height map is data, not colour).
+fn encoder_with_meta<W: std::io::Write>(
+    out: W,
+    meta: &ShotMetadata,
+    color: png::ColorType,
+    depth: png::BitDepth,
+    srgb: bool,
+    extra: &[(&str, String)],
+) -> Result<png::Encoder<'static, W>, SceneFileError> {
+    let mut encoder = png::Encoder::new(out, meta.width, meta.height);
+    encoder.set_color(color);
+    encoder.set_depth(depth);
+    if srgb {
+        encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+    }
+    let json = serde_json::to_string(&ShotMetadata {
+        scene: tidy(&meta.scene),
+        ..meta.clone()
+    })
+    .expect("metadata serialises");
+    encoder
+        .add_itxt_chunk(PNG_KEY.into(), json)
+        .map_err(png_error)?;
+    for (keyword, text) in extra {
+        encoder
+            .add_itxt_chunk(keyword.to_string(), text.clone())
+            .map_err(png_error)?;
+    }
+    encoder
+        .add_text_chunk(
+            "Software".into(),
+            format!("punos {}", env!("CARGO_PKG_VERSION")),
+        )
+        .map_err(png_error)?;
+    Ok(encoder)
+}
+
+/// A material map as PNG (grey or RGB, 8 or 16 bits: 16-bit samples big-endian, as PNG
+/// stores them) carrying `meta` like a screenshot, so `render --from` restores its scene.
+pub fn encode_map_png(
+    meta: &ShotMetadata,
+    channels: usize,
+    sixteen: bool,
+    srgb: bool,
+    data: &[u8],
+) -> Result<Vec<u8>, SceneFileError> {
+    let color = if channels == 1 {
+        png::ColorType::Grayscale
+    } else {
+        png::ColorType::Rgb
+    };
+    let depth = if sixteen {
+        png::BitDepth::Sixteen
+    } else {
+        png::BitDepth::Eight
+    };
+    let mut out = Vec::new();
+    let mut encoder = encoder_with_meta(&mut out, meta, color, depth, srgb, &[])?;
+    // Maps are large and read once: fast deflate, a few percent larger.
+    encoder.set_compression(png::Compression::Fast);
+    let mut writer = encoder.write_header().map_err(png_error)?;
+    writer.write_image_data(data).map_err(png_error)?;
+    writer.finish().map_err(png_error)?;
+    Ok(out)
+}
+
 /// A PNG written frame by frame: one frame for a still, or an animated PNG (looping) that
 /// never holds more than one frame in memory. It carries `meta` like a still.
 pub struct PngFrames<W: std::io::Write> {
@@ -159,33 +226,18 @@ impl<W: std::io::Write> PngFrames<W> {
         animation: Option<(u32, u16)>,
         extra: &[(&str, String)],
     ) -> Result<PngFrames<W>, SceneFileError> {
-        let mut encoder = png::Encoder::new(out, meta.width, meta.height);
-        encoder.set_color(png::ColorType::Rgba);
-        encoder.set_depth(png::BitDepth::Eight);
-        encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+        let mut encoder = encoder_with_meta(
+            out,
+            meta,
+            png::ColorType::Rgba,
+            png::BitDepth::Eight,
+            true,
+            extra,
+        )?;
         if let Some((frames, ms)) = animation {
             encoder.set_animated(frames, 0).map_err(png_error)?;
             encoder.set_frame_delay(ms, 1000).map_err(png_error)?;
         }
-        let json = serde_json::to_string(&ShotMetadata {
-            scene: tidy(&meta.scene),
-            ..meta.clone()
-        })
-        .expect("metadata serialises");
-        encoder
-            .add_itxt_chunk(PNG_KEY.into(), json)
-            .map_err(png_error)?;
-        for (keyword, text) in extra {
-            encoder
-                .add_itxt_chunk(keyword.to_string(), text.clone())
-                .map_err(png_error)?;
-        }
-        encoder
-            .add_text_chunk(
-                "Software".into(),
-                format!("punos {}", env!("CARGO_PKG_VERSION")),
-            )
-            .map_err(png_error)?;
         Ok(PngFrames {
             writer: encoder.write_header().map_err(png_error)?,
             size: (meta.width, meta.height),

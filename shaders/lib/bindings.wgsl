@@ -116,7 +116,8 @@ struct Frame {
     // up to 1.6e12 repeats, more than an f32 reduction of the offset could keep.
     offset_cycles: vec4<f32>,
     // x, y: the weave's threads per repeat along x and y (`@pattern threads=`); z: the plain
-    // weave's roundness (`@pattern roundness=`), which its analytic filter reads; w: unused.
+    // weave's roundness (`@pattern roundness=`), which its analytic filter reads; w: the
+    // repeats one side of a material map spans, for the textured path (0 elsewhere).
     pattern: vec4<f32>,
 }
 

@@ -57,19 +57,29 @@ fn light_terms(nb: vec3<f32>, light: Light, yarn: vec3<f32>, highlight: bool) ->
     return terms;
 }
 
+// How much of the sky and the light reaches a point of this height: the grooves (height 0)
+// see less than the crowns.
+fn groove_light(height: f32) -> f32 {
+    if groove_occlusion {
+        return mix(1.0 - params.occlusion_strength, 1.0, height);
+    }
+    return 1.0;
+}
+
 // The colour of material m under (averaged) light terms.
 fn shade(terms: vec3<f32>, m: Material, light: Light) -> vec3<f32> {
-    var light_in = params.ambient + frame.light.w * terms.x;
-    if groove_occlusion {
-        // The grooves (height 0) see less of the sky and of the light than the crowns.
-        light_in *= mix(1.0 - params.occlusion_strength, 1.0, m.height);
-    }
-    var colour = m.albedo * light_in;
+    return shade_lit(terms, m.albedo, groove_light(m.height), light);
+}
+
+// The colour of `albedo` under light terms, the light reduced to `occlusion`.
+fn shade_lit(terms: vec3<f32>, albedo: vec3<f32>, occlusion: f32, light: Light) -> vec3<f32> {
+    let light_in = (params.ambient + frame.light.w * terms.x) * occlusion;
+    var colour = albedo * light_in;
     if blinn_phong {
         colour += vec3<f32>(params.specular * terms.y * light.lit);
     }
     if yarn_sheen {
-        colour += m.albedo * (params.aniso_strength * terms.z * light.lit);
+        colour += albedo * (params.aniso_strength * terms.z * light.lit);
     }
     return colour;
 }

@@ -2,6 +2,7 @@
 //! with, the GPU, the error line.
 
 pub mod app;
+pub mod bake;
 pub mod bench;
 pub mod check;
 pub mod probe;

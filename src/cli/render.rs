@@ -27,7 +27,7 @@ pub struct TurntableArgs {
 /// The shader a scene file is drawn with where no `--shader` is given: the shipped weave it
 /// names (its file in this checkout where there is one, else the copy built in), or the
 /// default weave file.
-fn shader_for_scene(path: &Path) -> Result<CompiledShader> {
+pub(super) fn shader_for_scene(path: &Path) -> Result<CompiledShader> {
     let Some(pattern) = super::scene_pattern(path)? else {
         return load_shader(&ShaderArg::default());
     };

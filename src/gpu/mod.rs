@@ -1,6 +1,7 @@
 //! GPU side: device setup, the renderer and its pipelines, read-back, the probe, frame timing
 //! and the errors.
 
+pub mod bake;
 mod error;
 mod frame;
 mod meshes;

@@ -2,6 +2,7 @@
 //! a depth and stencil buffer, and reads pictures back. The window, screenshots, tests,
 //! benchmarks and the web build all use it.
 
+use super::bake::ShaderParts;
 use super::error::{BuildError, RenderError};
 use super::frame::{TileWindow, MAX_PICTURE_SIDE};
 use super::meshes::MeshStore;
@@ -722,6 +723,28 @@ impl Renderer {
     /// Whether [`Renderer::render_timed`] reports GPU time on this device.
     pub fn has_gpu_timer(&self) -> bool {
         self.timer.is_some()
+    }
+
+    /// What a pass of the drawing shader's own entry points (the bake, the textured path)
+    /// builds its pipelines from and binds, with the uniforms written for `scene` and `frame`.
+    pub(super) fn shader_parts(
+        &mut self,
+        scene: &Scene,
+        frame: &super::FrameUniform,
+    ) -> Result<ShaderParts<'_>, RenderError> {
+        let active = self.active.as_ref().ok_or(RenderError::NoShader)?;
+        self.queue
+            .write_buffer(&self.frame, 0, bytemuck::bytes_of(frame));
+        self.queue.write_buffer(
+            &active.params,
+            0,
+            &active.shader.layout.encode(&scene.params),
+        );
+        Ok(ShaderParts {
+            module: &active.module,
+            uniforms_layout: &self.uniforms_layout,
+            uniforms: &active.bind_group,
+        })
     }
 
     /// The plain weave's check pipeline (built on first use) and what it binds.

@@ -13,117 +13,131 @@ pub struct TriangleMesh {
     pub indices: Vec<u32>,
 }
 
-/// The mesh as a `.glb`: one buffer, one view per attribute, one node.
-pub fn glb(mesh: &TriangleMesh) -> Vec<u8> {
-    let mut bin: Vec<u8> = Vec::new();
-    let mut views = Vec::new();
-    let mut accessors = Vec::new();
-    let mut attributes = serde_json::Map::new();
-    let mut push = |bin: &mut Vec<u8>,
-                    bytes: &[u8],
-                    count: usize,
-                    kind: &str,
-                    component: u32,
-                    target: u32,
-                    bounds: Option<([f32; 3], [f32; 3])>| {
-        while !bin.len().is_multiple_of(4) {
-            bin.push(0);
+/// The binary buffer of a glTF document and the views and accessors into it, built one
+/// primitive at a time.
+#[derive(Default)]
+pub struct GltfBuffer {
+    pub bin: Vec<u8>,
+    pub views: Vec<serde_json::Value>,
+    pub accessors: Vec<serde_json::Value>,
+}
+
+const FLOAT: u32 = 5126;
+const ARRAY: u32 = 34962;
+
+impl GltfBuffer {
+    /// Appends `bytes` as a view (4-byte aligned) with one accessor over it; its index.
+    fn push(
+        &mut self,
+        bytes: &[u8],
+        count: usize,
+        kind: &str,
+        component: u32,
+        target: u32,
+        bounds: Option<([f32; 3], [f32; 3])>,
+    ) -> usize {
+        while !self.bin.len().is_multiple_of(4) {
+            self.bin.push(0);
         }
-        views.push(json!({
-            "buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len(), "target": target
+        self.views.push(json!({
+            "buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len(), "target": target
         }));
-        bin.extend_from_slice(bytes);
+        self.bin.extend_from_slice(bytes);
         let mut accessor = json!({
-            "bufferView": views.len() - 1, "componentType": component, "count": count, "type": kind
+            "bufferView": self.views.len() - 1, "componentType": component, "count": count, "type": kind
         });
         if let Some((lo, hi)) = bounds {
             accessor["min"] = json!(lo);
             accessor["max"] = json!(hi);
         }
-        accessors.push(accessor);
-        accessors.len() - 1
-    };
-    const FLOAT: u32 = 5126;
-    const ARRAY: u32 = 34962;
-    let (lo, hi) = mesh.positions.iter().fold(
-        ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]),
-        |(lo, hi), p| {
-            (
-                [lo[0].min(p[0]), lo[1].min(p[1]), lo[2].min(p[2])],
-                [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])],
-            )
-        },
-    );
-    let n = mesh.positions.len();
-    let a = push(
-        &mut bin,
-        bytemuck::cast_slice(&mesh.positions),
-        n,
-        "VEC3",
-        FLOAT,
-        ARRAY,
-        Some((lo, hi)),
-    );
-    attributes.insert("POSITION".into(), json!(a));
-    if let Some(normals) = &mesh.normals {
-        let a = push(
-            &mut bin,
-            bytemuck::cast_slice(normals),
+        self.accessors.push(accessor);
+        self.accessors.len() - 1
+    }
+
+    /// The mesh's attributes and indices appended; the glTF primitive that reads them.
+    pub fn primitive(&mut self, mesh: &TriangleMesh) -> serde_json::Value {
+        let (lo, hi) = mesh.positions.iter().fold(
+            ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]),
+            |(lo, hi), p| {
+                (
+                    [lo[0].min(p[0]), lo[1].min(p[1]), lo[2].min(p[2])],
+                    [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])],
+                )
+            },
+        );
+        let n = mesh.positions.len();
+        let mut attributes = serde_json::Map::new();
+        let position = self.push(
+            bytemuck::cast_slice(&mesh.positions),
             n,
             "VEC3",
             FLOAT,
             ARRAY,
+            Some((lo, hi)),
+        );
+        attributes.insert("POSITION".into(), json!(position));
+        let optional: [(&str, Option<&[u8]>, &str); 3] = [
+            (
+                "NORMAL",
+                mesh.normals.as_deref().map(bytemuck::cast_slice),
+                "VEC3",
+            ),
+            (
+                "TANGENT",
+                mesh.tangents.as_deref().map(bytemuck::cast_slice),
+                "VEC4",
+            ),
+            (
+                "TEXCOORD_0",
+                mesh.uvs.as_deref().map(bytemuck::cast_slice),
+                "VEC2",
+            ),
+        ];
+        for (name, bytes, kind) in optional {
+            if let Some(bytes) = bytes {
+                let a = self.push(bytes, n, kind, FLOAT, ARRAY, None);
+                attributes.insert(name.into(), json!(a));
+            }
+        }
+        let indices = self.push(
+            bytemuck::cast_slice(&mesh.indices),
+            mesh.indices.len(),
+            "SCALAR",
+            5125,
+            34963,
             None,
         );
-        attributes.insert("NORMAL".into(), json!(a));
+        json!({ "attributes": attributes, "indices": indices, "mode": 4 })
     }
-    if let Some(tangents) = &mesh.tangents {
-        let a = push(
-            &mut bin,
-            bytemuck::cast_slice(tangents),
-            n,
-            "VEC4",
-            FLOAT,
-            ARRAY,
-            None,
-        );
-        attributes.insert("TANGENT".into(), json!(a));
+
+    /// The buffer padded to 4 bytes.
+    pub fn finish(mut self) -> Self {
+        while !self.bin.len().is_multiple_of(4) {
+            self.bin.push(0);
+        }
+        self
     }
-    if let Some(uvs) = &mesh.uvs {
-        let a = push(
-            &mut bin,
-            bytemuck::cast_slice(uvs),
-            n,
-            "VEC2",
-            FLOAT,
-            ARRAY,
-            None,
-        );
-        attributes.insert("TEXCOORD_0".into(), json!(a));
-    }
-    let indices = push(
-        &mut bin,
-        bytemuck::cast_slice(&mesh.indices),
-        mesh.indices.len(),
-        "SCALAR",
-        5125,
-        34963,
-        None,
-    );
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
-    }
+}
+
+/// The mesh as a `.glb`: one buffer, one view per attribute, one node.
+pub fn glb(mesh: &TriangleMesh) -> Vec<u8> {
+    let mut buffer = GltfBuffer::default();
+    let primitive = buffer.primitive(mesh);
+    let buffer = buffer.finish();
     let document = json!({
         "asset": { "version": "2.0", "generator": "punos" },
         "scene": 0,
         "scenes": [{ "nodes": [0] }],
         "nodes": [{ "mesh": 0 }],
-        "meshes": [{ "primitives": [{ "attributes": attributes, "indices": indices, "mode": 4 }] }],
-        "buffers": [{ "byteLength": bin.len() }],
-        "bufferViews": views,
-        "accessors": accessors,
+        "meshes": [{ "primitives": [primitive] }],
+        "buffers": [{ "byteLength": buffer.bin.len() }],
+        "bufferViews": buffer.views,
+        "accessors": buffer.accessors,
     });
-    glb_container(&serde_json::to_vec(&document).expect("serialises"), &bin)
+    glb_container(
+        &serde_json::to_vec(&document).expect("serialises"),
+        &buffer.bin,
+    )
 }
 
 /// A GLB container of a JSON chunk and a BIN chunk, each padded to 4 bytes.

@@ -16,7 +16,7 @@ pub struct SourceFile {
 
 /// The library modules, by role, in the order they are composed after the user's file (the
 /// files of [`punos_files::LIBRARY_FILES`], as built into punos).
-pub const LIBRARY: [(&str, &str); 8] = [
+pub const LIBRARY: [(&str, &str); 9] = [
     (
         "shaders/lib/bindings.wgsl",
         include_str!("../../shaders/lib/bindings.wgsl"),
@@ -48,6 +48,10 @@ pub const LIBRARY: [(&str, &str); 8] = [
     (
         "shaders/lib/entry.wgsl",
         include_str!("../../shaders/lib/entry.wgsl"),
+    ),
+    (
+        "shaders/lib/bake.wgsl",
+        include_str!("../../shaders/lib/bake.wgsl"),
     ),
 ];
 

@@ -200,6 +200,9 @@ fn entry_inputs(
     out
 }
 
+/// `bake_vertex`'s one input: the tile (side, repeats, first row, rows).
+pub const BAKE_ATTRIBUTES: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![0 => Float32x4];
+
 /// One band of the plain weave's check (`check_vertex`), an instance: a footprint and the
 /// rows of the target it fills.
 #[repr(C)]
@@ -231,6 +234,7 @@ fn check_vertex_inputs(program: &Composed, module: &naga::Module) -> Vec<Diagnos
         ("vs_plain", plain),
         ("vs_main", full),
         ("check_vertex", CheckBand::ATTRIBUTES.to_vec()),
+        ("bake_vertex", BAKE_ATTRIBUTES.to_vec()),
     ] {
         let Some(entry) = module.entry_points.iter().find(|e| e.name == name) else {
             continue;

@@ -13,7 +13,7 @@ mod reflect;
 pub mod strip;
 
 pub use compose::{Composed, SourceFile};
-pub use contract::CheckBand;
+pub use contract::{CheckBand, BAKE_ATTRIBUTES};
 pub use diagnostics::Diagnostic;
 pub use params::{
     EffectField, ParamError, ParamField, ParamKind, ParamLayout, ParamValue, ParamValues,
@@ -27,8 +27,9 @@ use sha2::{Digest, Sha256};
 /// vertex stage for effect sets that need no tangent frame (it reads no tangents);
 /// `fs_depth` and `fs_classify` begin the split draw (see [`PATH_OVERRIDE`]);
 /// `check_vertex` and `check_plain_weave` draw the comparison of the loaded pattern with the
-/// plain weave's analytic filter.
-pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 8] = [
+/// plain weave's analytic filter; `bake_vertex`, `bake_surface` and `bake_colour` bake the
+/// material maps, `fs_textured` draws them back.
+pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 12] = [
     ("vs_main", naga::ShaderStage::Vertex),
     ("vs_plain", naga::ShaderStage::Vertex),
     ("fs_main", naga::ShaderStage::Fragment),
@@ -37,6 +38,10 @@ pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 8] = [
     ("probe", naga::ShaderStage::Compute),
     ("check_vertex", naga::ShaderStage::Vertex),
     ("check_plain_weave", naga::ShaderStage::Fragment),
+    ("bake_vertex", naga::ShaderStage::Vertex),
+    ("bake_surface", naga::ShaderStage::Fragment),
+    ("bake_colour", naga::ShaderStage::Fragment),
+    ("fs_textured", naga::ShaderStage::Fragment),
 ];
 
 /// The entry point that checks the plain weave's analytic filter against the loaded pattern.

@@ -8,6 +8,7 @@ mod common;
 
 mod accuracy;
 mod app;
+mod bake;
 mod cli;
 mod draws;
 mod edits;

@@ -267,11 +267,15 @@ pub fn serve(args: &[String]) -> Result<()> {
 }
 
 /// The browser tests (`tests/browser`, node's test runner driving Debian's Chromium through
-/// playwright-core) against the bundle and the debug `punos` that `cargo test` built.
+/// playwright-core; Khronos' glTF-Validator on baked materials) against the bundle and the
+/// debug `punos` that `cargo test` built.
 pub fn browser_tests(xdg: &Path) -> Result<()> {
     let dist = build()?;
     let dir = root().join("tests/browser");
-    if !dir.join("node_modules/playwright-core").is_dir() {
+    let installed = ["playwright-core", "gltf-validator"]
+        .iter()
+        .all(|m| dir.join("node_modules").join(m).is_dir());
+    if !installed {
         run(Command::new("npm")
             .current_dir(&dir)
             .args(["ci", "--no-audit", "--no-fund"]))?;

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 /// The library's files, in the order they are composed after the weave file.
-pub const LIBRARY_FILES: [&str; 8] = [
+pub const LIBRARY_FILES: [&str; 9] = [
     "bindings.wgsl",
     "waves.wgsl",
     "pattern.wgsl",
@@ -14,6 +14,7 @@ pub const LIBRARY_FILES: [&str; 8] = [
     "draft.wgsl",
     "plain_weave.wgsl",
     "entry.wgsl",
+    "bake.wgsl",
 ];
 
 /// The library beside the weave file `shader`: the folder `lib` next to it

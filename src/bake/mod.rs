@@ -1,0 +1,233 @@
+//! Material maps of the loaded weave: the GPU bake (`gpu::bake`) turned into tileable maps an
+//! engine, Blender or a web viewer reads (`maps`), a glTF 2.0 material that uses them
+//! (`gltf`), and the map set written whole or not at all.
+
+pub mod gltf;
+pub mod maps;
+
+use crate::gpu::bake::{BakeSize, BakeTexel};
+use crate::gpu::{RenderError, Renderer};
+use crate::scene::Scene;
+use crate::scene_file::{SceneFileError, ShotMetadata};
+use crate::shader::CompiledShader;
+use maps::{Look, Map, NormalConvention};
+
+/// The sizes a map may have, in texels a side.
+pub const SIZES: std::ops::RangeInclusive<u32> = 256..=8192;
+/// The repeats one side of a map may span.
+pub const REPEATS: std::ops::RangeInclusive<u32> = 1..=64;
+
+/// What to bake.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BakeOptions {
+    pub size: u32,
+    pub repeats: u32,
+    pub normal: NormalConvention,
+    /// Bits per channel of the normal and height maps: 8 or 16.
+    pub depth: u8,
+    /// Also the glTF material (with the OpenGL normal map, as glTF requires).
+    pub gltf: bool,
+}
+
+impl Default for BakeOptions {
+    fn default() -> Self {
+        BakeOptions {
+            size: 2048,
+            repeats: 1,
+            normal: NormalConvention::Gl,
+            depth: 16,
+            gltf: true,
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum BakeError {
+    #[error("--size {0}: a map is {min}..{max} texels a side", min = SIZES.start(), max = SIZES.end())]
+    Size(u32),
+    #[error("--repeats {0}: a map spans {min}..{max} repeats a side", min = REPEATS.start(), max = REPEATS.end())]
+    Repeats(u32),
+    #[error("--depth {0}: maps have 8 or 16 bits per channel")]
+    Depth(u8),
+    #[error(transparent)]
+    Render(#[from] RenderError),
+    #[error(transparent)]
+    Png(#[from] SceneFileError),
+    #[error("{0}: {1}")]
+    Io(std::path::PathBuf, std::io::Error),
+}
+
+impl BakeOptions {
+    pub fn check(&self) -> Result<(), BakeError> {
+        if !SIZES.contains(&self.size) {
+            return Err(BakeError::Size(self.size));
+        }
+        if !REPEATS.contains(&self.repeats) {
+            return Err(BakeError::Repeats(self.repeats));
+        }
+        if ![8, 16].contains(&self.depth) {
+            return Err(BakeError::Depth(self.depth));
+        }
+        Ok(())
+    }
+
+    /// The maps this bake writes, in order.
+    pub fn maps(&self) -> Vec<Map> {
+        let mut maps = vec![Map::BaseColor, Map::Normal(self.normal)];
+        if self.gltf && self.normal != NormalConvention::Gl {
+            maps.push(Map::Normal(NormalConvention::Gl));
+        }
+        maps.extend([Map::Height, Map::Roughness, Map::Occlusion, Map::Orm]);
+        maps
+    }
+
+    fn sixteen(&self, map: Map) -> bool {
+        self.depth == 16 && matches!(map, Map::Normal(_) | Map::Height)
+    }
+}
+
+/// A baked map set: each file's name and bytes, in the order written.
+pub struct MapSet {
+    pub files: Vec<(String, Vec<u8>)>,
+}
+
+/// The scene's look, as the maps need it.
+pub fn look(shader: &CompiledShader, scene: &Scene) -> Look {
+    let param =
+        |name: &str, default: f32| shader.layout.float(&scene.params, name).unwrap_or(default);
+    Look {
+        bump: param("bump", 1.0),
+        shininess: param("shininess", 48.0),
+    }
+}
+
+/// Bakes every texel of `scene`'s pattern into one side x side level (row-major, row 0 the
+/// map's top): for tests, mips and the textured path, where the map is small enough to hold.
+pub fn bake_texels(
+    renderer: &mut Renderer,
+    scene: &Scene,
+    side: u32,
+    repeats: u32,
+) -> Result<Vec<BakeTexel>, RenderError> {
+    let mut texels = Vec::with_capacity((side * side) as usize);
+    renderer.bake(scene, BakeSize { side, repeats }, &mut |_, tile| {
+        texels.extend_from_slice(tile)
+    })?;
+    Ok(texels)
+}
+
+/// Bakes the maps of `scene` with `options`: every map's texels filled tile by tile as the
+/// GPU gives them (`progress(rows done, rows)`), then encoded with the scene in each file.
+pub fn bake(
+    renderer: &mut Renderer,
+    shader: &CompiledShader,
+    scene: &Scene,
+    options: &BakeOptions,
+    progress: &mut dyn FnMut(u32, u32),
+) -> Result<MapSet, BakeError> {
+    options.check()?;
+    let side = options.size;
+    let look = look(shader, scene);
+    let maps = options.maps();
+    let mut pixels: Vec<Vec<u8>> = maps
+        .iter()
+        .map(|m| {
+            let bytes = if options.sixteen(*m) { 2 } else { 1 };
+            vec![0u8; side as usize * side as usize * m.channels().0 * bytes]
+        })
+        .collect();
+    renderer.bake(
+        scene,
+        BakeSize {
+            side,
+            repeats: options.repeats,
+        },
+        &mut |first, tile| {
+            for (map, out) in maps.iter().zip(pixels.iter_mut()) {
+                let (channels, _) = map.channels();
+                let sixteen = options.sixteen(*map);
+                let stride = channels * if sixteen { 2 } else { 1 };
+                let start = first as usize * side as usize * stride;
+                for (i, t) in tile.iter().enumerate() {
+                    let v = map.values(&look, t);
+                    let at = start + i * stride;
+                    for (c, v) in v.iter().take(channels).enumerate() {
+                        if sixteen {
+                            let q = (v * 65535.0).round() as u16;
+                            out[at + 2 * c..at + 2 * c + 2].copy_from_slice(&q.to_be_bytes());
+                        } else {
+                            out[at + c] = (v * 255.0).round() as u8;
+                        }
+                    }
+                }
+            }
+            progress(first + (tile.len() as u32 / side), side);
+        },
+    )?;
+    let meta = ShotMetadata {
+        scene: scene.clone(),
+        shader_hash: shader.hash.clone(),
+        width: side,
+        height: side,
+        drawn: Vec::new(),
+    };
+    let mut files = Vec::new();
+    for (map, data) in maps.iter().zip(&pixels) {
+        let (channels, srgb) = map.channels();
+        let png =
+            crate::scene_file::encode_map_png(&meta, channels, options.sixteen(*map), srgb, data)?;
+        files.push((map.file().to_string(), png));
+    }
+    if options.gltf {
+        files.extend(gltf::material(shader, scene, options));
+    }
+    Ok(MapSet { files })
+}
+
+impl MapSet {
+    /// Writes the set into `dir` whole or not at all: into a folder beside it first, then
+    /// each file moved into place (a failure before the moves leaves `dir` as it was).
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn write(&self, dir: &std::path::Path) -> Result<(), BakeError> {
+        use std::path::PathBuf;
+        let io = |p: &std::path::Path| {
+            let p: PathBuf = p.to_path_buf();
+            move |e| BakeError::Io(p, e)
+        };
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+        let name = dir
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let staging = dir.with_file_name(format!(".{name}.punos-bake-{}", std::process::id()));
+        let result = (|| {
+            std::fs::create_dir_all(&staging).map_err(io(&staging))?;
+            for (file, bytes) in &self.files {
+                let path = staging.join(file);
+                std::fs::write(&path, bytes).map_err(io(&path))?;
+            }
+            for (file, _) in &self.files {
+                let path = dir.join(file);
+                std::fs::rename(staging.join(file), &path).map_err(io(&path))?;
+            }
+            Ok(())
+        })();
+        let _ = std::fs::remove_dir_all(&staging);
+        result
+    }
+
+    /// The set as one zip (what the web page downloads).
+    pub fn zip(&self) -> Vec<u8> {
+        use std::io::Write;
+        let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+        // PNGs are compressed already.
+        let stored = zip::write::SimpleFileOptions::default()
+            .compression_method(zip::CompressionMethod::Stored);
+        for (file, bytes) in &self.files {
+            zip.start_file(file.as_str(), stored)
+                .expect("a zip in memory");
+            zip.write_all(bytes).expect("a zip in memory");
+        }
+        zip.finish().expect("a zip in memory").into_inner()
+    }
+}

@@ -1,0 +1,224 @@
+//! The bake of material maps on the GPU: the shader's `bake_surface` and `bake_colour` drawn
+//! over tiles of rows of a square map into float targets, each tile read back in turn.
+
+use super::error::RenderError;
+use super::pipeline::{pipeline_layout, scope_error};
+use super::readback::TextureReadback;
+use super::renderer::Renderer;
+use super::FrameUniform;
+use crate::scene::Scene;
+use crate::shader::BAKE_ATTRIBUTES;
+use wgpu::util::DeviceExt;
+
+/// What a pass of the shader's own entry points builds on ([`Renderer::shader_parts`]).
+pub(super) struct ShaderParts<'a> {
+    pub module: &'a wgpu::ShaderModule,
+    pub uniforms_layout: &'a wgpu::BindGroupLayout,
+    pub uniforms: &'a wgpu::BindGroup,
+}
+
+/// One texel of a baked map: averages over its footprint.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BakeTexel {
+    /// In [0, 1].
+    pub height: f32,
+    /// Per pattern unit (world unit) along x and y.
+    pub gradient: [f32; 2],
+    /// The grooves' occlusion (1: none).
+    pub occlusion: f32,
+    /// The gradient's second moments: xx, xy, yy.
+    pub second: [f32; 3],
+    /// The warp's share on top.
+    pub warp: f32,
+    /// Linear.
+    pub albedo: [f32; 3],
+}
+
+/// A map to bake: its side in texels and the repeats of the pattern one side spans.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BakeSize {
+    pub side: u32,
+    pub repeats: u32,
+}
+
+/// The bake's targets: 32-bit floats, two for the surface pass (the 32 bytes a sample may
+/// have everywhere), one for the colour.
+const BAKE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
+
+/// Bytes of one read-back buffer at most (three per tile).
+const TILE_BYTES: u64 = 64 << 20;
+
+impl Renderer {
+    /// Rows of a `side`-wide map one tile holds here.
+    pub fn bake_tile_rows(&self, side: u32) -> u32 {
+        let limit = self.device().limits().max_buffer_size.min(TILE_BYTES);
+        ((limit / (side.max(1) as u64 * 16)) as u32).clamp(1, side.max(1))
+    }
+
+    /// Bakes `scene`'s pattern into a map of `size`, tile by tile: `on_tile(first_row,
+    /// texels)` with each tile's rows in order, row-major, row 0 the map's top.
+    pub fn bake(
+        &mut self,
+        scene: &Scene,
+        size: BakeSize,
+        on_tile: &mut dyn FnMut(u32, &[BakeTexel]),
+    ) -> Result<(), RenderError> {
+        let max = self.device().limits().max_texture_dimension_2d;
+        if size.side == 0 || size.side > max {
+            return Err(RenderError::Size(format!(
+                "a map {} texels wide: this adapter draws 1..{max} in one row",
+                size.side
+            )));
+        }
+        let shader = self.shader().ok_or(RenderError::NoShader)?.clone();
+        let (device, queue) = (self.device().clone(), self.queue().clone());
+        let frame = FrameUniform::new(scene, &shader, 1.0, [None, None]);
+        let constants = shader.layout.constants(&scene.effects);
+        let constants: Vec<(&str, f64)> = constants.iter().map(|(n, v)| (n.as_str(), *v)).collect();
+        let rows_per_tile = self.bake_tile_rows(size.side);
+        let parts = self.shader_parts(scene, &frame)?;
+        let layout = pipeline_layout(&device, &[parts.uniforms_layout]);
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let surface = bake_pipeline(
+            &device,
+            &layout,
+            parts.module,
+            "bake_surface",
+            2,
+            &constants,
+        );
+        let colour = bake_pipeline(&device, &layout, parts.module, "bake_colour", 1, &constants);
+        if let Some(e) = scope_error(scope) {
+            return Err(RenderError::Wgpu(e));
+        }
+        let uniforms = parts.uniforms.clone();
+        let mut first = 0;
+        while first < size.side {
+            let rows = rows_per_tile.min(size.side - first);
+            let tile = [
+                size.side as f32,
+                size.repeats as f32,
+                first as f32,
+                rows as f32,
+            ];
+            let instance = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("bake tile"),
+                contents: bytemuck::cast_slice(&tile),
+                usage: wgpu::BufferUsages::VERTEX,
+            });
+            let extent = [size.side, rows];
+            let targets: Vec<wgpu::Texture> = (0..3)
+                .map(|_| {
+                    super::texture_2d(
+                        &device,
+                        "bake target",
+                        extent,
+                        BAKE_FORMAT,
+                        wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+                        &[],
+                    )
+                })
+                .collect();
+            let views: Vec<wgpu::TextureView> = targets
+                .iter()
+                .map(|t| t.create_view(&Default::default()))
+                .collect();
+            let mut encoder = device.create_command_encoder(&Default::default());
+            for (pipeline, views) in [(&surface, &views[..2]), (&colour, &views[2..])] {
+                let attachments: Vec<Option<wgpu::RenderPassColorAttachment>> = views
+                    .iter()
+                    .map(|view| {
+                        Some(wgpu::RenderPassColorAttachment {
+                            view,
+                            resolve_target: None,
+                            depth_slice: None,
+                            ops: wgpu::Operations {
+                                load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                                store: wgpu::StoreOp::Store,
+                            },
+                        })
+                    })
+                    .collect();
+                let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("bake"),
+                    color_attachments: &attachments,
+                    ..Default::default()
+                });
+                pass.set_pipeline(pipeline);
+                pass.set_bind_group(0, &uniforms, &[]);
+                pass.set_vertex_buffer(0, instance.slice(..));
+                pass.draw(0..6, 0..1);
+            }
+            let readbacks = targets
+                .iter()
+                .map(|t| TextureReadback::copy(&device, &mut encoder, t, BAKE_FORMAT, extent))
+                .collect::<Result<Vec<_>, _>>()?;
+            queue.submit([encoder.finish()]);
+            let mut values = Vec::with_capacity(3);
+            for readback in readbacks {
+                values.push(bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(
+                    &readback.read(&device)?,
+                ));
+            }
+            let texels: Vec<BakeTexel> = (0..values[0].len())
+                .map(|i| {
+                    let (s, m, c) = (values[0][i], values[1][i], values[2][i]);
+                    BakeTexel {
+                        height: s[0],
+                        gradient: [s[1], s[2]],
+                        occlusion: s[3],
+                        second: [m[0], m[1], m[2]],
+                        warp: m[3],
+                        albedo: [c[0], c[1], c[2]],
+                    }
+                })
+                .collect();
+            on_tile(first, &texels);
+            first += rows;
+        }
+        Ok(())
+    }
+}
+
+/// The pipeline of bake entry point `entry` with `targets` float targets.
+fn bake_pipeline(
+    device: &wgpu::Device,
+    layout: &wgpu::PipelineLayout,
+    module: &wgpu::ShaderModule,
+    entry: &str,
+    targets: usize,
+    constants: &[(&str, f64)],
+) -> wgpu::RenderPipeline {
+    let options = wgpu::PipelineCompilationOptions {
+        constants,
+        ..Default::default()
+    };
+    let instance = [Some(wgpu::VertexBufferLayout {
+        array_stride: 16,
+        step_mode: wgpu::VertexStepMode::Instance,
+        attributes: &BAKE_ATTRIBUTES,
+    })];
+    let formats: Vec<Option<wgpu::ColorTargetState>> =
+        (0..targets).map(|_| Some(BAKE_FORMAT.into())).collect();
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(entry),
+        layout: Some(layout),
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some("bake_vertex"),
+            compilation_options: options.clone(),
+            buffers: &instance,
+        },
+        primitive: Default::default(),
+        depth_stencil: None,
+        multisample: Default::default(),
+        fragment: Some(wgpu::FragmentState {
+            module,
+            entry_point: Some(entry),
+            compilation_options: options,
+            targets: &formats,
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}

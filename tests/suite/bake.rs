@@ -1,0 +1,241 @@
+//! Material maps: the GPU bake against an f64 brute force of the seed's own formula over
+//! each texel, every map tiling for every shipped weave, the CLI's refusals leaving nothing
+//! behind, and a map restoring its scene.
+
+use super::common::{punos, renderer, temp, text};
+use punos::bake::{self, maps};
+use punos::gpu::bake::BakeTexel;
+use punos::scene::Scene;
+use punos::shader;
+use punos::weave::{weave_sample, WeaveParams};
+
+/// The texels of `scene` baked with `pattern`'s weave file.
+fn texels(source: &str, scene: &Scene, side: u32, repeats: u32) -> Vec<BakeTexel> {
+    let shader = shader::compile("weave.wgsl", source).unwrap();
+    let mut r = renderer();
+    r.set_shader(&shader).unwrap();
+    bake::bake_texels(&mut r, scene, side, repeats).unwrap()
+}
+
+/// The bake averages the pattern over each texel: held to an f64 midpoint rule of 32 x 32
+/// points per texel of the seed's formula (`weave::weave_sample`, written apart from the
+/// shader), row 0 the map's top, at both ends of the roundness.
+#[test]
+fn each_texel_is_the_average_of_the_seed_over_its_footprint() {
+    for r_value in [0.0, 1.0, 100.0] {
+        let shader = shader::compile("weave.wgsl", punos::DEFAULT_SHADER).unwrap();
+        let mut scene = Scene::default();
+        scene
+            .set_text(&shader.layout, "r", &r_value.to_string())
+            .unwrap();
+        // Three repeats over 64 texels: jump lines cross texels (at 21.3 texels a repeat).
+        let (side, repeats) = (64u32, 3u32);
+        let baked = texels(punos::DEFAULT_SHADER, &scene, side, repeats);
+        let p = WeaveParams::of(&scene.params, &shader.layout);
+        let k = [
+            p.da_dx() / std::f64::consts::TAU,
+            p.de_dy() / std::f64::consts::TAU,
+        ];
+        let per_texel = repeats as f64 / side as f64;
+        let (mut worst_h, mut worst_g) = (0.0f64, 0.0f64);
+        let mut mean_h = 0.0;
+        for j in 0..side as usize {
+            for i in 0..side as usize {
+                let n = 32;
+                let mut sum = [0.0; 3];
+                for b in 0..n {
+                    for a in 0..n {
+                        let tx = (i as f64 + (a as f64 + 0.5) / n as f64) * per_texel;
+                        let ty =
+                            repeats as f64 - (j as f64 + (b as f64 + 0.5) / n as f64) * per_texel;
+                        let s = weave_sample(tx / k[0], ty / k[1], &p);
+                        for c in 0..3 {
+                            sum[c] += s[c] / (n * n) as f64;
+                        }
+                    }
+                }
+                let t = &baked[j * side as usize + i];
+                worst_h = worst_h.max((t.height as f64 - sum[0]).abs());
+                let scale = k[0].max(k[1]) * std::f64::consts::TAU;
+                worst_g = worst_g.max((t.gradient[0] as f64 - sum[1]).abs() / scale);
+                worst_g = worst_g.max((t.gradient[1] as f64 - sum[2]).abs() / scale);
+                mean_h += (t.height as f64 - sum[0]).abs() / (side * side) as f64;
+            }
+        }
+        eprintln!("r {r_value}: height worst {worst_h:.2e} mean {mean_h:.2e}, gradient worst {worst_g:.2e} of 2 pi k");
+        // A texel on a jump line: 34 lattice points against 1,024 grid points split it
+        // differently, by up to a few percent of the jump; elsewhere they agree closely.
+        assert!(worst_h < 0.03, "r {r_value}: height off by {worst_h}");
+        assert!(
+            mean_h < 1e-3,
+            "r {r_value}: height off by {mean_h} on average"
+        );
+        assert!(worst_g < 0.05, "r {r_value}: gradient off by {worst_g}");
+    }
+}
+
+/// Every map tiles, for every shipped weave: a map of two repeats is the same one repeat
+/// later (so whole repeats, hence the last column runs on into the first), and the step from
+/// the last column (row) to the first is no larger than the largest step inside the map.
+#[test]
+fn every_map_of_every_shipped_weave_tiles() {
+    for pattern in punos::PATTERNS {
+        let shader = shader::compile(pattern.path, pattern.source).unwrap();
+        let mut scene = Scene::default();
+        // The threads' tints repeat with the map, not with the weave's repeat.
+        scene
+            .set_text(&shader.layout, "thread_colors", "off")
+            .unwrap();
+        let side = 128usize;
+        let baked = texels(pattern.source, &scene, side as u32, 2);
+        let look = bake::look(&shader, &scene);
+        let map_list = [
+            maps::Map::BaseColor,
+            maps::Map::Normal(maps::NormalConvention::Gl),
+            maps::Map::Height,
+            maps::Map::Roughness,
+            maps::Map::Occlusion,
+        ];
+        for map in map_list {
+            let v = |i: usize, j: usize| map.values(&look, &baked[(j % side) * side + i % side]);
+            let diff =
+                |a: [f32; 3], b: [f32; 3]| (0..3).map(|c| (a[c] - b[c]).abs()).fold(0.0, f32::max);
+            let half = side / 2;
+            let (mut periodic, mut off) = (0.0f32, 0usize);
+            let (mut inside, mut across) = (0.0f32, 0.0f32);
+            for j in 0..side {
+                for i in 0..side {
+                    let d = diff(v(i, j), v(i + half, j)).max(diff(v(i, j), v(i, j + half)));
+                    periodic = periodic.max(d);
+                    if d > 2e-3 {
+                        off += 1;
+                    }
+                    let step = diff(v(i, j), v(i + 1, j)).max(diff(v(i, j), v(i, j + 1)));
+                    if i + 1 < side && j + 1 < side {
+                        inside = inside.max(step);
+                    } else {
+                        across = across.max(step);
+                    }
+                }
+            }
+            let name = format!("{} {}", pattern.name, map.file());
+            // Exact but at a crease of a draft (where the warp and the weft are equally high
+            // and the slope switches), where the f32 rounding of the phase one repeat on can
+            // put one of a texel's 34 points on the other side: a few texels, by 1/34 of it.
+            assert!(
+                off * 500 < side * side && periodic < 0.05,
+                "{name}: one repeat later {off} texels differ, by up to {periodic}"
+            );
+            assert!(
+                across <= inside + 2e-3,
+                "{name}: across the edge {across}, inside {inside}"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_cli_bakes_a_set_that_restores_its_scene_and_refuses_bad_input_leaving_nothing() {
+    let out = temp("bake-good");
+    let _ = std::fs::remove_dir_all(&out);
+    let o = punos(&[
+        "bake",
+        "--out",
+        out.to_str().unwrap(),
+        "--size",
+        "256",
+        "--gltf",
+        "--param",
+        "r=0.5",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let mut files: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    files.sort();
+    assert_eq!(
+        files,
+        [
+            "basecolor.png",
+            "geometry.bin",
+            "height.png",
+            "material.gltf",
+            "normal_gl.png",
+            "occlusion.png",
+            "orm.png",
+            "roughness.png",
+        ]
+    );
+    // 16-bit height by default, the scene inside every map.
+    let height = image::open(out.join("height.png")).unwrap();
+    assert_eq!(height.color(), image::ColorType::L16);
+    assert_eq!((height.width(), height.height()), (256, 256));
+    let shot = temp("from-map.png");
+    let o = punos(&[
+        "render",
+        "--from",
+        out.join("normal_gl.png").to_str().unwrap(),
+        "--out",
+        shot.to_str().unwrap(),
+        "--width",
+        "64",
+        "--height",
+        "48",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let meta = punos::scene_file::read_png_metadata(&std::fs::read(&shot).unwrap()).unwrap();
+    let shader = shader::compile("weave.wgsl", punos::DEFAULT_SHADER).unwrap();
+    assert_eq!(shader.layout.float(&meta.scene.params, "r"), Some(0.5));
+
+    let blocker = temp("bake-blocker");
+    std::fs::write(&blocker, "a file where the folder would go").unwrap();
+    let broken = temp("broken-bake.wgsl");
+    std::fs::write(
+        &broken,
+        punos::DEFAULT_SHADER.replace("let r = params.weave.r;", "let r = ;"),
+    )
+    .unwrap();
+    let no_repeat = temp("no-repeat.wgsl");
+    std::fs::write(
+        &no_repeat,
+        punos::DEFAULT_SHADER.replace("// @pattern ", "// pattern "),
+    )
+    .unwrap();
+    let cases: [(&[&str], &str); 7] = [
+        (&["--size", "0"], "--size 0: a map is 256..8192"),
+        (&["--size", "100000"], "--size 100000"),
+        (&["--repeats", "0"], "--repeats 0"),
+        (&["--depth", "12"], "--depth 12"),
+        (&["--shader", broken.to_str().unwrap()], "broken-bake.wgsl:"),
+        (&["--shader", no_repeat.to_str().unwrap()], "@pattern"),
+        (&["--into", blocker.to_str().unwrap()], "bake-blocker"),
+    ];
+    for (args, expected) in cases {
+        let target = temp("bake-refused");
+        let _ = std::fs::remove_dir_all(&target);
+        // `--into DIR`: this case's own folder instead.
+        let out = match args {
+            ["--into", dir] => dir,
+            _ => target.to_str().unwrap(),
+        };
+        let args: &[&str] = if args[0] == "--into" { &[] } else { args };
+        let mut all = vec!["bake", "--out", out];
+        if !args.contains(&"--size") {
+            all.extend(["--size", "256"]);
+        }
+        all.extend_from_slice(args);
+        let o = punos(&all);
+        assert!(!o.status.success(), "{args:?} was accepted");
+        assert!(text(&o).contains(expected), "{args:?}: {}", text(&o));
+        assert!(!target.exists(), "{args:?} left {}", target.display());
+    }
+    // Nothing of a refused bake beside the folders either.
+    let parent = out.parent().unwrap();
+    let staging: Vec<_> = std::fs::read_dir(parent)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains("punos-bake"))
+        .collect();
+    assert!(staging.is_empty(), "{staging:?}");
+}
