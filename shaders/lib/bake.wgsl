@@ -5,7 +5,7 @@
 // texels, drawn in tiles of rows. Each texel is the average over its own footprint (a
 // Fibonacci lattice of BAKE_POINTS points) of the height, the gradient per pattern unit, the
 // gradient's second moments (LEAN mapping: what the texel's detail does to the highlight),
-// the warp's share, the grooves' occlusion and the colour; the host turns them into maps and
+// the unit bumped normal, the warp's share, the grooves' occlusion and the colour; the host turns them into maps and
 // mips (src/bake/). Row 0 is the map's top: pattern y runs up the map, x along it.
 
 // A tile of the map: its side in texels, the repeats it spans, its first row, its rows.
@@ -63,17 +63,30 @@ fn bake_surface(tile: BakeTile) -> BakeSurface {
     return BakeSurface(surface * w, moments * w);
 }
 
-// The colour (linear) over the texel: a pass of its own, as three float targets would pass
-// the 32 bytes a sample may have.
+struct BakeColour {
+    // Linear colour, 1.
+    @location(0) albedo: vec4<f32>,
+    // The mean of the texel's unit bumped normals (tangent space), 0: its direction is the
+    // texel's normal and its length (1 where they all agree) what their spread does to the
+    // diffuse term, which is linear in the normal.
+    @location(1) normal: vec4<f32>,
+}
+
+// The colour and the normals over the texel: a pass of its own, as four float targets would
+// pass the 32 bytes a sample may have.
 @fragment
-fn bake_colour(tile: BakeTile) -> @location(0) vec4<f32> {
+fn bake_colour(tile: BakeTile) -> BakeColour {
+    let k = pattern_frequency();
     var albedo = vec3<f32>(0.0);
+    var normal = vec3<f32>(0.0);
     for (var i = 0u; i < BAKE_POINTS; i++) {
         let c = bake_phase(tile, i);
         let y = weave_pattern(vec2<f32>(c[0].part, c[1].part));
         albedo += albedo_of(c, y.warp, vec2<f32>(0.0));
+        normal += bump_normal(y.slope * k, params.bump);
     }
-    return vec4<f32>(albedo / f32(BAKE_POINTS), 1.0);
+    let w = 1.0 / f32(BAKE_POINTS);
+    return BakeColour(vec4<f32>(albedo * w, 1.0), vec4<f32>(normal * w, 0.0));
 }
 
 // ---------------------------------------------------------------------------------------
@@ -116,10 +129,13 @@ fn fs_textured(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0
     let light = pixel_light(n, tbn, view_dir);
     let uv = map_coordinate(in.pattern);
     let albedo = textureSample(map_base, map_sampler, uv).rgb;
-    let nt = safe_normalize(textureSample(map_normal, map_sampler, uv).xyz * 2.0 - 1.0, vec3<f32>(0.0, 0.0, 1.0));
+    // The map's normal is the mean of unit normals: Lambert, linear in it, takes it as it is;
+    // the highlight takes its direction.
+    let n_mean = textureSample(map_normal, map_sampler, uv).xyz * 2.0 - 1.0;
+    let nt = safe_normalize(n_mean, vec3<f32>(0.0, 0.0, 1.0));
     let orm = textureSample(map_orm, map_sampler, uv);
     let shininess = shininess_of(orm.y);
-    var terms = vec3<f32>(max(dot(nt, light.l), 0.0), 0.0, 0.0);
+    var terms = vec3<f32>(max(dot(n_mean, light.l), 0.0), 0.0, 0.0);
     if blinn_phong {
         // An unnormalised lobe widened over the texel's normals keeps its integral: its
         // peak falls with the shininess.

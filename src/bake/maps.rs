@@ -1,6 +1,11 @@
 //! From baked texels to the maps an engine reads: base colour, tangent-space normal, height,
 //! roughness, occlusion and the packed ORM, and their mip levels from the same moments.
 //!
+//! Normal. The map holds the mean of the texel's unit normals (Toksvig 2005), not the normal of
+//! its mean gradient: across a jump of the weave (the plain weave's rows) the two differ most,
+//! and only the former keeps the diffuse light of the texel (the mean of n.l is the mean n
+//! dotted with l).
+//!
 //! Roughness. punos lights with Blinn-Phong of shininess s; its lobe is close to a Beckmann
 //! distribution of slope variance m^2 = 2 / (s + 2) (Walter et al. 2007). A texel averages
 //! normals whose slopes vary by the covariance C of the bumped gradient inside it (LEAN
@@ -37,12 +42,12 @@ pub struct Look {
 }
 
 impl Look {
-    /// The tangent-space unit normal (OpenGL convention) of the texel's mean bumped
-    /// gradient.
+    /// The texel's tangent-space normal (OpenGL convention): the mean of its unit bumped
+    /// normals, whose direction is the texel's normal and whose length (at most 1) keeps what
+    /// their spread does to the diffuse term (Lambert is linear in the normal); an engine that
+    /// normalises it still gets the direction.
     pub fn normal(&self, t: &BakeTexel) -> [f32; 3] {
-        let (x, y) = (-self.bump * t.gradient[0], -self.bump * t.gradient[1]);
-        let len = (x * x + y * y + 1.0).sqrt();
-        [x / len, y / len, 1.0 / len]
+        t.normal
     }
 
     /// Beckmann's m^2 for the shininess, widened by the bumped gradient's variance inside
@@ -151,6 +156,11 @@ pub fn next_level(level: &[BakeTexel], side: usize) -> Vec<BakeTexel> {
                     mean(&|q| q.albedo[1]),
                     mean(&|q| q.albedo[2]),
                 ],
+                normal: [
+                    mean(&|q| q.normal[0]),
+                    mean(&|q| q.normal[1]),
+                    mean(&|q| q.normal[2]),
+                ],
             };
         }
     }
@@ -161,10 +171,13 @@ pub fn next_level(level: &[BakeTexel], side: usize) -> Vec<BakeTexel> {
 mod tests {
     use super::*;
 
+    /// A texel of one gradient throughout (bump 1): its normal is that gradient's.
     fn texel(gradient: [f32; 2], second: [f32; 3]) -> BakeTexel {
+        let len = (gradient[0] * gradient[0] + gradient[1] * gradient[1] + 1.0).sqrt();
         BakeTexel {
             gradient,
             second,
+            normal: [-gradient[0] / len, -gradient[1] / len, 1.0 / len],
             ..Default::default()
         }
     }
@@ -206,6 +219,12 @@ mod tests {
         let up = next_level(&level, 2);
         assert_eq!(up.len(), 1);
         assert_eq!(up[0].gradient, [0.0, 0.0]);
+        // Its normal points up and is shorter than 1: the two slopes' diffuse light, averaged.
+        let n = up[0].normal;
+        assert!(
+            n[0].abs() < 1e-6 && (n[2] - 0.5f32.sqrt()).abs() < 1e-6,
+            "{n:?}"
+        );
         let look = Look {
             bump: 1.0,
             shininess: 48.0,

@@ -116,6 +116,50 @@ pub fn bake_texels(
     Ok(texels)
 }
 
+/// The textured path's maps of `texels` (a side x side level, row 0 the top) with every
+/// mip level down to 1 x 1, each from its own moments ([`maps::next_level`]): base colour,
+/// the normal map (read back from `convention`, as an engine would read that map) and ORM.
+pub fn map_images(
+    mut texels: Vec<BakeTexel>,
+    side: u32,
+    repeats: u32,
+    look: &Look,
+    convention: NormalConvention,
+) -> crate::gpu::textured::MapImages {
+    let mut levels = Vec::new();
+    let mut level_side = side as usize;
+    loop {
+        let rgba = |map: Map, flip_green: bool| -> Vec<u8> {
+            texels
+                .iter()
+                .flat_map(|t| {
+                    let mut v = map.values(look, t);
+                    if flip_green {
+                        v[1] = 1.0 - v[1];
+                    }
+                    let q = |v: f32| (v.clamp(0.0, 1.0) * 255.0).round() as u8;
+                    [q(v[0]), q(v[1]), q(v[2]), 255]
+                })
+                .collect()
+        };
+        levels.push([
+            rgba(Map::BaseColor, false),
+            rgba(Map::Normal(convention), convention == NormalConvention::Dx),
+            rgba(Map::Orm, false),
+        ]);
+        if level_side == 1 {
+            break;
+        }
+        texels = maps::next_level(&texels, level_side);
+        level_side /= 2;
+    }
+    crate::gpu::textured::MapImages {
+        side,
+        repeats,
+        levels,
+    }
+}
+
 /// Bakes the maps of `scene` with `options`: every map's texels filled tile by tile as the
 /// GPU gives them (`progress(rows done, rows)`), then encoded with the scene in each file.
 pub fn bake(

@@ -32,6 +32,8 @@ pub struct BakeTexel {
     pub warp: f32,
     /// Linear.
     pub albedo: [f32; 3],
+    /// The mean of the unit bumped normals (tangent space, OpenGL's y): at most 1 long.
+    pub normal: [f32; 3],
 }
 
 /// A map to bake: its side in texels and the repeats of the pattern one side spans.
@@ -41,11 +43,11 @@ pub struct BakeSize {
     pub repeats: u32,
 }
 
-/// The bake's targets: 32-bit floats, two for the surface pass (the 32 bytes a sample may
-/// have everywhere), one for the colour.
+/// The bake's targets: 32-bit floats, two for the surface pass and two for the colour pass
+/// (the 32 bytes a sample may have everywhere).
 const BAKE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 
-/// Bytes of one read-back buffer at most (three per tile).
+/// Bytes of one read-back buffer at most (four per tile).
 const TILE_BYTES: u64 = 64 << 20;
 
 impl Renderer {
@@ -87,7 +89,7 @@ impl Renderer {
             2,
             &constants,
         );
-        let colour = bake_pipeline(&device, &layout, parts.module, "bake_colour", 1, &constants);
+        let colour = bake_pipeline(&device, &layout, parts.module, "bake_colour", 2, &constants);
         if let Some(e) = scope_error(scope) {
             return Err(RenderError::Wgpu(e));
         }
@@ -107,7 +109,7 @@ impl Renderer {
                 usage: wgpu::BufferUsages::VERTEX,
             });
             let extent = [size.side, rows];
-            let targets: Vec<wgpu::Texture> = (0..3)
+            let targets: Vec<wgpu::Texture> = (0..4)
                 .map(|_| {
                     super::texture_2d(
                         &device,
@@ -154,7 +156,7 @@ impl Renderer {
                 .map(|t| TextureReadback::copy(&device, &mut encoder, t, BAKE_FORMAT, extent))
                 .collect::<Result<Vec<_>, _>>()?;
             queue.submit([encoder.finish()]);
-            let mut values = Vec::with_capacity(3);
+            let mut values = Vec::with_capacity(4);
             for readback in readbacks {
                 values.push(bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(
                     &readback.read(&device)?,
@@ -162,7 +164,7 @@ impl Renderer {
             }
             let texels: Vec<BakeTexel> = (0..values[0].len())
                 .map(|i| {
-                    let (s, m, c) = (values[0][i], values[1][i], values[2][i]);
+                    let (s, m, c, n) = (values[0][i], values[1][i], values[2][i], values[3][i]);
                     BakeTexel {
                         height: s[0],
                         gradient: [s[1], s[2]],
@@ -170,6 +172,7 @@ impl Renderer {
                         second: [m[0], m[1], m[2]],
                         warp: m[3],
                         albedo: [c[0], c[1], c[2]],
+                        normal: [n[0], n[1], n[2]],
                     }
                 })
                 .collect();

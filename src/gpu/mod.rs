@@ -5,6 +5,7 @@ pub mod bake;
 mod error;
 mod frame;
 mod meshes;
+mod picture;
 mod pipeline;
 pub mod preview;
 mod probe;
@@ -12,6 +13,7 @@ mod readback;
 mod renderer;
 mod srgb_encode;
 mod substitute;
+pub mod textured;
 mod timing;
 
 pub use error::{BuildError, RenderError};

@@ -94,10 +94,18 @@ impl PathDraw {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub(super) enum DrawPass {
     Whole,
+    /// The material maps drawn back (`fs_textured`), in place of the weave.
+    Textured,
     Depth,
-    Classify { on_depth: bool },
-    Wide { on_depth: bool },
-    Narrow { on_depth: bool },
+    Classify {
+        on_depth: bool,
+    },
+    Wide {
+        on_depth: bool,
+    },
+    Narrow {
+        on_depth: bool,
+    },
 }
 
 const SPLIT_ON_DEPTH: [DrawPass; 4] = [
@@ -127,6 +135,7 @@ impl DrawPass {
         match self {
             DrawPass::Depth => "fs_depth",
             DrawPass::Classify { .. } => "fs_classify",
+            DrawPass::Textured => "fs_textured",
             _ => "fs_main",
         }
     }
@@ -162,7 +171,8 @@ impl PipelineSpec {
         PipelineSpec {
             format,
             constants,
-            tangents: layout.needs_tangents(effects),
+            // The textured path reads the mesh's tangents, as an engine does.
+            tangents: layout.needs_tangents(effects) || pass == DrawPass::Textured,
             pass,
             cull_back,
         }
@@ -312,7 +322,9 @@ fn depth_stencil(pass: DrawPass) -> wgpu::DepthStencilState {
         }
     };
     let ((depth_write, depth_compare), stencil) = match pass {
-        DrawPass::Whole | DrawPass::Depth => ((true, wgpu::CompareFunction::Less), None),
+        DrawPass::Whole | DrawPass::Textured | DrawPass::Depth => {
+            ((true, wgpu::CompareFunction::Less), None)
+        }
         DrawPass::Classify { on_depth } => (
             (
                 false,

@@ -4,16 +4,16 @@
 
 use super::bake::ShaderParts;
 use super::error::{BuildError, RenderError};
-use super::frame::{TileWindow, MAX_PICTURE_SIDE};
+use super::frame::TileWindow;
 use super::meshes::MeshStore;
 use super::pipeline::{
     build_on_gpu, check_pipeline, create_weave_pipeline, pipeline_key, pipeline_layout,
     probe_pipeline, scope_error, scoped_weave_pipeline, storage_entry, uniform_entry, BuildTiming,
-    GpuBuild, PathDraw, PipelineKey, PipelineSpec, ShaderBuild, Surfaces, DEPTH_FORMAT,
+    DrawPass, GpuBuild, PathDraw, PipelineKey, PipelineSpec, ShaderBuild, Surfaces, DEPTH_FORMAT,
 };
 use super::probe::{finish_check, CheckParts, CheckState, ProbeParts};
-use super::readback::TextureReadback;
 use super::substitute::{self, Substitution};
+use super::textured::{MapImages, MaterialMaps};
 use super::timing::{FrameTiming, GpuTimer};
 use crate::mesh::load::LoadedMesh;
 use crate::mesh::MeshKind;
@@ -27,7 +27,7 @@ use web_time::Instant;
 
 /// A texture to render into and read back, with its view.
 pub struct Offscreen {
-    texture: wgpu::Texture,
+    pub(super) texture: wgpu::Texture,
     view: wgpu::TextureView,
     format: wgpu::TextureFormat,
 }
@@ -90,6 +90,8 @@ pub struct Renderer {
     /// What the last frame was drawn with instead of what its scene asks.
     substituted: Vec<Substitution>,
     wait_for_checks: bool,
+    /// Material maps drawn instead of the weave (the textured path), where set.
+    maps: Option<MaterialMaps>,
 }
 
 impl Renderer {
@@ -122,6 +124,7 @@ impl Renderer {
             paths,
             substituted: Vec::new(),
             wait_for_checks: true,
+            maps: None,
         }
     }
 
@@ -377,6 +380,13 @@ impl Renderer {
         }
     }
 
+    /// Draws the material maps `images` through the textured path (`fs_textured`, as an
+    /// engine draws them) instead of the weave from now on; None: the weave again.
+    pub fn set_material_maps(&mut self, images: Option<&MapImages>) {
+        self.maps =
+            images.map(|i| MaterialMaps::new(&self.device, &self.queue, &self.uniforms_layout, i));
+    }
+
     /// Whether frames wait for the plain weave's check (the default on native: a picture,
     /// a bench, a test); a window that does not keeps drawing while it runs.
     pub fn wait_for_checks(&mut self, wait: bool) {
@@ -419,8 +429,11 @@ impl Renderer {
         };
         let effect_key = active.shader.layout.effect_key(&effects);
         let surfaces = Surfaces::of(scene);
-        let passes = self.paths.passes(&active.shader.layout, &effects, surfaces);
-        let tangents = active.shader.layout.needs_tangents(&effects);
+        let passes: &[DrawPass] = match self.maps {
+            Some(_) => &[DrawPass::Textured],
+            None => self.paths.passes(&active.shader.layout, &effects, surfaces),
+        };
+        let tangents = active.shader.layout.needs_tangents(&effects) || self.maps.is_some();
         let keys: Vec<PipelineKey> = passes
             .iter()
             .map(|&pass| pipeline_key(target.format, &effect_key, pass, surfaces.cull_back))
@@ -434,8 +447,8 @@ impl Renderer {
                     pass,
                     surfaces.cull_back,
                 );
-                let pipeline =
-                    create_weave_pipeline(&self.device, &self.draw_layout, &active.module, &spec);
+                let layout = self.maps.as_ref().map_or(&self.draw_layout, |m| &m.layout);
+                let pipeline = create_weave_pipeline(&self.device, layout, &active.module, &spec);
                 self.pipelines_built += 1;
                 active.pipelines.insert(key.clone(), pipeline);
             }
@@ -449,6 +462,9 @@ impl Renderer {
             w.aspect
         });
         let mut frame = FrameUniform::new(scene, &active.shader, aspect, wrap);
+        if let Some(maps) = &self.maps {
+            frame.pattern[3] = maps.repeats;
+        }
         if let Some(w) = window {
             frame.view_proj =
                 (w.clip * glam::Mat4::from_cols_array_2d(&frame.view_proj)).to_cols_array_2d();
@@ -494,6 +510,10 @@ impl Renderer {
             multiview_mask: None,
         });
         pass.set_bind_group(0, &active.bind_group, &[]);
+        if let Some(maps) = &self.maps {
+            pass.set_bind_group(1, &maps.empty, &[]);
+            pass.set_bind_group(2, &maps.maps, &[]);
+        }
         pass.set_vertex_buffer(0, mesh.vertices.slice(..));
         if tangents {
             let t = mesh.tangents.as_ref().expect("uploaded by `mesh`");
@@ -550,134 +570,6 @@ impl Renderer {
             texture,
             format,
         })
-    }
-
-    /// Renders offscreen into `format` and returns the tightly packed texel rows.
-    pub fn render_texels(
-        &mut self,
-        scene: &Scene,
-        width: u32,
-        height: u32,
-        format: wgpu::TextureFormat,
-    ) -> Result<Vec<u8>, RenderError> {
-        self.render_texels_in(scene, width, height, format, None)
-    }
-
-    fn render_texels_in(
-        &mut self,
-        scene: &Scene,
-        width: u32,
-        height: u32,
-        format: wgpu::TextureFormat,
-        window: Option<&TileWindow>,
-    ) -> Result<Vec<u8>, RenderError> {
-        let scope = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let offscreen = self.offscreen(width, height, format)?;
-        let mut encoder = self.device.create_command_encoder(&Default::default());
-        self.encode_with(scene, &offscreen.target(), &mut encoder, None, window)?;
-        let readback = TextureReadback::copy(
-            &self.device,
-            &mut encoder,
-            &offscreen.texture,
-            format,
-            [width, height],
-        )?;
-        self.queue.submit([encoder.finish()]);
-        if let Some(err) = scope_error(scope) {
-            return Err(RenderError::Wgpu(err));
-        }
-        readback.read(&self.device)
-    }
-
-    /// The largest square tile one texture and one read-back buffer hold here.
-    pub fn tile_side(&self) -> u32 {
-        let limits = self.device.limits();
-        let by_buffer = ((limits.max_buffer_size / 4) as f64).sqrt() as u32;
-        limits.max_texture_dimension_2d.min(by_buffer).max(64)
-    }
-
-    /// An sRGB picture of `scene`, in tiles where it is larger than [`Renderer::tile_side`]
-    /// (up to [`MAX_PICTURE_SIDE`]).
-    pub fn render_image(
-        &mut self,
-        scene: &Scene,
-        width: u32,
-        height: u32,
-    ) -> Result<image::RgbaImage, RenderError> {
-        let tile = self.tile_side();
-        self.render_image_tiled(scene, width, height, tile)
-    }
-
-    /// [`Renderer::render_image`], calling `on_tile(done, total)` after each tile: for
-    /// progress on large pictures.
-    pub fn render_image_progress(
-        &mut self,
-        scene: &Scene,
-        width: u32,
-        height: u32,
-        on_tile: &mut dyn FnMut(u32, u32),
-    ) -> Result<image::RgbaImage, RenderError> {
-        let tile = self.tile_side();
-        self.render_tiles(scene, width, height, tile, on_tile)
-    }
-
-    /// [`Renderer::render_image`] with tiles of at most `tile` pixels a side.
-    pub fn render_image_tiled(
-        &mut self,
-        scene: &Scene,
-        width: u32,
-        height: u32,
-        tile: u32,
-    ) -> Result<image::RgbaImage, RenderError> {
-        self.render_tiles(scene, width, height, tile, &mut |_, _| {})
-    }
-
-    fn render_tiles(
-        &mut self,
-        scene: &Scene,
-        width: u32,
-        height: u32,
-        tile: u32,
-        on_tile: &mut dyn FnMut(u32, u32),
-    ) -> Result<image::RgbaImage, RenderError> {
-        const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
-        if width == 0 || height == 0 || width > MAX_PICTURE_SIDE || height > MAX_PICTURE_SIDE {
-            return Err(RenderError::Size(format!(
-                "{width}x{height}: pictures are 1..{MAX_PICTURE_SIDE} pixels a side"
-            )));
-        }
-        let tile = tile.max(1);
-        if width <= tile && height <= tile {
-            let texels = self.render_texels(scene, width, height, FORMAT)?;
-            return Ok(image::RgbaImage::from_raw(width, height, texels).expect("size matches"));
-        }
-        let mut out = image::RgbaImage::new(width, height);
-        let total = width.div_ceil(tile) * height.div_ceil(tile);
-        let mut done = 0;
-        for y0 in (0..height).step_by(tile as usize) {
-            for x0 in (0..width).step_by(tile as usize) {
-                let (w, h) = (tile.min(width - x0), tile.min(height - y0));
-                let window = TileWindow::new(width, height, x0, y0, w, h);
-                let texels = self.render_texels_in(scene, w, h, FORMAT, Some(&window))?;
-                let piece = image::RgbaImage::from_raw(w, h, texels).expect("size matches");
-                image::imageops::replace(&mut out, &piece, x0 as i64, y0 as i64);
-                done += 1;
-                on_tile(done, total);
-            }
-        }
-        Ok(out)
-    }
-
-    /// The linear colour of every pixel as f32 RGBA, unclamped: for tests that must see
-    /// NaN, Inf or out-of-range values the 8-bit picture would hide.
-    pub fn render_linear(
-        &mut self,
-        scene: &Scene,
-        width: u32,
-        height: u32,
-    ) -> Result<Vec<[f32; 4]>, RenderError> {
-        let texels = self.render_texels(scene, width, height, wgpu::TextureFormat::Rgba32Float)?;
-        Ok(bytemuck::cast_slice::<u8, [f32; 4]>(&texels).to_vec())
     }
 
     /// Draws `scene` into `target`, waits until the GPU is done, and says what it cost.

@@ -239,3 +239,95 @@ fn the_cli_bakes_a_set_that_restores_its_scene_and_refuses_bad_input_leaving_not
         .collect();
     assert!(staging.is_empty(), "{staging:?}");
 }
+
+/// The rows of a picture of the sphere within `degrees` of its equator (seen from the side:
+/// the band around the middle of the sphere's silhouette).
+fn equator_band(picture: &image::RgbaImage, degrees: f64) -> (u32, u32) {
+    let background = picture.get_pixel(0, 0).0;
+    let rows: Vec<u32> = (0..picture.height())
+        .filter(|&y| (0..picture.width()).any(|x| picture.get_pixel(x, y).0 != background))
+        .collect();
+    let (top, bottom) = (rows[0] as f64, *rows.last().unwrap() as f64);
+    let (centre, radius) = ((top + bottom) / 2.0, (bottom - top) / 2.0);
+    let half = radius * degrees.to_radians().sin();
+    ((centre - half).round() as u32, (2.0 * half).round() as u32)
+}
+
+/// The maps drawn back through an ordinary normal-mapped material (`fs_textured`: unit
+/// tangents from the mesh, trilinear mips built from each level's moments) against punos's
+/// own procedural picture of the same scene (4 x 4 supersampled; 16 x 16 gives the same
+/// figures), for every shipped weave, on the plane, the cylinder and the sphere (within 30
+/// degrees of its equator, where an engine's unit tangents and punos's metric agree), with
+/// both normal conventions (the DirectX map read with its green flipped back).
+///
+/// What is left is Lambert's clamp: at the default bump the weave's normals tilt by up to
+/// 85 degrees, so inside a texel on a jump or a crease some face away from the light; the
+/// procedural picture clamps each before averaging, a map holds their mean (SSIM 0.95-0.98,
+/// RMSE 0.03-0.05 here; 0.98-0.99 and 0.02-0.03 at bump 0.2). The bound below is that, with a
+/// margin; the 0.97 / 0.02 is not met at bump 1.
+#[test]
+fn the_maps_drawn_back_look_like_the_weave() {
+    use punos::mesh::MeshKind;
+    let (width, height) = (320u32, 240u32);
+    let mut worst = (1.0f64, 0.0f64, String::new());
+    let mut lines = Vec::new();
+    for pattern in punos::PATTERNS {
+        let shader = shader::compile(pattern.path, pattern.source).unwrap();
+        let mut r = renderer();
+        r.set_shader(&shader).unwrap();
+        for mesh in [MeshKind::Plane, MeshKind::Cylinder, MeshKind::Sphere] {
+            let mut scene = Scene::new(mesh);
+            scene
+                .set_text(&shader.layout, "aa_mode", "supersample")
+                .unwrap();
+            // A random tint per thread does not repeat, so no tiling map holds it: the map
+            // repeats its own repeats' tints.
+            scene
+                .set_text(&shader.layout, "thread_variation", "0")
+                .unwrap();
+            let look = bake::look(&shader, &scene);
+            let (side, repeats) = (256, 1);
+            let texels = bake::bake_texels(&mut r, &scene, side, repeats).unwrap();
+            let procedural = r.render_image(&scene, width, height).unwrap();
+            for convention in [maps::NormalConvention::Gl, maps::NormalConvention::Dx] {
+                let images = bake::map_images(texels.clone(), side, repeats, &look, convention);
+                r.set_material_maps(Some(&images));
+                let textured = r.render_image(&scene, width, height);
+                r.set_material_maps(None);
+                let textured = textured.unwrap();
+                let (a, b) = match mesh {
+                    MeshKind::Sphere => {
+                        let (y0, rows) = equator_band(&procedural, 30.0);
+                        (
+                            image::imageops::crop_imm(&procedural, 0, y0, width, rows).to_image(),
+                            image::imageops::crop_imm(&textured, 0, y0, width, rows).to_image(),
+                        )
+                    }
+                    _ => (procedural.clone(), textured),
+                };
+                let ssim = punos::measure::compare::ssim(&a, &b).unwrap();
+                let rmse = punos::measure::compare::rmse(&a, &b).unwrap();
+                let name = format!("{} {} {convention:?}", pattern.name, mesh.name());
+                lines.push(format!("{name:<28} SSIM {ssim:.4} RMSE {rmse:.4}"));
+                if ssim < worst.0 {
+                    worst = (ssim, rmse, name.clone());
+                }
+                if pattern.name == "plain" && convention == maps::NormalConvention::Gl {
+                    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"));
+                    procedural
+                        .save(dir.join(format!("procedural-{}.png", mesh.name())))
+                        .unwrap();
+                    b.save(dir.join(format!("textured-{}.png", mesh.name())))
+                        .unwrap();
+                }
+            }
+        }
+    }
+    eprintln!("{}", lines.join("\n"));
+    eprintln!("worst SSIM: {worst:?}");
+    for line in &lines {
+        let ssim: f64 = line.split("SSIM ").nth(1).unwrap()[..6].parse().unwrap();
+        let rmse: f64 = line.split("RMSE ").nth(1).unwrap().parse().unwrap();
+        assert!(ssim >= 0.94 && rmse <= 0.055, "{line}");
+    }
+}
