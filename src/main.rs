@@ -165,6 +165,16 @@ enum BenchCommand {
         #[arg(long, default_value_t = 5)]
         runs: usize,
     },
+    /// A full set of material maps (`punos bake`) against a screenshot of the same size
+    /// (`punos render`), whole processes, alternating.
+    Bake {
+        #[arg(long, default_value = "bench-out")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 4096)]
+        size: u32,
+        #[arg(long, default_value_t = 3)]
+        runs: usize,
+    },
     /// Phase error of naive and reduced evaluation on the GPU against f64, 1e2..1e6 rad.
     Phase {
         /// Random points per magnitude.
@@ -239,6 +249,9 @@ fn main() -> ExitCode {
             shader,
         }) => cli::bench::effects(quick, rounds, &size, emit, &out, &shader),
         Command::Bench(BenchCommand::Mesh { out, runs }) => cli::bench::mesh(&out, runs),
+        Command::Bench(BenchCommand::Bake { out, size, runs }) => {
+            cli::bench::bake(&out, size, runs)
+        }
         Command::Bench(BenchCommand::Preview { from, size }) => cli::bench::preview(&from, &size),
         Command::Bench(BenchCommand::Phase { samples, shader }) => {
             cli::bench::phase(samples, &shader)

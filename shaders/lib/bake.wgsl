@@ -3,12 +3,14 @@
 //
 // The bake covers `repeats` x `repeats` repeats of the pattern with a square map of `side`
 // texels, drawn in tiles of rows. Each texel is the average over its own footprint (a
-// Fibonacci lattice of BAKE_POINTS points) of the height, the gradient per pattern unit, the
+// Fibonacci lattice) of the height, the gradient per pattern unit, the
 // gradient's second moments (LEAN mapping: what the texel's detail does to the highlight),
 // the unit bumped normal, the warp's share, the grooves' occlusion and the colour; the host turns them into maps and
 // mips (src/bake/). Row 0 is the map's top: pattern y runs up the map, x along it.
 
-// A tile of the map: its side in texels, the repeats it spans, its first row, its rows.
+// A tile of the map: its side in texels, the repeats it spans, its first row, and the points
+// of the lattice in a texel (a Fibonacci number: fewer where a texel is a smaller part of a
+// repeat, see `gpu::bake::lattice_points`).
 struct BakeTile {
     @builtin(position) position: vec4<f32>,
     @location(0) @interpolate(flat) tile: vec4<f32>,
@@ -23,13 +25,12 @@ fn bake_vertex(@builtin(vertex_index) corner: u32, @location(0) tile: vec4<f32>)
     return BakeTile(vec4<f32>(quad[corner], 0.0, 1.0), tile);
 }
 
-// Points of the lattice in a texel, and its step (F_9 = 34, F_8 = 21).
-const BAKE_POINTS: u32 = 34u;
-const BAKE_STEP: u32 = 21u;
-
 // The phases of point i of the lattice in the texel at `position` of `tile`.
 fn bake_phase(tile: BakeTile, i: u32) -> array<Cycles, 2> {
-    let s = vec2<f32>(f32(i) + 0.5, f32((i * BAKE_STEP) % BAKE_POINTS) + 0.5) / f32(BAKE_POINTS);
+    let n = bake_points(tile);
+    // The lattice's step F_(k-1) is F_k over the golden ratio, rounded.
+    let step = u32(round(f32(n) / 1.618034));
+    let s = vec2<f32>(f32(i) + 0.5, f32((i * step) % n) + 0.5) / f32(n);
     let texel = floor(tile.position.xy) + vec2<f32>(0.0, tile.tile.z);
     let per_texel = tile.tile.y / tile.tile.x;
     let t = vec2<f32>((texel.x + s.x) * per_texel, tile.tile.y - (texel.y + s.y) * per_texel);
@@ -38,6 +39,10 @@ fn bake_phase(tile: BakeTile, i: u32) -> array<Cycles, 2> {
         Cycles(i32(whole.x), t.x - whole.x),
         Cycles(i32(whole.y), t.y - whole.y),
     );
+}
+
+fn bake_points(tile: BakeTile) -> u32 {
+    return max(u32(tile.tile.w), 1u);
 }
 
 struct BakeSurface {
@@ -52,14 +57,14 @@ fn bake_surface(tile: BakeTile) -> BakeSurface {
     let k = pattern_frequency();
     var surface = vec4<f32>(0.0);
     var moments = vec4<f32>(0.0);
-    for (var i = 0u; i < BAKE_POINTS; i++) {
+    for (var i = 0u; i < bake_points(tile); i++) {
         let c = bake_phase(tile, i);
         let y = weave_pattern(vec2<f32>(c[0].part, c[1].part));
         let g = y.slope * k;
         surface += vec4<f32>(y.height, g, groove_light(y.height));
         moments += vec4<f32>(g.x * g.x, g.x * g.y, g.y * g.y, y.warp);
     }
-    let w = 1.0 / f32(BAKE_POINTS);
+    let w = 1.0 / f32(bake_points(tile));
     return BakeSurface(surface * w, moments * w);
 }
 
@@ -79,13 +84,13 @@ fn bake_colour(tile: BakeTile) -> BakeColour {
     let k = pattern_frequency();
     var albedo = vec3<f32>(0.0);
     var normal = vec3<f32>(0.0);
-    for (var i = 0u; i < BAKE_POINTS; i++) {
+    for (var i = 0u; i < bake_points(tile); i++) {
         let c = bake_phase(tile, i);
         let y = weave_pattern(vec2<f32>(c[0].part, c[1].part));
         albedo += albedo_of(c, y.warp, vec2<f32>(0.0));
         normal += bump_normal(y.slope * k, params.bump);
     }
-    let w = 1.0 / f32(BAKE_POINTS);
+    let w = 1.0 / f32(bake_points(tile));
     return BakeColour(vec4<f32>(albedo * w, 1.0), vec4<f32>(normal * w, 0.0));
 }
 

@@ -52,6 +52,70 @@ pub fn mesh(out: &Path, runs: usize) -> Result<()> {
     Ok(())
 }
 
+/// `punos bake` of every map against `punos render` of a picture as large, each a whole
+/// process of this binary (start-up, device, shader, GPU work, encoding, files), in turns.
+pub fn bake(out: &Path, size: u32, runs: usize) -> Result<()> {
+    let exe = std::env::current_exe().context("finding the punos binary")?;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let (maps, shot) = (out.join("bake-maps"), out.join("bake-shot.png"));
+    let side = size.to_string();
+    let timed = |args: &[&std::ffi::OsStr]| -> Result<f64> {
+        let started = std::time::Instant::now();
+        let o = std::process::Command::new(&exe).args(args).output()?;
+        if !o.status.success() {
+            bail!("punos {args:?}: {}", String::from_utf8_lossy(&o.stderr));
+        }
+        Ok(started.elapsed().as_secs_f64())
+    };
+    let (mut baked, mut rendered) = (Vec::new(), Vec::new());
+    for _ in 0..runs.max(1) {
+        baked.push(timed(&[
+            "bake".as_ref(),
+            "--out".as_ref(),
+            maps.as_os_str(),
+            "--size".as_ref(),
+            side.as_ref(),
+            "--gltf".as_ref(),
+        ])?);
+        rendered.push(timed(&[
+            "render".as_ref(),
+            "--out".as_ref(),
+            shot.as_os_str(),
+            "--width".as_ref(),
+            side.as_ref(),
+            "--height".as_ref(),
+            side.as_ref(),
+        ])?);
+    }
+    let gpu = punos::gpu::Gpu::headless()?;
+    let (b, r) = (
+        punos::measure::median(&baked),
+        punos::measure::median(&rendered),
+    );
+    let bytes: u64 = std::fs::read_dir(&maps)?
+        .filter_map(|e| e.ok()?.metadata().ok())
+        .map(|m| m.len())
+        .sum();
+    println!("adapter: {}", gpu.describe());
+    println!(
+        "{size}x{size}, default scene, whole processes, medians of {} runs each, in turns",
+        baked.len()
+    );
+    println!(
+        "punos bake (6 maps + glTF)  {b:8.2} s   {:.1} MB",
+        bytes as f64 / 1e6
+    );
+    println!(
+        "punos render (screenshot)   {r:8.2} s   {:.1} MB",
+        std::fs::metadata(&shot)?.len() as f64 / 1e6
+    );
+    println!(
+        "bake / screenshot           {:8.2}x   (goal <= 1.5x)",
+        b / r
+    );
+    Ok(())
+}
+
 pub fn reload(saves: usize, width: u32, height: u32) -> Result<()> {
     if saves < 30 {
         eprintln!("note: {saves} saves; the reported figures use at least 30");

@@ -101,7 +101,7 @@ impl Renderer {
                 size.side as f32,
                 size.repeats as f32,
                 first as f32,
-                rows as f32,
+                lattice_points(size) as f32,
             ];
             let instance = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("bake tile"),
@@ -180,6 +180,19 @@ impl Renderer {
             first += rows;
         }
         Ok(())
+    }
+}
+
+/// Points of the Fibonacci lattice each texel averages over: 34 where a texel is 1/256 of a
+/// repeat or more, fewer as texels get smaller (21, 13, 8 from 1/1024, 1/2048, 1/4096), as
+/// the weave is smooth inside a small texel but where a jump or a crease crosses it (there
+/// the texel's value is off by at most 1/points of the jump, in a band one texel wide).
+pub fn lattice_points(size: BakeSize) -> u32 {
+    match size.side / size.repeats.max(1) {
+        0..=256 => 34,
+        257..=1024 => 21,
+        1025..=2048 => 13,
+        _ => 8,
     }
 }
 

@@ -200,7 +200,7 @@ fn entry_inputs(
     out
 }
 
-/// `bake_vertex`'s one input: the tile (side, repeats, first row, rows).
+/// `bake_vertex`'s one input: the tile (side, repeats, first row, lattice points).
 pub const BAKE_ATTRIBUTES: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![0 => Float32x4];
 
 /// One band of the plain weave's check (`check_vertex`), an instance: a footprint and the
