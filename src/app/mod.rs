@@ -3,6 +3,7 @@
 //! app; what needs a file system sits behind [`crate::source::ShaderSource`] and the `native`
 //! module.
 
+mod bake_panel;
 pub mod camera;
 pub mod controls;
 pub mod editor;
@@ -67,6 +68,9 @@ pub struct PunosApp {
     #[cfg(not(target_arch = "wasm32"))]
     preset_name: String,
     shot: ShotSettings,
+    /// The Bake panel's options, and its bake under way.
+    bake: crate::bake::BakeOptions,
+    baking: Option<bake_panel::Baking>,
     /// The mesh file the renderer has, the last one opened (`mesh_files`).
     mesh_file: Option<std::sync::Arc<crate::mesh::load::LoadedMesh>>,
     /// MikkTSpace running for a large mesh, on a thread of its own.
@@ -137,6 +141,8 @@ impl PunosApp {
             presets,
             #[cfg(not(target_arch = "wasm32"))]
             preset_name: String::new(),
+            bake: bake_panel::default_options(),
+            baking: None,
             shot: ShotSettings {
                 at_viewport_size: true,
                 width: 3840,
@@ -228,6 +234,11 @@ impl PunosApp {
     }
 
     /// Times the viewport was drawn: it does not move while nothing changes.
+    /// The Bake panel's map size.
+    pub fn set_bake_size(&mut self, side: u32) {
+        self.bake.size = side;
+    }
+
     pub fn draws(&self) -> u64 {
         self.viewport.as_ref().map_or(0, |v| v.draws)
     }
@@ -607,6 +618,7 @@ impl eframe::App for PunosApp {
         }
         self.handle_input();
         self.open_inbox();
+        self.step_bake(ctx);
         #[cfg(not(target_arch = "wasm32"))]
         self.poll_tangents();
     }

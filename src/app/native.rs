@@ -1,4 +1,4 @@
-//! The native side of the app: files for screenshots, turntables and presets. PNG encoding
+//! The native side of the app: files for screenshots, turntables, baked maps and presets. PNG encoding
 //! of large pictures takes seconds, so it runs on a thread and reports back.
 
 use crate::scene_file::{self, SceneFileError, ShotMetadata};
@@ -100,6 +100,21 @@ impl Writes {
             ctx.request_repaint();
         });
         Ok(frames)
+    }
+}
+
+impl Writes {
+    /// Writes a baked map set into a new folder in [`SHOT_DIR`], whole or not at all.
+    pub fn bake(&self, set: crate::bake::MapSet) {
+        let (tx, ctx) = (self.tx.clone(), self.ctx.clone());
+        std::thread::spawn(move || {
+            let dir = Path::new(SHOT_DIR).join(format!("maps-{}", stamp()));
+            let _ = tx.send(match set.write(&dir) {
+                Ok(()) => format!("maps saved to {}", dir.display()),
+                Err(e) => format!("maps not saved: {e}"),
+            });
+            ctx.request_repaint();
+        });
     }
 }
 

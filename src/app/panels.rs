@@ -57,6 +57,7 @@ impl PunosApp {
             {
                 self.take_turntable();
             }
+            self.bake_button(ui);
             ui.separator();
             match self.reload.status() {
                 Status::Current => ui.label(format!("{} ok", self.source.label())),
@@ -142,6 +143,8 @@ impl PunosApp {
             self.presets_ui(ui);
             ui.separator();
             self.screenshot_ui(ui);
+            ui.separator();
+            self.bake_ui(ui);
             #[cfg(not(target_arch = "wasm32"))]
             {
                 ui.separator();

@@ -5,7 +5,7 @@
 pub mod gltf;
 pub mod maps;
 
-use crate::gpu::bake::{BakeSize, BakeTexel};
+use crate::gpu::bake::{BakeRun, BakeSize, BakeTexel};
 use crate::gpu::{RenderError, Renderer};
 use crate::scene::Scene;
 use crate::scene_file::{SceneFileError, ShotMetadata};
@@ -160,8 +160,112 @@ pub fn map_images(
     }
 }
 
-/// Bakes the maps of `scene` with `options`: every map's texels filled tile by tile as the
-/// GPU gives them (`progress(rows done, rows)`), then encoded with the scene in each file.
+/// A map set being baked: the GPU's run, and every map's pixels filled as its tiles come
+/// back. [`MapBake::step`] advances it; the window steps it once a frame, the CLI to the end.
+pub struct MapBake {
+    run: BakeRun,
+    options: BakeOptions,
+    look: Look,
+    maps: Vec<Map>,
+    pixels: Vec<Vec<u8>>,
+    meta: ShotMetadata,
+    gltf: Vec<(String, Vec<u8>)>,
+}
+
+impl MapBake {
+    /// Starts baking the maps of `scene` with `options`.
+    pub fn start(
+        renderer: &mut Renderer,
+        shader: &CompiledShader,
+        scene: &Scene,
+        options: &BakeOptions,
+    ) -> Result<MapBake, BakeError> {
+        options.check()?;
+        let side = options.size;
+        let maps = options.maps();
+        let pixels = maps
+            .iter()
+            .map(|m| {
+                let bytes = if options.sixteen(*m) { 2 } else { 1 };
+                vec![0u8; side as usize * side as usize * m.channels().0 * bytes]
+            })
+            .collect();
+        let size = BakeSize {
+            side,
+            repeats: options.repeats,
+        };
+        Ok(MapBake {
+            run: renderer.start_bake(scene, size)?,
+            options: *options,
+            look: look(shader, scene),
+            maps,
+            pixels,
+            meta: ShotMetadata {
+                scene: scene.clone(),
+                shader_hash: shader.hash.clone(),
+                width: side,
+                height: side,
+                drawn: Vec::new(),
+            },
+            gltf: if options.gltf {
+                gltf::material(shader, scene, options)
+            } else {
+                Vec::new()
+            },
+        })
+    }
+
+    /// Rows of the maps baked so far, of all.
+    pub fn progress(&self) -> (u32, u32) {
+        (self.run.rows_done(), self.options.size)
+    }
+
+    /// Takes the next tile the GPU has back (`wait`: waits for it, native only); the
+    /// encoded set once the last is in.
+    pub fn step(&mut self, renderer: &Renderer, wait: bool) -> Result<Option<MapSet>, BakeError> {
+        if let Some((first, tile)) = self.run.step(renderer, wait)? {
+            self.fill(first, &tile);
+        }
+        if !self.run.done() {
+            return Ok(None);
+        }
+        let mut files = Vec::new();
+        for (map, data) in self.maps.iter().zip(&self.pixels) {
+            let (channels, srgb) = map.channels();
+            let sixteen = self.options.sixteen(*map);
+            let png = crate::scene_file::encode_map_png(&self.meta, channels, sixteen, srgb, data)?;
+            files.push((map.file().to_string(), png));
+        }
+        files.append(&mut self.gltf);
+        Ok(Some(MapSet { files }))
+    }
+
+    /// Every map's pixels of the tile from row `first`.
+    fn fill(&mut self, first: u32, tile: &[BakeTexel]) {
+        let side = self.options.size as usize;
+        for (map, out) in self.maps.iter().zip(self.pixels.iter_mut()) {
+            let (channels, _) = map.channels();
+            let sixteen = self.options.sixteen(*map);
+            let stride = channels * if sixteen { 2 } else { 1 };
+            let start = first as usize * side * stride;
+            for (i, t) in tile.iter().enumerate() {
+                let v = map.values(&self.look, t);
+                let at = start + i * stride;
+                for (c, v) in v.iter().take(channels).enumerate() {
+                    if sixteen {
+                        let q = (v * 65535.0).round() as u16;
+                        out[at + 2 * c..at + 2 * c + 2].copy_from_slice(&q.to_be_bytes());
+                    } else {
+                        out[at + c] = (v * 255.0).round() as u8;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Bakes the maps of `scene` with `options` to the end (`progress(rows done, rows)` after
+/// each tile), each encoded with the scene in it.
 pub fn bake(
     renderer: &mut Renderer,
     shader: &CompiledShader,
@@ -169,63 +273,14 @@ pub fn bake(
     options: &BakeOptions,
     progress: &mut dyn FnMut(u32, u32),
 ) -> Result<MapSet, BakeError> {
-    options.check()?;
-    let side = options.size;
-    let look = look(shader, scene);
-    let maps = options.maps();
-    let mut pixels: Vec<Vec<u8>> = maps
-        .iter()
-        .map(|m| {
-            let bytes = if options.sixteen(*m) { 2 } else { 1 };
-            vec![0u8; side as usize * side as usize * m.channels().0 * bytes]
-        })
-        .collect();
-    renderer.bake(
-        scene,
-        BakeSize {
-            side,
-            repeats: options.repeats,
-        },
-        &mut |first, tile| {
-            for (map, out) in maps.iter().zip(pixels.iter_mut()) {
-                let (channels, _) = map.channels();
-                let sixteen = options.sixteen(*map);
-                let stride = channels * if sixteen { 2 } else { 1 };
-                let start = first as usize * side as usize * stride;
-                for (i, t) in tile.iter().enumerate() {
-                    let v = map.values(&look, t);
-                    let at = start + i * stride;
-                    for (c, v) in v.iter().take(channels).enumerate() {
-                        if sixteen {
-                            let q = (v * 65535.0).round() as u16;
-                            out[at + 2 * c..at + 2 * c + 2].copy_from_slice(&q.to_be_bytes());
-                        } else {
-                            out[at + c] = (v * 255.0).round() as u8;
-                        }
-                    }
-                }
-            }
-            progress(first + (tile.len() as u32 / side), side);
-        },
-    )?;
-    let meta = ShotMetadata {
-        scene: scene.clone(),
-        shader_hash: shader.hash.clone(),
-        width: side,
-        height: side,
-        drawn: Vec::new(),
-    };
-    let mut files = Vec::new();
-    for (map, data) in maps.iter().zip(&pixels) {
-        let (channels, srgb) = map.channels();
-        let png =
-            crate::scene_file::encode_map_png(&meta, channels, options.sixteen(*map), srgb, data)?;
-        files.push((map.file().to_string(), png));
+    let mut job = MapBake::start(renderer, shader, scene, options)?;
+    loop {
+        if let Some(set) = job.step(renderer, true)? {
+            return Ok(set);
+        }
+        let (done, all) = job.progress();
+        progress(done, all);
     }
-    if options.gltf {
-        files.extend(gltf::material(shader, scene, options));
-    }
-    Ok(MapSet { files })
 }
 
 impl MapSet {

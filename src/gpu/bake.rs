@@ -1,9 +1,11 @@
 //! The bake of material maps on the GPU: the shader's `bake_surface` and `bake_colour` drawn
-//! over tiles of rows of a square map into float targets, each tile read back in turn.
+//! over tiles of rows of a square map into float targets, each tile read back in turn. A
+//! [`BakeRun`] advances a tile at a time, so a window (and a browser, which cannot wait for
+//! the GPU) keeps drawing while it runs; [`Renderer::bake`] runs one to the end.
 
 use super::error::RenderError;
 use super::pipeline::{pipeline_layout, scope_error};
-use super::readback::TextureReadback;
+use super::readback::{PendingRead, TextureReadback};
 use super::renderer::Renderer;
 use super::FrameUniform;
 use crate::scene::Scene;
@@ -14,7 +16,6 @@ use wgpu::util::DeviceExt;
 pub(super) struct ShaderParts<'a> {
     pub module: &'a wgpu::ShaderModule,
     pub uniforms_layout: &'a wgpu::BindGroupLayout,
-    pub uniforms: &'a wgpu::BindGroup,
 }
 
 /// One texel of a baked map: averages over its footprint.
@@ -50,139 +51,6 @@ const BAKE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 /// Bytes of one read-back buffer at most (four per tile).
 const TILE_BYTES: u64 = 64 << 20;
 
-impl Renderer {
-    /// Rows of a `side`-wide map one tile holds here.
-    pub fn bake_tile_rows(&self, side: u32) -> u32 {
-        let limit = self.device().limits().max_buffer_size.min(TILE_BYTES);
-        ((limit / (side.max(1) as u64 * 16)) as u32).clamp(1, side.max(1))
-    }
-
-    /// Bakes `scene`'s pattern into a map of `size`, tile by tile: `on_tile(first_row,
-    /// texels)` with each tile's rows in order, row-major, row 0 the map's top.
-    pub fn bake(
-        &mut self,
-        scene: &Scene,
-        size: BakeSize,
-        on_tile: &mut dyn FnMut(u32, &[BakeTexel]),
-    ) -> Result<(), RenderError> {
-        let max = self.device().limits().max_texture_dimension_2d;
-        if size.side == 0 || size.side > max {
-            return Err(RenderError::Size(format!(
-                "a map {} texels wide: this adapter draws 1..{max} in one row",
-                size.side
-            )));
-        }
-        let shader = self.shader().ok_or(RenderError::NoShader)?.clone();
-        let (device, queue) = (self.device().clone(), self.queue().clone());
-        let frame = FrameUniform::new(scene, &shader, 1.0, [None, None]);
-        let constants = shader.layout.constants(&scene.effects);
-        let constants: Vec<(&str, f64)> = constants.iter().map(|(n, v)| (n.as_str(), *v)).collect();
-        let rows_per_tile = self.bake_tile_rows(size.side);
-        let parts = self.shader_parts(scene, &frame)?;
-        let layout = pipeline_layout(&device, &[parts.uniforms_layout]);
-        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let surface = bake_pipeline(
-            &device,
-            &layout,
-            parts.module,
-            "bake_surface",
-            2,
-            &constants,
-        );
-        let colour = bake_pipeline(&device, &layout, parts.module, "bake_colour", 2, &constants);
-        if let Some(e) = scope_error(scope) {
-            return Err(RenderError::Wgpu(e));
-        }
-        let uniforms = parts.uniforms.clone();
-        let mut first = 0;
-        while first < size.side {
-            let rows = rows_per_tile.min(size.side - first);
-            let tile = [
-                size.side as f32,
-                size.repeats as f32,
-                first as f32,
-                lattice_points(size) as f32,
-            ];
-            let instance = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("bake tile"),
-                contents: bytemuck::cast_slice(&tile),
-                usage: wgpu::BufferUsages::VERTEX,
-            });
-            let extent = [size.side, rows];
-            let targets: Vec<wgpu::Texture> = (0..4)
-                .map(|_| {
-                    super::texture_2d(
-                        &device,
-                        "bake target",
-                        extent,
-                        BAKE_FORMAT,
-                        wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-                        &[],
-                    )
-                })
-                .collect();
-            let views: Vec<wgpu::TextureView> = targets
-                .iter()
-                .map(|t| t.create_view(&Default::default()))
-                .collect();
-            let mut encoder = device.create_command_encoder(&Default::default());
-            for (pipeline, views) in [(&surface, &views[..2]), (&colour, &views[2..])] {
-                let attachments: Vec<Option<wgpu::RenderPassColorAttachment>> = views
-                    .iter()
-                    .map(|view| {
-                        Some(wgpu::RenderPassColorAttachment {
-                            view,
-                            resolve_target: None,
-                            depth_slice: None,
-                            ops: wgpu::Operations {
-                                load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                                store: wgpu::StoreOp::Store,
-                            },
-                        })
-                    })
-                    .collect();
-                let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                    label: Some("bake"),
-                    color_attachments: &attachments,
-                    ..Default::default()
-                });
-                pass.set_pipeline(pipeline);
-                pass.set_bind_group(0, &uniforms, &[]);
-                pass.set_vertex_buffer(0, instance.slice(..));
-                pass.draw(0..6, 0..1);
-            }
-            let readbacks = targets
-                .iter()
-                .map(|t| TextureReadback::copy(&device, &mut encoder, t, BAKE_FORMAT, extent))
-                .collect::<Result<Vec<_>, _>>()?;
-            queue.submit([encoder.finish()]);
-            let mut values = Vec::with_capacity(4);
-            for readback in readbacks {
-                values.push(bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(
-                    &readback.read(&device)?,
-                ));
-            }
-            let texels: Vec<BakeTexel> = (0..values[0].len())
-                .map(|i| {
-                    let (s, m, c, n) = (values[0][i], values[1][i], values[2][i], values[3][i]);
-                    BakeTexel {
-                        height: s[0],
-                        gradient: [s[1], s[2]],
-                        occlusion: s[3],
-                        second: [m[0], m[1], m[2]],
-                        warp: m[3],
-                        albedo: [c[0], c[1], c[2]],
-                        normal: [n[0], n[1], n[2]],
-                    }
-                })
-                .collect();
-            on_tile(first, &texels);
-            first += rows;
-        }
-        Ok(())
-    }
-}
-
 /// Points of the Fibonacci lattice each texel averages over: 34 where a texel is 1/256 of a
 /// repeat or more, fewer as texels get smaller (21, 13, 8 from 1/1024, 1/2048, 1/4096), as
 /// the weave is smooth inside a small texel but where a jump or a crease crosses it (there
@@ -196,13 +64,237 @@ pub fn lattice_points(size: BakeSize) -> u32 {
     }
 }
 
-/// The pipeline of bake entry point `entry` with `targets` float targets.
+/// A bake under way: its pipelines and uniforms (its own, so frames drawn between its tiles
+/// change nothing of it), the next tile to draw and the one on its way back.
+pub struct BakeRun {
+    size: BakeSize,
+    rows_per_tile: u32,
+    surface: wgpu::RenderPipeline,
+    colour: wgpu::RenderPipeline,
+    uniforms: wgpu::BindGroup,
+    next: u32,
+    pending: Option<(u32, Vec<PendingRead>)>,
+}
+
+impl Renderer {
+    /// Rows of a `side`-wide map one tile holds here.
+    pub fn bake_tile_rows(&self, side: u32) -> u32 {
+        let limit = self.device().limits().max_buffer_size.min(TILE_BYTES);
+        ((limit / (side.max(1) as u64 * 16)) as u32).clamp(1, side.max(1))
+    }
+
+    /// Starts baking `scene`'s pattern into a map of `size` (see [`BakeRun::step`]).
+    pub fn start_bake(&mut self, scene: &Scene, size: BakeSize) -> Result<BakeRun, RenderError> {
+        let max = self.device().limits().max_texture_dimension_2d;
+        if size.side == 0 || size.side > max {
+            return Err(RenderError::Size(format!(
+                "a map {} texels wide: this adapter draws 1..{max} in one row",
+                size.side
+            )));
+        }
+        let shader = self.shader().ok_or(RenderError::NoShader)?.clone();
+        let device = self.device().clone();
+        let frame = FrameUniform::new(scene, &shader, 1.0, [None, None]);
+        let constants = shader.layout.constants(&scene.effects);
+        let constants: Vec<(&str, f64)> = constants.iter().map(|(n, v)| (n.as_str(), *v)).collect();
+        let parts = self.shader_parts()?;
+        let buffer = |label, contents: &[u8]| {
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents,
+                usage: wgpu::BufferUsages::UNIFORM,
+            })
+        };
+        let mut params = shader.layout.encode(&scene.params);
+        params.resize(params.len().max(16).next_multiple_of(16), 0);
+        let params = buffer("bake params", &params);
+        let frame = buffer("bake frame", bytemuck::bytes_of(&frame));
+        let uniforms = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("bake uniforms"),
+            layout: parts.uniforms_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: params.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: frame.as_entire_binding(),
+                },
+            ],
+        });
+        let layout = pipeline_layout(&device, &[parts.uniforms_layout]);
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let pipeline = |entry| bake_pipeline(&device, &layout, parts.module, entry, &constants);
+        let (surface, colour) = (pipeline("bake_surface"), pipeline("bake_colour"));
+        if let Some(e) = scope_error(scope) {
+            return Err(RenderError::Wgpu(e));
+        }
+        Ok(BakeRun {
+            size,
+            rows_per_tile: self.bake_tile_rows(size.side),
+            surface,
+            colour,
+            uniforms,
+            next: 0,
+            pending: None,
+        })
+    }
+
+    /// Bakes `scene`'s pattern into a map of `size`, tile by tile, waiting for each:
+    /// `on_tile(first_row, texels)` with each tile's rows in order, row-major, row 0 the
+    /// map's top.
+    pub fn bake(
+        &mut self,
+        scene: &Scene,
+        size: BakeSize,
+        on_tile: &mut dyn FnMut(u32, &[BakeTexel]),
+    ) -> Result<(), RenderError> {
+        let mut run = self.start_bake(scene, size)?;
+        while !run.done() {
+            if let Some((first, texels)) = run.step(self, true)? {
+                on_tile(first, &texels);
+            }
+        }
+        Ok(())
+    }
+}
+
+impl BakeRun {
+    pub fn size(&self) -> BakeSize {
+        self.size
+    }
+
+    /// Whether every tile has come back.
+    pub fn done(&self) -> bool {
+        self.next >= self.size.side && self.pending.is_none()
+    }
+
+    /// Rows drawn and back so far.
+    pub fn rows_done(&self) -> u32 {
+        self.pending.as_ref().map_or(self.next, |(first, _)| *first)
+    }
+
+    /// Draws the next tile where none is on its way; returns a tile once it is back
+    /// (`wait`: wait for it, native only), with its first row.
+    pub fn step(
+        &mut self,
+        renderer: &Renderer,
+        wait: bool,
+    ) -> Result<Option<(u32, Vec<BakeTexel>)>, RenderError> {
+        if self.pending.is_none() && self.next < self.size.side {
+            let first = self.next;
+            self.pending = Some((first, self.draw(renderer, first)?));
+            self.next += self.rows_per_tile.min(self.size.side - first);
+        }
+        let Some((first, reads)) = &self.pending else {
+            return Ok(None);
+        };
+        let device = renderer.device();
+        for read in reads {
+            if !read.ready(device, wait)? {
+                return Ok(None);
+            }
+        }
+        let mut values = Vec::with_capacity(reads.len());
+        for read in reads {
+            let bytes = read
+                .poll(device, false)
+                .ok_or(RenderError::ReadBackLost)??;
+            values.push(bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(&bytes));
+        }
+        let first = *first;
+        self.pending = None;
+        let texels = (0..values[0].len())
+            .map(|i| {
+                let (s, m, c, n) = (values[0][i], values[1][i], values[2][i], values[3][i]);
+                BakeTexel {
+                    height: s[0],
+                    gradient: [s[1], s[2]],
+                    occlusion: s[3],
+                    second: [m[0], m[1], m[2]],
+                    warp: m[3],
+                    albedo: [c[0], c[1], c[2]],
+                    normal: [n[0], n[1], n[2]],
+                }
+            })
+            .collect();
+        Ok(Some((first, texels)))
+    }
+
+    /// Draws the tile from row `first` and starts its four read-backs.
+    fn draw(&self, renderer: &Renderer, first: u32) -> Result<Vec<PendingRead>, RenderError> {
+        let (device, queue) = (renderer.device(), renderer.queue());
+        let rows = self.rows_per_tile.min(self.size.side - first);
+        let tile = [
+            self.size.side as f32,
+            self.size.repeats as f32,
+            first as f32,
+            lattice_points(self.size) as f32,
+        ];
+        let instance = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("bake tile"),
+            contents: bytemuck::cast_slice(&tile),
+            usage: wgpu::BufferUsages::VERTEX,
+        });
+        let extent = [self.size.side, rows];
+        let targets: Vec<wgpu::Texture> = (0..4)
+            .map(|_| {
+                super::texture_2d(
+                    device,
+                    "bake target",
+                    extent,
+                    BAKE_FORMAT,
+                    wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+                    &[],
+                )
+            })
+            .collect();
+        let views: Vec<wgpu::TextureView> = targets
+            .iter()
+            .map(|t| t.create_view(&Default::default()))
+            .collect();
+        let mut encoder = device.create_command_encoder(&Default::default());
+        for (pipeline, views) in [(&self.surface, &views[..2]), (&self.colour, &views[2..])] {
+            let attachments: Vec<Option<wgpu::RenderPassColorAttachment>> = views
+                .iter()
+                .map(|view| {
+                    Some(wgpu::RenderPassColorAttachment {
+                        view,
+                        resolve_target: None,
+                        depth_slice: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                            store: wgpu::StoreOp::Store,
+                        },
+                    })
+                })
+                .collect();
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("bake"),
+                color_attachments: &attachments,
+                ..Default::default()
+            });
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, &self.uniforms, &[]);
+            pass.set_vertex_buffer(0, instance.slice(..));
+            pass.draw(0..6, 0..1);
+        }
+        let readbacks = targets
+            .iter()
+            .map(|t| TextureReadback::copy(device, &mut encoder, t, BAKE_FORMAT, extent))
+            .collect::<Result<Vec<_>, _>>()?;
+        queue.submit([encoder.finish()]);
+        Ok(readbacks.into_iter().map(TextureReadback::start).collect())
+    }
+}
+
+/// The pipeline of bake entry point `entry` (two float targets).
 fn bake_pipeline(
     device: &wgpu::Device,
     layout: &wgpu::PipelineLayout,
     module: &wgpu::ShaderModule,
     entry: &str,
-    targets: usize,
     constants: &[(&str, f64)],
 ) -> wgpu::RenderPipeline {
     let options = wgpu::PipelineCompilationOptions {
@@ -214,8 +306,7 @@ fn bake_pipeline(
         step_mode: wgpu::VertexStepMode::Instance,
         attributes: &BAKE_ATTRIBUTES,
     })];
-    let formats: Vec<Option<wgpu::ColorTargetState>> =
-        (0..targets).map(|_| Some(BAKE_FORMAT.into())).collect();
+    let formats = [Some(BAKE_FORMAT.into()), Some(BAKE_FORMAT.into())];
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some(entry),
         layout: Some(layout),

@@ -130,6 +130,22 @@ pub(crate) struct PendingRead {
 }
 
 impl PendingRead {
+    /// Whether the buffer is mapped (or failed to be), without taking it; `wait` blocks
+    /// until it is (native only).
+    pub(crate) fn ready(&self, device: &wgpu::Device, wait: bool) -> Result<bool, RenderError> {
+        let kind = if wait && !cfg!(target_arch = "wasm32") {
+            wgpu::PollType::wait_indefinitely()
+        } else {
+            wgpu::PollType::Poll
+        };
+        device.poll(kind)?;
+        Ok(self
+            .mapped
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .is_some())
+    }
+
     /// The rows once the buffer is mapped, None while it is not; `wait` blocks until it is
     /// (native only: a browser maps between frames, whatever is asked).
     pub(crate) fn poll(

@@ -617,25 +617,13 @@ impl Renderer {
         self.timer.is_some()
     }
 
-    /// What a pass of the drawing shader's own entry points (the bake, the textured path)
-    /// builds its pipelines from and binds, with the uniforms written for `scene` and `frame`.
-    pub(super) fn shader_parts(
-        &mut self,
-        scene: &Scene,
-        frame: &super::FrameUniform,
-    ) -> Result<ShaderParts<'_>, RenderError> {
+    /// What a pass of the drawing shader's own entry points (the bake) builds its pipelines
+    /// and its own uniforms on.
+    pub(super) fn shader_parts(&self) -> Result<ShaderParts<'_>, RenderError> {
         let active = self.active.as_ref().ok_or(RenderError::NoShader)?;
-        self.queue
-            .write_buffer(&self.frame, 0, bytemuck::bytes_of(frame));
-        self.queue.write_buffer(
-            &active.params,
-            0,
-            &active.shader.layout.encode(&scene.params),
-        );
         Ok(ShaderParts {
             module: &active.module,
             uniforms_layout: &self.uniforms_layout,
-            uniforms: &active.bind_group,
         })
     }
 

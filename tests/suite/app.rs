@@ -473,3 +473,59 @@ fn a_camera_drag_draws_at_the_preview_scale_and_the_still_frame_at_full_size() {
         "the still frame"
     );
 }
+
+#[test]
+fn the_bake_button_writes_a_map_set() {
+    let (mut h, _source) = harness();
+    h.run();
+    let before: Vec<_> = std::fs::read_dir("screenshots")
+        .map(|d| d.flatten().map(|e| e.path()).collect())
+        .unwrap_or_default();
+    h.state_mut().set_bake_size(256);
+    h.get_by_label("Bake").click();
+    let mut saved = None;
+    // The bake repaints while it runs: frame by frame.
+    for _ in 0..600 {
+        h.step();
+        saved = h
+            .state()
+            .messages()
+            .iter()
+            .find(|m| m.starts_with("maps"))
+            .cloned();
+        if saved.is_some() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let saved =
+        saved.unwrap_or_else(|| panic!("the bake reported back: {:?}", h.state().messages()));
+    assert!(saved.starts_with("maps saved to"), "{saved}");
+    assert!(
+        h.state()
+            .messages()
+            .iter()
+            .any(|m| m.starts_with("baked 256x256 maps")),
+        "{:?}",
+        h.state().messages()
+    );
+    let dir = std::fs::read_dir("screenshots")
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| !before.contains(p) && p.to_string_lossy().contains("maps-"))
+        .unwrap_or_else(|| panic!("no folder: {saved}"));
+    let result = std::panic::catch_unwind(|| {
+        for file in ["basecolor.png", "normal_gl.png", "orm.png", "material.gltf"] {
+            assert!(
+                dir.join(file).is_file(),
+                "{file} missing in {}",
+                dir.display()
+            );
+        }
+        let map = image::open(dir.join("basecolor.png")).unwrap();
+        assert_eq!(map.width(), 256);
+    });
+    let _ = std::fs::remove_dir_all(&dir);
+    result.unwrap();
+}
