@@ -107,27 +107,6 @@ impl eframe::App for WebApp {
     }
 }
 
-/// Offers `bytes` to the user as a download named `name` (a Blob behind a clicked link).
-pub fn download(name: &str, bytes: &[u8]) -> Result<(), String> {
-    let why = |e: JsValue| format!("{e:?}");
-    let parts = js_sys::Array::of1(&js_sys::Uint8Array::from(bytes));
-    let options = web_sys::BlobPropertyBag::new();
-    options.set_type("application/zip");
-    let blob =
-        web_sys::Blob::new_with_u8_array_sequence_and_options(&parts, &options).map_err(why)?;
-    let url = web_sys::Url::create_object_url_with_blob(&blob).map_err(why)?;
-    let document = document().ok_or("no document")?;
-    let link: web_sys::HtmlAnchorElement = document
-        .create_element("a")
-        .map_err(why)?
-        .dyn_into()
-        .map_err(|_| "not an anchor".to_string())?;
-    link.set_href(&url);
-    link.set_download(name);
-    link.click();
-    web_sys::Url::revoke_object_url(&url).map_err(why)
-}
-
 fn query() -> Option<web_sys::UrlSearchParams> {
     web_sys::window()
         .and_then(|w| w.location().search().ok())

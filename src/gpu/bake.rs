@@ -12,12 +12,6 @@ use crate::scene::Scene;
 use crate::shader::BAKE_ATTRIBUTES;
 use wgpu::util::DeviceExt;
 
-/// What a pass of the shader's own entry points builds on ([`Renderer::shader_parts`]).
-pub(super) struct ShaderParts<'a> {
-    pub module: &'a wgpu::ShaderModule,
-    pub uniforms_layout: &'a wgpu::BindGroupLayout,
-}
-
 /// One texel of a baked map: averages over its footprint.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct BakeTexel {

@@ -2,6 +2,7 @@
 //! and the errors.
 
 pub mod bake;
+mod check;
 mod error;
 mod frame;
 mod meshes;

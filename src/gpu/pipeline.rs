@@ -276,7 +276,7 @@ pub(super) fn check_pipeline(
             module,
             entry_point: Some(crate::shader::PLAIN_WEAVE_CHECK),
             compilation_options: Default::default(),
-            targets: &[Some(super::probe::CHECK_FORMAT.into())],
+            targets: &[Some(super::check::CHECK_FORMAT.into())],
         }),
         multiview_mask: None,
         cache: None,

@@ -2,7 +2,7 @@
 //! a depth and stencil buffer, and reads pictures back. The window, screenshots, tests,
 //! benchmarks and the web build all use it.
 
-use super::bake::ShaderParts;
+use super::check::{finish_check, CheckState};
 use super::error::{BuildError, RenderError};
 use super::frame::TileWindow;
 use super::meshes::MeshStore;
@@ -11,7 +11,6 @@ use super::pipeline::{
     probe_pipeline, scope_error, scoped_weave_pipeline, storage_entry, uniform_entry, BuildTiming,
     DrawPass, GpuBuild, PathDraw, PipelineKey, PipelineSpec, ShaderBuild, Surfaces, DEPTH_FORMAT,
 };
-use super::probe::{finish_check, CheckParts, CheckState, ProbeParts};
 use super::substitute::{self, Substitution};
 use super::textured::{MapImages, MaterialMaps};
 use super::timing::{FrameTiming, GpuTimer};
@@ -66,6 +65,32 @@ struct Active {
     /// The plain weave's check at the last parameter values it ran for (their uniform
     /// bytes).
     plain_weave: Option<(Vec<u8>, CheckState)>,
+}
+
+/// What a pass of the shader's own entry points builds on ([`Renderer::shader_parts`]).
+pub(super) struct ShaderParts<'a> {
+    pub module: &'a wgpu::ShaderModule,
+    pub uniforms_layout: &'a wgpu::BindGroupLayout,
+}
+
+/// What the plain weave's check needs from the renderer ([`Renderer::check_parts`]).
+pub(super) struct CheckParts<'a> {
+    pub pipeline: &'a wgpu::RenderPipeline,
+    /// Group 0: the shader's parameters and the frame uniform.
+    pub uniforms: &'a wgpu::BindGroup,
+    pub params: &'a wgpu::Buffer,
+    pub frame: &'a wgpu::Buffer,
+}
+
+/// What the probe dispatch needs from the renderer ([`Renderer::probe_parts`]).
+pub(super) struct ProbeParts<'a> {
+    pub pipeline: &'a wgpu::ComputePipeline,
+    /// Layout of group 1: the points in, the samples out.
+    pub io_layout: &'a wgpu::BindGroupLayout,
+    /// Group 0: the shader's parameters and the frame uniform.
+    pub uniforms: &'a wgpu::BindGroup,
+    pub params: &'a wgpu::Buffer,
+    pub frame: &'a wgpu::Buffer,
 }
 
 pub struct Renderer {

@@ -1,6 +1,7 @@
 // The playground in headless Chromium against `punos serve`: the weave on WebGPU and on
 // WebGL2, live reload from disk, a broken shader on disk, saving from the page's editor, and
-// the page served as plain static files. Assertions are on pixels of the canvas.
+// the page served as plain static files, the Bake button's download. Assertions are on pixels
+// of the canvas.
 import { test, before, after } from "node:test";
 import assert from "node:assert/strict";
 import { createServer } from "node:http";
@@ -86,6 +87,7 @@ const UI = {
   editorToggle: { x: 460, y: 12 },
   azimuthHandle: { x: 24, y: 61 },
   editorText: { x: 850, y: 300 },
+  bake: { x: 630, y: 12 },
 };
 
 test("moving a slider and switching the mesh change the picture", async () => {
@@ -232,6 +234,30 @@ for (const [name, query] of [["WebGPU", ""], ["WebGL2", "?backend=webgl"]]) {
     const status = await meshStatus(page);
     assert.match(status, /^mesh: basket\.glb \(5312 triangles\)/, status);
     assert.match(status, /not a valid glTF.*the mesh that draws stays/, status);
+    await page.close();
+  });
+}
+
+// The Bake button bakes the weave's maps on the page's GPU, tile by tile between frames
+// (no blocking read-back in a browser), and downloads them as one zip: on both backends.
+for (const [name, query] of [["WebGPU", ""], ["WebGL2", "?backend=webgl"]]) {
+  test(`the Bake button downloads the map set on ${name}`, async () => {
+    const { page, messages } = await open(chrome.context, server.url + query);
+    const download = page.waitForEvent("download", { timeout: 120000 });
+    await page.mouse.click(UI.bake.x, UI.bake.y);
+    const file = await download;
+    assert.equal(file.suggestedFilename(), "punos-maps.zip");
+    const zip = readFileSync(await file.path());
+    assert.equal(zip.subarray(0, 4).toString("latin1"), "PK\x03\x04");
+    const text = zip.toString("latin1");
+    for (const map of ["basecolor.png", "normal_gl.png", "height.png", "roughness.png", "occlusion.png", "orm.png", "material.gltf", "geometry.bin"]) {
+      assert.ok(text.includes(map), `${map} not in the zip`);
+    }
+    // Stored PNGs: the first map's header and the size it was baked at (1024, the panel's default).
+    const png = zip.indexOf(Buffer.from("\x89PNG", "latin1"));
+    assert.ok(png > 0, "no PNG in the zip");
+    assert.equal(zip.readUInt32BE(png + 16), 1024);
+    assert.ok(!messages.some((m) => /error|panicked/i.test(m)), messages.join("\n"));
     await page.close();
   });
 }
