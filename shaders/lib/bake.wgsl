@@ -123,15 +123,9 @@ fn shininess_of(roughness: f32) -> f32 {
 
 @fragment
 fn fs_textured(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    let view_dir = safe_normalize(frame.eye.xyz - in.world, vec3<f32>(0.0, 0.0, 1.0));
-    var n = safe_normalize(in.normal, view_dir);
-    var tangent = in.tangent;
-    if !front {
-        n = -n;
-        tangent.w = -tangent.w;
-    }
-    let tbn = tangent_frame(n, tangent);
-    let light = pixel_light(n, tbn, view_dir);
+    let facing = facing_surface(in, front);
+    let tbn = tangent_frame(facing.n, facing.tangent);
+    let light = pixel_light(facing.n, tbn, facing.view_dir);
     let uv = map_coordinate(in.pattern);
     let albedo = textureSample(map_base, map_sampler, uv).rgb;
     // The map's normal is the mean of unit normals: Lambert, linear in it, takes it as it is;

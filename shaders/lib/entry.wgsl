@@ -113,6 +113,27 @@ fn fs_classify(in: VertexOut) -> @location(0) vec4<f32> {
     return vec4<f32>(0.0);
 }
 
+// The view direction, the normal and the tangent a fragment is shaded with. Interpolated
+// normals can shrink to zero between opposite vertices; back faces see the flipped normal so
+// the bump still faces the viewer, and the flipped handedness, so that B = N x T w still
+// points along increasing pattern y.
+struct Facing {
+    view_dir: vec3<f32>,
+    n: vec3<f32>,
+    tangent: vec4<f32>,
+}
+
+fn facing_surface(in: VertexOut, front: bool) -> Facing {
+    let view_dir = safe_normalize(frame.eye.xyz - in.world, vec3<f32>(0.0, 0.0, 1.0));
+    var n = safe_normalize(in.normal, view_dir);
+    var tangent = in.tangent;
+    if !front {
+        n = -n;
+        tangent.w = -tangent.w;
+    }
+    return Facing(view_dir, n, tangent);
+}
+
 @fragment
 fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
     // The pixel footprint in pattern space and in the world, taken first, in uniform
@@ -121,16 +142,10 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
     let dy = dpdy(in.pattern);
     let sigma_s = dpdx(in.world);
     let sigma_t = dpdy(in.world);
-    // Interpolated normals can shrink to zero between opposite vertices; back faces see the
-    // flipped normal so the bump still faces the viewer, and the flipped handedness, so that
-    // B = N x T w still points along increasing pattern y.
-    let view_dir = safe_normalize(frame.eye.xyz - in.world, vec3<f32>(0.0, 0.0, 1.0));
-    var n = safe_normalize(in.normal, view_dir);
-    var tangent = in.tangent;
-    if !front {
-        n = -n;
-        tangent.w = -tangent.w;
-    }
+    let facing = facing_surface(in, front);
+    let view_dir = facing.view_dir;
+    let n = facing.n;
+    let tangent = facing.tangent;
     // Without the tangent frame, tbn * (0, 0, 1) is still the normal.
     var tbn = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), n);
     if with_tangents {

@@ -4,7 +4,7 @@
 //! the GPU) keeps drawing while it runs; [`Renderer::bake`] runs one to the end.
 
 use super::error::RenderError;
-use super::pipeline::{pipeline_layout, scope_error};
+use super::pipeline::{pipeline_layout, scope_error, uniforms_bind_group};
 use super::readback::{PendingRead, TextureReadback};
 use super::renderer::Renderer;
 use super::FrameUniform;
@@ -103,20 +103,7 @@ impl Renderer {
         params.resize(params.len().max(16).next_multiple_of(16), 0);
         let params = buffer("bake params", &params);
         let frame = buffer("bake frame", bytemuck::bytes_of(&frame));
-        let uniforms = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("bake uniforms"),
-            layout: parts.uniforms_layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: params.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: frame.as_entire_binding(),
-                },
-            ],
-        });
+        let uniforms = uniforms_bind_group(&device, parts.uniforms_layout, &params, &frame);
         let layout = pipeline_layout(&device, &[parts.uniforms_layout]);
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let pipeline = |entry| bake_pipeline(&device, &layout, parts.module, entry, &constants);

@@ -8,8 +8,9 @@ use super::frame::TileWindow;
 use super::meshes::MeshStore;
 use super::pipeline::{
     build_on_gpu, check_pipeline, create_weave_pipeline, pipeline_key, pipeline_layout,
-    probe_pipeline, scope_error, scoped_weave_pipeline, storage_entry, uniform_entry, BuildTiming,
-    DrawPass, GpuBuild, PathDraw, PipelineKey, PipelineSpec, ShaderBuild, Surfaces, DEPTH_FORMAT,
+    probe_pipeline, scope_error, scoped_weave_pipeline, storage_entry, uniform_entry,
+    uniforms_bind_group, BuildTiming, DrawPass, GpuBuild, PathDraw, PipelineKey, PipelineSpec,
+    ShaderBuild, Surfaces, DEPTH_FORMAT,
 };
 use super::substitute::{self, Substitution};
 use super::textured::{MapImages, MaterialMaps};
@@ -271,20 +272,8 @@ impl Renderer {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("punos uniforms"),
-            layout: &self.uniforms_layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: params.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: self.frame.as_entire_binding(),
-                },
-            ],
-        });
+        let bind_group =
+            uniforms_bind_group(&self.device, &self.uniforms_layout, &params, &self.frame);
         let mut next = Active {
             shader: shader.clone(),
             module: gpu.module,

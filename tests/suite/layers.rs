@@ -22,6 +22,7 @@ const LAYERS: &[(&str, u32)] = &[
     ("check", 2),
     ("robustness", 2),
     ("turntable", 2),
+    ("bake", 2),
     ("github", 2),
     ("app", 3),
     ("web", 3),
