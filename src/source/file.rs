@@ -109,6 +109,15 @@ mod tests {
     use super::*;
     use std::time::Duration;
 
+    /// A source on `path` and the channel its wake-ups arrive on.
+    fn watched(path: &Path) -> (FileSource, mpsc::Receiver<()>) {
+        let (tx, woken) = mpsc::channel();
+        let waker = Box::new(move || {
+            let _ = tx.send(());
+        });
+        (FileSource::new(path, waker).unwrap(), woken)
+    }
+
     /// The watcher's own behaviour is tested in punos-files; this is the wiring: events wake
     /// the UI and wait for `poll`, saves come back as `Saved`, the label is the file.
     #[test]
@@ -118,14 +127,7 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("weave.wgsl");
         std::fs::write(&path, "v1").unwrap();
-        let (tx, woken) = mpsc::channel();
-        let mut source = FileSource::new(
-            &path,
-            Box::new(move || {
-                let _ = tx.send(());
-            }),
-        )
-        .unwrap();
+        let (mut source, woken) = watched(&path);
         let wait = Duration::from_secs(5);
         woken
             .recv_timeout(wait)
@@ -151,14 +153,7 @@ mod tests {
         for f in punos_files::LIBRARY_FILES {
             std::fs::write(dir.join("lib").join(f), format!("// {f}")).unwrap();
         }
-        let (tx, woken) = mpsc::channel();
-        let mut source = FileSource::new(
-            &path,
-            Box::new(move || {
-                let _ = tx.send(());
-            }),
-        )
-        .unwrap();
+        let (mut source, woken) = watched(&path);
         // Events until `done` says the last one is what was awaited (or 5 s pass).
         let mut until = |done: &dyn Fn(&SourceEvent) -> bool| {
             let deadline = std::time::Instant::now() + Duration::from_secs(5);

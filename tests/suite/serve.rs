@@ -603,12 +603,15 @@ fn pushes_an_event_when_the_file_changes_on_disk() {
     assert_eq!(next.0, "library");
     assert_ne!(next.1, first[0].1);
 
-    // Saved the way editors do: a new file renamed over the old one.
+    // Saved the way editors do: a new file renamed over the old one. (The library's write
+    // above truncated, then wrote: it may have been seen twice, so its events are skipped.)
     let temp = f.dir.join("shaders/.weave.wgsl.swp");
     std::fs::write(&temp, "// changed on disk\n").unwrap();
     std::fs::rename(&temp, f.shader_path()).unwrap();
     let deadline = Instant::now() + Duration::from_secs(5);
-    let next = next_event(&mut reader, deadline).expect("a change event within 5 s");
+    let next = std::iter::from_fn(|| next_event(&mut reader, deadline))
+        .find(|(kind, _)| kind != "library")
+        .expect("a change event within 5 s");
     assert_eq!(next, ("shader".to_string(), f.etag()));
 
     std::fs::remove_file(f.shader_path()).unwrap();
