@@ -240,16 +240,18 @@ impl MapBake {
         Ok(Some(MapSet { files }))
     }
 
-    /// Every map's pixels of the tile from row `first`.
+    /// Every map's pixels of the tile from row `first`: the maps side by side on threads
+    /// where there are threads.
     fn fill(&mut self, first: u32, tile: &[BakeTexel]) {
         let side = self.options.size as usize;
-        for (map, out) in self.maps.iter().zip(self.pixels.iter_mut()) {
+        let (options, look) = (&self.options, &self.look);
+        let fill_map = |map: &Map, out: &mut Vec<u8>| {
             let (channels, _) = map.channels();
-            let sixteen = self.options.sixteen(*map);
+            let sixteen = options.sixteen(*map);
             let stride = channels * if sixteen { 2 } else { 1 };
             let start = first as usize * side * stride;
             for (i, t) in tile.iter().enumerate() {
-                let v = map.values(&self.look, t);
+                let v = map.values(look, t);
                 let at = start + i * stride;
                 for (c, v) in v.iter().take(channels).enumerate() {
                     if sixteen {
@@ -260,6 +262,16 @@ impl MapBake {
                     }
                 }
             }
+        };
+        #[cfg(not(target_arch = "wasm32"))]
+        std::thread::scope(|scope| {
+            for (map, out) in self.maps.iter().zip(self.pixels.iter_mut()) {
+                scope.spawn(move || fill_map(map, out));
+            }
+        });
+        #[cfg(target_arch = "wasm32")]
+        for (map, out) in self.maps.iter().zip(self.pixels.iter_mut()) {
+            fill_map(map, out);
         }
     }
 }

@@ -151,7 +151,7 @@ impl BakeRun {
         self.next >= self.size.side && self.pending.is_none()
     }
 
-    /// Rows drawn and back so far.
+    /// Rows back so far (handed over by [`BakeRun::step`]).
     pub fn rows_done(&self) -> u32 {
         self.pending.as_ref().map_or(self.next, |(first, _)| *first)
     }
@@ -186,6 +186,13 @@ impl BakeRun {
         }
         let first = *first;
         self.pending = None;
+        // The next tile goes to the GPU before this one is handed over, so the GPU draws it
+        // while the caller turns this one into maps.
+        if self.next < self.size.side {
+            let next = self.next;
+            self.pending = Some((next, self.draw(renderer, next)?));
+            self.next += self.rows_per_tile.min(self.size.side - next);
+        }
         let texels = (0..values[0].len())
             .map(|i| {
                 let (s, m, c, n) = (values[0][i], values[1][i], values[2][i], values[3][i]);
