@@ -255,7 +255,7 @@ fn equator_band(picture: &image::RgbaImage, degrees: f64) -> (u32, u32) {
 
 /// The maps drawn back through an ordinary normal-mapped material (`fs_textured`: unit
 /// tangents from the mesh, trilinear mips built from each level's moments) against punos's
-/// own procedural picture of the same scene (4 x 4 supersampled; 16 x 16 gives the same
+/// own procedural picture of the same scene (4 x 4 supersampled; for the plain weave 16 x 16 gives the same
 /// figures), for every shipped weave, on the plane, the cylinder and the sphere (within 30
 /// degrees of its equator, where an engine's unit tangents and punos's metric agree), with
 /// both normal conventions (the DirectX map read with its green flipped back).
@@ -263,7 +263,7 @@ fn equator_band(picture: &image::RgbaImage, degrees: f64) -> (u32, u32) {
 /// What is left is Lambert's clamp: at the default bump the weave's normals tilt by up to
 /// 85 degrees, so inside a texel on a jump or a crease some face away from the light; the
 /// procedural picture clamps each before averaging, a map holds their mean (SSIM 0.95-0.98,
-/// RMSE 0.03-0.05 here; 0.98-0.99 and 0.02-0.03 at bump 0.2). The bound below is that, with a
+/// RMSE 0.03-0.05 here; 0.982-0.994 and 0.020-0.032 for the plain weave at bump 0.2). The bound below is that, with a
 /// margin; the 0.97 / 0.02 is not met at bump 1.
 #[test]
 fn the_maps_drawn_back_look_like_the_weave() {
@@ -330,4 +330,43 @@ fn the_maps_drawn_back_look_like_the_weave() {
         let rmse: f64 = line.split("RMSE ").nth(1).unwrap().parse().unwrap();
         assert!(ssim >= 0.94 && rmse <= 0.055, "{line}");
     }
+}
+
+/// An edited weave bakes as it draws: with the warp's shift dropped from the weave file, each
+/// texel is the average of the edited formula, (sin a + r |sin e| + 1) / (2 + r) in f64 here,
+/// and far from the seed's bake.
+#[test]
+fn an_edited_pattern_bakes_as_edited() {
+    use std::f64::consts::TAU;
+    let edited =
+        punos::DEFAULT_SHADER.replace("sincos_cycles(t.x + warp_shift(e.x))", "sincos_cycles(t.x)");
+    assert_ne!(edited, punos::DEFAULT_SHADER, "the edit's marker moved");
+    let scene = Scene::default();
+    let (side, repeats) = (48u32, 2u32);
+    let baked = texels(&edited, &scene, side, repeats);
+    let seed = texels(punos::DEFAULT_SHADER, &scene, side, repeats);
+    let r = 1.0;
+    let (mut worst, mut moved) = (0.0f64, 0.0f64);
+    for j in 0..side as usize {
+        for i in 0..side as usize {
+            let n = 16;
+            let mut sum = 0.0;
+            for b in 0..n {
+                for a in 0..n {
+                    let per = repeats as f64 / side as f64;
+                    let tx = (i as f64 + (a as f64 + 0.5) / n as f64) * per;
+                    let ty = repeats as f64 - (j as f64 + (b as f64 + 0.5) / n as f64) * per;
+                    sum += ((TAU * tx).sin() + r * (TAU * ty).sin().abs() + 1.0) / (2.0 + r);
+                }
+            }
+            let k = j * side as usize + i;
+            worst = worst.max((baked[k].height as f64 - sum / (n * n) as f64).abs());
+            moved = moved.max((baked[k].height - seed[k].height).abs() as f64);
+        }
+    }
+    assert!(
+        worst < 2e-3,
+        "the edited bake is off its formula by {worst}"
+    );
+    assert!(moved > 0.3, "the edit moved the bake by only {moved}");
 }
