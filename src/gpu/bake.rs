@@ -49,7 +49,7 @@ const TILE_BYTES: u64 = 64 << 20;
 /// repeat or more, fewer as texels get smaller (21, 13, 8 from 1/1024, 1/2048, 1/4096), as
 /// the weave is smooth inside a small texel but where a jump or a crease crosses it (there
 /// the texel's value is off by at most 1/points of the jump, in a band one texel wide).
-pub fn lattice_points(size: BakeSize) -> u32 {
+fn lattice_points(size: BakeSize) -> u32 {
     match size.side / size.repeats.max(1) {
         0..=256 => 34,
         257..=1024 => 21,
@@ -72,7 +72,7 @@ pub struct BakeRun {
 
 impl Renderer {
     /// Rows of a `side`-wide map one tile holds here.
-    pub fn bake_tile_rows(&self, side: u32) -> u32 {
+    fn bake_tile_rows(&self, side: u32) -> u32 {
         let limit = self.device().limits().max_buffer_size.min(TILE_BYTES);
         ((limit / (side.max(1) as u64 * 16)) as u32).clamp(1, side.max(1))
     }
@@ -142,10 +142,6 @@ impl Renderer {
 }
 
 impl BakeRun {
-    pub fn size(&self) -> BakeSize {
-        self.size
-    }
-
     /// Whether every tile has come back.
     pub fn done(&self) -> bool {
         self.next >= self.size.side && self.pending.is_none()

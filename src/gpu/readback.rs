@@ -133,12 +133,7 @@ impl PendingRead {
     /// Whether the buffer is mapped (or failed to be), without taking it; `wait` blocks
     /// until it is (native only).
     pub(crate) fn ready(&self, device: &wgpu::Device, wait: bool) -> Result<bool, RenderError> {
-        let kind = if wait && !cfg!(target_arch = "wasm32") {
-            wgpu::PollType::wait_indefinitely()
-        } else {
-            wgpu::PollType::Poll
-        };
-        device.poll(kind)?;
+        poll_device(device, wait)?;
         Ok(self
             .mapped
             .lock()
@@ -153,13 +148,8 @@ impl PendingRead {
         device: &wgpu::Device,
         wait: bool,
     ) -> Option<Result<Vec<u8>, RenderError>> {
-        let kind = if wait && !cfg!(target_arch = "wasm32") {
-            wgpu::PollType::wait_indefinitely()
-        } else {
-            wgpu::PollType::Poll
-        };
-        if let Err(e) = device.poll(kind) {
-            return Some(Err(e.into()));
+        if let Err(e) = poll_device(device, wait) {
+            return Some(Err(e));
         }
         let mapped = self
             .mapped
@@ -173,4 +163,16 @@ impl PendingRead {
             Ok(self.readback.unpad(&bytes))
         }))
     }
+}
+
+/// Lets the device run its callbacks; `wait` blocks until its work is done (native only: a
+/// browser maps between frames, whatever is asked).
+fn poll_device(device: &wgpu::Device, wait: bool) -> Result<(), RenderError> {
+    let kind = if wait && !cfg!(target_arch = "wasm32") {
+        wgpu::PollType::wait_indefinitely()
+    } else {
+        wgpu::PollType::Poll
+    };
+    device.poll(kind)?;
+    Ok(())
 }
