@@ -182,11 +182,18 @@ async fn run() {
         return;
     };
     let mut options = eframe::WebOptions::default();
-    if forced_webgl() {
-        if let eframe::egui_wgpu::WgpuSetup::CreateNew(setup) = &mut options.wgpu_options.wgpu_setup
-        {
+    if let eframe::egui_wgpu::WgpuSetup::CreateNew(setup) = &mut options.wgpu_options.wgpu_setup {
+        if forced_webgl() {
             setup.instance_descriptor.backends = wgpu::Backends::GL;
         }
+        let base = setup.device_descriptor.clone();
+        setup.device_descriptor = std::sync::Arc::new(move |adapter| {
+            let mut descriptor = base(adapter);
+            // The prefilter's maps in full precision where the browser filters 32-bit floats.
+            descriptor.required_features |=
+                adapter.features() & wgpu::Features::FLOAT32_FILTERABLE;
+            descriptor
+        });
     }
     let started = eframe::WebRunner::new()
         .start(

@@ -86,7 +86,7 @@ override groove_occlusion: bool = false;
 override parallax: bool = false;
 // @effect label="Warp / weft colours, per-thread variation"
 override thread_colors: bool = true;
-// @effect label="Pattern anti-aliasing" options=none|bandlimit|supersample
+// @effect label="Pattern anti-aliasing" options=none|bandlimit|supersample|prefilter
 override aa_mode: u32 = 0u;
 // @effect label="View" options=shaded|height|normal|tangent|uv|check tangents=tangent
 override debug_view: u32 = 0u;
@@ -139,6 +139,7 @@ const FRAME_MODE_DUFF: u32 = 2u;
 const AA_MODE_NONE: u32 = 0u;
 const AA_MODE_BANDLIMIT: u32 = 1u;
 const AA_MODE_SUPERSAMPLE: u32 = 2u;
+const AA_MODE_PREFILTER: u32 = 3u;
 const DEBUG_VIEW_SHADED: u32 = 0u;
 const DEBUG_VIEW_HEIGHT: u32 = 1u;
 const DEBUG_VIEW_NORMAL: u32 = 2u;

@@ -189,6 +189,13 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
         colour = s.colour;
         n_avg = s.n_avg;
         height = s.height;
+    } else if aa_mode == AA_MODE_PREFILTER
+        && (!bump_mapping || normal_mode == NORMAL_MODE_ANALYTIC
+        || normal_mode == NORMAL_MODE_FLAT) {
+        let s = shade_prefiltered(p, dx, dy, geo, light);
+        colour = s.colour;
+        n_avg = s.n_avg;
+        height = s.height;
     } else {
         let s = surface_at(p, dx, dy, geo);
         n_avg = tbn * s.n_tangent;

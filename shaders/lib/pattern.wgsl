@@ -60,10 +60,13 @@ struct Pattern {
 
 const NO_SPREAD: mat2x2<f32> = mat2x2<f32>(0.0, 0.0, 0.0, 0.0);
 
-// The pattern at p: point-sampled, or band-limited over the footprint (dx, dy).
+// The pattern at p: point-sampled, or filtered over the footprint (dx, dy).
 fn pattern_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
     if aa_mode == AA_MODE_BANDLIMIT {
         return pattern_filtered(pattern_phase(p), dx, dy, bandlimit_harmonics());
+    }
+    if aa_mode == AA_MODE_PREFILTER {
+        return pattern_prefiltered(pattern_cycles(p), dx, dy);
     }
     let y = yarn_at(p);
     return Pattern(y.height, y.slope * pattern_frequency(), NO_SPREAD, y.warp);

@@ -116,19 +116,6 @@ fn abs_sin_trapezoid(t: f32, b: vec2<f32>) -> vec2<f32> {
     return abs_sin_filtered(t, length(b));
 }
 
-// Lower-triangular L with L L^T = [[xx, xy], [xy, yy]], the matrix first made positive
-// semi-definite (rounding may leave it slightly outside).
-fn cholesky2(xx_in: f32, xy: f32, yy_in: f32) -> mat2x2<f32> {
-    let xx = max(xx_in, 0.0);
-    let yy = max(yy_in, 0.0);
-    let sx = sqrt(xx);
-    if sx <= 1e-6 * sqrt(xx + yy) || sx == 0.0 {
-        return mat2x2<f32>(0.0, 0.0, 0.0, sqrt(yy));
-    }
-    let l10 = clamp(xy / sx, -sqrt(yy), sqrt(yy));
-    return mat2x2<f32>(sx, l10, 0.0, sqrt(max(yy - l10 * l10, 0.0)));
-}
-
 // Complex numbers as (re, im): the product, and exp(2 pi i t) for t in cycles.
 fn cmul(a: vec2<f32>, b: vec2<f32>) -> vec2<f32> {
     return vec2<f32>(a.x * b.x - a.y * b.y, a.x * b.y + a.y * b.x);

@@ -120,6 +120,19 @@ struct Surface {
     warp: f32,
 }
 
+// Lower-triangular L with L L^T = [[xx, xy], [xy, yy]], the matrix first made positive
+// semi-definite (rounding may leave it slightly outside).
+fn cholesky2(xx_in: f32, xy: f32, yy_in: f32) -> mat2x2<f32> {
+    let xx = max(xx_in, 0.0);
+    let yy = max(yy_in, 0.0);
+    let sx = sqrt(xx);
+    if sx <= 1e-6 * sqrt(xx + yy) || sx == 0.0 {
+        return mat2x2<f32>(0.0, 0.0, 0.0, sqrt(yy));
+    }
+    let l10 = clamp(xy / sx, -sqrt(yy), sqrt(yy));
+    return mat2x2<f32>(sx, l10, 0.0, sqrt(max(yy - l10 * l10, 0.0)));
+}
+
 // Sigma points per axis (`bl_sigma_points`): K x K normals are shaded and averaged. 3 x 3
 // is not offered: its centre node (the flat normal, weight 1/9) over-brightens steep weaves.
 fn sigma_count() -> u32 {

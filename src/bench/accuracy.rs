@@ -70,6 +70,7 @@ pub fn settings(quick: bool) -> Vec<Setting> {
     let mut out = vec![
         normals("none", "analytic"),
         normals("bandlimit", "analytic"),
+        normals("prefilter", "analytic"),
     ];
     if !quick {
         out.extend(["0", "1", "2", "8", "16"].map(harmonics));

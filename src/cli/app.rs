@@ -59,12 +59,13 @@ pub fn run(args: AppArgs) -> Result<()> {
         centered: true,
         ..Default::default()
     };
-    // Timestamp queries where the adapter has them, so the status line shows GPU pass time.
+    // What punos asks where the adapter has it (the status line's GPU pass time, the
+    // prefilter's float maps).
     if let eframe::egui_wgpu::WgpuSetup::CreateNew(setup) = &mut options.wgpu_options.wgpu_setup {
         let base = setup.device_descriptor.clone();
         setup.device_descriptor = std::sync::Arc::new(move |adapter| {
             let mut descriptor = base(adapter);
-            descriptor.required_features |= adapter.features() & wgpu::Features::TIMESTAMP_QUERY;
+            descriptor.required_features |= punos::gpu::optional_features(adapter);
             descriptor
         });
     }

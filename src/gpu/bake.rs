@@ -64,7 +64,8 @@ pub struct BakeRun {
     size: BakeSize,
     rows_per_tile: u32,
     surface: wgpu::RenderPipeline,
-    colour: wgpu::RenderPipeline,
+    /// The colour pass; none for the prefilter's bake, which reads the surface alone.
+    colour: Option<wgpu::RenderPipeline>,
     uniforms: wgpu::BindGroup,
     next: u32,
     pending: Option<(u32, Vec<PendingRead>)>,
@@ -79,6 +80,22 @@ impl Renderer {
 
     /// Starts baking `scene`'s pattern into a map of `size` (see [`BakeRun::step`]).
     pub fn start_bake(&mut self, scene: &Scene, size: BakeSize) -> Result<BakeRun, RenderError> {
+        self.start_bake_of(scene, size, false)
+    }
+
+    /// Starts the prefilter's bake of `scene`'s pattern: one repeat, its slopes per repeat
+    /// (the frequency set to one, so the same maps serve every mesh's snapped repeat), the
+    /// surface pass alone.
+    pub(super) fn start_prefilter_bake(&mut self, scene: &Scene) -> Result<BakeRun, RenderError> {
+        self.start_bake_of(scene, super::prefilter::PREFILTER_BAKE, true)
+    }
+
+    fn start_bake_of(
+        &mut self,
+        scene: &Scene,
+        size: BakeSize,
+        per_repeat: bool,
+    ) -> Result<BakeRun, RenderError> {
         let max = self.device().limits().max_texture_dimension_2d;
         if size.side == 0 || size.side > max {
             return Err(RenderError::Size(format!(
@@ -88,7 +105,12 @@ impl Renderer {
         }
         let shader = self.shader().ok_or(RenderError::NoShader)?.clone();
         let device = self.device().clone();
-        let frame = FrameUniform::new(scene, &shader, 1.0, [None, None]);
+        let mut frame = FrameUniform::new(scene, &shader, 1.0, [None, None]);
+        if per_repeat {
+            frame.cycles_x = crate::phase::cycle_pieces(1.0);
+            frame.cycles_y = crate::phase::cycle_pieces(1.0);
+            frame.offset_cycles = [0.0; 4];
+        }
         let constants = shader.layout.constants(&scene.effects);
         let constants: Vec<(&str, f64)> = constants.iter().map(|(n, v)| (n.as_str(), *v)).collect();
         let parts = self.shader_parts()?;
@@ -107,7 +129,8 @@ impl Renderer {
         let layout = pipeline_layout(&device, &[parts.uniforms_layout]);
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let pipeline = |entry| bake_pipeline(&device, &layout, parts.module, entry, &constants);
-        let (surface, colour) = (pipeline("bake_surface"), pipeline("bake_colour"));
+        let surface = pipeline("bake_surface");
+        let colour = (!per_repeat).then(|| pipeline("bake_colour"));
         if let Some(e) = scope_error(scope) {
             return Err(RenderError::Wgpu(e));
         }
@@ -191,7 +214,8 @@ impl BakeRun {
         }
         let texels = (0..values[0].len())
             .map(|i| {
-                let (s, m, c, n) = (values[0][i], values[1][i], values[2][i], values[3][i]);
+                let colour = |v: usize| values.get(v).map_or([0.0; 4], |v| v[i]);
+                let (s, m, c, n) = (values[0][i], values[1][i], colour(2), colour(3));
                 BakeTexel {
                     height: s[0],
                     gradient: [s[1], s[2]],
@@ -206,7 +230,7 @@ impl BakeRun {
         Ok(Some((first, texels)))
     }
 
-    /// Draws the tile from row `first` and starts its four read-backs.
+    /// Draws the tile from row `first` and starts its read-backs (two per pass).
     fn draw(&self, renderer: &Renderer, first: u32) -> Result<Vec<PendingRead>, RenderError> {
         let (device, queue) = (renderer.device(), renderer.queue());
         let rows = self.rows_per_tile.min(self.size.side - first);
@@ -222,7 +246,9 @@ impl BakeRun {
             usage: wgpu::BufferUsages::VERTEX,
         });
         let extent = [self.size.side, rows];
-        let targets: Vec<wgpu::Texture> = (0..4)
+        let passes: Vec<&wgpu::RenderPipeline> =
+            std::iter::once(&self.surface).chain(&self.colour).collect();
+        let targets: Vec<wgpu::Texture> = (0..2 * passes.len())
             .map(|_| {
                 super::texture_2d(
                     device,
@@ -239,7 +265,7 @@ impl BakeRun {
             .map(|t| t.create_view(&Default::default()))
             .collect();
         let mut encoder = device.create_command_encoder(&Default::default());
-        for (pipeline, views) in [(&self.surface, &views[..2]), (&self.colour, &views[2..])] {
+        for (pipeline, views) in passes.into_iter().zip(views.chunks(2)) {
             let attachments: Vec<Option<wgpu::RenderPassColorAttachment>> = views
                 .iter()
                 .map(|view| {

@@ -8,6 +8,7 @@ mod frame;
 mod meshes;
 mod picture;
 mod pipeline;
+mod prefilter;
 pub mod preview;
 mod probe;
 mod readback;
@@ -87,8 +88,7 @@ impl Gpu {
         let adapter = wgpu::util::initialize_adapter_from_env_or_default(&instance, None)
             .await
             .map_err(|e| GpuError::NoAdapter(e.to_string()))?;
-        // Timestamp queries where the adapter has them, for the frame-cost figures.
-        let required_features = adapter.features() & wgpu::Features::TIMESTAMP_QUERY;
+        let required_features = optional_features(&adapter);
         let (device, queue) = adapter
             .request_device(&wgpu::DeviceDescriptor {
                 label: Some("punos"),
@@ -124,6 +124,12 @@ impl Gpu {
             PathDraw::for_adapter(&self.adapter.get_info()),
         )
     }
+}
+
+/// What punos asks of an adapter where it has it: timestamp queries (the frame-cost figures)
+/// and filtering of 32-bit float textures (the prefilter's maps in full precision).
+pub fn optional_features(adapter: &wgpu::Adapter) -> wgpu::Features {
+    adapter.features() & (wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::FLOAT32_FILTERABLE)
 }
 
 pub fn describe_adapter(info: &wgpu::AdapterInfo) -> String {

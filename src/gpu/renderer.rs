@@ -12,6 +12,9 @@ use super::pipeline::{
     uniforms_bind_group, BuildTiming, DrawPass, GpuBuild, PathDraw, PipelineKey, PipelineSpec,
     ShaderBuild, Surfaces, DEPTH_FORMAT,
 };
+use super::prefilter::{
+    prefilter_group, prefilter_layout, PrefilterLevel, PrefilterState, PREFILTER_SIDE,
+};
 use super::substitute::{self, Substitution};
 use super::textured::{MapImages, MaterialMaps};
 use super::timing::{FrameTiming, GpuTimer};
@@ -66,6 +69,9 @@ struct Active {
     /// The plain weave's check at the last parameter values it ran for (their uniform
     /// bytes).
     plain_weave: Option<(Vec<u8>, CheckState)>,
+    /// The general filter's maps at the last parameter values a scene filtered with (their
+    /// uniform bytes).
+    prefilter: Option<(Vec<u8>, PrefilterState)>,
 }
 
 /// What a pass of the shader's own entry points builds on ([`Renderer::shader_parts`]).
@@ -98,8 +104,13 @@ pub struct Renderer {
     device: wgpu::Device,
     queue: wgpu::Queue,
     uniforms_layout: wgpu::BindGroupLayout,
-    /// The layout of every weave pipeline (the uniforms), made once.
+    /// The layout of the passes over the uniforms alone (the check), made once.
     draw_layout: wgpu::PipelineLayout,
+    /// The layout of every weave pipeline: the uniforms and the prefilter's maps (group 3).
+    weave_layout: wgpu::PipelineLayout,
+    prefilter_layout: wgpu::BindGroupLayout,
+    /// Group 3 where the scene does not prefilter: one zero texel.
+    no_prefilter: wgpu::BindGroup,
     /// Built on the first probe: storage buffers do not exist on every backend (WebGL2).
     probe_layout: Option<wgpu::BindGroupLayout>,
     frame: wgpu::Buffer,
@@ -134,10 +145,19 @@ impl Renderer {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
+        let prefilter_layout = prefilter_layout(device);
+        let weave_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("punos weave"),
+            bind_group_layouts: &[Some(&uniforms_layout), None, None, Some(&prefilter_layout)],
+            immediate_size: 0,
+        });
         Renderer {
             device: device.clone(),
             queue: queue.clone(),
             draw_layout: pipeline_layout(device, &[&uniforms_layout]),
+            weave_layout,
+            no_prefilter: prefilter_group(device, queue, &prefilter_layout, &[]),
+            prefilter_layout,
             uniforms_layout,
             probe_layout: None,
             frame,
@@ -239,7 +259,7 @@ impl Renderer {
         // wgpu sees texts naga has not vetted: a panic in its parser must not take the editor
         // session down (the error scope pops itself on the way out).
         std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            build_on_gpu(&self.device, &self.draw_layout, source, specs)
+            build_on_gpu(&self.device, &self.weave_layout, source, specs)
         }))
         .unwrap_or_else(|_| Err(BuildError::Panicked))
     }
@@ -283,6 +303,7 @@ impl Renderer {
             compute: HashMap::new(),
             check: None,
             plain_weave: None,
+            prefilter: None,
         };
         // The pipelines of the last frame are ready, so the switch costs no frame later;
         // other effect sets are built when a scene asks for them again.
@@ -294,7 +315,7 @@ impl Renderer {
                     Some(i) => built.swap_remove(i).1?,
                     // The text changed the effects: its own pipeline, here.
                     None => {
-                        scoped_weave_pipeline(&self.device, &self.draw_layout, &next.module, &spec)?
+                        scoped_weave_pipeline(&self.device, &self.weave_layout, &next.module, &spec)?
                     }
                 };
                 self.pipelines_built += 1;
@@ -362,6 +383,85 @@ impl Renderer {
         &mut self,
         scene: &Scene,
     ) -> Result<(ParamValues, Vec<Substitution>), RenderError> {
+        let (effects, mut substituted) = self.plain_weave_effects(scene)?;
+        let layout = &self.active.as_ref().ok_or(RenderError::NoShader)?.shader.layout;
+        if !substitute::prefilters(layout, &effects) {
+            return Ok((effects, substituted));
+        }
+        match self.prefilter_stage(scene)? {
+            None => Ok((effects, substituted)),
+            Some(why) => {
+                let (effects, more) = substitute::substitute(
+                    &effects,
+                    vec![substitute::PREFILTER_BAKING],
+                    why,
+                );
+                substituted.extend(more);
+                Ok((effects, substituted))
+            }
+        }
+    }
+
+    /// Where the prefilter's maps for `scene`'s parameter values stand: None once they are
+    /// ready, else why the frame is drawn without them. A bake starts at the first frame of
+    /// new values; until its maps are back (a browser, or a renderer that does not wait) the
+    /// frame is drawn supersampled.
+    fn prefilter_stage(&mut self, scene: &Scene) -> Result<Option<&'static str>, RenderError> {
+        let active = self.active.as_ref().ok_or(RenderError::NoShader)?;
+        let key = active.shader.layout.encode(&scene.params);
+        if active.prefilter.as_ref().is_none_or(|(k, _)| *k != key) {
+            let run = self.start_prefilter_bake(scene)?;
+            let state = PrefilterState::Baking {
+                run,
+                texels: vec![Default::default(); (PREFILTER_SIDE * PREFILTER_SIDE) as usize],
+                started: Instant::now(),
+            };
+            self.active.as_mut().expect("checked above").prefilter = Some((key, state));
+        }
+        let (key, mut state) = self
+            .active
+            .as_mut()
+            .and_then(|a| a.prefilter.take())
+            .expect("set above");
+        let advanced = state.advance(self, self.wait_for_checks);
+        self.active.as_mut().expect("checked above").prefilter = Some((key, state));
+        Ok((!advanced?).then_some("the prefilter's bake of the loaded pattern is running"))
+    }
+
+    /// Group 3 of a frame drawn with `effects`: the prefilter's maps where it filters.
+    fn prefilter_drawn(&self, effects: &ParamValues) -> &wgpu::BindGroup {
+        let ready = self.active.as_ref().and_then(|a| match &a.prefilter {
+            Some((_, PrefilterState::Ready { group, .. })) => Some(group),
+            _ => None,
+        });
+        match ready {
+            Some(group) if self.layout().is_ok_and(|l| substitute::prefilters(&l, effects)) => {
+                group
+            }
+            _ => &self.no_prefilter,
+        }
+    }
+
+    /// Group 3 for the chain `levels`.
+    pub(super) fn prefilter_group_of(&self, levels: &[PrefilterLevel]) -> wgpu::BindGroup {
+        prefilter_group(&self.device, &self.queue, &self.prefilter_layout, levels)
+    }
+
+    /// How long the prefilter's last bake took, from its start to its maps' upload, once
+    /// they are ready.
+    pub fn prefilter_bake_time(&self) -> Option<web_time::Duration> {
+        match self.active.as_ref()?.prefilter.as_ref()? {
+            (_, PrefilterState::Ready { took, .. }) => Some(*took),
+            _ => None,
+        }
+    }
+
+    /// The effects of `scene` less what holds for the plain weave alone where the loaded
+    /// pattern is not it.
+    fn plain_weave_effects(
+        &mut self,
+        scene: &Scene,
+    ) -> Result<(ParamValues, Vec<Substitution>), RenderError> {
         let active = self.active.as_ref().ok_or(RenderError::NoShader)?;
         let layout = &active.shader.layout;
         let asked = substitute::plain_weave_only(layout, &scene.effects);
@@ -407,12 +507,17 @@ impl Renderer {
         self.wait_for_checks = wait;
     }
 
-    /// Whether the plain weave's check is on its way: the next frame may draw otherwise.
+    /// Whether the plain weave's check or the prefilter's bake is on its way: the next frame
+    /// may draw otherwise.
     pub fn checking(&self) -> bool {
-        self.active
-            .as_ref()
-            .and_then(|a| a.plain_weave.as_ref())
-            .is_some_and(|(_, state)| matches!(state, CheckState::Running(_)))
+        self.active.as_ref().is_some_and(|a| {
+            a.plain_weave
+                .as_ref()
+                .is_some_and(|(_, state)| matches!(state, CheckState::Running(_)))
+                || a.prefilter
+                    .as_ref()
+                    .is_some_and(|(_, state)| matches!(state, PrefilterState::Baking { .. }))
+        })
     }
 
     /// Writes the uniforms for `scene` and records its draw into `encoder`.
@@ -461,7 +566,7 @@ impl Renderer {
                     pass,
                     surfaces.cull_back,
                 );
-                let layout = self.maps.as_ref().map_or(&self.draw_layout, |m| &m.layout);
+                let layout = self.maps.as_ref().map_or(&self.weave_layout, |m| &m.layout);
                 let pipeline = create_weave_pipeline(&self.device, layout, &active.module, &spec);
                 self.pipelines_built += 1;
                 active.pipelines.insert(key.clone(), pipeline);
@@ -524,9 +629,12 @@ impl Renderer {
             multiview_mask: None,
         });
         pass.set_bind_group(0, &active.bind_group, &[]);
-        if let Some(maps) = &self.maps {
-            pass.set_bind_group(1, &maps.empty, &[]);
-            pass.set_bind_group(2, &maps.maps, &[]);
+        match &self.maps {
+            Some(maps) => {
+                pass.set_bind_group(1, &maps.empty, &[]);
+                pass.set_bind_group(2, &maps.maps, &[]);
+            }
+            None => pass.set_bind_group(3, self.prefilter_drawn(&effects), &[]),
         }
         pass.set_vertex_buffer(0, mesh.vertices.slice(..));
         if tangents {

@@ -26,7 +26,7 @@ impl std::fmt::Display for Substitution {
 
 /// The effect values that exist for the plain weave alone, and what each gives way to.
 const PLAIN_WEAVE_ONLY: [(&str, &str, &str); 2] = [
-    ("aa_mode", "bandlimit", "supersample"),
+    ("aa_mode", "bandlimit", "prefilter"),
     ("normal_mode", "paper", "analytic"),
 ];
 
@@ -64,4 +64,12 @@ pub(super) fn substitute(
         })
         .collect();
     (effects, substitutions)
+}
+
+/// The general filter while its maps are baked: drawn supersampled meanwhile.
+pub(super) const PREFILTER_BAKING: (&str, &str, &str) = ("aa_mode", "prefilter", "supersample");
+
+/// Whether `effects` filter with the prefilter's maps.
+pub(super) fn prefilters(layout: &ParamLayout, effects: &ParamValues) -> bool {
+    layout.effect_value(effects, "aa_mode") == Some(ParamValue::Text("prefilter".to_string()))
 }

@@ -16,7 +16,7 @@ pub struct SourceFile {
 
 /// The library modules, by role, in the order they are composed after the user's file (the
 /// files of [`punos_files::LIBRARY_FILES`], as built into punos).
-pub const LIBRARY: [(&str, &str); 9] = [
+pub const LIBRARY: [(&str, &str); 10] = [
     (
         "shaders/lib/bindings.wgsl",
         include_str!("../../shaders/lib/bindings.wgsl"),
@@ -44,6 +44,10 @@ pub const LIBRARY: [(&str, &str); 9] = [
     (
         "shaders/lib/plain_weave.wgsl",
         include_str!("../../shaders/lib/plain_weave.wgsl"),
+    ),
+    (
+        "shaders/lib/prefilter.wgsl",
+        include_str!("../../shaders/lib/prefilter.wgsl"),
     ),
     (
         "shaders/lib/entry.wgsl",

@@ -50,7 +50,8 @@ for (const [name, query, expected] of [
 // Band-limiting asked for (`?effect=aa_mode=bandlimit`): the page runs the GPU check that the
 // loaded weave is the plain weave band-limiting is exact for (a fragment pass, read back
 // between frames) and draws band-limited once it passes; the weave file edited, the check
-// fails and the page draws the edit supersampled, and says so.
+// fails and the page draws the edit with the general filter (its maps baked by a fragment
+// pass, read back between frames: supersampled until they are), and says so.
 for (const [name, query] of [["WebGPU", ""], ["WebGL2", "&backend=webgl"]]) {
   test(`band-limiting is checked and drawn on ${name}`, async () => {
     const { page, messages } = await open(chrome.context, server.url + "?effect=aa_mode=bandlimit" + query);
@@ -66,7 +67,7 @@ for (const [name, query] of [["WebGPU", ""], ["WebGL2", "&backend=webgl"]]) {
     try {
       server.write(shipped.replace(shift, "sincos_cycles(t.x)"));
       await page.waitForFunction(
-        () => /asked bandlimit, drawn supersample: the loaded pattern is not the plain weave/
+        () => /^asked bandlimit, drawn prefilter: the loaded pattern is not the plain weave$/
           .test(document.querySelector("#drawn-status")?.textContent ?? ""),
         null, { timeout: 20000 });
       const { picture } = await until(page, (p) => changed(limited, p), "new pixels after the edit", 20000);

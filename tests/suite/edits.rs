@@ -72,7 +72,7 @@ fn edits() -> Vec<Edit> {
 }
 
 /// The modes compared, as (aa_mode, debug_view).
-const MODES: [&str; 3] = ["none", "bandlimit", "supersample"];
+const MODES: [&str; 4] = ["none", "bandlimit", "supersample", "prefilter"];
 const VIEWS: [&str; 6] = ["shaded", "height", "normal", "tangent", "uv", "check"];
 
 fn scene(shader: &CompiledShader, mesh: MeshKind, aa: &str, view: &str) -> Scene {

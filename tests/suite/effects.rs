@@ -200,7 +200,7 @@ fn every_effect_at_once_stays_finite_on_hard_views() {
     let mut r = common::renderer();
     for mesh in MeshKind::ALL {
         for (pitch, distance) in [(1.0, 2.5), (89.9, 0.02), (-60.0, 3.0)] {
-            for aa in ["none", "bandlimit", "supersample"] {
+            for aa in ["none", "bandlimit", "supersample", "prefilter"] {
                 let mut s = sphere_with_everything();
                 s.mesh = mesh.into();
                 s.camera.pitch = pitch;

@@ -51,7 +51,7 @@ fn assert_clean(s: &Scene, what: &str) {
 }
 
 const NORMALS: [&str; 5] = ["analytic", "paper", "central", "screen", "flat"];
-const AA: [&str; 3] = ["none", "bandlimit", "supersample"];
+const AA: [&str; 4] = ["none", "bandlimit", "supersample", "prefilter"];
 
 /// Every case renders clean, and the shipped shader has every value the grid asks for
 /// (`expected` cases: none was skipped).

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 /// The library's files, in the order they are composed after the weave file.
-pub const LIBRARY_FILES: [&str; 9] = [
+pub const LIBRARY_FILES: [&str; 10] = [
     "bindings.wgsl",
     "waves.wgsl",
     "pattern.wgsl",
@@ -13,6 +13,7 @@ pub const LIBRARY_FILES: [&str; 9] = [
     "shading.wgsl",
     "draft.wgsl",
     "plain_weave.wgsl",
+    "prefilter.wgsl",
     "entry.wgsl",
     "bake.wgsl",
 ];

@@ -1,0 +1,214 @@
+// The general filter (`aa_mode = prefilter`), for any weave file's pattern. On every load and
+// parameter change the renderer bakes one repeat of `weave_pattern` (`bake_surface`, the
+// entry point the material maps are baked with) into a mip chain of its LEAN moments (Olano
+// and Baker 2010): the height, the slope per repeat, the slope's second moments and the warp's
+// share, each texel the average over its own area and each level the exact average of the
+// one below (src/gpu/prefilter.rs). A pixel reads them over its footprint: a row of trilinear
+// taps along the footprint's long axis, each as wide as its short one; a footprint under a
+// texel or two reads the pattern itself, blended continuously into the taps. The moments'
+// covariance is the spread the sigma points shade, so the highlight of a minified weave widens
+// instead of aliasing.
+
+@group(3) @binding(0) var prefilter_sampler: sampler;
+// Height, slope per repeat along x and y, the grooves' occlusion (unused here).
+@group(3) @binding(1) var prefilter_surface: texture_2d<f32>;
+// The slope's second moments per repeat^2 (xx, xy, yy), the warp's share.
+@group(3) @binding(2) var prefilter_moments: texture_2d<f32>;
+
+// Footprint length (texels of the base level) up to which a pixel reads the pattern itself,
+// and from which it reads the taps alone; between them it blends the two.
+const PREFILTER_DIRECT_UP_TO: f32 = 1.0;
+const PREFILTER_TAPS_FROM: f32 = 2.0;
+
+// The moments of the pattern over a footprint: what the taps and the pattern itself give, and
+// what the blend of the two mixes.
+struct FootprintMoments {
+    // Height, slope per repeat (x, y), warp's share.
+    first: vec4<f32>,
+    // Slope second moments per repeat^2: xx, xy, yy.
+    second: vec3<f32>,
+}
+
+// How the taps of a footprint are laid: a grid of `count.x` taps along its long axis by
+// `count.y` across it, from `start` in steps `step_long` and `step_short` (map coordinates),
+// each read at mip level `lod`; `taps_weight` how much of the pixel they give (the rest is the
+// pattern itself at each tap).
+struct Taps {
+    start: vec2<f32>,
+    step_long: vec2<f32>,
+    step_short: vec2<f32>,
+    count: vec2<u32>,
+    lod: f32,
+    taps_weight: f32,
+    // Whether the taps are shaded each on its own (the footprint is under a repeat long).
+    apart: bool,
+}
+
+// Taps along a footprint's long axis at most, and across it: beyond this anisotropy the taps
+// widen, blurring across the short axis.
+const PREFILTER_MAX_TAPS: u32 = 8u;
+const PREFILTER_MAX_ACROSS: u32 = 2u;
+
+// The taps of the box footprint p + s dx_t + t dy_t (s, t in [-1/2, 1/2]) whose edges, in
+// texels of the base level, are a and b, centred on map coordinate uv. The box's covariance
+// (a a^T + b b^T) / 12 has variances l1 >= l2 along its axes. A trilinear tap at level lod
+// averages over a spread of variance 4^lod / 4 texels^2 (a texel's box of side 2^lod and
+// the linear interpolation between texels). The taps split the short axis in two where it
+// spans PREFILTER_SPLIT_FROM texels or more, the long axis into as many as keep each tap
+// about square; their spread and each tap's own add up to the box's along each axis.
+fn prefilter_taps(uv: vec2<f32>, a: vec2<f32>, b: vec2<f32>, side: f32) -> Taps {
+    let cxx = (a.x * a.x + b.x * b.x) / 12.0;
+    let cxy = (a.x * a.y + b.x * b.y) / 12.0;
+    let cyy = (a.y * a.y + b.y * b.y) / 12.0;
+    let mid = 0.5 * (cxx + cyy);
+    let half_gap = sqrt(max(0.25 * (cxx - cyy) * (cxx - cyy) + cxy * cxy, 0.0));
+    // A non-finite footprint (a degenerate derivative) is as wide as the whole repeat.
+    let finite = mid < 1e12;
+    let l1 = select(side * side, mid + half_gap, finite);
+    let l2 = select(side * side, max(mid - half_gap, 0.0), finite);
+    // The long axis: the eigenvector of l1, from the better conditioned of its two forms.
+    var axis = select(vec2<f32>(cxy, l1 - cxx), vec2<f32>(l1 - cyy, cxy), cxx >= cyy);
+    axis = select(vec2<f32>(1.0, 0.0), normalize(axis), finite && dot(axis, axis) > 1e-30);
+    // Shaded tap by tap (see `shade_prefiltered`) under a repeat long, where a split of the
+    // short axis pays.
+    let length_texels = sqrt(12.0 * l1);
+    let apart = length_texels < side;
+    let across = select(1u, PREFILTER_MAX_ACROSS, apart && 12.0 * l2 >= PREFILTER_SPLIT_FROM * PREFILTER_SPLIT_FROM);
+    let n2 = f32(across);
+    let ratio = sqrt(l1 / max(l2, 1e-12));
+    let n1 = clamp(ceil(n2 * ratio), 1.0, f32(PREFILTER_MAX_TAPS));
+    let tap_var = max(l2 / (n2 * n2), l1 / (n1 * n1));
+    let lod = 0.5 * log2(max(4.0 * tap_var, 1e-6));
+    // n equal steps of length d: their spread is d^2 (n^2 - 1) / 12.
+    let d1 = sqrt(max(12.0 * (l1 - tap_var) / max(n1 * n1 - 1.0, 1.0), 0.0));
+    let d2 = sqrt(max(12.0 * (l2 - tap_var) / max(n2 * n2 - 1.0, 1.0), 0.0));
+    let step_long = axis * d1 / side;
+    let step_short = vec2<f32>(-axis.y, axis.x) * d2 / side;
+    let start = uv - 0.5 * (n1 - 1.0) * step_long - 0.5 * (n2 - 1.0) * step_short;
+    let w = clamp(
+        (length_texels - PREFILTER_DIRECT_UP_TO) / (PREFILTER_TAPS_FROM - PREFILTER_DIRECT_UP_TO),
+        0.0,
+        1.0,
+    );
+    return Taps(start, step_long, step_short, vec2<u32>(u32(n1), across), lod, w, apart);
+}
+
+// Short axis length (texels) from which the taps split it in two.
+const PREFILTER_SPLIT_FROM: f32 = 4.0;
+
+// Tap i of the grid: its moments from the maps, and from the pattern itself at the tap where
+// the pixel is nearly resolved. `t` is the pixel centre's phase, `uv` its map coordinate.
+fn prefilter_tap(t: vec2<f32>, uv: vec2<f32>, taps: Taps, i: u32) -> FootprintMoments {
+    let at = taps.start + f32(i % taps.count.x) * taps.step_long
+        + f32(i / taps.count.x) * taps.step_short;
+    var first = vec4<f32>(0.0);
+    var second = vec3<f32>(0.0);
+    if taps.taps_weight > 0.0 {
+        let s = textureSampleLevel(prefilter_surface, prefilter_sampler, at, taps.lod);
+        let m = textureSampleLevel(prefilter_moments, prefilter_sampler, at, taps.lod);
+        first = taps.taps_weight * vec4<f32>(s.xyz, m.w);
+        second = taps.taps_weight * m.xyz;
+    }
+    if taps.taps_weight < 1.0 {
+        let o = at - uv;
+        let y = weave_pattern(fract(t + vec2<f32>(o.x, -o.y)));
+        let pw = 1.0 - taps.taps_weight;
+        first += pw * vec4<f32>(y.height, y.slope, y.warp);
+        second += pw * vec3<f32>(y.slope.x * y.slope.x, y.slope.x * y.slope.y, y.slope.y * y.slope.y);
+    }
+    return FootprintMoments(first, second);
+}
+
+// A tap's pattern: height, gradient per pattern unit, its covariance's Cholesky factor, the
+// warp's share.
+fn tap_pattern(m: FootprintMoments, k: vec2<f32>) -> Pattern {
+    let slope = m.first.yz;
+    // The slope's covariance over the tap, per repeat^2, then per pattern unit^2.
+    let cov = m.second - vec3<f32>(slope.x * slope.x, slope.x * slope.y, slope.y * slope.y);
+    let spread = cholesky2(cov.x * k.x * k.x, cov.y * k.x * k.y, cov.z * k.y * k.y);
+    return Pattern(clamp(m.first.x, 0.0, 1.0), slope * k, spread, clamp(m.first.w, 0.0, 1.0));
+}
+
+// The taps of the footprint spanned by dx = dpdx(p), dy = dpdy(p) at phases c.
+fn footprint_taps(c: array<Cycles, 2>, dx: vec2<f32>, dy: vec2<f32>) -> Taps {
+    let k = pattern_frequency();
+    let side = f32(textureDimensions(prefilter_surface).x);
+    let a = vec2<f32>(dx.x * k.x, -dx.y * k.y) * side;
+    let b = vec2<f32>(dy.x * k.x, -dy.y * k.y) * side;
+    return prefilter_taps(map_phase(c), a, b, side);
+}
+
+// Map coordinates run down the map as pattern y runs up (row 0 is the repeat's top).
+fn map_phase(c: array<Cycles, 2>) -> vec2<f32> {
+    return vec2<f32>(c[0].part, -c[1].part);
+}
+
+// The pattern at phases c averaged over the whole footprint: every tap's moments pooled.
+fn pattern_prefiltered(c: array<Cycles, 2>, dx: vec2<f32>, dy: vec2<f32>) -> Pattern {
+    let taps = footprint_taps(c, dx, dy);
+    let t = vec2<f32>(c[0].part, c[1].part);
+    let uv = map_phase(c);
+    let n = taps.count.x * taps.count.y;
+    var sum = FootprintMoments(vec4<f32>(0.0), vec3<f32>(0.0));
+    for (var i = 0u; i < n; i++) {
+        let m = prefilter_tap(t, uv, taps, i);
+        sum = FootprintMoments(sum.first + m.first, sum.second + m.second);
+    }
+    let w = 1.0 / f32(n);
+    return tap_pattern(FootprintMoments(sum.first * w, sum.second * w), pattern_frequency());
+}
+
+// The prefiltered pixel (analytic or flat normals): each tap's moments shaded at their sigma
+// points (2 x 2 where the footprint has several taps: together they lay more normals than the
+// 4 x 4 of one), the threads' tints averaged over the footprint's spread along x and y.
+// Shading each tap apart keeps the two sides of a crease or a jump in a nearly resolved pixel
+// apart, where one pooled spread would shade a cloud of normals between them.
+fn shade_prefiltered(
+    p: vec2<f32>,
+    dx: vec2<f32>,
+    dy: vec2<f32>,
+    geo: Geometry,
+    light: Light,
+) -> Shaded {
+    let c = pattern_cycles(p);
+    let taps = footprint_taps(c, dx, dy);
+    let k = pattern_frequency();
+    let t = vec2<f32>(c[0].part, c[1].part);
+    let uv = map_phase(c);
+    let widths = vec2<f32>(length(k.x * vec2<f32>(dx.x, dy.x)), length(k.y * vec2<f32>(dx.y, dy.y)));
+    // The warp's and the weft's colours over the footprint; each tap mixes them by its share.
+    let warp_c = albedo_of(c, 1.0, widths);
+    let weft_c = albedo_of(c, 0.0, widths);
+    // A footprint under a repeat long holds few threads, their normals in clusters: each tap
+    // is shaded on its own. A longer one holds so many that their moments pooled over every
+    // tap shade as well, for the cost of one.
+    let n = taps.count.x * taps.count.y;
+    let shaded = select(1u, n, taps.apart);
+    let per_axis = select(sigma_count(), min(sigma_count(), 2u), shaded > 1u);
+    var pooled = FootprintMoments(vec4<f32>(0.0), vec3<f32>(0.0));
+    if !taps.apart {
+        for (var i = 0u; i < n; i++) {
+            let tap = prefilter_tap(t, uv, taps, i);
+            pooled = FootprintMoments(pooled.first + tap.first, pooled.second + tap.second);
+        }
+        let w = 1.0 / f32(n);
+        pooled = FootprintMoments(pooled.first * w, pooled.second * w);
+    }
+    var sum = Shaded(vec3<f32>(0.0), vec3<f32>(0.0), 0.0);
+    for (var i = 0u; i < shaded; i++) {
+        var moments = pooled;
+        if taps.apart {
+            moments = prefilter_tap(t, uv, taps, i);
+        }
+        let pat = tap_pattern(moments, k);
+        var m = Material(mix(weft_c, warp_c, pat.warp), vec3<f32>(0.0), pat.height);
+        if yarn_sheen {
+            m.yarn = yarn_direction(pat.warp);
+        }
+        let spread = mat2x2<f32>(pat.spread[0] / geo.metric, pat.spread[1] / geo.metric);
+        let s = shade_spread(geo.tbn, pat.gradient / geo.metric, spread, per_axis, m, light);
+        sum = Shaded(sum.colour + s.colour, sum.n_avg + s.n_avg, sum.height + s.height);
+    }
+    let w = 1.0 / f32(shaded);
+    return Shaded(sum.colour * w, sum.n_avg * w, sum.height * w);
+}
