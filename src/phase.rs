@@ -163,21 +163,33 @@ pub fn reference_cycles(x: f64, offset: f64, k: DoubleDouble) -> (f64, f64) {
     )
 }
 
-/// The bound on the reduced phase's error in cycles at |x k| cycles of the local
-/// coordinate (the offset's own size does not enter): six f32 roundings of a part below 2
-/// (2^-24 each: five in `cycles_split`, one adding the offset), the offset's part rounded
-/// to f32 (2^-25), and the frequency's pieces, 2^-48 relative, times |x k|, with 2^-9 of
-/// that for the rounding of the last, smallest partial products. docs/NUMERICS.md derives
-/// it and gives the measured errors.
+/// The bound on the reduced phase's error in cycles at |x k| cycles of the local coordinate
+/// (the offset's own size does not enter): c 2^-24 + (1 + 2^-9) 2^-48 |x k|, c 2^-24 for the
+/// f32 roundings of a part of a cycle:
+/// - the `fract` of a partial product v in (-1/2, 0) is v + 1 rounded, by up to 2^-25; five
+///   of the six can round (x_hi k_0 lies there only where |x k| is below about 1/2, and then
+///   the sixth is below 2^-35);
+/// - each addition of a part below 2 rounds by up to 2^-24: five in `cycles_split` (the
+///   first, to zero, is exact) and one adding the offset's part;
+/// - the offset's part is rounded to f32 once, by up to 2^-25;
+///
+/// c = 9 in all. From |x k| = 2^24 on, x_hi k_0 is a whole number (its `fract` is 0 and the
+/// next addition exact) and |x_lo k_0| is 0 or over 1/2 (its `fract` exact): c = 7.5. 2^-10
+/// more in c covers what is left (that sixth `fract`, the offset's double-double, subnormal
+/// products). The frequency's pieces miss 2^-48 of k, 2^-48 |x k|, and the rounding of the
+/// last, smallest partial products adds 2^-9 of that. docs/NUMERICS.md derives it term by term
+/// and gives the measured errors; the tests below search for the worst case.
 pub fn phase_bound(xk: f64) -> f64 {
-    6.5 * 2f64.powi(-24) + (1.0 + 2f64.powi(-9)) * 2f64.powi(-48) * xk.abs()
+    let x_k = xk.abs();
+    let roundings = if x_k < 16_777_216.0 { 9.0 } else { 7.5 };
+    (roundings + 2f64.powi(-10)) * 2f64.powi(-24) + (1.0 + 2f64.powi(-9)) * 2f64.powi(-48) * x_k
 }
 
 /// The phase error the reduction is held to at every accepted point, in cycles.
 pub const PHASE_TOLERANCE: f64 = 1e-6;
 
 /// The largest |x k| (cycles) accepted from a probe point: 2^27, where [`phase_bound`]
-/// is 8.65e-7 cycles, inside [`PHASE_TOLERANCE`] (it would reach it at 1.7e8).
+/// is 9.25e-7 cycles, inside [`PHASE_TOLERANCE`] (it would reach it at 1.55e8).
 pub const MAX_PHASE_CYCLES: f64 = 134_217_728.0;
 
 /// A coordinate whose phase is beyond [`MAX_PHASE_CYCLES`]; the message gives the limit.
@@ -217,6 +229,8 @@ pub fn cycles_reduced(x: f32, k: [f32; 4]) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::double_double::{two_prod, two_sum};
+    use crate::weave::WeaveParams;
 
     fn shader(source: &str) -> CompiledShader {
         crate::shader::compile("w.wgsl", source).unwrap()
@@ -256,5 +270,283 @@ mod tests {
         // At least one repeat, however coarse the weave.
         let tiny = open.on_surface([Some(1e-6), None]);
         assert!((tiny.frequency[0].to_f64() * 1e-6 - 1.0).abs() < 1e-12);
+    }
+
+    /// An exact sum of f64 values: Shewchuk's expansion, non-overlapping components,
+    /// smallest first, each addition error-free (two-sum).
+    struct Expansion {
+        parts: [f64; 12],
+        len: usize,
+    }
+
+    impl Expansion {
+        fn new() -> Expansion {
+            Expansion {
+                parts: [0.0; 12],
+                len: 0,
+            }
+        }
+
+        fn add(&mut self, b: f64) {
+            let mut q = b;
+            let mut len = 0;
+            for i in 0..self.len {
+                let (s, e) = two_sum(q, self.parts[i]);
+                if e != 0.0 {
+                    self.parts[len] = e;
+                    len += 1;
+                }
+                q = s;
+            }
+            if q != 0.0 {
+                self.parts[len] = q;
+                len += 1;
+            }
+            self.len = len;
+        }
+
+        /// The sum, rounded once (the components added smallest first).
+        fn value(&self) -> f64 {
+            self.parts[..self.len].iter().sum()
+        }
+    }
+
+    /// `part` minus the exact (x + offset) k, modulo one cycle, in [-1/2, 1/2]. Each product
+    /// of x (24 bits) or the offset (53) with k's high or low f64 is split exactly into two
+    /// f64 (`two_prod`), each of those reduced exactly modulo 1 (v - round(v) is exact in f64),
+    /// and they are summed exactly: the only rounding is the last, of the error itself to f64.
+    fn exact_error(x: f32, offset: f64, k: DoubleDouble, part: f32) -> f64 {
+        let mut sum = Expansion::new();
+        sum.add(part as f64);
+        for a in [x as f64, offset] {
+            for b in [k.hi, k.lo] {
+                let (p, e) = two_prod(a, b);
+                for v in [p, e] {
+                    sum.add(v.round() - v);
+                }
+            }
+        }
+        let whole = sum.value().round();
+        sum.add(-whole);
+        sum.value()
+    }
+
+    /// The seed weave's frequency along x, s_o / (2 pi s_a) in double-double, at s_o and s_a as
+    /// the shader holds them.
+    fn frequency(so: f32, sa: f32) -> DoubleDouble {
+        WeaveParams {
+            so: so as f64,
+            sa: sa as f64,
+            se: 1.0,
+            r: 1.0,
+        }
+        .cycles_per_unit()[0]
+    }
+
+    /// A point of the search: the weave's s_o and s_a, x and the pattern offset (all f32, as
+    /// the renderer holds them).
+    #[derive(Clone, Copy, Debug)]
+    struct Case {
+        so: f32,
+        sa: f32,
+        x: f32,
+        offset: f32,
+    }
+
+    /// The case that broke the earlier bound, 6.5 2^-24 + (1 + 2^-9) 2^-48 |x k|, which took
+    /// every `fract` as exact: x < 0, so x_hi k_1, x_lo k_0, x_hi k_2 and x_lo k_1 all lie in
+    /// (-1/2, 0), and v + 1 rounds for each.
+    const NEGATIVE_FRACTS: Case = Case {
+        so: 1404.4899,
+        sa: 0.1930231,
+        x: -0.021964615,
+        // 95582.734375 exactly.
+        offset: 95_582.734,
+    };
+
+    /// The frequency's pieces and the offset's reduction for one (s_o, s_a, offset): what the
+    /// renderer uploads.
+    struct Uniforms {
+        k: DoubleDouble,
+        pieces: [f32; 4],
+        offset: f64,
+        reduced: (i32, f32),
+    }
+
+    impl Uniforms {
+        fn new(so: f32, sa: f32, offset: f32) -> Uniforms {
+            let k = frequency(so, sa);
+            Uniforms {
+                k,
+                pieces: cycle_pieces(k),
+                offset: offset as f64,
+                reduced: reduce_offset(offset as f64, k),
+            }
+        }
+
+        /// (the mirror's error, signed, the bound) at x, the bound checked.
+        fn error(&self, x: f32) -> (f64, f64) {
+            let part = pattern_cycles(x, self.pieces, self.reduced).1;
+            let e = exact_error(x, self.offset, self.k, part);
+            let bound = phase_bound(x as f64 * self.k.to_f64());
+            assert!(
+                e.abs() <= bound,
+                "x={x:e} k={:?} offset={}: {e:e} > {bound:e}",
+                self.k,
+                self.offset
+            );
+            (e, bound)
+        }
+    }
+
+    fn error_of(c: Case) -> (f64, f64) {
+        Uniforms::new(c.so, c.sa, c.offset).error(c.x)
+    }
+
+    #[test]
+    fn a_negative_partial_product_rounds_its_fract() {
+        let (e, bound) = error_of(NEGATIVE_FRACTS);
+        let k = frequency(NEGATIVE_FRACTS.so, NEGATIVE_FRACTS.sa);
+        let xk = NEGATIVE_FRACTS.x as f64 * k.to_f64();
+        let earlier = 6.5 * 2f64.powi(-24) + (1.0 + 2f64.powi(-9)) * 2f64.powi(-48) * xk.abs();
+        assert!((e + 4.11251e-7).abs() < 1e-12, "{e:e}");
+        assert!(
+            e.abs() > 1.05 * earlier && e.abs() <= bound,
+            "{e:e} {bound:e}"
+        );
+        // The double-double reference agrees with the exact error to its own precision.
+        let c = NEGATIVE_FRACTS;
+        let got = pattern_cycles(c.x, cycle_pieces(k), reduce_offset(c.offset as f64, k)).1;
+        let want = reference_cycles(c.x as f64, c.offset as f64, k).1;
+        assert!(
+            (got as f64 - want - e).abs() < 2f64.powi(-52),
+            "{}",
+            got as f64 - want
+        );
+    }
+
+    /// Steps from `v` towards 1 by `n` ulps (down from above 1, up from below).
+    fn inwards(v: f32, n: u32) -> f32 {
+        f32::from_bits(if v > 1.0 {
+            v.to_bits() - n
+        } else {
+            v.to_bits() + n
+        })
+    }
+
+    /// The worst x at frequency (s_o, s_a) with |x k| in `cycles`: of the 2 x 2048 values of
+    /// x_hi in the binade of cycles.start / k (its sign and 11 free bits) with x_lo = 0, the
+    /// one with the largest error, then of the 4096 values of x_lo with it, the one with the
+    /// largest error of the same sign (every value checked against the bound). Returns (that
+    /// error, signed, and x).
+    fn worst_x(u: &Uniforms, cycles: std::ops::Range<f64>) -> (f64, f32) {
+        let binade = ((cycles.start / u.k.to_f64()) as f32).to_bits() & 0x7f80_0000;
+        let in_range = |x: f32| cycles.contains(&(x.abs() as f64 * u.k.to_f64()));
+        let mut hi = (0.0f64, 0u32);
+        for bits in 0..4096u32 {
+            let x = binade | (bits & 0x800) << 20 | (bits & 0x7ff) << 12;
+            let e = u.error(f32::from_bits(x)).0;
+            if e.abs() > hi.0.abs() && in_range(f32::from_bits(x)) {
+                hi = (e, x);
+            }
+        }
+        let sign = hi.0.signum();
+        let mut worst = (0.0f64, f32::from_bits(hi.1));
+        for lo in 0..4096u32 {
+            let x = f32::from_bits(hi.1 | lo);
+            let e = u.error(x).0 * sign;
+            if e > worst.0 && in_range(x) {
+                worst = (e, x);
+            }
+        }
+        (worst.0 * sign, worst.1)
+    }
+
+    /// The offset adds two roundings (its part to f32, and the sum): for the `n` worst of
+    /// `cases`, of 4096 offsets stepping in from +-1e5 by ulps, the one that adds the most in
+    /// the direction of the error. Returns (the error, its ratio to the bound, the case).
+    fn with_the_worst_offset(cases: &mut [(f64, Case)], n: usize) -> (f64, f64, Case) {
+        cases.sort_by(|a, b| b.0.abs().total_cmp(&a.0.abs()));
+        let mut best = (0.0f64, 0.0f64, cases[0].1);
+        for &(e, c) in cases.iter().take(n) {
+            let sign = e.signum();
+            for j in 0..4096u32 {
+                let end = if j % 2 == 0 { 1.0 } else { -1.0 };
+                let c = Case {
+                    offset: end * inwards(1e5, j / 2),
+                    ..c
+                };
+                let (e, bound) = error_of(c);
+                if e * sign / bound > best.1 {
+                    best = (e, e * sign / bound, c);
+                }
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn phase_bound_holds_and_is_reached_in_an_adversarial_search() {
+        let start = std::time::Instant::now();
+        // Frequencies near the four corners of s_o in [1e-3, 1e5] and s_a in [1e-3, 1e3],
+        // stepping inwards by a few ulps, where k_1 and k_2 are positive: then for x < 0 the
+        // partial products x_hi k_0..2 and x_lo k_0..1 are all negative, and so may round in
+        // their `fract`. At |x k| from 2^2 to 2^12 (five `fract`s may round there; the worst
+        // cases found are there), and from 2^24 to 2^27 (the bound's second regime).
+        let mut small = Vec::new();
+        let mut large = Vec::new();
+        for (so, sa) in [(1e-3f32, 1e-3f32), (1e-3, 1e3), (1e5, 1e-3), (1e5, 1e3)] {
+            for i in 0..130u32 {
+                let (so, sa) = (inwards(so, 7 * i), inwards(sa, 3 * i));
+                let u = Uniforms::new(so, sa, 0.0);
+                if u.pieces[1] <= 0.0 || u.pieces[2] <= 0.0 {
+                    continue;
+                }
+                let cycles = 2f64.powi(2 + (i % 10) as i32);
+                let (e, x) = worst_x(&u, cycles..2.0 * cycles);
+                small.push((
+                    e,
+                    Case {
+                        so,
+                        sa,
+                        x,
+                        offset: 0.0,
+                    },
+                ));
+                if i % 4 == 0 {
+                    let cycles = 2f64.powi(24 + (i / 4 % 3) as i32);
+                    let (e, x) = worst_x(&u, cycles..MAX_PHASE_CYCLES);
+                    large.push((
+                        e,
+                        Case {
+                            so,
+                            sa,
+                            x,
+                            offset: 0.0,
+                        },
+                    ));
+                }
+            }
+        }
+        let (e, ratio, case) = with_the_worst_offset(&mut small, 8);
+        let (large_e, large_ratio, large_case) = with_the_worst_offset(&mut large, 2);
+        let named = error_of(NEGATIVE_FRACTS).0;
+        eprintln!(
+            "worst below 2^24 cycles: {e:.3e} ({:.2} 2^-24), {ratio:.3} of the bound, at {case:?} \
+             (x k = {:.3e}); from 2^24 on: {large_e:.3e}, {large_ratio:.3} of the bound, at \
+             {large_case:?} (x k = {:.3e}); the named case: {named:.3e}; {} frequencies, {:.1} s",
+            e / 2f64.powi(-24),
+            case.x as f64 * frequency(case.so, case.sa).to_f64(),
+            large_case.x as f64 * frequency(large_case.so, large_case.sa).to_f64(),
+            small.len(),
+            start.elapsed().as_secs_f64()
+        );
+        assert!(e.abs() >= named.abs(), "{e:e} < {named:e}");
+        // The bound is reached within 1.25 below 2^24 cycles, and within 2 from there on.
+        assert!(ratio >= 0.8, "the search reaches only {ratio} of the bound");
+        assert!(
+            large_ratio >= 0.5,
+            "from 2^24 on only {large_ratio} of the bound"
+        );
     }
 }

@@ -13,8 +13,9 @@ fn pattern_frequency() -> vec2<f32> {
 // The phases along x and y at p, in repeats. The pattern offset comes reduced from the CPU
 // (`Frame.offset_cycles`) and is added in repeats, so a far-away tile (a 1000 m floor drawn
 // near the origin) keeps the full precision of its small local coordinates. Error bound in
-// repeats: 6.5 2^-24 + (1 + 2^-9) 2^-48 |x k| (docs/NUMERICS.md). `phase_mode = naive`
-// multiplies in f32 instead, to show what that costs.
+// repeats: (9 + 2^-10) 2^-24 + (1 + 2^-9) 2^-48 |x k|, with 7.5 + 2^-10 for 9 + 2^-10 from
+// |x k| = 2^24 on (`phase::phase_bound`, docs/NUMERICS.md). `phase_mode = naive` multiplies in
+// f32 instead, to show what that costs.
 fn pattern_cycles(p: vec2<f32>) -> array<Cycles, 2> {
     if params.phase_mode == PHASE_MODE_NAIVE {
         let t = (p + vec2<f32>(params.offset_x, params.offset_y)) * pattern_frequency();

@@ -6,8 +6,9 @@
 // `sin(x * s_o / s_a)` loses it from about 1e4 rad (rounding of the product alone), and WGSL
 // bounds sin's error only on [-pi, pi]. Here x is split into two 12-bit halves with bit
 // masks (exact, immune to compiler reassociation) and the frequency into four 12-bit pieces
-// on the CPU, so every partial product is exact and its fract() is exact; the sum of the
-// fracts carries only a few ulps of one cycle whatever |x| is.
+// on the CPU, so every partial product is exact, and so is its fract() but for a product in
+// (-1/2, 0), where v + 1 rounds by up to 2^-25; the sum of the fracts carries only a few ulps
+// of one cycle whatever |x| is (`phase::phase_bound`, docs/NUMERICS.md).
 // ---------------------------------------------------------------------------------------
 
 // A phase in cycles: whole cycles modulo 2^24 (exact) and the part in [0, 1).
@@ -19,8 +20,9 @@ struct Cycles {
 // 2^24: f32 integers are exact below it, so whole cycles are kept modulo it.
 const WHOLE_CYCLES: f32 = 16777216.0;
 
-// c plus v cycles, v an exact f32 product. floor, v - floor(v) and the carry are exact, and
-// so is the whole part modulo 2^24 (a power-of-two scaling and an exact subtraction).
+// c plus v cycles, v an exact f32 product. floor and the carry are exact, and so is the whole
+// part modulo 2^24 (a power-of-two scaling and an exact subtraction); v - floor(v) is exact but
+// for v in (-1/2, 0), where it is v + 1 rounded (by up to 2^-25 cycles).
 fn add_cycles(c: Cycles, v: f32) -> Cycles {
     let whole = floor(v);
     let s = c.part + (v - whole);
@@ -34,7 +36,8 @@ fn cycles_split(x: f32, k: vec4<f32>) -> Cycles {
     let x_hi = bitcast<f32>(bitcast<u32>(x) & 0xfffff000u);
     let x_lo = x - x_hi;
     // Largest partial products first; each is exact, and each running part stays below 2,
-    // so every step rounds by at most 2^-24 cycles.
+    // so every addition rounds by at most 2^-24 cycles (and the fract of a product in
+    // (-1/2, 0) by up to 2^-25 more).
     var c = add_cycles(Cycles(0, 0.0), x_hi * k.x);
     c = add_cycles(c, x_hi * k.y);
     c = add_cycles(c, x_lo * k.x);

@@ -242,7 +242,8 @@ pub fn range_ends_markdown(rows: &[RangeEndRow]) -> String {
     let mut md = String::from(
         "Reduced phase of `a` at the ends of the ranges, x up to the largest accepted \
          (|x k| <= 2^27 cycles), in cycles against double-double; bound = \
-         6.5 2^-24 + (1 + 2^-9) 2^-48 |x k|.\n\n\
+         (9 + 2^-10) 2^-24 + (1 + 2^-9) 2^-48 |x k|, 7.5 + 2^-10 for 9 + 2^-10 from \
+         |x k| = 2^24 on.\n\n\
          | s_o | s_a | offset | samples | GPU max | CPU f32 mirror, max | GPU max / bound | bound at the limit |\n\
          |---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
