@@ -230,7 +230,6 @@ pub fn cycles_reduced(x: f32, k: [f32; 4]) -> f32 {
 mod tests {
     use super::*;
     use crate::double_double::{two_prod, two_sum};
-    use crate::weave::WeaveParams;
 
     fn shader(source: &str) -> CompiledShader {
         crate::shader::compile("w.wgsl", source).unwrap()
@@ -334,13 +333,7 @@ mod tests {
     /// The seed weave's frequency along x, s_o / (2 pi s_a) in double-double, at s_o and s_a as
     /// the shader holds them.
     fn frequency(so: f32, sa: f32) -> DoubleDouble {
-        WeaveParams {
-            so: so as f64,
-            sa: sa as f64,
-            se: 1.0,
-            r: 1.0,
-        }
-        .cycles_per_unit()[0]
+        DoubleDouble::from(so as f64) / DoubleDouble::TAU.mul_f64(sa as f64)
     }
 
     /// A point of the search: the weave's s_o and s_a, x and the pattern offset (all f32, as

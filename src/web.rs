@@ -190,8 +190,7 @@ async fn run() {
         setup.device_descriptor = std::sync::Arc::new(move |adapter| {
             let mut descriptor = base(adapter);
             // The prefilter's maps in full precision where the browser filters 32-bit floats.
-            descriptor.required_features |=
-                adapter.features() & wgpu::Features::FLOAT32_FILTERABLE;
+            descriptor.required_features |= adapter.features() & wgpu::Features::FLOAT32_FILTERABLE;
             descriptor
         });
     }

@@ -44,18 +44,24 @@ struct Taps {
     apart: bool,
 }
 
-// Taps along a footprint's long axis at most, and across it: beyond this anisotropy the taps
-// widen, blurring across the short axis.
+// Taps along a footprint's long axis at most: beyond this anisotropy the taps widen,
+// blurring across the short axis.
 const PREFILTER_MAX_TAPS: u32 = 8u;
-const PREFILTER_MAX_ACROSS: u32 = 2u;
+
+// Taps across a footprint shaded tap by tap (`pf_across`: 1 to 4), the accuracy knob of the
+// nearly resolved pixel, whose cost grows as its square.
+fn prefilter_across() -> u32 {
+    return min(params.pf_across, 3u) + 1u;
+}
 
 // The taps of the box footprint p + s dx_t + t dy_t (s, t in [-1/2, 1/2]) whose edges, in
 // texels of the base level, are a and b, centred on map coordinate uv. The box's covariance
 // (a a^T + b b^T) / 12 has variances l1 >= l2 along its axes. A trilinear tap at level lod
 // averages over a spread of variance 4^lod / 4 texels^2 (a texel's box of side 2^lod and
-// the linear interpolation between texels). The taps split the short axis in two where it
-// spans PREFILTER_SPLIT_FROM texels or more, the long axis into as many as keep each tap
-// about square; their spread and each tap's own add up to the box's along each axis.
+// the linear interpolation between texels). Under a repeat long, the taps split the short
+// axis into `prefilter_across()` where it spans PREFILTER_SPLIT_FROM texels or more; the long
+// axis takes as many as keep each tap about square; their spread and each tap's own add up
+// to the box's along each axis.
 fn prefilter_taps(uv: vec2<f32>, a: vec2<f32>, b: vec2<f32>, side: f32) -> Taps {
     let cxx = (a.x * a.x + b.x * b.x) / 12.0;
     let cxy = (a.x * a.y + b.x * b.y) / 12.0;
@@ -73,7 +79,8 @@ fn prefilter_taps(uv: vec2<f32>, a: vec2<f32>, b: vec2<f32>, side: f32) -> Taps 
     // short axis pays.
     let length_texels = sqrt(12.0 * l1);
     let apart = length_texels < side;
-    let across = select(1u, PREFILTER_MAX_ACROSS, apart && 12.0 * l2 >= PREFILTER_SPLIT_FROM * PREFILTER_SPLIT_FROM);
+    let split = apart && 12.0 * l2 >= PREFILTER_SPLIT_FROM * PREFILTER_SPLIT_FROM;
+    let across = select(1u, prefilter_across(), split);
     let n2 = f32(across);
     let ratio = sqrt(l1 / max(l2, 1e-12));
     let n1 = clamp(ceil(n2 * ratio), 1.0, f32(PREFILTER_MAX_TAPS));
@@ -93,7 +100,7 @@ fn prefilter_taps(uv: vec2<f32>, a: vec2<f32>, b: vec2<f32>, side: f32) -> Taps 
     return Taps(start, step_long, step_short, vec2<u32>(u32(n1), across), lod, w, apart);
 }
 
-// Short axis length (texels) from which the taps split it in two.
+// Short axis length (texels) from which the taps split it.
 const PREFILTER_SPLIT_FROM: f32 = 4.0;
 
 // Tap i of the grid: its moments from the maps, and from the pattern itself at the tap where

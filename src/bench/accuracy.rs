@@ -65,6 +65,19 @@ fn sigma_points(grid: &'static str) -> Setting {
     )
 }
 
+/// The general filter with `count` taps across a nearly resolved footprint (`pf_across`).
+fn prefilter_across(count: &'static str) -> Setting {
+    Setting::new(
+        &format!("analytic/prefilter/a{count}"),
+        &[
+            ("aa_mode", "prefilter"),
+            ("pf_across", count),
+            ("normal_mode", "analytic"),
+            ("phase_mode", "reduced"),
+        ],
+    )
+}
+
 /// The settings measured, in order; `quick` keeps the cheap ones and a supersampling ladder.
 pub fn settings(quick: bool) -> Vec<Setting> {
     let mut out = vec![
@@ -75,6 +88,7 @@ pub fn settings(quick: bool) -> Vec<Setting> {
     if !quick {
         out.extend(["0", "1", "2", "8", "16"].map(harmonics));
         out.push(sigma_points("2x2"));
+        out.extend(["1", "2", "4"].map(prefilter_across));
         // Both paths in one draw, where the renderer would split them (same pictures).
         out.push(
             Setting::new(
@@ -272,6 +286,9 @@ pub struct Report {
     pub rows: Vec<Row>,
     /// The cost of the normal methods, measured interleaved (see [`normal_cost`]).
     pub normal_cost: Option<NormalCost>,
+    /// The general filter's last bake (the last scene's), from its start to its maps'
+    /// upload, where a setting prefiltered.
+    pub prefilter_bake_ms: Option<f64>,
 }
 
 /// Frame times of the normal methods on one scene, each the median over `rounds` of the
@@ -424,6 +441,9 @@ pub fn run(
         scenes: chosen,
         rows,
         normal_cost: Some(normal_cost),
+        prefilter_bake_ms: renderer
+            .prefilter_bake_time()
+            .map(|d| d.as_secs_f64() * 1e3),
     })
 }
 
@@ -533,6 +553,40 @@ impl Report {
                 b.timing.best_ms(),
                 s.timing.best_ms(),
                 if reached && speed >= 5.0 { "met" } else { "missed" }
+            );
+        }
+        for bench in &self.scenes {
+            let scene = bench.name;
+            let (Some(p), Some(s), Some(n)) = (
+                self.row(scene, "analytic/prefilter"),
+                self.row(scene, "ss4x4"),
+                self.row(scene, "analytic/none"),
+            ) else {
+                continue;
+            };
+            let reached = p.error.dssim <= s.error.dssim && p.error.rmse <= s.error.rmse;
+            let eight = self
+                .row(scene, "ss8x8")
+                .is_some_and(|e| p.error.dssim <= e.error.dssim && p.error.rmse <= e.error.rmse);
+            let cost = n.speedup_over(p);
+            md += &format!(
+                "- The general filter vs 4x4 supersampling ({scene}): 1 - SSIM {:.4} vs {:.4}, RMSE {:.4} vs {:.4} \
+                 ({}{}), at {cost:.1}x the time of point sampling ({:.2} vs {:.2} ms): goal (4x4's error at \
+                 <= 1.5x point sampling's time) {}.\n",
+                p.error.dssim,
+                s.error.dssim,
+                p.error.rmse,
+                s.error.rmse,
+                if reached { "error reached" } else { "error not reached" },
+                if eight { "; reaches 8x8" } else { "" },
+                p.timing.best_ms(),
+                n.timing.best_ms(),
+                if reached && cost <= 1.5 { "met" } else { "missed" }
+            );
+        }
+        if let Some(ms) = self.prefilter_bake_ms {
+            md += &format!(
+                "- The general filter's bake (one repeat, 256 x 256 texels and its mip chain, the last scene's): {ms:.1} ms.\n"
             );
         }
         if let Some(c) = &self.normal_cost {

@@ -129,6 +129,8 @@ pub struct Renderer {
     wait_for_checks: bool,
     /// Material maps drawn instead of the weave (the textured path), where set.
     maps: Option<MaterialMaps>,
+    /// Whether the last frame asked for the prefilter (its bake, where running, is waited on).
+    prefilter_wanted: bool,
 }
 
 impl Renderer {
@@ -171,6 +173,7 @@ impl Renderer {
             substituted: Vec::new(),
             wait_for_checks: true,
             maps: None,
+            prefilter_wanted: false,
         }
     }
 
@@ -314,9 +317,12 @@ impl Renderer {
                 let pipeline = match built.iter().position(|(b, _)| *b == spec) {
                     Some(i) => built.swap_remove(i).1?,
                     // The text changed the effects: its own pipeline, here.
-                    None => {
-                        scoped_weave_pipeline(&self.device, &self.weave_layout, &next.module, &spec)?
-                    }
+                    None => scoped_weave_pipeline(
+                        &self.device,
+                        &self.weave_layout,
+                        &next.module,
+                        &spec,
+                    )?,
                 };
                 self.pipelines_built += 1;
                 next.pipelines.insert(
@@ -384,18 +390,21 @@ impl Renderer {
         scene: &Scene,
     ) -> Result<(ParamValues, Vec<Substitution>), RenderError> {
         let (effects, mut substituted) = self.plain_weave_effects(scene)?;
-        let layout = &self.active.as_ref().ok_or(RenderError::NoShader)?.shader.layout;
-        if !substitute::prefilters(layout, &effects) {
+        let layout = &self
+            .active
+            .as_ref()
+            .ok_or(RenderError::NoShader)?
+            .shader
+            .layout;
+        self.prefilter_wanted = substitute::prefilters(layout, &effects);
+        if !self.prefilter_wanted {
             return Ok((effects, substituted));
         }
         match self.prefilter_stage(scene)? {
             None => Ok((effects, substituted)),
             Some(why) => {
-                let (effects, more) = substitute::substitute(
-                    &effects,
-                    vec![substitute::PREFILTER_BAKING],
-                    why,
-                );
+                let (effects, more) =
+                    substitute::substitute(&effects, vec![substitute::PREFILTER_BAKING], why);
                 substituted.extend(more);
                 Ok((effects, substituted))
             }
@@ -435,7 +444,11 @@ impl Renderer {
             _ => None,
         });
         match ready {
-            Some(group) if self.layout().is_ok_and(|l| substitute::prefilters(&l, effects)) => {
+            Some(group)
+                if self
+                    .layout()
+                    .is_ok_and(|l| substitute::prefilters(&l, effects)) =>
+            {
                 group
             }
             _ => &self.no_prefilter,
@@ -480,11 +493,14 @@ impl Renderer {
             match finish_check(&self.device, read, self.wait_for_checks)? {
                 Some(verdict) => *state = CheckState::Done(verdict),
                 None => {
+                    // Supersampled meanwhile: the prefilter's bake would be wasted on the
+                    // plain weave, which is what a check most often finds.
+                    let meanwhile = asked.into_iter().map(substitute::while_checking).collect();
                     return Ok(substitute::substitute(
                         &scene.effects,
-                        asked,
+                        meanwhile,
                         "the check that the loaded pattern is the plain weave is running",
-                    ))
+                    ));
                 }
             }
         }
@@ -514,9 +530,10 @@ impl Renderer {
             a.plain_weave
                 .as_ref()
                 .is_some_and(|(_, state)| matches!(state, CheckState::Running(_)))
-                || a.prefilter
-                    .as_ref()
-                    .is_some_and(|(_, state)| matches!(state, PrefilterState::Baking { .. }))
+                || self.prefilter_wanted
+                    && a.prefilter
+                        .as_ref()
+                        .is_some_and(|(_, state)| matches!(state, PrefilterState::Baking { .. }))
         })
     }
 

@@ -66,6 +66,17 @@ pub(super) fn substitute(
     (effects, substitutions)
 }
 
+/// What `value` ([`plain_weave_only`]) is drawn with while the check runs: supersampling
+/// where it would give way to the general filter.
+pub(super) fn while_checking(
+    value: (&'static str, &'static str, &'static str),
+) -> (&'static str, &'static str, &'static str) {
+    match value {
+        (effect, asked, "prefilter") => (effect, asked, "supersample"),
+        other => other,
+    }
+}
+
 /// The general filter while its maps are baked: drawn supersampled meanwhile.
 pub(super) const PREFILTER_BAKING: (&str, &str, &str) = ("aa_mode", "prefilter", "supersample");
 
