@@ -71,12 +71,13 @@ fn error_against_reference_is_zero_for_the_reference_only() {
     assert!(heat.pixels().any(|p| p[0] > 0));
 }
 
-/// Band-limiting against 4x4 supersampling at the benchmark's size on every benchmark scene:
-/// its RMSE is no larger, nor its 1 - SSIM but on the sphere, where it stays within 2x
-/// (docs/ACCURACY.md: the figures of a full run). A model that lost the jump's cut, the
-/// exact harmonics or the warp's first harmonic fails here.
+/// Band-limiting and the general filter against 4x4 supersampling at the benchmark's size on
+/// every benchmark scene: band-limiting's RMSE is no larger, nor its 1 - SSIM but on the
+/// sphere, where it stays within 2x (docs/ACCURACY.md: the figures of a full run). A model
+/// that lost the jump's cut, the exact harmonics or the warp's first harmonic fails here; so
+/// does a prefilter whose bake, mip chain or taps went wrong.
 #[test]
-fn band_limiting_reaches_four_by_four_supersampling() {
+fn the_filters_reach_four_by_four_supersampling() {
     let layout = &common::shared().shader.layout;
     let mut r = common::renderer();
     let settings = accuracy::settings(false);
@@ -91,11 +92,35 @@ fn band_limiting_reaches_four_by_four_supersampling() {
         let compare = |image| punos::measure::error::compare_images(&image, &reference).unwrap();
         let band = compare(render(setting("analytic/bandlimit"), &mut r));
         let four = compare(render(setting("ss4x4"), &mut r));
-        eprintln!("{}: band-limited {band:?}, 4x4 {four:?}", bench.name);
+        let pre = compare(render(setting("analytic/prefilter"), &mut r));
+        let point = compare(render(setting("analytic/none"), &mut r));
+        eprintln!(
+            "{}: band-limited {band:?}, prefiltered {pre:?}, 4x4 {four:?}, point {point:?}",
+            bench.name
+        );
         let ssim_bound = if bench.name == "sphere" { 2.0 } else { 1.0 };
         assert!(
             band.rmse <= four.rmse && band.dssim <= ssim_bound * four.dssim,
             "{}: band-limited {band:?}, 4x4 {four:?}",
+            bench.name
+        );
+        // The general filter, measured (docs/ACCURACY.md): 4x4's RMSE on every scene but
+        // `fill` (0.0047 vs 0.0034), 4x4's 1 - SSIM on the grazing planes and within 1.1x on
+        // the sphere; on `dense` (0.110 vs 0.083), `dense-45` (0.152 vs 0.050) and `fill`
+        // (0.00046 vs 0.00023) it keeps less of the structure SSIM weighs. Point sampling's
+        // error is 8 to 16 times larger in RMSE.
+        let (rmse_bound, ssim_bound) = match bench.name {
+            "fill" => (1.6, 2.5),
+            "dense" => (1.0, 1.6),
+            "dense-45" => (1.0, 3.6),
+            "sphere" => (1.0, 1.3),
+            _ => (1.0, 1.0),
+        };
+        assert!(
+            pre.rmse <= rmse_bound * four.rmse
+                && pre.dssim <= ssim_bound * four.dssim
+                && pre.rmse <= 0.2 * point.rmse,
+            "{}: prefiltered {pre:?}, 4x4 {four:?}, point {point:?}",
             bench.name
         );
     }

@@ -151,9 +151,25 @@ fn every_mode_follows_an_edit_or_says_what_it_draws_instead() {
     for edit in edits() {
         let shader = shader::compile("shaders/weave.wgsl", &edit.text)
             .unwrap_or_else(|e| panic!("{}: {e:?}", edit.name));
-        for m in errors(&mut r, &shader) {
-            // Where band-limiting gives way, the seed in the mode drawn instead is the bar.
-            let bound = 1.5 * seed_rmse(&m.key()) + 0.004;
+        let measured = errors(&mut r, &shader);
+        // The edit's own 4x4 supersampled picture of a mesh and view.
+        let supersampled = |m: &Measured| {
+            measured
+                .iter()
+                .find(|s| s.mesh == m.mesh && s.view == m.view && s.asked == "supersample")
+                .map_or(0.0, |s| s.rmse)
+        };
+        for m in &measured {
+            // Where band-limiting gives way, the seed in the mode drawn instead is the bar; a
+            // filter also passes where it is as close as the edit's own 4x4 supersampling
+            // (what the filters are measured against), where the edit's weave is harder to
+            // filter than the seed's sines.
+            let filtered = matches!(m.drawn.unwrap_or(m.asked), "bandlimit" | "prefilter");
+            let bound = (1.5 * seed_rmse(&m.key()) + 0.004).max(if filtered {
+                supersampled(m)
+            } else {
+                0.0
+            });
             let line = format!(
                 "{:<36} {:<34} RMSE {:.4} (bound {bound:.4}){}",
                 edit.name,
