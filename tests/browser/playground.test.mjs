@@ -47,6 +47,20 @@ for (const [name, query, expected] of [
   });
 }
 
+// The general filter asked for: its maps baked on the page (a fragment pass, read back
+// between frames; supersampled until they are), then drawn as asked.
+for (const [name, query] of [["WebGPU", ""], ["WebGL2", "&backend=webgl"]]) {
+  test(`the general filter is baked and drawn on ${name}`, async () => {
+    const { page, messages } = await open(chrome.context, server.url + "?effect=aa_mode=prefilter" + query);
+    await page.waitForFunction(() => document.querySelector("#drawn-status")?.textContent === "drawn as asked",
+      null, { timeout: 20000 });
+    const filtered = await shot(page, `prefilter-${name}`);
+    assert.ok(woven(filtered), `not the weave: ${JSON.stringify(measure(filtered, viewport(filtered)))}`);
+    assert.ok(!messages.some((m) => /error/i.test(m)), messages.join("\n"));
+    await page.close();
+  });
+}
+
 // Band-limiting asked for (`?effect=aa_mode=bandlimit`): the page runs the GPU check that the
 // loaded weave is the plain weave band-limiting is exact for (a fragment pass, read back
 // between frames) and draws band-limited once it passes; the weave file edited, the check
@@ -67,7 +81,7 @@ for (const [name, query] of [["WebGPU", ""], ["WebGL2", "&backend=webgl"]]) {
     try {
       server.write(shipped.replace(shift, "sincos_cycles(t.x)"));
       await page.waitForFunction(
-        () => /^asked bandlimit, drawn prefilter: the loaded pattern is not the plain weave$/
+        () => /^asked bandlimit, drawn prefilter: the loaded pattern is not the plain weave[^;]*$/
           .test(document.querySelector("#drawn-status")?.textContent ?? ""),
         null, { timeout: 20000 });
       const { picture } = await until(page, (p) => changed(limited, p), "new pixels after the edit", 20000);
