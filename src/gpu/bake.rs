@@ -83,14 +83,9 @@ impl Renderer {
         self.start_bake_of(scene, size, false)
     }
 
-    /// Starts the prefilter's bake of `scene`'s pattern: one repeat, its slopes per repeat
-    /// (the frequency set to one, so the same maps serve every mesh's snapped repeat), the
-    /// surface pass alone.
-    pub(super) fn start_prefilter_bake(&mut self, scene: &Scene) -> Result<BakeRun, RenderError> {
-        self.start_bake_of(scene, super::prefilter::PREFILTER_BAKE, true)
-    }
-
-    fn start_bake_of(
+    /// Starts baking `scene`'s pattern into a map of `size`; `per_repeat`: its slopes per
+    /// repeat (the frequency set to one) and the surface pass alone, as the prefilter bakes.
+    pub(super) fn start_bake_of(
         &mut self,
         scene: &Scene,
         size: BakeSize,

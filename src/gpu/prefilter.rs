@@ -6,6 +6,7 @@
 
 use super::bake::{BakeRun, BakeSize, BakeTexel};
 use super::error::RenderError;
+use crate::scene::Scene;
 use web_time::{Duration, Instant};
 
 /// Texels per side of the base level: one repeat. A pixel whose footprint spans a texel or two
@@ -216,6 +217,15 @@ pub(super) const PREFILTER_BAKE: BakeSize = BakeSize {
     side: PREFILTER_SIDE,
     repeats: 1,
 };
+
+impl super::Renderer {
+    /// Starts the prefilter's bake of `scene`'s pattern: one repeat, its slopes per repeat
+    /// (the frequency set to one, so the same maps serve every mesh's snapped repeat), the
+    /// surface pass alone.
+    pub(super) fn start_prefilter_bake(&mut self, scene: &Scene) -> Result<BakeRun, RenderError> {
+        self.start_bake_of(scene, PREFILTER_BAKE, true)
+    }
+}
 
 impl PrefilterState {
     /// Advances a bake: the maps once its texels are all back (`wait`: waits for them,
