@@ -31,7 +31,7 @@ pub struct ShotMetadata {
     pub width: u32,
     pub height: u32,
     /// What the picture was drawn with instead of what the scene asks, and why (`asked
-    /// bandlimit, drawn supersample: ...`); empty where the scene was drawn as it asks.
+    /// bandlimit, drawn prefilter: ...`); empty where the scene was drawn as it asks.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub drawn: Vec<String>,
 }

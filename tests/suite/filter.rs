@@ -484,3 +484,68 @@ fn a_narrow_footprint_is_cut_at_the_jump_into_its_pieces() {
         );
     }
 }
+
+/// The footprint's cut (`footprint_pieces`, each piece filtered on its own) pooled into the
+/// whole footprint's height and gradient.
+fn cut_whole(x: f64, y: f64, f: &Footprint) -> [f64; 3] {
+    let mut out = [0.0; 3];
+    for piece in weave::footprint_pieces(x, y, &P, f) {
+        let got = weave::piece_pattern(x, y, &P, &piece);
+        out[0] += piece.weight * got.height;
+        out[1] += piece.weight * got.gradient[0];
+        out[2] += piece.weight * got.gradient[1];
+    }
+    out
+}
+
+/// Where the renderer switches from the cut to the wide filter (a reach of a quarter cycle in
+/// e): both filters against brute force over one family of footprints (1 x 0.17 periods turned
+/// 20 degrees, the family's reach 0.25 at scale 1) scaled through the switch from a reach of
+/// 0.1 to 0.4, and the step between them at it. Measured (the bounds below are about 1.3x):
+/// the cut's error grows with the reach (height 2.2e-3 and 0.5 % of the gradient's amplitude
+/// at 0.1, 0.020 and 6.1 % at 0.25); the wide filter's is 4.5e-3 at 0.1 and under 1.4e-3 from
+/// 0.15 on. So the filtered pattern steps at the switch by the cut's error there: 0.020 in
+/// height, 6.2 % of the gradient's amplitude. The switch stays at 0.25 for the pictures' sake:
+/// the cut lights the two sides of the jump apart, and at 0.125, where the two filters' errors
+/// cross, the sphere's RMSE against 16x16 grew from 0.0039 to 0.0048 and `grazing`'s from
+/// 0.0071 to 0.0114 (bench accuracy, 320x240).
+#[test]
+fn the_cut_and_the_wide_filter_at_the_switch() {
+    let amp = P.da_dx() / (2.0 + P.r);
+    let mut step = (0.0f64, 0.0f64);
+    for reach in [0.1, 0.15, 0.2, 0.25, 0.3, 0.4] {
+        let f = turned(20.0, reach / 0.25, 0.17 * reach / 0.25);
+        let (mut cut_err, mut wide_err) = ((0.0f64, 0.0f64), (0.0f64, 0.0f64));
+        for i in 0..12 {
+            let (x, y) = (0.0123 + 0.0371 * i as f64, 0.0457 - 0.0291 * i as f64);
+            let [h, gx, gy, ..] = brute_force(x, y, &f, 300);
+            let cut = cut_whole(x, y, &f);
+            let wide = weave::pattern_filtered(x, y, &P, &f, DEFAULT_HARMONICS);
+            let err = |got: [f64; 3]| {
+                let g = (got[1] - gx).abs().max((got[2] - gy).abs()) / amp;
+                ((got[0] - h).abs(), g)
+            };
+            let (ch, cg) = err(cut);
+            let (wh, wg) = err([wide.height, wide.gradient[0], wide.gradient[1]]);
+            cut_err = (cut_err.0.max(ch), cut_err.1.max(cg));
+            wide_err = (wide_err.0.max(wh), wide_err.1.max(wg));
+            if reach == 0.25 {
+                let dh = (cut[0] - wide.height).abs();
+                let dg = (cut[1] - wide.gradient[0])
+                    .abs()
+                    .max((cut[2] - wide.gradient[1]).abs())
+                    / amp;
+                step = (step.0.max(dh), step.1.max(dg));
+            }
+        }
+        eprintln!(
+            "reach {reach}: cut height {:.2e}, gradient {:.2e}; wide height {:.2e}, gradient {:.2e}",
+            cut_err.0, cut_err.1, wide_err.0, wide_err.1
+        );
+    }
+    eprintln!(
+        "step at the switch: height {:.2e}, gradient {:.2e}",
+        step.0, step.1
+    );
+    assert!(step.0 <= 0.027 && step.1 <= 0.08, "{step:?}");
+}
