@@ -72,6 +72,9 @@ struct Active {
     /// The general filter's maps at the last parameter values a scene filtered with (their
     /// uniform bytes).
     prefilter: Option<(Vec<u8>, PrefilterState)>,
+    /// The prefilter's last maps that came back for this shader: drawn with while the next
+    /// bake runs in a renderer that does not wait (a slider dragged), a frame or two behind.
+    prefilter_shown: Option<wgpu::BindGroup>,
 }
 
 /// What a pass of the shader's own entry points builds on ([`Renderer::shader_parts`]).
@@ -307,6 +310,7 @@ impl Renderer {
             check: None,
             plain_weave: None,
             prefilter: None,
+            prefilter_shown: None,
         };
         // The pipelines of the last frame are ready, so the switch costs no frame later;
         // other effect sets are built when a scene asks for them again.
@@ -411,13 +415,17 @@ impl Renderer {
         }
     }
 
-    /// Where the prefilter's maps for `scene`'s parameter values stand: None once they are
-    /// ready, else why the frame is drawn without them. A bake starts at the first frame of
-    /// new values; until its maps are back (a browser, or a renderer that does not wait) the
-    /// frame is drawn supersampled.
+    /// Where the prefilter's maps for `scene`'s parameter values and effects stand: None once
+    /// there are maps to draw with, else why the frame is drawn without them. A bake starts at
+    /// the first frame of new values; until its maps are back (a browser, or a renderer that
+    /// does not wait) the frame is drawn with the shader's last maps where there are any, else
+    /// supersampled.
     fn prefilter_stage(&mut self, scene: &Scene) -> Result<Option<&'static str>, RenderError> {
         let active = self.active.as_ref().ok_or(RenderError::NoShader)?;
-        let key = active.shader.layout.encode(&scene.params);
+        // The weave file's pattern may read any parameter or effect: a change of any re-bakes.
+        let mut key = active.shader.layout.encode(&scene.params);
+        let effects = active.shader.layout.effect_key(&scene.effects);
+        key.extend(effects.iter().flat_map(|v| v.to_le_bytes()));
         if active.prefilter.as_ref().is_none_or(|(k, _)| *k != key) {
             let run = self.start_prefilter_bake(scene)?;
             let state = PrefilterState::Baking {
@@ -433,16 +441,24 @@ impl Renderer {
             .and_then(|a| a.prefilter.take())
             .expect("set above");
         let advanced = state.advance(self, self.wait_for_checks);
-        self.active.as_mut().expect("checked above").prefilter = Some((key, state));
-        Ok((!advanced?).then_some("the prefilter's bake of the loaded pattern is running"))
+        let active = self.active.as_mut().expect("checked above");
+        if let PrefilterState::Ready { group, .. } = &state {
+            active.prefilter_shown = Some(group.clone());
+        }
+        active.prefilter = Some((key, state));
+        advanced?;
+        Ok(active
+            .prefilter_shown
+            .is_none()
+            .then_some("the prefilter's bake of the loaded pattern is running"))
     }
 
     /// Group 3 of a frame drawn with `effects`: the prefilter's maps where it filters.
     fn prefilter_drawn(&self, effects: &ParamValues) -> &wgpu::BindGroup {
-        let ready = self.active.as_ref().and_then(|a| match &a.prefilter {
-            Some((_, PrefilterState::Ready { group, .. })) => Some(group),
-            _ => None,
-        });
+        let ready = self
+            .active
+            .as_ref()
+            .and_then(|a| a.prefilter_shown.as_ref());
         match ready {
             Some(group)
                 if self

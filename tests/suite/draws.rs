@@ -131,3 +131,53 @@ fn from_inside_the_sphere_its_back_faces_are_drawn() {
         64 * 48
     );
 }
+
+/// A renderer that does not wait for the prefilter's bake (the window, the page) draws
+/// supersampled, saying why, until the first maps are back; after a parameter change it draws
+/// with the last maps while the new bake runs, and with the new ones once they are back: the
+/// picture a waiting renderer draws at once.
+#[test]
+fn the_prefilter_draws_its_last_maps_while_it_bakes_new_ones() {
+    let layout = &common::shared().shader.layout;
+    let mut scene = Scene::new(MeshKind::Plane);
+    scene.set_text(layout, "aa_mode", "prefilter").unwrap();
+    let mut r = renderer(PathDraw::OneDraw);
+    r.wait_for_checks(false);
+    let frames_until_baked = |r: &mut Renderer, s: &Scene| {
+        (1..=200)
+            .find(|_| {
+                r.render_image(s, W, H).unwrap();
+                !r.checking()
+            })
+            .expect("the bake came back")
+    };
+    r.render_image(&scene, W, H).unwrap();
+    let why = r
+        .substitutions()
+        .iter()
+        .map(|s| s.to_string())
+        .collect::<Vec<_>>();
+    assert!(
+        why.iter()
+            .any(|w| w.starts_with("asked prefilter, drawn supersample: the prefilter's bake")),
+        "{why:?}"
+    );
+    frames_until_baked(&mut r, &scene);
+    assert!(r.substitutions().is_empty());
+    let before = r.render_image(&scene, W, H).unwrap();
+    scene.set_text(layout, "r", "4").unwrap();
+    let stale = r.render_image(&scene, W, H).unwrap();
+    assert!(r.substitutions().is_empty(), "{:?}", r.substitutions());
+    let was_baking = r.checking();
+    frames_until_baked(&mut r, &scene);
+    let after = r.render_image(&scene, W, H).unwrap();
+    let mut waiting = renderer(PathDraw::OneDraw);
+    let fresh = waiting.render_image(&scene, W, H).unwrap();
+    assert_eq!(after, fresh, "the new maps, once back");
+    assert_ne!(after, before, "the roundness changed the weave");
+    // Drawn with the old maps (the old weave's moments) and the new parameters otherwise,
+    // where the new bake had not come back by then (on lavapipe it never has).
+    if was_baking {
+        assert_ne!(stale, after);
+    }
+}
