@@ -44,29 +44,7 @@ pub(super) fn prefilter_format(device: &wgpu::Device) -> wgpu::TextureFormat {
 
 /// The layout of group 3 of the weave pipelines: the sampler and the two moment textures.
 pub(super) fn prefilter_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
-    let texture = |binding| wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::FRAGMENT,
-        ty: wgpu::BindingType::Texture {
-            sample_type: wgpu::TextureSampleType::Float { filterable: true },
-            view_dimension: wgpu::TextureViewDimension::D2,
-            multisampled: false,
-        },
-        count: None,
-    };
-    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some("punos prefilter"),
-        entries: &[
-            wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                count: None,
-            },
-            texture(1),
-            texture(2),
-        ],
-    })
+    super::pipeline::sampled_textures_layout(device, "punos prefilter", 2)
 }
 
 /// One level of the chain: the surface (height, slope x, y, occlusion) and the moments
@@ -192,24 +170,13 @@ pub(super) fn prefilter_group(
         mipmap_filter: wgpu::MipmapFilterMode::Linear,
         ..Default::default()
     });
-    device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("punos prefilter"),
+    super::pipeline::sampled_textures_group(
+        device,
+        "punos prefilter",
         layout,
-        entries: &[
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::Sampler(&sampler),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: wgpu::BindingResource::TextureView(&surface),
-            },
-            wgpu::BindGroupEntry {
-                binding: 2,
-                resource: wgpu::BindingResource::TextureView(&moments),
-            },
-        ],
-    })
+        &sampler,
+        &[&surface, &moments],
+    )
 }
 
 /// The size of the prefilter's bake: one repeat, [`PREFILTER_SIDE`] texels a side.

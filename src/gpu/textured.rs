@@ -25,30 +25,7 @@ impl MaterialMaps {
         uniforms: &wgpu::BindGroupLayout,
         images: &MapImages,
     ) -> MaterialMaps {
-        let texture_entry = |binding| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: wgpu::ShaderStages::FRAGMENT,
-            ty: wgpu::BindingType::Texture {
-                sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                view_dimension: wgpu::TextureViewDimension::D2,
-                multisampled: false,
-            },
-            count: None,
-        };
-        let maps_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("punos maps"),
-            entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                    count: None,
-                },
-                texture_entry(1),
-                texture_entry(2),
-                texture_entry(3),
-            ],
-        });
+        let maps_layout = super::pipeline::sampled_textures_layout(device, "punos maps", 3);
         let empty_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("punos nothing"),
             entries: &[],
@@ -113,28 +90,14 @@ impl MaterialMaps {
                 texture.create_view(&Default::default())
             })
             .collect();
-        let maps = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("punos maps"),
-            layout: &maps_layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::Sampler(&sampler),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&views[0]),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::TextureView(&views[1]),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: wgpu::BindingResource::TextureView(&views[2]),
-                },
-            ],
-        });
+        let views: Vec<&wgpu::TextureView> = views.iter().collect();
+        let maps = super::pipeline::sampled_textures_group(
+            device,
+            "punos maps",
+            &maps_layout,
+            &sampler,
+            &views,
+        );
         let empty = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("punos nothing"),
             layout: &empty_layout,
