@@ -66,15 +66,22 @@ fn finite3(v: vec3<f32>) -> bool {
 // linearly between the last two. A fixed trip count keeps control flow uniform (the screen
 // normal needs derivatives later); grazing rays are limited to 4 depths of travel, so the
 // shift stays bounded and finite. The ray's run along the surface becomes pattern units
-// through the metric.
-fn parallax_shift(p: vec2<f32>, g: Geometry, view_dir: vec3<f32>) -> vec2<f32> {
+// through the metric. Where the pixel is filtered the ray meets the filtered height over the
+// footprint (dx, dy), so the shift does not alias where the shading does not.
+fn parallax_shift(
+    p: vec2<f32>,
+    g: Geometry,
+    view_dir: vec3<f32>,
+    dx: vec2<f32>,
+    dy: vec2<f32>,
+) -> vec2<f32> {
     let tbn = g.tbn;
     let v = vec3<f32>(dot(view_dir, tbn[0]), dot(view_dir, tbn[1]), dot(view_dir, tbn[2]));
     let steps = u32(clamp(round(params.parallax_steps), 1.0, 64.0));
     let layer = 1.0 / f32(steps);
     let delta = -v.xy / g.metric / max(v.z, 0.25) * params.parallax_depth * layer;
     var q = p;
-    var gap = 1.0 - weave_height(q);
+    var gap = 1.0 - parallax_height(q, dx, dy);
     var prev_q = p;
     var prev_gap = gap;
     for (var i = 1u; i <= steps; i++) {
@@ -82,13 +89,22 @@ fn parallax_shift(p: vec2<f32>, g: Geometry, view_dir: vec3<f32>) -> vec2<f32> {
             prev_q = q;
             prev_gap = gap;
             q = p + f32(i) * delta;
-            gap = (1.0 - weave_height(q)) - f32(i) * layer;
+            gap = (1.0 - parallax_height(q, dx, dy)) - f32(i) * layer;
         }
     }
     if gap <= 0.0 && prev_gap > 0.0 {
         return mix(prev_q, q, prev_gap / (prev_gap - gap));
     }
     return q;
+}
+
+// The height the parallax ray meets at q: filtered over the footprint where the pixel is
+// filtered (band-limited or prefiltered), else the pattern's at the point.
+fn parallax_height(q: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> f32 {
+    if aa_mode == AA_MODE_BANDLIMIT || aa_mode == AA_MODE_PREFILTER {
+        return pattern_at(q, dx, dy).height;
+    }
+    return weave_height(q);
 }
 
 // Samples per axis of the supersampling option (`ss_grid` indexes 2x2 .. 8x8, 16x16).
@@ -157,7 +173,7 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
     let geo = Geometry(tbn, metric, sigma_s, sigma_t);
     var p = in.pattern;
     if parallax {
-        p = parallax_shift(p, geo, view_dir);
+        p = parallax_shift(p, geo, view_dir, dx, dy);
     }
     let light = pixel_light(n, tbn, view_dir);
 
