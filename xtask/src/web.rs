@@ -1,7 +1,9 @@
-//! The web bundle: release wasm of the punos library, its JS bindings (wasm-bindgen as a
-//! library, at the version the wasm was built with), `web/index.html`, shrunk by binaryen's
-//! `wasm-opt` (npm's JS/wasm build, pinned in `xtask/package-lock.json`). No trunk, no C++
-//! build, no separately installed tools.
+//! The web bundle: the punos library compiled to wasm, its JS bindings (wasm-bindgen as a
+//! library, at the version the wasm was built with) and `web/index.html`. Two of them: the
+//! quick one (`web/dist`, what `serve` and the browser tests use) and the smallest one
+//! (`web/dist-release`, `cargo xtask web --release`), shrunk by binaryen's `wasm-opt` (npm's
+//! JS/wasm build, pinned in `xtask/package-lock.json`). No trunk, no C++ build, no separately
+//! installed tools.
 
 use crate::{root, run, step};
 use anyhow::{bail, Context, Result};
@@ -11,12 +13,43 @@ use std::process::Command;
 use std::time::SystemTime;
 
 const TARGET: &str = "wasm32-unknown-unknown";
-/// Cargo profile for the wasm (see Cargo.toml): small code, one codegen unit, LTO.
-const PROFILE: &str = "web";
 
-/// Where the bundle goes; `punos serve` looks there by default.
-pub fn dist() -> PathBuf {
-    root().join("web/dist")
+/// Which bundle to build.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub enum Bundle {
+    /// Compiled in parallel, not shrunk: the first URL as soon as the build allows.
+    Quick,
+    /// Whole-program optimised and shrunk by `wasm-opt`: the smallest, for hosting elsewhere.
+    Release,
+}
+
+impl Bundle {
+    /// `--release` picks the smallest bundle; anything else is left to the caller.
+    pub fn from_args(args: &mut Vec<String>) -> Bundle {
+        match args.iter().position(|a| a == "--release") {
+            Some(i) => {
+                args.remove(i);
+                Bundle::Release
+            }
+            None => Bundle::Quick,
+        }
+    }
+
+    /// The cargo profile of its wasm (see Cargo.toml).
+    fn profile(self) -> &'static str {
+        match self {
+            Bundle::Quick => "web",
+            Bundle::Release => "web-release",
+        }
+    }
+
+    /// Where it goes; `punos serve` looks in `web/dist` by default.
+    pub fn dist(self) -> PathBuf {
+        root().join(match self {
+            Bundle::Quick => "web/dist",
+            Bundle::Release => "web/dist-release",
+        })
+    }
 }
 
 /// The workspace's target folder as cargo sees it (CARGO_TARGET_DIR, config, default).
@@ -61,12 +94,19 @@ fn modified(path: &Path) -> Option<SystemTime> {
 
 /// Builds the bundle (cargo's own freshness check makes an unchanged rebuild quick; the
 /// bindings are regenerated only when the wasm or the page changed). Returns its folder.
-pub fn build() -> Result<PathBuf> {
+pub fn build(bundle: Bundle) -> Result<PathBuf> {
     ensure_wasm_target()?;
-    step(
-        "web bundle: the wasm (release build for wasm32)",
-        "the first time about 4 min on 2 cores, then seconds",
-        || {
+    let (name, takes) = match bundle {
+        Bundle::Quick => (
+            "web bundle: the wasm (wasm32, no LTO, codegen in parallel)",
+            "the first time about 4 min on 2 cores, then seconds",
+        ),
+        Bundle::Release => (
+            "web bundle: the smallest wasm (wasm32, LTO on one codegen unit)",
+            "the first time about 7 min on 2 cores, then seconds",
+        ),
+    };
+    step(name, takes, || {
             run(Command::new("cargo").current_dir(root()).args([
                 "rustc",
                 "--package",
@@ -77,15 +117,17 @@ pub fn build() -> Result<PathBuf> {
                 "--target",
                 TARGET,
                 "--profile",
-                PROFILE,
+                bundle.profile(),
             ]))
-        },
-    )?;
-    let wasm = target_dir()?.join(TARGET).join(PROFILE).join("punos.wasm");
+    })?;
+    let wasm = target_dir()?
+        .join(TARGET)
+        .join(bundle.profile())
+        .join("punos.wasm");
     if !wasm.is_file() {
         bail!("the build did not produce {}", wasm.display());
     }
-    let dist = dist();
+    let dist = bundle.dist();
     let page = root().join("web/index.html");
     let stamp = dist.join("punos_bg.wasm");
     let fresh = match (modified(&stamp), modified(&wasm), modified(&page)) {
@@ -95,16 +137,22 @@ pub fn build() -> Result<PathBuf> {
         _ => false,
     };
     if !fresh {
-        step(
-            "web bundle: bindings and wasm-opt",
-            "about 1.5 min, only when the wasm changed",
-            || {
-                bindgen(&wasm, &dist)?;
-                std::fs::copy(&page, dist.join("index.html"))
-                    .with_context(|| format!("copying {}", page.display()))?;
-                optimise(&stamp)
-            },
-        )?;
+        let (name, takes) = match bundle {
+            Bundle::Quick => ("web bundle: bindings", "seconds, only when the wasm changed"),
+            Bundle::Release => (
+                "web bundle: bindings and wasm-opt",
+                "about 1.5 min, only when the wasm changed",
+            ),
+        };
+        step(name, takes, || {
+            bindgen(&wasm, &dist)?;
+            std::fs::copy(&page, dist.join("index.html"))
+                .with_context(|| format!("copying {}", page.display()))?;
+            match bundle {
+                Bundle::Quick => Ok(()),
+                Bundle::Release => optimise(&stamp),
+            }
+        })?;
         report_sizes(&dist)?;
     } else {
         println!("web bundle {}: up to date", dist.display());
@@ -226,6 +274,8 @@ fn report_sizes(dist: &Path) -> Result<()> {
 /// page's URL. Relative paths are from the checkout's root, as `punos serve` run there.
 pub fn serve(args: &[String]) -> Result<()> {
     std::env::set_current_dir(root()).context("entering the checkout")?;
+    let mut args = args.to_vec();
+    let which = Bundle::from_args(&mut args);
     let mut port = punos_serve::DEFAULT_PORT;
     let mut shader = PathBuf::from("shaders/weave.wgsl");
     let mut bundle = None;
@@ -250,12 +300,12 @@ pub fn serve(args: &[String]) -> Result<()> {
             }
             "--shader" => shader = value()?.into(),
             "--bundle" => bundle = Some(PathBuf::from(value()?)),
-            _ => bail!("cargo xtask serve: unknown argument `{arg}` (takes --port N, --shader FILE, --bundle DIR)"),
+            _ => bail!("cargo xtask serve: unknown argument `{arg}` (takes --port N, --shader FILE, --bundle DIR, --release)"),
         }
     }
     let bundle = match bundle {
         Some(dir) => dir,
-        None => build()?,
+        None => build(which)?,
     };
     let library = punos_files::library_beside(&shader).unwrap_or_default();
     Ok(punos_serve::run(punos_serve::Config {
@@ -269,8 +319,8 @@ pub fn serve(args: &[String]) -> Result<()> {
 /// The browser tests (`tests/browser`, node's test runner driving Debian's Chromium through
 /// playwright-core; Khronos' glTF-Validator on baked materials) against the bundle and the
 /// debug `punos` that `cargo test` built.
-pub fn browser_tests(xdg: &Path) -> Result<()> {
-    let dist = build()?;
+pub fn browser_tests(xdg: &Path, bundle: Bundle) -> Result<()> {
+    let dist = build(bundle)?;
     let dir = root().join("tests/browser");
     let installed = ["playwright-core", "gltf-validator"]
         .iter()
