@@ -297,7 +297,8 @@ pub fn bake(
 
 impl MapSet {
     /// Writes the set into `dir` whole or not at all: into a folder beside it first, then
-    /// each file moved into place (a failure before the moves leaves `dir` as it was).
+    /// each file moved into place. A failure before the moves (a disk that fills, say)
+    /// leaves `dir` as it was, or absent where it was, and nothing of the set beside it.
     #[cfg(not(target_arch = "wasm32"))]
     pub fn write(&self, dir: &std::path::Path) -> Result<(), BakeError> {
         use std::path::PathBuf;
@@ -305,7 +306,6 @@ impl MapSet {
             let p: PathBuf = p.to_path_buf();
             move |e| BakeError::Io(p, e)
         };
-        std::fs::create_dir_all(dir).map_err(io(dir))?;
         let name = dir
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
@@ -314,9 +314,10 @@ impl MapSet {
         let result = (|| {
             std::fs::create_dir_all(&staging).map_err(io(&staging))?;
             for (file, bytes) in &self.files {
-                let path = staging.join(file);
-                std::fs::write(&path, bytes).map_err(io(&path))?;
+                // Named as the file it would have become: the staging folder is ours.
+                std::fs::write(staging.join(file), bytes).map_err(io(&dir.join(file)))?;
             }
+            std::fs::create_dir_all(dir).map_err(io(dir))?;
             for (file, _) in &self.files {
                 let path = dir.join(file);
                 std::fs::rename(staging.join(file), &path).map_err(io(&path))?;

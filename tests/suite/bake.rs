@@ -240,6 +240,71 @@ fn the_cli_bakes_a_set_that_restores_its_scene_and_refuses_bad_input_leaving_not
     assert!(staging.is_empty(), "{staging:?}");
 }
 
+/// A disk that fills while the set is written: a real one (a 256 KiB tmpfs in a mount
+/// namespace of the test's own), or where user namespaces are not allowed, a file-size limit
+/// (`ulimit -f`) that fails a write partway the same way. The bake names the file and the
+/// reason, the set that was there is untouched, and nothing else is left beside it.
+#[test]
+fn a_disk_that_fills_leaves_the_set_that_was_there() {
+    let root = temp("bake-full");
+    let _ = std::fs::remove_dir_all(&root);
+    std::fs::create_dir_all(&root).unwrap();
+    let namespaces = std::process::Command::new("unshare")
+        .args(["-rm", "true"])
+        .status()
+        .is_ok_and(|s| s.success());
+    let mode = if namespaces { "tmpfs" } else { "ulimit" };
+    // The mount lives as long as the script: it looks at what is left itself.
+    let script = r#"
+        set -u
+        if [ "$3" = tmpfs ]; then mount -t tmpfs -o size=256k tmpfs "$1" || exit 9; fi
+        mkdir -p "$1/maps" && printf 'the old set' > "$1/maps/basecolor.png"
+        trap '' XFSZ
+        if [ "$3" = ulimit ]; then ulimit -f 256; fi
+        "$2" bake --out "$1/maps" --size 512
+        echo "exit status $?"
+        echo "left: $(ls -A "$1") / $(ls -A "$1/maps") / $(cat "$1/maps/basecolor.png")"
+    "#;
+    let mut command = if namespaces {
+        let mut c = std::process::Command::new("unshare");
+        c.args(["-rm", "sh", "-c", script]);
+        c
+    } else {
+        let mut c = std::process::Command::new("sh");
+        c.args(["-c", script]);
+        c
+    };
+    let o = command
+        .args([
+            "sh",
+            root.to_str().unwrap(),
+            env!("CARGO_BIN_EXE_punos"),
+            mode,
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    let out = text(&o);
+    eprintln!("{mode}: {out}");
+    let reason = match mode {
+        "tmpfs" => "No space left on device",
+        _ => "File too large",
+    };
+    let failed = out
+        .lines()
+        .find(|l| l.contains(reason))
+        .unwrap_or_else(|| panic!("no `{reason}` in: {out}"));
+    assert!(
+        failed.contains("maps/") && failed.contains(".png"),
+        "{failed}"
+    );
+    assert!(!out.contains("exit status 0"), "{out}");
+    assert!(
+        out.contains("left: maps / basecolor.png / the old set"),
+        "{out}"
+    );
+}
+
 /// The rows of a picture of the sphere within `degrees` of its equator (seen from the side:
 /// the band around the middle of the sphere's silhouette).
 fn equator_band(picture: &image::RgbaImage, degrees: f64) -> (u32, u32) {
