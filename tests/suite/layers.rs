@@ -1,5 +1,6 @@
 //! The module layers of CONTRIBUTING.md, checked: no module of `src/` names one above it, and
-//! the modules' graph has no cycle. A new top-level module must be given its layer here.
+//! the modules' graph has no cycle. A new top-level module must be given its layer here. And
+//! the build's: the chores (`cargo xtask`) reuse the tests' build of every crate they share.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
@@ -146,5 +147,53 @@ fn the_modules_form_no_cycle() {
     assert!(
         graph.is_empty(),
         "modules in a cycle, or naming one: {graph:#?}"
+    );
+}
+
+/// Each crate `cargo tree` finds for `packages` over the dependency kinds `edges`, with its
+/// features, as `name vX.Y.Z|feature,...`: a line for each set a crate is compiled with (for
+/// the target and for the build's macros).
+fn compiled_with(packages: &str, edges: &str) -> BTreeSet<String> {
+    let o = std::process::Command::new(env!("CARGO"))
+        .arg("tree")
+        .args([
+            packages,
+            "-e",
+            edges,
+            "--no-dedupe",
+            "--prefix",
+            "none",
+            "--offline",
+        ])
+        .args(["--format", "{p}|{f}"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("cargo runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| l.replace(" (*)", ""))
+        .collect()
+}
+
+/// Cargo picks features per command, so `cargo xtask` (xtask's graph alone) and `cargo test
+/// --workspace` (every member, with the tests' dependencies) would compile a crate twice
+/// wherever the app turns on a feature the chores do not: each crate of the chores must be
+/// compiled with a feature set the tests' build has too (xtask/Cargo.toml lists the features
+/// that make it so).
+#[test]
+fn the_chores_reuse_the_tests_build_of_every_crate() {
+    let chores = compiled_with("--package=xtask", "normal,build");
+    let tests = compiled_with("--workspace", "normal,build,dev");
+    let apart: Vec<&String> = chores.difference(&tests).collect();
+    assert!(
+        apart.is_empty(),
+        "compiled for the chores with other features than for the tests (add the tests' \
+         features to xtask/Cargo.toml):\n{}",
+        apart
+            .iter()
+            .map(|s| s.as_str())
+            .collect::<Vec<_>>()
+            .join("\n")
     );
 }

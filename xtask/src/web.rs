@@ -107,18 +107,18 @@ pub fn build(bundle: Bundle) -> Result<PathBuf> {
         ),
     };
     step(name, takes, || {
-            run(Command::new("cargo").current_dir(root()).args([
-                "rustc",
-                "--package",
-                "punos",
-                "--lib",
-                "--crate-type",
-                "cdylib",
-                "--target",
-                TARGET,
-                "--profile",
-                bundle.profile(),
-            ]))
+        run(Command::new("cargo").current_dir(root()).args([
+            "rustc",
+            "--package",
+            "punos",
+            "--lib",
+            "--crate-type",
+            "cdylib",
+            "--target",
+            TARGET,
+            "--profile",
+            bundle.profile(),
+        ]))
     })?;
     let wasm = target_dir()?
         .join(TARGET)
@@ -138,7 +138,10 @@ pub fn build(bundle: Bundle) -> Result<PathBuf> {
     };
     if !fresh {
         let (name, takes) = match bundle {
-            Bundle::Quick => ("web bundle: bindings", "seconds, only when the wasm changed"),
+            Bundle::Quick => (
+                "web bundle: bindings",
+                "seconds, only when the wasm changed",
+            ),
             Bundle::Release => (
                 "web bundle: bindings and wasm-opt",
                 "about 1.5 min, only when the wasm changed",
@@ -235,34 +238,37 @@ fn optimise(wasm: &Path) -> Result<()> {
     Ok(())
 }
 
-fn gzip_len(bytes: &[u8]) -> Result<usize> {
-    let mut encoder = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+/// The bytes brotli makes of `bytes` at quality 5, as `punos serve` sends them.
+fn brotli_len(bytes: &[u8]) -> Result<usize> {
+    let mut encoder = brotli::CompressorWriter::new(Vec::new(), 1 << 16, 5, 22);
     encoder.write_all(bytes)?;
-    Ok(encoder.finish()?.len())
+    encoder.flush()?;
+    Ok(encoder.into_inner().len())
 }
 
-/// Prints each file and the total, raw and gzip-compressed (what a server would send).
+/// Prints each file and the total, raw and over the wire (brotli at the server's quality).
 fn report_sizes(dist: &Path) -> Result<()> {
     let mut entries: Vec<_> = std::fs::read_dir(dist)?.collect::<Result<_, _>>()?;
     entries.sort_by_key(|e| e.file_name());
-    let (mut raw, mut gz) = (0, 0);
+    let (mut raw, mut wire) = (0, 0);
     for entry in entries {
         let bytes = std::fs::read(entry.path())?;
-        let g = gzip_len(&bytes)?;
+        let b = brotli_len(&bytes)?;
         println!(
-            "  {:<16} {:>10} bytes raw {:>10} bytes gzip",
+            "  {:<16} {:>10} bytes raw {:>10} bytes brotli",
             entry.file_name().to_string_lossy(),
             bytes.len(),
-            g
+            b
         );
         raw += bytes.len();
-        gz += g;
+        wire += b;
     }
     println!(
-        "web bundle {}: {raw} bytes raw ({:.2} MB), {gz} bytes gzip ({:.2} MB)",
+        "web bundle {}: {raw} bytes raw ({:.2} MB), {wire} bytes over the wire (brotli 5, as \
+         served: {:.2} MB)",
         dist.display(),
         raw as f64 / 1e6,
-        gz as f64 / 1e6
+        wire as f64 / 1e6
     );
     Ok(())
 }
