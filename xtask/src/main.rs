@@ -1,9 +1,9 @@
 //! Project chores that need more than cargo: system packages, the full test run.
 //!
-//!   cargo xtask serve [ARGS] [--release]  build the web bundle when needed, then serve it like `punos serve [ARGS]`
-//!   cargo xtask web [--release]    build the quick web bundle into web/dist (the smallest into web/dist-release)
+//!   cargo xtask serve [ARGS]   build the web bundle when needed, then serve it like `punos serve [ARGS]`
+//!   cargo xtask web            build the web bundle into web/dist
 //!   cargo xtask test           install what the tests need (if missing), then run every test
-//!   cargo xtask browser [--release]  only the browser tests, against either bundle
+//!   cargo xtask browser        only the browser tests
 //!   cargo xtask deps           only install the system packages
 //!   cargo xtask fuzz [SECONDS]  run every fuzz target SECONDS (default 60) on its kept corpus
 
@@ -26,7 +26,7 @@ const APT_PACKAGES: &[&str] = &[
 
 fn main() -> Result<()> {
     let task = std::env::args().nth(1).unwrap_or_default();
-    let mut rest: Vec<String> = std::env::args().skip(2).collect();
+    let rest: Vec<String> = std::env::args().skip(2).collect();
     match task.as_str() {
         "deps" => ensure_system_packages(),
         "test" => {
@@ -37,8 +37,8 @@ fn main() -> Result<()> {
             )?;
             test()
         }
-        "web" => web::build(web::Bundle::from_args(&mut rest)).map(|_| ()),
-        "browser" => web::browser_tests(&runtime_dir()?, web::Bundle::from_args(&mut rest)),
+        "web" => web::build().map(|_| ()),
+        "browser" => web::browser_tests(&runtime_dir()?),
         "serve" => web::serve(&rest),
         "fuzz" => fuzz(
             rest.first()
@@ -47,7 +47,7 @@ fn main() -> Result<()> {
         ),
         _ => {
             eprintln!(
-                "usage: cargo xtask <serve [--port N] [--shader FILE] [--bundle DIR] [--release]|web [--release]|test|browser [--release]|deps|fuzz [SECONDS]>"
+                "usage: cargo xtask <serve [--port N] [--shader FILE] [--bundle DIR]|web|test|browser|deps|fuzz [SECONDS]>"
             );
             std::process::exit(2);
         }
@@ -204,5 +204,5 @@ fn test() -> Result<()> {
                 .args(["test", "--workspace"]))
         },
     )?;
-    web::browser_tests(&xdg, web::Bundle::Quick)
+    web::browser_tests(&xdg)
 }

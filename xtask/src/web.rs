@@ -1,9 +1,7 @@
-//! The web bundle: the punos library compiled to wasm, its JS bindings (wasm-bindgen as a
-//! library, at the version the wasm was built with) and `web/index.html`. Two of them: the
-//! quick one (`web/dist`, what `serve` and the browser tests use) and the smallest one
-//! (`web/dist-release`, `cargo xtask web --release`), shrunk by binaryen's `wasm-opt` (npm's
-//! JS/wasm build, pinned in `xtask/package-lock.json`). No trunk, no C++ build, no separately
-//! installed tools.
+//! The web bundle (`web/dist`): the punos library compiled to wasm, its JS bindings
+//! (wasm-bindgen as a library, at the version the wasm was built with) and `web/index.html`,
+//! shrunk by binaryen's `wasm-opt` (npm's JS/wasm build, pinned in `xtask/package-lock.json`).
+//! No trunk, no C++ build, no separately installed tools.
 
 use crate::{root, run, step};
 use anyhow::{bail, Context, Result};
@@ -14,42 +12,9 @@ use std::time::SystemTime;
 
 const TARGET: &str = "wasm32-unknown-unknown";
 
-/// Which bundle to build.
-#[derive(Clone, Copy, PartialEq, Eq, Debug)]
-pub enum Bundle {
-    /// Compiled in parallel, not shrunk: the first URL as soon as the build allows.
-    Quick,
-    /// Whole-program optimised and shrunk by `wasm-opt`: the smallest, for hosting elsewhere.
-    Release,
-}
-
-impl Bundle {
-    /// `--release` picks the smallest bundle; anything else is left to the caller.
-    pub fn from_args(args: &mut Vec<String>) -> Bundle {
-        match args.iter().position(|a| a == "--release") {
-            Some(i) => {
-                args.remove(i);
-                Bundle::Release
-            }
-            None => Bundle::Quick,
-        }
-    }
-
-    /// The cargo profile of its wasm (see Cargo.toml).
-    fn profile(self) -> &'static str {
-        match self {
-            Bundle::Quick => "web",
-            Bundle::Release => "web-release",
-        }
-    }
-
-    /// Where it goes; `punos serve` looks in `web/dist` by default.
-    pub fn dist(self) -> PathBuf {
-        root().join(match self {
-            Bundle::Quick => "web/dist",
-            Bundle::Release => "web/dist-release",
-        })
-    }
+/// Where the bundle goes; `punos serve` looks there by default.
+pub fn dist() -> PathBuf {
+    root().join("web/dist")
 }
 
 /// The workspace's target folder as cargo sees it (CARGO_TARGET_DIR, config, default).
@@ -94,40 +59,31 @@ fn modified(path: &Path) -> Option<SystemTime> {
 
 /// Builds the bundle (cargo's own freshness check makes an unchanged rebuild quick; the
 /// bindings are regenerated only when the wasm or the page changed). Returns its folder.
-pub fn build(bundle: Bundle) -> Result<PathBuf> {
+pub fn build() -> Result<PathBuf> {
     ensure_wasm_target()?;
-    let (name, takes) = match bundle {
-        Bundle::Quick => (
-            "web bundle: the wasm (wasm32, no LTO, codegen in parallel)",
-            "the first time about 4 min on 2 cores, then seconds",
-        ),
-        Bundle::Release => (
-            "web bundle: the smallest wasm (wasm32, LTO on one codegen unit)",
-            "the first time about 7 min on 2 cores, then seconds",
-        ),
-    };
-    step(name, takes, || {
-        run(Command::new("cargo").current_dir(root()).args([
-            "rustc",
-            "--package",
-            "punos",
-            "--lib",
-            "--crate-type",
-            "cdylib",
-            "--target",
-            TARGET,
-            "--profile",
-            bundle.profile(),
-        ]))
-    })?;
-    let wasm = target_dir()?
-        .join(TARGET)
-        .join(bundle.profile())
-        .join("punos.wasm");
+    step(
+        "web bundle: the wasm (wasm32, thin LTO on 16 codegen units)",
+        "the first time about 4 min on 2 cores, then seconds",
+        || {
+            run(Command::new("cargo").current_dir(root()).args([
+                "rustc",
+                "--package",
+                "punos",
+                "--lib",
+                "--crate-type",
+                "cdylib",
+                "--target",
+                TARGET,
+                "--profile",
+                "web",
+            ]))
+        },
+    )?;
+    let wasm = target_dir()?.join(TARGET).join("web").join("punos.wasm");
     if !wasm.is_file() {
         bail!("the build did not produce {}", wasm.display());
     }
-    let dist = bundle.dist();
+    let dist = dist();
     let page = root().join("web/index.html");
     let stamp = dist.join("punos_bg.wasm");
     let fresh = match (modified(&stamp), modified(&wasm), modified(&page)) {
@@ -137,25 +93,16 @@ pub fn build(bundle: Bundle) -> Result<PathBuf> {
         _ => false,
     };
     if !fresh {
-        let (name, takes) = match bundle {
-            Bundle::Quick => (
-                "web bundle: bindings",
-                "seconds, only when the wasm changed",
-            ),
-            Bundle::Release => (
-                "web bundle: bindings and wasm-opt",
-                "about 1.5 min, only when the wasm changed",
-            ),
-        };
-        step(name, takes, || {
-            bindgen(&wasm, &dist)?;
-            std::fs::copy(&page, dist.join("index.html"))
-                .with_context(|| format!("copying {}", page.display()))?;
-            match bundle {
-                Bundle::Quick => Ok(()),
-                Bundle::Release => optimise(&stamp),
-            }
-        })?;
+        step(
+            "web bundle: bindings and wasm-opt",
+            "about 40 s, only when the wasm changed",
+            || {
+                bindgen(&wasm, &dist)?;
+                std::fs::copy(&page, dist.join("index.html"))
+                    .with_context(|| format!("copying {}", page.display()))?;
+                optimise(&stamp)
+            },
+        )?;
         report_sizes(&dist)?;
     } else {
         println!("web bundle {}: up to date", dist.display());
@@ -202,10 +149,10 @@ fn wasm_opt() -> Result<Option<PathBuf>> {
     Ok(Some(bin))
 }
 
-/// `wasm-opt -O1`. Measured on the fat-LTO wasm (9.33 MB from cargo, 2 cores): -O1 took 42 s
-/// for 6.28 MB, 1.83 MB brotli; -O2 79 s, 1.86 MB; -Os 113 s, 1.86 MB; -Oz 107 s for 6.03 MB,
-/// 1.86 MB brotli. Over the wire -O1 is the smallest as well as the quickest.
-/// Skipped with a note where npm is missing: the page works unshrunk.
+/// `wasm-opt -O1`: 34 s on the thin-LTO wasm (8.98 MB from cargo, 2.55 MB over the wire) for
+/// 7.12 MB, 2.22 MB. On an earlier fat-LTO wasm -O1 was the smallest over the wire as well as
+/// the quickest of -O1, -O2, -Os and -Oz (42 s against 79-113 s). Skipped with a note where
+/// npm is missing: the page works unshrunk.
 fn optimise(wasm: &Path) -> Result<()> {
     let Some(tool) = wasm_opt()? else {
         eprintln!(
@@ -280,8 +227,6 @@ fn report_sizes(dist: &Path) -> Result<()> {
 /// page's URL. Relative paths are from the checkout's root, as `punos serve` run there.
 pub fn serve(args: &[String]) -> Result<()> {
     std::env::set_current_dir(root()).context("entering the checkout")?;
-    let mut args = args.to_vec();
-    let which = Bundle::from_args(&mut args);
     let mut port = punos_serve::DEFAULT_PORT;
     let mut shader = PathBuf::from("shaders/weave.wgsl");
     let mut bundle = None;
@@ -306,12 +251,12 @@ pub fn serve(args: &[String]) -> Result<()> {
             }
             "--shader" => shader = value()?.into(),
             "--bundle" => bundle = Some(PathBuf::from(value()?)),
-            _ => bail!("cargo xtask serve: unknown argument `{arg}` (takes --port N, --shader FILE, --bundle DIR, --release)"),
+            _ => bail!("cargo xtask serve: unknown argument `{arg}` (takes --port N, --shader FILE, --bundle DIR)"),
         }
     }
     let bundle = match bundle {
         Some(dir) => dir,
-        None => build(which)?,
+        None => build()?,
     };
     let library = punos_files::library_beside(&shader).unwrap_or_default();
     Ok(punos_serve::run(punos_serve::Config {
@@ -325,8 +270,8 @@ pub fn serve(args: &[String]) -> Result<()> {
 /// The browser tests (`tests/browser`, node's test runner driving Debian's Chromium through
 /// playwright-core; Khronos' glTF-Validator on baked materials) against the bundle and the
 /// debug `punos` that `cargo test` built.
-pub fn browser_tests(xdg: &Path, bundle: Bundle) -> Result<()> {
-    let dist = build(bundle)?;
+pub fn browser_tests(xdg: &Path) -> Result<()> {
+    let dist = build()?;
     let dir = root().join("tests/browser");
     let installed = ["playwright-core", "gltf-validator"]
         .iter()
