@@ -34,6 +34,10 @@ pub struct CheckArgs {
     /// Rewrite every golden from its scene with the current shader.
     #[arg(long)]
     bless: bool,
+    /// The goldens alone, without the numerics gate (its hard cases take most of a check's
+    /// time): a quick look while editing. CI runs both.
+    #[arg(long)]
+    goldens_only: bool,
     #[arg(long, value_enum, default_value_t = CheckFormat::Text)]
     format: CheckFormat,
     #[command(flatten)]
@@ -97,7 +101,12 @@ fn run_check(args: &CheckArgs) -> Result<bool> {
         }
     };
     let failed = check_goldens(args, &mut renderer, &shader, &paths, floors, &annotate)?;
-    let bad = numerics_gate(&mut renderer, &shader, &label, &annotate)?;
+    let bad = if args.goldens_only {
+        println!("numerics gate: not run (--goldens-only)");
+        0
+    } else {
+        numerics_gate(&mut renderer, &shader, &label, &annotate)?
+    };
     Ok(failed == 0 && bad == 0)
 }
 

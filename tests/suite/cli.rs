@@ -329,9 +329,11 @@ fn check_fails_a_changed_default_writes_heat_maps_and_passes_after_bless() {
         }
     }
     assert!(stdout.contains("numerics gate: ") && stdout.contains("all clean"));
+    // From here on the goldens alone: the gate's hard cases would take most of each run.
+    let goldens_only: Vec<&str> = check.iter().copied().chain(["--goldens-only"]).collect();
 
     // The same failures as annotations on each golden.
-    let mut github = check.to_vec();
+    let mut github = goldens_only.clone();
     github.extend(["--format", "github"]);
     let o = punos(&github);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
@@ -341,6 +343,7 @@ fn check_fails_a_changed_default_writes_heat_maps_and_passes_after_bless() {
         .map(|l| punos::github::parse(l).unwrap_or_else(|e| panic!("{l}: {e}")))
         .collect();
     assert_eq!(annotations.len(), 3, "{}", text(&o));
+    assert!(text(&o).contains("numerics gate: not run (--goldens-only)"));
     for a in &annotations {
         assert_eq!(a.name, "error");
         assert_eq!(a.property("title"), Some("visual regression"));
@@ -367,14 +370,15 @@ fn check_fails_a_changed_default_writes_heat_maps_and_passes_after_bless() {
         close.to_str().unwrap(),
         "--out",
         out_s,
+        "--goldens-only",
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
 
-    let mut bless = check.to_vec();
+    let mut bless = goldens_only.clone();
     bless.push("--bless");
     let o = punos(&bless);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
-    let o = punos(&check);
+    let o = punos(&goldens_only);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     assert!(String::from_utf8_lossy(&o.stdout).contains("no input changed"));
 }

@@ -384,6 +384,15 @@ fn external_buffers_are_read_beside_the_file_or_named_when_missing() {
 fn damaged_files_never_panic() {
     use proptest::prelude::*;
     let glb = write::glb(&square());
+    // Found by the search below: the JSON's first key (`accessors`) misspelt, so the primitive's
+    // POSITION names an accessor that is not there (gltf-json's validation indexed it).
+    let mut misspelt = glb.clone();
+    misspelt[22] = b' ';
+    let none = |uri: &str| Err(format!("{uri}: none"));
+    match punos::mesh::load::load_bytes("misspelt.glb", &misspelt, &none) {
+        Err(e) => assert!(e.to_string().contains("reads accessor 0 of 0"), "{e}"),
+        Ok(_) => panic!("a file without its accessors loaded"),
+    }
     let mut runner = proptest::test_runner::TestRunner::new(proptest::test_runner::Config {
         cases: 3000,
         failure_persistence: None,

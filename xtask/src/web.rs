@@ -11,6 +11,8 @@ use std::process::Command;
 use std::time::SystemTime;
 
 const TARGET: &str = "wasm32-unknown-unknown";
+/// Cargo profile for the wasm (see Cargo.toml): small code, thin LTO, 16 codegen units.
+const PROFILE: &str = "web";
 
 /// Where the bundle goes; `punos serve` looks there by default.
 pub fn dist() -> PathBuf {
@@ -75,11 +77,11 @@ pub fn build() -> Result<PathBuf> {
                 "--target",
                 TARGET,
                 "--profile",
-                "web",
+                PROFILE,
             ]))
         },
     )?;
-    let wasm = target_dir()?.join(TARGET).join("web").join("punos.wasm");
+    let wasm = target_dir()?.join(TARGET).join(PROFILE).join("punos.wasm");
     if !wasm.is_file() {
         bail!("the build did not produce {}", wasm.display());
     }

@@ -5,13 +5,40 @@ use super::{check_indices, Soup, MAX_TRIANGLES};
 use glam::{Mat3, Mat4, Vec2, Vec3};
 use sha2::{Digest, Sha256};
 
+/// The file parsed and validated. gltf-json's validation reads each primitive's POSITION
+/// accessor before it checks that the index exists (and panics on a file where it does not):
+/// every attribute's index is checked here first.
+fn validated(bytes: &[u8]) -> Result<gltf::Gltf, String> {
+    let invalid = |e: gltf::Error| format!("not a valid glTF: {e}");
+    let gltf::Gltf { document, blob } =
+        gltf::Gltf::from_slice_without_validation(bytes).map_err(invalid)?;
+    let json = document.into_json();
+    for (m, mesh) in json.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            if let Some(index) = primitive
+                .attributes
+                .values()
+                .find(|i| i.value() >= json.accessors.len())
+            {
+                return Err(format!(
+                    "not a valid glTF: mesh {m}, primitive {p} reads accessor {} of {}",
+                    index.value(),
+                    json.accessors.len()
+                ));
+            }
+        }
+    }
+    let document = gltf::Document::from_json(json).map_err(invalid)?;
+    Ok(gltf::Gltf { document, blob })
+}
+
 pub(super) fn read_gltf(
     bytes: &[u8],
     external: &dyn Fn(&str) -> Result<Vec<u8>, String>,
     hasher: &mut Sha256,
 ) -> Result<Soup, String> {
     use base64::Engine as _;
-    let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| format!("not a valid glTF: {e}"))?;
+    let gltf = validated(bytes)?;
     let mut blob = gltf.blob.clone();
     let mut buffers = Vec::new();
     let mut external_buffers = 0;
