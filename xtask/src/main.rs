@@ -196,7 +196,7 @@ fn test() -> Result<()> {
     let xdg = runtime_dir()?;
     step(
         "Rust tests: build and run (`cargo test`)",
-        "the first time about 18 min on 2 cores (14 of it building), later about 4.5 min",
+        "the first time about 15 min on 2 cores (7 of it building), later about 7.5 min",
         || {
             run(Command::new("cargo")
                 .current_dir(root())

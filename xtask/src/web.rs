@@ -65,7 +65,7 @@ pub fn build() -> Result<PathBuf> {
     ensure_wasm_target()?;
     step(
         "web bundle: the wasm (wasm32, thin LTO on 16 codegen units)",
-        "the first time about 4 min on 2 cores, then seconds",
+        "the first time about 3.5 min on 2 cores, then seconds",
         || {
             run(Command::new("cargo").current_dir(root()).args([
                 "rustc",
@@ -291,7 +291,7 @@ pub fn browser_tests(xdg: &Path) -> Result<()> {
     tests.sort();
     step(
         "browser tests (headless Chromium, WebGPU and WebGL2)",
-        "about 1 min",
+        "about 2 min",
         || {
             run(Command::new("node")
                 .current_dir(&dir)
