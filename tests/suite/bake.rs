@@ -329,7 +329,7 @@ fn equator_band(picture: &image::RgbaImage, degrees: f64) -> (u32, u32) {
 /// 85 degrees, so inside a texel on a jump or a crease some face away from the light; the
 /// procedural picture clamps each before averaging, a map holds their mean (SSIM 0.95-0.98,
 /// RMSE 0.03-0.05 here; 0.982-0.994 and 0.020-0.032 for the plain weave at bump 0.2). The bound below is that, with a
-/// margin; the 0.97 / 0.02 is not met at bump 1.
+/// margin: SSIM 0.97 with RMSE 0.02 is not met at bump 1, nor closer (README, Material maps).
 #[test]
 fn the_maps_drawn_back_look_like_the_weave() {
     use punos::mesh::MeshKind;
