@@ -390,7 +390,11 @@ fn damaged_files_never_panic() {
     misspelt[22] = b' ';
     let none = |uri: &str| Err(format!("{uri}: none"));
     match punos::mesh::load::load_bytes("misspelt.glb", &misspelt, &none) {
-        Err(e) => assert!(e.to_string().contains("reads accessor 0 of 0"), "{e}"),
+        Err(e) => assert!(
+            e.to_string()
+                .contains("names accessor 0, and the file has 0"),
+            "{e}"
+        ),
         Ok(_) => panic!("a file without its accessors loaded"),
     }
     let mut runner = proptest::test_runner::TestRunner::new(proptest::test_runner::Config {

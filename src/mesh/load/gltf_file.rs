@@ -21,7 +21,7 @@ fn validated(bytes: &[u8]) -> Result<gltf::Gltf, String> {
                 .find(|i| i.value() >= json.accessors.len())
             {
                 return Err(format!(
-                    "not a valid glTF: mesh {m}, primitive {p} reads accessor {} of {}",
+                    "not a valid glTF: mesh {m}, primitive {p} names accessor {}, and the file has {}",
                     index.value(),
                     json.accessors.len()
                 ));
