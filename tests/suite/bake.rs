@@ -265,16 +265,14 @@ fn a_disk_that_fills_leaves_the_set_that_was_there() {
         echo "exit status $?"
         echo "left: $(ls -A "$1") / $(ls -A "$1/maps") / $(cat "$1/maps/basecolor.png")"
     "#;
-    let mut command = if namespaces {
-        let mut c = std::process::Command::new("unshare");
-        c.args(["-rm", "sh", "-c", script]);
-        c
+    let (program, before): (&str, &[&str]) = if namespaces {
+        ("unshare", &["-rm", "sh"])
     } else {
-        let mut c = std::process::Command::new("sh");
-        c.args(["-c", script]);
-        c
+        ("sh", &[])
     };
-    let o = command
+    let o = std::process::Command::new(program)
+        .args(before)
+        .args(["-c", script])
         .args([
             "sh",
             root.to_str().unwrap(),
