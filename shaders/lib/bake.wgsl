@@ -25,12 +25,8 @@ fn bake_vertex(@builtin(vertex_index) corner: u32, @location(0) tile: vec4<f32>)
     return BakeTile(vec4<f32>(quad[corner], 0.0, 1.0), tile);
 }
 
-// The phases of point i of the lattice in the texel at `position` of `tile`.
-fn bake_phase(tile: BakeTile, i: u32) -> array<Cycles, 2> {
-    let n = bake_points(tile);
-    // The lattice's step F_(k-1) is F_k over the golden ratio, rounded.
-    let step = u32(round(f32(n) / 1.618034));
-    let s = vec2<f32>(f32(i) + 0.5, f32((i * step) % n) + 0.5) / f32(n);
+// The phases of point s ([0, 1)^2 across the texel) of the texel at `position` of `tile`.
+fn texel_phase(tile: BakeTile, s: vec2<f32>) -> array<Cycles, 2> {
     let texel = floor(tile.position.xy) + vec2<f32>(0.0, tile.tile.z);
     let per_texel = tile.tile.y / tile.tile.x;
     let t = vec2<f32>((texel.x + s.x) * per_texel, tile.tile.y - (texel.y + s.y) * per_texel);
@@ -39,6 +35,22 @@ fn bake_phase(tile: BakeTile, i: u32) -> array<Cycles, 2> {
         Cycles(i32(whole.x), t.x - whole.x),
         Cycles(i32(whole.y), t.y - whole.y),
     );
+}
+
+// The phases of point i of the lattice in the texel at `position` of `tile`.
+fn bake_phase(tile: BakeTile, i: u32) -> array<Cycles, 2> {
+    let n = bake_points(tile);
+    // The lattice's step F_(k-1) is F_k over the golden ratio, rounded.
+    let step = u32(round(f32(n) / 1.618034));
+    return texel_phase(tile, vec2<f32>(f32(i) + 0.5, f32((i * step) % n) + 0.5) / f32(n));
+}
+
+// The texel's colour: its threads' tints averaged over it (boxes a texel wide, as the
+// renderer averages them over a pixel) mixed by the warp's mean share. Exact but in a texel
+// a thread's edge crosses, where the share and the tint vary together.
+fn texel_albedo(tile: BakeTile, warp: f32) -> vec3<f32> {
+    let per_texel = tile.tile.y / tile.tile.x;
+    return albedo_of(texel_phase(tile, vec2<f32>(0.5)), warp, vec2<f32>(per_texel));
 }
 
 fn bake_points(tile: BakeTile) -> u32 {
@@ -82,16 +94,84 @@ struct BakeColour {
 @fragment
 fn bake_colour(tile: BakeTile) -> BakeColour {
     let k = pattern_frequency();
-    var albedo = vec3<f32>(0.0);
+    var warp = 0.0;
     var normal = vec3<f32>(0.0);
     for (var i = 0u; i < bake_points(tile); i++) {
         let c = bake_phase(tile, i);
         let y = weave_pattern(vec2<f32>(c[0].part, c[1].part));
-        albedo += albedo_of(c, y.warp, vec2<f32>(0.0));
+        warp += y.warp;
         normal += bump_normal(y.slope * k, params.bump);
     }
     let w = 1.0 / f32(bake_points(tile));
-    return BakeColour(vec4<f32>(albedo * w, 1.0), vec4<f32>(normal * w, 0.0));
+    return BakeColour(vec4<f32>(texel_albedo(tile, warp * w), 1.0), vec4<f32>(normal * w, 0.0));
+}
+
+// The material maps themselves, one pass: each lattice point's pattern evaluated once and
+// the texel's maps written as the files hold them, so that neither float moments nor their
+// conversion cross to the host. src/bake/maps.rs is the host's twin of what follows the
+// loop (the textured path's mip levels use it), held to it within one step of each channel.
+struct BakeMaps {
+    // The normal's x and y (OpenGL's y, up the map) in steps of 1/65535, each as two bytes,
+    // the high one first (as a 16-bit PNG holds them).
+    @location(0) normal_xy: vec4<f32>,
+    // The normal's z and the height, the same way.
+    @location(1) normal_z_height: vec4<f32>,
+    // The base colour (sRGB) and the grooves' occlusion, in steps of 1/255.
+    @location(2) colour_occlusion: vec4<f32>,
+    // glTF's roughness, in steps of 1/255.
+    @location(3) roughness: vec4<f32>,
+}
+
+// Two values in [0, 1] in steps of 1/65535, as four bytes of an 8-bit target (every target
+// an RGBA8 one: WebGL2 reads back no other integer layout for certain).
+fn sixteen_bits(v: vec2<f32>) -> vec4<f32> {
+    let q = vec2<u32>(round(clamp(v, vec2<f32>(0.0), vec2<f32>(1.0)) * 65535.0));
+    return vec4<f32>(vec4<u32>(q.x >> 8u, q.x & 255u, q.y >> 8u, q.y & 255u)) / 255.0;
+}
+
+fn eight_bits(v: vec4<f32>) -> vec4<f32> {
+    return round(clamp(v, vec4<f32>(0.0), vec4<f32>(1.0)) * 255.0) / 255.0;
+}
+
+fn srgb_encoded(c: vec3<f32>) -> vec3<f32> {
+    let v = clamp(c, vec3<f32>(0.0), vec3<f32>(1.0));
+    let high = 1.055 * pow(v, vec3<f32>(1.0 / 2.4)) - 0.055;
+    return select(high, v * 12.92, v <= vec3<f32>(0.0031308));
+}
+
+@fragment
+fn bake_maps(tile: BakeTile) -> BakeMaps {
+    let k = pattern_frequency();
+    var height = 0.0;
+    var occlusion = 0.0;
+    var gradient = vec2<f32>(0.0);
+    var second = vec2<f32>(0.0);
+    var warp = 0.0;
+    var normal = vec3<f32>(0.0);
+    for (var i = 0u; i < bake_points(tile); i++) {
+        let c = bake_phase(tile, i);
+        let y = weave_pattern(vec2<f32>(c[0].part, c[1].part));
+        let g = y.slope * k;
+        height += y.height;
+        occlusion += groove_light(y.height);
+        gradient += g;
+        second += g * g;
+        warp += y.warp;
+        normal += bump_normal(g, params.bump);
+    }
+    let w = 1.0 / f32(bake_points(tile));
+    // Beckmann's m^2 of the shininess, widened by the bumped slopes' variance in the texel
+    // (LEAN mapping); glTF's roughness is its fourth root.
+    let variance = max(second * w - gradient * w * gradient * w, vec2<f32>(0.0));
+    let m2 = 2.0 / (params.shininess + 2.0) + params.bump * params.bump * (variance.x + variance.y);
+    let roughness = sqrt(sqrt(m2));
+    let n = normal * w * 0.5 + 0.5;
+    return BakeMaps(
+        sixteen_bits(n.xy),
+        sixteen_bits(vec2<f32>(n.z, height * w)),
+        eight_bits(vec4<f32>(srgb_encoded(texel_albedo(tile, warp * w)), occlusion * w)),
+        eight_bits(vec4<f32>(roughness, 0.0, 0.0, 1.0)),
+    );
 }
 
 // ---------------------------------------------------------------------------------------

@@ -13,7 +13,7 @@
 //! roughness is GGX's, whose alpha matches Beckmann's m closely, and glTF stores its square
 //! root: roughness = (m^2 + C_xx + C_yy)^(1/4). The textured path turns it back the same way.
 
-use crate::gpu::bake::BakeTexel;
+use crate::gpu::bake::{BakeTexel, MapChannel};
 
 /// The green channel's convention of a normal map: OpenGL's (+Y up the map, as glTF
 /// requires) or DirectX's (+Y down).
@@ -97,7 +97,25 @@ impl Map {
         }
     }
 
-    /// The texel's channels in [0, 1].
+    /// Where each of the map's channels lies in a tile of the GPU's maps.
+    pub fn sources(self) -> [MapChannel; 3] {
+        use MapChannel::*;
+        match self {
+            Map::BaseColor => [ColourOcclusion(0), ColourOcclusion(1), ColourOcclusion(2)],
+            Map::Normal(NormalConvention::Gl) => {
+                [NormalHeight(0), NormalHeight(1), NormalHeight(2)]
+            }
+            Map::Normal(NormalConvention::Dx) => {
+                [NormalHeight(0), NormalHeightFlipped(1), NormalHeight(2)]
+            }
+            Map::Height => [NormalHeight(3), Zero, Zero],
+            Map::Roughness => [Roughness, Zero, Zero],
+            Map::Occlusion => [ColourOcclusion(3), Zero, Zero],
+            Map::Orm => [ColourOcclusion(3), Roughness, Zero],
+        }
+    }
+
+    /// The texel's channels in [0, 1] from its moments: the host's twin of the GPU's maps.
     pub fn values(self, look: &Look, t: &BakeTexel) -> [f32; 3] {
         match self {
             Map::BaseColor => t.albedo.map(linear_to_srgb),

@@ -5,7 +5,7 @@
 pub mod gltf;
 pub mod maps;
 
-use crate::gpu::bake::{BakeRun, BakeSize, BakeTexel};
+use crate::gpu::bake::{BakeKind, BakeRun, BakeSize, BakeTexel, BakeTile, ChannelBytes};
 use crate::gpu::{RenderError, Renderer};
 use crate::scene::Scene;
 use crate::scene_file::{SceneFileError, ShotMetadata};
@@ -165,7 +165,6 @@ pub fn map_images(
 pub struct MapBake {
     run: BakeRun,
     options: BakeOptions,
-    look: Look,
     maps: Vec<Map>,
     pixels: Vec<Vec<u8>>,
     meta: ShotMetadata,
@@ -195,9 +194,8 @@ impl MapBake {
             repeats: options.repeats,
         };
         Ok(MapBake {
-            run: renderer.start_bake(scene, size)?,
+            run: renderer.start_bake(scene, size, BakeKind::Maps)?,
             options: *options,
-            look: look(shader, scene),
             maps,
             pixels,
             meta: ShotMetadata {
@@ -223,43 +221,70 @@ impl MapBake {
     /// Takes the next tile the GPU has back (`wait`: waits for it, native only); the
     /// encoded set once the last is in.
     pub fn step(&mut self, renderer: &Renderer, wait: bool) -> Result<Option<MapSet>, BakeError> {
-        if let Some((first, tile)) = self.run.step(renderer, wait)? {
-            self.fill(first, &tile);
+        if let Some(tile) = self.run.step(renderer, wait)? {
+            self.fill(&tile);
         }
         if !self.run.done() {
             return Ok(None);
         }
-        let mut files = Vec::new();
-        for (map, data) in self.maps.iter().zip(&self.pixels) {
+        let encode = |map: &Map, data: &Vec<u8>| {
             let (channels, srgb) = map.channels();
             let sixteen = self.options.sixteen(*map);
             let png = crate::scene_file::encode_map_png(&self.meta, channels, sixteen, srgb, data)?;
-            files.push((map.file().to_string(), png));
-        }
+            Ok::<_, BakeError>((map.file().to_string(), png))
+        };
+        let maps = self.maps.iter().zip(&self.pixels);
+        // The maps encoded side by side where there are threads: the GPU is done.
+        #[cfg(not(target_arch = "wasm32"))]
+        let encoded: Vec<_> = std::thread::scope(|scope| {
+            let threads: Vec<_> = maps
+                .map(|(map, data)| scope.spawn(move || encode(map, data)))
+                .collect();
+            threads
+                .into_iter()
+                .map(|t| t.join().expect("a map's encoding does not panic"))
+                .collect()
+        });
+        #[cfg(target_arch = "wasm32")]
+        let encoded: Vec<_> = maps.map(|(map, data)| encode(map, data)).collect();
+        let mut files = encoded.into_iter().collect::<Result<Vec<_>, _>>()?;
         files.append(&mut self.gltf);
         Ok(Some(MapSet { files }))
     }
 
-    /// Every map's pixels of the tile from row `first`: the maps side by side on threads
-    /// where there are threads.
-    fn fill(&mut self, first: u32, tile: &[BakeTexel]) {
+    /// Every map's pixels of `tile`: the channels each file takes, as the GPU wrote them (an
+    /// 8-bit normal or height is its 16-bit value rounded to 8 bits), the maps side by side
+    /// on threads where there are threads.
+    fn fill(&mut self, tile: &BakeTile) {
         let side = self.options.size as usize;
-        let (options, look) = (&self.options, &self.look);
-        let fill_map = |map: &Map, out: &mut Vec<u8>| {
+        let options = &self.options;
+        let fill_map = move |map: &Map, out: &mut Vec<u8>| {
             let (channels, _) = map.channels();
             let sixteen = options.sixteen(*map);
             let stride = channels * if sixteen { 2 } else { 1 };
-            let start = first as usize * side * stride;
-            for (i, t) in tile.iter().enumerate() {
-                let v = map.values(look, t);
-                let at = start + i * stride;
-                for (c, v) in v.iter().take(channels).enumerate() {
-                    if sixteen {
-                        let q = (v * 65535.0).round() as u16;
-                        out[at + 2 * c..at + 2 * c + 2].copy_from_slice(&q.to_be_bytes());
-                    } else {
-                        out[at + c] = (v * 255.0).round() as u8;
+            let out = &mut out[tile.first_row as usize * side * stride..];
+            for (c, source) in map.sources().iter().take(channels).enumerate() {
+                let pixels = out.chunks_exact_mut(stride);
+                match source.location() {
+                    ChannelBytes::Sixteen { target, at, flip } => {
+                        for (px, t) in pixels.zip(tile.target(target).chunks_exact(4)) {
+                            let v = u16::from_be_bytes([t[at], t[at + 1]]);
+                            let v = if flip { u16::MAX - v } else { v };
+                            if sixteen {
+                                px[2 * c..2 * c + 2].copy_from_slice(&v.to_be_bytes());
+                            } else {
+                                px[c] = ((v as u32 * 255 + 32767) / 65535) as u8;
+                            }
+                        }
                     }
+                    // Eight-bit channels go to eight-bit maps only.
+                    ChannelBytes::Eight { target, at } => {
+                        for (px, t) in pixels.zip(tile.target(target).chunks_exact(4)) {
+                            px[c] = t[at];
+                        }
+                    }
+                    // The maps start as zeros.
+                    ChannelBytes::Zero => {}
                 }
             }
         };

@@ -4,7 +4,7 @@
 //! levels are exact averages of the level below, so every level holds the exact averages of
 //! the pattern over its texels (the base level's to its lattice's accuracy).
 
-use super::bake::{BakeRun, BakeSize, BakeTexel};
+use super::bake::{BakeKind, BakeRun, BakeSize, BakeTexel};
 use super::error::RenderError;
 use crate::scene::Scene;
 use web_time::{Duration, Instant};
@@ -186,11 +186,10 @@ pub(super) const PREFILTER_BAKE: BakeSize = BakeSize {
 };
 
 impl super::Renderer {
-    /// Starts the prefilter's bake of `scene`'s pattern: one repeat, its slopes per repeat
-    /// (the frequency set to one, so the same maps serve every mesh's snapped repeat), the
-    /// surface pass alone.
+    /// Starts the prefilter's bake of `scene`'s pattern: one repeat, its slopes per repeat,
+    /// the surface pass alone.
     pub(super) fn start_prefilter_bake(&mut self, scene: &Scene) -> Result<BakeRun, RenderError> {
-        self.start_bake_of(scene, PREFILTER_BAKE, true)
+        self.start_bake(scene, PREFILTER_BAKE, BakeKind::PrefilterSurface)
     }
 }
 
@@ -215,9 +214,10 @@ impl PrefilterState {
                 break;
             }
             match run.step(renderer, wait)? {
-                Some((first, tile)) => {
-                    let at = (first * PREFILTER_SIDE) as usize;
-                    texels[at..at + tile.len()].copy_from_slice(&tile);
+                Some(tile) => {
+                    let tile_texels = tile.moments();
+                    let at = (tile.first_row * PREFILTER_SIDE) as usize;
+                    texels[at..at + tile_texels.len()].copy_from_slice(&tile_texels);
                 }
                 None if !wait => return Ok(false),
                 None => {}

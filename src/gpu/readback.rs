@@ -158,9 +158,9 @@ impl PendingRead {
             .take()?;
         Some(mapped.map_err(RenderError::from).and_then(|()| {
             let buffer = &self.readback.buffer;
-            let bytes = buffer.get_mapped_range(..)?.to_vec();
+            let rows = self.readback.unpad(&buffer.get_mapped_range(..)?);
             buffer.unmap();
-            Ok(self.readback.unpad(&bytes))
+            Ok(rows)
         }))
     }
 }

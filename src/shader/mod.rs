@@ -27,9 +27,10 @@ use sha2::{Digest, Sha256};
 /// vertex stage for effect sets that need no tangent frame (it reads no tangents);
 /// `fs_depth` and `fs_classify` begin the split draw (see [`PATH_OVERRIDE`]);
 /// `check_vertex` and `check_plain_weave` draw the comparison of the loaded pattern with the
-/// plain weave's analytic filter; `bake_vertex`, `bake_surface` and `bake_colour` bake the
-/// material maps, `fs_textured` draws them back.
-pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 12] = [
+/// plain weave's analytic filter; `bake_vertex` with `bake_maps` bakes the material maps,
+/// with `bake_surface` and `bake_colour` their moments (the prefilter's and the mip levels'),
+/// `fs_textured` draws them back.
+pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 13] = [
     ("vs_main", naga::ShaderStage::Vertex),
     ("vs_plain", naga::ShaderStage::Vertex),
     ("fs_main", naga::ShaderStage::Fragment),
@@ -41,6 +42,7 @@ pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 12] = [
     ("bake_vertex", naga::ShaderStage::Vertex),
     ("bake_surface", naga::ShaderStage::Fragment),
     ("bake_colour", naga::ShaderStage::Fragment),
+    ("bake_maps", naga::ShaderStage::Fragment),
     ("fs_textured", naga::ShaderStage::Fragment),
 ];
 

@@ -74,9 +74,38 @@ fn each_texel_is_the_average_of_the_seed_over_its_footprint() {
     }
 }
 
+/// The maps of `scene` as `punos bake` writes them (`options`' depth and convention, one
+/// repeat a side unless `repeats`), each decoded to channels in [0, 1], row-major.
+fn exported(
+    shader: &shader::CompiledShader,
+    scene: &Scene,
+    options: &bake::BakeOptions,
+) -> Vec<(maps::Map, Vec<[f32; 3]>)> {
+    let mut r = renderer();
+    r.set_shader(shader).unwrap();
+    let set = bake::bake(&mut r, shader, scene, options, &mut |_, _| {}).unwrap();
+    options
+        .maps()
+        .into_iter()
+        .map(|map| {
+            let (_, bytes) = set.files.iter().find(|(f, _)| f == map.file()).unwrap();
+            let image = image::load_from_memory(bytes).unwrap().into_rgb32f();
+            let sixteen =
+                options.depth == 16 && matches!(map, maps::Map::Normal(_) | maps::Map::Height);
+            assert_eq!(image.width(), options.size, "{}", map.file());
+            let bits = if sixteen { 65535.0 } else { 255.0 };
+            // Decoded to the steps the file holds (image's f32 is the step over its maximum).
+            let step = |v: f32| (v * bits).round() / bits;
+            let values = image.pixels().map(|p| p.0.map(step)).collect();
+            (map, values)
+        })
+        .collect()
+}
+
 /// Every map tiles, for every shipped weave: a map of two repeats is the same one repeat
 /// later (so whole repeats, hence the last column runs on into the first), and the step from
 /// the last column (row) to the first is no larger than the largest step inside the map.
+/// The maps are the files `punos bake` writes.
 #[test]
 fn every_map_of_every_shipped_weave_tiles() {
     for pattern in punos::PATTERNS {
@@ -86,28 +115,28 @@ fn every_map_of_every_shipped_weave_tiles() {
         scene
             .set_text(&shader.layout, "thread_colors", "off")
             .unwrap();
-        let side = 128usize;
-        let baked = texels(pattern.source, &scene, side as u32, 2);
-        let look = bake::look(&shader, &scene);
-        let map_list = [
-            maps::Map::BaseColor,
-            maps::Map::Normal(maps::NormalConvention::Gl),
-            maps::Map::Height,
-            maps::Map::Roughness,
-            maps::Map::Occlusion,
-        ];
-        for map in map_list {
-            let v = |i: usize, j: usize| map.values(&look, &baked[(j % side) * side + i % side]);
+        let side = 256usize;
+        let options = bake::BakeOptions {
+            size: side as u32,
+            repeats: 2,
+            gltf: false,
+            ..Default::default()
+        };
+        for (map, values) in exported(&shader, &scene, &options) {
+            let v = |i: usize, j: usize| values[(j % side) * side + i % side];
             let diff =
                 |a: [f32; 3], b: [f32; 3]| (0..3).map(|c| (a[c] - b[c]).abs()).fold(0.0, f32::max);
             let half = side / 2;
+            // A value on a rounding boundary of the file's steps may round either way.
+            let sixteen = matches!(map, maps::Map::Normal(_) | maps::Map::Height);
+            let same = 2e-3 + if sixteen { 1.0 / 65535.0 } else { 1.0 / 255.0 };
             let (mut periodic, mut off) = (0.0f32, 0usize);
             let (mut inside, mut across) = (0.0f32, 0.0f32);
             for j in 0..side {
                 for i in 0..side {
                     let d = diff(v(i, j), v(i + half, j)).max(diff(v(i, j), v(i, j + half)));
                     periodic = periodic.max(d);
-                    if d > 2e-3 {
+                    if d > same {
                         off += 1;
                     }
                     let step = diff(v(i, j), v(i + 1, j)).max(diff(v(i, j), v(i, j + 1)));
@@ -121,15 +150,61 @@ fn every_map_of_every_shipped_weave_tiles() {
             let name = format!("{} {}", pattern.name, map.file());
             // Exact but at a crease of a draft (where the warp and the weft are equally high
             // and the slope switches), where the f32 rounding of the phase one repeat on can
-            // put one of a texel's 34 points on the other side: a few texels, by 1/34 of it.
+            // put one of a texel's points on the other side: a few texels, by a share of it.
             assert!(
                 off * 500 < side * side && periodic < 0.05,
                 "{name}: one repeat later {off} texels differ, by up to {periodic}"
             );
             assert!(
-                across <= inside + 2e-3,
+                across <= inside + same,
                 "{name}: across the edge {across}, inside {inside}"
             );
+        }
+    }
+}
+
+/// The maps the GPU writes in one pass (`bake_maps`) are its texels' moments turned into
+/// maps by the host's twin (`bake::maps`, which the textured path's mip levels use): within
+/// one step of each channel, for every map of every shipped weave, 8 and 16 bits, both
+/// normal conventions.
+#[test]
+fn the_maps_written_are_the_moments_as_the_host_turns_them() {
+    for pattern in punos::PATTERNS {
+        let shader = shader::compile(pattern.path, pattern.source).unwrap();
+        let scene = Scene::default();
+        let side = 256u32;
+        let moments = texels(pattern.source, &scene, side, 1);
+        let look = bake::look(&shader, &scene);
+        for (depth, normal) in [
+            (16, maps::NormalConvention::Gl),
+            (8, maps::NormalConvention::Dx),
+        ] {
+            let options = bake::BakeOptions {
+                size: side,
+                depth,
+                normal,
+                gltf: false,
+                ..Default::default()
+            };
+            for (map, values) in exported(&shader, &scene, &options) {
+                let sixteen =
+                    depth == 16 && matches!(map, maps::Map::Normal(_) | maps::Map::Height);
+                let step = if sixteen { 1.0 / 65535.0 } else { 1.0 / 255.0 };
+                let (channels, _) = map.channels();
+                let mut worst = 0.0f32;
+                for (t, v) in moments.iter().zip(&values) {
+                    let twin = map.values(&look, t);
+                    for c in 0..channels {
+                        worst = worst.max((twin[c].clamp(0.0, 1.0) - v[c]).abs());
+                    }
+                }
+                let name = format!("{} {} at {depth} bits", pattern.name, map.file());
+                assert!(
+                    worst <= step * 1.01,
+                    "{name}: off by {} steps",
+                    worst / step
+                );
+            }
         }
     }
 }
