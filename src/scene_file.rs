@@ -140,6 +140,15 @@ pub fn encode_png_with(
     Ok(out)
 }
 
+/// `meta` as a picture carries it (under [`PNG_KEY`]).
+pub fn metadata_json(meta: &ShotMetadata) -> String {
+    serde_json::to_string(&ShotMetadata {
+        scene: tidy(&meta.scene),
+        ..meta.clone()
+    })
+    .expect("metadata serialises")
+}
+
 /// A PNG encoder of `color` and `depth` with `meta` (and `extra`) in iTXt chunks; `srgb`
 /// marks the pixels as sRGB colour (a normal or height map is data, not colour).
 fn encoder_with_meta<W: std::io::Write>(
@@ -156,13 +165,8 @@ fn encoder_with_meta<W: std::io::Write>(
     if srgb {
         encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
     }
-    let json = serde_json::to_string(&ShotMetadata {
-        scene: tidy(&meta.scene),
-        ..meta.clone()
-    })
-    .expect("metadata serialises");
     encoder
-        .add_itxt_chunk(PNG_KEY.into(), json)
+        .add_itxt_chunk(PNG_KEY.into(), metadata_json(meta))
         .map_err(png_error)?;
     for (keyword, text) in extra {
         encoder

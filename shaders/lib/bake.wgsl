@@ -3,10 +3,12 @@
 //
 // The bake covers `repeats` x `repeats` repeats of the pattern with a square map of `side`
 // texels, drawn in tiles of rows. Each texel is the average over its own footprint (a
-// Fibonacci lattice) of the height, the gradient per pattern unit, the
-// gradient's second moments (LEAN mapping: what the texel's detail does to the highlight),
-// the unit bumped normal, the warp's share, the grooves' occlusion and the colour; the host turns them into maps and
-// mips (src/bake/). Row 0 is the map's top: pattern y runs up the map, x along it.
+// Fibonacci lattice) of the height, the gradient per pattern unit, the gradient's second
+// moments (LEAN mapping: what the texel's detail does to the highlight), the unit bumped
+// normal, the warp's share, the grooves' occlusion and the colour. `bake_maps` turns them into
+// the maps' values itself; `bake_surface` and `bake_colour` hand the moments to the host (the
+// prefilter's mip chain, the textured path's mip levels: src/gpu/prefilter.rs, src/bake/).
+// Row 0 is the map's top: pattern y runs up the map, x along it.
 
 // A tile of the map: its side in texels, the repeats it spans, its first row, and the points
 // of the lattice in a texel (a Fibonacci number: fewer where a texel is a smaller part of a

@@ -77,6 +77,20 @@ pub enum Map {
 }
 
 impl Map {
+    /// The file's name without its extension.
+    pub fn stem(self) -> &'static str {
+        self.file().trim_end_matches(".png")
+    }
+
+    /// The file's name in `format`.
+    pub fn file_for(self, format: super::MapFormat) -> String {
+        match format {
+            super::MapFormat::Png => self.file().to_string(),
+            super::MapFormat::Exr => format!("{}.exr", self.stem()),
+        }
+    }
+
+    /// The PNG file's name.
     pub fn file(self) -> &'static str {
         match self {
             Map::BaseColor => "basecolor.png",
@@ -112,6 +126,17 @@ impl Map {
             Map::Roughness => [Roughness, Zero, Zero],
             Map::Occlusion => [ColourOcclusion(3), Zero, Zero],
             Map::Orm => [ColourOcclusion(3), Roughness, Zero],
+        }
+    }
+
+    /// The texel's channels as an EXR map holds them: the base colour linear, the height in
+    /// world units (the bump strength times the pattern's height: the displacement whose
+    /// normals the normal map holds), the others as in [`Map::values`].
+    pub fn float_values(self, look: &Look, t: &BakeTexel) -> [f32; 3] {
+        match self {
+            Map::BaseColor => t.albedo,
+            Map::Height => [t.height.clamp(0.0, 1.0) * look.bump, 0.0, 0.0],
+            _ => self.values(look, t),
         }
     }
 

@@ -2,6 +2,8 @@
 //! engine, Blender or a web viewer reads (`maps`), a glTF 2.0 material that uses them
 //! (`gltf`), and the map set written whole or not at all.
 
+#[cfg(not(target_arch = "wasm32"))]
+mod exr;
 pub mod gltf;
 pub mod maps;
 
@@ -17,6 +19,16 @@ pub const SIZES: std::ops::RangeInclusive<u32> = 256..=8192;
 /// The repeats one side of a map may span.
 pub const REPEATS: std::ops::RangeInclusive<u32> = 1..=64;
 
+/// The files' format: PNG (8 or 16 bits, what glTF references) or OpenEXR (32-bit floats,
+/// the base colour linear and the height in world units; native only).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(not(target_arch = "wasm32"), derive(clap::ValueEnum))]
+pub enum MapFormat {
+    #[default]
+    Png,
+    Exr,
+}
+
 /// What to bake.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct BakeOptions {
@@ -27,6 +39,7 @@ pub struct BakeOptions {
     pub depth: u8,
     /// Also the glTF material (with the OpenGL normal map, as glTF requires).
     pub gltf: bool,
+    pub format: MapFormat,
 }
 
 impl Default for BakeOptions {
@@ -37,6 +50,7 @@ impl Default for BakeOptions {
             normal: NormalConvention::Gl,
             depth: 16,
             gltf: true,
+            format: MapFormat::Png,
         }
     }
 }
@@ -49,6 +63,12 @@ pub enum BakeError {
     Repeats(u32),
     #[error("--depth {0}: maps have 8 or 16 bits per channel")]
     Depth(u8),
+    #[error("--gltf needs --format png: a glTF 2.0 material references PNG or JPEG textures")]
+    GltfNeedsPng,
+    #[error("--format exr is written by the command line only")]
+    ExrHere,
+    #[error("{0}: {1}")]
+    Exr(String, String),
     #[error(transparent)]
     Render(#[from] RenderError),
     #[error(transparent)]
@@ -67,6 +87,12 @@ impl BakeOptions {
         }
         if ![8, 16].contains(&self.depth) {
             return Err(BakeError::Depth(self.depth));
+        }
+        if self.format == MapFormat::Exr && self.gltf {
+            return Err(BakeError::GltfNeedsPng);
+        }
+        if self.format == MapFormat::Exr && cfg!(target_arch = "wasm32") {
+            return Err(BakeError::ExrHere);
         }
         Ok(())
     }
@@ -160,15 +186,34 @@ pub fn map_images(
     }
 }
 
-/// A map set being baked: the GPU's run, and every map's pixels filled as its tiles come
+/// One map's values, borrowed for its encoding.
+#[derive(Clone, Copy)]
+enum Values<'a> {
+    Bytes(&'a [u8]),
+    #[cfg(not(target_arch = "wasm32"))]
+    Floats(&'a [f32]),
+}
+
+/// A map set being baked: the GPU's run, and every map's values filled as its tiles come
 /// back. [`MapBake::step`] advances it; the window steps it once a frame, the CLI to the end.
 pub struct MapBake {
     run: BakeRun,
     options: BakeOptions,
     maps: Vec<Map>,
-    pixels: Vec<Vec<u8>>,
+    values: MapValues,
     meta: ShotMetadata,
     gltf: Vec<(String, Vec<u8>)>,
+}
+
+/// Every map's values: the bytes of its PNG (from the GPU's maps), or the floats of its EXR
+/// (from the texels' moments, through the host's twin).
+enum MapValues {
+    Png(Vec<Vec<u8>>),
+    #[cfg(not(target_arch = "wasm32"))]
+    Exr {
+        look: Look,
+        floats: Vec<Vec<f32>>,
+    },
 }
 
 impl MapBake {
@@ -181,23 +226,43 @@ impl MapBake {
     ) -> Result<MapBake, BakeError> {
         options.check()?;
         let side = options.size;
+        let texels = side as usize * side as usize;
         let maps = options.maps();
-        let pixels = maps
-            .iter()
-            .map(|m| {
-                let bytes = if options.sixteen(*m) { 2 } else { 1 };
-                vec![0u8; side as usize * side as usize * m.channels().0 * bytes]
-            })
-            .collect();
+        let (values, kind) = match options.format {
+            MapFormat::Png => (
+                MapValues::Png(
+                    maps.iter()
+                        .map(|m| {
+                            let bytes = if options.sixteen(*m) { 2 } else { 1 };
+                            vec![0u8; texels * m.channels().0 * bytes]
+                        })
+                        .collect(),
+                ),
+                BakeKind::Maps,
+            ),
+            #[cfg(target_arch = "wasm32")]
+            MapFormat::Exr => return Err(BakeError::ExrHere),
+            #[cfg(not(target_arch = "wasm32"))]
+            MapFormat::Exr => (
+                MapValues::Exr {
+                    look: look(shader, scene),
+                    floats: maps
+                        .iter()
+                        .map(|m| vec![0.0; texels * m.channels().0])
+                        .collect(),
+                },
+                BakeKind::Moments,
+            ),
+        };
         let size = BakeSize {
             side,
             repeats: options.repeats,
         };
         Ok(MapBake {
-            run: renderer.start_bake(scene, size, BakeKind::Maps)?,
+            run: renderer.start_bake(scene, size, kind)?,
             options: *options,
             maps,
-            pixels,
+            values,
             meta: ShotMetadata {
                 scene: scene.clone(),
                 shader_hash: shader.hash.clone(),
@@ -227,18 +292,35 @@ impl MapBake {
         if !self.run.done() {
             return Ok(None);
         }
-        let encode = |map: &Map, data: &Vec<u8>| {
+        let (meta, options) = (&self.meta, &self.options);
+        let encode = |map: &Map, values: Values| {
             let (channels, srgb) = map.channels();
-            let sixteen = self.options.sixteen(*map);
-            let png = crate::scene_file::encode_map_png(&self.meta, channels, sixteen, srgb, data)?;
-            Ok::<_, BakeError>((map.file().to_string(), png))
+            let file = map.file_for(options.format);
+            let bytes = match values {
+                Values::Bytes(data) => crate::scene_file::encode_map_png(
+                    meta,
+                    channels,
+                    options.sixteen(*map),
+                    srgb,
+                    data,
+                )?,
+                #[cfg(not(target_arch = "wasm32"))]
+                Values::Floats(floats) => exr::encode(meta, map.stem(), channels, floats)
+                    .map_err(|e| BakeError::Exr(file.clone(), e.to_string()))?,
+            };
+            Ok::<_, BakeError>((file, bytes))
         };
-        let maps = self.maps.iter().zip(&self.pixels);
+        let values: Vec<Values> = match &self.values {
+            MapValues::Png(bytes) => bytes.iter().map(|b| Values::Bytes(b)).collect(),
+            #[cfg(not(target_arch = "wasm32"))]
+            MapValues::Exr { floats, .. } => floats.iter().map(|f| Values::Floats(f)).collect(),
+        };
+        let maps = self.maps.iter().zip(values);
         // The maps encoded side by side where there are threads: the GPU is done.
         #[cfg(not(target_arch = "wasm32"))]
         let encoded: Vec<_> = std::thread::scope(|scope| {
             let threads: Vec<_> = maps
-                .map(|(map, data)| scope.spawn(move || encode(map, data)))
+                .map(|(map, values)| scope.spawn(move || encode(map, values)))
                 .collect();
             threads
                 .into_iter()
@@ -246,58 +328,76 @@ impl MapBake {
                 .collect()
         });
         #[cfg(target_arch = "wasm32")]
-        let encoded: Vec<_> = maps.map(|(map, data)| encode(map, data)).collect();
+        let encoded: Vec<_> = maps.map(|(map, values)| encode(map, values)).collect();
         let mut files = encoded.into_iter().collect::<Result<Vec<_>, _>>()?;
         files.append(&mut self.gltf);
         Ok(Some(MapSet { files }))
     }
 
-    /// Every map's pixels of `tile`: the channels each file takes, as the GPU wrote them (an
-    /// 8-bit normal or height is its 16-bit value rounded to 8 bits), the maps side by side
-    /// on threads where there are threads.
+    /// Every map's values of `tile`.
     fn fill(&mut self, tile: &BakeTile) {
-        let side = self.options.size as usize;
-        let options = &self.options;
-        let fill_map = move |map: &Map, out: &mut Vec<u8>| {
-            let (channels, _) = map.channels();
-            let sixteen = options.sixteen(*map);
-            let stride = channels * if sixteen { 2 } else { 1 };
-            let out = &mut out[tile.first_row as usize * side * stride..];
-            for (c, source) in map.sources().iter().take(channels).enumerate() {
-                let pixels = out.chunks_exact_mut(stride);
-                match source.location() {
-                    ChannelBytes::Sixteen { target, at, flip } => {
-                        for (px, t) in pixels.zip(tile.target(target).chunks_exact(4)) {
-                            let v = u16::from_be_bytes([t[at], t[at + 1]]);
-                            let v = if flip { u16::MAX - v } else { v };
-                            if sixteen {
-                                px[2 * c..2 * c + 2].copy_from_slice(&v.to_be_bytes());
-                            } else {
-                                px[c] = ((v as u32 * 255 + 32767) / 65535) as u8;
-                            }
-                        }
+        match &mut self.values {
+            MapValues::Png(pixels) => fill_png(&self.maps, &self.options, pixels, tile),
+            #[cfg(not(target_arch = "wasm32"))]
+            MapValues::Exr { look, floats } => {
+                let texels = tile.moments();
+                let side = self.options.size as usize;
+                for (map, out) in self.maps.iter().zip(floats.iter_mut()) {
+                    let (channels, _) = map.channels();
+                    let out = &mut out[tile.first_row as usize * side * channels..];
+                    for (t, px) in texels.iter().zip(out.chunks_exact_mut(channels)) {
+                        px.copy_from_slice(&map.float_values(look, t)[..channels]);
                     }
-                    // Eight-bit channels go to eight-bit maps only.
-                    ChannelBytes::Eight { target, at } => {
-                        for (px, t) in pixels.zip(tile.target(target).chunks_exact(4)) {
-                            px[c] = t[at];
-                        }
-                    }
-                    // The maps start as zeros.
-                    ChannelBytes::Zero => {}
                 }
             }
-        };
-        #[cfg(not(target_arch = "wasm32"))]
-        std::thread::scope(|scope| {
-            for (map, out) in self.maps.iter().zip(self.pixels.iter_mut()) {
-                scope.spawn(move || fill_map(map, out));
-            }
-        });
-        #[cfg(target_arch = "wasm32")]
-        for (map, out) in self.maps.iter().zip(self.pixels.iter_mut()) {
-            fill_map(map, out);
         }
+    }
+}
+
+/// Every PNG map's pixels of `tile`: the channels each file takes, as the GPU wrote them (an
+/// 8-bit normal or height is its 16-bit value rounded to 8 bits), the maps side by side
+/// on threads where there are threads.
+fn fill_png(maps: &[Map], options: &BakeOptions, pixels: &mut [Vec<u8>], tile: &BakeTile) {
+    let side = options.size as usize;
+    let fill_map = move |map: &Map, out: &mut Vec<u8>| {
+        let (channels, _) = map.channels();
+        let sixteen = options.sixteen(*map);
+        let stride = channels * if sixteen { 2 } else { 1 };
+        let out = &mut out[tile.first_row as usize * side * stride..];
+        for (c, source) in map.sources().iter().take(channels).enumerate() {
+            let pixels = out.chunks_exact_mut(stride);
+            match source.location() {
+                ChannelBytes::Sixteen { target, at, flip } => {
+                    for (px, t) in pixels.zip(tile.target(target).chunks_exact(4)) {
+                        let v = u16::from_be_bytes([t[at], t[at + 1]]);
+                        let v = if flip { u16::MAX - v } else { v };
+                        if sixteen {
+                            px[2 * c..2 * c + 2].copy_from_slice(&v.to_be_bytes());
+                        } else {
+                            px[c] = ((v as u32 * 255 + 32767) / 65535) as u8;
+                        }
+                    }
+                }
+                // Eight-bit channels go to eight-bit maps only.
+                ChannelBytes::Eight { target, at } => {
+                    for (px, t) in pixels.zip(tile.target(target).chunks_exact(4)) {
+                        px[c] = t[at];
+                    }
+                }
+                // The maps start as zeros.
+                ChannelBytes::Zero => {}
+            }
+        }
+    };
+    #[cfg(not(target_arch = "wasm32"))]
+    std::thread::scope(|scope| {
+        for (map, out) in maps.iter().zip(pixels.iter_mut()) {
+            scope.spawn(move || fill_map(map, out));
+        }
+    });
+    #[cfg(target_arch = "wasm32")]
+    for (map, out) in maps.iter().zip(pixels.iter_mut()) {
+        fill_map(map, out);
     }
 }
 

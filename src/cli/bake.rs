@@ -2,18 +2,13 @@
 
 use super::progress::Progress;
 use super::{gpu_with, load_shader, scene_from_file, ParamArgs, ShaderArg};
-use anyhow::{Context, Result};
-use clap::{Args, ValueEnum};
+use anyhow::{bail, Context, Result};
+use clap::Args;
 use punos::bake::maps::NormalConvention;
-use punos::bake::{self, BakeOptions};
+use punos::bake::{self, BakeOptions, MapFormat};
 use punos::scene::Scene;
 use std::path::PathBuf;
 use std::time::Instant;
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum MapFormat {
-    Png,
-}
 
 #[derive(Args)]
 pub struct BakeArgs {
@@ -33,9 +28,12 @@ pub struct BakeArgs {
     /// The normal map's green channel: OpenGL (glTF, Blender) or DirectX (Unreal).
     #[arg(long, value_enum, default_value_t = NormalConvention::Gl)]
     normal: NormalConvention,
-    /// Bits per channel of the normal and height maps (colour maps are 8-bit sRGB).
-    #[arg(long, default_value_t = 16)]
-    depth: u8,
+    /// Bits per channel of the PNG normal and height maps, 8 or 16 (default; colour maps are
+    /// 8-bit sRGB).
+    #[arg(long)]
+    depth: Option<u8>,
+    /// PNG (what glTF references) or OpenEXR (32-bit floats: the base colour linear, the
+    /// height in world units).
     #[arg(long, value_enum, default_value_t = MapFormat::Png)]
     format: MapFormat,
     /// Also write material.gltf (a plane and a sphere with the material) and geometry.bin.
@@ -52,10 +50,14 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         size: args.size,
         repeats: args.repeats,
         normal: args.normal,
-        depth: args.depth,
+        depth: args.depth.unwrap_or(16),
         gltf: args.gltf,
+        format: args.format,
     };
     // Refused before anything is compiled or drawn.
+    if let (MapFormat::Exr, Some(depth)) = (args.format, args.depth) {
+        bail!("--depth {depth}: EXR maps hold 32-bit floats; --depth is for PNG maps");
+    }
     options.check()?;
     let shader = match (&args.from, &args.shader.shader) {
         (Some(path), None) => super::render::shader_for_scene(path)?,
@@ -81,7 +83,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         "baked {} maps of {size}x{size} ({} repeats a side) into {} in {baked:.2} s, {:.1} MB: {}",
         set.files
             .iter()
-            .filter(|(f, _)| f.ends_with(".png"))
+            .filter(|(f, _)| f.ends_with(".png") || f.ends_with(".exr"))
             .count(),
         args.repeats,
         args.out.display(),

@@ -8,7 +8,21 @@ import { createServer } from "node:http";
 import { readFileSync, statSync } from "node:fs";
 import { join } from "node:path";
 import { BUNDLE, browser, open, serve, shaderStatus, shot, until, viewport, woven, sleep } from "./harness.mjs";
-import { difference, measure, meanRgb } from "./pixels.mjs";
+import { decodePng, difference, measure, meanRgb } from "./pixels.mjs";
+
+/// The bytes of `name` in a zip whose entries are stored (uncompressed), by its local header.
+function storedEntry(zip, name) {
+  let at = 0;
+  while ((at = zip.indexOf(Buffer.from("PK\x03\x04", "latin1"), at)) >= 0) {
+    const size = zip.readUInt32LE(at + 18);
+    const nameLength = zip.readUInt16LE(at + 26);
+    const extra = zip.readUInt16LE(at + 28);
+    const start = at + 30 + nameLength + extra;
+    if (zip.toString("latin1", at + 30, at + 30 + nameLength) === name) return zip.subarray(start, start + size);
+    at = start + size;
+  }
+  throw new Error(`${name} not in the zip`);
+}
 
 let server, chrome;
 const figures = [];
@@ -272,6 +286,18 @@ for (const [name, query] of [["WebGPU", ""], ["WebGL2", "?backend=webgl"]]) {
     const png = zip.indexOf(Buffer.from("\x89PNG", "latin1"));
     assert.ok(png > 0, "no PNG in the zip");
     assert.equal(zip.readUInt32BE(png + 16), 1024);
+    // What the GPU wrote and the page read back: the ORM's roughness where the weave is
+    // smooth inside a texel is the shininess's own, (2 / (48 + 2))^(1/4) = 0.447, its
+    // occlusion none; the base colour shows the two yarns.
+    const orm = decodePng(storedEntry(zip, "orm.png"));
+    const green = [];
+    for (let i = 1; i < orm.rgb.length; i += 3) green.push(orm.rgb[i]);
+    green.sort((a, b) => a - b);
+    const median = green[green.length >> 1] / 255;
+    assert.ok(Math.abs(median - 0.447) < 0.01, `roughness ${median}`);
+    assert.ok(orm.rgb[0] === 255, `occlusion ${orm.rgb[0]}`);
+    const base = measure(decodePng(storedEntry(zip, "basecolor.png")));
+    assert.ok(base.mean > 60 && base.std > 2, `base colour ${JSON.stringify(base)}`);
     assert.ok(!messages.some((m) => /error|panicked/i.test(m)), messages.join("\n"));
     await page.close();
   });

@@ -163,6 +163,77 @@ fn every_map_of_every_shipped_weave_tiles() {
     }
 }
 
+/// `--format exr`: every map as 32-bit floats, the moments turned by the host's twin (the
+/// base colour linear, the height in world units: bump strength times the pattern's height),
+/// R, G, B channels or Y for one, and the scene in the `punos:scene` attribute.
+#[test]
+fn exr_maps_hold_the_texels_as_floats_with_the_scene() {
+    use exr::prelude::*;
+    let shader = shader::compile("weave.wgsl", punos::DEFAULT_SHADER).unwrap();
+    let mut scene = Scene::default();
+    scene.set_text(&shader.layout, "bump", "2.5").unwrap();
+    let side = 256u32;
+    let moments = texels(punos::DEFAULT_SHADER, &scene, side, 1);
+    let look = bake::look(&shader, &scene);
+    let options = bake::BakeOptions {
+        size: side,
+        gltf: false,
+        format: bake::MapFormat::Exr,
+        ..Default::default()
+    };
+    let mut r = renderer();
+    r.set_shader(&shader).unwrap();
+    let set = bake::bake(&mut r, &shader, &scene, &options, &mut |_, _| {}).unwrap();
+    drop(r);
+    assert_eq!(set.files.len(), options.maps().len());
+    for map in options.maps() {
+        let name = map.file_for(bake::MapFormat::Exr);
+        let (_, bytes) = set.files.iter().find(|(f, _)| *f == name).unwrap();
+        let image = read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .all_channels()
+            .first_valid_layer()
+            .all_attributes()
+            .from_buffered(std::io::Cursor::new(bytes))
+            .unwrap();
+        let layer = &image.layer_data;
+        assert_eq!(layer.size, Vec2(side as usize, side as usize), "{name}");
+        let (channels, _) = map.channels();
+        let names: Vec<String> = layer
+            .channel_data
+            .list
+            .iter()
+            .map(|c| c.name.to_string())
+            .collect();
+        let expected: &[&str] = if channels == 1 { &["Y"] } else { &["B", "G", "R"] };
+        assert_eq!(names, expected, "{name}");
+        // Sorted B, G, R: channel c of the map is list entry channels - 1 - c.
+        let mut worst = 0.0f32;
+        for c in 0..channels {
+            let samples: Vec<f32> = layer.channel_data.list[channels - 1 - c]
+                .sample_data
+                .values_as_f32()
+                .collect();
+            for (t, v) in moments.iter().zip(&samples) {
+                worst = worst.max((map.float_values(&look, t)[c] - v).abs());
+            }
+        }
+        assert!(worst == 0.0, "{name}: off by {worst}");
+        let meta = match layer.attributes.other.get(&Text::from("punos:scene")) {
+            Some(AttributeValue::Text(t)) => t.to_string(),
+            other => panic!("{name}: no scene ({other:?})"),
+        };
+        let meta: punos::scene_file::ShotMetadata = serde_json::from_str(&meta).unwrap();
+        assert_eq!(meta.shader_hash, shader.hash, "{name}");
+        assert_eq!(meta.scene.params, scene.params, "{name}");
+    }
+    // The height in world units: 2.5 times the pattern's [0, 1].
+    let highest = moments.iter().map(|t| t.height).fold(0.0f32, f32::max);
+    let height = bake::maps::Map::Height.float_values(&look, &moments[0])[0];
+    assert!((height - 2.5 * moments[0].height).abs() < 1e-6 && highest > 0.9);
+}
+
 /// The maps the GPU writes in one pass (`bake_maps`) are its texels' moments turned into
 /// maps by the host's twin (`bake::maps`, which the textured path's mip levels use): within
 /// one step of each channel, for every map of every shipped weave, 8 and 16 bits, both
@@ -277,8 +348,10 @@ fn the_cli_bakes_a_set_that_restores_its_scene_and_refuses_bad_input_leaving_not
         punos::DEFAULT_SHADER.replace("// @pattern ", "// pattern "),
     )
     .unwrap();
-    let cases: [(&[&str], &str); 7] = [
+    let cases: [(&[&str], &str); 9] = [
         (&["--size", "0"], "--size 0: a map is 256..8192"),
+        (&["--format", "exr", "--gltf"], "--gltf needs --format png"),
+        (&["--format", "exr", "--depth", "8"], "EXR maps hold 32-bit floats"),
         (&["--size", "100000"], "--size 100000"),
         (&["--repeats", "0"], "--repeats 0"),
         (&["--depth", "12"], "--depth 12"),
