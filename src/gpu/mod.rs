@@ -83,8 +83,12 @@ impl Gpu {
 
     #[cfg(not(target_arch = "wasm32"))]
     async fn headless_async() -> Result<Gpu, GpuError> {
-        let instance =
-            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle();
+        // Debug builds ask for shader debug info, which naga's SPIR-V writer places by scanning
+        // the program's text up to each statement (a tenth of the CPU the edits test took on
+        // lavapipe), for graphics debuggers punos does not use. WGPU_DEBUG=1 asks for it again.
+        descriptor.flags.remove(wgpu::InstanceFlags::DEBUG);
+        let instance = wgpu::Instance::new(descriptor.with_env());
         let adapter = wgpu::util::initialize_adapter_from_env_or_default(&instance, None)
             .await
             .map_err(|e| GpuError::NoAdapter(e.to_string()))?;

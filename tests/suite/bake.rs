@@ -206,7 +206,11 @@ fn exr_maps_hold_the_texels_as_floats_with_the_scene() {
             .iter()
             .map(|c| c.name.to_string())
             .collect();
-        let expected: &[&str] = if channels == 1 { &["Y"] } else { &["B", "G", "R"] };
+        let expected: &[&str] = if channels == 1 {
+            &["Y"]
+        } else {
+            &["B", "G", "R"]
+        };
         assert_eq!(names, expected, "{name}");
         // Sorted B, G, R: channel c of the map is list entry channels - 1 - c.
         let mut worst = 0.0f32;
@@ -351,7 +355,10 @@ fn the_cli_bakes_a_set_that_restores_its_scene_and_refuses_bad_input_leaving_not
     let cases: [(&[&str], &str); 9] = [
         (&["--size", "0"], "--size 0: a map is 256..8192"),
         (&["--format", "exr", "--gltf"], "--gltf needs --format png"),
-        (&["--format", "exr", "--depth", "8"], "EXR maps hold 32-bit floats"),
+        (
+            &["--format", "exr", "--depth", "8"],
+            "EXR maps hold 32-bit floats",
+        ),
         (&["--size", "100000"], "--size 100000"),
         (&["--repeats", "0"], "--repeats 0"),
         (&["--depth", "12"], "--depth 12"),
