@@ -8,7 +8,9 @@ use std::sync::{Mutex, MutexGuard, OnceLock};
 
 pub struct Shared {
     pub gpu: Gpu,
-    pub renderer: Mutex<Renderer>,
+    /// A renderer for each test the harness runs at once, so that one test's pipelines are
+    /// built while another's draw (lavapipe builds a pipeline on one core).
+    renderers: Vec<Mutex<Renderer>>,
     pub shader: CompiledShader,
 }
 
@@ -19,13 +21,17 @@ pub fn shared() -> &'static Shared {
         eprintln!("adapter: {}", gpu.describe());
         let shader =
             shader::compile("weave.wgsl", punos::DEFAULT_SHADER).expect("shipped shader compiles");
-        let mut renderer = gpu.renderer();
-        renderer
-            .set_shader(&shader)
-            .expect("shader builds on the GPU");
+        let threads = std::env::var("RUST_TEST_THREADS")
+            .ok()
+            .and_then(|n| n.parse().ok())
+            .or_else(|| std::thread::available_parallelism().ok().map(|n| n.get()))
+            .unwrap_or(1)
+            .max(1);
+        // Each gets the shipped shader when first handed out (`renderer`).
+        let renderers = (0..threads).map(|_| Mutex::new(gpu.renderer())).collect();
         Shared {
             gpu,
-            renderer: Mutex::new(renderer),
+            renderers,
             shader,
         }
     })
@@ -34,7 +40,14 @@ pub fn shared() -> &'static Shared {
 /// The renderer, with the shipped shader drawing (put back where a test before left another).
 pub fn renderer() -> MutexGuard<'static, Renderer> {
     let shared = shared();
-    let mut guard = shared.renderer.lock().unwrap_or_else(|p| p.into_inner());
+    // A free one where there is one (there is, but where a test holds two), else the first.
+    let free = shared.renderers.iter().find_map(|r| match r.try_lock() {
+        Ok(guard) => Some(guard),
+        Err(std::sync::TryLockError::Poisoned(p)) => Some(p.into_inner()),
+        Err(std::sync::TryLockError::WouldBlock) => None,
+    });
+    let mut guard =
+        free.unwrap_or_else(|| shared.renderers[0].lock().unwrap_or_else(|p| p.into_inner()));
     if guard.shader().map(|s| &s.hash) != Some(&shared.shader.hash) {
         guard
             .set_shader(&shared.shader)
