@@ -46,8 +46,11 @@ pub fn renderer() -> MutexGuard<'static, Renderer> {
         Err(std::sync::TryLockError::Poisoned(p)) => Some(p.into_inner()),
         Err(std::sync::TryLockError::WouldBlock) => None,
     });
-    let mut guard =
-        free.unwrap_or_else(|| shared.renderers[0].lock().unwrap_or_else(|p| p.into_inner()));
+    let mut guard = free.unwrap_or_else(|| {
+        shared.renderers[0]
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+    });
     if guard.shader().map(|s| &s.hash) != Some(&shared.shader.hash) {
         guard
             .set_shader(&shared.shader)
