@@ -52,7 +52,7 @@ pub enum BakeKind {
     /// maps serve every mesh's snapped repeat): the prefilter's.
     PrefilterSurface,
     /// The maps themselves, as `bake_maps` writes them (`src/bake/maps.rs` is its twin): one
-    /// pass, 16 bytes a texel, read by [`BakeTile::channel`].
+    /// pass, 16 bytes a texel, laid out as [`MapChannel::location`] says.
     Maps,
 }
 
