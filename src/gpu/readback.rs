@@ -133,12 +133,20 @@ impl PendingRead {
     /// Whether the buffer is mapped (or failed to be), without taking it; `wait` blocks
     /// until it is (native only).
     pub(crate) fn ready(&self, device: &wgpu::Device, wait: bool) -> Result<bool, RenderError> {
-        poll_device(device, wait)?;
-        Ok(self
-            .mapped
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .is_some())
+        loop {
+            poll_device(device, wait)?;
+            let mapped = self
+                .mapped
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .is_some();
+            if mapped || !wait || cfg!(target_arch = "wasm32") {
+                return Ok(mapped);
+            }
+            // The GPU is done, but another thread's poll of the same device may be the one
+            // running this buffer's callback: it lands in a moment.
+            std::thread::yield_now();
+        }
     }
 
     /// The rows once the buffer is mapped, None while it is not; `wait` blocks until it is
@@ -148,7 +156,7 @@ impl PendingRead {
         device: &wgpu::Device,
         wait: bool,
     ) -> Option<Result<Vec<u8>, RenderError>> {
-        if let Err(e) = poll_device(device, wait) {
+        if let Err(e) = self.ready(device, wait) {
             return Some(Err(e));
         }
         let mapped = self
