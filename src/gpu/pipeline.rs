@@ -179,19 +179,74 @@ impl PipelineSpec {
     }
 }
 
-/// The weave pipeline for `spec`: every effect an override constant, and without the
-/// tangent buffer (`vs_plain`) when no effect needs the frame.
+/// The weave program in naga's IR, parsed once per text: each pipeline's own program is
+/// specialised from it ([`crate::shader::specialise::specialised`]).
+pub(super) struct WeaveIr {
+    module: naga::Module,
+    info: naga::valid::ModuleInfo,
+}
+
+impl WeaveIr {
+    /// `None` where naga refuses the text: wgpu's build of the same text says why.
+    pub(super) fn parse(source: &str) -> Option<WeaveIr> {
+        let module = naga::front::wgsl::parse_str(source).ok()?;
+        let info = naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::all(),
+        )
+        .validate(&module)
+        .ok()?;
+        Some(WeaveIr { module, info })
+    }
+}
+
+/// The weave pipeline for `spec`, and without the tangent buffer (`vs_plain`) when no
+/// effect needs the frame. Its program is the effect set's alone where `ir` is given (every
+/// effect decided in naga's IR before the driver sees it: lavapipe builds the default
+/// scene's pipeline about 6x faster so); otherwise `module` with every effect an override
+/// constant.
 pub(super) fn create_weave_pipeline(
     device: &wgpu::Device,
     layout: &wgpu::PipelineLayout,
     module: &wgpu::ShaderModule,
+    ir: Option<&WeaveIr>,
     spec: &PipelineSpec,
 ) -> wgpu::RenderPipeline {
-    let constants: Vec<(&str, f64)> = spec
-        .constants
-        .iter()
-        .map(|(n, v)| (n.as_str(), *v))
-        .collect();
+    let vertex_entry = if spec.tangents { "vs_main" } else { "vs_plain" };
+    let fragment_entry = spec.pass.fragment_entry();
+    let specialised = ir.and_then(|ir| {
+        crate::shader::specialise::specialised(
+            &ir.module,
+            &ir.info,
+            &spec.constants,
+            &[vertex_entry, fragment_entry],
+        )
+        .inspect_err(|e| {
+            // Drawn all the same, from the whole program; a weave file should never get here.
+            let message = format!("punos: a pipeline's program was not specialised: {e}");
+            #[cfg(not(target_arch = "wasm32"))]
+            eprintln!("{message}");
+            #[cfg(target_arch = "wasm32")]
+            log::warn!("{message}");
+        })
+        .ok()
+    });
+    let own = specialised.map(|program| {
+        device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("weave.wgsl, specialised"),
+            source: wgpu::ShaderSource::Naga(std::borrow::Cow::Owned(program)),
+        })
+    });
+    let (module, constants): (&wgpu::ShaderModule, Vec<(&str, f64)>) = match &own {
+        Some(own) => (own, Vec::new()),
+        None => (
+            module,
+            spec.constants
+                .iter()
+                .map(|(n, v)| (n.as_str(), *v))
+                .collect(),
+        ),
+    };
     let options = wgpu::PipelineCompilationOptions {
         constants: &constants,
         ..Default::default()
@@ -225,7 +280,7 @@ pub(super) fn create_weave_pipeline(
         layout: Some(layout),
         vertex: wgpu::VertexState {
             module,
-            entry_point: Some(if spec.tangents { "vs_main" } else { "vs_plain" }),
+            entry_point: Some(vertex_entry),
             compilation_options: options.clone(),
             buffers: &buffers,
         },
@@ -239,7 +294,7 @@ pub(super) fn create_weave_pipeline(
         multisample: Default::default(),
         fragment: Some(wgpu::FragmentState {
             module,
-            entry_point: Some(spec.pass.fragment_entry()),
+            entry_point: Some(fragment_entry),
             compilation_options: options,
             targets: &targets,
         }),
@@ -367,10 +422,11 @@ pub(super) fn scoped_weave_pipeline(
     device: &wgpu::Device,
     layout: &wgpu::PipelineLayout,
     module: &wgpu::ShaderModule,
+    ir: Option<&WeaveIr>,
     spec: &PipelineSpec,
 ) -> Result<wgpu::RenderPipeline, RenderError> {
     let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-    let pipeline = create_weave_pipeline(device, layout, module, spec);
+    let pipeline = create_weave_pipeline(device, layout, module, ir, spec);
     match scope_error(scope) {
         None => Ok(pipeline),
         Some(err) => Err(RenderError::Wgpu(err)),
@@ -388,6 +444,7 @@ pub struct BuildTiming {
 /// when there was one.
 pub(super) struct GpuBuild {
     pub(super) module: wgpu::ShaderModule,
+    pub(super) ir: Option<WeaveIr>,
     pub(super) pipelines: Vec<(PipelineSpec, Result<wgpu::RenderPipeline, RenderError>)>,
     pub(super) timing: BuildTiming,
 }
@@ -399,6 +456,7 @@ pub(super) fn build_on_gpu(
     device: &wgpu::Device,
     layout: &wgpu::PipelineLayout,
     source: &str,
+    specialised: bool,
     specs: Vec<PipelineSpec>,
 ) -> Result<GpuBuild, BuildError> {
     let started = Instant::now();
@@ -410,15 +468,17 @@ pub(super) fn build_on_gpu(
     if let Some(err) = scope_error(scope) {
         return Err(BuildError::Refused(err));
     }
+    let ir = specialised.then(|| WeaveIr::parse(source)).flatten();
     let pipelines = specs
         .into_iter()
         .map(|spec| {
-            let pipeline = scoped_weave_pipeline(device, layout, &module, &spec);
+            let pipeline = scoped_weave_pipeline(device, layout, &module, ir.as_ref(), &spec);
             (spec, pipeline)
         })
         .collect();
     Ok(GpuBuild {
         module,
+        ir,
         pipelines,
         timing: BuildTiming {
             started,

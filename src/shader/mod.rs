@@ -8,6 +8,7 @@ mod diagnostics;
 mod params;
 pub mod pattern_decl;
 mod reflect;
+pub mod specialise;
 // naga writes WGSL only in native builds.
 #[cfg(not(target_arch = "wasm32"))]
 pub mod strip;

@@ -228,8 +228,10 @@ fn render_from_a_preset_and_from_its_png_gives_the_same_picture() {
     ]);
     assert_eq!(o.status.code(), Some(1));
     assert!(text(&o).contains("light.elevation"), "{}", text(&o));
-    // Said once, not repeated as its own cause.
-    assert_eq!(text(&o).matches("120").count(), 1, "{}", text(&o));
+    // Said once, not repeated as its own cause (the path left out: a temporary folder's
+    // name may hold 120 too).
+    let said = text(&o).replace(bad.to_str().unwrap(), "");
+    assert_eq!(said.matches("120").count(), 1, "{}", text(&o));
 
     // The documented ends of the camera distance are accepted.
     for distance in ["0.001", "10000"] {

@@ -279,3 +279,92 @@ fn a_reload_that_changes_the_effects_draws_its_own_pipeline() {
     let again = reloaded.render_image(&scene, W, H).unwrap();
     assert!(max_diff(&again, &direct) <= 1);
 }
+
+/// Each weave pipeline's program is its effect set's code alone (`specialise::specialised`: the
+/// `if`s on effects decided in naga's IR, `&&`'s temporaries followed), for every value of
+/// every effect of every shipped weave, and draws what the whole program with the effects
+/// as override constants draws.
+#[test]
+fn a_pipeline_program_holds_its_effect_set_alone_and_draws_as_the_whole_one() {
+    use punos::shader::specialise::specialised;
+    let functions = |m: &naga::Module| -> Vec<String> {
+        m.functions
+            .iter()
+            .filter_map(|(_, f)| f.name.clone())
+            .collect()
+    };
+    for pattern in punos::PATTERNS {
+        let shader = punos::shader::compile(pattern.path, pattern.source).unwrap();
+        let module = naga::front::wgsl::parse_str(&shader.source).unwrap();
+        let info = naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::all(),
+        )
+        .validate(&module)
+        .unwrap();
+        let whole = functions(&module).len();
+        let layout = &shader.layout;
+        for e in &layout.effects {
+            let values = match &e.field.kind {
+                ParamKind::Toggle { .. } => vec![ParamValue::Bool(false), ParamValue::Bool(true)],
+                ParamKind::Choice { options, .. } => options
+                    .iter()
+                    .map(|o| ParamValue::Text(o.clone()))
+                    .collect(),
+                k => panic!("{k:?}"),
+            };
+            for value in values {
+                let mut scene = Scene::new(MeshKind::Plane);
+                scene.set_effect(layout, &e.field.name, &value).unwrap();
+                let mut constants = layout.constants(&scene.effects);
+                constants.push((punos::shader::PATH_OVERRIDE.to_string(), 0.0));
+                let what = format!("{} {}={value:?}", pattern.name, e.field.name);
+                let program = specialised(&module, &info, &constants, &["vs_plain", "fs_main"])
+                    .unwrap_or_else(|err| panic!("{what}: {err}"));
+                let kept = functions(&program);
+                assert!(
+                    kept.len() < whole,
+                    "{what}: {} of {whole} functions",
+                    kept.len()
+                );
+                // The filters' code is there only where the scene asks for it (their
+                // branches test the mode with `&&`).
+                for (mode, function) in [
+                    ("bandlimit", "shade_bandlimited"),
+                    ("prefilter", "shade_prefiltered"),
+                ] {
+                    let asked = e.field.name == "aa_mode" && value == ParamValue::Text(mode.into());
+                    assert_eq!(
+                        kept.iter().any(|f| f == function),
+                        asked,
+                        "{what}: {function}"
+                    );
+                }
+            }
+        }
+    }
+    // On the GPU: each mode drawn both ways, on the plane and the sphere (its split draw).
+    let shared = common::shared();
+    let mut whole = shared.gpu.renderer();
+    whole.set_specialised(false);
+    whole.set_shader(&shared.shader).unwrap();
+    let mut own = common::renderer();
+    for mesh in [MeshKind::Plane, MeshKind::Sphere] {
+        for mode in ["none", "bandlimit", "supersample", "prefilter"] {
+            let mut scene = Scene::new(mesh);
+            scene
+                .set_effect(layout(), "aa_mode", &ParamValue::Text(mode.into()))
+                .unwrap();
+            let (a, b) = (
+                own.render_image(&scene, W, H).unwrap(),
+                whole.render_image(&scene, W, H).unwrap(),
+            );
+            let d = max_diff(&a, &b);
+            assert!(
+                d <= 1,
+                "{} {mode}: specialised differs by {d}/255",
+                mesh.name()
+            );
+        }
+    }
+}

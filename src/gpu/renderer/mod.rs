@@ -10,7 +10,7 @@ use super::pipeline::{
     build_on_gpu, check_pipeline, create_weave_pipeline, pipeline_key, pipeline_layout,
     probe_pipeline, scope_error, scoped_weave_pipeline, storage_entry, uniform_entry,
     uniforms_bind_group, BuildTiming, DrawPass, GpuBuild, PathDraw, PipelineKey, PipelineSpec,
-    ShaderBuild, Surfaces, DEPTH_FORMAT,
+    ShaderBuild, Surfaces, WeaveIr, DEPTH_FORMAT,
 };
 use super::prefilter::{prefilter_group, prefilter_layout, PrefilterState};
 use super::substitute::Substitution;
@@ -58,6 +58,8 @@ pub struct Target<'a> {
 struct Active {
     shader: CompiledShader,
     module: wgpu::ShaderModule,
+    /// What each weave pipeline's own program is specialised from.
+    ir: Option<WeaveIr>,
     params: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
     /// Render pipelines built so far for this shader: toggling an effect back is a lookup.
@@ -122,6 +124,9 @@ pub struct Renderer {
     active: Option<Active>,
     /// Render pipelines created since the renderer was made (cache misses).
     pipelines_built: u64,
+    /// Whether each weave pipeline gets a program of its effect set's code alone (see
+    /// [`Renderer::set_specialised`]).
+    specialised: bool,
     /// The colour format, effect set and surfaces of the last frame drawn.
     last_drawn: Option<(wgpu::TextureFormat, ParamValues, Surfaces)>,
     /// Frame timestamps, where the device has them (see `timing`).
@@ -170,6 +175,7 @@ impl Renderer {
             depth: None,
             active: None,
             pipelines_built: 0,
+            specialised: true,
             last_drawn: None,
             timer: GpuTimer::new(device, queue),
             paths,
@@ -206,6 +212,14 @@ impl Renderer {
 
     pub fn pipelines_built(&self) -> u64 {
         self.pipelines_built
+    }
+
+    /// Whether the shaders installed from here on build each weave pipeline from a program
+    /// of its effect set's code alone (the default) or from the whole program with the
+    /// effects as override constants. Both draw the same picture; the first builds several
+    /// times faster on a driver that compiles every function before it folds a constant.
+    pub fn set_specialised(&mut self, specialised: bool) {
+        self.specialised = specialised;
     }
 
     /// The drawing shader's parameter and effect layout.
@@ -265,7 +279,13 @@ impl Renderer {
         // wgpu sees texts naga has not vetted: a panic in its parser must not take the editor
         // session down (the error scope pops itself on the way out).
         std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            build_on_gpu(&self.device, &self.weave_layout, source, specs)
+            build_on_gpu(
+                &self.device,
+                &self.weave_layout,
+                source,
+                self.specialised,
+                specs,
+            )
         }))
         .unwrap_or_else(|_| Err(BuildError::Panicked))
     }
@@ -303,6 +323,7 @@ impl Renderer {
         let mut next = Active {
             shader: shader.clone(),
             module: gpu.module,
+            ir: gpu.ir,
             params,
             bind_group,
             pipelines: HashMap::new(),
@@ -325,6 +346,7 @@ impl Renderer {
                         &self.device,
                         &self.weave_layout,
                         &next.module,
+                        next.ir.as_ref(),
                         &spec,
                     )?,
                 };
@@ -438,7 +460,13 @@ impl Renderer {
                     surfaces.cull_back,
                 );
                 let layout = self.maps.as_ref().map_or(&self.weave_layout, |m| &m.layout);
-                let pipeline = create_weave_pipeline(&self.device, layout, &active.module, &spec);
+                let pipeline = create_weave_pipeline(
+                    &self.device,
+                    layout,
+                    &active.module,
+                    active.ir.as_ref(),
+                    &spec,
+                );
                 self.pipelines_built += 1;
                 active.pipelines.insert(key.clone(), pipeline);
             }
