@@ -304,8 +304,17 @@ fn check_fails_a_changed_default_writes_heat_maps_and_passes_after_bless() {
         out.to_str().unwrap(),
         shader.to_str().unwrap(),
     );
+    // The goldens alone: the gate's hard cases would take most of each run (the workflow's
+    // own check runs them: `the_workflow_runs_what_ci_runs_and_it_passes`).
     let check = [
-        "check", "--golden", dir, "--shader", shader_s, "--out", out_s,
+        "check",
+        "--golden",
+        dir,
+        "--shader",
+        shader_s,
+        "--out",
+        out_s,
+        "--goldens-only",
     ];
 
     let o = punos(&check);
@@ -330,9 +339,7 @@ fn check_fails_a_changed_default_writes_heat_maps_and_passes_after_bless() {
             );
         }
     }
-    assert!(stdout.contains("numerics gate: ") && stdout.contains("all clean"));
-    // From here on the goldens alone: the gate's hard cases would take most of each run.
-    let goldens_only: Vec<&str> = check.iter().copied().chain(["--goldens-only"]).collect();
+    let goldens_only = check.to_vec();
 
     // The same failures as annotations on each golden.
     let mut github = goldens_only.clone();
@@ -453,7 +460,13 @@ fn the_workflow_runs_what_ci_runs_and_it_passes() {
         let args: Vec<&str> = command.split_whitespace().collect();
         let o = punos(&args);
         assert!(o.status.success(), "{command}: {}", text(&o));
-        assert!(!String::from_utf8_lossy(&o.stdout).contains("::error"));
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        assert!(!stdout.contains("::error"));
+        if args[0] == "check" {
+            // The numerics gate runs unless told not to.
+            let gate = stdout.lines().find(|l| l.starts_with("numerics gate: "));
+            assert!(gate.is_some_and(|l| l.ends_with("all clean")), "{stdout}");
+        }
     }
 }
 
