@@ -154,25 +154,29 @@ mod tests {
             std::fs::write(dir.join("lib").join(f), format!("// {f}")).unwrap();
         }
         let (mut source, woken) = watched(&path);
-        // Events until `done` says the last one is what was awaited (or 5 s pass).
-        let mut until = |done: &dyn Fn(&SourceEvent) -> bool| {
+        // Events until `done` says they hold what was awaited (or 5 s pass).
+        let mut until = |done: &dyn Fn(&[SourceEvent]) -> bool| {
             let deadline = std::time::Instant::now() + Duration::from_secs(5);
             let mut all = Vec::new();
             while std::time::Instant::now() < deadline {
                 let _ = woken.recv_timeout(Duration::from_millis(100));
                 all.extend(source.poll());
-                if all.last().is_some_and(done) {
+                if done(&all) {
                     break;
                 }
             }
             all
         };
-        let first = until(&|e| matches!(e, SourceEvent::Library(_)));
+        let library = |e: &SourceEvent| matches!(e, SourceEvent::Library(_));
+        // The text and the library, in either order: each comes from its own file's event.
+        let first = until(&|all| {
+            all.contains(&SourceEvent::Changed("v1".into())) && all.iter().any(library)
+        });
         assert!(
             first.contains(&SourceEvent::Changed("v1".into())),
             "{first:?}"
         );
-        let Some(SourceEvent::Library(files)) = first.last() else {
+        let Some(SourceEvent::Library(files)) = first.iter().rev().find(|e| library(e)) else {
             panic!("no library: {first:?}")
         };
         assert_eq!(files.len(), punos_files::LIBRARY_FILES.len());
@@ -183,7 +187,9 @@ mod tests {
         );
         assert_eq!(files[2].text, "// pattern.wgsl");
         std::fs::write(dir.join("lib/shading.wgsl"), "// edited").unwrap();
-        let next = until(&|e| matches!(e, SourceEvent::Library(f) if f[4].text == "// edited"));
+        let next = until(
+            &|all| matches!(all.last(), Some(SourceEvent::Library(f)) if f[4].text == "// edited"),
+        );
         let Some(SourceEvent::Library(files)) = next.last() else {
             panic!("no library after the edit: {next:?}")
         };

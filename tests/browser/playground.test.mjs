@@ -67,7 +67,7 @@ for (const [name, query] of [["WebGPU", ""], ["WebGL2", "&backend=webgl"]]) {
   test(`the general filter is baked and drawn on ${name}`, async () => {
     const { page, messages } = await open(chrome.context, server.url + "?effect=aa_mode=prefilter" + query);
     await page.waitForFunction(() => document.querySelector("#drawn-status")?.textContent === "drawn as asked",
-      null, { timeout: 20000 });
+      null, { timeout: 60000 });
     const filtered = await shot(page, `prefilter-${name}`);
     assert.ok(woven(filtered), `not the weave: ${JSON.stringify(measure(filtered, viewport(filtered)))}`);
     assert.ok(!messages.some((m) => /error/i.test(m)), messages.join("\n"));
@@ -84,7 +84,7 @@ for (const [name, query] of [["WebGPU", ""], ["WebGL2", "&backend=webgl"]]) {
   test(`band-limiting is checked and drawn on ${name}`, async () => {
     const { page, messages } = await open(chrome.context, server.url + "?effect=aa_mode=bandlimit" + query);
     await page.waitForFunction(() => document.querySelector("#drawn-status")?.textContent === "drawn as asked",
-      null, { timeout: 20000 });
+      null, { timeout: 60000 });
     const limited = await shot(page, `bandlimit-${name}`);
     assert.ok(woven(limited), `not the weave: ${JSON.stringify(measure(limited, viewport(limited)))}`);
     assert.doesNotMatch(await shaderStatus(page), /error/i);
@@ -97,14 +97,14 @@ for (const [name, query] of [["WebGPU", ""], ["WebGL2", "&backend=webgl"]]) {
       await page.waitForFunction(
         () => /^asked bandlimit, drawn prefilter: the loaded pattern is not the plain weave[^;]*$/
           .test(document.querySelector("#drawn-status")?.textContent ?? ""),
-        null, { timeout: 20000 });
-      const { picture } = await until(page, (p) => changed(limited, p), "new pixels after the edit", 20000);
+        null, { timeout: 60000 });
+      const { picture } = await until(page, (p) => changed(limited, p), "new pixels after the edit", 60000);
       assert.ok(woven(picture), `the edited weave: ${JSON.stringify(measure(picture, viewport(picture)))}`);
     } finally {
       server.write(shipped);
     }
     await page.waitForFunction(() => document.querySelector("#drawn-status")?.textContent === "drawn as asked",
-      null, { timeout: 20000 });
+      null, { timeout: 60000 });
     await page.close();
   });
 }
@@ -126,10 +126,10 @@ test("moving a slider and switching the mesh change the picture", async () => {
   await page.mouse.down();
   await page.mouse.move(UI.azimuthHandle.x + 60, UI.azimuthHandle.y, { steps: 6 });
   await page.mouse.up();
-  const { picture: lit } = await until(page, (p) => changed(start, p), "new pixels after the light slider moved", 10000);
+  const { picture: lit } = await until(page, (p) => changed(start, p), "new pixels after the light slider moved", 60000);
   assert.ok(woven(lit));
   await page.mouse.click(UI.sphere.x, UI.sphere.y);
-  const { picture: sphere } = await until(page, (p) => changed(lit, p), "new pixels after switching to the sphere", 10000);
+  const { picture: sphere } = await until(page, (p) => changed(lit, p), "new pixels after switching to the sphere", 60000);
   await shot(page, "sphere");
   assert.ok(woven(sphere), `the sphere shows the weave: ${JSON.stringify(measure(sphere, viewport(sphere)))}`);
   await page.close();
@@ -163,13 +163,13 @@ test("the page follows the renderer's library on disk, and names a broken line i
   const line = broken.split("\n").findIndex((l) => l.includes("let broken")) + 1;
   try {
     server.writeLibrary("pattern.wgsl", broken);
-    await page.waitForFunction(() => document.querySelector("#shader-status.error"), null, { timeout: 10000 });
+    await page.waitForFunction(() => document.querySelector("#shader-status.error"), null, { timeout: 60000 });
     const status = await shaderStatus(page);
     assert.match(status, new RegExp(`lib/pattern\\.wgsl:${line}:\\d+: `), status);
   } finally {
     server.writeLibrary("pattern.wgsl", shipped);
   }
-  await page.waitForFunction(() => !document.querySelector("#shader-status.error"), null, { timeout: 10000 });
+  await page.waitForFunction(() => !document.querySelector("#shader-status.error"), null, { timeout: 60000 });
   assert.match(await shaderStatus(page), /shader ok/);
   await page.close();
 });
@@ -184,7 +184,7 @@ test("the page follows the shader file on disk, and keeps the last good image on
   const tinted = shipped.replace(colour, colour.replace(");", ").bgr;"));
   assert.notEqual(tinted, shipped);
   server.write(tinted);
-  const { picture: after, ms } = await until(page, (p) => changed(before, p), "new pixels after the file changed", 10000);
+  const { picture: after, ms } = await until(page, (p) => changed(before, p), "new pixels after the file changed", 60000);
   assert.ok(woven(after), "still the weave, in other colours");
   const [r0, , b0] = meanRgb(before, viewport(before));
   const [r1, , b1] = meanRgb(after, viewport(after));
@@ -195,7 +195,7 @@ test("the page follows the shader file on disk, and keeps the last good image on
   const broken = tinted.replace("let r = params.weave.r;", "let r = params.weave.r - ;");
   const line = broken.split("\n").findIndex((l) => l.includes("r - ;")) + 1;
   server.write(broken);
-  await page.waitForFunction(() => document.querySelector("#shader-status.error"), null, { timeout: 10000 });
+  await page.waitForFunction(() => document.querySelector("#shader-status.error"), null, { timeout: 60000 });
   const status = await shaderStatus(page);
   assert.match(status, new RegExp(`weave\\.wgsl:${line}:\\d+: `), status);
   await sleep(500);
@@ -207,11 +207,11 @@ test("the page follows the shader file on disk, and keeps the last good image on
 
   // Fixed again: back to ok.
   server.write(shipped);
-  await page.waitForFunction(() => !document.querySelector("#shader-status.error"), null, { timeout: 10000 });
+  await page.waitForFunction(() => !document.querySelector("#shader-status.error"), null, { timeout: 60000 });
   await until(page, (p) => {
     const [r, , b] = meanRgb(p, viewport(p));
     return woven(p) && r > b;
-  }, "the original colours back", 10000);
+  }, "the original colours back", 60000);
   await page.close();
 });
 
@@ -252,14 +252,14 @@ for (const [name, query] of [["WebGPU", ""], ["WebGL2", "?backend=webgl"]]) {
       pattern.source, { timeout },
     ).catch((e) => { throw new Error(`${e.message}\n${messages.join("\n")}`); });
     await statusShows(/basket\.glb \(5312 triangles\)/, 30000);
-    const { picture } = await until(page, (p) => changed(start, p), "new pixels after opening the mesh", 20000);
+    const { picture } = await until(page, (p) => changed(start, p), "new pixels after opening the mesh", 60000);
     await shot(page, `mesh-${name}`);
     const m = measure(picture, viewport(picture));
     assert.ok(m.std > 8 && m.white < 0.5, `the basket: ${JSON.stringify(m)}`);
     await page.setInputFiles("#mesh-file", {
       name: "broken.glb", mimeType: "model/gltf-binary", buffer: Buffer.from("glTF\x02\x00\x00\x00garbage"),
     });
-    await statusShows(/broken\.glb/, 20000);
+    await statusShows(/broken\.glb/, 60000);
     const status = await meshStatus(page);
     assert.match(status, /^mesh: basket\.glb \(5312 triangles\)/, status);
     assert.match(status, /not a valid glTF.*the mesh that draws stays/, status);

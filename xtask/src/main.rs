@@ -194,15 +194,29 @@ fn runtime_dir() -> Result<PathBuf> {
 
 fn test() -> Result<()> {
     let xdg = runtime_dir()?;
+    let cargo_test = |build_only: bool| {
+        let mut cmd = Command::new("cargo");
+        cmd.current_dir(root())
+            .env("XDG_RUNTIME_DIR", &xdg)
+            .args(["test", "--workspace"]);
+        if build_only {
+            cmd.arg("--no-run");
+        }
+        run(&mut cmd)
+    };
     step(
-        "Rust tests: build and run (`cargo test`)",
-        "the first time about 15 min on 2 cores (7 of it building), later about 7.5 min",
-        || {
-            run(Command::new("cargo")
-                .current_dir(root())
-                .env("XDG_RUNTIME_DIR", &xdg)
-                .args(["test", "--workspace"]))
-        },
+        "Rust tests: build (`cargo test --no-run`)",
+        "the first time about 8 min on 2 cores, later seconds",
+        || cargo_test(true),
     )?;
-    web::browser_tests(&xdg)
+    // The browser tests need the debug `punos` just built; they run beside the Rust tests,
+    // since neither keeps both of two cores busy on its own.
+    let browser = web::start_browser_tests(&xdg)?;
+    let rust = step(
+        "Rust tests: run (`cargo test`)",
+        "about 2.5 min on 2 cores, the browser tests beside it",
+        || cargo_test(false),
+    );
+    let browser = browser.finish();
+    rust.and(browser)
 }

@@ -273,6 +273,19 @@ pub fn serve(args: &[String]) -> Result<()> {
 /// playwright-core; Khronos' glTF-Validator on baked materials) against the bundle and the
 /// debug `punos` that `cargo test` built.
 pub fn browser_tests(xdg: &Path) -> Result<()> {
+    start_browser_tests(xdg)?.finish()
+}
+
+/// The browser tests, running: their report comes when they end ([`BrowserTests::finish`]).
+pub struct BrowserTests {
+    child: std::process::Child,
+    log: PathBuf,
+    started: std::time::Instant,
+}
+
+/// Builds the bundle if needed and starts the browser tests in the background, their report
+/// going to a file so that it is printed whole once they end, not between other output.
+pub fn start_browser_tests(xdg: &Path) -> Result<BrowserTests> {
     let dist = build()?;
     let dir = root().join("tests/browser");
     let installed = ["playwright-core", "gltf-validator"]
@@ -289,18 +302,43 @@ pub fn browser_tests(xdg: &Path) -> Result<()> {
         .filter(|n| n.ends_with(".test.mjs"))
         .collect();
     tests.sort();
-    step(
-        "browser tests (headless Chromium, WebGPU and WebGL2)",
-        "about 2 min",
-        || {
-            run(Command::new("node")
-                .current_dir(&dir)
-                .env("XDG_RUNTIME_DIR", xdg)
-                .env("PUNOS_BIN", &bin)
-                .env("PUNOS_BUNDLE", &dist)
-                .env("PUNOS_SHADER", root().join("shaders/weave.wgsl"))
-                .args(["--test", "--test-concurrency=1", "--test-reporter=spec"])
-                .args(&tests))
-        },
-    )
+    let log = xdg.join("browser-tests.log");
+    let out = std::fs::File::create(&log).with_context(|| format!("creating {}", log.display()))?;
+    let mut cmd = Command::new("node");
+    cmd.current_dir(&dir)
+        .env("XDG_RUNTIME_DIR", xdg)
+        .env("PUNOS_BIN", &bin)
+        .env("PUNOS_BUNDLE", &dist)
+        .env("PUNOS_SHADER", root().join("shaders/weave.wgsl"))
+        .args(["--test", "--test-concurrency=1", "--test-reporter=spec"])
+        .args(&tests)
+        .stdout(out.try_clone()?)
+        .stderr(out);
+    eprintln!("punos: browser tests (headless Chromium, WebGPU and WebGL2) (about 2 min) started");
+    eprintln!("+ {cmd:?}");
+    let child = cmd.spawn().with_context(|| format!("starting {cmd:?}"))?;
+    Ok(BrowserTests {
+        child,
+        log,
+        started: std::time::Instant::now(),
+    })
+}
+
+impl BrowserTests {
+    /// Waits for the tests, prints their report and says whether they passed.
+    pub fn finish(mut self) -> Result<()> {
+        let status = self.child.wait().context("waiting for the browser tests")?;
+        let report = std::fs::read_to_string(&self.log).unwrap_or_default();
+        print!("{report}");
+        let s = self.started.elapsed().as_secs();
+        eprintln!(
+            "punos: browser tests (headless Chromium, WebGPU and WebGL2): done in {}m{:02}s",
+            s / 60,
+            s % 60
+        );
+        if !status.success() {
+            bail!("the browser tests failed with {status}");
+        }
+        Ok(())
+    }
 }
