@@ -278,7 +278,8 @@ pub fn browser_tests(xdg: &Path) -> Result<()> {
 
 /// The browser tests, running: their report comes when they end ([`BrowserTests::finish`]).
 pub struct BrowserTests {
-    child: std::process::Child,
+    /// Waits for node and says when it ended.
+    ended: std::thread::JoinHandle<std::io::Result<(std::process::ExitStatus, std::time::Instant)>>,
     log: PathBuf,
     started: std::time::Instant,
 }
@@ -316,21 +317,27 @@ pub fn start_browser_tests(xdg: &Path) -> Result<BrowserTests> {
         .stderr(out);
     eprintln!("punos: browser tests (headless Chromium, WebGPU and WebGL2) (about 2 min) started");
     eprintln!("+ {cmd:?}");
-    let child = cmd.spawn().with_context(|| format!("starting {cmd:?}"))?;
+    let mut child = cmd.spawn().with_context(|| format!("starting {cmd:?}"))?;
+    let started = std::time::Instant::now();
+    let ended = std::thread::spawn(move || Ok((child.wait()?, std::time::Instant::now())));
     Ok(BrowserTests {
-        child,
+        ended,
         log,
-        started: std::time::Instant::now(),
+        started,
     })
 }
 
 impl BrowserTests {
     /// Waits for the tests, prints their report and says whether they passed.
-    pub fn finish(mut self) -> Result<()> {
-        let status = self.child.wait().context("waiting for the browser tests")?;
+    pub fn finish(self) -> Result<()> {
+        let (status, ended) = self
+            .ended
+            .join()
+            .map_err(|_| anyhow::anyhow!("the browser tests' waiter panicked"))?
+            .context("waiting for the browser tests")?;
         let report = std::fs::read_to_string(&self.log).unwrap_or_default();
         print!("{report}");
-        let s = self.started.elapsed().as_secs();
+        let s = (ended - self.started).as_secs();
         eprintln!(
             "punos: browser tests (headless Chromium, WebGPU and WebGL2): done in {}m{:02}s",
             s / 60,
