@@ -460,15 +460,20 @@ pub(super) fn build_on_gpu(
     specs: Vec<PipelineSpec>,
 ) -> Result<GpuBuild, BuildError> {
     let started = Instant::now();
+    // One parse: wgpu takes the IR the pipelines are specialised from, or the text itself
+    // where naga refuses it (wgpu then says why, with the text's lines).
+    let ir = specialised.then(|| WeaveIr::parse(source)).flatten();
     let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("weave.wgsl"),
-        source: wgpu::ShaderSource::Wgsl(source.into()),
+        source: match &ir {
+            Some(ir) => wgpu::ShaderSource::Naga(std::borrow::Cow::Owned(ir.module.clone())),
+            None => wgpu::ShaderSource::Wgsl(source.into()),
+        },
     });
     if let Some(err) = scope_error(scope) {
         return Err(BuildError::Refused(err));
     }
-    let ir = specialised.then(|| WeaveIr::parse(source)).flatten();
     let pipelines = specs
         .into_iter()
         .map(|spec| {
