@@ -203,7 +203,7 @@ impl WeaveIr {
 /// The weave pipeline for `spec`, and without the tangent buffer (`vs_plain`) when no
 /// effect needs the frame. Its program is the effect set's alone where `ir` is given (every
 /// effect decided in naga's IR before the driver sees it: lavapipe builds the default
-/// scene's pipeline about 4x faster so); otherwise `module` with every effect an override
+/// scene's pipeline about 5x faster so); otherwise `module` with every effect an override
 /// constant.
 pub(super) fn create_weave_pipeline(
     device: &wgpu::Device,
