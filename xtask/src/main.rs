@@ -214,7 +214,7 @@ fn test() -> Result<()> {
     let browser = web::start_browser_tests(&xdg)?;
     let rust = step(
         "Rust tests: run (`cargo test`)",
-        "about 2.5 min on 2 cores, the browser tests beside it",
+        "about 3.5 min on 2 cores with the browser tests beside it",
         || cargo_test(false),
     );
     let browser = browser.finish();
