@@ -89,7 +89,7 @@ fn run_check(args: &CheckArgs) -> Result<bool> {
         not_compiled(&diagnostics)
     })?;
     let paths = check::golden_paths(&args.golden)?;
-    let (_gpu, mut renderer) = gpu_with(&shader)?;
+    let (gpu, mut renderer) = gpu_with(&shader)?;
     let annotate = |file: &Path, title: &str, message: &str| {
         if args.format == CheckFormat::Github {
             let at = Location {
@@ -105,7 +105,7 @@ fn run_check(args: &CheckArgs) -> Result<bool> {
         println!("numerics gate: not run (--goldens-only)");
         0
     } else {
-        numerics_gate(&mut renderer, &shader, &label, &annotate)?
+        numerics_gate(&gpu, &mut renderer, &shader, &label, &annotate)?
     };
     Ok(failed == 0 && bad == 0)
 }
@@ -182,24 +182,43 @@ fn check_goldens(
     Ok(failed)
 }
 
-/// The `check` view over the hard-case grid; returns how many cases had a bad pixel.
+/// The `check` view over the hard-case grid; returns how many cases had a bad pixel. Two
+/// renderers take a half each on threads of their own: lavapipe draws a frame this small on
+/// one of its threads, so one renderer leaves the other core idle.
 fn numerics_gate(
+    gpu: &punos::gpu::Gpu,
     renderer: &mut punos::gpu::Renderer,
     shader: &CompiledShader,
     label: &str,
     annotate: &Annotate,
 ) -> Result<usize> {
     use punos::check;
+    use std::sync::atomic::{AtomicU64, Ordering};
     let started = Instant::now();
     let cases = check::numerics_cases(shader)?;
-    let mut bad = Vec::new();
-    let mut progress = Progress::new("hard cases", cases.len() as u64);
-    for (i, case) in cases.iter().enumerate() {
-        if let Some(b) = check::numerics_case(renderer, shader, case)? {
-            bad.push(b);
+    let (first, second) = cases.split_at(cases.len() / 2);
+    let mut other = gpu.renderer();
+    other.set_shader(shader)?;
+    let done = AtomicU64::new(0);
+    // `shown` runs after each case: the progress bar, on the thread that owns it.
+    let run = |renderer: &mut punos::gpu::Renderer,
+               cases: &[punos::robustness::HardCase],
+               shown: &mut dyn FnMut(u64)| {
+        let mut bad = Vec::new();
+        for case in cases {
+            bad.extend(check::numerics_case(renderer, shader, case)?);
+            shown(done.fetch_add(1, Ordering::Relaxed) + 1);
         }
-        progress.set(i as u64 + 1);
-    }
+        Ok::<_, anyhow::Error>(bad)
+    };
+    let mut progress = Progress::new("hard cases", cases.len() as u64);
+    let bad = std::thread::scope(|scope| {
+        let later = scope.spawn(|| run(&mut other, second, &mut |_| {}));
+        let mut bad = run(renderer, first, &mut |n| progress.set(n))?;
+        bad.extend(later.join().expect("the gate's second half panicked")?);
+        progress.set(cases.len() as u64);
+        Ok::<_, anyhow::Error>(bad)
+    })?;
     progress.finish();
     for b in &bad {
         let message = format!(
