@@ -1,5 +1,5 @@
 //! Edits of the weave file are followed by every path: each edited shader, drawn on every
-//! mesh in every anti-aliasing mode and every view that shows the pattern, stays as close to its own 16x16
+//! mesh in every anti-aliasing mode and every view, stays as close to its own 16x16
 //! supersampled reference as the shipped weave stays to its own; or the mode is reported as
 //! not applicable and what is drawn instead is held to the same bound.
 
@@ -74,10 +74,6 @@ fn edits() -> Vec<Edit> {
 /// The modes compared, as (aa_mode, debug_view).
 const MODES: [&str; 4] = ["none", "bandlimit", "supersample", "prefilter"];
 const VIEWS: [&str; 6] = ["shaded", "height", "normal", "tangent", "uv", "check"];
-/// The views an edit of the pattern can change: the tangent frame and the UV view show the
-/// surface alone (`view_colour` returns them before any value of the pattern is read), so
-/// the seed's figures cover them for every edit.
-const PATTERN_VIEWS: [&str; 4] = ["shaded", "height", "normal", "check"];
 
 fn scene(shader: &CompiledShader, mesh: MeshKind, aa: &str, view: &str) -> Scene {
     let mut s = Scene::new(mesh);
@@ -112,11 +108,11 @@ impl Measured {
     }
 }
 
-fn errors(r: &mut Renderer, shader: &CompiledShader, views: &[&'static str]) -> Vec<Measured> {
+fn errors(r: &mut Renderer, shader: &CompiledShader) -> Vec<Measured> {
     r.set_shader(shader).unwrap();
     let mut out = Vec::new();
     for mesh in MeshKind::ALL {
-        for &view in views {
+        for view in VIEWS {
             let mut reference = scene(shader, mesh, "supersample", view);
             reference
                 .set_param(&shader.layout, "ss_grid", &ParamValue::Text("16x16".into()))
@@ -142,7 +138,7 @@ fn errors(r: &mut Renderer, shader: &CompiledShader, views: &[&'static str]) -> 
 #[test]
 fn every_mode_follows_an_edit_or_says_what_it_draws_instead() {
     let mut r = common::renderer();
-    let seed = errors(&mut r, &common::shared().shader, &VIEWS);
+    let seed = errors(&mut r, &common::shared().shader);
     assert!(seed.iter().all(|m| m.drawn.is_none()));
     let seed_rmse = |key: &str| {
         seed.iter()
@@ -155,7 +151,7 @@ fn every_mode_follows_an_edit_or_says_what_it_draws_instead() {
     for edit in edits() {
         let shader = shader::compile("shaders/weave.wgsl", &edit.text)
             .unwrap_or_else(|e| panic!("{}: {e:?}", edit.name));
-        let measured = errors(&mut r, &shader, &PATTERN_VIEWS);
+        let measured = errors(&mut r, &shader);
         // The edit's own 4x4 supersampled picture of a mesh and view.
         let supersampled = |m: &Measured| {
             measured
