@@ -203,18 +203,13 @@ fn shininess_of(roughness: f32) -> f32 {
     return max(2.0 / m2 - 2.0, 1.0);
 }
 
-@fragment
-fn fs_textured(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    let facing = facing_surface(in, front);
-    let tbn = tangent_frame(facing.n, facing.tangent);
-    let light = pixel_light(facing.n, tbn, facing.view_dir);
-    let uv = map_coordinate(in.pattern);
-    let albedo = textureSample(map_base, map_sampler, uv).rgb;
-    // The map's normal is the mean of unit normals: Lambert, linear in it, takes it as it is;
-    // the highlight takes its direction.
-    let n_mean = textureSample(map_normal, map_sampler, uv).xyz * 2.0 - 1.0;
+// What the light does to the maps at one point: Lambert on the texel's mean normal as it is
+// (linear in it), the highlight on its direction with the lobe the roughness widens.
+fn shade_maps(uv: vec2<f32>, duv_dx: vec2<f32>, duv_dy: vec2<f32>, light: Light) -> vec3<f32> {
+    let albedo = textureSampleGrad(map_base, map_sampler, uv, duv_dx, duv_dy).rgb;
+    let n_mean = textureSampleGrad(map_normal, map_sampler, uv, duv_dx, duv_dy).xyz * 2.0 - 1.0;
     let nt = safe_normalize(n_mean, vec3<f32>(0.0, 0.0, 1.0));
-    let orm = textureSample(map_orm, map_sampler, uv);
+    let orm = textureSampleGrad(map_orm, map_sampler, uv, duv_dx, duv_dy);
     let shininess = shininess_of(orm.y);
     var terms = vec3<f32>(max(dot(n_mean, light.l), 0.0), 0.0, 0.0);
     if blinn_phong {
@@ -222,7 +217,34 @@ fn fs_textured(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0
         // peak falls with the shininess.
         terms.y = shininess / params.shininess * pow(max(dot(nt, light.h), 0.0), shininess);
     }
-    let colour = shade_lit(terms, albedo, orm.x, light);
+    return shade_lit(terms, albedo, orm.x, light);
+}
+
+@fragment
+fn fs_textured(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    let uv = map_coordinate(in.pattern);
+    let duv_dx = dpdx(uv);
+    let duv_dy = dpdy(uv);
+    let facing = facing_surface(in, front);
+    let tbn = tangent_frame(facing.n, facing.tangent);
+    let light = pixel_light(facing.n, tbn, facing.view_dir);
+    var colour = vec3<f32>(0.0);
+    if aa_mode == AA_MODE_SUPERSAMPLE {
+        // As an engine's supersampling does, and as the procedural path does at this
+        // setting: n x n shaded taps over the pixel, each filtered over its own part of it.
+        let g = ss_grid_size();
+        let inv = 1.0 / f32(g);
+        for (var j = 0u; j < g; j++) {
+            for (var i = 0u; i < g; i++) {
+                let o = (vec2<f32>(f32(i), f32(j)) + 0.5) * inv - 0.5;
+                let q = uv + o.x * duv_dx + o.y * duv_dy;
+                colour += shade_maps(q, duv_dx * inv, duv_dy * inv, light);
+            }
+        }
+        colour *= inv * inv;
+    } else {
+        colour = shade_maps(uv, duv_dx, duv_dy, light);
+    }
     if !finite3(colour) {
         return MAGENTA;
     }

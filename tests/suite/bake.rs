@@ -472,7 +472,7 @@ fn equator_band(picture: &image::RgbaImage, degrees: f64) -> (u32, u32) {
 }
 
 /// The maps drawn back through an ordinary normal-mapped material (`fs_textured`: unit
-/// tangents from the mesh, trilinear mips built from each level's moments) against punos's
+/// tangents from the mesh, trilinear mips built from each level's moments, 4 x 4 taps a pixel) against punos's
 /// own procedural picture of the same scene (4 x 4 supersampled; for the plain weave 16 x 16 gives the same
 /// figures), for every shipped weave, on the plane, the cylinder and the sphere (within 30
 /// degrees of its equator, where an engine's unit tangents and punos's metric agree), with
@@ -480,8 +480,8 @@ fn equator_band(picture: &image::RgbaImage, degrees: f64) -> (u32, u32) {
 ///
 /// What is left is Lambert's clamp: at the default bump the weave's normals tilt by up to
 /// 85 degrees, so inside a texel on a jump or a crease some face away from the light; the
-/// procedural picture clamps each before averaging, a map holds their mean (SSIM 0.95-0.98,
-/// RMSE 0.03-0.05 here; 0.982-0.994 and 0.020-0.032 for the plain weave at bump 0.2). The bound below is that, with a
+/// procedural picture clamps each before averaging, a map holds their mean (SSIM 0.95-0.99,
+/// RMSE 0.026-0.045 here; 0.982-0.994 and 0.020-0.032 for the plain weave at bump 0.2). The bound below is that, with a
 /// margin: SSIM 0.97 with RMSE 0.02 is not met at bump 1, nor closer (README, Material maps).
 #[test]
 fn the_maps_drawn_back_look_like_the_weave() {
@@ -546,7 +546,7 @@ fn the_maps_drawn_back_look_like_the_weave() {
     for line in &lines {
         let ssim: f64 = line.split("SSIM ").nth(1).unwrap()[..6].parse().unwrap();
         let rmse: f64 = line.split("RMSE ").nth(1).unwrap().parse().unwrap();
-        assert!(ssim >= 0.94 && rmse <= 0.055, "{line}");
+        assert!(ssim >= 0.94 && rmse <= 0.05, "{line}");
     }
 }
 
