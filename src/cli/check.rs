@@ -38,6 +38,10 @@ pub struct CheckArgs {
     /// time): a quick look while editing. CI runs both.
     #[arg(long)]
     goldens_only: bool,
+    /// The numerics gate over the hard cases whose name (as the gate prints it, for
+    /// example `Sphere`, `"so", "100000"`) contains TEXT: a failed case again, quickly.
+    #[arg(long, value_name = "TEXT", conflicts_with = "goldens_only")]
+    cases: Option<String>,
     #[arg(long, value_enum, default_value_t = CheckFormat::Text)]
     format: CheckFormat,
     #[command(flatten)]
@@ -105,7 +109,14 @@ fn run_check(args: &CheckArgs) -> Result<bool> {
         println!("numerics gate: not run (--goldens-only)");
         0
     } else {
-        numerics_gate(&gpu, &mut renderer, &shader, &label, &annotate)?
+        numerics_gate(
+            &gpu,
+            &mut renderer,
+            &shader,
+            args.cases.as_deref(),
+            &label,
+            &annotate,
+        )?
     };
     Ok(failed == 0 && bad == 0)
 }
@@ -182,20 +193,39 @@ fn check_goldens(
     Ok(failed)
 }
 
-/// The `check` view over the hard-case grid; returns how many cases had a bad pixel. Two
-/// renderers take a half each on threads of their own: lavapipe draws a frame this small on
-/// one of its threads, so one renderer leaves the other core idle.
+/// The `check` view over the hard-case grid (the cases named with `only`, where given);
+/// returns how many cases had a bad pixel. Two renderers take a half each on threads of
+/// their own: lavapipe draws a frame this small on one of its threads, so one renderer
+/// leaves the other core idle.
 fn numerics_gate(
     gpu: &punos::gpu::Gpu,
     renderer: &mut punos::gpu::Renderer,
     shader: &CompiledShader,
+    only: Option<&str>,
     label: &str,
     annotate: &Annotate,
 ) -> Result<usize> {
     use punos::check;
     use std::sync::atomic::{AtomicU64, Ordering};
     let started = Instant::now();
-    let cases = check::numerics_cases(shader)?;
+    let all = check::numerics_cases(shader)?;
+    let total = all.len();
+    let cases: Vec<_> = match only {
+        Some(text) => all.into_iter().filter(|c| c.what.contains(text)).collect(),
+        None => all,
+    };
+    if cases.is_empty() {
+        // A filter that matches nothing must not pass as a clean gate.
+        bail!(
+            "--cases {:?}: none of the {total} hard cases is named so",
+            only.unwrap_or_default()
+        );
+    }
+    let of_all = if cases.len() < total {
+        format!(" (of {total}, --cases)")
+    } else {
+        String::new()
+    };
     let (first, second) = cases.split_at(cases.len() / 2);
     let mut other = gpu.renderer();
     other.set_shader(shader)?;
@@ -229,7 +259,7 @@ fn numerics_gate(
         annotate(Path::new(label), "numerics gate", &message);
     }
     println!(
-        "numerics gate: {} hard cases through the check view in {:.1} s, {}",
+        "numerics gate: {}{of_all} hard cases through the check view in {:.1} s, {}",
         cases.len(),
         started.elapsed().as_secs_f64(),
         if bad.is_empty() {

@@ -56,6 +56,10 @@ pub enum BakeKind {
     Maps,
 }
 
+/// Every entry point of the bake's programs.
+pub(super) const BAKE_ENTRY_POINTS: &[&str] =
+    &["bake_vertex", "bake_surface", "bake_colour", "bake_maps"];
+
 const MOMENT_TARGETS: &[TextureFormat] = &[TextureFormat::Rgba32Float, TextureFormat::Rgba32Float];
 
 impl BakeKind {
@@ -230,6 +234,20 @@ impl Renderer {
         }
         let constants = shader.layout.constants(&scene.effects);
         let constants: Vec<(&str, f64)> = constants.iter().map(|(n, v)| (n.as_str(), *v)).collect();
+        let effects = self.bake_effects(&scene.effects)?;
+        let mut passes = Vec::new();
+        for &(entry, formats) in kind.passes() {
+            passes.push(self.bake_pipeline(entry, &effects, |parts| {
+                let layout = pipeline_layout(&device, &[parts.uniforms_layout]);
+                let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+                let pipeline =
+                    bake_pipeline(&device, &layout, parts.module, entry, formats, &constants);
+                match scope_error(scope) {
+                    Some(e) => Err(RenderError::Wgpu(e)),
+                    None => Ok(pipeline),
+                }
+            })?);
+        }
         let parts = self.shader_parts()?;
         let buffer = |label, contents: &[u8]| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -243,18 +261,6 @@ impl Renderer {
         let params = buffer("bake params", &params);
         let frame = buffer("bake frame", bytemuck::bytes_of(&frame));
         let uniforms = uniforms_bind_group(&device, parts.uniforms_layout, &params, &frame);
-        let layout = pipeline_layout(&device, &[parts.uniforms_layout]);
-        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let passes = kind
-            .passes()
-            .iter()
-            .map(|(entry, formats)| {
-                bake_pipeline(&device, &layout, parts.module, entry, formats, &constants)
-            })
-            .collect();
-        if let Some(e) = scope_error(scope) {
-            return Err(RenderError::Wgpu(e));
-        }
         let (largest, all) = kind.texel_bytes();
         let side = size.side as u64;
         let rows =

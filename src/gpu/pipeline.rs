@@ -187,6 +187,11 @@ pub(super) struct WeaveIr {
 }
 
 impl WeaveIr {
+    /// The effects the bake's entry points read (see [`crate::shader::specialise::overrides_read`]).
+    pub(super) fn bake_reads(&self) -> Vec<String> {
+        crate::shader::specialise::overrides_read(&self.module, super::bake::BAKE_ENTRY_POINTS)
+    }
+
     /// `None` where naga refuses the text: wgpu's build of the same text says why.
     pub(super) fn parse(source: &str) -> Option<WeaveIr> {
         let module = naga::front::wgsl::parse_str(source).ok()?;

@@ -35,6 +35,21 @@ pub fn specialised(
     Ok(module)
 }
 
+/// The overrides (effects) that `entry_points` read, wherever in what they call, by name:
+/// all a program of those entry points can depend on among the effects.
+pub fn overrides_read(module: &naga::Module, entry_points: &[&str]) -> Vec<String> {
+    let mut module = module.clone();
+    module
+        .entry_points
+        .retain(|ep| entry_points.contains(&ep.name.as_str()));
+    naga::compact::compact(&mut module, naga::compact::KeepUnused::No);
+    module
+        .overrides
+        .iter()
+        .filter_map(|(_, o)| o.name.clone())
+        .collect()
+}
+
 /// Every `if` on a constant condition replaced by the branch it takes, in every function,
 /// then whatever no entry point reaches any more compacted away.
 pub(super) fn prune_module(module: &mut naga::Module) {

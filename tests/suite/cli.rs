@@ -558,6 +558,8 @@ fn check_fails_a_shader_that_goes_out_of_range_on_a_hard_case() {
         1,
     );
     std::fs::write(&shader, source).unwrap();
+    // The sphere's cases (a third of the gate: those at huge scales and the rest): the
+    // whole gate of the shipped shader runs in `the_workflow_runs_what_ci_runs_and_it_passes`.
     let o = punos(&[
         "check",
         "--golden",
@@ -568,9 +570,22 @@ fn check_fails_a_shader_that_goes_out_of_range_on_a_hard_case() {
         temp("negative-out").to_str().unwrap(),
         "--format",
         "github",
+        "--cases",
+        "Sphere",
     ]);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     let stdout = String::from_utf8_lossy(&o.stdout);
+    let gate = stdout
+        .lines()
+        .find(|l| l.starts_with("numerics gate: "))
+        .unwrap_or_else(|| panic!("{stdout}"));
+    let total = punos::robustness::hard_cases(
+        &punos::shader::compile("weave.wgsl", punos::DEFAULT_SHADER)
+            .unwrap()
+            .layout,
+    )
+    .len();
+    assert!(gate.contains(&format!("(of {total}, --cases)")), "{gate}");
     let goldens = stdout
         .lines()
         .find(|l| l.starts_with(&format!("checked {} goldens", MeshKind::ALL.len())))
@@ -582,9 +597,30 @@ fn check_fails_a_shader_that_goes_out_of_range_on_a_hard_case() {
         .collect();
     assert!(!flagged.is_empty(), "{stdout}");
     assert!(
-        flagged.iter().all(|l| l.contains("\"so\", \"100000\"")),
+        flagged
+            .iter()
+            .all(|l| l.contains("Sphere") && l.contains("\"so\", \"100000\"")),
         "{stdout}"
     );
+    // A filter that names no case cannot pass.
+    let o = punos(&[
+        "check",
+        "--golden",
+        "tests/golden",
+        "--goldens-only",
+        "--cases",
+        "Sphere",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let o = punos(&[
+        "check",
+        "--golden",
+        "tests/golden",
+        "--cases",
+        "no such case",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("none of the"), "{}", text(&o));
     let annotations = stdout
         .lines()
         .filter(|l| l.starts_with("::error"))

@@ -368,3 +368,44 @@ fn a_pipeline_program_holds_its_effect_set_alone_and_draws_as_the_whole_one() {
         }
     }
 }
+
+/// The prefilter's maps follow an effect the weave file's pattern reads (the bake's programs
+/// are asked which they read), and only those: a pattern halving its height where
+/// `yarn_sheen` is on draws the halved height once the effect is turned on, as a fresh
+/// renderer draws it.
+#[test]
+fn the_prefilter_rebakes_for_an_effect_its_pattern_reads() {
+    let edited = punos::DEFAULT_SHADER.replace(
+        "    return Yarn(height, slope, warp);",
+        "    return Yarn(select(height, 0.5 * height, yarn_sheen), slope, warp);",
+    );
+    assert_ne!(edited, punos::DEFAULT_SHADER);
+    let shader = punos::shader::compile("shaders/weave.wgsl", &edited).unwrap();
+    let module = naga::front::wgsl::parse_str(&shader.source).unwrap();
+    let reads = |source: &naga::Module| {
+        punos::shader::specialise::overrides_read(source, &["bake_vertex", "bake_surface"])
+    };
+    assert!(reads(&module).contains(&"yarn_sheen".to_string()));
+    let shipped = naga::front::wgsl::parse_str(&common::shared().shader.source).unwrap();
+    assert!(!reads(&shipped).contains(&"yarn_sheen".to_string()));
+
+    let mut r = common::renderer();
+    r.set_shader(&shader).unwrap();
+    let mut scene = Scene::new(MeshKind::Plane);
+    scene
+        .set_text(&shader.layout, "aa_mode", "prefilter")
+        .unwrap();
+    scene
+        .set_text(&shader.layout, "debug_view", "height")
+        .unwrap();
+    let off = r.render_image(&scene, 64, 48).unwrap();
+    scene
+        .set_text(&shader.layout, "yarn_sheen", "true")
+        .unwrap();
+    let on = r.render_image(&scene, 64, 48).unwrap();
+    r.set_shader(&common::shared().shader).unwrap();
+    r.set_shader(&shader).unwrap();
+    let fresh = r.render_image(&scene, 64, 48).unwrap();
+    assert_ne!(off, on);
+    assert_eq!(on, fresh);
+}

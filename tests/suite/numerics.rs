@@ -53,13 +53,22 @@ fn assert_clean(s: &Scene, what: &str) {
 const NORMALS: [&str; 5] = ["analytic", "paper", "central", "screen", "flat"];
 const AA: [&str; 4] = ["none", "bandlimit", "supersample", "prefilter"];
 
-/// Every case renders clean, and the shipped shader has every value the grid asks for
-/// (`expected` cases: none was skipped).
+/// Every case's shaded picture is clean, and the shipped shader has every value the grid
+/// asks for (`expected` cases: none was skipped). The same cases through the check view are
+/// the numerics gate of `punos check`, which `cli::the_workflow_runs_what_ci_runs_and_it_passes`
+/// runs and holds to "all clean".
 fn assert_all_clean(cases: &[robustness::HardCase], expected: usize) {
     assert_eq!(cases.len(), expected, "hard cases the shader refused");
+    let mut r = common::renderer();
     for case in cases {
         case.scene.check(layout()).unwrap();
-        assert_clean(&case.scene, &case.what);
+        let shaded = r.render_linear(&case.scene, W, H).unwrap();
+        let bad = bad_pixels(&shaded);
+        assert_eq!(
+            bad, 0,
+            "{}: {bad} non-finite/magenta shaded pixels",
+            case.what
+        );
     }
 }
 

@@ -50,10 +50,12 @@ impl Renderer {
     /// supersampled.
     fn prefilter_stage(&mut self, scene: &Scene) -> Result<Option<&'static str>, RenderError> {
         let active = self.active.as_ref().ok_or(RenderError::NoShader)?;
-        // The weave file's pattern may read any parameter or effect: a change of any re-bakes.
+        // The weave file's pattern may read any parameter, and any effect: a change of any
+        // parameter, or of an effect the bake's programs read, re-bakes.
         let mut key = active.shader.layout.encode(&scene.params);
-        let effects = active.shader.layout.effect_key(&scene.effects);
-        key.extend(effects.iter().flat_map(|v| v.to_le_bytes()));
+        for (name, bits) in self.bake_effects(&scene.effects)? {
+            key.extend(name.bytes().chain(bits.to_le_bytes()));
+        }
         if active.prefilter.as_ref().is_none_or(|(k, _)| *k != key) {
             let run = self.start_prefilter_bake(scene)?;
             let state = PrefilterState::Baking {

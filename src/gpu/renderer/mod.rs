@@ -64,6 +64,11 @@ struct Active {
     bind_group: wgpu::BindGroup,
     /// Render pipelines built so far for this shader: toggling an effect back is a lookup.
     pipelines: HashMap<PipelineKey, wgpu::RenderPipeline>,
+    /// The effects the bake's programs read (`None`: naga could not say, so every one).
+    bake_reads: Option<Vec<String>>,
+    /// Bake pipelines built so far for this shader, by entry point and the values of the
+    /// effects the bake reads: a bake at parameters changed is a lookup.
+    bake_pipelines: HashMap<(&'static str, BakeEffects), wgpu::RenderPipeline>,
     /// Compute pipelines built so far (the probe), by entry point.
     compute: HashMap<&'static str, wgpu::ComputePipeline>,
     /// The plain weave's check, built on its first use.
@@ -78,6 +83,9 @@ struct Active {
     /// bake runs in a renderer that does not wait (a slider dragged), a frame or two behind.
     prefilter_shown: Option<wgpu::BindGroup>,
 }
+
+/// The effects a bake reads, by override name, each value's bits.
+pub(super) type BakeEffects = Vec<(String, u64)>;
 
 /// What a pass of the shader's own entry points builds on ([`Renderer::shader_parts`]).
 pub(super) struct ShaderParts<'a> {
@@ -323,9 +331,11 @@ impl Renderer {
         let mut next = Active {
             shader: shader.clone(),
             module: gpu.module,
+            bake_reads: gpu.ir.as_ref().map(WeaveIr::bake_reads),
             ir: gpu.ir,
             params,
             bind_group,
+            bake_pipelines: HashMap::new(),
             pipelines: HashMap::new(),
             compute: HashMap::new(),
             check: None,
@@ -640,6 +650,43 @@ impl Renderer {
 
     /// What a pass of the drawing shader's own entry points (the bake) builds its pipelines
     /// and its own uniforms on.
+    /// The values of `effects` that the bake's programs read, by override name: all a bake
+    /// of the loaded pattern depends on among the effects.
+    pub(super) fn bake_effects(&self, effects: &ParamValues) -> Result<BakeEffects, RenderError> {
+        let active = self.active.as_ref().ok_or(RenderError::NoShader)?;
+        Ok(active
+            .shader
+            .layout
+            .constants(effects)
+            .into_iter()
+            .filter(|(name, _)| active.bake_reads.as_ref().is_none_or(|r| r.contains(name)))
+            .map(|(name, value)| (name, value.to_bits()))
+            .collect())
+    }
+
+    /// The bake pipeline of `entry` at `effects` (see [`Renderer::bake_effects`]), built
+    /// by `build` where this shader has none yet.
+    pub(super) fn bake_pipeline(
+        &mut self,
+        entry: &'static str,
+        effects: &BakeEffects,
+        build: impl FnOnce(&ShaderParts) -> Result<wgpu::RenderPipeline, RenderError>,
+    ) -> Result<wgpu::RenderPipeline, RenderError> {
+        let key = (entry, effects.clone());
+        if let Some(p) = self
+            .active
+            .as_ref()
+            .and_then(|a| a.bake_pipelines.get(&key))
+        {
+            return Ok(p.clone());
+        }
+        let pipeline = build(&self.shader_parts()?)?;
+        self.pipelines_built += 1;
+        let active = self.active.as_mut().ok_or(RenderError::NoShader)?;
+        active.bake_pipelines.insert(key, pipeline.clone());
+        Ok(pipeline)
+    }
+
     pub(super) fn shader_parts(&self) -> Result<ShaderParts<'_>, RenderError> {
         let active = self.active.as_ref().ok_or(RenderError::NoShader)?;
         Ok(ShaderParts {
