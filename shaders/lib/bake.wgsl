@@ -234,12 +234,9 @@ fn fs_textured(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0
         // setting: n x n shaded taps over the pixel, each filtered over its own part of it.
         let g = ss_grid_size();
         let inv = 1.0 / f32(g);
-        for (var j = 0u; j < g; j++) {
-            for (var i = 0u; i < g; i++) {
-                let o = (vec2<f32>(f32(i), f32(j)) + 0.5) * inv - 0.5;
-                let q = uv + o.x * duv_dx + o.y * duv_dy;
-                colour += shade_maps(q, duv_dx * inv, duv_dy * inv, light);
-            }
+        for (var k = 0u; k < g * g; k++) {
+            let o = ss_offset(k, g);
+            colour += shade_maps(uv + o.x * duv_dx + o.y * duv_dy, duv_dx * inv, duv_dy * inv, light);
         }
         colour *= inv * inv;
     } else {

@@ -112,6 +112,12 @@ fn ss_grid_size() -> u32 {
     return select(min(params.ss_grid, 6u) + 2u, 16u, params.ss_grid >= 7u);
 }
 
+// The k-th of the g x g supersampling offsets, row by row, across the pixel ([-0.5, 0.5)^2
+// of its footprint).
+fn ss_offset(k: u32, g: u32) -> vec2<f32> {
+    return (vec2<f32>(f32(k % g), f32(k / g)) + 0.5) * (1.0 / f32(g)) - 0.5;
+}
+
 const MAGENTA: vec4<f32> = vec4<f32>(1.0, 0.0, 1.0, 1.0);
 
 // The split draw (see `bandlimit_path`): the depth alone first (colour writes off), then
@@ -183,18 +189,15 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
     if aa_mode == AA_MODE_SUPERSAMPLE {
         // n x n samples of the pattern on a grid over the footprint, shaded and averaged.
         let g = ss_grid_size();
-        let inv = 1.0 / f32(g);
-        for (var j = 0u; j < g; j++) {
-            for (var i = 0u; i < g; i++) {
-                let o = (vec2<f32>(f32(i), f32(j)) + 0.5) * inv - 0.5;
-                let q = p + o.x * dx + o.y * dy;
-                let s = surface_at(q, dx, dy, geo);
-                colour += shade_surface(s, material_at(q, s), light);
-                n_avg += tbn * s.n_tangent;
-                height += s.height;
-            }
+        for (var k = 0u; k < g * g; k++) {
+            let o = ss_offset(k, g);
+            let q = p + o.x * dx + o.y * dy;
+            let s = surface_at(q, dx, dy, geo);
+            colour += shade_surface(s, material_at(q, s), light);
+            n_avg += tbn * s.n_tangent;
+            height += s.height;
         }
-        let w = inv * inv;
+        let w = 1.0 / f32(g * g);
         colour *= w;
         n_avg *= w;
         height *= w;

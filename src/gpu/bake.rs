@@ -56,10 +56,6 @@ pub enum BakeKind {
     Maps,
 }
 
-/// Every entry point of the bake's programs.
-pub(super) const BAKE_ENTRY_POINTS: &[&str] =
-    &["bake_vertex", "bake_surface", "bake_colour", "bake_maps"];
-
 const MOMENT_TARGETS: &[TextureFormat] = &[TextureFormat::Rgba32Float, TextureFormat::Rgba32Float];
 
 impl BakeKind {

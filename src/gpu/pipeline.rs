@@ -189,7 +189,7 @@ pub(super) struct WeaveIr {
 impl WeaveIr {
     /// The effects the bake's entry points read (see [`crate::shader::specialise::overrides_read`]).
     pub(super) fn bake_reads(&self) -> Vec<String> {
-        crate::shader::specialise::overrides_read(&self.module, super::bake::BAKE_ENTRY_POINTS)
+        crate::shader::specialise::overrides_read(&self.module, &crate::shader::BAKE_ENTRY_POINTS)
     }
 
     /// `None` where naga refuses the text: wgpu's build of the same text says why.

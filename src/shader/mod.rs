@@ -47,6 +47,10 @@ pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 13] = [
     ("fs_textured", naga::ShaderStage::Fragment),
 ];
 
+/// The entry points of the bakes (the material maps, their moments, the prefilter's).
+pub const BAKE_ENTRY_POINTS: [&str; 4] =
+    ["bake_vertex", "bake_surface", "bake_colour", "bake_maps"];
+
 /// The entry point that checks the plain weave's analytic filter against the loaded pattern.
 pub const PLAIN_WEAVE_CHECK: &str = "check_plain_weave";
 

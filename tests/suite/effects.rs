@@ -383,7 +383,7 @@ fn the_prefilter_rebakes_for_an_effect_its_pattern_reads() {
     let shader = punos::shader::compile("shaders/weave.wgsl", &edited).unwrap();
     let module = naga::front::wgsl::parse_str(&shader.source).unwrap();
     let reads = |source: &naga::Module| {
-        punos::shader::specialise::overrides_read(source, &["bake_vertex", "bake_surface"])
+        punos::shader::specialise::overrides_read(source, &punos::shader::BAKE_ENTRY_POINTS)
     };
     assert!(reads(&module).contains(&"yarn_sheen".to_string()));
     let shipped = naga::front::wgsl::parse_str(&common::shared().shader.source).unwrap();
