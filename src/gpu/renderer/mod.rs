@@ -648,8 +648,6 @@ impl Renderer {
         self.timer.is_some()
     }
 
-    /// What a pass of the drawing shader's own entry points (the bake) builds its pipelines
-    /// and its own uniforms on.
     /// The values of `effects` that the bake's programs read, by override name: all a bake
     /// of the loaded pattern depends on among the effects.
     pub(super) fn bake_effects(&self, effects: &ParamValues) -> Result<BakeEffects, RenderError> {
@@ -687,6 +685,8 @@ impl Renderer {
         Ok(pipeline)
     }
 
+    /// What a pass of the drawing shader's own entry points (the bake) builds its pipelines
+    /// and its own uniforms on.
     pub(super) fn shader_parts(&self) -> Result<ShaderParts<'_>, RenderError> {
         let active = self.active.as_ref().ok_or(RenderError::NoShader)?;
         Ok(ShaderParts {
