@@ -23,7 +23,7 @@ struct Params {
     phase_mode: u32,
     // @ui label="Tangent frame" options=uv|reference|duff default=uv
     frame_mode: u32,
-    // @ui label="Supersample grid" options=2x2|3x3|4x4|5x5|6x6|7x7|8x8|16x16 default=4x4 effect=aa_mode:supersample
+    // @ui label="Supersample grid" options=2x2|3x3|4x4|5x5|6x6|7x7|8x8|16x16|32x32 default=4x4 effect=aa_mode:supersample
     ss_grid: u32,
     // @ui label="Per-thread variation" range=0..1 default=0.12 effect=thread_colors
     thread_variation: f32,

@@ -107,9 +107,9 @@ fn parallax_height(q: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> f32 {
     return weave_height(q);
 }
 
-// Samples per axis of the supersampling option (`ss_grid` indexes 2x2 .. 8x8, 16x16).
+// Samples per axis of the supersampling option (`ss_grid` indexes 2x2 .. 8x8, 16x16, 32x32).
 fn ss_grid_size() -> u32 {
-    return select(min(params.ss_grid, 6u) + 2u, 16u, params.ss_grid >= 7u);
+    return select(min(params.ss_grid, 6u) + 2u, select(16u, 32u, params.ss_grid >= 8u), params.ss_grid >= 7u);
 }
 
 // The k-th of the g x g supersampling offsets, row by row, across the pixel ([-0.5, 0.5)^2

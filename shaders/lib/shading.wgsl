@@ -105,15 +105,12 @@ struct Shaded {
     height: f32,
 }
 
-// A highlight under this (linear colour) is dropped: half an 8-bit step of sRGB where sRGB is
-// steepest (1 / (2 x 255 x 12.92), at black), so what is dropped moves no pixel by as much.
-const HIGHLIGHT_UNSEEN: f32 = 1.5e-4;
-
 // Below this (normal tilt across a piece)^2 x (sharpness of the lobes) one normal shades a
 // piece as well as its sigma points would (the second-order term is under an 8-bit step).
 const SPREAD_NEGLIGIBLE: f32 = 1e-3;
 
-// How sharply the shading bends with the normal: 1 for Lambert, plus the highlights' lobes.
+// How sharply the shading bends with the normal: the light's intensity times 1 for Lambert
+// (an albedo is at most 1), plus the highlights' lobes.
 fn shading_sharpness() -> f32 {
     var s = 1.0;
     if blinn_phong {
@@ -122,12 +119,74 @@ fn shading_sharpness() -> f32 {
     if yarn_sheen {
         s += params.aniso_strength * params.aniso_shininess;
     }
-    return s;
+    return max(frame.light.w, 1.0) * s;
+}
+
+// The Blinn-Phong lobe (n.h)^s at a pixel: h in the tangent frame, and the lobe's Laplace
+// approximation in slope space (a normal of slope m is normalize(m, 1)): a Gaussian around
+// h's slope with Hessian s h_z^2 (I - h_xy h_xy^T), stored as (xx, xy, yy).
+// `variance` is the lobe's width in slope^2 across h, 1 / (s h_z^2).
+struct Lobe {
+    h: vec3<f32>,
+    peak: vec2<f32>,
+    hessian: vec3<f32>,
+    variance: f32,
+}
+
+fn lobe_of(h: vec3<f32>) -> Lobe {
+    // A half vector at or below the tangent plane lights nothing the lobe's width could
+    // reach; its Gaussian is kept finite.
+    let hz = max(h.z, 0.05);
+    let k = params.shininess * hz * hz;
+    let hessian = k * vec3<f32>(1.0 - h.x * h.x, -h.x * h.y, 1.0 - h.y * h.y);
+    return Lobe(h, h.xy / hz, hessian, 1.0 / k);
+}
+
+// The part of a spread (slope variance `spread_var` per axis) that each of K x K sigma points
+// keeps to widen its own highlight: the nodes are drawn in by sqrt(1 - r), so that theirs and
+// the lobes' add up to the spread. A lobe narrower than the gaps between the nodes (variance
+// about c x the spread's) falls between them otherwise, and the filtered highlight is lost;
+// a lobe as wide as the gaps needs none of it. Against brute force in tests/suite/filter.rs.
+fn lobe_residual(count: u32, spread_var: f32, lobe: Lobe) -> f32 {
+    let c = select(select(0.0, 0.3, count == 2u), 0.15, count >= 3u);
+    let gaps = c * spread_var;
+    return c * gaps / max(gaps + lobe.variance, 1e-30);
+}
+
+// The lobe of the normals around slope m whose slopes spread with covariance r (xx, xy, yy):
+// the lobe's Gaussian convolved with the spread's, times the exact lobe's departure from its
+// Gaussian at m. That departure is kept whole where r is 0 (the lobe is then (n.h)^s
+// exactly) and only where it dims as r grows: the exact lobe's tails are heavier than its
+// Gaussian's, and a spread wide against the lobe would carry them across the whole
+// distribution.
+fn lobe_widened(lobe: Lobe, m: vec2<f32>, r: vec3<f32>) -> f32 {
+    let s = lobe.hessian;
+    let d = m - lobe.peak;
+    // The Gaussians' convolution: its height q = det(I + S R)^-1/2 and its Hessian
+    // (S^-1 + R)^-1, the adjugate of M = S^-1 + R over det M.
+    let sr_trace = s.x * r.x + 2.0 * s.y * r.y + s.z * r.z;
+    let det_s = max(s.x * s.z - s.y * s.y, 0.0);
+    let det_r = max(r.x * r.z - r.y * r.y, 0.0);
+    let widening = 1.0 + sr_trace + det_s * det_r;
+    let q = inverseSqrt(widening);
+    let m_xx = s.z / max(det_s, 1e-30) + r.x;
+    let m_xy = -s.y / max(det_s, 1e-30) + r.y;
+    let m_yy = s.x / max(det_s, 1e-30) + r.z;
+    let det_m = max(m_xx * m_yy - m_xy * m_xy, 1e-30);
+    let dwd = (m_yy * d.x * d.x - 2.0 * m_xy * d.x * d.y + m_xx * d.y * d.y) / det_m;
+    let dsd = s.x * d.x * d.x + 2.0 * s.y * d.x * d.y + s.z * d.y * d.y;
+    let nh = (dot(m, lobe.h.xy) + lobe.h.z) * inverseSqrt(1.0 + dot(m, m));
+    let departure = params.shininess * log(max(nh, 1e-30)) + 0.5 * dsd;
+    let q2 = q * q;
+    let kept = min(departure, q2 * q2 * departure);
+    return q * exp(min(kept - 0.5 * dwd, 0.0));
 }
 
 // The normals of a gradient g with spread L (both per unit of surface length), lit with
 // material m and averaged: `count` x `count` sigma points g + L (z_i, z_j) (see
-// `sigma_normal`), or g alone where the spread is negligible.
+// `sigma_normal`), or g alone where the spread is negligible. The highlight is lit at the
+// same points drawn in, each with its lobe widened by what is left of the spread
+// (`lobe_residual`).
 fn shade_spread(
     tbn: mat3x3<f32>,
     g: vec2<f32>,
@@ -148,21 +207,26 @@ fn shade_spread(
     let total = per_axis * per_axis;
     var terms = vec3<f32>(0.0);
     var normals = vec3<f32>(0.0);
-    var nh_max = 0.0;
+    // The slopes' covariance k^2 L L^T, and the part of it left to each lobe.
+    let kl = params.bump * spread;
+    let cov = vec3<f32>(
+        dot(vec2<f32>(kl[0].x, kl[1].x), vec2<f32>(kl[0].x, kl[1].x)),
+        dot(vec2<f32>(kl[0].x, kl[1].x), vec2<f32>(kl[0].y, kl[1].y)),
+        dot(vec2<f32>(kl[0].y, kl[1].y), vec2<f32>(kl[0].y, kl[1].y)),
+    );
+    let lobe = lobe_of(light.h);
+    let residual = lobe_residual(per_axis, 0.5 * (cov.x + cov.z), lobe);
+    let drawn_in = sqrt(1.0 - residual);
+    let r = residual * cov;
     for (var i = 0u; i < total; i++) {
         let nb = sigma_normal(g, spread, per_axis, i);
         terms += light_terms(nb, light, m.yarn, false);
         normals += nb;
-        nh_max = max(nh_max, dot(nb, light.h));
-    }
-    // The highlight's lobes, where one of the normals sees it: where none does, each lobe,
-    // and so their mean, adds less than HIGHLIGHT_UNSEEN to the colour. A loop bound, so a
-    // group of pixels none of which sees the highlight takes one masked pass, not `total`.
-    let seen = params.specular * pow(nh_max, params.shininess) * light.lit > HIGHLIGHT_UNSEEN;
-    let lobes = select(0u, total, blinn_phong && seen);
-    for (var i = 0u; i < lobes; i++) {
-        let nb = sigma_normal(g, spread, per_axis, i);
-        terms.y += pow(max(dot(nb, light.h), 0.0), params.shininess);
+        if blinn_phong {
+            let z = vec2<f32>(chebyshev_node(i % per_axis, per_axis), chebyshev_node(i / per_axis, per_axis));
+            let slope = -params.bump * (g + drawn_in * (spread * z));
+            terms.y += lobe_widened(lobe, slope, r);
+        }
     }
     let w = 1.0 / f32(total);
     return Shaded(shade(terms * w, m, light), tbn * (normals * w), m.height);

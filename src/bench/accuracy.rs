@@ -6,7 +6,7 @@ use crate::measure::error::compare_images;
 use crate::measure::timing::{measure_frames, TimingStats};
 use crate::measure::{median, MeasureError};
 use crate::mesh::MeshKind;
-use crate::scene::{OrbitCamera, Scene};
+use crate::scene::{Light, OrbitCamera, Scene};
 use crate::shader::{ParamError, ParamLayout, ParamValue};
 
 // The benchmark's vocabulary, defined with the measurements the app shares.
@@ -131,12 +131,17 @@ pub struct BenchScene {
     pub name: &'static str,
     pub description: &'static str,
     pub scene: Scene,
+    /// What the scene's errors are measured against.
+    pub reference: Setting,
+    /// Settings measured on this scene only, after the common ones.
+    pub extra: Vec<Setting>,
 }
 
 /// The benchmark scenes: a dense weave at a distance, a weave at a grazing angle (where
 /// aliasing is worst), each seen turned 20 degrees (the default camera yaw) and 45 degrees
 /// against the weave's axes, a plane covering every pixel (where shading cost dominates the
-/// frame) and the default sphere (curved, mostly resolved).
+/// frame), the default sphere (curved, mostly resolved) and a glinting plane (a sharp highlight
+/// on a minified weave, where 16x16 supersampling itself aliases: its reference is 32x32).
 pub fn scenes(layout: &ParamLayout) -> Result<Vec<BenchScene>, ParamError> {
     // A plane seen from (yaw, pitch, distance), with overall scale s_o.
     let plane = |yaw: f32, pitch: f32, distance: f32, so: f64| -> Result<Scene, ParamError> {
@@ -154,6 +159,8 @@ pub fn scenes(layout: &ParamLayout) -> Result<Vec<BenchScene>, ParamError> {
         name,
         description,
         scene,
+        reference: reference_setting(),
+        extra: Vec::new(),
     };
     let default_yaw = OrbitCamera::default().yaw;
     Ok(vec![
@@ -187,7 +194,45 @@ pub fn scenes(layout: &ParamLayout) -> Result<Vec<BenchScene>, ParamError> {
             "sphere, default weave (s_o = 40)",
             Scene::new(MeshKind::Sphere),
         ),
+        specular(layout)?,
     ])
+}
+
+/// The glinting plane: a fine, nearly flat weave (s_o = 300, bump 0.002: slopes up to about
+/// 0.2, where the lobe is 0.06 wide) seen from 2.2 units and lit from the mirror direction,
+/// shininess 256 and specular 1, so that the highlight a pixel holds comes from the few
+/// normals of its threads that face the half vector.
+fn specular(layout: &ParamLayout) -> Result<BenchScene, ParamError> {
+    let mut scene = Scene::new(MeshKind::Plane);
+    scene.camera = OrbitCamera {
+        yaw: 20.0,
+        pitch: 40.0,
+        distance: 2.2,
+        ..Default::default()
+    };
+    scene.light = Light {
+        azimuth: 200.0,
+        elevation: 40.0,
+        intensity: 1.0,
+    };
+    for (name, value) in [
+        ("so", 300.0),
+        ("bump", 0.002),
+        ("shininess", 256.0),
+        ("specular", 1.0),
+    ] {
+        scene.set_param(layout, name, &ParamValue::Number(value))?;
+    }
+    let mut reference = supersample("32x32");
+    reference.name = "reference".into();
+    Ok(BenchScene {
+        name: "specular",
+        description: "plane, s_o = 300, bump 0.002, seen from 2.2 units, lit from the mirror \
+                      direction, shininess 256, specular 1; the reference is 32x32 supersampling",
+        scene,
+        reference,
+        extra: vec![supersample("16x16")],
+    })
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -381,10 +426,11 @@ pub fn run(
     let own_draw = renderer.path_draw();
     let mut rows = Vec::new();
     for bench in &chosen {
-        let reference_scene = reference_setting().apply(&bench.scene, &layout)?;
+        let reference_scene = bench.reference.apply(&bench.scene, &layout)?;
         let reference = renderer.render_image(&reference_scene, w, h)?;
-        let mut list = vec![reference_setting()];
+        let mut list = vec![bench.reference.clone()];
         list.extend(settings(options.quick));
+        list.extend(bench.extra.iter().cloned());
         let mut measured = Vec::new();
         for setting in &list {
             let scene = setting.apply(&bench.scene, &layout)?;

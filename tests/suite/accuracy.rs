@@ -27,7 +27,10 @@ fn quick_benchmark_is_sane() {
         // Reference against itself: exactly zero; every other setting measured.
         assert_eq!(rows[0].setting, "reference");
         assert_eq!((rows[0].error.dssim, rows[0].error.rmse), (0.0, 0.0));
-        assert_eq!(rows.len(), accuracy::settings(true).len() + 1);
+        assert_eq!(
+            rows.len(),
+            accuracy::settings(true).len() + 1 + bench.extra.len()
+        );
         assert!(rows
             .iter()
             .all(|r| r.timing.best_ms() > 0.0 && r.bad_pixels == 0));
@@ -72,8 +75,9 @@ fn error_against_reference_is_zero_for_the_reference_only() {
 }
 
 /// Band-limiting and the general filter against 4x4 supersampling at the benchmark's size on
-/// every benchmark scene: band-limiting's RMSE is no larger, nor its 1 - SSIM but on the
-/// sphere, where it stays within 2x (docs/ACCURACY.md: the figures of a full run). A model
+/// every benchmark scene, each against its own reference: band-limiting's RMSE is no larger,
+/// nor its 1 - SSIM but on the sphere, where it stays within 2x, and on the glinting plane,
+/// where it misses (docs/ACCURACY.md: the figures of a full run). A model
 /// that lost the jump's cut, the exact harmonics or the warp's first harmonic fails here; so
 /// does a prefilter whose bake, mip chain or taps went wrong.
 #[test]
@@ -88,7 +92,7 @@ fn the_filters_reach_four_by_four_supersampling() {
             let scene = s.apply(&bench.scene, layout).unwrap();
             r.render_image(&scene, w, h).unwrap()
         };
-        let reference = render(&accuracy::reference_setting(), &mut r);
+        let reference = render(&bench.reference, &mut r);
         let compare = |image| punos::measure::error::compare_images(&image, &reference).unwrap();
         let band = compare(render(setting("analytic/bandlimit"), &mut r));
         let four = compare(render(setting("ss4x4"), &mut r));
@@ -98,19 +102,31 @@ fn the_filters_reach_four_by_four_supersampling() {
             "{}: band-limited {band:?}, prefiltered {pre:?}, 4x4 {four:?}, point {point:?}",
             bench.name
         );
-        let ssim_bound = if bench.name == "sphere" { 2.0 } else { 1.0 };
+        // On the glinting plane band-limiting misses, measured: RMSE 0.0187 vs 0.0073, 1 - SSIM
+        // 0.118 vs 0.018. Where its footprints are half a period to one, just past the switch
+        // to the wide filter, one Gaussian of slopes fills the gap between the two sides of a
+        // jump line and the highlight comes out up to 2.2x too bright
+        // (`filter::the_band_limited_highlight_over_partial_and_whole_footprints`).
+        let (rmse_bound, ssim_bound) = match bench.name {
+            "sphere" => (1.0, 2.0),
+            "specular" => (2.8, 7.0),
+            _ => (1.0, 1.0),
+        };
         assert!(
-            band.rmse <= four.rmse && band.dssim <= ssim_bound * four.dssim,
+            band.rmse <= rmse_bound * four.rmse && band.dssim <= ssim_bound * four.dssim,
             "{}: band-limited {band:?}, 4x4 {four:?}",
             bench.name
         );
         // The general filter, measured (docs/ACCURACY.md): 4x4's RMSE on every scene but
         // `fill` (0.0047 vs 0.0034), 4x4's 1 - SSIM on the grazing planes and within 1.1x on
         // the sphere; on `dense` (0.110 vs 0.083), `dense-45` (0.152 vs 0.050) and `fill`
-        // (0.00046 vs 0.00023) it keeps less of the structure SSIM weighs. Point sampling's
+        // (0.00046 vs 0.00023) it keeps less of the structure SSIM weighs; on `specular` its
+        // highlight is too bright where pixels hold under two repeats (RMSE 0.0105 vs 0.0073,
+        // 1 - SSIM 0.0215 vs 0.0182). Point sampling's
         // error is 8 to 16 times larger in RMSE.
         let (rmse_bound, ssim_bound) = match bench.name {
             "fill" => (1.6, 2.5),
+            "specular" => (1.6, 1.3),
             "dense" => (1.0, 1.6),
             "dense-45" => (1.0, 3.6),
             "sphere" => (1.0, 1.3),

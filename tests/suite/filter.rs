@@ -257,73 +257,225 @@ fn the_separable_filter_fails_on_turned_footprints() {
     }
 }
 
-/// Lambert and a Blinn-Phong highlight (shininess 48, viewer along the normal) of the
-/// bumped normal of gradient g, light `theta` off the normal.
-fn shade(g: [f64; 2], theta: f64) -> (f64, f64) {
-    let n = weave::bump_normal(g, 1.0);
-    let l = [theta.sin(), 0.0, theta.cos()];
-    let h = weave::safe_normalize([l[0], l[1], l[2] + 1.0], n);
-    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-    (dot(n, l).max(0.0), dot(n, h).max(0.0).powf(48.0))
+fn dot3(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
-/// The shading of a fully averaged weave (gradient components independent, each an arcsine
-/// distribution of amplitude `slope`) by the K x K sigma-point rule, and by brute force over
-/// the phases.
-fn sigma_rule_errors(slope: f64, theta: f64, k: usize) -> (f64, f64) {
-    let z: Vec<f64> = (0..k)
+/// A light and a viewer, each `theta` off the normal; the viewer turned `phi` about it.
+fn light_and_half(light: f64, view: f64, phi: f64) -> ([f64; 3], [f64; 3]) {
+    let l = [light.sin(), 0.0, light.cos()];
+    let v = [-view.sin() * phi.cos(), -view.sin() * phi.sin(), view.cos()];
+    let h = weave::safe_normalize([l[0] + v[0], l[1] + v[1], l[2] + v[2]], [0.0, 0.0, 1.0]);
+    (l, h)
+}
+
+/// Lambert and the Blinn-Phong lobe (n.h)^s of the normal of slope m (n = normalize(m, 1)).
+fn shade(m: [f64; 2], l: [f64; 3], h: [f64; 3], s: f64) -> (f64, f64) {
+    let n = weave::safe_normalize([m[0], m[1], 1.0], [0.0, 0.0, 1.0]);
+    (dot3(n, l).max(0.0), dot3(n, h).max(0.0).powf(s))
+}
+
+/// The shader's widened lobe (`lobe_widened`, shaders/lib/shading.wgsl) in f64: the lobe of
+/// the normals around slope m whose slopes spread with covariance r.
+fn lobe_widened(h: [f64; 3], s: f64, m: [f64; 2], r: [f64; 3]) -> f64 {
+    let hz = h[2].max(0.05);
+    let k = s * hz * hz;
+    let sh = [
+        k * (1.0 - h[0] * h[0]),
+        -k * h[0] * h[1],
+        k * (1.0 - h[1] * h[1]),
+    ];
+    let d = [m[0] - h[0] / hz, m[1] - h[1] / hz];
+    let det_s = sh[0] * sh[2] - sh[1] * sh[1];
+    let det_r = (r[0] * r[2] - r[1] * r[1]).max(0.0);
+    let q = 1.0 / (1.0 + sh[0] * r[0] + 2.0 * sh[1] * r[1] + sh[2] * r[2] + det_s * det_r).sqrt();
+    let mm = [
+        sh[2] / det_s + r[0],
+        -sh[1] / det_s + r[1],
+        sh[0] / det_s + r[2],
+    ];
+    let det_m = mm[0] * mm[2] - mm[1] * mm[1];
+    let dwd = (mm[2] * d[0] * d[0] - 2.0 * mm[1] * d[0] * d[1] + mm[0] * d[1] * d[1]) / det_m;
+    let dsd = sh[0] * d[0] * d[0] + 2.0 * sh[1] * d[0] * d[1] + sh[2] * d[1] * d[1];
+    let nh = (m[0] * h[0] + m[1] * h[1] + h[2]) / (1.0 + m[0] * m[0] + m[1] * m[1]).sqrt();
+    let departure = s * nh.max(1e-30).ln() + 0.5 * dsd;
+    let kept = departure.min(q.powi(4) * departure);
+    q * (kept - 0.5 * dwd).min(0.0).exp()
+}
+
+/// Lambert over the phases of a fully averaged weave: slope (a cos u, a cos v), u and v in
+/// [0, pi] by symmetry, on a midpoint grid (the integrand is smooth but for the clamp's kink).
+fn lambert_truth(a: f64, l: [f64; 3]) -> f64 {
+    let n = 120;
+    let mut sum = 0.0;
+    for i in 0..n {
+        for j in 0..n {
+            let (u, v) = (
+                (i as f64 + 0.5) * std::f64::consts::PI / n as f64,
+                (j as f64 + 0.5) * std::f64::consts::PI / n as f64,
+            );
+            sum += shade([a * u.cos(), a * v.cos()], l, l, 1.0).0;
+        }
+    }
+    sum / (n * n) as f64
+}
+
+/// The highlight over the same phases, integrated where it is not negligible: along each
+/// axis the phases whose slope lies within `reach` of the half vector's, on a grid of 128
+/// points over that window (the lobe, at least 0.044 wide in slope at shininess 512, spans
+/// many of them); elsewhere (n.h)^s is under 1e-12 of its peak.
+fn highlight_truth(a: f64, h: [f64; 3], s: f64) -> f64 {
+    let hz = h[2];
+    // (n.h)^s <= exp(-s x^2 / 2 ...) beyond: cos^s of the angle, the angle at least the slope
+    // distance times hz^2.
+    let reach = (2.0 * 28.0 / s).sqrt() / (hz * hz) + 0.05;
+    let window = |c: f64| {
+        let lo = ((c + reach) / a).clamp(-1.0, 1.0).acos();
+        let hi = ((c - reach) / a).clamp(-1.0, 1.0).acos();
+        (lo, hi)
+    };
+    let (wx, wy) = (window(h[0] / hz), window(h[1] / hz));
+    let n = 128;
+    let mut sum = 0.0;
+    for i in 0..n {
+        let u = wx.0 + (i as f64 + 0.5) * (wx.1 - wx.0) / n as f64;
+        for j in 0..n {
+            let v = wy.0 + (j as f64 + 0.5) * (wy.1 - wy.0) / n as f64;
+            sum += shade([a * u.cos(), a * v.cos()], h, h, s).1;
+        }
+    }
+    sum * (wx.1 - wx.0) * (wy.1 - wy.0) / (std::f64::consts::PI.powi(2) * (n * n) as f64)
+}
+
+/// `lobe_residual` in shaders/lib/shading.wgsl: the part of a spread of variance `var` (per
+/// axis) left to each lobe.
+fn lobe_residual(k: usize, var: f64, h: [f64; 3], s: f64) -> f64 {
+    let c = if k == 2 { 0.3 } else { 0.15 };
+    let gaps = c * var;
+    let lobe = 1.0 / (s * h[2].max(0.05).powi(2));
+    c * gaps / (gaps + lobe)
+}
+
+/// The K-point Gauss-Chebyshev nodes of the shader's sigma points (`chebyshev_node`).
+fn nodes(k: usize) -> Vec<f64> {
+    (0..k)
         .map(|j| 2f64.sqrt() * ((2 * j + 1) as f64 * std::f64::consts::PI / (2 * k) as f64).cos())
-        .collect();
-    let s = slope / 2f64.sqrt();
-    let (mut rule_d, mut rule_s) = (0.0, 0.0);
+        .collect()
+}
+
+/// The K x K sigma-point rule for a fully averaged weave (slope components independent, each
+/// an arcsine distribution of amplitude `slope`): (Lambert, the highlight with the shader's
+/// widened lobes, the highlight with the lobe at each sigma point as it is).
+fn sigma_rule(slope: f64, (l, h): ([f64; 3], [f64; 3]), s: f64, k: usize) -> [f64; 3] {
+    let z = nodes(k);
+    let sd = slope / 2f64.sqrt();
+    let residual = lobe_residual(k, sd * sd, h, s);
+    let drawn_in = (1.0 - residual).sqrt();
+    let r = [residual * sd * sd, 0.0, residual * sd * sd];
+    let mut rule = [0.0; 3];
+    let w = 1.0 / (k * k) as f64;
     for zi in &z {
         for zj in &z {
-            let (d, sp) = shade([s * zi, s * zj], theta);
-            rule_d += d / (k * k) as f64;
-            rule_s += sp / (k * k) as f64;
+            let (d, sp) = shade([sd * zi, sd * zj], l, h, s);
+            rule[0] += d * w;
+            rule[1] += lobe_widened(h, s, [sd * drawn_in * zi, sd * drawn_in * zj], r) * w;
+            rule[2] += sp * w;
         }
     }
-    let m = 600;
-    let (mut ref_d, mut ref_s) = (0.0, 0.0);
-    for i in 0..m {
-        for j in 0..m {
-            let (u, v) = ((i as f64 + 0.5) / m as f64, (j as f64 + 0.5) / m as f64);
-            let g = [slope * (TAU * u).cos(), slope * (TAU * v).cos()];
-            let (d, sp) = shade(g, theta);
-            ref_d += d / (m * m) as f64;
-            ref_s += sp / (m * m) as f64;
+    rule
+}
+
+/// The errors of the K x K rule at one (slope, shininess), over lights 0-70 degrees off the
+/// normal and viewers 0-60 degrees (two azimuths).
+#[derive(Debug, Default)]
+struct RuleErrors {
+    /// The worst relative Lambert error.
+    lambert: f64,
+    /// The worst highlight error, relative to the largest true highlight of those views;
+    /// with widened lobes, and with the lobes as they are.
+    highlight: f64,
+    unwidened: f64,
+    /// The rule's highlight summed over the views, against the truth's.
+    energy: f64,
+}
+
+fn rule_errors(slope: f64, s: f64) -> [RuleErrors; 2] {
+    let mut rows = Vec::new();
+    for light in [0.0, 23.0, 45.0, 70.0] {
+        for view in [0.0, 30.0, 60.0] {
+            for phi in [0.0, 0.6] {
+                let lh = light_and_half(f64::to_radians(light), f64::to_radians(view), phi);
+                let truth = [lambert_truth(slope, lh.0), highlight_truth(slope, lh.1, s)];
+                rows.push((truth, [2, 4].map(|k| sigma_rule(slope, lh, s, k))));
+            }
         }
     }
-    ((rule_d - ref_d) / ref_d.max(1e-3), rule_s - ref_s)
+    let peak = rows.iter().map(|r| r.0[1]).fold(0.0, f64::max);
+    let truth_sum: f64 = rows.iter().map(|r| r.0[1]).sum();
+    [0, 1].map(|i| {
+        let mut e = RuleErrors::default();
+        for (truth, rules) in &rows {
+            let rule = rules[i];
+            e.lambert = e
+                .lambert
+                .max(((rule[0] - truth[0]) / truth[0].max(1e-3)).abs());
+            e.highlight = e.highlight.max((rule[1] - truth[1]).abs() / peak);
+            e.unwidened = e.unwidened.max((rule[2] - truth[1]).abs() / peak);
+            e.energy += rule[1] / truth_sum;
+        }
+        e
+    })
 }
 
 #[test]
 fn sigma_point_rule_against_supersampled_shading() {
-    // Slopes k |grad h| from gentle to the default weave's (40/3) and lights 0-70 degrees off
-    // the normal: relative Lambert error and absolute highlight error of the rule.
-    let mut worst = [0.0f64; 3];
+    // Slopes k |grad h| from gentle to the default weave's (40/3), shininess 8 to 512, the
+    // rule at 2 x 2 and 4 x 4 points.
+    let mut worst_lambert = [0.0f64; 2];
+    let (mut sharp, mut broad) = (0.0f64, 0.0f64);
+    let (mut energy_low, mut energy_high) = (f64::MAX, 0.0f64);
+    let mut unwidened = f64::MAX;
     for slope in [0.3, 1.0, 3.0, 40.0 / 3.0] {
-        for degrees in [0.0, 23.0, 45.0, 70.0] {
-            let theta = f64::to_radians(degrees);
-            let row: Vec<(f64, f64)> = [2, 3, 4]
-                .iter()
-                .map(|&k| sigma_rule_errors(slope, theta, k))
-                .collect();
-            eprintln!(
-                "slope {slope:5.2}, light {degrees:2} deg: Lambert {:+.3} / {:+.3} / {:+.3}, highlight {:+.4} / {:+.4} / {:+.4} (2x2 / 3x3 / 4x4)",
-                row[0].0, row[1].0, row[2].0, row[0].1, row[1].1, row[2].1
-            );
-            for (w, r) in worst.iter_mut().zip(&row) {
-                *w = w.max(r.0.abs());
+        for s in [8.0, 48.0, 128.0, 512.0] {
+            for (i, e) in rule_errors(slope, s).iter().enumerate() {
+                eprintln!(
+                    "slope {slope:5.2}, shininess {s:3}, {k}x{k}: Lambert {:.3}, highlight \
+                     {:.3} of the peak, energy {:.3} (lobes as they are: {:.3})",
+                    e.lambert,
+                    e.highlight,
+                    e.energy,
+                    e.unwidened,
+                    k = 2 * (i + 1),
+                );
+                worst_lambert[i] = worst_lambert[i].max(e.lambert);
+                if s >= 48.0 {
+                    sharp = sharp.max(e.highlight);
+                    energy_low = energy_low.min(e.energy);
+                    energy_high = energy_high.max(e.energy);
+                } else {
+                    broad = broad.max(e.highlight);
+                }
+                if slope >= 3.0 && s >= 48.0 {
+                    unwidened = unwidened.min(e.unwidened);
+                }
             }
         }
     }
-    eprintln!("worst relative Lambert error: {worst:?}");
-    // Measured: 2x2 0.19, 3x3 0.90 (its flat centre node), 4x4 0.073.
-    assert!(
-        worst[2] < 0.1 && worst[0] < 0.25 && worst[2] < 0.5 * worst[0],
-        "{worst:?}"
+    eprintln!(
+        "worst: Lambert {worst_lambert:.3?} (2x2, 4x4); highlight {sharp:.3} of the peak at \
+         shininess 48-512 (energy {energy_low:.3}..{energy_high:.3}), {broad:.3} at 8; lobes as \
+         they are at slopes 3 and more: at least {unwidened:.3}"
     );
+    // Measured: Lambert 2x2 0.19, 4x4 0.073; the highlight within 0.45 of the peak (energy
+    // 0.62-1.24) at shininess 48 and more, 0.73 at 8 (Blinn-Phong's lobe is no Gaussian
+    // there); each lobe as it is loses the highlight whole at slopes of 3 and more.
+    assert!(
+        worst_lambert[1] < 0.1 && worst_lambert[0] < 0.25,
+        "{worst_lambert:?}"
+    );
+    assert!(sharp < 0.5 && broad < 0.8, "{sharp} {broad}");
+    assert!((0.6..1.3).contains(&energy_low) && energy_high < 1.3);
+    assert!(unwidened > 0.99, "{unwidened}");
 }
 
 /// The moments of the pixel square clipped by a half-plane against the region integrated
@@ -548,4 +700,139 @@ fn the_cut_and_the_wide_filter_at_the_switch() {
         step.0, step.1
     );
     assert!(step.0 <= 0.027 && step.1 <= 0.08, "{step:?}");
+}
+
+/// The K x K rule (the shader's `shade_spread`: widened lobes) for the highlight of a filtered
+/// pattern, its slopes scaled by k.
+fn filtered_highlight(pat: &weave::Pattern, k: f64, h: [f64; 3], s: f64, count: usize) -> f64 {
+    let m0 = [-k * pat.gradient[0], -k * pat.gradient[1]];
+    let l = pat.spread.map(|c| c.map(|v| k * v));
+    let cov = [
+        l[0][0] * l[0][0] + l[1][0] * l[1][0],
+        l[0][0] * l[0][1] + l[1][0] * l[1][1],
+        l[0][1] * l[0][1] + l[1][1] * l[1][1],
+    ];
+    let residual = lobe_residual(count, 0.5 * (cov[0] + cov[2]), h, s);
+    let drawn_in = (1.0 - residual).sqrt();
+    let r = cov.map(|c| residual * c);
+    let z = nodes(count);
+    let mut sum = 0.0;
+    for zi in &z {
+        for zj in &z {
+            let d = [l[0][0] * zi + l[1][0] * zj, l[0][1] * zi + l[1][1] * zj];
+            let m = [m0[0] - drawn_in * d[0], m0[1] - drawn_in * d[1]];
+            sum += lobe_widened(h, s, m, r);
+        }
+    }
+    sum / (count * count) as f64
+}
+
+/// The band-limited highlight as the renderer lights it: a wide footprint filtered whole at
+/// 4 x 4 sigma points; a narrow one cut at the jump, each piece lit apart (the smaller at
+/// 2 x 2) and weighed by its share.
+fn band_limited_highlight(x: f64, y: f64, f: &Footprint, k: f64, h: [f64; 3], s: f64) -> f64 {
+    if weave::is_wide(&P, f) {
+        return filtered_highlight(
+            &weave::pattern_filtered(x, y, &P, f, DEFAULT_HARMONICS),
+            k,
+            h,
+            s,
+            4,
+        );
+    }
+    let pieces = weave::footprint_pieces(x, y, &P, f);
+    let largest = pieces.iter().map(|p| p.weight).fold(0.0, f64::max);
+    pieces
+        .iter()
+        .map(|piece| {
+            let count = if piece.weight < largest { 2 } else { 4 };
+            piece.weight
+                * filtered_highlight(&weave::piece_pattern(x, y, &P, piece), k, h, s, count)
+        })
+        .sum()
+}
+
+/// The highlight over the footprint by brute force: the exact gradient at 160 x 160 points.
+fn highlight_over(x: f64, y: f64, f: &Footprint, k: f64, h: [f64; 3], s: f64) -> f64 {
+    let n = 160;
+    let mut sum = 0.0;
+    for u in 0..n {
+        for v in 0..n {
+            let (su, sv) = (
+                (u as f64 + 0.5) / n as f64 - 0.5,
+                (v as f64 + 0.5) / n as f64 - 0.5,
+            );
+            let (px, py) = (
+                x + su * f.dx[0] + sv * f.dy[0],
+                y + su * f.dx[1] + sv * f.dy[1],
+            );
+            let g = weave::weave_gradient(px, py, &P);
+            sum += shade([-k * g[0], -k * g[1]], h, h, s).1;
+        }
+    }
+    sum / (n * n) as f64
+}
+
+#[test]
+fn the_band_limited_highlight_over_partial_and_whole_footprints() {
+    let amp = P.da_dx() / (2.0 + P.r);
+    let s = 256.0;
+    let (_, tilted) = light_and_half(f64::to_radians(30.0), 0.0, 0.0);
+    let mut report = Vec::new();
+    for a in [0.3, 1.0] {
+        for (hn, h) in [("mirror", [0.0, 0.0, 1.0]), ("15 degrees", tilted)] {
+            for size in [0.05, 0.15, 0.3, 0.5, 0.75, 1.0, 2.0] {
+                let f = turned(20.0, size, 0.8 * size);
+                let (mut truth, mut rule, mut worst) = (0.0, 0.0, 0.0f64);
+                let points: Vec<(f64, f64)> = (0..8)
+                    .map(|i| (0.0123 + 0.0371 * i as f64, 0.0457 - 0.0291 * i as f64))
+                    .collect();
+                let rows: Vec<(f64, f64)> = points
+                    .iter()
+                    .map(|&(x, y)| {
+                        (
+                            highlight_over(x, y, &f, a / amp, h, s),
+                            band_limited_highlight(x, y, &f, a / amp, h, s),
+                        )
+                    })
+                    .collect();
+                for (t, r) in &rows {
+                    truth += t / rows.len() as f64;
+                    rule += r / rows.len() as f64;
+                }
+                for (t, r) in &rows {
+                    worst = worst.max((r - t).abs() / truth);
+                }
+                let line = format!(
+                    "slope {a}, h {hn}, {size} periods ({}): mean {:.4} vs {:.4} ({:.2}x), worst {:.2} of the mean",
+                    if weave::is_wide(&P, &f) { "wide" } else { "cut" },
+                    rule,
+                    truth,
+                    rule / truth,
+                    worst
+                );
+                eprintln!("{line}");
+                report.push((size, rule / truth, worst, line));
+            }
+        }
+    }
+    // Measured (slopes 0.3 and 1, shininess 256, h on the normal and 15 degrees off it):
+    // - whole footprints of 0.75 periods and more: the mean 0.78-1.23x the truth, a point
+    //   within 0.6 of the mean;
+    // - cut footprints (0.05-0.3 periods): 0.56-1.28x, a point within 2.3 of the mean: each
+    //   piece's Gaussian is lit at few sigma points;
+    // - half a period, the wide filter next to the switch: up to 2.2x. The footprint holds
+    //   both sides of a jump line, whose slopes form two clusters; one Gaussian over both
+    //   fills the gap between them, where the half vector may lie.
+    for (size, ratio, worst, line) in &report {
+        let (low, high, spread) = match *size {
+            s if s >= 0.75 => (0.75, 1.3, 0.6),
+            s if s >= 0.5 => (0.85, 2.4, 2.5),
+            _ => (0.5, 1.35, 2.5),
+        };
+        assert!(
+            *ratio >= low && *ratio <= high && *worst <= spread,
+            "{line}"
+        );
+    }
 }
