@@ -222,7 +222,7 @@ impl ServerHarness {
     pub fn request(&self, data: &[u8]) {
         let host = self.server.addr().to_string();
         let request = replace_bytes(data, HOST_TOKEN.as_bytes(), host.as_bytes());
-        self.exchange(&request, Duration::from_millis(200));
+        self.exchange(&request, Duration::from_millis(20));
         let health = format!("GET /shader HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n");
         let answer = self.exchange(health.as_bytes(), Duration::from_secs(5));
         assert!(

@@ -3,7 +3,7 @@
 //! wgpu.
 
 use crate::gpu::preview::{self, PreviewScale};
-use crate::gpu::{PathDraw, RenderError, Renderer, SrgbEncode, Target};
+use crate::gpu::{DrawnWith, PathDraw, RenderError, Renderer, SrgbEncode, Target};
 use crate::scene::Scene;
 use eframe::egui_wgpu;
 // web_time: std::time::Instant panics in the browser; on native it is std's.
@@ -24,6 +24,8 @@ pub struct Viewport {
     /// Where the scene is drawn when the device cannot view the texture as sRGB (WebGL2).
     srgb: Option<SrgbEncode>,
     drawn: Option<Drawn>,
+    /// The last frame drawn while a check or a bake ran, and what it was drawn with.
+    waiting: Option<(Drawn, DrawnWith)>,
     /// How many times the scene was drawn (render on demand: this stays put while idle).
     pub draws: u64,
     /// CPU time of the last draw (uniform upload, encode and submit).
@@ -62,6 +64,7 @@ impl Viewport {
             texture: None,
             srgb: None,
             drawn: None,
+            waiting: None,
             draws: 0,
             last_cpu: None,
             last_gpu_ms: None,
@@ -123,6 +126,15 @@ impl Viewport {
         if let (Some((_, id)), true) = (&self.texture, self.drawn.as_ref() == Some(&want)) {
             return Ok(*id);
         }
+        // While a check or a bake runs, the frame stands until what it is drawn with changes
+        // (the check's answer, the bake's maps): advance them, and draw only then. A software
+        // adapter would otherwise shade the whole supersampled frame again at every step of
+        // the bake.
+        if let (Some((_, id)), Some((scene_drawn, with))) = (&self.texture, &self.waiting) {
+            if *scene_drawn == want && self.renderer.drawn_with(scene)? == *with {
+                return Ok(*id);
+            }
+        }
         let resized = self
             .texture
             .as_ref()
@@ -173,8 +185,13 @@ impl Viewport {
         self.previewing = size != full;
         self.last_cpu = Some(started.elapsed());
         self.draws += 1;
-        // Drawn again once the check's answer is back.
-        self.drawn = (!self.renderer.checking()).then_some(want);
+        // Drawn again once the check's answer or the bake's maps are back.
+        let checking = self.renderer.checking();
+        self.waiting = checking
+            .then(|| self.renderer.last_drawn_with().cloned())
+            .flatten()
+            .map(|with| (want.clone(), with));
+        self.drawn = (!checking).then_some(want);
         Ok(*id)
     }
 

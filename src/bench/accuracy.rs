@@ -133,7 +133,7 @@ pub struct BenchScene {
     pub scene: Scene,
     /// What the scene's errors are measured against.
     pub reference: Setting,
-    /// Settings measured on this scene only, after the common ones.
+    /// Settings measured on this scene only, after the common ones (not in the quick run).
     pub extra: Vec<Setting>,
 }
 
@@ -430,7 +430,9 @@ pub fn run(
         let reference = renderer.render_image(&reference_scene, w, h)?;
         let mut list = vec![bench.reference.clone()];
         list.extend(settings(options.quick));
-        list.extend(bench.extra.iter().cloned());
+        if !options.quick {
+            list.extend(bench.extra.iter().cloned());
+        }
         let mut measured = Vec::new();
         for setting in &list {
             let scene = setting.apply(&bench.scene, &layout)?;

@@ -229,6 +229,12 @@ fn numerics_gate(
     let (first, second) = cases.split_at(cases.len() / 2);
     let mut other = gpu.renderer();
     other.set_shader(shader)?;
+    // Values, not speed: band-limiting's two paths in one draw (the same pictures as the
+    // split a CPU adapter draws, `tests/suite/draws.rs`), one pipeline an effect set instead
+    // of four to build.
+    for r in [&mut *renderer, &mut other] {
+        r.set_path_draw(punos::gpu::PathDraw::OneDraw);
+    }
     let done = AtomicU64::new(0);
     // `shown` runs after each case: the progress bar, on the thread that owns it.
     let run = |renderer: &mut punos::gpu::Renderer,

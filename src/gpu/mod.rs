@@ -22,7 +22,7 @@ pub use error::{BuildError, RenderError};
 pub use frame::{FrameUniform, MAX_PICTURE_SIDE};
 pub use pipeline::{BuildTiming, PathDraw, ShaderBuild};
 pub use probe::ProbeSample;
-pub use renderer::{Offscreen, Renderer, Target};
+pub use renderer::{DrawnWith, Offscreen, Renderer, Target};
 pub use srgb_encode::SrgbEncode;
 pub use substitute::Substitution;
 pub use timing::FrameTiming;

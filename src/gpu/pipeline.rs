@@ -5,6 +5,7 @@
 use super::error::{BuildError, RenderError};
 use crate::mesh::{FrameVertex, MeshKind, PlainVertex, TANGENT_ATTRIBUTES};
 use crate::scene::Scene;
+use crate::shader::specialise::Reads;
 use crate::shader::{CheckBand, ParamLayout, ParamValues};
 use web_time::Instant;
 
@@ -187,9 +188,9 @@ pub(super) struct WeaveIr {
 }
 
 impl WeaveIr {
-    /// The effects the bake's entry points read (see [`crate::shader::specialise::overrides_read`]).
-    pub(super) fn bake_reads(&self) -> Vec<String> {
-        crate::shader::specialise::overrides_read(&self.module, &crate::shader::BAKE_ENTRY_POINTS)
+    /// What the program of `entry_points` reads (see [`crate::shader::specialise::reads`]).
+    pub(super) fn reads(&self, entry_points: &[&str]) -> Reads {
+        crate::shader::specialise::reads(&self.module, entry_points)
     }
 
     /// `None` where naga refuses the text: wgpu's build of the same text says why.

@@ -51,8 +51,14 @@ pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 13] = [
 pub const BAKE_ENTRY_POINTS: [&str; 4] =
     ["bake_vertex", "bake_surface", "bake_colour", "bake_maps"];
 
+/// The entry points of the prefilter's bake (the moments of the pattern alone).
+pub const PREFILTER_ENTRY_POINTS: [&str; 2] = ["bake_vertex", "bake_surface"];
+
 /// The entry point that checks the plain weave's analytic filter against the loaded pattern.
 pub const PLAIN_WEAVE_CHECK: &str = "check_plain_weave";
+
+/// The check's entry points.
+pub const PLAIN_WEAVE_CHECK_ENTRY_POINTS: [&str; 2] = ["check_vertex", PLAIN_WEAVE_CHECK];
 
 /// `Frame` as the renderer writes it: (member, offset); total size 160 bytes.
 pub const FRAME_MEMBERS: [(&str, u32); 7] = [

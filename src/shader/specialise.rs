@@ -35,19 +35,101 @@ pub fn specialised(
     Ok(module)
 }
 
-/// The overrides (effects) that `entry_points` read, wherever in what they call, by name:
-/// all a program of those entry points can depend on among the effects.
-pub fn overrides_read(module: &naga::Module, entry_points: &[&str]) -> Vec<String> {
+/// What a program of some entry points can depend on: the overrides (effects) they read,
+/// by name, and the byte ranges of the `params` uniform they read, wherever in what they call.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Reads {
+    pub overrides: Vec<String>,
+    pub params: Vec<std::ops::Range<u32>>,
+}
+
+impl Reads {
+    /// The bytes of the uniform buffer `params` (as [`super::ParamLayout::encode`] lays it)
+    /// that these entry points read: what their result depends on among the parameters.
+    pub fn params_key(&self, params: &[u8]) -> Vec<u8> {
+        self.params
+            .iter()
+            .flat_map(|r| params.get(r.start as usize..r.end as usize).unwrap_or(&[]))
+            .copied()
+            .collect()
+    }
+}
+
+/// What `entry_points` read (see [`Reads`]): the module kept to them and compacted, then the
+/// overrides left and the members of the `params` uniform its expressions reach. A member
+/// read only as part of the whole struct counts whole, as does any use of the uniform other
+/// than a member's access.
+pub fn reads(module: &naga::Module, entry_points: &[&str]) -> Reads {
     let mut module = module.clone();
     module
         .entry_points
         .retain(|ep| entry_points.contains(&ep.name.as_str()));
     naga::compact::compact(&mut module, naga::compact::KeepUnused::No);
-    module
+    let overrides = module
         .overrides
         .iter()
         .filter_map(|(_, o)| o.name.clone())
-        .collect()
+        .collect();
+    Reads {
+        overrides,
+        params: params_read(&module),
+    }
+}
+
+/// The byte ranges of the `params` uniform's members that `module`'s functions access.
+fn params_read(module: &naga::Module) -> Vec<std::ops::Range<u32>> {
+    let Some((global, var)) = module
+        .global_variables
+        .iter()
+        .find(|(_, v)| v.name.as_deref() == Some("params"))
+    else {
+        return Vec::new();
+    };
+    let naga::TypeInner::Struct { members, span } = &module.types[var.ty].inner else {
+        let whole = 0..module.types[var.ty].inner.size(module.to_ctx());
+        return std::iter::once(whole).collect();
+    };
+    let functions = module
+        .functions
+        .iter()
+        .map(|(_, f)| f)
+        .chain(module.entry_points.iter().map(|ep| &ep.function));
+    let mut read = vec![false; members.len()];
+    for f in functions {
+        let is_params = |h: Handle<Expression>| matches!(f.expressions[h], Expression::GlobalVariable(g) if g == global);
+        for (_, e) in f.expressions.iter() {
+            match *e {
+                Expression::AccessIndex { base, index } if is_params(base) => {
+                    if let Some(r) = read.get_mut(index as usize) {
+                        *r = true;
+                    }
+                }
+                Expression::Load { pointer: base } | Expression::Access { base, .. }
+                    if is_params(base) =>
+                {
+                    read.iter_mut().for_each(|r| *r = true);
+                }
+                _ => {}
+            }
+        }
+    }
+    let ends: Vec<u32> = members
+        .iter()
+        .skip(1)
+        .map(|m| m.offset)
+        .chain(std::iter::once(*span))
+        .collect();
+    let mut ranges: Vec<std::ops::Range<u32>> = Vec::new();
+    for ((member, end), read) in members.iter().zip(ends).zip(read) {
+        if !read {
+            continue;
+        }
+        match ranges.last_mut() {
+            Some(last) if last.end == member.offset => last.end = end,
+            _ => ranges.push(member.offset..end),
+        }
+    }
+    ranges
 }
 
 /// Every `if` on a constant condition replaced by the branch it takes, in every function,

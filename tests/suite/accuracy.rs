@@ -27,10 +27,7 @@ fn quick_benchmark_is_sane() {
         // Reference against itself: exactly zero; every other setting measured.
         assert_eq!(rows[0].setting, "reference");
         assert_eq!((rows[0].error.dssim, rows[0].error.rmse), (0.0, 0.0));
-        assert_eq!(
-            rows.len(),
-            accuracy::settings(true).len() + 1 + bench.extra.len()
-        );
+        assert_eq!(rows.len(), accuracy::settings(true).len() + 1);
         assert!(rows
             .iter()
             .all(|r| r.timing.best_ms() > 0.0 && r.bad_pixels == 0));

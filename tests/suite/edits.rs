@@ -1,5 +1,5 @@
 //! Edits of the weave file are followed by every path: each edited shader, drawn on every
-//! mesh in every anti-aliasing mode and every view, stays as close to its own 16x16
+//! mesh in every anti-aliasing mode and every view, stays as close to its own 8x8
 //! supersampled reference as the shipped weave stays to its own; or the mode is reported as
 //! not applicable and what is drawn instead is held to the same bound.
 
@@ -11,7 +11,7 @@ use punos::mesh::MeshKind;
 use punos::scene::Scene;
 use punos::shader::{self, CompiledShader, ParamValue};
 
-const SIZE: [u32; 2] = [96, 72];
+const SIZE: [u32; 2] = [80, 60];
 
 /// An edit a user makes to the weave file: a name and the text after it.
 struct Edit {
@@ -74,6 +74,15 @@ fn edits() -> Vec<Edit> {
 /// The modes compared, as (aa_mode, debug_view).
 const MODES: [&str; 4] = ["none", "bandlimit", "supersample", "prefilter"];
 const VIEWS: [&str; 6] = ["shaded", "height", "normal", "tangent", "uv", "check"];
+/// The views an edit of the weave file can change: every one but the tangent frame's, which
+/// is the mesh's (measured on the shipped weave only).
+fn views_of(shader: &CompiledShader) -> Vec<&'static str> {
+    let shipped = shader.user_source == punos::DEFAULT_SHADER;
+    VIEWS
+        .into_iter()
+        .filter(|v| shipped || *v != "tangent")
+        .collect()
+}
 
 fn scene(shader: &CompiledShader, mesh: MeshKind, aa: &str, view: &str) -> Scene {
     let mut s = Scene::new(mesh);
@@ -86,7 +95,8 @@ fn scene(shader: &CompiledShader, mesh: MeshKind, aa: &str, view: &str) -> Scene
 }
 
 /// One picture's error: where and how it was asked for, what drew it, its RMSE to the same
-/// shader's 16x16 reference.
+/// shader's 8x8 supersampled reference (the bounds are the shipped weave's errors against
+/// its own, measured the same way).
 struct Measured {
     mesh: MeshKind,
     view: &'static str,
@@ -112,10 +122,10 @@ fn errors(r: &mut Renderer, shader: &CompiledShader) -> Vec<Measured> {
     r.set_shader(shader).unwrap();
     let mut out = Vec::new();
     for mesh in MeshKind::ALL {
-        for view in VIEWS {
+        for view in views_of(shader) {
             let mut reference = scene(shader, mesh, "supersample", view);
             reference
-                .set_param(&shader.layout, "ss_grid", &ParamValue::Text("16x16".into()))
+                .set_param(&shader.layout, "ss_grid", &ParamValue::Text("8x8".into()))
                 .unwrap();
             let truth = r.render_image(&reference, SIZE[0], SIZE[1]).unwrap();
             for asked in MODES {

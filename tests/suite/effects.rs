@@ -383,7 +383,7 @@ fn the_prefilter_rebakes_for_an_effect_its_pattern_reads() {
     let shader = punos::shader::compile("shaders/weave.wgsl", &edited).unwrap();
     let module = naga::front::wgsl::parse_str(&shader.source).unwrap();
     let reads = |source: &naga::Module| {
-        punos::shader::specialise::overrides_read(source, &punos::shader::BAKE_ENTRY_POINTS)
+        punos::shader::specialise::reads(source, &punos::shader::BAKE_ENTRY_POINTS).overrides
     };
     assert!(reads(&module).contains(&"yarn_sheen".to_string()));
     let shipped = naga::front::wgsl::parse_str(&common::shared().shader.source).unwrap();
@@ -408,4 +408,56 @@ fn the_prefilter_rebakes_for_an_effect_its_pattern_reads() {
     let fresh = r.render_image(&scene, 64, 48).unwrap();
     assert_ne!(off, on);
     assert_eq!(on, fresh);
+}
+
+/// The parameters a program of `entry_points` reads, by the names of the layout's fields.
+fn params_read(entry_points: &[&str]) -> Vec<String> {
+    let shader = &common::shared().shader;
+    let module = naga::front::wgsl::parse_str(&shader.source).unwrap();
+    let reads = punos::shader::specialise::reads(&module, entry_points);
+    shader
+        .layout
+        .fields
+        .iter()
+        .filter(|f| reads.params.iter().any(|r| r.contains(&f.offset)))
+        .map(|f| f.name.clone())
+        .collect()
+}
+
+/// The prefilter's bake and the plain weave's check are keyed on what their programs read:
+/// the weave's own parameters, not the look's (bump, shininess) or the other filters'. A
+/// change of those keeps the maps and the check's answer, and changes no picture but as a
+/// fresh renderer draws it.
+#[test]
+fn the_bake_and_the_check_rerun_only_for_what_they_read() {
+    let baked = params_read(&punos::shader::PREFILTER_ENTRY_POINTS);
+    let checked = params_read(&punos::shader::PLAIN_WEAVE_CHECK_ENTRY_POINTS);
+    eprintln!("the prefilter's bake reads {baked:?}; the check reads {checked:?}");
+    for read in [&baked, &checked] {
+        for weave in ["so", "sa", "se", "r"] {
+            assert!(read.contains(&weave.to_string()), "{weave}: {read:?}");
+        }
+        for look in ["bump", "shininess", "specular", "ss_grid", "pf_across"] {
+            assert!(!read.contains(&look.to_string()), "{look}: {read:?}");
+        }
+    }
+    let layout = &common::shared().shader.layout;
+    let mut r = common::renderer();
+    let mut scene = Scene::new(MeshKind::Plane);
+    scene.set_text(layout, "aa_mode", "prefilter").unwrap();
+    r.render_image(&scene, 48, 36).unwrap();
+    let bake = r.prefilter_bake_time();
+    // A renderer that draws only the scenes changed, each with its own bake.
+    let mut fresh = common::renderer();
+    scene.set_text(layout, "shininess", "200").unwrap();
+    let kept = r.render_image(&scene, 48, 36).unwrap();
+    assert_eq!(
+        r.prefilter_bake_time(),
+        bake,
+        "a change of shininess baked again"
+    );
+    assert_eq!(kept, fresh.render_image(&scene, 48, 36).unwrap());
+    scene.set_text(layout, "so", "55").unwrap();
+    let rebaked = r.render_image(&scene, 48, 36).unwrap();
+    assert_eq!(rebaked, fresh.render_image(&scene, 48, 36).unwrap());
 }

@@ -8,10 +8,46 @@ use crate::gpu::error::RenderError;
 use crate::gpu::prefilter::{prefilter_group, PrefilterLevel, PrefilterState, PREFILTER_SIDE};
 use crate::gpu::substitute::{self, Substitution};
 use crate::scene::Scene;
-use crate::shader::ParamValues;
+use crate::shader::specialise::Reads;
+use crate::shader::{ParamLayout, ParamValues};
 use web_time::Instant;
 
+/// What a frame of a scene is drawn with besides the scene: the effects drawn, what stands
+/// in for what the scene asks and why, and which of the shader's prefilter maps. Two frames
+/// of one scene and shader drawn with the same are the same picture, so a viewport waiting
+/// for a check or a bake draws again only when this changes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DrawnWith {
+    effects: ParamValues,
+    substitutions: Vec<Substitution>,
+    maps_shown: u64,
+}
+
 impl Renderer {
+    /// What a frame of `scene` would be drawn with now, the check and the bake advanced as a
+    /// frame advances them.
+    pub fn drawn_with(&mut self, scene: &Scene) -> Result<DrawnWith, RenderError> {
+        let (effects, substitutions) = self.drawn_effects(scene)?;
+        Ok(self.drawn_with_of(&effects, &substitutions))
+    }
+
+    /// What the last frame was drawn with.
+    pub fn last_drawn_with(&self) -> Option<&DrawnWith> {
+        self.last_drawn_with.as_ref()
+    }
+
+    pub(super) fn drawn_with_of(
+        &self,
+        effects: &ParamValues,
+        substitutions: &[Substitution],
+    ) -> DrawnWith {
+        DrawnWith {
+            effects: effects.clone(),
+            substitutions: substitutions.to_vec(),
+            maps_shown: self.active.as_ref().map_or(0, |a| a.maps_shown),
+        }
+    }
+
     /// The effects a frame of `scene` is drawn with: the scene's, less what holds for the
     /// plain weave alone where the loaded pattern is not it (see [`Substitution`]). The
     /// check runs only when the scene asks for such an effect, once per shader and
@@ -50,12 +86,10 @@ impl Renderer {
     /// supersampled.
     fn prefilter_stage(&mut self, scene: &Scene) -> Result<Option<&'static str>, RenderError> {
         let active = self.active.as_ref().ok_or(RenderError::NoShader)?;
-        // The weave file's pattern may read any parameter, and any effect: a change of any
-        // parameter, or of an effect the bake's programs read, re-bakes.
-        let mut key = active.shader.layout.encode(&scene.params);
-        for (name, bits) in self.bake_effects(&scene.effects)? {
-            key.extend(name.bytes().chain(bits.to_le_bytes()));
-        }
+        // The weave file's pattern may read any parameter, and any effect: a change of a
+        // parameter or an effect the bake's program reads re-bakes.
+        let layout = &active.shader.layout;
+        let key = reads_key(active.prefilter_reads.as_ref(), layout, scene);
         if active.prefilter.as_ref().is_none_or(|(k, _)| *k != key) {
             let run = self.start_prefilter_bake(scene)?;
             let state = PrefilterState::Baking {
@@ -70,10 +104,14 @@ impl Renderer {
             .as_mut()
             .and_then(|a| a.prefilter.take())
             .expect("set above");
+        let was_ready = matches!(state, PrefilterState::Ready { .. });
         let advanced = state.advance(self, self.wait_for_checks);
         let active = self.active.as_mut().expect("checked above");
         if let PrefilterState::Ready { group, .. } = &state {
             active.prefilter_shown = Some(group.clone());
+            if !was_ready {
+                active.maps_shown += 1;
+            }
         }
         active.prefilter = Some((key, state));
         advanced?;
@@ -120,7 +158,7 @@ impl Renderer {
         if asked.is_empty() {
             return Ok((scene.effects.clone(), Vec::new()));
         }
-        let key = layout.encode(&scene.params);
+        let key = reads_key(active.check_reads.as_ref(), layout, scene);
         if active.plain_weave.as_ref().is_none_or(|(k, _)| *k != key) {
             let state = self.start_plain_weave_check(scene)?;
             let active = self.active.as_mut().expect("checked above");
@@ -168,4 +206,17 @@ impl Renderer {
                         .is_some_and(|(_, state)| matches!(state, PrefilterState::Baking { .. }))
         })
     }
+}
+
+/// What a program that reads `reads` (every parameter and effect where `None`) depends on
+/// among `scene`'s values: the bytes of the parameters it reads, then its effects' values.
+fn reads_key(reads: Option<&Reads>, layout: &ParamLayout, scene: &Scene) -> Vec<u8> {
+    let params = layout.encode(&scene.params);
+    let mut key = reads.map_or(params.clone(), |r| r.params_key(&params));
+    for (name, value) in layout.constants(&scene.effects) {
+        if reads.is_none_or(|r| r.overrides.contains(&name)) {
+            key.extend(name.bytes().chain(value.to_bits().to_le_bytes()));
+        }
+    }
+    key
 }

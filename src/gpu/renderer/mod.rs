@@ -19,7 +19,12 @@ use super::timing::{FrameTiming, GpuTimer};
 use crate::mesh::load::LoadedMesh;
 use crate::mesh::MeshKind;
 use crate::scene::Scene;
-use crate::shader::{CompiledShader, ParamValues};
+use crate::shader::specialise::Reads;
+use crate::shader::{
+    CompiledShader, ParamValues, BAKE_ENTRY_POINTS, PLAIN_WEAVE_CHECK_ENTRY_POINTS,
+    PREFILTER_ENTRY_POINTS,
+};
+pub use drawn::DrawnWith;
 // pub(super): the probe imports the frame uniform from here.
 pub(super) use super::frame::FrameUniform;
 
@@ -66,6 +71,10 @@ struct Active {
     pipelines: HashMap<PipelineKey, wgpu::RenderPipeline>,
     /// The effects the bake's programs read (`None`: naga could not say, so every one).
     bake_reads: Option<Vec<String>>,
+    /// What the prefilter's bake and the plain weave's check read (`None`: naga could not
+    /// say, so every effect and parameter): a change of anything else keeps their answers.
+    prefilter_reads: Option<Reads>,
+    check_reads: Option<Reads>,
     /// Bake pipelines built so far for this shader, by entry point and the values of the
     /// effects the bake reads: a bake at parameters changed is a lookup.
     bake_pipelines: HashMap<(&'static str, BakeEffects), wgpu::RenderPipeline>,
@@ -82,6 +91,9 @@ struct Active {
     /// The prefilter's last maps that came back for this shader: drawn with while the next
     /// bake runs in a renderer that does not wait (a slider dragged), a frame or two behind.
     prefilter_shown: Option<wgpu::BindGroup>,
+    /// How many bakes' maps have come back for this shader: a frame drawn after a bake came
+    /// back may show what the one before it did not.
+    maps_shown: u64,
 }
 
 /// The effects a bake reads, by override name, each value's bits.
@@ -142,6 +154,8 @@ pub struct Renderer {
     paths: PathDraw,
     /// What the last frame was drawn with instead of what its scene asks.
     substituted: Vec<Substitution>,
+    /// What the last frame was drawn with (see [`Renderer::drawn_with`]).
+    last_drawn_with: Option<DrawnWith>,
     wait_for_checks: bool,
     /// Material maps drawn instead of the weave (the textured path), where set.
     maps: Option<MaterialMaps>,
@@ -188,6 +202,7 @@ impl Renderer {
             timer: GpuTimer::new(device, queue),
             paths,
             substituted: Vec::new(),
+            last_drawn_with: None,
             wait_for_checks: true,
             maps: None,
             prefilter_wanted: false,
@@ -331,7 +346,9 @@ impl Renderer {
         let mut next = Active {
             shader: shader.clone(),
             module: gpu.module,
-            bake_reads: gpu.ir.as_ref().map(WeaveIr::bake_reads),
+            bake_reads: (gpu.ir.as_ref()).map(|ir| ir.reads(&BAKE_ENTRY_POINTS).overrides),
+            prefilter_reads: (gpu.ir.as_ref()).map(|ir| ir.reads(&PREFILTER_ENTRY_POINTS)),
+            check_reads: (gpu.ir.as_ref()).map(|ir| ir.reads(&PLAIN_WEAVE_CHECK_ENTRY_POINTS)),
             ir: gpu.ir,
             params,
             bind_group,
@@ -342,6 +359,7 @@ impl Renderer {
             plain_weave: None,
             prefilter: None,
             prefilter_shown: None,
+            maps_shown: 0,
         };
         // The pipelines of the last frame are ready, so the switch costs no frame later;
         // other effect sets are built when a scene asks for them again.
@@ -445,6 +463,7 @@ impl Renderer {
     ) -> Result<(), RenderError> {
         let mesh_key = self.meshes.key(scene)?;
         let (effects, substituted) = self.drawn_effects(scene)?;
+        self.last_drawn_with = Some(self.drawn_with_of(&effects, &substituted));
         self.substituted = substituted;
         let Some(mut active) = self.active.take() else {
             return Err(RenderError::NoShader);
