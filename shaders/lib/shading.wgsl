@@ -153,40 +153,64 @@ fn lobe_residual(count: u32, spread_var: f32, lobe: Lobe) -> f32 {
     return c * gaps / max(gaps + lobe.variance, 1e-30);
 }
 
-// The lobe of the normals around slope m whose slopes spread with covariance r (xx, xy, yy):
-// the lobe's Gaussian convolved with the spread's, times the exact lobe's departure from its
-// Gaussian at m. That departure is kept whole where r is 0 (the lobe is then (n.h)^s
-// exactly) and only where it dims as r grows: the exact lobe's tails are heavier than its
-// Gaussian's, and a spread wide against the lobe would carry them across the whole
-// distribution.
-fn lobe_widened(lobe: Lobe, m: vec2<f32>, r: vec3<f32>) -> f32 {
+// A lobe's widening by a spread of slopes with covariance r (xx, xy, yy): the Gaussians'
+// convolution, its height q = det(I + S R)^-1/2 in (0, 1] and its Hessian (S^-1 + R)^-1 (the
+// adjugate of M = S^-1 + R over det M); `bound`, that Hessian less q^4 S, bounds every lobe it
+// widens: q exp(-d^T bound d / 2) at a distance d from the peak.
+struct Widening {
+    q: f32,
+    hessian: vec3<f32>,
+    bound: vec3<f32>,
+}
+
+fn widening_of(lobe: Lobe, r: vec3<f32>) -> Widening {
     let s = lobe.hessian;
-    let d = m - lobe.peak;
-    // The Gaussians' convolution: its height q = det(I + S R)^-1/2 and its Hessian
-    // (S^-1 + R)^-1, the adjugate of M = S^-1 + R over det M.
     let sr_trace = s.x * r.x + 2.0 * s.y * r.y + s.z * r.z;
     let det_s = max(s.x * s.z - s.y * s.y, 0.0);
     let det_r = max(r.x * r.z - r.y * r.y, 0.0);
-    let widening = 1.0 + sr_trace + det_s * det_r;
-    let q = inverseSqrt(widening);
-    let m_xx = s.z / max(det_s, 1e-30) + r.x;
-    let m_xy = -s.y / max(det_s, 1e-30) + r.y;
-    let m_yy = s.x / max(det_s, 1e-30) + r.z;
-    let det_m = max(m_xx * m_yy - m_xy * m_xy, 1e-30);
-    let dwd = (m_yy * d.x * d.x - 2.0 * m_xy * d.x * d.y + m_xx * d.y * d.y) / det_m;
-    let dsd = s.x * d.x * d.x + 2.0 * s.y * d.x * d.y + s.z * d.y * d.y;
-    let nh = (dot(m, lobe.h.xy) + lobe.h.z) * inverseSqrt(1.0 + dot(m, m));
-    let departure = params.shininess * log(max(nh, 1e-30)) + 0.5 * dsd;
+    let q = inverseSqrt(1.0 + sr_trace + det_s * det_r);
+    let m = vec3<f32>(s.z, -s.y, s.x) / max(det_s, 1e-30) + r;
+    let det_m = max(m.x * m.z - m.y * m.y, 1e-30);
+    let hessian = vec3<f32>(m.z, -m.y, m.x) / det_m;
     let q2 = q * q;
-    let kept = min(departure, q2 * q2 * departure);
-    return q * exp(min(kept - 0.5 * dwd, 0.0));
+    return Widening(q, hessian, hessian - q2 * q2 * s);
 }
+
+// d^T A d for the symmetric A = (xx, xy, yy).
+fn quadratic(a: vec3<f32>, d: vec2<f32>) -> f32 {
+    return a.x * d.x * d.x + 2.0 * a.y * d.x * d.y + a.z * d.y * d.y;
+}
+
+// The lobe of the normals around slope m, widened by `w`: the lobe's Gaussian convolved with
+// the spread's, times the exact lobe's departure from its Gaussian at m. That departure is
+// kept whole where the spread is 0 (the lobe is then (n.h)^s exactly) and only where it dims
+// as the spread grows: the exact lobe's tails are heavier than its Gaussian's, and a spread
+// wide against the lobe would carry them across the whole distribution.
+fn lobe_widened(lobe: Lobe, w: Widening, m: vec2<f32>) -> f32 {
+    let d = m - lobe.peak;
+    let nh = (dot(m, lobe.h.xy) + lobe.h.z) * inverseSqrt(1.0 + dot(m, m));
+    let departure = params.shininess * log(max(nh, 1e-30)) + 0.5 * quadratic(lobe.hessian, d);
+    let q2 = w.q * w.q;
+    let kept = min(departure, q2 * q2 * departure);
+    return w.q * exp(min(kept - 0.5 * quadratic(w.hessian, d), 0.0));
+}
+
+// The slope of sigma point i's highlight: the node g + L z drawn in by `drawn_in`, as the
+// bumped normal's slope (n = normalize(slope, 1)).
+fn lobe_slope(g: vec2<f32>, spread: mat2x2<f32>, k: u32, i: u32, drawn_in: f32) -> vec2<f32> {
+    let z = vec2<f32>(chebyshev_node(i % k, k), chebyshev_node(i / k, k));
+    return -params.bump * (g + drawn_in * (spread * z));
+}
+
+// A highlight under this (linear colour) is dropped: half an 8-bit step of sRGB where sRGB is
+// steepest (1 / (2 x 255 x 12.92), at black), so what is dropped moves no pixel by as much.
+const HIGHLIGHT_UNSEEN: f32 = 1.5e-4;
 
 // The normals of a gradient g with spread L (both per unit of surface length), lit with
 // material m and averaged: `count` x `count` sigma points g + L (z_i, z_j) (see
 // `sigma_normal`), or g alone where the spread is negligible. The highlight is lit at the
 // same points drawn in, each with its lobe widened by what is left of the spread
-// (`lobe_residual`).
+// (`lobe_residual`), or as it is at a single point.
 fn shade_spread(
     tbn: mat3x3<f32>,
     g: vec2<f32>,
@@ -216,16 +240,37 @@ fn shade_spread(
     );
     let lobe = lobe_of(light.h);
     let residual = lobe_residual(per_axis, 0.5 * (cov.x + cov.z), lobe);
+    let widened = residual > 0.0;
     let drawn_in = sqrt(1.0 - residual);
-    let r = residual * cov;
+    let wide = widening_of(lobe, residual * cov);
+    var nh_max = 0.0;
+    var reach = 3.4e38;
     for (var i = 0u; i < total; i++) {
         let nb = sigma_normal(g, spread, per_axis, i);
         terms += light_terms(nb, light, m.yarn, false);
         normals += nb;
         if blinn_phong {
-            let z = vec2<f32>(chebyshev_node(i % per_axis, per_axis), chebyshev_node(i / per_axis, per_axis));
-            let slope = -params.bump * (g + drawn_in * (spread * z));
-            terms.y += lobe_widened(lobe, slope, r);
+            nh_max = max(nh_max, dot(nb, light.h));
+            let d = lobe_slope(g, spread, per_axis, i, drawn_in) - lobe.peak;
+            reach = min(reach, quadratic(wide.bound, d));
+        }
+    }
+    // The highlight's lobes, where one of them can reach HIGHLIGHT_UNSEEN: where none does,
+    // each lobe, and so their mean, adds less to the colour. A loop bound, so a group of
+    // pixels none of which sees the highlight takes one masked pass, not `total`.
+    let largest = select(
+        pow(max(nh_max, 0.0), params.shininess),
+        wide.q * exp(-0.5 * max(reach, 0.0)),
+        widened,
+    );
+    let seen = params.specular * largest * light.lit > HIGHLIGHT_UNSEEN;
+    let lobes = select(0u, total, blinn_phong && seen);
+    for (var i = 0u; i < lobes; i++) {
+        if widened {
+            terms.y += lobe_widened(lobe, wide, lobe_slope(g, spread, per_axis, i, drawn_in));
+        } else {
+            let nb = sigma_normal(g, spread, per_axis, i);
+            terms.y += pow(max(dot(nb, light.h), 0.0), params.shininess);
         }
     }
     let w = 1.0 / f32(total);
