@@ -213,10 +213,8 @@ impl Renderer {
 fn reads_key(reads: Option<&Reads>, layout: &ParamLayout, scene: &Scene) -> Vec<u8> {
     let params = layout.encode(&scene.params);
     let mut key = reads.map_or(params.clone(), |r| r.params_key(&params));
-    for (name, value) in layout.constants(&scene.effects) {
-        if reads.is_none_or(|r| r.overrides.contains(&name)) {
-            key.extend(name.bytes().chain(value.to_bits().to_le_bytes()));
-        }
+    for (name, bits) in super::effects_read(reads, layout, &scene.effects) {
+        key.extend(name.bytes().chain(bits.to_le_bytes()));
     }
     key
 }

@@ -21,7 +21,7 @@ use crate::mesh::MeshKind;
 use crate::scene::Scene;
 use crate::shader::specialise::Reads;
 use crate::shader::{
-    CompiledShader, ParamValues, BAKE_ENTRY_POINTS, PLAIN_WEAVE_CHECK_ENTRY_POINTS,
+    CompiledShader, ParamLayout, ParamValues, BAKE_ENTRY_POINTS, PLAIN_WEAVE_CHECK_ENTRY_POINTS,
     PREFILTER_ENTRY_POINTS,
 };
 pub use drawn::DrawnWith;
@@ -69,10 +69,10 @@ struct Active {
     bind_group: wgpu::BindGroup,
     /// Render pipelines built so far for this shader: toggling an effect back is a lookup.
     pipelines: HashMap<PipelineKey, wgpu::RenderPipeline>,
-    /// The effects the bake's programs read (`None`: naga could not say, so every one).
-    bake_reads: Option<Vec<String>>,
-    /// What the prefilter's bake and the plain weave's check read (`None`: naga could not
-    /// say, so every effect and parameter): a change of anything else keeps their answers.
+    /// What the bakes' programs, the prefilter's and the plain weave's check read (`None`:
+    /// naga could not say, so every effect and parameter): a change of anything else keeps
+    /// their pipelines and answers.
+    bake_reads: Option<Reads>,
     prefilter_reads: Option<Reads>,
     check_reads: Option<Reads>,
     /// Bake pipelines built so far for this shader, by entry point and the values of the
@@ -246,7 +246,7 @@ impl Renderer {
     }
 
     /// The drawing shader's parameter and effect layout.
-    pub fn layout(&self) -> Result<crate::shader::ParamLayout, RenderError> {
+    pub fn layout(&self) -> Result<ParamLayout, RenderError> {
         Ok(self.shader().ok_or(RenderError::NoShader)?.layout.clone())
     }
 
@@ -346,7 +346,7 @@ impl Renderer {
         let mut next = Active {
             shader: shader.clone(),
             module: gpu.module,
-            bake_reads: (gpu.ir.as_ref()).map(|ir| ir.reads(&BAKE_ENTRY_POINTS).overrides),
+            bake_reads: (gpu.ir.as_ref()).map(|ir| ir.reads(&BAKE_ENTRY_POINTS)),
             prefilter_reads: (gpu.ir.as_ref()).map(|ir| ir.reads(&PREFILTER_ENTRY_POINTS)),
             check_reads: (gpu.ir.as_ref()).map(|ir| ir.reads(&PLAIN_WEAVE_CHECK_ENTRY_POINTS)),
             ir: gpu.ir,
@@ -671,14 +671,11 @@ impl Renderer {
     /// of the loaded pattern depends on among the effects.
     pub(super) fn bake_effects(&self, effects: &ParamValues) -> Result<BakeEffects, RenderError> {
         let active = self.active.as_ref().ok_or(RenderError::NoShader)?;
-        Ok(active
-            .shader
-            .layout
-            .constants(effects)
-            .into_iter()
-            .filter(|(name, _)| active.bake_reads.as_ref().is_none_or(|r| r.contains(name)))
-            .map(|(name, value)| (name, value.to_bits()))
-            .collect())
+        Ok(effects_read(
+            active.bake_reads.as_ref(),
+            &active.shader.layout,
+            effects,
+        ))
     }
 
     /// The bake pipeline of `entry` at `effects` (see [`Renderer::bake_effects`]), built
@@ -775,4 +772,19 @@ impl Renderer {
             frame: &self.frame,
         })
     }
+}
+
+/// The values of `effects` that a program reading `reads` (every effect where `None`)
+/// depends on, by override name, each value's bits.
+pub(super) fn effects_read(
+    reads: Option<&Reads>,
+    layout: &ParamLayout,
+    effects: &ParamValues,
+) -> BakeEffects {
+    layout
+        .constants(effects)
+        .into_iter()
+        .filter(|(name, _)| reads.is_none_or(|r| r.overrides.contains(name)))
+        .map(|(name, value)| (name, value.to_bits()))
+        .collect()
 }
