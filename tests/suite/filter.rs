@@ -276,7 +276,9 @@ fn shade(m: [f64; 2], l: [f64; 3], h: [f64; 3], s: f64) -> (f64, f64) {
 }
 
 /// The shader's widened lobe (`lobe_widened`, shaders/lib/shading.wgsl) in f64: the lobe of
-/// the normals around slope m whose slopes spread with covariance r.
+/// the normals around slope m whose slopes spread with covariance r. Checks on the way that
+/// the bound the shader skips it by (`Widening::bound`: q exp(-d^T (W - q^4 S) d / 2)) holds;
+/// without the q^4 S term it does not.
 fn lobe_widened(h: [f64; 3], s: f64, m: [f64; 2], r: [f64; 3]) -> f64 {
     let hz = h[2].max(0.05);
     let k = s * hz * hz;
@@ -300,7 +302,13 @@ fn lobe_widened(h: [f64; 3], s: f64, m: [f64; 2], r: [f64; 3]) -> f64 {
     let nh = (m[0] * h[0] + m[1] * h[1] + h[2]) / (1.0 + m[0] * m[0] + m[1] * m[1]).sqrt();
     let departure = s * nh.max(1e-30).ln() + 0.5 * dsd;
     let kept = departure.min(q.powi(4) * departure);
-    q * (kept - 0.5 * dwd).min(0.0).exp()
+    let lobe = q * (kept - 0.5 * dwd).min(0.0).exp();
+    let bound = q * (-0.5 * (dwd - q.powi(4) * dsd).max(0.0)).exp();
+    assert!(
+        lobe <= bound * (1.0 + 1e-9),
+        "lobe {lobe} over its bound {bound}"
+    );
+    lobe
 }
 
 /// Lambert over the phases of a fully averaged weave: slope (a cos u, a cos v), u and v in
