@@ -74,13 +74,19 @@ fn edits() -> Vec<Edit> {
 /// The modes compared, as (aa_mode, debug_view).
 const MODES: [&str; 4] = ["none", "bandlimit", "supersample", "prefilter"];
 const VIEWS: [&str; 6] = ["shaded", "height", "normal", "tangent", "uv", "check"];
-/// The views an edit of the weave file can change: every one but the tangent frame's, which
-/// is the mesh's (measured on the shipped weave only).
+/// The views that draw the mesh, not the weave: its tangent frame and its pattern coordinates
+/// (the weave's phase comes from the coordinates, never the other way round; parallax, which
+/// would shift them by the weave's height, is off).
+const MESH_VIEWS: [&str; 2] = ["tangent", "uv"];
+
+/// The views an edit of the weave file can change: every one but the mesh's, which are
+/// measured against their reference on the shipped weave only; for an edit,
+/// `the_mesh_views_draw_the_mesh_whatever_the_weave` holds them to the shipped weave's.
 fn views_of(shader: &CompiledShader) -> Vec<&'static str> {
     let shipped = shader.user_source == punos::DEFAULT_SHADER;
     VIEWS
         .into_iter()
-        .filter(|v| shipped || *v != "tangent")
+        .filter(|v| shipped || !MESH_VIEWS.contains(v))
         .collect()
 }
 
@@ -286,4 +292,40 @@ fn the_analytic_filter_is_checked_against_the_loaded_pattern() {
         effects.get("normal_mode"),
         Some(&ParamValue::Text("analytic".into()))
     );
+}
+
+/// The tangent and uv views show the mesh's tangent frame and pattern coordinates, which no
+/// weave file defines: for every edit (another repeat too), in every mode, on every mesh, each
+/// is the shipped weave's picture pixel for pixel. They have nothing to follow, and say so by
+/// being the same.
+#[test]
+fn the_mesh_views_draw_the_mesh_whatever_the_weave() {
+    let mut r = common::renderer();
+    let draw_all = |r: &mut Renderer, shader: &CompiledShader| {
+        r.set_shader(shader).unwrap();
+        let mut out = Vec::new();
+        for mesh in MeshKind::ALL {
+            for view in MESH_VIEWS {
+                for asked in MODES {
+                    let s = scene(shader, mesh, asked, view);
+                    let image = r.render_image(&s, SIZE[0], SIZE[1]).unwrap();
+                    out.push((mesh, view, asked, image));
+                }
+            }
+        }
+        out
+    };
+    let shipped = draw_all(&mut r, &common::shared().shader);
+    for edit in edits() {
+        let shader = shader::compile("shaders/weave.wgsl", &edit.text).unwrap();
+        for ((mesh, view, asked, want), (.., got)) in shipped.iter().zip(draw_all(&mut r, &shader))
+        {
+            assert!(
+                *want == got,
+                "{}: the {view} view on the {} in {asked} differs from the shipped weave's",
+                edit.name,
+                mesh.name()
+            );
+        }
+    }
 }
