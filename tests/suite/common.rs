@@ -4,7 +4,8 @@ use punos::gpu::{Gpu, Renderer};
 use punos::shader::{self, CompiledShader};
 use std::path::PathBuf;
 use std::process::{Command, Output};
-use std::sync::{Mutex, MutexGuard, OnceLock};
+use std::sync::{Mutex, MutexGuard, OnceLock, TryLockError};
+use std::time::{Duration, Instant};
 
 pub struct Shared {
     pub gpu: Gpu,
@@ -40,17 +41,24 @@ pub fn shared() -> &'static Shared {
 /// The renderer, with the shipped shader drawing (put back where a test before left another).
 pub fn renderer() -> MutexGuard<'static, Renderer> {
     let shared = shared();
-    // A free one where there is one (there is, but where a test holds two), else the first.
-    let free = shared.renderers.iter().find_map(|r| match r.try_lock() {
-        Ok(guard) => Some(guard),
-        Err(std::sync::TryLockError::Poisoned(p)) => Some(p.into_inner()),
-        Err(std::sync::TryLockError::WouldBlock) => None,
-    });
-    let mut guard = free.unwrap_or_else(|| {
-        shared.renderers[0]
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-    });
+    // Whichever frees first. Each test holds one at a time (one that needs a second builds it
+    // from `gpu`); a test that breaks this fails here instead of hanging the run.
+    let deadline = Instant::now() + Duration::from_secs(600);
+    let mut guard = loop {
+        let free = shared.renderers.iter().find_map(|r| match r.try_lock() {
+            Ok(guard) => Some(guard),
+            Err(TryLockError::Poisoned(p)) => Some(p.into_inner()),
+            Err(TryLockError::WouldBlock) => None,
+        });
+        if let Some(guard) = free {
+            break guard;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "no renderer came free in 10 min: does a test hold two?"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    };
     if guard.shader().map(|s| &s.hash) != Some(&shared.shader.hash) {
         guard
             .set_shader(&shared.shader)

@@ -447,8 +447,10 @@ fn the_bake_and_the_check_rerun_only_for_what_they_read() {
     scene.set_text(layout, "aa_mode", "prefilter").unwrap();
     r.render_image(&scene, 48, 36).unwrap();
     let bake = r.prefilter_bake_time();
-    // A renderer that draws only the scenes changed, each with its own bake.
-    let mut fresh = common::renderer();
+    // A renderer that draws only the scenes changed, each with its own bake: built apart
+    // from the pool, whose every renderer may be held by another test.
+    let mut fresh = common::shared().gpu.renderer();
+    fresh.set_shader(&common::shared().shader).unwrap();
     scene.set_text(layout, "shininess", "200").unwrap();
     let kept = r.render_image(&scene, 48, 36).unwrap();
     assert_eq!(
