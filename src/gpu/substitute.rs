@@ -82,5 +82,14 @@ pub(super) const PREFILTER_BAKING: (&str, &str, &str) = ("aa_mode", "prefilter",
 
 /// Whether `effects` filter with the prefilter's maps.
 pub(super) fn prefilters(layout: &ParamLayout, effects: &ParamValues) -> bool {
-    layout.effect_value(effects, "aa_mode") == Some(ParamValue::Text("prefilter".to_string()))
+    filters_with(layout, effects, "prefilter")
+}
+
+/// Whether `effects` shade n x n taps a pixel.
+pub(super) fn supersamples(layout: &ParamLayout, effects: &ParamValues) -> bool {
+    filters_with(layout, effects, "supersample")
+}
+
+fn filters_with(layout: &ParamLayout, effects: &ParamValues, mode: &str) -> bool {
+    layout.effect_value(effects, "aa_mode") == Some(ParamValue::Text(mode.to_string()))
 }

@@ -1,5 +1,6 @@
 //! The material maps on the GPU for the textured path (`fs_textured`): base colour, normal
-//! and ORM as mipmapped textures with a repeating trilinear sampler, bound at group 2.
+//! and ORM as mipmapped textures with a repeating sampler, bound at group 2: anisotropic
+//! for one tap a pixel, trilinear for the supersampled taps.
 
 /// Maps to draw with: `levels[0]` is `side` x `side`, each next level half as wide, every
 /// level three RGBA8 images (base colour sRGB-encoded, OpenGL normal, ORM).
@@ -14,7 +15,14 @@ pub struct MapImages {
 pub(super) struct MaterialMaps {
     pub(super) layout: wgpu::PipelineLayout,
     pub(super) empty: wgpu::BindGroup,
-    pub(super) maps: wgpu::BindGroup,
+    /// The maps with a 16x anisotropic sampler: one tap filters the pixel's long footprint.
+    pub(super) anisotropic: wgpu::BindGroup,
+    /// The maps with a trilinear one, for n x n taps a pixel: each tap's footprint is 1/n of
+    /// the pixel's and the taps cover its long axis. lavapipe (Mesa 22.3) filters an
+    /// explicit-gradient tap anisotropically over far more than its gradient: 4 x 4 taps
+    /// drew the plain weave's plane with RMSE 0.026 against its procedural picture
+    /// anisotropic, 0.006 trilinear (`tests/suite/bake.rs`).
+    pub(super) trilinear: wgpu::BindGroup,
     pub(super) repeats: f32,
 }
 
@@ -32,16 +40,18 @@ impl MaterialMaps {
         });
         let layout =
             super::pipeline::pipeline_layout(device, &[uniforms, &empty_layout, &maps_layout]);
-        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("punos maps"),
-            address_mode_u: wgpu::AddressMode::Repeat,
-            address_mode_v: wgpu::AddressMode::Repeat,
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            mipmap_filter: wgpu::MipmapFilterMode::Linear,
-            anisotropy_clamp: 16,
-            ..Default::default()
-        });
+        let sampler = |anisotropy_clamp: u16| {
+            device.create_sampler(&wgpu::SamplerDescriptor {
+                label: Some("punos maps"),
+                address_mode_u: wgpu::AddressMode::Repeat,
+                address_mode_v: wgpu::AddressMode::Repeat,
+                mag_filter: wgpu::FilterMode::Linear,
+                min_filter: wgpu::FilterMode::Linear,
+                mipmap_filter: wgpu::MipmapFilterMode::Linear,
+                anisotropy_clamp,
+                ..Default::default()
+            })
+        };
         let formats = [
             wgpu::TextureFormat::Rgba8UnormSrgb,
             wgpu::TextureFormat::Rgba8Unorm,
@@ -91,13 +101,15 @@ impl MaterialMaps {
             })
             .collect();
         let views: Vec<&wgpu::TextureView> = views.iter().collect();
-        let maps = super::pipeline::sampled_textures_group(
-            device,
-            "punos maps",
-            &maps_layout,
-            &sampler,
-            &views,
-        );
+        let group = |anisotropy_clamp: u16| {
+            super::pipeline::sampled_textures_group(
+                device,
+                "punos maps",
+                &maps_layout,
+                &sampler(anisotropy_clamp),
+                &views,
+            )
+        };
         let empty = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("punos nothing"),
             layout: &empty_layout,
@@ -106,7 +118,8 @@ impl MaterialMaps {
         MaterialMaps {
             layout,
             empty,
-            maps,
+            anisotropic: group(16),
+            trilinear: group(1),
             repeats: images.repeats as f32,
         }
     }

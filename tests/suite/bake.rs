@@ -472,17 +472,12 @@ fn equator_band(picture: &image::RgbaImage, degrees: f64) -> (u32, u32) {
 }
 
 /// The maps drawn back through an ordinary normal-mapped material (`fs_textured`: unit
-/// tangents from the mesh, trilinear mips built from each level's moments, 4 x 4 taps a pixel) against punos's
-/// own procedural picture of the same scene (4 x 4 supersampled; for the plain weave 16 x 16 gives the same
-/// figures), for every shipped weave, on the plane, the cylinder and the sphere (within 30
-/// degrees of its equator, where an engine's unit tangents and punos's metric agree), with
-/// both normal conventions (the DirectX map read with its green flipped back).
-///
-/// What is left is Lambert's clamp: at the default bump the weave's normals tilt by up to
-/// 85 degrees, so inside a texel on a jump or a crease some face away from the light; the
-/// procedural picture clamps each before averaging, a map holds their mean (SSIM 0.95-0.99,
-/// RMSE 0.026-0.045 here; 0.982-0.994 and 0.020-0.032 for the plain weave at bump 0.2). The bound below is that, with a
-/// margin: SSIM 0.97 with RMSE 0.02 is not met at bump 1, nor closer (README, Material maps).
+/// tangents from the mesh, trilinear mips built from each level's moments, 4 x 4 taps a
+/// pixel) against punos's own procedural picture of the same scene (4 x 4 supersampled; 16 x
+/// 16 gives figures within 0.01), for every shipped weave, on the plane, the cylinder and the
+/// sphere (within 30 degrees of its equator, where an engine's unit tangents and punos's
+/// metric agree), with both normal conventions (the DirectX map read with its green flipped
+/// back): SSIM >= 0.97 and RMSE <= 0.02 everywhere (measured 0.990-0.999 and 0.006-0.016).
 #[test]
 fn the_maps_drawn_back_look_like_the_weave() {
     use punos::mesh::MeshKind;
@@ -546,7 +541,7 @@ fn the_maps_drawn_back_look_like_the_weave() {
     for line in &lines {
         let ssim: f64 = line.split("SSIM ").nth(1).unwrap()[..6].parse().unwrap();
         let rmse: f64 = line.split("RMSE ").nth(1).unwrap().parse().unwrap();
-        assert!(ssim >= 0.94 && rmse <= 0.05, "{line}");
+        assert!(ssim >= 0.97 && rmse <= 0.02, "{line}");
     }
 }
 

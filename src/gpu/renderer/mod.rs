@@ -13,7 +13,7 @@ use super::pipeline::{
     ShaderBuild, Surfaces, WeaveIr, DEPTH_FORMAT,
 };
 use super::prefilter::{prefilter_group, prefilter_layout, PrefilterState};
-use super::substitute::Substitution;
+use super::substitute::{self, Substitution};
 use super::textured::{MapImages, MaterialMaps};
 use super::timing::{FrameTiming, GpuTimer};
 use crate::mesh::load::LoadedMesh;
@@ -560,7 +560,12 @@ impl Renderer {
         match &self.maps {
             Some(maps) => {
                 pass.set_bind_group(1, &maps.empty, &[]);
-                pass.set_bind_group(2, &maps.maps, &[]);
+                let group = if substitute::supersamples(&active.shader.layout, &effects) {
+                    &maps.trilinear
+                } else {
+                    &maps.anisotropic
+                };
+                pass.set_bind_group(2, group, &[]);
             }
             None => pass.set_bind_group(3, self.prefilter_drawn(&effects), &[]),
         }
