@@ -1,6 +1,6 @@
 // The entry points: the vertex stages, the fragment stages of a frame (and of a band-limited
 // frame drawn split, see `bandlimit_path`), parallax, supersampling, the debug views and the
-// probe.
+// probes.
 
 struct VertexIn {
     @location(0) position: vec3<f32>,
@@ -287,4 +287,76 @@ fn probe(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let s = weave_sample(probe_points[i]);
     probe_values[i] = vec4<f32>(s, pattern_phase(probe_points[i]).x);
+}
+
+// ---------------------------------------------------------------------------------------
+// Probe of the filters: the pattern over a footprint as each filter gives it, and as a
+// quadrature of the weave file's own pattern gives it, for tests of the filters on the GPU.
+// Sample i is probe_points[3i] (the point), [3i + 1] and [3i + 2] (the footprint's edges
+// dx, dy: the parallelogram p + s dx + t dy, s and t in [-1/2, 1/2]); out [3i] the height,
+// the gradient per pattern unit and the warp's share, [3i + 1] the gradient's covariance
+// (xx, xy, yy) inside the footprint.
+// ---------------------------------------------------------------------------------------
+
+// The quadrature's points: a Fibonacci lattice of F_21 points, step F_20. Its rows run
+// askew to both axes, so unlike a square grid's they never line up with a jump of the weave
+// (a thread's edge, along x or y), where a grid's midpoint rule errs by a whole row.
+const PROBE_QUADRATURE_POINTS: u32 = 10946u;
+const PROBE_QUADRATURE_STEP: u32 = 6765u;
+
+fn probe_footprint(i: u32) -> array<vec2<f32>, 3> {
+    return array<vec2<f32>, 3>(probe_points[3u * i], probe_points[3u * i + 1u], probe_points[3u * i + 2u]);
+}
+
+fn probe_count() -> u32 {
+    return arrayLength(&probe_points) / 3u;
+}
+
+fn probe_write(i: u32, f: Pattern) {
+    let cov = f.spread * transpose(f.spread);
+    probe_values[3u * i] = vec4<f32>(f.height, f.gradient, f.warp);
+    probe_values[3u * i + 1u] = vec4<f32>(cov[0][0], cov[0][1], cov[1][1], 0.0);
+}
+
+@compute @workgroup_size(64)
+fn probe_bandlimited(@builtin(global_invocation_id) id: vec3<u32>) {
+    if id.x >= probe_count() {
+        return;
+    }
+    let f = probe_footprint(id.x);
+    probe_write(id.x, pattern_filtered(pattern_phase(f[0]), f[1], f[2], bandlimit_harmonics()));
+}
+
+@compute @workgroup_size(64)
+fn probe_prefiltered(@builtin(global_invocation_id) id: vec3<u32>) {
+    if id.x >= probe_count() {
+        return;
+    }
+    let f = probe_footprint(id.x);
+    probe_write(id.x, pattern_prefiltered(pattern_cycles(f[0]), f[1], f[2]));
+}
+
+@compute @workgroup_size(64)
+fn probe_quadrature(@builtin(global_invocation_id) id: vec3<u32>) {
+    if id.x >= probe_count() {
+        return;
+    }
+    let f = probe_footprint(id.x);
+    let k = pattern_frequency();
+    let n = PROBE_QUADRATURE_POINTS;
+    var first = vec4<f32>(0.0);
+    var second = vec3<f32>(0.0);
+    for (var i = 0u; i < n; i++) {
+        let lattice = vec2<f32>(f32(i), f32((i * PROBE_QUADRATURE_STEP) % n)) + 0.5;
+        let st = lattice / f32(n) - 0.5;
+        let y = yarn_at(f[0] + st.x * f[1] + st.y * f[2]);
+        let g = y.slope * k;
+        first += vec4<f32>(y.height, g, y.warp);
+        second += vec3<f32>(g.x * g.x, g.x * g.y, g.y * g.y);
+    }
+    let w = 1.0 / f32(n);
+    let mean = first * w;
+    let cov = second * w - vec3<f32>(mean.y * mean.y, mean.y * mean.z, mean.z * mean.z);
+    probe_values[3u * id.x] = mean;
+    probe_values[3u * id.x + 1u] = vec4<f32>(cov, 0.0);
 }

@@ -21,7 +21,7 @@ mod timing;
 pub use error::{BuildError, RenderError};
 pub use frame::{FrameUniform, MAX_PICTURE_SIDE};
 pub use pipeline::{BuildTiming, PathDraw, ShaderBuild};
-pub use probe::ProbeSample;
+pub use probe::{FilteredSample, FootprintFilter, PatternFootprint, ProbeSample};
 pub use renderer::{DrawnWith, Offscreen, Renderer, Target};
 pub use srgb_encode::SrgbEncode;
 pub use substitute::Substitution;

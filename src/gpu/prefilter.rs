@@ -44,7 +44,14 @@ pub(super) fn prefilter_format(device: &wgpu::Device) -> wgpu::TextureFormat {
 
 /// The layout of group 3 of the weave pipelines: the sampler and the two moment textures.
 pub(super) fn prefilter_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
-    super::pipeline::sampled_textures_layout(device, "punos prefilter", 2)
+    // The filter's probe reads the maps from a compute stage, where the adapter has one.
+    let computes = device.limits().max_compute_workgroups_per_dimension > 0;
+    let visibility = if computes {
+        wgpu::ShaderStages::FRAGMENT | wgpu::ShaderStages::COMPUTE
+    } else {
+        wgpu::ShaderStages::FRAGMENT
+    };
+    super::pipeline::sampled_textures_layout(device, "punos prefilter", 2, visibility)
 }
 
 /// One level of the chain: the surface (height, slope x, y, occlusion) and the moments

@@ -1,5 +1,6 @@
-//! The probe: the shader's own `weave_sample`, evaluated on the GPU at given pattern points;
-//! and the check that the plain weave's analytic filter is the loaded pattern.
+//! The probes: the shader's own `weave_sample`, evaluated on the GPU at given pattern points,
+//! and its filters over given footprints beside a quadrature of the pattern; and the check
+//! that the plain weave's analytic filter is the loaded pattern.
 
 use super::check::{check_bands, CheckState, CHECK_COLUMNS, CHECK_FORMAT, UNDRAWN};
 use super::error::RenderError;
@@ -22,6 +23,47 @@ pub struct ProbeSample {
 
 const WORKGROUP: u32 = 64;
 
+/// What gives the pattern over a footprint in [`Renderer::probe_filtered`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FootprintFilter {
+    /// The plain weave's analytic filter (`aa_mode = bandlimit`), with the scene's harmonics.
+    Bandlimit,
+    /// The general filter (`aa_mode = prefilter`): the scene's bake of the loaded pattern.
+    Prefilter,
+    /// A Fibonacci lattice of 10,946 points of the loaded pattern itself over the
+    /// footprint, on the GPU: the truth the filters are held to.
+    Quadrature,
+}
+
+impl FootprintFilter {
+    fn entry(self) -> &'static str {
+        match self {
+            FootprintFilter::Bandlimit => "probe_bandlimited",
+            FootprintFilter::Prefilter => "probe_prefiltered",
+            FootprintFilter::Quadrature => "probe_quadrature",
+        }
+    }
+}
+
+/// A pixel's footprint in pattern units: the parallelogram point + s dx + t dy, s and t in
+/// [-1/2, 1/2].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PatternFootprint {
+    pub point: [f32; 2],
+    pub dx: [f32; 2],
+    pub dy: [f32; 2],
+}
+
+/// The pattern over a footprint: the means of the height, the gradient (per pattern unit)
+/// and the warp's share, and the gradient's covariance inside it (xx, xy, yy).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FilteredSample {
+    pub height: f32,
+    pub gradient: [f32; 2],
+    pub warp: f32,
+    pub covariance: [f32; 3],
+}
+
 impl Renderer {
     /// Evaluates the current shader's `weave_sample` at `points` (pattern coordinates) with
     /// `scene`'s parameters, in order. No seam snapping: the probe has no mesh. A point whose
@@ -43,13 +85,44 @@ impl Renderer {
             }
         }
         Ok(self
-            .run_points("probe", scene, points)?
+            .run_points("probe", scene, points, None)?
             .iter()
             .map(|v| ProbeSample {
                 height: v[0],
                 dhdx: v[1],
                 dhdy: v[2],
                 phase: v[3],
+            })
+            .collect())
+    }
+
+    /// The loaded pattern over each of `footprints` as `filter` gives it, with `scene`'s
+    /// parameters. The prefilter bakes `scene` first (as a frame drawn with it would).
+    pub fn probe_filtered(
+        &mut self,
+        scene: &Scene,
+        filter: FootprintFilter,
+        footprints: &[PatternFootprint],
+    ) -> Result<Vec<FilteredSample>, RenderError> {
+        if footprints.is_empty() {
+            return Ok(Vec::new());
+        }
+        let maps = match filter {
+            FootprintFilter::Prefilter => Some(self.prefilter_baked(scene)?),
+            _ => None,
+        };
+        let points: Vec<[f32; 2]> = footprints
+            .iter()
+            .flat_map(|f| [f.point, f.dx, f.dy])
+            .collect();
+        let values = self.run_points(filter.entry(), scene, &points, maps.as_ref())?;
+        Ok(values
+            .chunks_exact(3)
+            .map(|v| FilteredSample {
+                height: v[0][0],
+                gradient: [v[0][1], v[0][2]],
+                warp: v[0][3],
+                covariance: [v[1][0], v[1][1], v[1][2]],
             })
             .collect())
     }
@@ -141,13 +214,14 @@ impl Renderer {
         Ok(CheckState::Running(readback.start()))
     }
 
-    /// Runs compute entry point `entry` over `points` with `scene`'s uniforms: one vec4 out
-    /// per point.
+    /// Runs compute entry point `entry` over `points` with `scene`'s uniforms (and `maps`, the
+    /// prefilter's, at group 3): one vec4 out per point.
     fn run_points(
         &mut self,
         entry: &'static str,
         scene: &Scene,
         points: &[[f32; 2]],
+        maps: Option<&wgpu::BindGroup>,
     ) -> Result<Vec<[f32; 4]>, RenderError> {
         let device = self.device().clone();
         let queue = self.queue().clone();
@@ -159,7 +233,7 @@ impl Renderer {
             uniforms,
             params,
             frame: frame_buffer,
-        } = self.probe_parts(entry)?;
+        } = self.probe_parts(entry, maps.is_some())?;
         queue.write_buffer(frame_buffer, 0, bytemuck::bytes_of(&frame));
         queue.write_buffer(params, 0, &shader.layout.encode(&scene.params));
 
@@ -201,6 +275,9 @@ impl Renderer {
             pass.set_pipeline(pipeline);
             pass.set_bind_group(0, uniforms, &[]);
             pass.set_bind_group(1, &io, &[]);
+            if let Some(maps) = maps {
+                pass.set_bind_group(3, maps, &[]);
+            }
             let groups = (points.len() as u32).div_ceil(WORKGROUP);
             // Large inputs go in rows of workgroups: one dimension is limited to 65535.
             let max = device.limits().max_compute_workgroups_per_dimension;

@@ -33,7 +33,12 @@ impl MaterialMaps {
         uniforms: &wgpu::BindGroupLayout,
         images: &MapImages,
     ) -> MaterialMaps {
-        let maps_layout = super::pipeline::sampled_textures_layout(device, "punos maps", 3);
+        let maps_layout = super::pipeline::sampled_textures_layout(
+            device,
+            "punos maps",
+            3,
+            wgpu::ShaderStages::FRAGMENT,
+        );
         let empty_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("punos nothing"),
             entries: &[],

@@ -30,14 +30,18 @@ use sha2::{Digest, Sha256};
 /// `check_vertex` and `check_plain_weave` draw the comparison of the loaded pattern with the
 /// plain weave's analytic filter; `bake_vertex` with `bake_maps` bakes the material maps,
 /// with `bake_surface` and `bake_colour` their moments (the prefilter's and the mip levels'),
-/// `fs_textured` draws them back.
-pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 13] = [
+/// `fs_textured` draws them back; `probe_bandlimited`, `probe_prefiltered` and
+/// `probe_quadrature` evaluate the filters and a quadrature of the pattern over footprints.
+pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 16] = [
     ("vs_main", naga::ShaderStage::Vertex),
     ("vs_plain", naga::ShaderStage::Vertex),
     ("fs_main", naga::ShaderStage::Fragment),
     ("fs_depth", naga::ShaderStage::Fragment),
     ("fs_classify", naga::ShaderStage::Fragment),
     ("probe", naga::ShaderStage::Compute),
+    ("probe_bandlimited", naga::ShaderStage::Compute),
+    ("probe_prefiltered", naga::ShaderStage::Compute),
+    ("probe_quadrature", naga::ShaderStage::Compute),
     ("check_vertex", naga::ShaderStage::Vertex),
     ("check_plain_weave", naga::ShaderStage::Fragment),
     ("bake_vertex", naga::ShaderStage::Vertex),

@@ -20,7 +20,7 @@ fn period() -> f64 {
 
 /// Mean, over the parallelogram p + s dx + t dy (s, t in [-1/2, 1/2]), of the point
 /// height, gradient, squared gradient components and their product.
-fn brute_force(x: f64, y: f64, f: &Footprint, outer: usize) -> [f64; 6] {
+pub(super) fn brute_force(x: f64, y: f64, f: &Footprint, outer: usize) -> [f64; 6] {
     let [above, below] = brute_force_sides(x, y, f, outer);
     std::array::from_fn(|i| above[i + 1] + below[i + 1])
 }

@@ -2,6 +2,7 @@
 
 use crate::common;
 
+use punos::gpu::{FilteredSample, FootprintFilter, PatternFootprint};
 use punos::mesh::MeshKind;
 use punos::phase;
 use punos::scene::Scene;
@@ -270,4 +271,265 @@ fn probe_refuses_points_beyond_the_phase_precision() {
         .probe(&scene, &[[3e38, 0.0]])
         .unwrap_err();
     assert!(e.to_string().contains("2^27"), "{e}");
+}
+
+/// A footprint the filters are held to, in repeats of the pattern, with each filter's bounds
+/// on its errors against the GPU quadrature (height; gradient as a fraction of the gradient's
+/// RMS over a repeat; covariance as a fraction of that squared), about 1.5x the worst
+/// measured over the shipped weaves (bandlimit: the plain weave; at least twice the
+/// quadrature's own error).
+struct FilterFootprint {
+    name: &'static str,
+    along: f64,
+    across: f64,
+    degrees: f64,
+    prefilter: [f64; 3],
+    bandlimit: [f64; 3],
+}
+
+/// From nearly resolved to a few repeats, square, long and turned. The general filter is
+/// weakest on a square about a third of a repeat wide turned 45 degrees: its taps are the
+/// mip chain's axis-aligned trilinear spreads, matched to the footprint's covariance, not
+/// its box, and a third of a repeat holds about one thread's crown and groove.
+const FILTER_FOOTPRINTS: [FilterFootprint; 8] = [
+    FilterFootprint {
+        name: "0.05 square",
+        along: 0.05,
+        across: 0.05,
+        degrees: 0.0,
+        prefilter: [5e-3, 5e-2, 5.5e-2],
+        bandlimit: [1e-4, 2e-4, 1e-4],
+    },
+    FilterFootprint {
+        name: "0.15 x 0.05 turned 20",
+        along: 0.15,
+        across: 0.05,
+        degrees: 20.0,
+        prefilter: [3.5e-3, 3.5e-2, 5e-2],
+        bandlimit: [7e-3, 5e-2, 4e-2],
+    },
+    FilterFootprint {
+        name: "0.3 square turned 45",
+        along: 0.3,
+        across: 0.3,
+        degrees: 45.0,
+        prefilter: [0.18, 0.5, 0.5],
+        bandlimit: [1.5e-3, 2.5e-3, 3e-3],
+    },
+    FilterFootprint {
+        name: "0.6 x 0.15 turned 20",
+        along: 0.6,
+        across: 0.15,
+        degrees: 20.0,
+        prefilter: [6.5e-3, 4.5e-2, 7e-2],
+        bandlimit: [2.5e-3, 1e-2, 1e-2],
+    },
+    FilterFootprint {
+        name: "1 x 0.17 turned 20",
+        along: 1.0,
+        across: 0.17,
+        degrees: 20.0,
+        prefilter: [2.3e-2, 0.1, 0.1],
+        bandlimit: [1.5e-3, 2.5e-3, 2e-3],
+    },
+    FilterFootprint {
+        name: "1.3 square",
+        along: 1.3,
+        across: 1.3,
+        degrees: 0.0,
+        prefilter: [3e-2, 0.18, 9e-2],
+        bandlimit: [1e-3, 2.5e-3, 1e-3],
+    },
+    FilterFootprint {
+        name: "2.5 x 0.6 turned 30",
+        along: 2.5,
+        across: 0.6,
+        degrees: 30.0,
+        prefilter: [1.7e-2, 0.11, 7.5e-2],
+        bandlimit: [1e-3, 2.5e-3, 1e-3],
+    },
+    FilterFootprint {
+        name: "3 square turned 10",
+        along: 3.0,
+        across: 3.0,
+        degrees: 10.0,
+        prefilter: [4e-3, 2.7e-2, 1.5e-2],
+        bandlimit: [1e-3, 2.5e-3, 1e-3],
+    },
+];
+
+/// `FILTER_FOOTPRINTS` at eight points spread over a repeat (a golden-ratio lattice) in
+/// pattern units, for a pattern of `frequency` repeats per unit.
+fn filter_footprints(frequency: [f64; 2]) -> Vec<(&'static str, PatternFootprint)> {
+    let mut out = Vec::new();
+    for f in &FILTER_FOOTPRINTS {
+        let (name, along, across) = (f.name, f.along, f.across);
+        let (s, c) = f.degrees.to_radians().sin_cos();
+        let dx = [c * along / frequency[0], s * along / frequency[1]];
+        let dy = [-s * across / frequency[0], c * across / frequency[1]];
+        for i in 0..8 {
+            let u = [(i as f64 + 0.5) / 8.0, (i as f64 * 0.618_034 + 0.3).fract()];
+            out.push((
+                name,
+                PatternFootprint {
+                    point: [(u[0] / frequency[0]) as f32, (u[1] / frequency[1]) as f32],
+                    dx: dx.map(|v| v as f32),
+                    dy: dy.map(|v| v as f32),
+                },
+            ));
+        }
+    }
+    out
+}
+
+/// Per footprint, the worst errors of `got` against `truth`: height, gradient and covariance,
+/// the last two as fractions of `scale` (the gradient's RMS over a repeat) and its square.
+fn filter_errors(
+    footprints: &[(&'static str, PatternFootprint)],
+    got: &[FilteredSample],
+    truth: &[FilteredSample],
+    scale: f64,
+) -> Vec<(&'static str, [f64; 3])> {
+    let mut out: Vec<(&'static str, [f64; 3])> = Vec::new();
+    for (((name, _), g), t) in footprints.iter().zip(got).zip(truth) {
+        let e = [
+            (g.height - t.height).abs() as f64,
+            (0..2)
+                .map(|k| (g.gradient[k] - t.gradient[k]) as f64)
+                .map(|d| d * d)
+                .sum::<f64>()
+                .sqrt()
+                / scale,
+            (0..3)
+                .map(|k| ((g.covariance[k] - t.covariance[k]) as f64).abs())
+                .fold(0.0, f64::max)
+                / (scale * scale),
+        ];
+        match out.last_mut() {
+            Some((n, worst)) if n == name => {
+                for (w, e) in worst.iter_mut().zip(e) {
+                    *w = w.max(e);
+                }
+            }
+            _ => out.push((name, e)),
+        }
+    }
+    out
+}
+
+/// The gradient's RMS over a repeat of the loaded pattern, by the GPU quadrature.
+fn gradient_scale(r: &mut punos::gpu::Renderer, scene: &Scene, frequency: [f64; 2]) -> f64 {
+    let whole = PatternFootprint {
+        point: [0.0, 0.0],
+        dx: [(1.0 / frequency[0]) as f32, 0.0],
+        dy: [0.0, (1.0 / frequency[1]) as f32],
+    };
+    let s = r
+        .probe_filtered(scene, FootprintFilter::Quadrature, &[whole])
+        .unwrap()[0];
+    let mean2 = s.gradient.iter().map(|g| (g * g) as f64).sum::<f64>();
+    (mean2 + (s.covariance[0] + s.covariance[2]) as f64).sqrt()
+}
+
+/// The GPU quadrature of the weave file's pattern (`probe_quadrature`, a Fibonacci lattice of
+/// 10,946 points) is itself held to the f64 brute force of the seed's formula
+/// (`filter::brute_force`: Gauss-Legendre split at the jumps, written apart from the shader)
+/// on every footprint of `FILTER_FOOTPRINTS`: within 1e-3 in height, 2.5e-3 of the gradient's
+/// RMS, 1e-3 of its square in covariance (measured 4.1e-4, 1.2e-3, 2.8e-4; a 96 x 96 grid's
+/// rows, lined up with the jumps, gave 1.6e-3, 2.5e-2, 4.1e-3).
+#[test]
+fn the_gpu_quadrature_is_the_footprint_average() {
+    let scene = Scene::new(MeshKind::Plane);
+    let shader = common::shared().shader.clone();
+    let mut r = common::renderer();
+    let frequency = phase::Repeat::of(&shader, &scene.params).frequency_f64();
+    let footprints = filter_footprints(frequency);
+    let gpu = r
+        .probe_filtered(
+            &scene,
+            FootprintFilter::Quadrature,
+            &footprints.iter().map(|f| f.1).collect::<Vec<_>>(),
+        )
+        .unwrap();
+    let exact: Vec<FilteredSample> = footprints
+        .iter()
+        .map(|(_, f)| {
+            let fp = weave::Footprint {
+                dx: f.dx.map(f64::from),
+                dy: f.dy.map(f64::from),
+            };
+            let m = super::filter::brute_force(f.point[0] as f64, f.point[1] as f64, &fp, 400);
+            FilteredSample {
+                height: m[0] as f32,
+                gradient: [m[1] as f32, m[2] as f32],
+                warp: 0.0,
+                covariance: [
+                    (m[3] - m[1] * m[1]) as f32,
+                    (m[5] - m[1] * m[2]) as f32,
+                    (m[4] - m[2] * m[2]) as f32,
+                ],
+            }
+        })
+        .collect();
+    let scale = gradient_scale(&mut r, &scene, frequency);
+    let errors = filter_errors(&footprints, &gpu, &exact, scale);
+    for (name, e) in &errors {
+        eprintln!(
+            "quadrature {name:<24} height {:.1e} gradient {:.1e} covariance {:.1e}",
+            e[0], e[1], e[2]
+        );
+    }
+    for (name, e) in errors {
+        assert!(
+            e[0] <= 1e-3 && e[1] <= 2.5e-3 && e[2] <= 1e-3,
+            "{name}: {e:?}"
+        );
+    }
+}
+
+/// The GPU filters themselves, not their f64 twins: `probe_bandlimited` (the plain weave's
+/// analytic filter) and `probe_prefiltered` (the general filter, for every shipped weave)
+/// over `FILTER_FOOTPRINTS`, against the GPU quadrature of the weave file's own pattern.
+#[test]
+fn the_gpu_filters_hold_to_a_quadrature_of_the_pattern() {
+    let mut lines = Vec::new();
+    let mut failures = Vec::new();
+    for pattern in punos::PATTERNS {
+        let shader = punos::shader::compile(pattern.path, pattern.source).unwrap();
+        let mut r = common::renderer();
+        r.set_shader(&shader).unwrap();
+        let scene = Scene::new(MeshKind::Plane);
+        let frequency = phase::Repeat::of(&shader, &scene.params).frequency_f64();
+        let footprints = filter_footprints(frequency);
+        let fps: Vec<PatternFootprint> = footprints.iter().map(|f| f.1).collect();
+        let truth = r
+            .probe_filtered(&scene, FootprintFilter::Quadrature, &fps)
+            .unwrap();
+        let scale = gradient_scale(&mut r, &scene, frequency);
+        let mut filters = vec![FootprintFilter::Prefilter];
+        if pattern.name == "plain" {
+            filters.push(FootprintFilter::Bandlimit);
+        }
+        for filter in filters {
+            let got = r.probe_filtered(&scene, filter, &fps).unwrap();
+            let errors = filter_errors(&footprints, &got, &truth, scale);
+            for ((name, e), f) in errors.into_iter().zip(&FILTER_FOOTPRINTS) {
+                let bound = match filter {
+                    FootprintFilter::Bandlimit => f.bandlimit,
+                    _ => f.prefilter,
+                };
+                let line = format!(
+                    "{:<10} {filter:?} {name:<24} height {:.1e} gradient {:.1e} covariance {:.1e}",
+                    pattern.name, e[0], e[1], e[2]
+                );
+                if e.iter().zip(bound).any(|(e, b)| e.is_nan() || *e > b) {
+                    failures.push(format!("{line} (bound {bound:?})"));
+                }
+                lines.push(line);
+            }
+        }
+        r.set_shader(&common::shared().shader).unwrap();
+    }
+    eprintln!("{}", lines.join("\n"));
+    assert!(failures.is_empty(), "{failures:#?}");
 }

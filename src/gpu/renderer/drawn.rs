@@ -132,6 +132,34 @@ impl Renderer {
         }
     }
 
+    /// Group 3 with the prefilter's maps of `scene` (drawn with `aa_mode = prefilter`),
+    /// baked first where they are not, waiting for them.
+    pub(in crate::gpu) fn prefilter_baked(
+        &mut self,
+        scene: &Scene,
+    ) -> Result<wgpu::BindGroup, RenderError> {
+        let mut baked = scene.clone();
+        let layout = &self
+            .active
+            .as_ref()
+            .ok_or(RenderError::NoShader)?
+            .shader
+            .layout;
+        baked
+            .set_text(layout, "aa_mode", "prefilter")
+            .map_err(|e| RenderError::Size(e.to_string()))?;
+        let wait = std::mem::replace(&mut self.wait_for_checks, true);
+        let drawn = self.drawn_effects(&baked);
+        self.wait_for_checks = wait;
+        drawn?;
+        self.active
+            .as_ref()
+            .and_then(|a| a.prefilter_shown.clone())
+            .ok_or(RenderError::Unsupported(
+                "the prefilter's maps of this scene did not bake",
+            ))
+    }
+
     /// Group 3 for the chain `levels`.
     pub(in crate::gpu) fn prefilter_group_of(&self, levels: &[PrefilterLevel]) -> wgpu::BindGroup {
         prefilter_group(&self.device, &self.queue, &self.prefilter_layout, levels)

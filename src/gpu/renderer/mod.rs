@@ -738,9 +738,12 @@ impl Renderer {
 
     /// The pipeline of compute entry point `entry` for the drawing shader (built on first use)
     /// and what it binds.
+    /// The compute pipeline of probe `entry` and what it binds; with `prefilter`, its layout
+    /// has the prefilter's maps at group 3.
     pub(super) fn probe_parts(
         &mut self,
         entry: &'static str,
+        prefilter: bool,
     ) -> Result<ProbeParts<'_>, RenderError> {
         let active = self.active.as_ref().ok_or(RenderError::NoShader)?;
         let limits = self.device.limits();
@@ -760,7 +763,14 @@ impl Renderer {
                         entries: &[storage_entry(0, true), storage_entry(1, false)],
                     })
             });
-            let layout = pipeline_layout(&self.device, &[&self.uniforms_layout, io]);
+            let maps = prefilter.then_some(&self.prefilter_layout);
+            let layout = self
+                .device
+                .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: Some("punos probe"),
+                    bind_group_layouts: &[Some(&self.uniforms_layout), Some(io), None, maps],
+                    immediate_size: 0,
+                });
             let pipeline = probe_pipeline(&self.device, &layout, &active.module, entry);
             self.active
                 .as_mut()
