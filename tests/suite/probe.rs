@@ -287,10 +287,10 @@ struct FilterFootprint {
     bandlimit: [f64; 3],
 }
 
-/// From nearly resolved to a few repeats, square, long and turned. The general filter is
-/// weakest on a square about a third of a repeat wide turned 45 degrees: its taps are the
-/// mip chain's axis-aligned trilinear spreads, matched to the footprint's covariance, not
-/// its box, and a third of a repeat holds about one thread's crown and groove.
+/// From nearly resolved to a few repeats, square, long and turned. A square turned 45
+/// degrees has the covariance of an upright one: taps laid on the covariance's axes (as the
+/// general filter's were) cover the upright square, off by 0.12 in height and 0.35 of the
+/// gradient there; laid on the footprint's edges, by 0.014 and 0.064.
 const FILTER_FOOTPRINTS: [FilterFootprint; 8] = [
     FilterFootprint {
         name: "0.05 square",
@@ -313,7 +313,7 @@ const FILTER_FOOTPRINTS: [FilterFootprint; 8] = [
         along: 0.3,
         across: 0.3,
         degrees: 45.0,
-        prefilter: [0.18, 0.5, 0.5],
+        prefilter: [2.1e-2, 0.1, 5.5e-2],
         bandlimit: [1.5e-3, 2.5e-3, 3e-3],
     },
     FilterFootprint {
