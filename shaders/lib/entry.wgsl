@@ -360,3 +360,18 @@ fn probe_quadrature(@builtin(global_invocation_id) id: vec3<u32>) {
     probe_values[3u * id.x] = mean;
     probe_values[3u * id.x + 1u] = vec4<f32>(cov, 0.0);
 }
+
+// Probe of parallax: sample i is probe_points[3i] (the point), [3i + 1] and [3i + 2].x (the
+// direction to the eye in the tangent frame); out [3i] the shifted point, on a flat frame of
+// unit tangents (the plane's), the height point-sampled.
+@compute @workgroup_size(64)
+fn probe_parallax(@builtin(global_invocation_id) id: vec3<u32>) {
+    if id.x >= probe_count() {
+        return;
+    }
+    let f = probe_footprint(id.x);
+    let flat_frame = mat3x3<f32>(vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), vec3<f32>(0.0, 0.0, 1.0));
+    let geo = Geometry(flat_frame, vec2<f32>(1.0), vec3<f32>(0.0), vec3<f32>(0.0));
+    let view = vec3<f32>(f[1], f[2].x);
+    probe_values[3u * id.x] = vec4<f32>(parallax_shift(f[0], geo, view, vec2<f32>(0.0), vec2<f32>(0.0)), 0.0, 0.0);
+}

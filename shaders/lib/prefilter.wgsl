@@ -56,15 +56,12 @@ fn prefilter_across() -> u32 {
 
 // The taps of the box footprint p + s dx_t + t dy_t (s, t in [-1/2, 1/2]) whose edges, in
 // texels of the base level, are a and b, centred on map coordinate uv. The box's covariance
-// (a a^T + b b^T) / 12 has variances l1 >= l2 along its axes. The taps split the box along
-// its own edges into equal parallelograms, one tap at the centre of each, so that together
-// they cover the box itself, whatever its turn (a square turned 45 degrees has the covariance
-// of an upright one, but not its texels). A trilinear tap at level lod averages over a
-// spread of variance 4^lod / 4 texels^2 (a texel's box of side 2^lod and the linear
-// interpolation between texels), matched to its parallelogram's wider axis. Under a repeat
-// long, the taps split the short edge into `prefilter_across()` where the box spans
-// PREFILTER_SPLIT_FROM texels or more across; the long edge takes as many as keep each tap
-// about square.
+// (a a^T + b b^T) / 12 has variances l1 >= l2 along its axes. A trilinear tap at level lod
+// averages over a spread of variance 4^lod / 4 texels^2 (a texel's box of side 2^lod and
+// the linear interpolation between texels). Under a repeat long, the taps split the short
+// axis into `prefilter_across()` where it spans PREFILTER_SPLIT_FROM texels or more; the long
+// axis takes as many as keep each tap about square; their spread and each tap's own add up
+// to the box's along each axis.
 fn prefilter_taps(uv: vec2<f32>, a: vec2<f32>, b: vec2<f32>, side: f32) -> Taps {
     let cxx = (a.x * a.x + b.x * b.x) / 12.0;
     let cxy = (a.x * a.y + b.x * b.y) / 12.0;
@@ -75,9 +72,19 @@ fn prefilter_taps(uv: vec2<f32>, a: vec2<f32>, b: vec2<f32>, side: f32) -> Taps 
     let finite = mid < 1e12;
     let l1 = select(side * side, mid + half_gap, finite);
     let l2 = select(side * side, max(mid - half_gap, 0.0), finite);
-    let a_longer = dot(a, a) >= dot(b, b);
-    let long_edge = select(vec2<f32>(side, 0.0), select(b, a, a_longer), finite);
-    let short_edge = select(vec2<f32>(0.0, side), select(a, b, a_longer), finite);
+    // The long axis: the eigenvector of l1, from the better conditioned of its two forms.
+    // Where the spread is about as wide both ways it says nothing of the box's turn (a
+    // square turned 45 degrees has the covariance of an upright one), and the grid turns to
+    // the box's longer edge instead, so that its taps cover the box itself.
+    var axis = select(vec2<f32>(cxy, l1 - cxx), vec2<f32>(l1 - cyy, cxy), cxx >= cyy);
+    axis = select(vec2<f32>(1.0, 0.0), normalize(axis), finite && dot(axis, axis) > 1e-30);
+    let edge = select(b, a, dot(a, a) >= dot(b, b));
+    if finite && dot(edge, edge) > 1e-30 {
+        let along = normalize(edge) * sign(dot(edge, axis) + 1e-30);
+        let eigen = clamp((sqrt(l1 / max(l2, 1e-30)) - 1.0) / (PREFILTER_EIGEN_FROM - 1.0), 0.0, 1.0);
+        let turned = mix(along, axis, eigen);
+        axis = select(axis, normalize(turned), dot(turned, turned) > 1e-30);
+    }
     // Shaded tap by tap (see `shade_prefiltered`) under a repeat long, where a split of the
     // short axis pays.
     let length_texels = sqrt(12.0 * l1);
@@ -87,37 +94,26 @@ fn prefilter_taps(uv: vec2<f32>, a: vec2<f32>, b: vec2<f32>, side: f32) -> Taps 
     let n2 = f32(across);
     let ratio = sqrt(l1 / max(l2, 1e-12));
     let n1 = clamp(ceil(n2 * ratio), 1.0, f32(PREFILTER_MAX_TAPS));
-    let part_long = long_edge / n1;
-    let part_short = short_edge / n2;
-    // The wider axis of a tap's parallelogram: its level.
-    let txx = (part_long.x * part_long.x + part_short.x * part_short.x) / 12.0;
-    let txy = (part_long.x * part_long.y + part_short.x * part_short.y) / 12.0;
-    let tyy = (part_long.y * part_long.y + part_short.y * part_short.y) / 12.0;
-    let tap_var = 0.5 * (txx + tyy) + sqrt(max(0.25 * (txx - tyy) * (txx - tyy) + txy * txy, 0.0));
+    let tap_var = max(l2 / (n2 * n2), l1 / (n1 * n1));
     let lod = 0.5 * log2(max(4.0 * tap_var, 1e-6));
-    // A tap spreads as wide as its parallelogram's wider axis, so along a narrower edge the
-    // taps draw in: n equal steps of length d spread d^2 (n^2 - 1) / 12, and with each tap's
-    // own spread they add up to the box's along that edge.
-    let step_long = edge_step(long_edge, n1, tap_var);
-    let step_short = edge_step(short_edge, n2, tap_var);
-    let start = uv - (0.5 * (n1 - 1.0) * step_long + 0.5 * (n2 - 1.0) * step_short) / side;
+    // n equal steps of length d: their spread is d^2 (n^2 - 1) / 12.
+    let d1 = sqrt(max(12.0 * (l1 - tap_var) / max(n1 * n1 - 1.0, 1.0), 0.0));
+    let d2 = sqrt(max(12.0 * (l2 - tap_var) / max(n2 * n2 - 1.0, 1.0), 0.0));
+    let step_long = axis * d1 / side;
+    let step_short = vec2<f32>(-axis.y, axis.x) * d2 / side;
+    let start = uv - 0.5 * (n1 - 1.0) * step_long - 0.5 * (n2 - 1.0) * step_short;
     let w = clamp(
         (length_texels - PREFILTER_DIRECT_UP_TO) / (PREFILTER_TAPS_FROM - PREFILTER_DIRECT_UP_TO),
         0.0,
         1.0,
     );
-    return Taps(start, step_long / side, step_short / side, vec2<u32>(u32(n1), across), lod, w, apart);
+    return Taps(start, step_long, step_short, vec2<u32>(u32(n1), across), lod, w, apart);
 }
 
-// The step between `n` taps along `edge` (texels) that each spread `tap_var` texels^2.
-fn edge_step(edge: vec2<f32>, n: f32, tap_var: f32) -> vec2<f32> {
-    let length2 = dot(edge, edge);
-    if n <= 1.0 || length2 <= 0.0 {
-        return vec2<f32>(0.0);
-    }
-    let d = sqrt(max(12.0 * (length2 / 12.0 - tap_var) / (n * n - 1.0), 0.0));
-    return edge * (d / sqrt(length2));
-}
+// The ratio of the footprint's spreads along its axes (the square root of l1 / l2) from
+// which its taps lie on the covariance's axes alone; below it they turn toward the box's
+// longer edge, all the way for a square.
+const PREFILTER_EIGEN_FROM: f32 = 2.0;
 
 // Short axis length (texels) from which the taps split it.
 const PREFILTER_SPLIT_FROM: f32 = 4.0;

@@ -1,6 +1,6 @@
 //! The probes: the shader's own `weave_sample`, evaluated on the GPU at given pattern points,
-//! and its filters over given footprints beside a quadrature of the pattern; and the check
-//! that the plain weave's analytic filter is the loaded pattern.
+//! its filters over given footprints beside a quadrature of the pattern, and its parallax
+//! shift; and the check that the plain weave's analytic filter is the loaded pattern.
 
 use super::check::{check_bands, CheckState, CHECK_COLUMNS, CHECK_FORMAT, UNDRAWN};
 use super::error::RenderError;
@@ -125,6 +125,26 @@ impl Renderer {
                 covariance: [v[1][0], v[1][1], v[1][2]],
             })
             .collect())
+    }
+
+    /// Where parallax (`parallax_shift`, `scene`'s depth and steps) moves each point seen
+    /// from its direction to the eye (tangent frame, z along the normal), on a flat frame of
+    /// unit tangents, the height point-sampled.
+    pub fn probe_parallax(
+        &mut self,
+        scene: &Scene,
+        rays: &[([f32; 2], [f32; 3])],
+    ) -> Result<Vec<[f32; 2]>, RenderError> {
+        if rays.is_empty() {
+            return Ok(Vec::new());
+        }
+        let points: Vec<[f32; 2]> = rays
+            .iter()
+            .flat_map(|(p, v)| [*p, [v[0], v[1]], [v[2], 0.0]])
+            .collect();
+        let maps = self.no_prefilter_group();
+        let values = self.run_points("probe_parallax", scene, &points, Some(&maps))?;
+        Ok(values.chunks_exact(3).map(|v| [v[0][0], v[0][1]]).collect())
     }
 
     /// Whether the plain weave's analytic filter is the loaded pattern at `scene`'s

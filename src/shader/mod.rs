@@ -31,8 +31,9 @@ use sha2::{Digest, Sha256};
 /// plain weave's analytic filter; `bake_vertex` with `bake_maps` bakes the material maps,
 /// with `bake_surface` and `bake_colour` their moments (the prefilter's and the mip levels'),
 /// `fs_textured` draws them back; `probe_bandlimited`, `probe_prefiltered` and
-/// `probe_quadrature` evaluate the filters and a quadrature of the pattern over footprints.
-pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 16] = [
+/// `probe_quadrature` evaluate the filters and a quadrature of the pattern over footprints,
+/// `probe_parallax` the parallax shift.
+pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 17] = [
     ("vs_main", naga::ShaderStage::Vertex),
     ("vs_plain", naga::ShaderStage::Vertex),
     ("fs_main", naga::ShaderStage::Fragment),
@@ -42,6 +43,7 @@ pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 16] = [
     ("probe_bandlimited", naga::ShaderStage::Compute),
     ("probe_prefiltered", naga::ShaderStage::Compute),
     ("probe_quadrature", naga::ShaderStage::Compute),
+    ("probe_parallax", naga::ShaderStage::Compute),
     ("check_vertex", naga::ShaderStage::Vertex),
     ("check_plain_weave", naga::ShaderStage::Fragment),
     ("bake_vertex", naga::ShaderStage::Vertex),

@@ -1,6 +1,8 @@
-//! The shader's own weave function, run on the GPU through the probe, against the f64 twin.
+//! The shader's own weave function, filters and parallax, run on the GPU through the probes,
+//! against the f64 twin, a GPU quadrature and an f64 ray march.
 
 use crate::common;
+use std::f64::consts::TAU;
 
 use punos::gpu::{FilteredSample, FootprintFilter, PatternFootprint};
 use punos::mesh::MeshKind;
@@ -529,6 +531,117 @@ fn the_gpu_filters_hold_to_a_quadrature_of_the_pattern() {
             }
         }
         r.set_shader(&common::shared().shader).unwrap();
+    }
+    eprintln!("{}", lines.join("\n"));
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// Where the view ray through p first meets the seed's height field sunk `depth` below the
+/// surface (f64, apart from the shader): the first s in [0, 1] with 1 - h(p + s d) <= s, d
+/// the ray's run over the whole depth, found by a march of 20,000 steps and bisection.
+fn parallax_reference(p: [f64; 2], view: [f64; 3], depth: f64, w: &WeaveParams) -> [f64; 2] {
+    let d = [-view[0] / view[2] * depth, -view[1] / view[2] * depth];
+    let at = |s: f64| [p[0] + s * d[0], p[1] + s * d[1]];
+    let gap = |s: f64| {
+        let q = at(s);
+        1.0 - weave::weave_height(q[0], q[1], w) - s
+    };
+    if gap(0.0) <= 0.0 {
+        return p;
+    }
+    const STEPS: usize = 20_000;
+    let mut below = 0.0;
+    for i in 1..=STEPS {
+        let s = i as f64 / STEPS as f64;
+        if gap(s) <= 0.0 {
+            let (mut lo, mut hi) = (below, s);
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if gap(mid) > 0.0 {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            return at(hi);
+        }
+        below = s;
+    }
+    at(1.0)
+}
+
+/// Parallax (`parallax_shift` through `probe_parallax`) against the f64 ray march, on the
+/// plain weave, for its depth over the documented range (0.02 by default, to 0.5 pattern
+/// units: 3.2 periods) and view angles from the normal to 75 degrees, at 12 (the default)
+/// and 64 steps, 256 rays each: the shifted point's error in periods. Straight down it is
+/// exact; where a layer's run along the surface is under a tenth of a period the median is
+/// under a tenth of a run; 64 steps are never worse than 12. The worst rays are those whose
+/// march steps over a crown between two layers and lands behind it, up to the whole travel
+/// (8 periods at depth 0.5 and 75 degrees with 12 steps). Beyond 75 degrees (cos < 0.25) the
+/// shader shortens the travel to 4 depths, off the reference by design.
+#[test]
+fn parallax_lands_where_an_f64_ray_march_meets_the_height_field() {
+    let shader = common::shared().shader.clone();
+    let mut r = common::renderer();
+    let w = WeaveParams {
+        so: 40.0,
+        sa: 1.0,
+        se: 1.0,
+        r: 1.0,
+    };
+    let period = TAU * w.sa / w.so;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+    let mut lines = Vec::new();
+    let mut failures = Vec::new();
+    let mut medians = std::collections::HashMap::new();
+    for steps in [12.0, 64.0] {
+        for depth in [0.02, 0.1, 0.5] {
+            for degrees in [0.0f64, 30.0, 60.0, 75.0] {
+                let mut scene = scene_with(&[("parallax_depth", depth), ("parallax_steps", steps)]);
+                scene.set_text(&shader.layout, "parallax", "on").unwrap();
+                let rays: Vec<([f32; 2], [f32; 3])> = (0..256)
+                    .map(|_| {
+                        let p = [rng.random_range(0.0..1.0f32), rng.random_range(0.0..1.0f32)];
+                        let azimuth = rng.random_range(0.0..TAU);
+                        let (s, c) = degrees.to_radians().sin_cos();
+                        let v = [s * azimuth.cos(), s * azimuth.sin(), c].map(|v| v as f32);
+                        (p, v)
+                    })
+                    .collect();
+                let got = r.probe_parallax(&scene, &rays).unwrap();
+                let mut errors: Vec<f64> = rays
+                    .iter()
+                    .zip(&got)
+                    .map(|((p, v), q)| {
+                        let want =
+                            parallax_reference(p.map(f64::from), v.map(f64::from), depth, &w);
+                        let e = [q[0] as f64 - want[0], q[1] as f64 - want[1]];
+                        (e[0] * e[0] + e[1] * e[1]).sqrt() / period
+                    })
+                    .collect();
+                errors.sort_by(f64::total_cmp);
+                let (median, worst) = (errors[errors.len() / 2], errors[errors.len() - 1]);
+                // A layer's run along the surface, in periods.
+                let run = depth * degrees.to_radians().tan() / steps / period;
+                let line = format!(
+                    "steps {steps:>2} depth {depth:<4} at {degrees:>2} deg: median {median:.1e}, \
+                     worst {worst:.1e} periods (a layer's run {run:.1e})"
+                );
+                let travel = run * steps;
+                let fine = run > 0.1 || median <= 1e-5 + 0.1 * run;
+                let straight = degrees > 0.0 || worst <= 1e-5;
+                if !(fine && straight && worst <= 1e-5 + travel) {
+                    failures.push(line.clone());
+                }
+                let key = (depth.to_bits(), degrees.to_bits());
+                if let Some(coarse) = medians.insert(key, median) {
+                    if median > coarse {
+                        failures.push(format!("{line}: 64 steps worse than 12 ({coarse:.1e})"));
+                    }
+                }
+                lines.push(line);
+            }
+        }
     }
     eprintln!("{}", lines.join("\n"));
     assert!(failures.is_empty(), "{failures:#?}");

@@ -160,6 +160,12 @@ impl Renderer {
             ))
     }
 
+    /// Group 3 without the prefilter's maps: for a program that reaches them only on a
+    /// path the effects switch off (parallax, whose height may be prefiltered).
+    pub(in crate::gpu) fn no_prefilter_group(&self) -> wgpu::BindGroup {
+        self.no_prefilter.clone()
+    }
+
     /// Group 3 for the chain `levels`.
     pub(in crate::gpu) fn prefilter_group_of(&self, levels: &[PrefilterLevel]) -> wgpu::BindGroup {
         prefilter_group(&self.device, &self.queue, &self.prefilter_layout, levels)

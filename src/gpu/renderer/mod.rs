@@ -771,7 +771,13 @@ impl Renderer {
                     bind_group_layouts: &[Some(&self.uniforms_layout), Some(io), None, maps],
                     immediate_size: 0,
                 });
+            // A program that binds more than the layout holds is refused here, not left to
+            // hand back zeros.
+            let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
             let pipeline = probe_pipeline(&self.device, &layout, &active.module, entry);
+            if let Some(e) = scope_error(scope) {
+                return Err(RenderError::Wgpu(e));
+            }
             self.active
                 .as_mut()
                 .expect("checked above")
