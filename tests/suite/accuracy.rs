@@ -115,11 +115,11 @@ fn the_filters_reach_four_by_four_supersampling() {
             bench.name
         );
         // The general filter, measured (docs/ACCURACY.md): 4x4's RMSE on every scene but
-        // `fill` (0.0047 vs 0.0034), 4x4's 1 - SSIM on the grazing planes and within 1.1x on
+        // `fill` (0.0040 vs 0.0034), 4x4's 1 - SSIM on the grazing planes and within 1.1x on
         // the sphere; on `dense` (0.110 vs 0.083), `dense-45` (0.152 vs 0.050) and `fill`
-        // (0.00046 vs 0.00023) it keeps less of the structure SSIM weighs; on `specular` its
-        // highlight is too bright where pixels hold under two repeats (RMSE 0.0105 vs 0.0073,
-        // 1 - SSIM 0.0215 vs 0.0182). Point sampling's
+        // (0.00034 vs 0.00023) it keeps less of the structure SSIM weighs; on `specular` its
+        // highlight is too bright where pixels hold under two repeats (RMSE 0.0100 vs 0.0073,
+        // 1 - SSIM 0.0205 vs 0.0182). Point sampling's
         // error is 8 to 16 times larger in RMSE.
         let (rmse_bound, ssim_bound) = match bench.name {
             "fill" => (1.6, 2.5),

@@ -538,7 +538,8 @@ fn the_gpu_filters_hold_to_a_quadrature_of_the_pattern() {
 
 /// Where the view ray through p first meets the seed's height field sunk `depth` below the
 /// surface (f64, apart from the shader): the first s in [0, 1] with 1 - h(p + s d) <= s, d
-/// the ray's run over the whole depth, found by a march of 20,000 steps and bisection.
+/// the ray's run over the whole depth, found by a march of 4,000 steps (over 300 a period on
+/// the longest travel tested, 12 periods: no crown is stepped over) and bisection.
 fn parallax_reference(p: [f64; 2], view: [f64; 3], depth: f64, w: &WeaveParams) -> [f64; 2] {
     let d = [-view[0] / view[2] * depth, -view[1] / view[2] * depth];
     let at = |s: f64| [p[0] + s * d[0], p[1] + s * d[1]];
@@ -549,7 +550,7 @@ fn parallax_reference(p: [f64; 2], view: [f64; 3], depth: f64, w: &WeaveParams) 
     if gap(0.0) <= 0.0 {
         return p;
     }
-    const STEPS: usize = 20_000;
+    const STEPS: usize = 4_000;
     let mut below = 0.0;
     for i in 1..=STEPS {
         let s = i as f64 / STEPS as f64;
