@@ -58,12 +58,7 @@ impl Renderer {
         scene: &Scene,
     ) -> Result<(ParamValues, Vec<Substitution>), RenderError> {
         let (effects, mut substituted) = self.plain_weave_effects(scene)?;
-        let layout = &self
-            .active
-            .as_ref()
-            .ok_or(RenderError::NoShader)?
-            .shader
-            .layout;
+        let layout = self.active_layout()?;
         self.prefilter_wanted = substitute::prefilters(layout, &effects);
         if !self.prefilter_wanted {
             return Ok((effects, substituted));
@@ -139,12 +134,7 @@ impl Renderer {
         scene: &Scene,
     ) -> Result<wgpu::BindGroup, RenderError> {
         let mut baked = scene.clone();
-        let layout = &self
-            .active
-            .as_ref()
-            .ok_or(RenderError::NoShader)?
-            .shader
-            .layout;
+        let layout = self.active_layout()?;
         baked
             .set_text(layout, "aa_mode", "prefilter")
             .map_err(|e| RenderError::Size(e.to_string()))?;
@@ -158,6 +148,16 @@ impl Renderer {
             .ok_or(RenderError::Unsupported(
                 "the prefilter's maps of this scene did not bake",
             ))
+    }
+
+    /// The drawing shader's parameter layout.
+    fn active_layout(&self) -> Result<&ParamLayout, RenderError> {
+        Ok(&self
+            .active
+            .as_ref()
+            .ok_or(RenderError::NoShader)?
+            .shader
+            .layout)
     }
 
     /// Group 3 without the prefilter's maps: for a program that reaches them only on a
