@@ -64,14 +64,22 @@ enum Command {
     },
     /// Bake the weave into tileable material maps (and a glTF material) in a folder.
     Bake(cli::bake::BakeArgs),
-    /// Evaluate the shader's weave function on the GPU at points from a CSV file.
+    /// Evaluate the shader's weave function on the GPU at points from a CSV file, or a filter
+    /// of it over footprints.
     Probe {
-        /// CSV with header `x,y` (pattern coordinates).
+        /// CSV with header `x,y` (pattern coordinates); with --filter `x,y,dx_x,dx_y,dy_x,dy_y`
+        /// (the point and the footprint's edges: the parallelogram p + s dx + t dy, s and t in
+        /// [-1/2, 1/2]).
         #[arg(long)]
         points: PathBuf,
-        /// CSV written with header `x,y,height,dhdx,dhdy`.
+        /// CSV written with header `x,y,height,dhdx,dhdy`; with --filter the input's columns
+        /// and `height,dhdx,dhdy,warp,cov_xx,cov_xy,cov_yy` (the means over the footprint and the
+        /// gradient's covariance inside it).
         #[arg(long)]
         out: PathBuf,
+        /// Take the pattern over each footprint: by a filter, or by a quadrature of it.
+        #[arg(long, value_enum)]
+        filter: Option<cli::probe::FilterArg>,
         #[command(flatten)]
         shader: ShaderArg,
         #[command(flatten)]
@@ -219,9 +227,10 @@ fn main() -> ExitCode {
         Command::Probe {
             points,
             out,
+            filter,
             shader,
             params,
-        } => cli::probe::run(&points, &out, &shader, &params),
+        } => cli::probe::run(&points, &out, filter, &shader, &params),
         Command::Serve {
             port,
             shader,

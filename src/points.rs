@@ -1,4 +1,5 @@
-//! The probe's input: pattern points from CSV with header `x,y`.
+//! The probe's input: pattern points from CSV with header `x,y`, or footprints (a point and
+//! the footprint's edges) with header `x,y,dx_x,dx_y,dy_x,dy_y`.
 
 use std::io::Read;
 
@@ -15,10 +16,32 @@ pub struct PointsError {
 /// and so is a coordinate whose phase at `cycles_per_unit` (of x, of y) is beyond what the
 /// reduction keeps to its bound (`phase::check_phase_reach`).
 pub fn read_points(
-    mut input: impl Read,
+    input: impl Read,
     file: &str,
     cycles_per_unit: [f64; 2],
 ) -> Result<Vec<[f32; 2]>, PointsError> {
+    read_rows::<2>(input, file, ["x", "y"], cycles_per_unit)
+}
+
+/// The footprint columns: the point, then the edges dx and dy (pattern units).
+pub const FOOTPRINT_COLUMNS: [&str; 6] = ["x", "y", "dx_x", "dx_y", "dy_x", "dy_y"];
+
+/// Reads `x,y,dx_x,dx_y,dy_x,dy_y` rows, checked as [`read_points`] checks its points (the
+/// edges need only be finite).
+pub fn read_footprints(
+    input: impl Read,
+    file: &str,
+    cycles_per_unit: [f64; 2],
+) -> Result<Vec<[f32; 6]>, PointsError> {
+    read_rows::<6>(input, file, FOOTPRINT_COLUMNS, cycles_per_unit)
+}
+
+fn read_rows<const N: usize>(
+    mut input: impl Read,
+    file: &str,
+    columns: [&str; N],
+    cycles_per_unit: [f64; 2],
+) -> Result<Vec<[f32; N]>, PointsError> {
     let err = |line: u64, message: String| PointsError {
         file: file.to_string(),
         line,
@@ -48,18 +71,19 @@ pub fn read_points(
         .iter()
         .collect::<Vec<_>>()
         .join(",");
-    if headers != "x,y" {
+    let wanted = columns.join(",");
+    if headers != wanted {
         return Err(err(
             1,
-            format!("the header must be `x,y`, found `{headers}`"),
+            format!("the header must be `{wanted}`, found `{headers}`"),
         ));
     }
-    let mut points = Vec::new();
+    let mut rows = Vec::new();
     for record in reader.records() {
         let record = record.map_err(|e| err(line_at(e.position()), e.to_string()))?;
         let line = line_at(record.position());
-        let mut xy = [0.0f32; 2];
-        for (i, name) in ["x", "y"].iter().enumerate() {
+        let mut row = [0.0f32; N];
+        for (i, name) in columns.iter().enumerate() {
             let text = record.get(i).unwrap_or("");
             let value: f64 = text
                 .parse()
@@ -68,13 +92,15 @@ pub fn read_points(
             if !v32.is_finite() {
                 return Err(err(line, format!("{name} `{text}` is not a finite f32")));
             }
-            crate::phase::check_phase_reach(name, v32, cycles_per_unit[i])
-                .map_err(|e| err(line, e.to_string()))?;
-            xy[i] = v32;
+            if i < 2 {
+                crate::phase::check_phase_reach(name, v32, cycles_per_unit[i])
+                    .map_err(|e| err(line, e.to_string()))?;
+            }
+            row[i] = v32;
         }
-        points.push(xy);
+        rows.push(row);
     }
-    Ok(points)
+    Ok(rows)
 }
 
 #[cfg(test)]
@@ -90,6 +116,18 @@ mod tests {
         let e = read_points("x,y\n1,2\n\n3,inf\n".as_bytes(), "p.csv", K).unwrap_err();
         assert_eq!(e.to_string(), "p.csv:4: y `inf` is not a finite f32");
         assert!(read_points("".as_bytes(), "p.csv", K).is_err());
+    }
+
+    #[test]
+    fn reads_footprints_and_locates_errors() {
+        let text = "x,y,dx_x,dx_y,dy_x,dy_y\n1,2,0.1,0,0,0.2\n";
+        let ok = read_footprints(text.as_bytes(), "f.csv", K).unwrap();
+        assert_eq!(ok, vec![[1.0, 2.0, 0.1, 0.0, 0.0, 0.2]]);
+        let e = read_footprints("x,y\n1,2\n".as_bytes(), "f.csv", K).unwrap_err();
+        assert!(e.message.contains("x,y,dx_x,dx_y,dy_x,dy_y"), "{e}");
+        let text = "x,y,dx_x,dx_y,dy_x,dy_y\n1,2,0.1,0,0,0.2\n1,2,nan,0,0,1\n";
+        let e = read_footprints(text.as_bytes(), "f.csv", K).unwrap_err();
+        assert_eq!(e.to_string(), "f.csv:3: dx_x `nan` is not a finite f32");
     }
 
     #[test]

@@ -1,14 +1,28 @@
-//! `punos probe`: the shader's weave function on the GPU at points from a CSV file.
+//! `punos probe`: the shader's weave function on the GPU at points from a CSV file, or its
+//! filters (and a quadrature of it) over footprints.
 
 use super::{gpu_with, load_shader, ParamArgs, ShaderArg};
 use anyhow::{Context, Result};
+use punos::gpu::{FootprintFilter, PatternFootprint};
 use punos::mesh::MeshKind;
 use punos::scene::Scene;
 use std::path::Path;
 
+/// What `--filter` names: how the pattern is taken over each footprint.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum FilterArg {
+    /// The plain weave's analytic filter (`aa_mode = bandlimit`).
+    Bandlimit,
+    /// The general filter (`aa_mode = prefilter`), over the scene's bake of the pattern.
+    Prefilter,
+    /// A quadrature of the pattern itself over the footprint: the truth.
+    Quadrature,
+}
+
 pub fn run(
     points_path: &Path,
     out: &Path,
+    filter: Option<FilterArg>,
     shader_arg: &ShaderArg,
     params: &ParamArgs,
 ) -> Result<()> {
@@ -17,17 +31,52 @@ pub fn run(
     params.apply(&shader, &mut scene)?;
     let file = std::fs::File::open(points_path)
         .with_context(|| format!("reading {}", points_path.display()))?;
+    let name = points_path.display().to_string();
     let k = punos::phase::Repeat::of(&shader, &scene.params).frequency_f64();
-    let points = punos::points::read_points(file, &points_path.display().to_string(), k)?;
-    let (_gpu, mut renderer) = gpu_with(&shader)?;
-    let samples = renderer.probe(&scene, &points)?;
     let mut writer =
         csv::Writer::from_path(out).with_context(|| format!("writing {}", out.display()))?;
-    writer.write_record(["x", "y", "height", "dhdx", "dhdy"])?;
-    for (p, s) in points.iter().zip(&samples) {
-        writer.write_record([p[0], p[1], s.height, s.dhdx, s.dhdy].map(|v| v.to_string()))?;
-    }
+    let count = match filter {
+        None => {
+            let points = punos::points::read_points(file, &name, k)?;
+            let (_gpu, mut renderer) = gpu_with(&shader)?;
+            let samples = renderer.probe(&scene, &points)?;
+            writer.write_record(["x", "y", "height", "dhdx", "dhdy"])?;
+            for (p, s) in points.iter().zip(&samples) {
+                writer
+                    .write_record([p[0], p[1], s.height, s.dhdx, s.dhdy].map(|v| v.to_string()))?;
+            }
+            points.len()
+        }
+        Some(filter) => {
+            let rows = punos::points::read_footprints(file, &name, k)?;
+            let footprints: Vec<PatternFootprint> = rows
+                .iter()
+                .map(|r| PatternFootprint {
+                    point: [r[0], r[1]],
+                    dx: [r[2], r[3]],
+                    dy: [r[4], r[5]],
+                })
+                .collect();
+            let filter = match filter {
+                FilterArg::Bandlimit => FootprintFilter::Bandlimit,
+                FilterArg::Prefilter => FootprintFilter::Prefilter,
+                FilterArg::Quadrature => FootprintFilter::Quadrature,
+            };
+            let (_gpu, mut renderer) = gpu_with(&shader)?;
+            let samples = renderer.probe_filtered(&scene, filter, &footprints)?;
+            let header = punos::points::FOOTPRINT_COLUMNS.into_iter().chain([
+                "height", "dhdx", "dhdy", "warp", "cov_xx", "cov_xy", "cov_yy",
+            ]);
+            writer.write_record(header)?;
+            for (r, s) in rows.iter().zip(&samples) {
+                let [xx, xy, yy] = s.covariance;
+                let values = [s.height, s.gradient[0], s.gradient[1], s.warp, xx, xy, yy];
+                writer.write_record(r.iter().chain(&values).map(|v| v.to_string()))?;
+            }
+            rows.len()
+        }
+    };
     writer.flush()?;
-    println!("probed {} points into {}", points.len(), out.display());
+    println!("probed {count} points into {}", out.display());
     Ok(())
 }

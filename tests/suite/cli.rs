@@ -141,6 +141,79 @@ fn probe_round_trips_a_csv_against_the_twin() {
     }
 }
 
+/// `probe --filter`: the filters and the quadrature over footprints from a CSV, the
+/// quadrature against the f64 brute force of the seed (`filter::brute_force`), a filter beside
+/// it, and a points file refused for the footprints' header.
+#[test]
+fn probe_takes_the_pattern_over_footprints() {
+    let input = temp("footprints.csv");
+    std::fs::write(
+        &input,
+        "x,y,dx_x,dx_y,dy_x,dy_y\n0.3,0.2,0.05,0,0,0.05\n0.3,0.2,0.5,0.1,-0.05,0.4\n",
+    )
+    .unwrap();
+    let read = |filter: &str| -> Vec<Vec<f64>> {
+        let out = temp(&format!("footprints-{filter}.csv"));
+        let o = punos(&[
+            "probe",
+            "--points",
+            input.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--filter",
+            filter,
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        let mut reader = csv::Reader::from_path(&out).unwrap();
+        assert_eq!(
+            reader.headers().unwrap().iter().collect::<Vec<_>>(),
+            [
+                "x", "y", "dx_x", "dx_y", "dy_x", "dy_y", "height", "dhdx", "dhdy", "warp",
+                "cov_xx", "cov_xy", "cov_yy"
+            ]
+        );
+        reader
+            .records()
+            .map(|r| r.unwrap().iter().map(|v| v.parse().unwrap()).collect())
+            .collect()
+    };
+    let truth = read("quadrature");
+    for row in &truth {
+        let f = punos::weave::Footprint {
+            dx: [row[2], row[3]],
+            dy: [row[4], row[5]],
+        };
+        let exact = super::filter::brute_force(row[0], row[1], &f, 400);
+        assert!((row[6] - exact[0]).abs() < 1e-3, "{row:?} {exact:?}");
+        assert!((row[7] - exact[1]).abs() < 0.1, "{row:?} {exact:?}");
+    }
+    for filter in ["prefilter", "bandlimit"] {
+        for (row, want) in read(filter).iter().zip(&truth) {
+            assert!(
+                (row[6] - want[6]).abs() < 5e-3,
+                "{filter}: {row:?} {want:?}"
+            );
+        }
+    }
+    let points = temp("points-for-footprints.csv");
+    std::fs::write(&points, "x,y\n1,2\n").unwrap();
+    let o = punos(&[
+        "probe",
+        "--points",
+        points.to_str().unwrap(),
+        "--out",
+        temp("never-footprints.csv").to_str().unwrap(),
+        "--filter",
+        "prefilter",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        text(&o).contains(":1: the header must be `x,y,dx_x,dx_y,dy_x,dy_y`"),
+        "{}",
+        text(&o)
+    );
+}
+
 #[test]
 fn probe_names_the_line_of_bad_input() {
     let out = temp("never.csv");
