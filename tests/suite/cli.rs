@@ -94,26 +94,31 @@ fn bad_scales_are_refused_naming_the_parameter() {
     );
 }
 
+/// `punos probe --points points --out out` with `more` arguments.
+fn probe(points: &std::path::Path, out: &std::path::Path, more: &[&str]) -> std::process::Output {
+    let mut args = vec![
+        "probe",
+        "--points",
+        points.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(more);
+    punos(&args)
+}
+
 #[test]
 fn probe_round_trips_a_csv_against_the_twin() {
     let input = temp("points.csv");
     std::fs::write(&input, "x,y\n0.1,0.2\n-3.5,12.25\n1000,0.7\n").unwrap();
     let out = temp("values.csv");
-    let o = punos(&[
-        "probe",
-        "--points",
-        input.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--param",
-        "so=40",
-        "--param",
-        "sa=1",
-        "--param",
-        "se=1",
-        "--param",
-        "r=1",
-    ]);
+    let o = probe(
+        &input,
+        &out,
+        &[
+            "--param", "so=40", "--param", "sa=1", "--param", "se=1", "--param", "r=1",
+        ],
+    );
     assert!(o.status.success(), "{}", text(&o));
     let mut reader = csv::Reader::from_path(&out).unwrap();
     assert_eq!(
@@ -154,15 +159,7 @@ fn probe_takes_the_pattern_over_footprints() {
     .unwrap();
     let read = |filter: &str| -> Vec<Vec<f64>> {
         let out = temp(&format!("footprints-{filter}.csv"));
-        let o = punos(&[
-            "probe",
-            "--points",
-            input.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--filter",
-            filter,
-        ]);
+        let o = probe(&input, &out, &["--filter", filter]);
         assert!(o.status.success(), "{}", text(&o));
         let mut reader = csv::Reader::from_path(&out).unwrap();
         assert_eq!(
@@ -197,15 +194,11 @@ fn probe_takes_the_pattern_over_footprints() {
     }
     let points = temp("points-for-footprints.csv");
     std::fs::write(&points, "x,y\n1,2\n").unwrap();
-    let o = punos(&[
-        "probe",
-        "--points",
-        points.to_str().unwrap(),
-        "--out",
-        temp("never-footprints.csv").to_str().unwrap(),
-        "--filter",
-        "prefilter",
-    ]);
+    let o = probe(
+        &points,
+        &temp("never-footprints.csv"),
+        &["--filter", "prefilter"],
+    );
     assert_eq!(o.status.code(), Some(1));
     assert!(
         text(&o).contains(":1: the header must be `x,y,dx_x,dx_y,dy_x,dy_y`"),
@@ -233,13 +226,7 @@ fn probe_names_the_line_of_bad_input() {
     ] {
         let input = temp("bad-points.csv");
         std::fs::write(&input, body).unwrap();
-        let o = punos(&[
-            "probe",
-            "--points",
-            input.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ]);
+        let o = probe(&input, &out, &[]);
         assert_eq!(o.status.code(), Some(1), "{body}");
         assert!(text(&o).contains(needle), "{body}: {}", text(&o));
     }
