@@ -523,8 +523,9 @@ fn parallax_reference(p: [f64; 2], view: [f64; 3], depth: f64, w: &WeaveParams) 
 /// exact; where a layer's run along the surface is under a tenth of a period the median is
 /// under a tenth of a run; 64 steps are never worse than 12. The worst rays are those whose
 /// march steps over a crown between two layers and lands behind it, up to the whole travel
-/// (8 periods at depth 0.5 and 75 degrees with 12 steps). Beyond 75 degrees (cos < 0.25) the
-/// shader shortens the travel to 4 depths, off the reference by design.
+/// (9 periods at depth 0.5 and 75 degrees with 12 steps). Beyond 75 degrees (cos < 0.25) the
+/// shader cuts the travel to 4 depths: at 80 and 85 degrees the median is off by the cut
+/// (0.045 and 0.16 periods at the default depth, at any step count), held only to the travel.
 #[test]
 fn parallax_lands_where_an_f64_ray_march_meets_the_height_field() {
     let shader = common::shared().shader.clone();
@@ -542,7 +543,7 @@ fn parallax_lands_where_an_f64_ray_march_meets_the_height_field() {
     let mut medians = std::collections::HashMap::new();
     for steps in [12.0, 64.0] {
         for depth in [0.02, 0.1, 0.5] {
-            for degrees in [0.0f64, 30.0, 60.0, 75.0] {
+            for degrees in [0.0f64, 30.0, 60.0, 75.0, 80.0, 85.0] {
                 let mut scene = scene_with(&[("parallax_depth", depth), ("parallax_steps", steps)]);
                 scene.set_text(&shader.layout, "parallax", "on").unwrap();
                 let rays: Vec<([f32; 2], [f32; 3])> = (0..256)
@@ -574,14 +575,15 @@ fn parallax_lands_where_an_f64_ray_march_meets_the_height_field() {
                      worst {worst:.1e} periods (a layer's run {run:.1e})"
                 );
                 let travel = run * steps;
-                let fine = run > 0.1 || median <= 1e-5 + 0.1 * run;
+                // Beyond 75 degrees the shader's travel is cut short, by design.
+                let fine = run > 0.1 || degrees > 75.0 || median <= 1e-5 + 0.1 * run;
                 let straight = degrees > 0.0 || worst <= 1e-5;
                 if !(fine && straight && worst <= 1e-5 + travel) {
                     failures.push(line.clone());
                 }
                 let key = (depth.to_bits(), degrees.to_bits());
                 if let Some(coarse) = medians.insert(key, median) {
-                    if median > coarse {
+                    if median > coarse && degrees <= 75.0 {
                         failures.push(format!("{line}: 64 steps worse than 12 ({coarse:.1e})"));
                     }
                 }
