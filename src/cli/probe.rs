@@ -33,19 +33,18 @@ pub fn run(
         .with_context(|| format!("reading {}", points_path.display()))?;
     let name = points_path.display().to_string();
     let k = punos::phase::Repeat::of(&shader, &scene.params).frequency_f64();
-    let mut writer =
-        csv::Writer::from_path(out).with_context(|| format!("writing {}", out.display()))?;
-    let count = match filter {
+    // Probed first, written after: a refusal leaves no file behind.
+    let (header, records): (Vec<&str>, Vec<Vec<f32>>) = match filter {
         None => {
             let points = punos::points::read_points(file, &name, k)?;
             let (_gpu, mut renderer) = gpu_with(&shader)?;
             let samples = renderer.probe(&scene, &points)?;
-            writer.write_record(["x", "y", "height", "dhdx", "dhdy"])?;
-            for (p, s) in points.iter().zip(&samples) {
-                writer
-                    .write_record([p[0], p[1], s.height, s.dhdx, s.dhdy].map(|v| v.to_string()))?;
-            }
-            points.len()
+            let records = points
+                .iter()
+                .zip(&samples)
+                .map(|(p, s)| vec![p[0], p[1], s.height, s.dhdx, s.dhdy])
+                .collect();
+            (vec!["x", "y", "height", "dhdx", "dhdy"], records)
         }
         Some(filter) => {
             let rows = punos::points::read_footprints(file, &name, k)?;
@@ -64,19 +63,31 @@ pub fn run(
             };
             let (_gpu, mut renderer) = gpu_with(&shader)?;
             let samples = renderer.probe_filtered(&scene, filter, &footprints)?;
-            let header = punos::points::FOOTPRINT_COLUMNS.into_iter().chain([
-                "height", "dhdx", "dhdy", "warp", "cov_xx", "cov_xy", "cov_yy",
-            ]);
-            writer.write_record(header)?;
-            for (r, s) in rows.iter().zip(&samples) {
-                let [xx, xy, yy] = s.covariance;
-                let values = [s.height, s.gradient[0], s.gradient[1], s.warp, xx, xy, yy];
-                writer.write_record(r.iter().chain(&values).map(|v| v.to_string()))?;
-            }
-            rows.len()
+            let header = punos::points::FOOTPRINT_COLUMNS
+                .into_iter()
+                .chain([
+                    "height", "dhdx", "dhdy", "warp", "cov_xx", "cov_xy", "cov_yy",
+                ])
+                .collect();
+            let records = rows
+                .iter()
+                .zip(&samples)
+                .map(|(r, s)| {
+                    let [xx, xy, yy] = s.covariance;
+                    let values = [s.height, s.gradient[0], s.gradient[1], s.warp, xx, xy, yy];
+                    r.iter().chain(&values).copied().collect()
+                })
+                .collect();
+            (header, records)
         }
     };
+    let mut writer =
+        csv::Writer::from_path(out).with_context(|| format!("writing {}", out.display()))?;
+    writer.write_record(&header)?;
+    for record in &records {
+        writer.write_record(record.iter().map(|v| v.to_string()))?;
+    }
     writer.flush()?;
-    println!("probed {count} points into {}", out.display());
+    println!("probed {} points into {}", records.len(), out.display());
     Ok(())
 }

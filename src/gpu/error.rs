@@ -25,6 +25,9 @@ pub enum RenderError {
     Size(String),
     #[error("the mesh {0} is not loaded")]
     MeshNotLoaded(String),
+    /// Band-limiting asked of a pattern it does not filter (the plain weave's check failed).
+    #[error("band-limiting filters the plain weave, not the loaded pattern: {0}")]
+    NotThePlainWeave(String),
 }
 
 /// Why wgpu could not build a shader text into a module (and the pipeline of the last frame).

@@ -97,7 +97,9 @@ impl Renderer {
     }
 
     /// The loaded pattern over each of `footprints` as `filter` gives it, with `scene`'s
-    /// parameters. The prefilter bakes `scene` first (as a frame drawn with it would).
+    /// parameters. The prefilter bakes `scene` first (as a frame drawn with it would);
+    /// band-limiting is refused where the plain weave's check finds the loaded pattern is not
+    /// the one it filters (as a frame draws the general filter instead).
     pub fn probe_filtered(
         &mut self,
         scene: &Scene,
@@ -106,6 +108,10 @@ impl Renderer {
     ) -> Result<Vec<FilteredSample>, RenderError> {
         if footprints.is_empty() {
             return Ok(Vec::new());
+        }
+        if filter == FootprintFilter::Bandlimit {
+            self.check_plain_weave(scene)?
+                .map_err(RenderError::NotThePlainWeave)?;
         }
         let maps = match filter {
             FootprintFilter::Prefilter => Some(self.prefilter_baked(scene)?),

@@ -207,6 +207,56 @@ fn probe_takes_the_pattern_over_footprints() {
     );
 }
 
+/// An edited weave (the warp's shift dropped) probed over footprints: the quadrature and the
+/// general filter follow the edit, band-limiting (the seed's filter) is refused with the
+/// check's reason and writes nothing.
+#[test]
+fn probe_filters_follow_an_edited_pattern_or_refuse() {
+    let dir = temp("edited-weave");
+    std::fs::create_dir_all(&dir).unwrap();
+    let weave = dir.join("weave.wgsl");
+    let edited =
+        punos::DEFAULT_SHADER.replace("sincos_cycles(t.x + warp_shift(e.x))", "sincos_cycles(t.x)");
+    assert_ne!(edited, punos::DEFAULT_SHADER);
+    std::fs::write(&weave, edited).unwrap();
+    // A footprint in the half period of e where the seed shifts the warp.
+    let input = temp("edited-footprints.csv");
+    std::fs::write(&input, "x,y,dx_x,dx_y,dy_x,dy_y\n0.3,0.12,0.02,0,0,0.02\n").unwrap();
+    let height = |shader: &std::path::Path, filter: &str| -> f64 {
+        let out = temp(&format!("edited-{filter}.csv"));
+        let o = probe(
+            &input,
+            &out,
+            &["--filter", filter, "--shader", shader.to_str().unwrap()],
+        );
+        assert!(o.status.success(), "{filter}: {}", text(&o));
+        let mut reader = csv::Reader::from_path(&out).unwrap();
+        let row = reader.records().next().unwrap().unwrap();
+        row[6].parse().unwrap()
+    };
+    let seed = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders/weave.wgsl");
+    let truth = height(&weave, "quadrature");
+    assert!(
+        (truth - height(&seed, "quadrature")).abs() > 0.1,
+        "the edit shows"
+    );
+    assert!((height(&weave, "prefilter") - truth).abs() < 5e-3);
+    let out = temp("edited-bandlimit.csv");
+    let _ = std::fs::remove_file(&out);
+    let o = probe(
+        &input,
+        &out,
+        &["--filter", "bandlimit", "--shader", weave.to_str().unwrap()],
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(
+        text(&o).contains("band-limiting filters the plain weave, not the loaded pattern"),
+        "{}",
+        text(&o)
+    );
+    assert!(!out.exists(), "a refused probe writes nothing");
+}
+
 #[test]
 fn probe_names_the_line_of_bad_input() {
     let out = temp("never.csv");
