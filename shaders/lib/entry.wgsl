@@ -61,13 +61,17 @@ fn finite3(v: vec3<f32>) -> bool {
     return all(abs(v) < vec3<f32>(1e30));
 }
 
+// The view's cosine below which the travel is cut (87 degrees from the normal: 20 depths).
+const PARALLAX_MIN_COS: f32 = 0.05;
+
 // Parallax occlusion mapping: where the view ray through p first meets the height field
 // sunk `parallax_depth` below the surface, found in `parallax_steps` layers and refined
 // linearly between the last two. A fixed trip count keeps control flow uniform (the screen
-// normal needs derivatives later); grazing rays are limited to 4 depths of travel, so the
-// shift stays bounded and finite. The ray's run along the surface becomes pattern units
-// through the metric. Where the pixel is filtered the ray meets the filtered height over the
-// footprint (dx, dy), so the shift does not alias where the shading does not.
+// normal needs derivatives later); rays beyond 87 degrees from the normal are limited to 20
+// depths of travel, so the shift stays bounded and finite at the horizon. The ray's run
+// along the surface becomes pattern units through the metric. Where the pixel is filtered
+// the ray meets the filtered height over the footprint (dx, dy), so the shift does not alias
+// where the shading does not.
 fn parallax_shift(
     p: vec2<f32>,
     g: Geometry,
@@ -79,7 +83,7 @@ fn parallax_shift(
     let v = vec3<f32>(dot(view_dir, tbn[0]), dot(view_dir, tbn[1]), dot(view_dir, tbn[2]));
     let steps = u32(clamp(round(params.parallax_steps), 1.0, 64.0));
     let layer = 1.0 / f32(steps);
-    let delta = -v.xy / g.metric / max(v.z, 0.25) * params.parallax_depth * layer;
+    let delta = -v.xy / g.metric / max(v.z, PARALLAX_MIN_COS) * params.parallax_depth * layer;
     var q = p;
     var gap = 1.0 - parallax_height(q, dx, dy);
     var prev_q = p;

@@ -481,51 +481,110 @@ fn the_gpu_filters_hold_to_a_quadrature_of_the_pattern() {
     assert!(failures.is_empty(), "{failures:#?}");
 }
 
-/// Where the view ray through p first meets the seed's height field sunk `depth` below the
-/// surface (f64, apart from the shader): the first s in [0, 1] with 1 - h(p + s d) <= s, d
-/// the ray's run over the whole depth, found by a march of 4,000 steps (over 300 a period on
-/// the longest travel tested, 12 periods: no crown is stepped over) and bisection.
-fn parallax_reference(p: [f64; 2], view: [f64; 3], depth: f64, w: &WeaveParams) -> [f64; 2] {
-    let d = [-view[0] / view[2] * depth, -view[1] / view[2] * depth];
-    let at = |s: f64| [p[0] + s * d[0], p[1] + s * d[1]];
-    let gap = |s: f64| {
-        let q = at(s);
-        1.0 - weave::weave_height(q[0], q[1], w) - s
+/// A parallax ray: the point it enters the surface at and the view direction (tangent
+/// space, towards the eye).
+type Ray = ([f32; 2], [f32; 3]);
+
+/// Where each view ray through p first meets a height field sunk `depth` below the surface
+/// (f64, apart from the shader): the first s in [0, 1] with 1 - h(p + s d) <= s, d the ray's
+/// run over the whole depth, found by a march of `REFERENCE_STEPS` steps (over 300 a period
+/// on the longest travel tested, 12 periods: no crown is stepped over) and bisection.
+/// `heights` gives the height field at a batch of points: the seed's formula in f64, or the
+/// loaded weave file's pattern on the GPU.
+fn parallax_reference(
+    rays: &[Ray],
+    depth: f64,
+    heights: &mut dyn FnMut(&[[f64; 2]]) -> Vec<f64>,
+) -> Vec<[f64; 2]> {
+    const REFERENCE_STEPS: usize = 4_000;
+    let runs: Vec<([f64; 2], [f64; 2])> = rays
+        .iter()
+        .map(|(p, v)| {
+            let (p, v) = (p.map(f64::from), v.map(f64::from));
+            (p, [-v[0] / v[2] * depth, -v[1] / v[2] * depth])
+        })
+        .collect();
+    let at = |ray: usize, s: f64| {
+        let (p, d) = runs[ray];
+        [p[0] + s * d[0], p[1] + s * d[1]]
     };
-    if gap(0.0) <= 0.0 {
-        return p;
-    }
-    const STEPS: usize = 4_000;
-    let mut below = 0.0;
-    for i in 1..=STEPS {
-        let s = i as f64 / STEPS as f64;
-        if gap(s) <= 0.0 {
-            let (mut lo, mut hi) = (below, s);
-            for _ in 0..60 {
-                let mid = 0.5 * (lo + hi);
-                if gap(mid) > 0.0 {
-                    lo = mid;
-                } else {
-                    hi = mid;
-                }
-            }
-            return at(hi);
+    let march: Vec<[f64; 2]> = (0..rays.len())
+        .flat_map(|ray| (0..=REFERENCE_STEPS).map(move |i| (ray, i)))
+        .map(|(ray, i)| at(ray, i as f64 / REFERENCE_STEPS as f64))
+        .collect();
+    let marched = heights(&march);
+    // Each ray's bracket [lo, hi] of the depth where it meets the field, None where it never
+    // does within the travel (it stops at its end).
+    let mut brackets: Vec<Option<(f64, f64)>> = marched
+        .chunks_exact(REFERENCE_STEPS + 1)
+        .map(|h| {
+            let gap = |i: usize| 1.0 - h[i] - i as f64 / REFERENCE_STEPS as f64;
+            let i = (0..=REFERENCE_STEPS).find(|&i| gap(i) <= 0.0)?;
+            let s = i as f64 / REFERENCE_STEPS as f64;
+            Some(((s - 1.0 / REFERENCE_STEPS as f64).max(0.0), s))
+        })
+        .collect();
+    for _ in 0..48 {
+        let open: Vec<usize> = (0..rays.len())
+            .filter(|&ray| brackets[ray].is_some_and(|(lo, hi)| hi > lo))
+            .collect();
+        let mids: Vec<[f64; 2]> = open
+            .iter()
+            .map(|&ray| {
+                let (lo, hi) = brackets[ray].unwrap();
+                at(ray, 0.5 * (lo + hi))
+            })
+            .collect();
+        for (&ray, h) in open.iter().zip(heights(&mids)) {
+            let (lo, hi) = brackets[ray].unwrap();
+            let mid = 0.5 * (lo + hi);
+            brackets[ray] = Some(if 1.0 - h - mid > 0.0 {
+                (mid, hi)
+            } else {
+                (lo, mid)
+            });
         }
-        below = s;
     }
-    at(1.0)
+    brackets
+        .iter()
+        .enumerate()
+        .map(|(ray, b)| at(ray, b.map_or(1.0, |(_, hi)| hi)))
+        .collect()
+}
+
+/// 256 rays through random points at `degrees` from the normal, in random azimuths.
+fn parallax_rays(rng: &mut rand::rngs::StdRng, degrees: f64) -> Vec<Ray> {
+    (0..256)
+        .map(|_| {
+            let p = [rng.random_range(0.0..1.0f32), rng.random_range(0.0..1.0f32)];
+            let azimuth = rng.random_range(0.0..TAU);
+            let (s, c) = degrees.to_radians().sin_cos();
+            let v = [s * azimuth.cos(), s * azimuth.sin(), c].map(|v| v as f32);
+            (p, v)
+        })
+        .collect()
+}
+
+/// Each shifted point's distance from its reference, in periods, sorted.
+fn parallax_errors(got: &[[f32; 2]], want: &[[f64; 2]], period: f64) -> Vec<f64> {
+    let mut errors: Vec<f64> = got
+        .iter()
+        .zip(want)
+        .map(|(q, w)| (q[0] as f64 - w[0]).hypot(q[1] as f64 - w[1]) / period)
+        .collect();
+    errors.sort_by(f64::total_cmp);
+    errors
 }
 
 /// Parallax (`parallax_shift` through `probe_parallax`) against the f64 ray march, on the
 /// plain weave, for its depth over the documented range (0.02 by default, to 0.5 pattern
-/// units: 3.2 periods) and view angles from the normal to 75 degrees, at 12 (the default)
+/// units: 3.2 periods) and view angles from the normal to 85 degrees, at 12 (the default)
 /// and 64 steps, 256 rays each: the shifted point's error in periods. Straight down it is
 /// exact; where a layer's run along the surface is under a tenth of a period the median is
 /// under a tenth of a run; 64 steps are never worse than 12. The worst rays are those whose
 /// march steps over a crown between two layers and lands behind it, up to the whole travel
-/// (9 periods at depth 0.5 and 75 degrees with 12 steps). Beyond 75 degrees (cos < 0.25) the
-/// shader cuts the travel to 4 depths: at 80 and 85 degrees the median is off by the cut
-/// (0.045 and 0.16 periods at the default depth, at any step count), held only to the travel.
+/// (27 periods at depth 0.5 and 85 degrees with 12 steps). The shader cuts the travel to 20
+/// depths only beyond 87 degrees (cos < 0.05), past the angles tested.
 #[test]
 fn parallax_lands_where_an_f64_ray_march_meets_the_height_field() {
     let shader = common::shared().shader.clone();
@@ -537,6 +596,12 @@ fn parallax_lands_where_an_f64_ray_march_meets_the_height_field() {
         r: 1.0,
     };
     let period = TAU * w.sa / w.so;
+    let mut seed_heights = |points: &[[f64; 2]]| -> Vec<f64> {
+        points
+            .iter()
+            .map(|q| weave::weave_height(q[0], q[1], &w))
+            .collect()
+    };
     let mut rng = rand::rngs::StdRng::seed_from_u64(7);
     let mut lines = Vec::new();
     let mut failures = Vec::new();
@@ -546,27 +611,10 @@ fn parallax_lands_where_an_f64_ray_march_meets_the_height_field() {
             for degrees in [0.0f64, 30.0, 60.0, 75.0, 80.0, 85.0] {
                 let mut scene = scene_with(&[("parallax_depth", depth), ("parallax_steps", steps)]);
                 scene.set_text(&shader.layout, "parallax", "on").unwrap();
-                let rays: Vec<([f32; 2], [f32; 3])> = (0..256)
-                    .map(|_| {
-                        let p = [rng.random_range(0.0..1.0f32), rng.random_range(0.0..1.0f32)];
-                        let azimuth = rng.random_range(0.0..TAU);
-                        let (s, c) = degrees.to_radians().sin_cos();
-                        let v = [s * azimuth.cos(), s * azimuth.sin(), c].map(|v| v as f32);
-                        (p, v)
-                    })
-                    .collect();
+                let rays = parallax_rays(&mut rng, degrees);
                 let got = r.probe_parallax(&scene, &rays).unwrap();
-                let mut errors: Vec<f64> = rays
-                    .iter()
-                    .zip(&got)
-                    .map(|((p, v), q)| {
-                        let want =
-                            parallax_reference(p.map(f64::from), v.map(f64::from), depth, &w);
-                        let e = [q[0] as f64 - want[0], q[1] as f64 - want[1]];
-                        (e[0] * e[0] + e[1] * e[1]).sqrt() / period
-                    })
-                    .collect();
-                errors.sort_by(f64::total_cmp);
+                let want = parallax_reference(&rays, depth, &mut seed_heights);
+                let errors = parallax_errors(&got, &want, period);
                 let (median, worst) = (errors[errors.len() / 2], errors[errors.len() - 1]);
                 // A layer's run along the surface, in periods.
                 let run = depth * degrees.to_radians().tan() / steps / period;
@@ -575,15 +623,14 @@ fn parallax_lands_where_an_f64_ray_march_meets_the_height_field() {
                      worst {worst:.1e} periods (a layer's run {run:.1e})"
                 );
                 let travel = run * steps;
-                // Beyond 75 degrees the shader's travel is cut short, by design.
-                let fine = run > 0.1 || degrees > 75.0 || median <= 1e-5 + 0.1 * run;
+                let fine = run > 0.1 || median <= 1e-5 + 0.1 * run;
                 let straight = degrees > 0.0 || worst <= 1e-5;
                 if !(fine && straight && worst <= 1e-5 + travel) {
                     failures.push(line.clone());
                 }
                 let key = (depth.to_bits(), degrees.to_bits());
                 if let Some(coarse) = medians.insert(key, median) {
-                    if median > coarse && degrees <= 75.0 {
+                    if median > coarse {
                         failures.push(format!("{line}: 64 steps worse than 12 ({coarse:.1e})"));
                     }
                 }
@@ -591,6 +638,76 @@ fn parallax_lands_where_an_f64_ray_march_meets_the_height_field() {
             }
         }
     }
+    eprintln!("{}", lines.join("\n"));
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// Parallax follows an edited weave: with the warp's half-period shift dropped from the weave
+/// file, the shifted point is held to a ray march of the loaded pattern's own height (the
+/// probe's, on the GPU; the march and bisection in f64), to the bounds the seed's weave is
+/// held to, from the normal to 75 degrees at the default and a five times deeper relief. The
+/// seed's own ray march is no answer for it: where a layer's run is under a tenth of a
+/// period, the median distance from the seed's march is over ten times that from the edited
+/// one's.
+#[test]
+fn parallax_follows_an_edited_weave() {
+    let text =
+        punos::DEFAULT_SHADER.replace("sincos_cycles(t.x + warp_shift(e.x))", "sincos_cycles(t.x)");
+    assert_ne!(
+        text,
+        punos::DEFAULT_SHADER,
+        "the warp's shift is not in the weave file"
+    );
+    let edited = punos::shader::compile("weave.wgsl", &text).unwrap();
+    let mut r = common::renderer();
+    r.set_shader(&edited).unwrap();
+    let w = WeaveParams {
+        so: 40.0,
+        sa: 1.0,
+        se: 1.0,
+        r: 1.0,
+    };
+    let period = TAU * w.sa / w.so;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+    let mut lines = Vec::new();
+    let mut failures = Vec::new();
+    for depth in [0.02, 0.1] {
+        for degrees in [0.0f64, 30.0, 60.0, 75.0] {
+            let mut scene = scene_with(&[("parallax_depth", depth)]);
+            scene.set_text(&edited.layout, "parallax", "on").unwrap();
+            let rays = parallax_rays(&mut rng, degrees);
+            let got = r.probe_parallax(&scene, &rays).unwrap();
+            let mut loaded_heights = |points: &[[f64; 2]]| -> Vec<f64> {
+                let points: Vec<[f32; 2]> = points.iter().map(|q| q.map(|v| v as f32)).collect();
+                let samples = r.probe(&scene, &points).unwrap();
+                samples.iter().map(|s| f64::from(s.height)).collect()
+            };
+            let want = parallax_reference(&rays, depth, &mut loaded_heights);
+            let seed = parallax_reference(&rays, depth, &mut |points: &[[f64; 2]]| {
+                points
+                    .iter()
+                    .map(|q| weave::weave_height(q[0], q[1], &w))
+                    .collect()
+            });
+            let errors = parallax_errors(&got, &want, period);
+            let off_seed = parallax_errors(&got, &seed, period);
+            let (median, worst) = (errors[errors.len() / 2], errors[errors.len() - 1]);
+            let median_seed = off_seed[off_seed.len() / 2];
+            let run = depth * degrees.to_radians().tan() / 12.0 / period;
+            let line = format!(
+                "depth {depth:<4} at {degrees:>2} deg: median {median:.1e}, worst {worst:.1e} \
+                 periods; from the seed's march {median_seed:.1e} (a layer's run {run:.1e})"
+            );
+            let fine = run > 0.1 || median <= 1e-5 + 0.1 * run;
+            let straight = degrees > 0.0 || worst <= 1e-5;
+            let edited_not_seed = degrees == 0.0 || run > 0.1 || median_seed > 10.0 * median;
+            if !(fine && straight && edited_not_seed && worst <= 1e-5 + 12.0 * run) {
+                failures.push(line.clone());
+            }
+            lines.push(line);
+        }
+    }
+    r.set_shader(&common::shared().shader).unwrap();
     eprintln!("{}", lines.join("\n"));
     assert!(failures.is_empty(), "{failures:#?}");
 }
