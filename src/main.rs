@@ -118,7 +118,7 @@ enum BenchCommand {
     /// accuracy.md, accuracy.csv and accuracy.png. Default size 320x240 and 20 timed frames
     /// per setting after warm-up, the median of 3 rounds (quick: 96x72, 3 frames, 1 round).
     Accuracy {
-        /// Scenes to measure (repeatable): dense, dense-45, grazing, grazing-45, fill, sphere; default all.
+        /// Scenes to measure (repeatable): dense, dense-45, grazing, grazing-45, fill, sphere, specular, parallax; default all.
         #[arg(long = "scene")]
         scenes: Vec<String>,
         #[arg(long, default_value = "bench-out")]

@@ -105,8 +105,11 @@ fn parallax_shift(
 // The height the parallax ray meets at q: filtered over the footprint where the pixel is
 // filtered (band-limited or prefiltered), else the pattern's at the point.
 fn parallax_height(q: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> f32 {
-    if aa_mode == AA_MODE_BANDLIMIT || aa_mode == AA_MODE_PREFILTER {
+    if aa_mode == AA_MODE_BANDLIMIT {
         return pattern_at(q, dx, dy).height;
+    }
+    if aa_mode == AA_MODE_PREFILTER {
+        return height_prefiltered(pattern_cycles(q), dx, dy);
     }
     return weave_height(q);
 }

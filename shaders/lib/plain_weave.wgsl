@@ -167,6 +167,35 @@ const BANDLIMIT_HARMONICS_MAX: u32 = 32u;
 
 // The footprint's filtered pattern with `count` exact harmonics of the square wave.
 fn pattern_filtered(t: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>, count: u32) -> Pattern {
+    return weave_filtered(t, dx, dy, count).whole;
+}
+
+// The gradient over the two sides of the jump lines a wide footprint holds, sigma =
+// sign(sin e) = +1 and -1: where the footprint spans under a cycle or so of a, the warp's
+// slope is +cos a on one side and -cos a on the other, two clusters of normals that one
+// spread over the whole footprint would fill in between (a highlight between them that
+// neither shows). Each side's mean is exact from the filter's own waves (the side's
+// indicator is (1 + sigma) / 2, linear in the square wave it already filters); the spread
+// within each side is the whole's less the sides' apart, shared by both.
+struct JumpSides {
+    // The share of the footprint on the side sigma = +1.
+    plus: f32,
+    // Each side's mean gradient per pattern unit (sigma = +1, -1).
+    gradient_plus: vec2<f32>,
+    gradient_minus: vec2<f32>,
+    // The Cholesky factor of the gradient's covariance within a side.
+    within: mat2x2<f32>,
+    // How far apart the sides' means lie against the whole spread: the between part's
+    // share of the covariance's trace, in [0, 1].
+    apart: f32,
+}
+
+struct FilteredWeave {
+    whole: Pattern,
+    sides: JumpSides,
+}
+
+fn weave_filtered(t: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>, count: u32) -> FilteredWeave {
     let k = pattern_frequency();
     // The footprint's edges in cycles of a and of e: what one pixel step moves each phase by.
     let fa = k.x * vec2<f32>(dx.x, dy.x);
@@ -238,14 +267,30 @@ fn pattern_filtered(t: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>, count: u32) -> P
     let eyy = amp_y * amp_y * 0.5
         * (1.0 + wave_attenuation(vec2<f32>(0.0), fe, 2.0, one, one, he2_x, he2_y) * ee2.x);
     let exy = amp_x * amp_y * 0.5 * (att_first.x * first[0].x + att_first.y * first[1].x);
-    let spread = cholesky2(exx - gx * gx, exy - gx * gy, eyy - gy * gy);
+    let cov = vec3<f32>(exx - gx * gx, exy - gx * gy, eyy - gy * gy);
+    let spread = cholesky2(cov.x, cov.y, cov.z);
+    // The sides of the jump lines: E[cos a (1 +- sigma) / 2] from E[cos a] and E[sigma cos a]
+    // (cos_sq), the same in e with E[sigma cos e] = abs_e.y / tau.
+    let plus = clamp(0.5 * (1.0 + square_e), 0.0, 1.0);
+    let mean_cos_a = att_a * ea.x;
+    let mean_cos_e = wave_attenuation(vec2<f32>(0.0), fe, 1.0, one, one, he_x, he_y) * ee.x;
+    let sigma_cos_e = abs_e.y / TAU;
+    let half_plus = 0.5 * vec2<f32>(amp_x * (cos_sq + mean_cos_a), amp_y * (sigma_cos_e + mean_cos_e));
+    let half_minus = 0.5 * vec2<f32>(amp_x * (cos_sq - mean_cos_a), amp_y * (sigma_cos_e - mean_cos_e));
+    let g_plus = half_plus / max(plus, 1e-6);
+    let g_minus = half_minus / max(1.0 - plus, 1e-6);
+    let d = select(vec2<f32>(0.0), g_plus - g_minus, plus > 1e-6 && plus < 1.0 - 1e-6);
+    let between = plus * (1.0 - plus) * vec3<f32>(d.x * d.x, d.x * d.y, d.y * d.y);
+    let within = cov - between;
+    let apart = clamp((between.x + between.z) / max(cov.x + cov.z, 1e-30), 0.0, 1.0);
+    let sides = JumpSides(plus, g_plus, g_minus, cholesky2(within.x, within.y, within.z), apart);
     // The warp shows where sign(sin a) sign(sin e) > 0 (the weave file's warp): the first
     // harmonic of its softened square wave in a, (4/pi) sinc(WARP_EDGE) sin a, times the one in
     // e is sin_sq, exact over the footprint; the rest of the wave in a is taken separably.
     let first_a = 4.0 / PI * sinc(WARP_EDGE);
     let rest_a = square_filtered(t.x, sqrt(dot(fa, fa) + WARP_EDGE * WARP_EDGE)) - first_a * att_a * ea.y;
     let warp = clamp(0.5 + 0.5 * (first_a * sin_sq + rest_a * square_e), 0.0, 1.0);
-    return Pattern(height, vec2<f32>(gx, gy), spread, warp);
+    return FilteredWeave(Pattern(height, vec2<f32>(gx, gy), spread, warp), sides);
 }
 
 
@@ -492,7 +537,14 @@ struct Footprint {
     near: Moments,
     far: Moments,
     metric: vec2<f32>,
+    // A wide footprint's two sides of the jump lines, shaded apart where their normals
+    // cluster apart (`JUMP_SIDES_APART_FROM`).
+    sides: JumpSides,
 }
+
+// The share of a wide footprint's gradient covariance that its sides' means apart must
+// make up for the sides to be shaded apart; below it one spread shades them as well.
+const JUMP_SIDES_APART_FROM: f32 = 0.4;
 
 // The footprint p + s dx + t dy (s, t in [-1/2, 1/2]) at phases c, on a surface of the
 // given metric.
@@ -513,8 +565,11 @@ fn bandlimited_footprint(
     }
     let t = vec2<f32>(c[0].part, c[1].part);
     var whole = Lit(vec2<f32>(0.0), NO_SPREAD, Material(vec3<f32>(0.0), vec3<f32>(0.0), 0.0), 0.0);
+    var sides = JumpSides(0.5, vec2<f32>(0.0), vec2<f32>(0.0), NO_SPREAD, 0.0);
     if wide {
-        let pat = pattern_filtered(t, dx, dy, harmonics);
+        let filtered = weave_filtered(t, dx, dy, harmonics);
+        sides = filtered.sides;
+        let pat = filtered.whole;
         let spread = mat2x2<f32>(pat.spread[0] / metric, pat.spread[1] / metric);
         // The tints over boxes of the footprint's spread in a and in e.
         let widths = vec2<f32>(length(fa), length(fe));
@@ -530,7 +585,11 @@ fn bandlimited_footprint(
     // Two pieces where the line crosses a narrow footprint, else one; a narrow footprint's
     // piece 0 is on the centre's side. A loop over them, so only groups of pixels with a
     // crossing take the second pass.
-    let pieces = select(1u, 2u, !wide && abs(beyond) < reach_e);
+    let pieces = select(
+        select(1u, 2u, abs(beyond) < reach_e),
+        select(1u, 2u, sides.apart > JUMP_SIDES_APART_FROM),
+        wide,
+    );
     // The e offset over the footprint is dot(fe, (s, t)); the line is where it is -beyond.
     // Piece 1, the side without the centre, is clipped (none of the square where the line
     // misses it); piece 0 is the rest of the square, whose moments are well conditioned as
@@ -544,7 +603,7 @@ fn bandlimited_footprint(
     );
     return Footprint(
         wide, pieces, whole, fa, fe, t, c[0].whole,
-        beyond, edge.y, id_after, (id_after - 1) & THREAD_ID_MASK, near, far, metric,
+        beyond, edge.y, id_after, (id_after - 1) & THREAD_ID_MASK, near, far, metric, sides,
     );
 }
 
@@ -555,8 +614,16 @@ struct FootprintPiece {
 }
 
 fn footprint_piece(f: Footprint, i: u32) -> FootprintPiece {
-    if f.wide {
+    if f.wide && f.pieces == 1u {
         return FootprintPiece(f.whole, 1.0);
+    }
+    if f.wide {
+        // Piece 0 is the larger side, piece 1 the other: never more than half the pixel.
+        let plus = (i == 0u) == (f.sides.plus >= 0.5);
+        let g = select(f.sides.gradient_minus, f.sides.gradient_plus, plus);
+        let within = mat2x2<f32>(f.sides.within[0] / f.metric, f.sides.within[1] / f.metric);
+        let lit = Lit(g / f.metric, within, f.whole.material, f.whole.warp);
+        return FootprintPiece(lit, select(1.0 - f.sides.plus, f.sides.plus, plus));
     }
     let past = (i == 0u) == (f.beyond >= 0.0);
     let side = select(-1.0, 1.0, past);
@@ -592,9 +659,10 @@ fn shade_bandlimited(
     for (var i = 0u; i < f.pieces; i++) {
         let piece = footprint_piece(f, i);
         let lit = piece.lit;
-        // The second piece is the side without the centre: never more than half the pixel
-        // (a line that misses the centre of a parallelogram leaves it the smaller part), so
-        // 2 x 2 sigma points do for it what 4 x 4 do for the first.
+        // The second piece is the side without the centre (or a wide footprint's smaller
+        // side): never more than half the pixel (a line that misses the centre of a
+        // parallelogram leaves it the smaller part), so 2 x 2 sigma points do for it what
+        // 4 x 4 do for the first.
         let per_axis = select(sigma_count(), min(sigma_count(), 2u), i == 1u);
         let s = shade_spread(geo.tbn, lit.gradient, lit.spread, per_axis, lit.material, light);
         sum = Shaded(sum.colour + s.colour * piece.share, sum.n_avg + s.n_avg * piece.share, sum.height + s.height * piece.share);

@@ -180,6 +180,25 @@ fn pattern_prefiltered(c: array<Cycles, 2>, dx: vec2<f32>, dy: vec2<f32>) -> Pat
     return tap_pattern(FootprintMoments(sum.first * w, sum.second * w), pattern_frequency());
 }
 
+// The height over a footprint for the parallax march, which reads it at every layer: one
+// trilinear tap at the level of the grid's taps (as wide as the footprint's short axis),
+// where the whole grid would cost its count at every layer, blended into the pattern itself
+// where the footprint is under a texel or two, as the taps are. On the parallax scene of
+// `bench accuracy` it is nearer the reference than the whole grid's height (1 - SSIM 0.049
+// against 0.053) or a tap as wide as the long axis (0.058), at a third of the grid's time.
+fn height_prefiltered(c: array<Cycles, 2>, dx: vec2<f32>, dy: vec2<f32>) -> f32 {
+    let taps = footprint_taps(c, dx, dy);
+    var h = 0.0;
+    if taps.taps_weight > 0.0 {
+        let s = textureSampleLevel(prefilter_surface, prefilter_sampler, map_phase(c), taps.lod);
+        h = taps.taps_weight * s.x;
+    }
+    if taps.taps_weight < 1.0 {
+        h += (1.0 - taps.taps_weight) * weave_pattern(vec2<f32>(c[0].part, c[1].part)).height;
+    }
+    return h;
+}
+
 // The prefiltered pixel (analytic or flat normals): each tap's moments shaded at their sigma
 // points (2 x 2 where the footprint has several taps: together they lay more normals than the
 // 4 x 4 of one), the threads' tints averaged over the footprint's spread along x and y.

@@ -195,7 +195,47 @@ pub fn scenes(layout: &ParamLayout) -> Result<Vec<BenchScene>, ParamError> {
             Scene::new(MeshKind::Sphere),
         ),
         specular(layout)?,
+        parallax(layout)?,
     ])
+}
+
+/// Parallax on the default weave seen 60 degrees from the normal, its relief five times the
+/// default depth, where the march's layers show: the common settings march 12 layers, the
+/// extra ones 4, 24 and 64 (band-limited). The reference is 16x16 supersampling marching 64
+/// layers, so these errors are of the picture against the finest march; where the shift
+/// itself lands against an f64 ray march is `tests/suite/probe.rs`'s (docs/NUMERICS.md).
+fn parallax(layout: &ParamLayout) -> Result<BenchScene, ParamError> {
+    let mut scene = Scene::new(MeshKind::Plane);
+    scene.camera = OrbitCamera {
+        yaw: 20.0,
+        pitch: 30.0,
+        distance: 2.2,
+        ..Default::default()
+    };
+    scene.set_param(layout, "parallax_depth", &ParamValue::Number(0.1))?;
+    scene.set_effect(layout, "parallax", &ParamValue::Bool(true))?;
+    let steps = |count: &'static str| {
+        Setting::new(
+            &format!("analytic/bandlimit/parallax{count}"),
+            &[
+                ("aa_mode", "bandlimit"),
+                ("normal_mode", "analytic"),
+                ("phase_mode", "reduced"),
+                ("parallax_steps", count),
+            ],
+        )
+    };
+    let mut reference = reference_setting();
+    reference.values.push(("parallax_steps", "64"));
+    Ok(BenchScene {
+        name: "parallax",
+        description: "plane, default weave, parallax depth 0.1 (5x the default), seen 60 degrees \
+                      from the normal from 2.2 units; the reference is 16x16 supersampling \
+                      marching 64 layers",
+        scene,
+        reference,
+        extra: vec![steps("4"), steps("24"), steps("64")],
+    })
 }
 
 /// The glinting plane: a fine, nearly flat weave (s_o = 300, bump 0.002: slopes up to about

@@ -141,6 +141,41 @@ pub struct Pattern {
 /// commutes with differentiation) and its covariance exactly (the squares and the product of
 /// its components are plane waves).
 pub fn pattern_filtered(x: f64, y: f64, p: &WeaveParams, f: &Footprint, harmonics: u32) -> Pattern {
+    weave_filtered(x, y, p, f, harmonics).0
+}
+
+/// The gradient over the two sides of the jump lines a wide footprint holds, sigma =
+/// sign(sin e) = +1 and -1 (the shader's `JumpSides`): each side's mean exact from the
+/// filter's own waves, since the side's indicator (1 + sigma) / 2 is linear in the square
+/// wave it filters; the spread within a side the whole's less the sides' apart.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JumpSides {
+    /// The share of the footprint on the side sigma = +1.
+    pub plus: f64,
+    pub gradient_plus: [f64; 2],
+    pub gradient_minus: [f64; 2],
+    /// The Cholesky factor of the gradient's covariance within a side.
+    pub within: [[f64; 2]; 2],
+    /// The between part's share of the covariance's trace, in [0, 1].
+    pub apart: f64,
+}
+
+/// The share of a wide footprint's gradient covariance its sides apart must make up for
+/// the renderer to shade them apart (the shader's `JUMP_SIDES_APART_FROM`).
+pub const JUMP_SIDES_APART_FROM: f64 = 0.4;
+
+/// The sides of the jump lines in the footprint, as the wide filter shades them.
+pub fn jump_sides(x: f64, y: f64, p: &WeaveParams, f: &Footprint, harmonics: u32) -> JumpSides {
+    weave_filtered(x, y, p, f, harmonics).1
+}
+
+fn weave_filtered(
+    x: f64,
+    y: f64,
+    p: &WeaveParams,
+    f: &Footprint,
+    harmonics: u32,
+) -> (Pattern, JumpSides) {
     let (kx, ky) = (cycles_per_unit(p.da_dx()), cycles_per_unit(p.de_dy()));
     // The footprint's edges in cycles of a and of e.
     let fa = [kx * f.dx[0], kx * f.dy[0]];
@@ -190,12 +225,46 @@ pub fn pattern_filtered(x: f64, y: f64, p: &WeaveParams, f: &Footprint, harmonic
     let first_a = 4.0 / PI * sinc(WARP_EDGE);
     let rest_a =
         square_filtered(ta, (fa[0].hypot(fa[1])).hypot(WARP_EDGE)) - first_a * att_a * sin_a;
-    Pattern {
+    let cov = [exx - gx * gx, exy - gx * gy, eyy - gy * gy];
+    let pattern = Pattern {
         height,
         gradient: [gx, gy],
-        spread: cholesky2(exx - gx * gx, exy - gx * gy, eyy - gy * gy),
+        spread: cholesky2(cov[0], cov[1], cov[2]),
         warp: (0.5 + 0.5 * (first_a * sin_sq + rest_a * square_e)).clamp(0.0, 1.0),
-    }
+    };
+    // E[cos a (1 +- sigma) / 2] from E[cos a] and E[sigma cos a] (cos_sq); the same in e,
+    // E[sigma cos e] being abs_e's slope over tau.
+    let plus = (0.5 * (1.0 + square_e)).clamp(0.0, 1.0);
+    let mean_cos_a = att_a * cos_a;
+    let mean_cos_e = att(0.0, 1.0) * wave(0.0, 1.0).1;
+    let sigma_cos_e = abs_e_slope / TAU;
+    let half_plus = [
+        0.5 * amp_x * (cos_sq + mean_cos_a),
+        0.5 * amp_y * (sigma_cos_e + mean_cos_e),
+    ];
+    let half_minus = [
+        0.5 * amp_x * (cos_sq - mean_cos_a),
+        0.5 * amp_y * (sigma_cos_e - mean_cos_e),
+    ];
+    let g_plus = half_plus.map(|v| v / plus.max(1e-6));
+    let g_minus = half_minus.map(|v| v / (1.0 - plus).max(1e-6));
+    let split = plus > 1e-6 && plus < 1.0 - 1e-6;
+    let d = if split {
+        [g_plus[0] - g_minus[0], g_plus[1] - g_minus[1]]
+    } else {
+        [0.0, 0.0]
+    };
+    let w = plus * (1.0 - plus);
+    let between = [w * d[0] * d[0], w * d[0] * d[1], w * d[1] * d[1]];
+    let within = [0, 1, 2].map(|i| cov[i] - between[i]);
+    let sides = JumpSides {
+        plus,
+        gradient_plus: g_plus,
+        gradient_minus: g_minus,
+        within: cholesky2(within[0], within[1], within[2]),
+        apart: ((between[0] + between[2]) / (cov[0] + cov[2]).max(1e-30)).clamp(0.0, 1.0),
+    };
+    (pattern, sides)
 }
 
 /// Area, first moments (of s, t) and second moments (s^2, s t, t^2) of a region of the
@@ -458,6 +527,98 @@ mod tests {
                 "{i}: warp {} vs {warp}",
                 got.warp
             );
+        }
+    }
+
+    /// Each side of the jump lines (sign(sin e) = +1, -1) holds the share and the mean
+    /// gradient the wide filter gives it, against a brute-force sum over a parallelogram
+    /// footprint (turned 20 degrees, 0.3 to 3 periods), the points sorted by the side they
+    /// fall on; and the within-side covariance is each side's own, pooled.
+    #[test]
+    fn the_sides_of_the_jump_are_the_footprint_sides_averages() {
+        let period = TAU / 40.0;
+        let amp = P.da_dx() / (2.0 + P.r);
+        for (i, size) in [0.3, 0.5, 0.75, 1.0, 3.0].into_iter().enumerate() {
+            let (s, c) = 20f64.to_radians().sin_cos();
+            let f = Footprint {
+                dx: [c * size * period, s * size * period],
+                dy: [-s * 0.8 * size * period, c * 0.8 * size * period],
+            };
+            let (x, y) = (0.0123 + 0.031 * i as f64, 0.0457 - 0.019 * i as f64);
+            let got = jump_sides(x, y, &P, &f, 32);
+            let n = 1200;
+            // Per side: count, gradient sum, gradient products sum.
+            let mut sums = [(0.0, [0.0; 2], [0.0; 3]); 2];
+            for u in 0..n {
+                for v in 0..n {
+                    let (su, sv) = (
+                        (u as f64 + 0.5) / n as f64 - 0.5,
+                        (v as f64 + 0.5) / n as f64 - 0.5,
+                    );
+                    let (px, py) = (
+                        x + su * f.dx[0] + sv * f.dy[0],
+                        y + su * f.dx[1] + sv * f.dy[1],
+                    );
+                    let side = usize::from(pattern_phase(px, py, &P)[1].rem_euclid(1.0) >= 0.5);
+                    let g = weave_gradient(px, py, &P);
+                    let s = &mut sums[side];
+                    s.0 += 1.0;
+                    s.1 = [s.1[0] + g[0], s.1[1] + g[1]];
+                    s.2 = [
+                        s.2[0] + g[0] * g[0],
+                        s.2[1] + g[0] * g[1],
+                        s.2[2] + g[1] * g[1],
+                    ];
+                }
+            }
+            let total = (n * n) as f64;
+            let plus = sums[0].0 / total;
+            assert!(
+                (got.plus - plus).abs() < 2e-3,
+                "{size}: share {} vs {plus}",
+                got.plus
+            );
+            for (side, want) in [(0, got.gradient_plus), (1, got.gradient_minus)] {
+                let (count, g, _) = sums[side];
+                if count < 0.05 * total {
+                    continue;
+                }
+                let mean = g.map(|v| v / count);
+                for k in 0..2 {
+                    assert!(
+                        (want[k] - mean[k]).abs() < 1e-2 * amp,
+                        "{size}: side {side} gradient {want:?} vs {mean:?}"
+                    );
+                }
+            }
+            // Within: each side's covariance about its own mean, weighed by its share.
+            let mut within = [0.0; 3];
+            for (count, g, gg) in sums {
+                if count == 0.0 {
+                    continue;
+                }
+                let m = g.map(|v| v / count);
+                let cov = [
+                    gg[0] / count - m[0] * m[0],
+                    gg[1] / count - m[0] * m[1],
+                    gg[2] / count - m[1] * m[1],
+                ];
+                for k in 0..3 {
+                    within[k] += count / total * cov[k];
+                }
+            }
+            let l = got.within;
+            let got_within = [
+                l[0][0] * l[0][0] + l[1][0] * l[1][0],
+                l[0][0] * l[0][1] + l[1][0] * l[1][1],
+                l[0][1] * l[0][1] + l[1][1] * l[1][1],
+            ];
+            for k in 0..3 {
+                assert!(
+                    (got_within[k] - within[k]).abs() < 2e-2 * amp * amp,
+                    "{size}: within {got_within:?} vs {within:?}"
+                );
+            }
         }
     }
 

@@ -10,8 +10,9 @@ mod filter;
 
 pub use filter::{
     abs_sin_filtered, abs_sin_integral, abs_sin_trapezoid, cholesky2, clipped_square,
-    footprint_pieces, is_wide, pattern_filtered, piece_pattern, square_trapezoid, warp_share,
-    Footprint, Moments, Pattern, Piece, TRAPEZOID_MIN_AREA,
+    footprint_pieces, is_wide, jump_sides, pattern_filtered, piece_pattern, square_trapezoid,
+    warp_share, Footprint, JumpSides, Moments, Pattern, Piece, JUMP_SIDES_APART_FROM,
+    TRAPEZOID_MIN_AREA,
 };
 
 use crate::double_double::DoubleDouble;

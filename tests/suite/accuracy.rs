@@ -84,7 +84,12 @@ fn the_filters_reach_four_by_four_supersampling() {
     let settings = accuracy::settings(false);
     let setting = |name: &str| settings.iter().find(|s| s.name == name).unwrap();
     let (w, h) = (320, 240);
-    for bench in accuracy::scenes(layout).unwrap() {
+    // The parallax scene's error is its march's (`parallax_layers_converge_on_the_finest_march`).
+    for bench in accuracy::scenes(layout)
+        .unwrap()
+        .into_iter()
+        .filter(|b| b.name != "parallax")
+    {
         let render = |s: &accuracy::Setting, r: &mut punos::gpu::Renderer| {
             let scene = s.apply(&bench.scene, layout).unwrap();
             r.render_image(&scene, w, h).unwrap()
@@ -99,14 +104,14 @@ fn the_filters_reach_four_by_four_supersampling() {
             "{}: band-limited {band:?}, prefiltered {pre:?}, 4x4 {four:?}, point {point:?}",
             bench.name
         );
-        // On the glinting plane band-limiting misses, measured: RMSE 0.0187 vs 0.0073, 1 - SSIM
-        // 0.118 vs 0.018. Where its footprints are half a period to one, just past the switch
-        // to the wide filter, one Gaussian of slopes fills the gap between the two sides of a
-        // jump line and the highlight comes out up to 2.2x too bright
+        // On the glinting plane band-limiting misses, measured: RMSE 0.0148 vs 0.0073, 1 - SSIM
+        // 0.070 vs 0.018 (before the wide filter lit the two sides of a jump line apart:
+        // 0.0187 and 0.118). Where its footprints are half a period to one, just past the
+        // switch to the wide filter, the highlight still comes out up to 1.5x too bright
         // (`filter::the_band_limited_highlight_over_partial_and_whole_footprints`).
         let (rmse_bound, ssim_bound) = match bench.name {
             "sphere" => (1.0, 2.0),
-            "specular" => (2.8, 7.0),
+            "specular" => (2.2, 4.2),
             _ => (1.0, 1.0),
         };
         assert!(
@@ -137,6 +142,52 @@ fn the_filters_reach_four_by_four_supersampling() {
             bench.name
         );
     }
+}
+
+/// Parallax's layers on the benchmark's parallax scene (depth 0.1, 60 degrees from the
+/// normal), band-limited: the picture nears the reference (16x16 supersampling marching 64
+/// layers) as the layers grow, 4 -> 12 -> 24 -> 64, and the 64-layer picture is nearer it
+/// than 12 layers are by more than the anti-aliasing left between them. Measured: 1 - SSIM
+/// 0.171, 0.052, 0.033, 0.026 (docs/accuracy). A march that ignored its step count fails
+/// here.
+#[test]
+fn parallax_layers_converge_on_the_finest_march() {
+    let layout = &common::shared().shader.layout;
+    let mut r = common::renderer();
+    let bench = accuracy::scenes(layout)
+        .unwrap()
+        .into_iter()
+        .find(|b| b.name == "parallax")
+        .unwrap();
+    let (w, h) = (320, 240);
+    let mut render = |s: &accuracy::Setting| {
+        let scene = s.apply(&bench.scene, layout).unwrap();
+        r.render_image(&scene, w, h).unwrap()
+    };
+    let reference = render(&bench.reference);
+    let settings = accuracy::settings(false);
+    let twelve = settings
+        .iter()
+        .find(|s| s.name == "analytic/bandlimit")
+        .unwrap();
+    let layers = |name: &str| bench.extra.iter().find(|s| s.name.ends_with(name)).unwrap();
+    let errors: Vec<_> = [
+        layers("parallax4"),
+        twelve,
+        layers("parallax24"),
+        layers("parallax64"),
+    ]
+    .into_iter()
+    .map(|s| punos::measure::error::compare_images(&render(s), &reference).unwrap())
+    .collect();
+    eprintln!("{errors:?}");
+    for pair in errors.windows(2) {
+        assert!(
+            pair[1].dssim < pair[0].dssim && pair[1].rmse < pair[0].rmse,
+            "{errors:?}"
+        );
+    }
+    assert!(errors[3].dssim < 0.7 * errors[1].dssim, "{errors:?}");
 }
 
 #[test]

@@ -209,6 +209,25 @@ fn the_default_harmonic_count_is_the_shaders() {
     );
 }
 
+/// The f64 twin's thresholds are the shader's own (`shaders/lib/plain_weave.wgsl`): a test of
+/// the twin holds the shader's choices only while they agree.
+#[test]
+fn the_twin_thresholds_are_the_shader_ones() {
+    let source = include_str!("../../shaders/lib/plain_weave.wgsl");
+    for (name, twin) in [
+        ("JUMP_SIDES_APART_FROM", weave::JUMP_SIDES_APART_FROM),
+        ("TRAPEZOID_MIN_AREA", weave::TRAPEZOID_MIN_AREA),
+    ] {
+        let prefix = format!("const {name}: f32 = ");
+        let line = source
+            .lines()
+            .find_map(|l| l.strip_prefix(&prefix))
+            .unwrap_or_else(|| panic!("no `{prefix}` in the shader"));
+        let shader: f32 = line.trim_end_matches(';').parse().unwrap();
+        assert_eq!(shader, twin as f32, "{name}");
+    }
+}
+
 #[test]
 fn band_limiting_is_the_footprint_average() {
     for (name, f, bound_h, bound_g) in footprints() {
@@ -736,17 +755,27 @@ fn filtered_highlight(pat: &weave::Pattern, k: f64, h: [f64; 3], s: f64, count: 
 }
 
 /// The band-limited highlight as the renderer lights it: a wide footprint filtered whole at
-/// 4 x 4 sigma points; a narrow one cut at the jump, each piece lit apart (the smaller at
-/// 2 x 2) and weighed by its share.
+/// 4 x 4 sigma points, or where the two sides of its jump lines lie apart each side lit on
+/// its own (the smaller at 2 x 2); a narrow one cut at the jump, each piece lit apart (the
+/// smaller at 2 x 2); each weighed by its share.
 fn band_limited_highlight(x: f64, y: f64, f: &Footprint, k: f64, h: [f64; 3], s: f64) -> f64 {
     if weave::is_wide(&P, f) {
-        return filtered_highlight(
-            &weave::pattern_filtered(x, y, &P, f, DEFAULT_HARMONICS),
-            k,
-            h,
-            s,
-            4,
-        );
+        let whole = weave::pattern_filtered(x, y, &P, f, DEFAULT_HARMONICS);
+        let sides = weave::jump_sides(x, y, &P, f, DEFAULT_HARMONICS);
+        if sides.apart <= weave::JUMP_SIDES_APART_FROM {
+            return filtered_highlight(&whole, k, h, s, 4);
+        }
+        let side = |gradient, share: f64| {
+            let pat = weave::Pattern {
+                gradient,
+                spread: sides.within,
+                ..whole
+            };
+            let count = if share >= 0.5 { 4 } else { 2 };
+            share * filtered_highlight(&pat, k, h, s, count)
+        };
+        return side(sides.gradient_plus, sides.plus)
+            + side(sides.gradient_minus, 1.0 - sides.plus);
     }
     let pieces = weave::footprint_pieces(x, y, &P, f);
     let largest = pieces.iter().map(|p| p.weight).fold(0.0, f64::max);
@@ -829,13 +858,17 @@ fn the_band_limited_highlight_over_partial_and_whole_footprints() {
     //   within 0.6 of the mean;
     // - cut footprints (0.05-0.3 periods): 0.56-1.28x, a point within 2.3 of the mean: each
     //   piece's Gaussian is lit at few sigma points;
-    // - half a period, the wide filter next to the switch: up to 2.2x. The footprint holds
+    // - half a period, the wide filter next to the switch: 0.74-1.53x. The footprint holds
     //   both sides of a jump line, whose slopes form two clusters; one Gaussian over both
-    //   fills the gap between them, where the half vector may lie.
+    //   filled the gap between them, where the half vector may lie (up to 2.21x), so where
+    //   the sides' means lie apart (JUMP_SIDES_APART_FROM) each side is lit on its own. Lit
+    //   apart from a lower share on (0.05), these footprints came to 1.4-1.6x but those of
+    //   0.75 periods went from 1.07x to 2.07x, and with each side's moments exact (a brute
+    //   force) still 1.75x: a side's slopes over part of a cycle are not a Gaussian's.
     for (size, ratio, worst, line) in &report {
         let (low, high, spread) = match *size {
             s if s >= 0.75 => (0.75, 1.3, 0.6),
-            s if s >= 0.5 => (0.85, 2.4, 2.5),
+            s if s >= 0.5 => (0.7, 1.65, 2.5),
             _ => (0.5, 1.35, 2.5),
         };
         assert!(
