@@ -642,6 +642,124 @@ fn parallax_lands_where_an_f64_ray_march_meets_the_height_field() {
     assert!(failures.is_empty(), "{failures:#?}");
 }
 
+/// Where the view ray through p (pattern coordinates, arc length on the surface) first meets
+/// the relief of a cylinder of the given radius sunk `depth` below its surface, its axis
+/// along the pattern's y (f64, apart from the shader): the surface point at angle theta and
+/// height z lies at radius R - depth (1 - h(R theta, z)). The ray (the view direction in
+/// the tangent frame at p: along the circumference, along the axis, outward) is marched in
+/// 3-D through 6,000 steps over three times the plane's travel, then bisected; None where
+/// it leaves the cylinder again without meeting the relief (it passes under a silhouette).
+fn cylinder_parallax_reference(
+    p: [f64; 2],
+    view: [f64; 3],
+    depth: f64,
+    radius: f64,
+    w: &WeaveParams,
+) -> Option<[f64; 2]> {
+    // The axis frame: x outward at p, y along the circumference, z along the axis.
+    let d = [-view[2], -view[0], -view[1]];
+    let at = |t: f64| {
+        let x = [radius + t * d[0], t * d[1], t * d[2]];
+        let theta = x[1].atan2(x[0]);
+        let q = [p[0] + radius * theta, p[1] + x[2]];
+        let gap = x[0].hypot(x[1]) - (radius - depth * (1.0 - weave::weave_height(q[0], q[1], w)));
+        (q, gap)
+    };
+    if at(0.0).1 <= 0.0 {
+        return Some(p);
+    }
+    const STEPS: usize = 6_000;
+    let travel = 3.0 * depth / view[2];
+    let mut below = 0.0;
+    for i in 1..=STEPS {
+        let t = travel * i as f64 / STEPS as f64;
+        let (_, gap) = at(t);
+        if gap <= 0.0 {
+            let (mut lo, mut hi) = (below, t);
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if at(mid).1 > 0.0 {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            return Some(at(hi).0);
+        }
+        let outside = (radius + t * d[0]).hypot(t * d[1]) > radius;
+        if outside {
+            return None;
+        }
+        below = t;
+    }
+    None
+}
+
+/// Parallax on the cylinder (radius 0.6, the shipped mesh's) against a 3-D ray march of its
+/// displaced surface: the shader marches the tangent plane, so it is off by what the
+/// surface falls away under that plane along the ray's run around the circumference, a sag
+/// of L^2 / 2R over a run L, which lengthens the shift by about sag tan(angle). The test
+/// holds the median within a tenth of a layer's run plus twice that estimate (at the
+/// median's run), from the normal to 75 degrees at the default depth and five times it,
+/// 12 layers; rays that pass under a silhouette (no hit on the cylinder) are counted, not
+/// compared. Straight down the shift is exact.
+#[test]
+fn parallax_on_the_cylinder_lands_within_its_curvature_of_a_3d_march() {
+    let shader = common::shared().shader.clone();
+    let mut r = common::renderer();
+    let w = WeaveParams {
+        so: 40.0,
+        sa: 1.0,
+        se: 1.0,
+        r: 1.0,
+    };
+    let radius = f64::from(punos::mesh::CYLINDER_RADIUS);
+    let period = TAU * w.sa / w.so;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(13);
+    let mut lines = Vec::new();
+    let mut failures = Vec::new();
+    for depth in [0.02, 0.1] {
+        for degrees in [0.0f64, 30.0, 60.0, 75.0] {
+            let mut scene = scene_with(&[("parallax_depth", depth)]);
+            scene.set_text(&shader.layout, "parallax", "on").unwrap();
+            let rays = parallax_rays(&mut rng, degrees);
+            let got = r.probe_parallax(&scene, &rays).unwrap();
+            let mut errors = Vec::new();
+            let mut missed = 0;
+            for ((p, v), q) in rays.iter().zip(&got) {
+                let (p, v) = (p.map(f64::from), v.map(f64::from));
+                match cylinder_parallax_reference(p, v, depth, radius, &w) {
+                    Some(want) => {
+                        errors.push((q[0] as f64 - want[0]).hypot(q[1] as f64 - want[1]) / period)
+                    }
+                    None => missed += 1,
+                }
+            }
+            errors.sort_by(f64::total_cmp);
+            let (median, worst) = (errors[errors.len() / 2], errors[errors.len() - 1]);
+            let tan = degrees.to_radians().tan();
+            let run = depth * tan / 12.0 / period;
+            // The plane's travel to the median depth (half the relief), all of it around
+            // the circumference at worst.
+            let l = 0.5 * depth * tan;
+            let sag = l * l / (2.0 * radius) * tan / period;
+            let line = format!(
+                "depth {depth:<4} at {degrees:>2} deg: median {median:.1e}, worst {worst:.1e} \
+                 periods, {missed} of 256 under a silhouette (a layer's run {run:.1e}, the \
+                 sag's share {sag:.1e})"
+            );
+            let fine = run > 0.1 || median <= 1e-5 + 0.1 * run + 2.0 * sag;
+            let straight = degrees > 0.0 || worst <= 1e-5;
+            if !(fine && straight) {
+                failures.push(line.clone());
+            }
+            lines.push(line);
+        }
+    }
+    eprintln!("{}", lines.join("\n"));
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
 /// Parallax follows an edited weave: with the warp's half-period shift dropped from the weave
 /// file, the shifted point is held to a ray march of the loaded pattern's own height (the
 /// probe's, on the GPU; the march and bisection in f64), to the bounds the seed's weave is
