@@ -12,6 +12,12 @@ use punos::shader::ParamValue;
 use punos::weave::{self, WeaveParams};
 use rand::{Rng, SeedableRng};
 
+/// The weave file's own parameters at its defaults, for the f64 twin.
+fn default_weave() -> WeaveParams {
+    let scene = scene_with(&[]);
+    WeaveParams::of(&scene.params, &common::shared().shader.layout)
+}
+
 fn scene_with(values: &[(&str, f64)]) -> Scene {
     let layout = &common::shared().shader.layout;
     let mut scene = Scene::new(MeshKind::Plane);
@@ -589,12 +595,7 @@ fn parallax_errors(got: &[[f32; 2]], want: &[[f64; 2]], period: f64) -> Vec<f64>
 fn parallax_lands_where_an_f64_ray_march_meets_the_height_field() {
     let shader = common::shared().shader.clone();
     let mut r = common::renderer();
-    let w = WeaveParams {
-        so: 40.0,
-        sa: 1.0,
-        se: 1.0,
-        r: 1.0,
-    };
+    let w = default_weave();
     let period = TAU * w.sa / w.so;
     let mut seed_heights = |points: &[[f64; 2]]| -> Vec<f64> {
         points
@@ -707,12 +708,7 @@ fn cylinder_parallax_reference(
 fn parallax_on_the_cylinder_lands_within_its_curvature_of_a_3d_march() {
     let shader = common::shared().shader.clone();
     let mut r = common::renderer();
-    let w = WeaveParams {
-        so: 40.0,
-        sa: 1.0,
-        se: 1.0,
-        r: 1.0,
-    };
+    let w = default_weave();
     let radius = f64::from(punos::mesh::CYLINDER_RADIUS);
     let period = TAU * w.sa / w.so;
     let mut rng = rand::rngs::StdRng::seed_from_u64(13);
@@ -779,12 +775,7 @@ fn parallax_follows_an_edited_weave() {
     let edited = punos::shader::compile("weave.wgsl", &text).unwrap();
     let mut r = common::renderer();
     r.set_shader(&edited).unwrap();
-    let w = WeaveParams {
-        so: 40.0,
-        sa: 1.0,
-        se: 1.0,
-        r: 1.0,
-    };
+    let w = default_weave();
     let period = TAU * w.sa / w.so;
     let mut rng = rand::rngs::StdRng::seed_from_u64(11);
     let mut lines = Vec::new();
