@@ -8,3 +8,4 @@ pub mod phase;
 pub mod plot;
 pub mod preview;
 pub mod reload;
+pub mod scenes;
