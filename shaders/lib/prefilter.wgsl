@@ -59,9 +59,9 @@ fn prefilter_across() -> u32 {
 // (a a^T + b b^T) / 12 has variances l1 >= l2 along its axes. A trilinear tap at level lod
 // averages over a spread of variance 4^lod / 4 texels^2 (a texel's box of side 2^lod and
 // the linear interpolation between texels). Under a repeat long, the taps split the short
-// axis into `prefilter_across()` where it spans PREFILTER_SPLIT_FROM texels or more; the long
-// axis takes as many as keep each tap about square; their spread and each tap's own add up
-// to the box's along each axis.
+// axis into `prefilter_across()` where it spans PREFILTER_SPLIT_FROM texels or more (fewer
+// where the footprint is long); the long axis takes as many as keep each tap about square;
+// their spread and each tap's own add up to the box's along each axis.
 fn prefilter_taps(uv: vec2<f32>, a: vec2<f32>, b: vec2<f32>, side: f32) -> Taps {
     let cxx = (a.x * a.x + b.x * b.x) / 12.0;
     let cxy = (a.x * a.y + b.x * b.y) / 12.0;
@@ -90,9 +90,14 @@ fn prefilter_taps(uv: vec2<f32>, a: vec2<f32>, b: vec2<f32>, side: f32) -> Taps 
     let length_texels = sqrt(12.0 * l1);
     let apart = length_texels < side;
     let split = apart && 12.0 * l2 >= PREFILTER_SPLIT_FROM * PREFILTER_SPLIT_FROM;
-    let across = select(1u, prefilter_across(), split);
-    let n2 = f32(across);
     let ratio = sqrt(l1 / max(l2, 1e-12));
+    // At most three times the taps of a square footprint's grid (n2^2 ratio taps in all,
+    // each about square): a long footprint takes fewer across it. At a grazing view its
+    // taps along it keep 4x4 supersampling's error, where 4 x 8 of them cost 3x its time.
+    let most = 3.0 * f32(prefilter_across() * prefilter_across());
+    let budget = u32(clamp(floor(sqrt(most / ratio)), 1.0, 4.0));
+    let across = select(1u, min(prefilter_across(), budget), split);
+    let n2 = f32(across);
     let n1 = clamp(ceil(n2 * ratio), 1.0, f32(PREFILTER_MAX_TAPS));
     let tap_var = max(l2 / (n2 * n2), l1 / (n1 * n1));
     let lod = 0.5 * log2(max(4.0 * tap_var, 1e-6));
