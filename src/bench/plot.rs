@@ -92,6 +92,7 @@ pub fn pareto_png(report: &Report, path: &Path) -> Result<(), PlotError> {
         .y_label_formatter(&|v| format!("{v:.0e}"))
         .draw()
         .map_err(err)?;
+    // Matplotlib's tab10: a colour for each scene (the benchmark has eight).
     let colours = [
         RGBColor(31, 119, 180),
         RGBColor(214, 39, 40),
@@ -99,6 +100,10 @@ pub fn pareto_png(report: &Report, path: &Path) -> Result<(), PlotError> {
         RGBColor(148, 103, 189),
         RGBColor(255, 127, 14),
         RGBColor(23, 190, 207),
+        RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+        RGBColor(188, 189, 34),
+        RGBColor(127, 127, 127),
     ];
     for (i, bench) in report.scenes.iter().enumerate() {
         let colour = colours[i % colours.len()];
@@ -116,7 +121,8 @@ pub fn pareto_png(report: &Report, path: &Path) -> Result<(), PlotError> {
                 )
             }))
             .map_err(err)?
-            .label(format!("{}: {}", bench.name, bench.description))
+            // The scene's name only: its description heads its table beside the plot.
+            .label(bench.name)
             .legend(move |(x, y)| Circle::new((x, y), 5, colour.filled()));
         chart
             .draw_series(rows.iter().map(|r| {
