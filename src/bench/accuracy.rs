@@ -9,12 +9,13 @@ use crate::scene::Scene;
 use crate::shader::ParamError;
 
 // The benchmark's vocabulary, defined with the measurements the app shares.
-use super::scenes::supersample;
-pub use super::scenes::{scenes, BenchScene};
 pub use crate::measure::error::{
     bad_pixels, error_against_reference, reference_setting, Comparison, ErrorFigures, Setting,
     METRIC, REFERENCE,
 };
+
+use super::scenes::supersample;
+pub use super::scenes::{scenes, BenchScene};
 
 fn normals(aa: &'static str, normal: &'static str) -> Setting {
     Setting::new(

@@ -34,8 +34,9 @@ pub struct BenchScene {
 /// The benchmark scenes: a dense weave at a distance, a weave at a grazing angle (where
 /// aliasing is worst), each seen turned 20 degrees (the default camera yaw) and 45 degrees
 /// against the weave's axes, a plane covering every pixel (where shading cost dominates the
-/// frame), the default sphere (curved, mostly resolved) and a glinting plane (a sharp highlight
-/// on a minified weave, where 16x16 supersampling itself aliases: its reference is 32x32).
+/// frame), the default sphere (curved, mostly resolved), a glinting plane (a sharp highlight
+/// on a minified weave, where 16x16 supersampling itself aliases: its reference is 32x32) and
+/// a plane with parallax (the march's layers).
 pub fn scenes(layout: &ParamLayout) -> Result<Vec<BenchScene>, ParamError> {
     // A plane seen from (yaw, pitch, distance), with overall scale s_o.
     let plane = |yaw: f32, pitch: f32, distance: f32, so: f64| -> Result<Scene, ParamError> {
