@@ -514,22 +514,30 @@ fn parallax_reference(
         let (p, d) = runs[ray];
         [p[0] + s * d[0], p[1] + s * d[1]]
     };
-    let march: Vec<[f64; 2]> = (0..rays.len())
-        .flat_map(|ray| (0..=REFERENCE_STEPS).map(move |i| (ray, i)))
-        .map(|(ray, i)| at(ray, i as f64 / REFERENCE_STEPS as f64))
-        .collect();
-    let marched = heights(&march);
     // Each ray's bracket [lo, hi] of the depth where it meets the field, None where it never
-    // does within the travel (it stops at its end).
-    let mut brackets: Vec<Option<(f64, f64)>> = marched
-        .chunks_exact(REFERENCE_STEPS + 1)
-        .map(|h| {
-            let gap = |i: usize| 1.0 - h[i] - i as f64 / REFERENCE_STEPS as f64;
-            let i = (0..=REFERENCE_STEPS).find(|&i| gap(i) <= 0.0)?;
-            let s = i as f64 / REFERENCE_STEPS as f64;
-            Some(((s - 1.0 / REFERENCE_STEPS as f64).max(0.0), s))
-        })
-        .collect();
+    // does within the travel (it stops at its end). The march goes in chunks of steps, each
+    // for the rays not yet bracketed, so a ray stops at its hit.
+    const CHUNK: usize = 250;
+    let mut brackets: Vec<Option<(f64, f64)>> = vec![None; rays.len()];
+    let mut start = 0;
+    while start <= REFERENCE_STEPS {
+        let end = (start + CHUNK).min(REFERENCE_STEPS + 1);
+        let open: Vec<usize> = (0..rays.len()).filter(|&r| brackets[r].is_none()).collect();
+        if open.is_empty() {
+            break;
+        }
+        let s = |i: usize| i as f64 / REFERENCE_STEPS as f64;
+        let points: Vec<[f64; 2]> = open
+            .iter()
+            .flat_map(|&ray| (start..end).map(move |i| (ray, i)))
+            .map(|(ray, i)| at(ray, s(i)))
+            .collect();
+        for (&ray, h) in open.iter().zip(heights(&points).chunks_exact(end - start)) {
+            let hit = (start..end).find(|&i| 1.0 - h[i - start] - s(i) <= 0.0);
+            brackets[ray] = hit.map(|i| ((s(i) - s(1)).max(0.0), s(i)));
+        }
+        start = end;
+    }
     for _ in 0..48 {
         let open: Vec<usize> = (0..rays.len())
             .filter(|&ray| brackets[ray].is_some_and(|(lo, hi)| hi > lo))
