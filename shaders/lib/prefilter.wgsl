@@ -3,9 +3,9 @@
 // entry point the material maps are baked with) into a mip chain of its LEAN moments (Olano
 // and Baker 2010): the height, the slope per repeat, the slope's second moments and the warp's
 // share, each texel the average over its own area and each level the exact average of the
-// one below (src/gpu/prefilter.rs). A pixel reads them over its footprint: a row of trilinear
-// taps along the footprint's long axis, each as wide as its short one; a footprint under a
-// texel or two reads the pattern itself, blended continuously into the taps. The moments'
+// one below (src/gpu/prefilter.rs). A pixel reads them over its footprint: a grid of
+// trilinear taps, rows along the footprint's long axis, each tap about square; a footprint
+// under a texel or two reads the pattern itself, blended continuously into the taps. The moments'
 // covariance is the spread the sigma points shade, so the highlight of a minified weave widens
 // instead of aliasing.
 
@@ -60,7 +60,8 @@ fn prefilter_across() -> u32 {
 // averages over a spread of variance 4^lod / 4 texels^2 (a texel's box of side 2^lod and
 // the linear interpolation between texels). Under a repeat long, the taps split the short
 // axis into `prefilter_across()` where it spans PREFILTER_SPLIT_FROM texels or more (fewer
-// where the footprint is long); the long axis takes as many as keep each tap about square;
+// where the footprint is long), and longer ones into cells of PREFILTER_POOLED_CELL repeats
+// (a few taps in all); the long axis takes as many as keep each tap about square;
 // their spread and each tap's own add up to the box's along each axis.
 fn prefilter_taps(uv: vec2<f32>, a: vec2<f32>, b: vec2<f32>, side: f32) -> Taps {
     let cxx = (a.x * a.x + b.x * b.x) / 12.0;
@@ -96,7 +97,14 @@ fn prefilter_taps(uv: vec2<f32>, a: vec2<f32>, b: vec2<f32>, side: f32) -> Taps 
     // taps along it keep 4x4 supersampling's error, where 4 x 8 of them cost 3x its time.
     let most = 3.0 * f32(prefilter_across() * prefilter_across());
     let budget = u32(clamp(floor(sqrt(most / ratio)), 1.0, 4.0));
-    let across = select(1u, min(prefilter_across(), budget), split);
+    // A pooled footprint under PREFILTER_POOLED_UP_TO repeats wide splits its short axis into
+    // cells of at most PREFILTER_POOLED_CELL repeats, so that its taps sum to the box's own
+    // average of the repeat's harmonics; a wider one's box leaves little of them.
+    let short_repeats = sqrt(12.0 * l2) / side;
+    let cells = u32(max(ceil(short_repeats / PREFILTER_POOLED_CELL), 1.0));
+    let pooled_budget = u32(clamp(floor(sqrt(PREFILTER_POOLED_MOST / ratio)), 1.0, 4.0));
+    let pooled_across = select(1u, min(cells, pooled_budget), finite && short_repeats < PREFILTER_POOLED_UP_TO);
+    let across = select(pooled_across, min(prefilter_across(), budget), split);
     let n2 = f32(across);
     let n1 = clamp(ceil(n2 * ratio), 1.0, f32(PREFILTER_MAX_TAPS));
     let tap_var = max(l2 / (n2 * n2), l1 / (n1 * n1));
@@ -119,6 +127,18 @@ fn prefilter_taps(uv: vec2<f32>, a: vec2<f32>, b: vec2<f32>, side: f32) -> Taps 
 // which its taps lie on the covariance's axes alone; below it they turn toward the box's
 // longer edge, all the way for a square.
 const PREFILTER_EIGEN_FROM: f32 = 2.0;
+
+// The cells across a pooled footprint (a repeat long or more): at most this wide (repeats),
+// at most PREFILTER_POOLED_MOST taps in all (three across a square one), up to
+// PREFILTER_POOLED_UP_TO repeats across. The box average of a harmonic is a sinc of the
+// box's width, negative past one cycle (down to -0.22): one row of taps, each a blur as wide
+// as the short axis, loses that lobe, and with it the pattern the box leaves in the picture.
+// On `dense` of `bench accuracy` 1 - SSIM 0.110 -> 0.056 and RMSE 0.0053 -> 0.0047, on
+// `dense-45` 0.154 -> 0.025 and 0.0093 -> 0.0046; past two repeats (|sinc| <= 0.13) the
+// cells' taps at the coarse levels, a texel or two a repeat, are further off than one tap.
+const PREFILTER_POOLED_CELL: f32 = 0.7;
+const PREFILTER_POOLED_MOST: f32 = 9.0;
+const PREFILTER_POOLED_UP_TO: f32 = 2.0;
 
 // Short axis length (texels) from which the taps split it.
 const PREFILTER_SPLIT_FROM: f32 = 4.0;

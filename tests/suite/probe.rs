@@ -298,7 +298,12 @@ struct FilterFootprint {
 /// From nearly resolved to a few repeats, square, long and turned. A square turned 45
 /// degrees has the covariance of an upright one: taps laid on the covariance's axes (as the
 /// general filter's were) cover the upright square, off by 0.12 in height and 0.35 of the
-/// gradient there; laid on the footprint's edges, by 0.014 and 0.064.
+/// gradient there; laid on the footprint's edges, by 0.014 and 0.064. At 1.3 repeats the
+/// general filter's 2 x 2 cells (`PREFILTER_POOLED_CELL`) put the plain weave's worst
+/// gradient at 0.22 of its RMS, where one tap had 0.12: one coarse tap returns about none of
+/// the box's residual harmonic, the cells most of it, off where the mip level's texels (a
+/// quarter repeat) lie against them. Over a picture the cells are nearer the truth (on
+/// `dense` of `bench accuracy`, RMSE 0.0053 -> 0.0047 against 16x16 supersampling).
 #[rustfmt::skip]
 const FILTER_FOOTPRINTS: [FilterFootprint; 8] = [
     FilterFootprint { name: "0.05 square", along: 0.05, across: 0.05, degrees: 0.0, prefilter: [5e-3, 5e-2, 5.5e-2], bandlimit: [1e-4, 2e-4, 1e-4] },
@@ -306,7 +311,7 @@ const FILTER_FOOTPRINTS: [FilterFootprint; 8] = [
     FilterFootprint { name: "0.3 square turned 45", along: 0.3, across: 0.3, degrees: 45.0, prefilter: [2.1e-2, 0.1, 5.5e-2], bandlimit: [1.5e-3, 2.5e-3, 3e-3] },
     FilterFootprint { name: "0.6 x 0.15 turned 20", along: 0.6, across: 0.15, degrees: 20.0, prefilter: [6.5e-3, 4.5e-2, 7e-2], bandlimit: [2.5e-3, 1e-2, 1e-2] },
     FilterFootprint { name: "1 x 0.17 turned 20", along: 1.0, across: 0.17, degrees: 20.0, prefilter: [2.3e-2, 0.1, 0.1], bandlimit: [1.5e-3, 2.5e-3, 2e-3] },
-    FilterFootprint { name: "1.3 square", along: 1.3, across: 1.3, degrees: 0.0, prefilter: [3e-2, 0.18, 9e-2], bandlimit: [1e-3, 2.5e-3, 1e-3] },
+    FilterFootprint { name: "1.3 square", along: 1.3, across: 1.3, degrees: 0.0, prefilter: [3e-2, 0.33, 9e-2], bandlimit: [1e-3, 2.5e-3, 1e-3] },
     FilterFootprint { name: "2.5 x 0.6 turned 30", along: 2.5, across: 0.6, degrees: 30.0, prefilter: [1.7e-2, 0.11, 7.5e-2], bandlimit: [1e-3, 2.5e-3, 1e-3] },
     FilterFootprint { name: "3 square turned 10", along: 3.0, across: 3.0, degrees: 10.0, prefilter: [4e-3, 2.7e-2, 1.5e-2], bandlimit: [1e-3, 2.5e-3, 1e-3] },
 ];
