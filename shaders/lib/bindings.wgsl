@@ -45,8 +45,8 @@ struct Params {
     bl_harmonics: f32,
     // @ui label="Band-limit sigma points" options=2x2|4x4 default=4x4 effect=aa_mode:bandlimit
     bl_sigma_points: u32,
-    // @ui label="Prefilter taps across a footprint under a repeat" options=1|2|3|4 default=3 effect=aa_mode:prefilter
-    pf_across: u32,
+    // @ui label="Prefilter grid of a nearly resolved footprint" options=2x2|3x3|4x4|5x5 default=4x4 effect=aa_mode:prefilter
+    pf_grid: u32,
 }
 
 // What a weave file's `weave_pattern` returns at a phase t in [0, 1)^2 of one repeat.

@@ -48,10 +48,11 @@ struct Taps {
 // blurring across the short axis.
 const PREFILTER_MAX_TAPS: u32 = 8u;
 
-// Taps across a footprint shaded tap by tap (`pf_across`: 1 to 4), the accuracy knob of the
-// nearly resolved pixel, whose cost grows as its square.
+// Taps across a footprint shaded tap by tap, one fewer than the side of the grid a footprint
+// of a thread or two is sampled on (`pf_grid`: 2x2 to 5x5), the accuracy knob of the nearly
+// resolved pixel, whose cost grows as its square.
 fn prefilter_across() -> u32 {
-    return min(params.pf_across, 3u) + 1u;
+    return min(params.pf_grid, 3u) + 1u;
 }
 
 // The taps of the box footprint p + s dx_t + t dy_t (s, t in [-1/2, 1/2]) whose edges, in
@@ -224,12 +225,87 @@ fn height_prefiltered(c: array<Cycles, 2>, dx: vec2<f32>, dy: vec2<f32>) -> f32 
     return h;
 }
 
-// The prefiltered pixel (analytic or flat normals): each tap's moments shaded at their sigma
-// points (2 x 2 where the footprint has several taps: together they lay more normals than the
-// 4 x 4 of one), the threads' tints averaged over the footprint's spread along x and y.
+// The prefiltered pixel. A footprint up to PREFILTER_SAMPLED_UP_TO threads long holds few
+// threads, their normals in clusters either side of the creases and jumps: there the pattern
+// itself is sampled on a grid over the footprint (`pf_grid` points, laid longer
+// along the longer of dx and dy), as supersampling samples it. On llvmpipe that costs less
+// than shading the footprint's taps one by one and errs less: on `fill` of `bench accuracy`
+// 4x4 supersampling's error at its time, where the taps took 1.9x its time at 1.5x its
+// 1 - SSIM; `specular` 1 - SSIM 0.021 -> 0.011. From PREFILTER_TAPS_FROM_THREADS threads the
+// taps alone shade the pixel; between the two it blends them, so the picture is continuous.
+fn shade_prefiltered(
+    p: vec2<f32>,
+    dx: vec2<f32>,
+    dy: vec2<f32>,
+    geo: Geometry,
+    light: Light,
+) -> Shaded {
+    let k = pattern_frequency();
+    let threads = k * threads_per_repeat();
+    let length_threads = max(length(dx * threads), length(dy * threads));
+    let sampled = clamp(
+        (PREFILTER_TAPS_FROM_THREADS - length_threads)
+            / (PREFILTER_TAPS_FROM_THREADS - PREFILTER_SAMPLED_UP_TO),
+        0.0,
+        1.0,
+    );
+    // g x g points, or as many laid longer along the longer edge (at most 2g along it).
+    let g = f32(prefilter_across() + 1u);
+    let edges = vec2<f32>(length(dx * threads), length(dy * threads));
+    let along_x = clamp(round(g * sqrt(edges.x / max(edges.y, 1e-30))), 1.0, 2.0 * g);
+    let along_y = clamp(round(g * g / along_x), 1.0, 2.0 * g);
+    let grid = vec2<u32>(u32(along_x), u32(along_y));
+    // A loop bound, not an `if`: a group of pixels none of which samples takes no pass.
+    let points = select(0u, grid.x * grid.y, sampled > 0.0);
+    var sum = Shaded(vec3<f32>(0.0), vec3<f32>(0.0), 0.0);
+    for (var i = 0u; i < points; i++) {
+        let o = (vec2<f32>(f32(i % grid.x), f32(i / grid.x)) + 0.5) / vec2<f32>(grid) - 0.5;
+        let q = p + o.x * dx + o.y * dy;
+        let s = surface_sampled(q, k, geo);
+        sum = Shaded(
+            sum.colour + shade_surface(s, material_at(q, s), light),
+            sum.n_avg + geo.tbn * s.n_tangent,
+            sum.height + s.height,
+        );
+    }
+    let w = 1.0 / f32(max(points, 1u));
+    var out = Shaded(sum.colour * w, sum.n_avg * w, sum.height * w);
+    if sampled < 1.0 {
+        let t = shade_taps(p, dx, dy, geo, light);
+        out = Shaded(
+            mix(t.colour, out.colour, sampled),
+            mix(t.n_avg, out.n_avg, sampled),
+            mix(t.height, out.height, sampled),
+        );
+    }
+    return out;
+}
+
+// The surface at pattern point q, the pattern sampled there, with the analytic or the flat
+// normal (`surface_at` would filter the pattern again).
+fn surface_sampled(q: vec2<f32>, k: vec2<f32>, geo: Geometry) -> Surface {
+    let y = yarn_at(q);
+    var n_t = vec3<f32>(0.0, 0.0, 1.0);
+    if bump_mapping && normal_mode != NORMAL_MODE_FLAT {
+        n_t = bump_normal(y.slope * k / geo.metric, params.bump);
+    }
+    return Surface(n_t, y.height, y.warp);
+}
+
+// Footprint length (threads along its longer edge) up to which a prefiltered pixel samples
+// the pattern itself, and from which its taps alone shade it: a repeat of the plain weave
+// and 1.3 of it. Sampled up to 0.75 repeats, `grazing` and `dense` err more (1 - SSIM 0.0067
+// and 0.056 against 0.0059 and 0.050); up to 1.25, `dense` and `dense-45` (0.055 and 0.027
+// against 0.050 and 0.022).
+const PREFILTER_SAMPLED_UP_TO: f32 = 2.0;
+const PREFILTER_TAPS_FROM_THREADS: f32 = 2.6;
+
+// The footprint's taps shaded (analytic or flat normals): each tap's moments shaded at their
+// sigma points (2 x 2 where the footprint has several taps: together they lay more normals
+// than the 4 x 4 of one), the threads' tints averaged over the footprint's spread along x, y.
 // Shading each tap apart keeps the two sides of a crease or a jump in a nearly resolved pixel
 // apart, where one pooled spread would shade a cloud of normals between them.
-fn shade_prefiltered(
+fn shade_taps(
     p: vec2<f32>,
     dx: vec2<f32>,
     dy: vec2<f32>,

@@ -54,13 +54,13 @@ fn sigma_points(grid: &'static str) -> Setting {
     )
 }
 
-/// The general filter with `count` taps across a nearly resolved footprint (`pf_across`).
-fn prefilter_across(count: &'static str) -> Setting {
+/// The general filter with a nearly resolved footprint sampled on a `grid` (`pf_grid`).
+fn prefilter_grid(grid: &'static str) -> Setting {
     Setting::new(
-        &format!("analytic/prefilter/a{count}"),
+        &format!("analytic/prefilter/{grid}"),
         &[
             ("aa_mode", "prefilter"),
-            ("pf_across", count),
+            ("pf_grid", grid),
             ("normal_mode", "analytic"),
             ("phase_mode", "reduced"),
         ],
@@ -77,7 +77,7 @@ pub fn settings(quick: bool) -> Vec<Setting> {
     if !quick {
         out.extend(["0", "1", "2", "8", "16"].map(harmonics));
         out.push(sigma_points("2x2"));
-        out.extend(["1", "2", "4"].map(prefilter_across));
+        out.extend(["2x2", "3x3", "5x5"].map(prefilter_grid));
         // Both paths in one draw, where the renderer would split them (same pictures).
         out.push(
             Setting::new(

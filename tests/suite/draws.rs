@@ -141,6 +141,9 @@ fn the_prefilter_draws_its_last_maps_while_it_bakes_new_ones() {
     let layout = &common::shared().shader.layout;
     let mut scene = Scene::new(MeshKind::Plane);
     scene.set_text(layout, "aa_mode", "prefilter").unwrap();
+    // Minified, so that the pixels read the maps (a footprint of a thread or two samples the
+    // pattern itself).
+    scene.set_text(layout, "so", "400").unwrap();
     let mut r = renderer(PathDraw::OneDraw);
     r.wait_for_checks(false);
     let frames_until_baked = |r: &mut Renderer, s: &Scene| {

@@ -437,7 +437,7 @@ fn the_bake_and_the_check_rerun_only_for_what_they_read() {
         for weave in ["so", "sa", "se", "r"] {
             assert!(read.contains(&weave.to_string()), "{weave}: {read:?}");
         }
-        for look in ["bump", "shininess", "specular", "ss_grid", "pf_across"] {
+        for look in ["bump", "shininess", "specular", "ss_grid", "pf_grid"] {
             assert!(!read.contains(&look.to_string()), "{look}: {read:?}");
         }
     }
