@@ -119,19 +119,16 @@ fn the_filters_reach_four_by_four_supersampling() {
             "{}: band-limited {band:?}, 4x4 {four:?}",
             bench.name
         );
-        // The general filter, measured (docs/ACCURACY.md): 4x4's RMSE on every scene but
-        // `fill` (0.0040 vs 0.0034), 4x4's 1 - SSIM on the grazing planes and within 1.1x on
-        // the sphere; on `dense` (0.110 vs 0.083), `dense-45` (0.152 vs 0.050) and `fill`
-        // (0.00034 vs 0.00023) it keeps less of the structure SSIM weighs; on `specular` its
-        // highlight is too bright where pixels hold under two repeats (RMSE 0.0100 vs 0.0073,
-        // 1 - SSIM 0.0205 vs 0.0182). Point sampling's
-        // error is 8 to 16 times larger in RMSE.
+        // The general filter, measured (docs/ACCURACY.md): 4x4's error on every scene, half
+        // its 1 - SSIM on the dense and grazing planes and 0.6x on `specular`; on `fill`,
+        // where every footprint holds a thread or two, it samples the pattern as 4x4 does
+        // (the same picture), and on the sphere its 1 - SSIM ties 4x4's (6.78e-4 both; RMSE
+        // 0.0044 vs 0.0046). Before its footprints of a thread or two sampled the pattern
+        // itself, `fill` was 1.5x 4x4's 1 - SSIM, `specular` 1.1x, and before the cells
+        // across a footprint one to two repeats wide, `dense` 1.3x, `dense-45` 3.1x. Point
+        // sampling's error is 8 to 16 times larger in RMSE.
         let (rmse_bound, ssim_bound) = match bench.name {
-            "fill" => (1.6, 2.5),
-            "specular" => (1.6, 1.3),
-            "dense" => (1.0, 1.6),
-            "dense-45" => (1.0, 3.6),
-            "sphere" => (1.0, 1.3),
+            "sphere" => (1.0, 1.01),
             _ => (1.0, 1.0),
         };
         assert!(
