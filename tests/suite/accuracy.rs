@@ -211,3 +211,58 @@ fn bench_commands_print_their_figures_and_refuse_bad_input() {
         "{err}"
     );
 }
+
+/// Through the general filter's switch from sampling the pattern to its maps (a footprint of
+/// two to 2.6 threads, `PREFILTER_SAMPLED_UP_TO` and `PREFILTER_TAPS_FROM_THREADS` in
+/// shaders/lib/prefilter.wgsl), a plane seen from above with every pixel's footprint the
+/// same length: at each length from 1.2 to 4 threads the filter keeps 4x4 supersampling's
+/// error against 16x16. Measured (RMSE): 4x4's own up to 1.9 threads (the same samples),
+/// then 0.0142 / 0.0112 / 0.0093 at 2.1 / 2.3 / 2.5 threads against 4x4's 0.0176 / 0.0232 /
+/// 0.0336, 0.0074-0.0084 from 2.7 on against 0.017-0.033. A blend that dropped or doubled a
+/// side, or taps off at the lengths where they take over, fails here.
+#[test]
+fn the_general_filter_keeps_its_error_through_its_switch() {
+    let layout = &common::shared().shader.layout;
+    let mut r = common::renderer();
+    let (w, h) = (96, 72);
+    let settings = accuracy::settings(false);
+    let setting = |name: &str| settings.iter().find(|s| s.name == name).unwrap();
+    let mut lines = Vec::new();
+    let mut failures = Vec::new();
+    for threads in [1.2, 1.6, 1.9, 2.1, 2.3, 2.5, 2.7, 3.0, 3.5, 4.0] {
+        let mut scene = punos::scene::Scene::new(punos::mesh::MeshKind::Plane);
+        scene.camera = punos::scene::OrbitCamera {
+            yaw: 20.0,
+            pitch: 89.0,
+            distance: 0.9,
+            ..Default::default()
+        };
+        // A pixel spans 2 d tan(fov / 2) / h of the plane, s_o / pi threads a unit.
+        let pixel = 2.0 * 0.9 * (scene.camera.fov.to_radians() / 2.0).tan() / h as f32;
+        let so = threads * std::f32::consts::PI / pixel;
+        scene
+            .set_param(layout, "so", &punos::shader::ParamValue::Number(so as f64))
+            .unwrap();
+        let render = |s: &accuracy::Setting, r: &mut punos::gpu::Renderer| {
+            r.render_image(&s.apply(&scene, layout).unwrap(), w, h)
+                .unwrap()
+        };
+        let reference = render(&accuracy::reference_setting(), &mut r);
+        let rmse = |image| {
+            punos::measure::error::compare_images(&image, &reference)
+                .unwrap()
+                .rmse
+        };
+        let pre = rmse(render(setting("analytic/prefilter"), &mut r));
+        let four = rmse(render(setting("ss4x4"), &mut r));
+        let point = rmse(render(setting("analytic/none"), &mut r));
+        let line =
+            format!("{threads} threads: prefiltered {pre:.4}, 4x4 {four:.4}, point {point:.4}");
+        if pre > four {
+            failures.push(line.clone());
+        }
+        lines.push(line);
+    }
+    eprintln!("{}", lines.join("\n"));
+    assert!(failures.is_empty(), "{failures:#?}");
+}
