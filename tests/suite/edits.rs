@@ -5,7 +5,7 @@
 
 use crate::common;
 
-use punos::gpu::Renderer;
+use punos::gpu::{PathDraw, Renderer};
 use punos::measure::compare::rmse;
 use punos::mesh::MeshKind;
 use punos::scene::Scene;
@@ -151,9 +151,18 @@ fn errors(r: &mut Renderer, shader: &CompiledShader) -> Vec<Measured> {
     out
 }
 
+/// A renderer of the test's own that draws band-limiting in one draw: the split draw's
+/// pictures are the same pixel for pixel (`draws::the_split_draw_shows_what_one_draw_shows`),
+/// and one draw builds one pipeline for each effect set where the split builds four.
+fn one_draw_renderer() -> Renderer {
+    let mut r = common::shared().gpu.renderer();
+    r.set_path_draw(PathDraw::OneDraw);
+    r
+}
+
 #[test]
 fn every_mode_follows_an_edit_or_says_what_it_draws_instead() {
-    let mut r = common::renderer();
+    let mut r = one_draw_renderer();
     let seed = errors(&mut r, &common::shared().shader);
     assert!(seed.iter().all(|m| m.drawn.is_none()));
     let seed_rmse = |key: &str| {
@@ -300,7 +309,7 @@ fn the_analytic_filter_is_checked_against_the_loaded_pattern() {
 /// being the same.
 #[test]
 fn the_mesh_views_draw_the_mesh_whatever_the_weave() {
-    let mut r = common::renderer();
+    let mut r = one_draw_renderer();
     let draw_all = |r: &mut Renderer, shader: &CompiledShader| {
         r.set_shader(shader).unwrap();
         let mut out = Vec::new();
