@@ -243,11 +243,13 @@ fn shade_prefiltered(
     let k = pattern_frequency();
     let threads = k * threads_per_repeat();
     let length_threads = max(length(dx * threads), length(dy * threads));
-    let sampled = clamp(
-        (PREFILTER_TAPS_FROM_THREADS - length_threads)
-            / (PREFILTER_TAPS_FROM_THREADS - PREFILTER_SAMPLED_UP_TO),
+    // A comparison, not a clamp alone: a non-finite footprint (a degenerate derivative) goes
+    // to the taps, which take it as wide as the whole repeat.
+    let sampled = select(
         0.0,
-        1.0,
+        min((PREFILTER_TAPS_FROM_THREADS - length_threads)
+            / (PREFILTER_TAPS_FROM_THREADS - PREFILTER_SAMPLED_UP_TO), 1.0),
+        length_threads < PREFILTER_TAPS_FROM_THREADS,
     );
     // g x g points, or as many laid longer along the longer edge (at most 2g along it).
     let g = f32(prefilter_across() + 1u);
