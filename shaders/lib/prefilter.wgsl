@@ -5,9 +5,10 @@
 // share, each texel the average over its own area and each level the exact average of the
 // one below (src/gpu/prefilter.rs). A pixel reads them over its footprint: a grid of
 // trilinear taps, rows along the footprint's long axis, each tap about square; a footprint
-// under a texel or two reads the pattern itself, blended continuously into the taps. The moments'
-// covariance is the spread the sigma points shade, so the highlight of a minified weave widens
-// instead of aliasing.
+// under a texel or two reads the pattern itself, blended continuously into the taps. The
+// moments' covariance is the spread the sigma points shade, so the highlight of a minified
+// weave widens instead of aliasing. A pixel whose footprint holds a thread or two samples the
+// pattern itself instead (`shade_prefiltered`).
 
 @group(3) @binding(0) var prefilter_sampler: sampler;
 // Height, slope per repeat along x and y, the grooves' occlusion (unused here).
@@ -242,7 +243,8 @@ fn shade_prefiltered(
 ) -> Shaded {
     let k = pattern_frequency();
     let threads = k * threads_per_repeat();
-    let length_threads = max(length(dx * threads), length(dy * threads));
+    let edges = vec2<f32>(length(dx * threads), length(dy * threads));
+    let length_threads = max(edges.x, edges.y);
     // A comparison, not a clamp alone: a non-finite footprint (a degenerate derivative) goes
     // to the taps, which take it as wide as the whole repeat.
     let sampled = select(
@@ -253,7 +255,6 @@ fn shade_prefiltered(
     );
     // g x g points, or as many laid longer along the longer edge (at most 2g along it).
     let g = f32(prefilter_across() + 1u);
-    let edges = vec2<f32>(length(dx * threads), length(dy * threads));
     let along_x = clamp(round(g * sqrt(edges.x / max(edges.y, 1e-30))), 1.0, 2.0 * g);
     let along_y = clamp(round(g * g / along_x), 1.0, 2.0 * g);
     let grid = vec2<u32>(u32(along_x), u32(along_y));
