@@ -132,6 +132,12 @@ fn from_inside_the_sphere_its_back_faces_are_drawn() {
     );
 }
 
+/// That the last frame says it was drawn otherwise than asked, in a line starting `line`.
+fn assert_says(r: &Renderer, line: &str) {
+    let why: Vec<String> = r.substitutions().iter().map(|s| s.to_string()).collect();
+    assert!(why.iter().any(|w| w.starts_with(line)), "{why:?}");
+}
+
 /// A renderer that does not wait for the plain weave's check (the window, the page) draws the
 /// check a band a frame, so that a software adapter keeps showing frames while it runs (the
 /// band's quadrature takes seconds there), supersampled meanwhile and saying why; then it
@@ -151,16 +157,7 @@ fn the_check_is_drawn_a_band_a_frame_where_frames_do_not_wait() {
         }
         checking_frames += 1;
         assert!(checking_frames < 200, "the check came back");
-        let why = r
-            .substitutions()
-            .iter()
-            .map(|s| s.to_string())
-            .collect::<Vec<_>>();
-        assert!(
-            why.iter()
-                .any(|w| w.starts_with("asked bandlimit, drawn supersample: the check")),
-            "{why:?}"
-        );
+        assert_says(&r, "asked bandlimit, drawn supersample: the check");
     }
     // The zero-width band and the seven footprints' bands, one a frame.
     assert!(checking_frames >= 8, "{checking_frames} frames");
@@ -195,15 +192,9 @@ fn the_prefilter_draws_its_last_maps_while_it_bakes_new_ones() {
             .expect("the bake came back")
     };
     r.render_image(&scene, W, H).unwrap();
-    let why = r
-        .substitutions()
-        .iter()
-        .map(|s| s.to_string())
-        .collect::<Vec<_>>();
-    assert!(
-        why.iter()
-            .any(|w| w.starts_with("asked prefilter, drawn supersample: the prefilter's bake")),
-        "{why:?}"
+    assert_says(
+        &r,
+        "asked prefilter, drawn supersample: the prefilter's bake",
     );
     frames_until_baked(&mut r, &scene);
     assert!(r.substitutions().is_empty());
