@@ -8,25 +8,10 @@ use crate::shader::CheckBand;
 
 /// How the plain weave's check stands for one set of parameter values.
 pub(super) enum CheckState {
-    /// Its bands being drawn: one a frame in a renderer that does not wait, so that on a
-    /// software adapter (seconds a band) the page keeps showing frames meanwhile.
-    Drawing(Box<CheckDraw>),
     /// Drawn, its values on their way back.
     Running(PendingRead),
     /// `Err(why)` where the analytic filter is not the loaded pattern.
     Done(Result<(), String>),
-}
-
-/// A check whose bands are being drawn: what each band's pass needs, and the next band.
-pub(super) struct CheckDraw {
-    /// The check's uniforms (frame, then parameters): written again before each band, as
-    /// the frames drawn between bands share the buffers.
-    pub frame: Vec<u8>,
-    pub params: Vec<u8>,
-    pub bands: wgpu::Buffer,
-    pub band_count: u32,
-    pub target: wgpu::Texture,
-    pub next: u32,
 }
 
 /// The verdict of a running check once its values are back (None while they are not);

@@ -2,9 +2,7 @@
 //! its filters over given footprints beside a quadrature of the pattern, and its parallax
 //! shift; and the check that the plain weave's analytic filter is the loaded pattern.
 
-use super::check::{
-    check_bands, finish_check, CheckDraw, CheckState, CHECK_COLUMNS, CHECK_FORMAT, UNDRAWN,
-};
+use super::check::{check_bands, CheckState, CHECK_COLUMNS, CHECK_FORMAT, UNDRAWN};
 use super::error::RenderError;
 use super::readback::{read_buffer, TextureReadback};
 use super::renderer::{CheckParts, FrameUniform, ProbeParts, Renderer};
@@ -158,12 +156,13 @@ impl Renderer {
     /// Whether the plain weave's analytic filter is the loaded pattern at `scene`'s
     /// parameters, waiting for the answer: see [`Renderer::start_plain_weave_check`].
     pub fn check_plain_weave(&mut self, scene: &Scene) -> Result<Result<(), String>, RenderError> {
-        let mut state = self.start_plain_weave_check(scene)?;
-        loop {
-            state = self.advance_plain_weave_check(state, true)?;
-            if let CheckState::Done(verdict) = state {
-                return Ok(verdict);
-            }
+        match self.start_plain_weave_check(scene)? {
+            CheckState::Done(verdict) => Ok(verdict),
+            CheckState::Running(read) => loop {
+                if let Some(verdict) = super::check::finish_check(self.device(), &read, true)? {
+                    return Ok(verdict);
+                }
+            },
         }
     }
 
@@ -172,7 +171,6 @@ impl Renderer {
     /// at a grid of phases over one repeat at zero width and, at the footprints of
     /// [`FOOTPRINTS`], against a quadrature of the weave file's own pattern. A fragment
     /// pass into a float target, so it runs on every backend (WebGL2 has no compute).
-    /// Nothing is drawn until [`Renderer::advance_plain_weave_check`].
     pub(super) fn start_plain_weave_check(
         &mut self,
         scene: &Scene,
@@ -184,102 +182,62 @@ impl Renderer {
             )));
         }
         let device = self.device().clone();
+        let queue = self.queue().clone();
         let frame = FrameUniform::new(scene, &shader, 1.0, [None, None]);
         let bands = check_bands();
         let rows = bands.last().map_or(0, |b| (b.rows[0] + b.rows[1]) as u32);
+        let size = [CHECK_COLUMNS, rows];
+        let CheckParts {
+            pipeline,
+            uniforms,
+            params,
+            frame: frame_buffer,
+        } = self.check_parts()?;
+        queue.write_buffer(frame_buffer, 0, bytemuck::bytes_of(&frame));
+        queue.write_buffer(params, 0, &shader.layout.encode(&scene.params));
         let instances = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("check bands"),
             contents: bytemuck::cast_slice(&bands),
             usage: wgpu::BufferUsages::VERTEX,
         });
-        let target = super::texture_2d(
+        let texture = super::texture_2d(
             &device,
             "check values",
-            [CHECK_COLUMNS, rows],
+            size,
             CHECK_FORMAT,
             wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
             &[],
         );
-        Ok(CheckState::Drawing(Box::new(CheckDraw {
-            frame: bytemuck::bytes_of(&frame).to_vec(),
-            params: shader.layout.encode(&scene.params),
-            bands: instances,
-            band_count: bands.len() as u32,
-            target,
-            next: 0,
-        })))
-    }
-
-    /// Takes a check a step on: draws its next band (every band left with `wait`), and once
-    /// all are drawn reads their values back; `wait` blocks for them (native only).
-    pub(super) fn advance_plain_weave_check(
-        &mut self,
-        state: CheckState,
-        wait: bool,
-    ) -> Result<CheckState, RenderError> {
-        match state {
-            CheckState::Drawing(mut draw) => {
-                let device = self.device().clone();
-                let queue = self.queue().clone();
-                let CheckParts {
-                    pipeline,
-                    uniforms,
-                    params,
-                    frame,
-                } = self.check_parts()?;
-                queue.write_buffer(frame, 0, &draw.frame);
-                queue.write_buffer(params, 0, &draw.params);
-                let view = draw.target.create_view(&Default::default());
-                let last = if wait { draw.band_count } else { draw.next + 1 };
-                let mut encoder = device.create_command_encoder(&Default::default());
-                {
-                    // A texel no band draws keeps UNDRAWN, and fails the verdict.
-                    let load = if draw.next == 0 {
-                        wgpu::LoadOp::Clear(wgpu::Color {
+        let view = texture.create_view(&Default::default());
+        let mut encoder = device.create_command_encoder(&Default::default());
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("check"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &view,
+                    resolve_target: None,
+                    depth_slice: None,
+                    ops: wgpu::Operations {
+                        // A texel no band draws keeps this, and fails the verdict.
+                        load: wgpu::LoadOp::Clear(wgpu::Color {
                             r: UNDRAWN as f64,
                             g: UNDRAWN as f64,
                             b: UNDRAWN as f64,
                             a: UNDRAWN as f64,
-                        })
-                    } else {
-                        wgpu::LoadOp::Load
-                    };
-                    let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                        label: Some("check"),
-                        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                            view: &view,
-                            resolve_target: None,
-                            depth_slice: None,
-                            ops: wgpu::Operations {
-                                load,
-                                store: wgpu::StoreOp::Store,
-                            },
-                        })],
-                        ..Default::default()
-                    });
-                    pass.set_pipeline(pipeline);
-                    pass.set_bind_group(0, uniforms, &[]);
-                    pass.set_vertex_buffer(0, draw.bands.slice(..));
-                    pass.draw(0..6, draw.next..last);
-                }
-                draw.next = last;
-                if last < draw.band_count {
-                    queue.submit([encoder.finish()]);
-                    return Ok(CheckState::Drawing(draw));
-                }
-                let size = [draw.target.width(), draw.target.height()];
-                let readback =
-                    TextureReadback::copy(&device, &mut encoder, &draw.target, CHECK_FORMAT, size)?;
-                queue.submit([encoder.finish()]);
-                let read = readback.start();
-                self.advance_plain_weave_check(CheckState::Running(read), wait)
-            }
-            CheckState::Running(read) => Ok(match finish_check(self.device(), &read, wait)? {
-                Some(verdict) => CheckState::Done(verdict),
-                None => CheckState::Running(read),
-            }),
-            done @ CheckState::Done(_) => Ok(done),
+                        }),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                ..Default::default()
+            });
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, uniforms, &[]);
+            pass.set_vertex_buffer(0, instances.slice(..));
+            pass.draw(0..6, 0..bands.len() as u32);
         }
+        let readback = TextureReadback::copy(&device, &mut encoder, &texture, CHECK_FORMAT, size)?;
+        queue.submit([encoder.finish()]);
+        Ok(CheckState::Running(readback.start()))
     }
 
     /// Runs compute entry point `entry` over `points` with `scene`'s uniforms (and `maps`, the

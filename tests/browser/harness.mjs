@@ -101,8 +101,9 @@ export async function browser() {
 /// (the page publishes it as `data-viewport` once the scene is first shown).
 export async function shot(page, keep) {
   const canvas = page.locator("#punos");
-  // A software adapter compiling a weave pipeline holds the page's frames for seconds (tens
-  // on a loaded machine); the screenshot waits for a frame, so it is given as long as a step.
+  // A software adapter drawing the plain weave's check or compiling a weave pipeline holds the
+  // page's frames for seconds (SwiftShader, WebGL2: 1.8 s and 8.5 s on an idle machine, tens
+  // on a loaded one); the screenshot waits for a frame, so it is given as long as a step.
   const png = await canvas.screenshot({ timeout: 120000 });
   // PUNOS_SHOTS=DIR keeps the pictures the tests name, to look at.
   if (keep && process.env.PUNOS_SHOTS) writeFileSync(join(process.env.PUNOS_SHOTS, `${keep}.png`), png);

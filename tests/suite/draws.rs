@@ -132,43 +132,6 @@ fn from_inside_the_sphere_its_back_faces_are_drawn() {
     );
 }
 
-/// That the last frame says it was drawn otherwise than asked, in a line starting `line`.
-fn assert_says(r: &Renderer, line: &str) {
-    let why: Vec<String> = r.substitutions().iter().map(|s| s.to_string()).collect();
-    assert!(why.iter().any(|w| w.starts_with(line)), "{why:?}");
-}
-
-/// A renderer that does not wait for the plain weave's check (the window, the page) draws the
-/// check a band a frame, so that a software adapter keeps showing frames while it runs (the
-/// band's quadrature takes seconds there), supersampled meanwhile and saying why; then it
-/// draws band-limited as asked: the picture a waiting renderer draws at once.
-#[test]
-fn the_check_is_drawn_a_band_a_frame_where_frames_do_not_wait() {
-    let layout = &common::shared().shader.layout;
-    let mut scene = Scene::new(MeshKind::Plane);
-    scene.set_text(layout, "aa_mode", "bandlimit").unwrap();
-    let mut r = renderer(PathDraw::OneDraw);
-    r.wait_for_checks(false);
-    let mut checking_frames = 0;
-    loop {
-        r.render_image(&scene, W, H).unwrap();
-        if !r.checking() {
-            break;
-        }
-        checking_frames += 1;
-        assert!(checking_frames < 200, "the check came back");
-        assert_says(&r, "asked bandlimit, drawn supersample: the check");
-    }
-    // The zero-width band and the seven footprints' bands, one a frame.
-    assert!(checking_frames >= 8, "{checking_frames} frames");
-    assert!(r.substitutions().is_empty(), "{:?}", r.substitutions());
-    let limited = r.render_image(&scene, W, H).unwrap();
-    let waited = renderer(PathDraw::OneDraw)
-        .render_image(&scene, W, H)
-        .unwrap();
-    assert_eq!(limited, waited);
-}
-
 /// A renderer that does not wait for the prefilter's bake (the window, the page) draws
 /// supersampled, saying why, until the first maps are back; after a parameter change it draws
 /// with the last maps while the new bake runs, and with the new ones once they are back: the
@@ -192,9 +155,15 @@ fn the_prefilter_draws_its_last_maps_while_it_bakes_new_ones() {
             .expect("the bake came back")
     };
     r.render_image(&scene, W, H).unwrap();
-    assert_says(
-        &r,
-        "asked prefilter, drawn supersample: the prefilter's bake",
+    let why = r
+        .substitutions()
+        .iter()
+        .map(|s| s.to_string())
+        .collect::<Vec<_>>();
+    assert!(
+        why.iter()
+            .any(|w| w.starts_with("asked prefilter, drawn supersample: the prefilter's bake")),
+        "{why:?}"
     );
     frames_until_baked(&mut r, &scene);
     assert!(r.substitutions().is_empty());

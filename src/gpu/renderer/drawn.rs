@@ -3,7 +3,7 @@
 //! (the prefilter's bake), each running without blocking where the renderer does not wait.
 
 use super::Renderer;
-use crate::gpu::check::CheckState;
+use crate::gpu::check::{finish_check, CheckState};
 use crate::gpu::error::RenderError;
 use crate::gpu::prefilter::{prefilter_group, PrefilterLevel, PrefilterState, PREFILTER_SIDE};
 use crate::gpu::substitute::{self, Substitution};
@@ -199,22 +199,26 @@ impl Renderer {
             active.plain_weave = Some((key, state));
         }
         let active = self.active.as_mut().expect("checked above");
-        let (key, state) = active.plain_weave.take().expect("set above");
-        let state = self.advance_plain_weave_check(state, self.wait_for_checks)?;
-        let drawn = match &state {
-            CheckState::Done(Err(why)) => substitute::substitute(&scene.effects, asked, why),
-            CheckState::Done(Ok(())) => (scene.effects.clone(), Vec::new()),
-            // Supersampled meanwhile: the prefilter's bake would be wasted on the plain
-            // weave, which is what a check most often finds.
-            CheckState::Drawing(_) | CheckState::Running(_) => substitute::substitute(
-                &scene.effects,
-                asked.into_iter().map(substitute::while_checking).collect(),
-                "the check that the loaded pattern is the plain weave is running",
-            ),
-        };
-        let active = self.active.as_mut().expect("checked above");
-        active.plain_weave = Some((key, state));
-        Ok(drawn)
+        let (_, state) = active.plain_weave.as_mut().expect("set above");
+        if let CheckState::Running(read) = state {
+            match finish_check(&self.device, read, self.wait_for_checks)? {
+                Some(verdict) => *state = CheckState::Done(verdict),
+                None => {
+                    // Supersampled meanwhile: the prefilter's bake would be wasted on the
+                    // plain weave, which is what a check most often finds.
+                    let meanwhile = asked.into_iter().map(substitute::while_checking).collect();
+                    return Ok(substitute::substitute(
+                        &scene.effects,
+                        meanwhile,
+                        "the check that the loaded pattern is the plain weave is running",
+                    ));
+                }
+            }
+        }
+        match state {
+            CheckState::Done(Err(why)) => Ok(substitute::substitute(&scene.effects, asked, why)),
+            _ => Ok((scene.effects.clone(), Vec::new())),
+        }
     }
 
     /// Whether frames wait for the plain weave's check (the default on native: a picture,
@@ -229,7 +233,7 @@ impl Renderer {
         self.active.as_ref().is_some_and(|a| {
             a.plain_weave
                 .as_ref()
-                .is_some_and(|(_, state)| !matches!(state, CheckState::Done(_)))
+                .is_some_and(|(_, state)| matches!(state, CheckState::Running(_)))
                 || self.prefilter_wanted
                     && a.prefilter
                         .as_ref()
