@@ -329,7 +329,10 @@ fn shade_taps(
     // tap shade as well, for the cost of one.
     let n = taps.count.x * taps.count.y;
     let shaded = select(1u, n, taps.apart);
-    let per_axis = select(sigma_count(), min(sigma_count(), 2u), shaded > 1u);
+    // 4 x 4 sigma points for one pooled spread, 2 x 2 a tap shaded apart; `bl_sigma_points`
+    // is band-limiting's knob (its control shows under `bandlimit` alone), `pf_grid` this
+    // filter's.
+    let per_axis = select(4u, 2u, shaded > 1u);
     var pooled = FootprintMoments(vec4<f32>(0.0), vec3<f32>(0.0));
     if !taps.apart {
         for (var i = 0u; i < n; i++) {

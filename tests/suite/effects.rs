@@ -463,3 +463,64 @@ fn the_bake_and_the_check_rerun_only_for_what_they_read() {
     let rebaked = r.render_image(&scene, 48, 36).unwrap();
     assert_eq!(rebaked, fresh.render_image(&scene, 48, 36).unwrap());
 }
+
+/// Another valid value of `field` than its default: what a user could have left it at.
+fn other_value(kind: &ParamKind) -> Option<ParamValue> {
+    Some(match kind {
+        ParamKind::Float {
+            range: Some((lo, hi)),
+            default,
+            ..
+        } => {
+            let v = lo + 0.37 * (hi - lo);
+            ParamValue::Number(if (v - default).abs() > 1e-6 { v } else { *hi } as f64)
+        }
+        ParamKind::Toggle { default } => ParamValue::Bool(!default),
+        ParamKind::Choice { options, default } => {
+            ParamValue::Text(options[(default + 1) % options.len()].clone())
+        }
+        ParamKind::Color { .. } => ParamValue::Vector(vec![0.1, 0.9, 0.3]),
+        _ => return None,
+    })
+}
+
+/// A control the effects hide (`effect=NAME[:option]`) changes nothing in the picture: in
+/// every anti-aliasing mode, on a minified plane (so that band-limiting's and the general
+/// filter's taps are drawn), each hidden parameter set away from its default draws the
+/// default's picture. A mode that read a knob it does not show would fail this.
+#[test]
+fn a_control_the_effects_hide_changes_nothing() {
+    let mut r = common::renderer();
+    let layout = layout();
+    let mut checked = 0;
+    for mode in ["none", "bandlimit", "supersample", "prefilter"] {
+        let mut scene = Scene::new(MeshKind::Plane);
+        scene.set_text(layout, "aa_mode", mode).unwrap();
+        scene.set_text(layout, "so", "400").unwrap();
+        let base = r.render_image(&scene, W, H).unwrap();
+        for field in &layout.fields {
+            if layout.field_active(field, &scene.effects) {
+                continue;
+            }
+            let Some(value) = other_value(&field.kind) else {
+                continue;
+            };
+            let mut changed = scene.clone();
+            changed.set_param(layout, &field.name, &value).unwrap();
+            let image = r.render_image(&changed, W, H).unwrap();
+            assert_eq!(
+                max_diff(&base, &image),
+                0,
+                "{mode}: `{}` = {value:?}, hidden, changed the picture",
+                field.name
+            );
+            checked += 1;
+        }
+    }
+    // Hidden in every mode: the central-difference step, the sheen's, the grooves' and the
+    // parallax's knobs; and three of the four filters' knobs in each mode.
+    assert!(
+        checked >= 4 * 6 + 3 * 4,
+        "{checked} hidden controls checked"
+    );
+}
