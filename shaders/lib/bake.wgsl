@@ -61,9 +61,9 @@ fn bake_points(tile: BakeTile) -> u32 {
 
 struct BakeSurface {
     // Height, gradient per pattern unit (x, y), occlusion of the grooves.
-    @location(0) surface: vec4<f32>,
+    @location(0) surface: vec4<u32>,
     // The gradient's second moments (xx, xy, yy), the warp's share.
-    @location(1) moments: vec4<f32>,
+    @location(1) moments: vec4<u32>,
 }
 
 @fragment
@@ -79,19 +79,19 @@ fn bake_surface(tile: BakeTile) -> BakeSurface {
         moments += vec4<f32>(g.x * g.x, g.x * g.y, g.y * g.y, y.warp);
     }
     let w = 1.0 / f32(bake_points(tile));
-    return BakeSurface(surface * w, moments * w);
+    return BakeSurface(float_bits(surface * w), float_bits(moments * w));
 }
 
 struct BakeColour {
     // Linear colour, 1.
-    @location(0) albedo: vec4<f32>,
+    @location(0) albedo: vec4<u32>,
     // The mean of the texel's unit bumped normals (tangent space), 0: its direction is the
     // texel's normal and its length (1 where they all agree) what their spread does to the
     // diffuse term, which is linear in the normal.
-    @location(1) normal: vec4<f32>,
+    @location(1) normal: vec4<u32>,
 }
 
-// The colour and the normals over the texel: a pass of its own, as four float targets would
+// The colour and the normals over the texel: a pass of its own, as four 16-byte targets would
 // pass the 32 bytes a sample may have.
 @fragment
 fn bake_colour(tile: BakeTile) -> BakeColour {
@@ -105,7 +105,10 @@ fn bake_colour(tile: BakeTile) -> BakeColour {
         normal += bump_normal(y.slope * k, params.bump);
     }
     let w = 1.0 / f32(bake_points(tile));
-    return BakeColour(vec4<f32>(texel_albedo(tile, warp * w), 1.0), vec4<f32>(normal * w, 0.0));
+    return BakeColour(
+        float_bits(vec4<f32>(texel_albedo(tile, warp * w), 1.0)),
+        float_bits(vec4<f32>(normal * w, 0.0)),
+    );
 }
 
 // The material maps themselves, one pass: each lattice point's pattern evaluated once and

@@ -153,3 +153,10 @@ const BL_SIGMA_POINTS_4X4: u32 = 1u;
 
 const PI: f32 = 3.14159265358979;
 const TAU: f32 = 6.28318530717959;
+
+// Values the host reads back (the bakes' moments, the plain weave's check) leave as the bits of
+// their f32s in 32-bit unsigned targets: every adapter renders those (WebGL2 and desktop GL
+// without EXT_color_buffer_float too), and the host reads the same bytes a float target holds.
+fn float_bits(v: vec4<f32>) -> vec4<u32> {
+    return bitcast<vec4<u32>>(v);
+}

@@ -737,7 +737,7 @@ fn check_vertex(
 }
 
 @fragment
-fn check_plain_weave(band: CheckBand) -> @location(0) vec4<f32> {
+fn check_plain_weave(band: CheckBand) -> @location(0) vec4<u32> {
     let col = floor(band.position.x);
     let row = floor(band.position.y) - band.rows.x;
     let t = vec2<f32>(
@@ -783,9 +783,9 @@ fn check_plain_weave(band: CheckBand) -> @location(0) vec4<f32> {
         share += piece.share;
     }
     let fw = 1.0 / max(share, 1e-12);
-    return vec4<f32>(
+    return float_bits(vec4<f32>(
         height * w - f_height * fw,
         slope * w - f_gradient * fw / k,
         warp * w - f_warp * fw,
-    );
+    ));
 }

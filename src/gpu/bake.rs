@@ -45,7 +45,7 @@ pub struct BakeSize {
 /// What a bake draws and reads back.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BakeKind {
-    /// Every texel's moments ([`BakeTexel`]): two passes of two float targets each, as the
+    /// Every texel's moments ([`BakeTexel`]): two passes of two 16-byte targets each, as the
     /// 32 bytes a sample may have everywhere cannot hold them in one.
     Moments,
     /// The surface's moments alone, slopes per repeat (the frequency set to one, so the same
@@ -56,7 +56,9 @@ pub enum BakeKind {
     Maps,
 }
 
-const MOMENT_TARGETS: &[TextureFormat] = &[TextureFormat::Rgba32Float, TextureFormat::Rgba32Float];
+/// The moments' targets: the bits of 32-bit floats (`float_bits` in the shader), which every
+/// adapter renders, float targets or not.
+const MOMENT_TARGETS: &[TextureFormat] = &[TextureFormat::Rgba32Uint, TextureFormat::Rgba32Uint];
 
 impl BakeKind {
     /// Each pass's entry point and targets.

@@ -28,9 +28,9 @@ pub(super) fn finish_check(
     Ok(Some(plain_weave_verdict(&check_bands(), &values)))
 }
 
-/// The check's values: 32-bit floats, renderable on WebGPU and on WebGL2 with
-/// EXT_color_buffer_float.
-pub(super) const CHECK_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
+/// The check's values: the bits of 32-bit floats (`float_bits` in the shader), in a target
+/// every adapter renders, float targets or not.
+pub(super) const CHECK_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Uint;
 
 /// What a texel holds where no band drew it.
 pub(super) const UNDRAWN: f32 = f32::MAX;

@@ -310,7 +310,7 @@ pub(super) fn create_weave_pipeline(
 }
 
 /// The plain weave's check (`check_vertex`, `check_plain_weave`): one instance per band of
-/// the float target, no depth.
+/// its target, no depth.
 pub(super) fn check_pipeline(
     device: &wgpu::Device,
     layout: &wgpu::PipelineLayout,

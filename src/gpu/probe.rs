@@ -170,7 +170,8 @@ impl Renderer {
     /// `scene`'s parameters: `check_vertex` and `check_plain_weave` compare them on the GPU
     /// at a grid of phases over one repeat at zero width and, at the footprints of
     /// [`FOOTPRINTS`], against a quadrature of the weave file's own pattern. A fragment
-    /// pass into a float target, so it runs on every backend (WebGL2 has no compute).
+    /// pass into a target of f32 bits, so it runs on every backend (WebGL2 has no compute,
+    /// desktop GL may render no float target).
     pub(super) fn start_plain_weave_check(
         &mut self,
         scene: &Scene,
@@ -218,12 +219,13 @@ impl Renderer {
                     resolve_target: None,
                     depth_slice: None,
                     ops: wgpu::Operations {
-                        // A texel no band draws keeps this, and fails the verdict.
+                        // A texel no band draws keeps this, and fails the verdict (an
+                        // unsigned target clears to the integer, here UNDRAWN's bits).
                         load: wgpu::LoadOp::Clear(wgpu::Color {
-                            r: UNDRAWN as f64,
-                            g: UNDRAWN as f64,
-                            b: UNDRAWN as f64,
-                            a: UNDRAWN as f64,
+                            r: UNDRAWN.to_bits() as f64,
+                            g: UNDRAWN.to_bits() as f64,
+                            b: UNDRAWN.to_bits() as f64,
+                            a: UNDRAWN.to_bits() as f64,
                         }),
                         store: wgpu::StoreOp::Store,
                     },

@@ -845,3 +845,71 @@ fn render_draws_a_mesh_file_and_refuses_it_once_changed() {
         assert!(text(&o).contains(want), "{mesh}: {}", text(&o));
     }
 }
+
+#[test]
+fn desktop_gl_draws_every_filter_and_bakes_as_vulkan_does() {
+    // Mesa's desktop GL names no float colour buffer extension, so wgpu renders no float
+    // target there: the check and the bakes, which read values back, draw f32 bits into
+    // unsigned targets instead. Before that, every band-limited scene failed on GL.
+    let run = |backend: &str, name: &str, args: &[&str]| {
+        let out = temp(name);
+        let o = Command::new(env!("CARGO_BIN_EXE_punos"))
+            .args(args)
+            .arg("--out")
+            .arg(&out)
+            .env("WGPU_BACKEND", backend)
+            .output()
+            .expect("punos runs");
+        assert!(o.status.success(), "{backend}: {}", text(&o));
+        let adapter = if backend == "gl" { "(Gl," } else { "(Vulkan," };
+        assert!(text(&o).contains(adapter), "not on {backend}: {}", text(&o));
+        (out, text(&o))
+    };
+    let size = ["--width", "96", "--height", "72"];
+    for mode in ["bandlimit", "prefilter"] {
+        let mut args = vec!["render", "--from", "assets/presets/linen.toml"];
+        args.extend(size);
+        let effect = format!("aa_mode={mode}");
+        args.extend(["--effect", &effect]);
+        let (gl, said) = run("gl", &format!("gl-{mode}.png"), &args);
+        // The check passed: band-limiting drew, not the general filter in its place.
+        assert!(!said.contains("drawn prefilter"), "{said}");
+        let (vk, _) = run("vulkan", &format!("vk-{mode}.png"), &args);
+        let (gl, vk) = (
+            image::open(gl).unwrap().to_rgba8(),
+            image::open(vk).unwrap().to_rgba8(),
+        );
+        let rmse = punos::measure::compare::rmse(&gl, &vk).unwrap();
+        assert!(rmse < 2e-3, "{mode}: GL against Vulkan RMSE {rmse}");
+    }
+    // The EXR maps come from the moments' float bake (the PNG maps from 8-bit targets).
+    let bake = ["bake", "--size", "256", "--format", "exr"];
+    let (gl, _) = run("gl", "gl-bake", &bake);
+    let (vk, _) = run("vulkan", "vk-bake", &bake);
+    let floats = |path: PathBuf| -> Vec<f32> {
+        use exr::prelude::*;
+        let image = read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .all_channels()
+            .first_valid_layer()
+            .all_attributes()
+            .from_file(path)
+            .unwrap();
+        let channels = image.layer_data.channel_data.list;
+        channels
+            .iter()
+            .flat_map(|c| c.sample_data.values_as_f32())
+            .collect()
+    };
+    for map in ["height.exr", "normal_gl.exr", "basecolor.exr"] {
+        let (a, b) = (floats(gl.join(map)), floats(vk.join(map)));
+        assert_eq!(a.len(), b.len(), "{map}");
+        let worst = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0f32, f32::max);
+        assert!(worst <= 1e-4, "{map}: GL and Vulkan differ by {worst}");
+    }
+}
