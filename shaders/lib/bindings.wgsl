@@ -45,7 +45,7 @@ struct Params {
     bl_harmonics: f32,
     // @ui label="Band-limit sigma points" options=2x2|4x4 default=4x4 effect=aa_mode:bandlimit
     bl_sigma_points: u32,
-    // @ui label="Prefilter grid of a nearly resolved footprint" options=2x2|3x3|4x4|5x5 default=4x4 effect=aa_mode:prefilter
+    // @ui label="Prefilter grid of a nearly resolved footprint" options=2x2|3x3|4x4|5x5|6x6|8x8 default=4x4 effect=aa_mode:prefilter
     pf_grid: u32,
 }
 

@@ -49,11 +49,17 @@ struct Taps {
 // blurring across the short axis.
 const PREFILTER_MAX_TAPS: u32 = 8u;
 
-// Taps across a footprint shaded tap by tap, one fewer than the side of the grid a footprint
-// of a thread or two is sampled on (`pf_grid`: 2x2 to 5x5), the accuracy knob of the nearly
-// resolved pixel, whose cost grows as its square.
+// The side of the grid a footprint of a thread or two is sampled on (`pf_grid`: 2x2 to 8x8),
+// the accuracy knob of the nearly resolved pixel, whose cost grows as its square.
+// Option i is (i + 2) x (i + 2) up to 6x6, then 8x8.
+fn prefilter_grid_side() -> u32 {
+    return select(params.pf_grid + 2u, 8u, params.pf_grid >= 5u);
+}
+
+// Taps across a footprint shaded tap by tap: one fewer than the grid's side, at most 4, so
+// that 6x6 and 8x8 refine the sampled footprints alone and the taps stay as at 5x5.
 fn prefilter_across() -> u32 {
-    return min(params.pf_grid, 3u) + 1u;
+    return min(prefilter_grid_side(), 5u) - 1u;
 }
 
 // The taps of the box footprint p + s dx_t + t dy_t (s, t in [-1/2, 1/2]) whose edges, in
@@ -245,16 +251,20 @@ fn shade_prefiltered(
     let threads = k * threads_per_repeat();
     let edges = vec2<f32>(length(dx * threads), length(dy * threads));
     let length_threads = max(edges.x, edges.y);
+    let g = f32(prefilter_grid_side());
+    // A grid finer than 4x4 samples longer footprints, as many threads as keep two of its
+    // points a thread, as 4x4's do on PREFILTER_SAMPLED_UP_TO.
+    let reach = max(g / 4.0, 1.0);
+    let sampled_up_to = PREFILTER_SAMPLED_UP_TO * reach;
+    let taps_from = PREFILTER_TAPS_FROM_THREADS * reach;
     // A comparison, not a clamp alone: a non-finite footprint (a degenerate derivative) goes
     // to the taps, which take it as wide as the whole repeat.
     let sampled = select(
         0.0,
-        min((PREFILTER_TAPS_FROM_THREADS - length_threads)
-            / (PREFILTER_TAPS_FROM_THREADS - PREFILTER_SAMPLED_UP_TO), 1.0),
-        length_threads < PREFILTER_TAPS_FROM_THREADS,
+        min((taps_from - length_threads) / (taps_from - sampled_up_to), 1.0),
+        length_threads < taps_from,
     );
     // g x g points, or as many laid longer along the longer edge (at most 2g along it).
-    let g = f32(prefilter_across() + 1u);
     let along_x = clamp(round(g * sqrt(edges.x / max(edges.y, 1e-30))), 1.0, 2.0 * g);
     let along_y = clamp(round(g * g / along_x), 1.0, 2.0 * g);
     let grid = vec2<u32>(u32(along_x), u32(along_y));
@@ -296,8 +306,8 @@ fn surface_sampled(q: vec2<f32>, k: vec2<f32>, geo: Geometry) -> Surface {
 }
 
 // Footprint length (threads along its longer edge) up to which a prefiltered pixel samples
-// the pattern itself, and from which its taps alone shade it: a repeat of the plain weave
-// and 1.3 of it. Sampled up to 0.75 repeats, `grazing` and `dense` err more (1 - SSIM 0.0067
+// the pattern itself on a grid of up to 4x4, and from which its taps alone shade it: a repeat
+// of the plain weave and 1.3 of it. Sampled up to 0.75 repeats, `grazing` and `dense` err more (1 - SSIM 0.0067
 // and 0.056 against 0.0059 and 0.050); up to 1.25, `dense` and `dense-45` (0.055 and 0.027
 // against 0.050 and 0.022).
 const PREFILTER_SAMPLED_UP_TO: f32 = 2.0;

@@ -77,7 +77,7 @@ pub fn settings(quick: bool) -> Vec<Setting> {
     if !quick {
         out.extend(["0", "1", "2", "8", "16"].map(harmonics));
         out.push(sigma_points("2x2"));
-        out.extend(["2x2", "3x3", "5x5"].map(prefilter_grid));
+        out.extend(["2x2", "3x3", "5x5", "8x8"].map(prefilter_grid));
         // Both paths in one draw, where the renderer would split them (same pictures).
         out.push(
             Setting::new(
@@ -482,6 +482,8 @@ impl Report {
                 if reached && speed >= 5.0 { "met" } else { "missed" }
             );
         }
+        let mut at_eight = Vec::new();
+        let mut measured_eight = 0;
         for bench in &self.scenes {
             let scene = bench.name;
             let (Some(p), Some(s), Some(n)) = (
@@ -492,23 +494,48 @@ impl Report {
                 continue;
             };
             let reached = p.error.dssim <= s.error.dssim && p.error.rmse <= s.error.rmse;
-            let eight = self
-                .row(scene, "ss8x8")
-                .is_some_and(|e| p.error.dssim <= e.error.dssim && p.error.rmse <= e.error.rmse);
+            // The fastest general-filter setting at 8x8's error, and its time against 8x8's.
+            let eight = self.row(scene, "ss8x8").and_then(|e| {
+                self.rows
+                    .iter()
+                    .filter(|r| r.scene == scene && r.setting.starts_with("analytic/prefilter"))
+                    .filter(|r| r.error.dssim <= e.error.dssim && r.error.rmse <= e.error.rmse)
+                    .max_by(|x, y| x.speedup_over(e).total_cmp(&y.speedup_over(e)))
+                    .map(|r| (r, 1.0 / r.speedup_over(e)))
+            });
+            let eight_text = match eight {
+                Some((r, _)) if r.setting == p.setting => "; reaches 8x8".to_string(),
+                Some((r, time)) => {
+                    format!("; 8x8's error with {} at {time:.2}x 8x8's time", r.setting)
+                }
+                None => String::new(),
+            };
+            if eight.is_some() {
+                at_eight.push(scene);
+            }
             let cost = n.speedup_over(p);
             md += &format!(
                 "- The general filter vs 4x4 supersampling ({scene}): 1 - SSIM {:.4} vs {:.4}, RMSE {:.4} vs {:.4} \
-                 ({}{}), at {cost:.1}x the time of point sampling ({:.2} vs {:.2} ms): goal (4x4's error at \
+                 ({}{eight_text}), at {cost:.1}x the time of point sampling ({:.2} vs {:.2} ms): goal (4x4's error at \
                  <= 1.5x point sampling's time) {}.\n",
                 p.error.dssim,
                 s.error.dssim,
                 p.error.rmse,
                 s.error.rmse,
                 if reached { "error reached" } else { "error not reached" },
-                if eight { "; reaches 8x8" } else { "" },
                 p.timing.best_ms(),
                 n.timing.best_ms(),
                 if reached && cost <= 1.5 { "met" } else { "missed" }
+            );
+            measured_eight += usize::from(self.row(scene, "ss8x8").is_some());
+        }
+        if measured_eight > 0 {
+            md += &format!(
+                "- The general filter at 8x8 supersampling's error (any `pf_grid`): on {} of {measured_eight} scenes{}: \
+                 goal (at least three) {}.\n",
+                at_eight.len(),
+                if at_eight.is_empty() { String::new() } else { format!(" ({})", at_eight.join(", ")) },
+                if at_eight.len() >= 3 { "met" } else { "missed" }
             );
         }
         if let Some(ms) = self.prefilter_bake_ms {

@@ -214,12 +214,15 @@ fn bench_commands_print_their_figures_and_refuse_bad_input() {
 
 /// Through the general filter's switch from sampling the pattern to its maps (a footprint of
 /// two to 2.6 threads, `PREFILTER_SAMPLED_UP_TO` and `PREFILTER_TAPS_FROM_THREADS` in
-/// shaders/lib/prefilter.wgsl), a plane seen from above with every pixel's footprint the
-/// same length: at each length from 1.2 to 4 threads the filter keeps 4x4 supersampling's
-/// error against 16x16. Measured (RMSE): 4x4's own up to 1.9 threads (the same samples),
-/// then 0.0142 / 0.0112 / 0.0093 at 2.1 / 2.3 / 2.5 threads against 4x4's 0.0176 / 0.0232 /
-/// 0.0336, 0.0074-0.0084 from 2.7 on against 0.017-0.033. A blend that dropped or doubled a
-/// side, or taps off at the lengths where they take over, fails here.
+/// shaders/lib/prefilter.wgsl; 4 to 5.2 threads with `pf_grid = 8x8`), a plane seen from
+/// above with every pixel's footprint the same length: at each length from 1.2 to 6 threads
+/// the filter keeps 4x4 supersampling's error against 16x16, and at 8x8 8x8's. Measured
+/// (RMSE): 4x4's own up to 1.9 threads (the same samples), then 0.0142 / 0.0112 / 0.0093 at
+/// 2.1 / 2.3 / 2.5 threads against 4x4's 0.0176 / 0.0232 / 0.0336, 0.0067-0.0084 from 2.7 on
+/// against 0.017-0.034; at 8x8 8x8's own up to 4 threads, then 0.0047 / 0.0084 / 0.0071 /
+/// 0.0067 at 4.5 / 5 / 5.5 / 6 threads against 8x8's 0.0061 / 0.0277 / 0.0129 / 0.0097. A
+/// blend that dropped or doubled a side, or taps off at the lengths where they take over,
+/// fails here.
 #[test]
 fn the_general_filter_keeps_its_error_through_its_switch() {
     let layout = &common::shared().shader.layout;
@@ -229,7 +232,9 @@ fn the_general_filter_keeps_its_error_through_its_switch() {
     let setting = |name: &str| settings.iter().find(|s| s.name == name).unwrap();
     let mut lines = Vec::new();
     let mut failures = Vec::new();
-    for threads in [1.2, 1.6, 1.9, 2.1, 2.3, 2.5, 2.7, 3.0, 3.5, 4.0] {
+    for threads in [
+        1.2, 1.6, 1.9, 2.1, 2.3, 2.5, 2.7, 3.0, 3.5, 4.0, 4.5, 5.0, 5.5, 6.0,
+    ] {
         let mut scene = punos::scene::Scene::new(punos::mesh::MeshKind::Plane);
         scene.camera = punos::scene::OrbitCamera {
             yaw: 20.0,
@@ -255,10 +260,14 @@ fn the_general_filter_keeps_its_error_through_its_switch() {
         };
         let pre = rmse(render(setting("analytic/prefilter"), &mut r));
         let four = rmse(render(setting("ss4x4"), &mut r));
+        let pre_eight = rmse(render(setting("analytic/prefilter/8x8"), &mut r));
+        let eight = rmse(render(setting("ss8x8"), &mut r));
         let point = rmse(render(setting("analytic/none"), &mut r));
-        let line =
-            format!("{threads} threads: prefiltered {pre:.4}, 4x4 {four:.4}, point {point:.4}");
-        if pre > four {
+        let line = format!(
+            "{threads} threads: prefiltered {pre:.4}, 4x4 {four:.4}; prefiltered 8x8 \
+             {pre_eight:.4}, 8x8 {eight:.4}; point {point:.4}"
+        );
+        if pre > four || pre_eight > eight {
             failures.push(line.clone());
         }
         lines.push(line);
