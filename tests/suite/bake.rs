@@ -189,14 +189,7 @@ fn exr_maps_hold_the_texels_as_floats_with_the_scene() {
     for map in options.maps() {
         let name = map.file_for(bake::MapFormat::Exr);
         let (_, bytes) = set.files.iter().find(|(f, _)| *f == name).unwrap();
-        let image = read()
-            .no_deep_data()
-            .largest_resolution_level()
-            .all_channels()
-            .first_valid_layer()
-            .all_attributes()
-            .from_buffered(std::io::Cursor::new(bytes))
-            .unwrap();
+        let image = super::common::read_exr(bytes);
         let layer = &image.layer_data;
         assert_eq!(layer.size, Vec2(side as usize, side as usize), "{name}");
         let (channels, _) = map.channels();

@@ -887,15 +887,7 @@ fn desktop_gl_draws_every_filter_and_bakes_as_vulkan_does() {
     let (gl, _) = run("gl", "gl-bake", &bake);
     let (vk, _) = run("vulkan", "vk-bake", &bake);
     let floats = |path: PathBuf| -> Vec<f32> {
-        use exr::prelude::*;
-        let image = read()
-            .no_deep_data()
-            .largest_resolution_level()
-            .all_channels()
-            .first_valid_layer()
-            .all_attributes()
-            .from_file(path)
-            .unwrap();
+        let image = super::common::read_exr(&std::fs::read(path).unwrap());
         let channels = image.layer_data.channel_data.list;
         channels
             .iter()

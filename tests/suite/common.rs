@@ -112,3 +112,20 @@ pub fn broken_shader() -> (PathBuf, usize) {
     std::fs::write(&path, src).unwrap();
     (path, line)
 }
+
+/// An EXR file's first layer, every channel's samples as stored.
+pub type ExrLayer =
+    exr::image::Image<exr::image::Layer<exr::image::AnyChannels<exr::image::FlatSamples>>>;
+
+/// The first layer of the EXR file in `bytes`.
+pub fn read_exr(bytes: &[u8]) -> ExrLayer {
+    use exr::prelude::*;
+    read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(std::io::Cursor::new(bytes))
+        .expect("a readable EXR")
+}
