@@ -307,9 +307,9 @@ fn surface_sampled(q: vec2<f32>, k: vec2<f32>, geo: Geometry) -> Surface {
 
 // Footprint length (threads along its longer edge) up to which a prefiltered pixel samples
 // the pattern itself on a grid of up to 4x4, and from which its taps alone shade it: a repeat
-// of the plain weave and 1.3 of it. Sampled up to 0.75 repeats, `grazing` and `dense` err more (1 - SSIM 0.0067
-// and 0.056 against 0.0059 and 0.050); up to 1.25, `dense` and `dense-45` (0.055 and 0.027
-// against 0.050 and 0.022).
+// of the plain weave and 1.3 of it. Sampled up to 0.75 repeats, `grazing` and `dense` err
+// more (1 - SSIM 0.0067 and 0.056 against 0.0059 and 0.050); up to 1.25, `dense` and
+// `dense-45` (0.055 and 0.027 against 0.050 and 0.022).
 const PREFILTER_SAMPLED_UP_TO: f32 = 2.0;
 const PREFILTER_TAPS_FROM_THREADS: f32 = 2.6;
 
