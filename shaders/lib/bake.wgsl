@@ -225,6 +225,15 @@ fn shade_maps(uv: vec2<f32>, duv_dx: vec2<f32>, duv_dy: vec2<f32>, light: Light)
 
 @fragment
 fn fs_textured(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    return shade_textured(in, front);
+}
+
+@fragment
+fn fs_textured_bits(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<u32> {
+    return float_bits(shade_textured(in, front));
+}
+
+fn shade_textured(in: VertexOut, front: bool) -> vec4<f32> {
     let uv = map_coordinate(in.pattern);
     let duv_dx = dpdx(uv);
     let duv_dy = dpdy(uv);

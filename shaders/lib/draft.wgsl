@@ -11,9 +11,17 @@
 
 // Whether warp thread i lies over weft thread j: bit (j nx + i) of the draft.
 fn draft_lifted(draft: u32, n: vec2<u32>, i: i32, j: i32) -> bool {
-    let ii = u32(((i % i32(n.x)) + i32(n.x)) % i32(n.x));
-    let jj = u32(((j % i32(n.y)) + i32(n.y)) % i32(n.y));
+    let ii = wrap_thread(i, n.x);
+    let jj = wrap_thread(j, n.y);
     return ((draft >> (jj * n.x + ii)) & 1u) == 1u;
+}
+
+// i modulo n in [0, n), by unsigned arithmetic alone: GLSL leaves `%` of a negative int
+// undefined, and on Mesa's desktop GL it misplaced the 5-end satin's threads at every repeat's
+// edge (repeats of 2 and 4 came out right, as an unsigned remainder by a power of two does).
+fn wrap_thread(i: i32, n: u32) -> u32 {
+    let r = u32(abs(i)) % n;
+    return select(r, (n - r) % n, i < 0);
 }
 
 // The height of a yarn along itself at offset d in [-1/2, 1/2) from the centre of its cell,

@@ -136,10 +136,28 @@ fn fs_depth() -> @location(0) vec4<f32> {
 
 @fragment
 fn fs_classify(in: VertexOut) -> @location(0) vec4<f32> {
+    keep_if_wide(in);
+    return vec4<f32>(0.0);
+}
+
+// Keeps the fragments whose footprint is wide: the stencil marks those.
+fn keep_if_wide(in: VertexOut) {
     if !is_wide(reach_in_e(dpdx(in.pattern), dpdy(in.pattern))) {
         discard;
     }
-    return vec4<f32>(0.0);
+}
+
+// The `_bits` entry points draw the same pixels into a 32-bit unsigned target, as the bits of
+// their f32s (see `float_bits`): the host reads the unclamped linear colour so on every adapter.
+@fragment
+fn fs_depth_bits() -> @location(0) vec4<u32> {
+    return vec4<u32>(0u);
+}
+
+@fragment
+fn fs_classify_bits(in: VertexOut) -> @location(0) vec4<u32> {
+    keep_if_wide(in);
+    return vec4<u32>(0u);
 }
 
 // The view direction, the normal and the tangent a fragment is shaded with. Interpolated
@@ -165,6 +183,15 @@ fn facing_surface(in: VertexOut, front: bool) -> Facing {
 
 @fragment
 fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    return shade_pixel(in, front);
+}
+
+@fragment
+fn fs_main_bits(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<u32> {
+    return float_bits(shade_pixel(in, front));
+}
+
+fn shade_pixel(in: VertexOut, front: bool) -> vec4<f32> {
     // The pixel footprint in pattern space and in the world, taken first, in uniform
     // control flow.
     let dx = dpdx(in.pattern);

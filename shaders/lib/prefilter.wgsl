@@ -232,10 +232,10 @@ fn height_prefiltered(c: array<Cycles, 2>, dx: vec2<f32>, dy: vec2<f32>) -> f32 
     return h;
 }
 
-// The prefiltered pixel. A footprint up to PREFILTER_SAMPLED_UP_TO threads long holds few
-// threads, their normals in clusters either side of the creases and jumps: there the pattern
-// itself is sampled on a grid over the footprint (`pf_grid` points, laid longer
-// along the longer of dx and dy), as supersampling samples it. On llvmpipe that costs less
+// The prefiltered pixel. A footprint up to PREFILTER_SAMPLED_UP_TO threads long (longer for
+// grids finer than 4x4) holds few threads, their normals in clusters either side of the creases
+// and jumps: there the pattern itself is sampled on a grid over the footprint (`pf_grid`
+// points, laid longer along the longer of dx and dy), as supersampling samples it. On llvmpipe that costs less
 // than shading the footprint's taps one by one and errs less: on `fill` of `bench accuracy`
 // 4x4 supersampling's error at its time, where the taps took 1.9x its time at 1.5x its
 // 1 - SSIM; `specular` 1 - SSIM 0.021 -> 0.011. From PREFILTER_TAPS_FROM_THREADS threads the
@@ -307,7 +307,7 @@ fn surface_sampled(q: vec2<f32>, k: vec2<f32>, geo: Geometry) -> Surface {
 
 // Footprint length (threads along its longer edge) up to which a prefiltered pixel samples
 // the pattern itself on a grid of up to 4x4, and from which its taps alone shade it: a repeat
-// of the plain weave and 1.3 of it. Sampled up to 0.75 repeats, `grazing` and `dense` err
+// of the plain weave and 1.3 of it; a finer grid scales both by its side / 4. Sampled up to 0.75 repeats, `grazing` and `dense` err
 // more (1 - SSIM 0.0067 and 0.056 against 0.0059 and 0.050); up to 1.25, `dense` and
 // `dense-45` (0.055 and 0.027 against 0.050 and 0.022).
 const PREFILTER_SAMPLED_UP_TO: f32 = 2.0;

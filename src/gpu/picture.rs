@@ -3,7 +3,7 @@
 
 use super::error::RenderError;
 use super::frame::{TileWindow, MAX_PICTURE_SIDE};
-use super::pipeline::scope_error;
+use super::pipeline::{scope_error, LINEAR_FORMAT};
 use super::readback::TextureReadback;
 use super::renderer::Renderer;
 use crate::scene::Scene;
@@ -28,9 +28,13 @@ impl Renderer {
         format: wgpu::TextureFormat,
         window: Option<&TileWindow>,
     ) -> Result<Vec<u8>, RenderError> {
-        let scope = self
+        // A refused target or draw is the caller's error, not a picture of zeros.
+        let out_of_memory = self
             .device()
             .push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let invalid = self
+            .device()
+            .push_error_scope(wgpu::ErrorFilter::Validation);
         let offscreen = self.offscreen(width, height, format)?;
         let mut encoder = self.device().create_command_encoder(&Default::default());
         self.encode_with(scene, &offscreen.target(), &mut encoder, None, window)?;
@@ -42,7 +46,9 @@ impl Renderer {
             [width, height],
         )?;
         self.queue().submit([encoder.finish()]);
-        if let Some(err) = scope_error(scope) {
+        // Popped innermost first.
+        let invalid = scope_error(invalid);
+        if let Some(err) = invalid.or(scope_error(out_of_memory)) {
             return Err(RenderError::Wgpu(err));
         }
         readback.read(self.device())
@@ -128,14 +134,15 @@ impl Renderer {
     }
 
     /// The linear colour of every pixel as f32 RGBA, unclamped: for tests that must see
-    /// NaN, Inf or out-of-range values the 8-bit picture would hide.
+    /// NaN, Inf or out-of-range values the 8-bit picture would hide. Drawn as the bits of its
+    /// f32s ([`LINEAR_FORMAT`]), so every adapter renders it.
     pub fn render_linear(
         &mut self,
         scene: &Scene,
         width: u32,
         height: u32,
     ) -> Result<Vec<[f32; 4]>, RenderError> {
-        let texels = self.render_texels(scene, width, height, wgpu::TextureFormat::Rgba32Float)?;
+        let texels = self.render_texels(scene, width, height, LINEAR_FORMAT)?;
         Ok(bytemuck::cast_slice::<u8, [f32; 4]>(&texels).to_vec())
     }
 }

@@ -132,12 +132,18 @@ impl DrawPass {
         }
     }
 
-    fn fragment_entry(self) -> &'static str {
-        match self {
-            DrawPass::Depth => "fs_depth",
-            DrawPass::Classify { .. } => "fs_classify",
-            DrawPass::Textured => "fs_textured",
-            _ => "fs_main",
+    /// The fragment stage: the `_bits` one where the target holds the bits of f32s in
+    /// unsigned integers ([`LINEAR_FORMAT`]).
+    fn fragment_entry(self, bits: bool) -> &'static str {
+        match (self, bits) {
+            (DrawPass::Depth, false) => "fs_depth",
+            (DrawPass::Depth, true) => "fs_depth_bits",
+            (DrawPass::Classify { .. }, false) => "fs_classify",
+            (DrawPass::Classify { .. }, true) => "fs_classify_bits",
+            (DrawPass::Textured, false) => "fs_textured",
+            (DrawPass::Textured, true) => "fs_textured_bits",
+            (_, false) => "fs_main",
+            (_, true) => "fs_main_bits",
         }
     }
 
@@ -146,6 +152,11 @@ impl DrawPass {
         !matches!(self, DrawPass::Depth | DrawPass::Classify { .. })
     }
 }
+
+/// The target of the unclamped linear read-back ([`super::Renderer::render_linear`]): the bits
+/// of the f32 colour (`float_bits` in the shader), which every adapter renders; desktop GL
+/// without `GL_ARB_color_buffer_float` renders no float target.
+pub(super) const LINEAR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Uint;
 
 /// What a render pipeline is made of besides the shader module.
 #[derive(Clone, Debug, PartialEq)]
@@ -219,7 +230,7 @@ pub(super) fn create_weave_pipeline(
     spec: &PipelineSpec,
 ) -> wgpu::RenderPipeline {
     let vertex_entry = if spec.tangents { "vs_main" } else { "vs_plain" };
-    let fragment_entry = spec.pass.fragment_entry();
+    let fragment_entry = spec.pass.fragment_entry(spec.format == LINEAR_FORMAT);
     let specialised = ir.and_then(|ir| {
         crate::shader::specialise::specialised(
             &ir.module,

@@ -32,8 +32,10 @@ use sha2::{Digest, Sha256};
 /// with `bake_surface` and `bake_colour` their moments (the prefilter's and the mip levels'),
 /// `fs_textured` draws them back; `probe_bandlimited`, `probe_prefiltered` and
 /// `probe_quadrature` evaluate the filters and a quadrature of the pattern over footprints,
-/// `probe_parallax` the parallax shift.
-pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 17] = [
+/// `probe_parallax` the parallax shift; `fs_main_bits`, `fs_depth_bits`, `fs_classify_bits`
+/// and `fs_textured_bits` draw as their namesakes do into the unsigned target of the linear
+/// read-back.
+pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 21] = [
     ("vs_main", naga::ShaderStage::Vertex),
     ("vs_plain", naga::ShaderStage::Vertex),
     ("fs_main", naga::ShaderStage::Fragment),
@@ -51,6 +53,10 @@ pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 17] = [
     ("bake_colour", naga::ShaderStage::Fragment),
     ("bake_maps", naga::ShaderStage::Fragment),
     ("fs_textured", naga::ShaderStage::Fragment),
+    ("fs_main_bits", naga::ShaderStage::Fragment),
+    ("fs_depth_bits", naga::ShaderStage::Fragment),
+    ("fs_classify_bits", naga::ShaderStage::Fragment),
+    ("fs_textured_bits", naga::ShaderStage::Fragment),
 ];
 
 /// The entry points of the bakes (the material maps, their moments, the prefilter's).

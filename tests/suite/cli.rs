@@ -548,6 +548,12 @@ fn the_workflow_runs_what_ci_runs_and_it_passes() {
         workflow.contains("mesa-vulkan-drivers"),
         "lavapipe installed"
     );
+    // And .ci/run installs it before the gate, which would otherwise draw on whatever GL a
+    // fresh machine has, unlike the goldens.
+    let at = |prefix: &str| ci.lines().position(|l| l.trim().starts_with(prefix));
+    let deps = at("cargo xtask deps").expect(".ci/run installs the system packages");
+    let gate = at("cargo run --quiet -- ").expect(".ci/run runs the gate");
+    assert!(deps < gate, ".ci/run installs the packages before the gate");
     let commands: Vec<&str> = workflow
         .lines()
         .filter_map(|l| l.trim().strip_prefix("run: cargo run --quiet -- "))
@@ -882,6 +888,18 @@ fn desktop_gl_draws_every_filter_and_bakes_as_vulkan_does() {
         let rmse = punos::measure::compare::rmse(&gl, &vk).unwrap();
         assert!(rmse < 2e-3, "{mode}: GL against Vulkan RMSE {rmse}");
     }
+    // A draft of 5 threads a repeat: its thread index wraps below zero at each repeat's edge,
+    // where GLSL's `%` of a negative int is undefined (the satin's threads were misplaced on GL).
+    let mut args = vec!["render", "--shader", "shaders/patterns/satin_5.wgsl"];
+    args.extend(size);
+    let (gl, _) = run("gl", "gl-satin.png", &args);
+    let (vk, _) = run("vulkan", "vk-satin.png", &args);
+    let (gl, vk) = (
+        image::open(gl).unwrap().to_rgba8(),
+        image::open(vk).unwrap().to_rgba8(),
+    );
+    let rmse = punos::measure::compare::rmse(&gl, &vk).unwrap();
+    assert!(rmse < 2e-3, "satin: GL against Vulkan RMSE {rmse}");
     // The EXR maps come from the moments' float bake (the PNG maps from 8-bit targets).
     let bake = ["bake", "--size", "256", "--format", "exr"];
     let (gl, _) = run("gl", "gl-bake", &bake);

@@ -66,3 +66,45 @@ fn a_lost_device_is_an_error_not_a_crash() {
         Err(_) => panic!("rendering on a lost device panicked"),
     }
 }
+
+#[test]
+fn a_target_the_adapter_refuses_is_an_error_not_a_blank_picture() {
+    let mut r = common::renderer();
+    let scene = Scene::new(MeshKind::Plane);
+    // No adapter renders into a shared-exponent format.
+    match r.render_texels(&scene, 16, 16, wgpu::TextureFormat::Rgb9e5Ufloat) {
+        Err(RenderError::Wgpu(e)) => eprintln!("refused: {e}"),
+        other => panic!("expected wgpu's refusal, got {:?}", other.map(|t| t.len())),
+    }
+    assert!(r.render_image(&scene, 32, 24).is_ok());
+}
+
+#[test]
+fn the_linear_picture_is_the_picture_before_encoding() {
+    // The linear read-back draws through the `_bits` entry points: the same pixels, unclamped.
+    let mut r = common::renderer();
+    for mesh in [MeshKind::Plane, MeshKind::Sphere] {
+        let scene = Scene::new(mesh);
+        let (w, h) = (96, 64);
+        let linear = r.render_linear(&scene, w, h).unwrap();
+        let picture = r.render_image(&scene, w, h).unwrap();
+        let encode = |c: f32| {
+            let c = c.clamp(0.0, 1.0);
+            let s = if c <= 0.0031308 {
+                12.92 * c
+            } else {
+                1.055 * c.powf(1.0 / 2.4) - 0.055
+            };
+            (s * 255.0).round() as i32
+        };
+        let worst = linear
+            .iter()
+            .zip(picture.pixels())
+            .flat_map(|(l, p)| (0..3).map(move |c| (encode(l[c]) - p.0[c] as i32).abs()))
+            .max()
+            .unwrap();
+        let lit = linear.iter().filter(|l| l[0] + l[1] + l[2] > 0.05).count();
+        assert!(worst <= 1, "{mesh:?}: {worst} levels apart");
+        assert!(lit > (w * h / 4) as usize, "{mesh:?}: {lit} pixels lit");
+    }
+}

@@ -532,12 +532,7 @@ impl Renderer {
                 depth_slice: None,
                 resolve_target: None,
                 ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color {
-                        r: 0.06,
-                        g: 0.065,
-                        b: 0.075,
-                        a: 1.0,
-                    }),
+                    load: wgpu::LoadOp::Clear(background(target.format)),
                     store: wgpu::StoreOp::Store,
                 },
             })],
@@ -730,4 +725,17 @@ pub(super) fn effects_read(
         .filter(|(name, _)| reads.is_none_or(|r| r.overrides.contains(name)))
         .map(|(name, value)| (name, value.to_bits()))
         .collect()
+}
+
+/// What a frame is cleared to: a dark blue-grey, in the linear read-back as its f32s' bits
+/// (which the drivers cast to u32 exactly).
+fn background(format: wgpu::TextureFormat) -> wgpu::Color {
+    const LINEAR: [f32; 4] = [0.06, 0.065, 0.075, 1.0];
+    let channel: fn(f32) -> f64 = if format == super::pipeline::LINEAR_FORMAT {
+        |c| f64::from(c.to_bits())
+    } else {
+        f64::from
+    };
+    let [r, g, b, a] = LINEAR.map(channel);
+    wgpu::Color { r, g, b, a }
 }
