@@ -923,3 +923,38 @@ fn desktop_gl_draws_every_filter_and_bakes_as_vulkan_does() {
         assert!(worst <= 1e-4, "{map}: GL and Vulkan differ by {worst}");
     }
 }
+
+#[test]
+fn every_golden_holds_on_desktop_gl() {
+    // GLSL leaves arithmetic undefined that WGSL defines (`%` of a negative int misplaced the
+    // satin's threads there): the goldens, made on lavapipe, hold on desktop GL too, for the
+    // shipped weave and every weave of shaders/patterns.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut sets = vec![("weave".to_string(), None)];
+    for entry in std::fs::read_dir(root.join("shaders/patterns")).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_stem().unwrap().to_string_lossy().into_owned();
+        sets.push((name, Some(path)));
+    }
+    assert!(sets.len() >= 5, "the shipped weave and the patterns");
+    for (name, shader) in sets {
+        let golden = match shader {
+            None => root.join("tests/golden"),
+            Some(_) => root.join("tests/golden").join(&name),
+        };
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_punos"));
+        cmd.arg("check")
+            .arg("--golden")
+            .arg(&golden)
+            .arg("--goldens-only")
+            .arg("--out")
+            .arg(temp(&format!("gl-goldens-{name}")))
+            .env("WGPU_BACKEND", "gl");
+        if let Some(shader) = shader {
+            cmd.arg("--shader").arg(shader);
+        }
+        let o = cmd.output().expect("punos runs");
+        assert!(text(&o).contains("(Gl,"), "{name}: not on GL: {}", text(&o));
+        assert!(o.status.success(), "{name} on GL: {}", text(&o));
+    }
+}

@@ -1,5 +1,6 @@
 //! GPU faults and limits: a lost device, pictures larger than one texture or one read-back
-//! buffer, absurd sizes. A clear error or a correct picture, never a panic.
+//! buffer, absurd sizes, a target the adapter refuses. A clear error or a correct picture, never
+//! a panic.
 
 use crate::common;
 
