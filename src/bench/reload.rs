@@ -96,10 +96,37 @@ pub struct Report {
     /// The plain weave's GPU check (`Renderer::check_plain_weave`), milliseconds each: what a
     /// load or a parameter change adds to the next frame of a band-limited scene.
     pub check: Vec<f64>,
+    /// The general filter's bake (`Renderer::prefilter_bake_time`), milliseconds each: what a
+    /// load or a change of a parameter the pattern reads costs before a prefiltered scene
+    /// draws with its maps.
+    pub bake: Vec<f64>,
 }
 
-/// Runs of the plain weave's check timed after the saves.
+/// Runs of the plain weave's check, and of the prefilter's bake, timed after the saves.
 const CHECK_RUNS: usize = 20;
+
+/// The prefilter's bake timed `CHECK_RUNS` times, each run for a new weft roundness (a
+/// parameter the pattern reads, so each frame bakes anew), as a user dragging its slider.
+fn prefilter_bakes(renderer: &mut Renderer) -> Result<Vec<f64>> {
+    let layout = renderer.layout()?;
+    let mut scene = Scene::new(MeshKind::Plane);
+    let set = |scene: &mut Scene, name: &str, text: &str| {
+        scene
+            .set_text(&layout, name, text)
+            .map_err(|e| ReloadBenchError::Unavailable(e.to_string()))
+    };
+    set(&mut scene, "aa_mode", "prefilter")?;
+    let mut bake = Vec::new();
+    for i in 0..CHECK_RUNS {
+        set(&mut scene, "r", &format!("{}", 1.0 + (i + 1) as f64 * 1e-3))?;
+        renderer.render_image(&scene, 64, 48)?;
+        let took = renderer.prefilter_bake_time().ok_or_else(|| {
+            ReloadBenchError::Unavailable("the prefilter's maps did not bake".into())
+        })?;
+        bake.push(took.as_secs_f64() * 1e3);
+    }
+    Ok(bake)
+}
 
 /// The weave file with its yarn colour nudged by `i` (a new pipeline every save, the same
 /// picture to the eye).
@@ -209,11 +236,13 @@ pub fn run(options: Options) -> Result<Report> {
             .map_err(ReloadBenchError::PlainWeaveCheck)?;
         check.push(t0.elapsed().as_secs_f64() * 1e3);
     }
+    let bake = prefilter_bakes(&mut renderer)?;
     Ok(Report {
         adapter: gpu.describe(),
         options,
         samples,
         check,
+        bake,
     })
 }
 
@@ -348,6 +377,11 @@ impl Report {
         print_row(
             "plain weave's GPU check (band-limited scenes only)",
             &self.check,
+        );
+        // Nor is the bake: a window draws supersampled until its maps are back.
+        print_row(
+            "general filter's bake (prefiltered scenes only)",
+            &self.bake,
         );
     }
 }

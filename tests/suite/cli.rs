@@ -382,6 +382,18 @@ fn bench_reload_prints_its_split() {
     ] {
         assert!(out.contains(needle), "{needle}: {out}");
     }
+    // Each run of the general filter's bake baked anew and was timed: p50, p95, max.
+    let bake = out
+        .lines()
+        .find(|l| l.starts_with("general filter's bake"))
+        .unwrap_or_else(|| panic!("no bake row: {out}"));
+    let ms: Vec<f64> = bake
+        .split_whitespace()
+        .rev()
+        .take(3)
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert!(ms.iter().all(|&v| v > 0.0 && v.is_finite()), "{bake}");
 }
 
 /// The project's goldens copied into a scratch folder.
