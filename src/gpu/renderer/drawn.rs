@@ -84,7 +84,7 @@ impl Renderer {
         // The weave file's pattern may read any parameter, and any effect: a change of a
         // parameter or an effect the bake's program reads re-bakes.
         let layout = &active.shader.layout;
-        let key = reads_key(active.prefilter_reads.as_ref(), layout, scene);
+        let key = reads_key(active.prefilter_reads(), layout, scene);
         if active.prefilter.as_ref().is_none_or(|(k, _)| *k != key) {
             let run = self.start_prefilter_bake(scene)?;
             let state = PrefilterState::Baking {
@@ -192,7 +192,7 @@ impl Renderer {
         if asked.is_empty() {
             return Ok((scene.effects.clone(), Vec::new()));
         }
-        let key = reads_key(active.check_reads.as_ref(), layout, scene);
+        let key = reads_key(active.check_reads(), layout, scene);
         if active.plain_weave.as_ref().is_none_or(|(k, _)| *k != key) {
             let state = self.start_plain_weave_check(scene)?;
             let active = self.active.as_mut().expect("checked above");

@@ -30,7 +30,7 @@ pub(super) use super::frame::FrameUniform;
 mod drawn;
 mod parts;
 use std::collections::HashMap;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 use web_time::Instant;
 
 /// A texture to render into and read back, with its view.
@@ -71,10 +71,11 @@ struct Active {
     pipelines: HashMap<PipelineKey, wgpu::RenderPipeline>,
     /// What the bakes' programs, the prefilter's and the plain weave's check read (`None`:
     /// naga could not say, so every effect and parameter): a change of anything else keeps
-    /// their pipelines and answers.
-    bake_reads: Option<Reads>,
-    prefilter_reads: Option<Reads>,
-    check_reads: Option<Reads>,
+    /// their pipelines and answers. Each is worked out on its first use: the three took
+    /// 2.6-3.8 ms on llvmpipe's host, on every save's way to its first frame.
+    bake_reads: OnceLock<Option<Reads>>,
+    prefilter_reads: OnceLock<Option<Reads>>,
+    check_reads: OnceLock<Option<Reads>>,
     /// Bake pipelines built so far for this shader, by entry point and the values of the
     /// effects the bake reads: a bake at parameters changed is a lookup.
     bake_pipelines: HashMap<(&'static str, BakeEffects), wgpu::RenderPipeline>,
@@ -94,6 +95,30 @@ struct Active {
     /// How many bakes' maps have come back for this shader: a frame drawn after a bake came
     /// back may show what the one before it did not.
     maps_shown: u64,
+}
+
+impl Active {
+    /// What the program of `entry_points` reads, from `cell` once worked out.
+    fn reads_of<'a>(
+        &'a self,
+        cell: &'a OnceLock<Option<Reads>>,
+        entry_points: &[&str],
+    ) -> Option<&'a Reads> {
+        cell.get_or_init(|| self.ir.as_ref().map(|ir| ir.reads(entry_points)))
+            .as_ref()
+    }
+
+    fn bake_reads(&self) -> Option<&Reads> {
+        self.reads_of(&self.bake_reads, &BAKE_ENTRY_POINTS)
+    }
+
+    fn prefilter_reads(&self) -> Option<&Reads> {
+        self.reads_of(&self.prefilter_reads, &PREFILTER_ENTRY_POINTS)
+    }
+
+    fn check_reads(&self) -> Option<&Reads> {
+        self.reads_of(&self.check_reads, &PLAIN_WEAVE_CHECK_ENTRY_POINTS)
+    }
 }
 
 /// The effects a bake reads, by override name, each value's bits.
@@ -346,9 +371,9 @@ impl Renderer {
         let mut next = Active {
             shader: shader.clone(),
             module: gpu.module,
-            bake_reads: (gpu.ir.as_ref()).map(|ir| ir.reads(&BAKE_ENTRY_POINTS)),
-            prefilter_reads: (gpu.ir.as_ref()).map(|ir| ir.reads(&PREFILTER_ENTRY_POINTS)),
-            check_reads: (gpu.ir.as_ref()).map(|ir| ir.reads(&PLAIN_WEAVE_CHECK_ENTRY_POINTS)),
+            bake_reads: OnceLock::new(),
+            prefilter_reads: OnceLock::new(),
+            check_reads: OnceLock::new(),
             ir: gpu.ir,
             params,
             bind_group,
@@ -672,7 +697,7 @@ impl Renderer {
     pub(super) fn bake_effects(&self, effects: &ParamValues) -> Result<BakeEffects, RenderError> {
         let active = self.active.as_ref().ok_or(RenderError::NoShader)?;
         Ok(effects_read(
-            active.bake_reads.as_ref(),
+            active.bake_reads(),
             &active.shader.layout,
             effects,
         ))
