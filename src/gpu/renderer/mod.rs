@@ -72,7 +72,7 @@ struct Active {
     /// What the bakes' programs, the prefilter's and the plain weave's check read (`None`:
     /// naga could not say, so every effect and parameter): a change of anything else keeps
     /// their pipelines and answers. Each is worked out on its first use: done at install,
-    /// the three took 2.6-3.8 ms of every save's way to its first frame (2 cores, release).
+    /// the three took 1.8-3.8 ms of every save's way to its first frame (2 cores, release).
     bake_reads: OnceLock<Option<Reads>>,
     prefilter_reads: OnceLock<Option<Reads>>,
     check_reads: OnceLock<Option<Reads>>,
