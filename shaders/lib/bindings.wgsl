@@ -95,12 +95,15 @@ override debug_view: u32 = 0u;
 // Set by the renderer, not a scene: true when an effect that is on needs the tangent frame.
 // Without it the mesh's tangents are neither uploaded nor read (`vs_plain`).
 override with_tangents: bool = true;
-// Set by the renderer, not a scene: which of band-limiting's two paths a draw takes. 0: each
-// pixel its own (one draw); 1: the wide filter only; 2: the cut only. A rasteriser that runs
-// both sides of a branch for a group of pixels (llvmpipe) pays for both paths at every pixel
-// in one draw; there the renderer marks the wide pixels in the stencil (`fs_classify`) and
-// draws each path on its own pixels.
-override bandlimit_path: u32 = 0u;
+// Set by the renderer, not a scene: which of a filter's two paths a draw takes. 0: each pixel
+// its own (one draw); FILTER_PATH_LONG: the long footprints' only (band-limiting's wide
+// filter, the general filter's taps); FILTER_PATH_SHORT: the short ones' only (the cut, the
+// pattern sampled on the grid). A rasteriser that runs both sides of a branch for a group of
+// pixels (llvmpipe) pays for both paths at every pixel in one draw; there the renderer marks
+// the long footprints in the stencil (`fs_classify`) and draws each path on its own pixels.
+override filter_path: u32 = 0u;
+const FILTER_PATH_LONG: u32 = 1u;
+const FILTER_PATH_SHORT: u32 = 2u;
 
 // Written by the renderer each frame; not user-tunable. Must match `gpu::FrameUniform`.
 struct Frame {

@@ -127,8 +127,9 @@ fn ss_offset(k: u32, g: u32) -> vec2<f32> {
 
 const MAGENTA: vec4<f32> = vec4<f32>(1.0, 0.0, 1.0, 1.0);
 
-// The split draw (see `bandlimit_path`): the depth alone first (colour writes off), then
-// the stencil marked where the footprint is wide, as `shade_bandlimited` decides.
+// The split draw (see `filter_path`): the depth alone first (colour writes off), then the
+// stencil marked where the footprint takes the filter's long path, as `shade_bandlimited`
+// and `shade_prefiltered` decide.
 @fragment
 fn fs_depth() -> @location(0) vec4<f32> {
     return vec4<f32>(0.0);
@@ -136,13 +137,19 @@ fn fs_depth() -> @location(0) vec4<f32> {
 
 @fragment
 fn fs_classify(in: VertexOut) -> @location(0) vec4<f32> {
-    keep_if_wide(in);
+    keep_if_long(in);
     return vec4<f32>(0.0);
 }
 
-// Keeps the fragments whose footprint is wide: the stencil marks those.
-fn keep_if_wide(in: VertexOut) {
-    if !is_wide(reach_in_e(dpdx(in.pattern), dpdy(in.pattern))) {
+// Keeps the fragments whose footprint takes the filter's long path: the stencil marks those.
+fn keep_if_long(in: VertexOut) {
+    let dx = dpdx(in.pattern);
+    let dy = dpdy(in.pattern);
+    var long = is_wide(reach_in_e(dx, dy));
+    if aa_mode == AA_MODE_PREFILTER {
+        long = prefilter_sampled_share(footprint_threads(dx, dy)) < 1.0;
+    }
+    if !long {
         discard;
     }
 }
@@ -156,7 +163,7 @@ fn fs_depth_bits() -> @location(0) vec4<u32> {
 
 @fragment
 fn fs_classify_bits(in: VertexOut) -> @location(0) vec4<u32> {
-    keep_if_wide(in);
+    keep_if_long(in);
     return vec4<u32>(0u);
 }
 

@@ -560,8 +560,8 @@ fn bandlimited_footprint(
     let fe = k.y * vec2<f32>(dx.y, dy.y);
     let reach_e = reach_in_e(dx, dy);
     var wide = is_wide(reach_e);
-    if bandlimit_path != 0u {
-        wide = bandlimit_path == 1u;
+    if filter_path != 0u {
+        wide = filter_path == FILTER_PATH_LONG;
     }
     let t = vec2<f32>(c[0].part, c[1].part);
     var whole = Lit(vec2<f32>(0.0), NO_SPREAD, Material(vec3<f32>(0.0), vec3<f32>(0.0), 0.0), 0.0);

@@ -240,6 +240,9 @@ fn height_prefiltered(c: array<Cycles, 2>, dx: vec2<f32>, dy: vec2<f32>) -> f32 
 // 4x4 supersampling's error at its time, where the taps took 1.9x its time at 1.5x its
 // 1 - SSIM; `specular` 1 - SSIM 0.021 -> 0.011. From PREFILTER_TAPS_FROM_THREADS threads the
 // taps alone shade the pixel; between the two it blends them, so the picture is continuous.
+// A rasteriser that runs both sides of a branch for a group of pixels paid for the taps at
+// every sampled pixel in one draw; the split draw (`filter_path`) shades the footprints
+// sampled whole on their own (on llvmpipe, `specular` 18.6 -> 13.4 ms, `fill` 26.9 -> 23.2).
 fn shade_prefiltered(
     p: vec2<f32>,
     dx: vec2<f32>,
@@ -248,22 +251,13 @@ fn shade_prefiltered(
     light: Light,
 ) -> Shaded {
     let k = pattern_frequency();
-    let threads = k * threads_per_repeat();
-    let edges = vec2<f32>(length(dx * threads), length(dy * threads));
-    let length_threads = max(edges.x, edges.y);
+    let edges = footprint_threads(dx, dy);
     let g = f32(prefilter_grid_side());
-    // A grid finer than 4x4 samples longer footprints, as many threads as keep two of its
-    // points a thread, as 4x4's do on PREFILTER_SAMPLED_UP_TO.
-    let reach = max(g / 4.0, 1.0);
-    let sampled_up_to = PREFILTER_SAMPLED_UP_TO * reach;
-    let taps_from = PREFILTER_TAPS_FROM_THREADS * reach;
-    // A comparison, not a clamp alone: a non-finite footprint (a degenerate derivative) goes
-    // to the taps, which take it as wide as the whole repeat.
-    let sampled = select(
-        0.0,
-        min((taps_from - length_threads) / (taps_from - sampled_up_to), 1.0),
-        length_threads < taps_from,
-    );
+    var sampled = prefilter_sampled_share(edges);
+    // The split draw's short path takes only the footprints sampled whole.
+    if filter_path == FILTER_PATH_SHORT {
+        sampled = 1.0;
+    }
     // g x g points, or as many laid longer along the longer edge (at most 2g along it).
     let along_x = clamp(round(g * sqrt(edges.x / max(edges.y, 1e-30))), 1.0, 2.0 * g);
     let along_y = clamp(round(g * g / along_x), 1.0, 2.0 * g);
@@ -292,6 +286,31 @@ fn shade_prefiltered(
         );
     }
     return out;
+}
+
+// The footprint's edges dx, dy in threads.
+fn footprint_threads(dx: vec2<f32>, dy: vec2<f32>) -> vec2<f32> {
+    let threads = pattern_frequency() * threads_per_repeat();
+    return vec2<f32>(length(dx * threads), length(dy * threads));
+}
+
+// How much of a prefiltered pixel whose footprint's edges are `edges` threads long the
+// pattern sampled on the grid gives (the taps the rest): all of it up to the grid's reach,
+// none from the taps', linearly between, so that the picture is continuous.
+fn prefilter_sampled_share(edges: vec2<f32>) -> f32 {
+    let length_threads = max(edges.x, edges.y);
+    // A grid finer than 4x4 samples longer footprints, as many threads as keep two of its
+    // points a thread, as 4x4's do on PREFILTER_SAMPLED_UP_TO.
+    let reach = max(f32(prefilter_grid_side()) / 4.0, 1.0);
+    let sampled_up_to = PREFILTER_SAMPLED_UP_TO * reach;
+    let taps_from = PREFILTER_TAPS_FROM_THREADS * reach;
+    // A comparison, not a clamp alone: a non-finite footprint (a degenerate derivative) goes
+    // to the taps, which take it as wide as the whole repeat.
+    return select(
+        0.0,
+        min((taps_from - length_threads) / (taps_from - sampled_up_to), 1.0),
+        length_threads < taps_from,
+    );
 }
 
 // The surface at pattern point q, the pattern sampled there, with the analytic or the flat

@@ -67,6 +67,19 @@ fn prefilter_grid(grid: &'static str) -> Setting {
     )
 }
 
+/// A filter's two paths drawn in one draw, with analytic normals.
+fn one_draw(filter: &'static str) -> Setting {
+    Setting::new(
+        &format!("analytic/{filter}/one-draw"),
+        &[
+            ("aa_mode", filter),
+            ("normal_mode", "analytic"),
+            ("phase_mode", "reduced"),
+        ],
+    )
+    .drawn(PathDraw::OneDraw)
+}
+
 /// The settings measured, in order; `quick` keeps the cheap ones and a supersampling ladder.
 pub fn settings(quick: bool) -> Vec<Setting> {
     let mut out = vec![
@@ -79,17 +92,9 @@ pub fn settings(quick: bool) -> Vec<Setting> {
         out.push(sigma_points("2x2"));
         out.extend(["2x2", "3x3", "5x5", "8x8"].map(prefilter_grid));
         // Both paths in one draw, where the renderer would split them (same pictures).
-        out.push(
-            Setting::new(
-                "analytic/bandlimit/one-draw",
-                &[
-                    ("aa_mode", "bandlimit"),
-                    ("normal_mode", "analytic"),
-                    ("phase_mode", "reduced"),
-                ],
-            )
-            .drawn(PathDraw::OneDraw),
-        );
+        for filter in ["bandlimit", "prefilter"] {
+            out.push(one_draw(filter));
+        }
     }
     let grids: &[&'static str] = if quick {
         &["2x2", "3x3", "4x4"]

@@ -47,11 +47,11 @@ impl Surfaces {
     }
 }
 
-/// How a frame whose pixels take one of two paths (band-limiting: the wide filter or the cut)
-/// is drawn. A GPU runs a branch only for the groups of pixels that take it, so one draw
+/// How a frame whose pixels take one of two paths (band-limiting: the wide filter or the cut;
+/// the general filter: the taps or the pattern sampled on a grid) is drawn. A GPU runs a branch only for the groups of pixels that take it, so one draw
 /// costs each pixel its own path (`OneDraw`). A rasteriser that runs both sides of a branch
 /// for a group (llvmpipe, on the CPU) makes every pixel pay for both; there `Split` draws
-/// the depth alone, marks the wide pixels in the stencil, then draws each path, compiled on
+/// the depth alone, marks the long footprints in the stencil, then draws each path, compiled on
 /// its own, where the stencil says; llvmpipe skips a group of pixels the stencil test
 /// rejects before it shades them. Both give the same picture.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -372,7 +372,7 @@ pub(super) fn probe_pipeline(
     })
 }
 
-/// The depth and stencil tests of a draw. The split draw marks the wide pixels in the
+/// The depth and stencil tests of a draw. The split draw marks the long footprints in the
 /// stencil (1), then draws each path where the stencil gives it its pixels. After the depth
 /// alone every draw keeps to the nearest surface (depth equal) and writes no depth; on a
 /// mesh with one surface per pixel the classification needs no depth test and the paths

@@ -63,13 +63,15 @@ pub struct ParamLayout {
 /// The override the renderer sets itself: whether the tangent frame is bound.
 pub const TANGENTS_OVERRIDE: &str = "with_tangents";
 
-/// The other override the renderer sets: which band-limiting path a draw takes (0 each
-/// pixel its own, 1 the wide filter, 2 the cut), for the split draw.
-pub const PATH_OVERRIDE: &str = "bandlimit_path";
+/// The other override the renderer sets: which of a filter's two paths a draw takes (0 each
+/// pixel its own, 1 the long footprints' path: band-limiting's wide filter, the general
+/// filter's taps; 2 the short ones': the cut, the pattern sampled on the grid), for the
+/// split draw.
+pub const PATH_OVERRIDE: &str = "filter_path";
 
-/// The effect value whose pixels take one of two paths, the draw that the renderer may
-/// split (`PATH_OVERRIDE`).
-pub const TWO_PATHS: (&str, &str) = ("aa_mode", "bandlimit");
+/// The effect values whose pixels take one of two paths, the draws that the renderer may
+/// split (`PATH_OVERRIDE`): the two filters.
+pub const TWO_PATHS: (&str, &[&str]) = ("aa_mode", &["bandlimit", "prefilter"]);
 
 /// A parameter value as scenes store it: numbers, names of options, booleans, vectors.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -331,7 +333,7 @@ impl ParamLayout {
     /// Whether an effect set's pixels take one of two paths ([`TWO_PATHS`]).
     pub fn has_two_paths(&self, effects: &ParamValues) -> bool {
         self.effect_value(effects, TWO_PATHS.0)
-            .is_some_and(|v| v == ParamValue::Text(TWO_PATHS.1.to_string()))
+            .is_some_and(|v| matches!(v, ParamValue::Text(t) if TWO_PATHS.1.contains(&t.as_str())))
     }
 
     /// Whether an effect set needs the mesh's tangent frame.

@@ -56,7 +56,7 @@ enum FieldError {
 }
 
 /// The effects: every `override` but the renderer's own `with_tangents` and
-/// `bandlimit_path`, with its annotation. Defaults are the overrides' initialisers.
+/// `filter_path`, with its annotation. Defaults are the overrides' initialisers.
 pub fn reflect_effects(
     program: &Composed,
     module: &naga::Module,

@@ -1,6 +1,7 @@
-//! How the renderer draws a frame. The split draw (`PathDraw::Split`, band-limiting's two
-//! paths drawn apart through the stencil) shows exactly what one draw shows, on every mesh
-//! and on views where both paths meet, and builds its pipelines once. Back faces are culled
+//! How the renderer draws a frame. The split draw (`PathDraw::Split`, a filter's two paths
+//! drawn apart through the stencil: band-limiting's wide filter and cut, the general filter's
+//! taps and sampled grid) shows exactly what one draw shows, on every mesh and on views where
+//! both paths meet, and builds its pipelines once. Back faces are culled
 //! only where they are hidden: from inside, the sphere still shows.
 
 use crate::common;
@@ -21,14 +22,21 @@ fn renderer(paths: PathDraw) -> Renderer {
     r
 }
 
-fn band_limited(scene: &Scene) -> Scene {
+/// The filters whose pixels take one of two paths.
+const FILTERS: [&str; 2] = ["bandlimit", "prefilter"];
+
+fn filtered(scene: &Scene, filter: &str) -> Scene {
     let mut s = scene.clone();
-    s.set_text(&common::shared().shader.layout, "aa_mode", "bandlimit")
+    s.set_text(&common::shared().shader.layout, "aa_mode", filter)
         .unwrap();
     s
 }
 
-/// The benchmark's views (wide pixels only, both paths, cut pixels only), the cylinder from
+fn band_limited(scene: &Scene) -> Scene {
+    filtered(scene, "bandlimit")
+}
+
+/// The benchmark's views (long footprints only, both paths, short ones only), the cylinder from
 /// where its inside shows, and the sphere.
 fn views() -> Vec<(String, Scene)> {
     let layout = &common::shared().shader.layout;
@@ -52,36 +60,39 @@ fn views() -> Vec<(String, Scene)> {
 fn the_split_draw_shows_what_one_draw_shows() {
     let mut one = renderer(PathDraw::OneDraw);
     let mut split = renderer(PathDraw::Split);
-    for (name, view) in views() {
-        let scene = band_limited(&view);
-        let a = one.render_image(&scene, W, H).unwrap();
-        let b = split.render_image(&scene, W, H).unwrap();
-        let differing = a.pixels().zip(b.pixels()).filter(|(p, q)| p != q).count();
-        assert_eq!(differing, 0, "{name}: {differing} pixels differ");
+    for filter in FILTERS {
+        for (name, view) in views() {
+            let scene = filtered(&view, filter);
+            let a = one.render_image(&scene, W, H).unwrap();
+            let b = split.render_image(&scene, W, H).unwrap();
+            let differing = a.pixels().zip(b.pixels()).filter(|(p, q)| p != q).count();
+            assert_eq!(differing, 0, "{filter}, {name}: {differing} pixels differ");
+        }
     }
 }
 
 #[test]
-fn a_classification_that_marks_no_pixel_wide_is_seen() {
-    // The control for the test above: with `fs_classify` discarding every pixel the cut
-    // draws all of them, and the views with wide pixels change.
-    let broken = common::with_library_edit(
-        "entry.wgsl",
-        "if !is_wide(reach_in_e(dpdx(in.pattern), dpdy(in.pattern))) {",
-        "if true {",
-    );
+fn a_classification_that_marks_no_footprint_long_is_seen() {
+    // The control for the test above: with `fs_classify` discarding every pixel the short
+    // path draws all of them, and the views with long footprints change.
+    let broken = common::with_library_edit("entry.wgsl", "if !long {", "if true {");
     let mut one = renderer(PathDraw::OneDraw);
     let mut split = renderer(PathDraw::Split);
     split.set_shader(&broken).unwrap();
-    let with_wide_pixels = ["dense", "dense-45", "grazing", "grazing-45"];
-    for (name, view) in views() {
-        if !with_wide_pixels.contains(&name.as_str()) {
-            continue;
+    let with_long_footprints = ["dense", "dense-45", "grazing", "grazing-45"];
+    for filter in FILTERS {
+        for (name, view) in views() {
+            if !with_long_footprints.contains(&name.as_str()) {
+                continue;
+            }
+            let scene = filtered(&view, filter);
+            let a = one.render_image(&scene, W, H).unwrap();
+            let b = split.render_image(&scene, W, H).unwrap();
+            assert_ne!(
+                a, b,
+                "{filter}, {name}: its long footprints took the short path and nothing changed"
+            );
         }
-        let scene = band_limited(&view);
-        let a = one.render_image(&scene, W, H).unwrap();
-        let b = split.render_image(&scene, W, H).unwrap();
-        assert_ne!(a, b, "{name}: its wide pixels were cut and nothing changed");
     }
 }
 
