@@ -48,8 +48,9 @@ impl Surfaces {
 }
 
 /// How a frame whose pixels take one of two paths (band-limiting: the wide filter or the cut;
-/// the general filter: the taps or the pattern sampled on a grid) is drawn. A GPU runs a branch only for the groups of pixels that take it, so one draw
-/// costs each pixel its own path (`OneDraw`). A rasteriser that runs both sides of a branch
+/// the general filter: the taps or the pattern sampled on a grid) is drawn. A GPU runs a
+/// branch only for the groups of pixels that take it, so one draw costs each pixel its own
+/// path (`OneDraw`). A rasteriser that runs both sides of a branch
 /// for a group (llvmpipe, on the CPU) makes every pixel pay for both; there `Split` draws
 /// the depth alone, marks the long footprints in the stencil, then draws each path, compiled on
 /// its own, where the stencil says; llvmpipe skips a group of pixels the stencil test
@@ -101,10 +102,12 @@ pub(super) enum DrawPass {
     Classify {
         on_depth: bool,
     },
-    Wide {
+    /// The filter's long footprints (band-limiting's wide filter, the general filter's taps).
+    Long {
         on_depth: bool,
     },
-    Narrow {
+    /// Its short ones (the cut, the pattern sampled on the grid).
+    Short {
         on_depth: bool,
     },
 }
@@ -112,22 +115,22 @@ pub(super) enum DrawPass {
 const SPLIT_ON_DEPTH: [DrawPass; 4] = [
     DrawPass::Depth,
     DrawPass::Classify { on_depth: true },
-    DrawPass::Wide { on_depth: true },
-    DrawPass::Narrow { on_depth: true },
+    DrawPass::Long { on_depth: true },
+    DrawPass::Short { on_depth: true },
 ];
 
 const SPLIT_ONE_SURFACE: [DrawPass; 3] = [
     DrawPass::Classify { on_depth: false },
-    DrawPass::Wide { on_depth: false },
-    DrawPass::Narrow { on_depth: false },
+    DrawPass::Long { on_depth: false },
+    DrawPass::Short { on_depth: false },
 ];
 
 impl DrawPass {
     /// The shader's `bandlimit_path` for this draw.
     fn path(self) -> f64 {
         match self {
-            DrawPass::Wide { .. } => 1.0,
-            DrawPass::Narrow { .. } => 2.0,
+            DrawPass::Long { .. } => 1.0,
+            DrawPass::Short { .. } => 2.0,
             _ => 0.0,
         }
     }
@@ -411,11 +414,11 @@ fn depth_stencil(pass: DrawPass) -> wgpu::DepthStencilState {
                 wgpu::StencilOperation::Replace,
             )),
         ),
-        DrawPass::Wide { on_depth } => (
+        DrawPass::Long { on_depth } => (
             later(on_depth),
             Some(face(wgpu::CompareFunction::Equal, keep)),
         ),
-        DrawPass::Narrow { on_depth } => (
+        DrawPass::Short { on_depth } => (
             later(on_depth),
             Some(face(wgpu::CompareFunction::NotEqual, keep)),
         ),
