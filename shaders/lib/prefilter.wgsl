@@ -123,11 +123,18 @@ fn prefilter_taps(uv: vec2<f32>, a: vec2<f32>, b: vec2<f32>, side: f32) -> Taps 
     let step_long = axis * d1 / side;
     let step_short = vec2<f32>(-axis.y, axis.x) * d2 / side;
     let start = uv - 0.5 * (n1 - 1.0) * step_long - 0.5 * (n2 - 1.0) * step_short;
-    let w = clamp(
+    var w = clamp(
         (length_texels - PREFILTER_DIRECT_UP_TO) / (PREFILTER_TAPS_FROM - PREFILTER_DIRECT_UP_TO),
         0.0,
         1.0,
     );
+    // The split draw's long path takes footprints of two threads and more: with at most 64
+    // threads a repeat (`MAX_THREADS`: the `@pattern` line allows no more) on 256 texels, at
+    // least 8 texels, so the taps alone, and the pattern itself at each tap is compiled out
+    // there (`gpu::prefilter` asserts the bound).
+    if filter_path == FILTER_PATH_LONG {
+        w = 1.0;
+    }
     return Taps(start, step_long, step_short, vec2<u32>(u32(n1), across), lod, w, apart);
 }
 

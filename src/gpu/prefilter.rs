@@ -14,6 +14,10 @@ use web_time::{Duration, Instant};
 /// that point.
 pub(super) const PREFILTER_SIDE: u32 = 256;
 
+// The split draw's long path reads the taps alone (`prefilter_taps`): a footprint of two threads
+// and more, two at least of the base level's texels, from which the taps alone shade a pixel.
+const _: () = assert!(2 * PREFILTER_SIDE / crate::shader::pattern_decl::MAX_THREADS >= 2);
+
 /// How the prefilter stands for one set of parameter values.
 pub(super) enum PrefilterState {
     /// The base level on its way back.

@@ -12,6 +12,10 @@
 
 use crate::double_double::DoubleDouble;
 
+/// The most threads a repeat holds along either axis (`threads=N,M`). The general filter's maps
+/// hold a thread in at least `PREFILTER_SIDE / MAX_THREADS` texels (`gpu::prefilter`).
+pub const MAX_THREADS: u32 = 64;
+
 /// An arithmetic expression over parameter names.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Expr {
@@ -40,7 +44,7 @@ pub enum PatternDeclError {
     },
     #[error("`{key}`: `{name}` is not an f32 field of `Weave` or `Params` (nor pi or tau)")]
     UnknownName { key: String, name: String },
-    #[error("`threads={0}` needs two whole numbers from 1 to 64, as `threads=2,2`")]
+    #[error("`threads={0}` needs two whole numbers from 1 to {MAX_THREADS}, as `threads=2,2`")]
     Threads(String),
     #[error("`analytic={0}`: the only analytic filter is `plain_weave`")]
     UnknownAnalytic(String),
@@ -115,7 +119,9 @@ impl PatternDecl {
                     let parsed: Option<Vec<u32>> =
                         value.split(',').map(|n| n.trim().parse().ok()).collect();
                     threads = match parsed.as_deref() {
-                        Some(&[x, y]) if (1..=64).contains(&x) && (1..=64).contains(&y) => {
+                        Some(&[x, y])
+                            if (1..=MAX_THREADS).contains(&x) && (1..=MAX_THREADS).contains(&y) =>
+                        {
                             Some([x, y])
                         }
                         _ => return Err(PatternDeclError::Threads(value)),
