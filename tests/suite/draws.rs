@@ -155,8 +155,6 @@ fn the_prefilter_draws_its_last_maps_while_it_bakes_new_ones() {
     // Minified, so that the pixels read the maps (a footprint of a thread or two samples the
     // pattern itself).
     scene.set_text(layout, "so", "400").unwrap();
-    let mut r = renderer(PathDraw::OneDraw);
-    r.wait_for_checks(false);
     let frames_until_baked = |r: &mut Renderer, s: &Scene| {
         (1..=200)
             .find(|_| {
@@ -165,17 +163,32 @@ fn the_prefilter_draws_its_last_maps_while_it_bakes_new_ones() {
             })
             .expect("the bake came back")
     };
-    r.render_image(&scene, W, H).unwrap();
-    let why = r
-        .substitutions()
-        .iter()
-        .map(|s| s.to_string())
-        .collect::<Vec<_>>();
-    assert!(
-        why.iter()
-            .any(|w| w.starts_with("asked prefilter, drawn supersample: the prefilter's bake")),
-        "{why:?}"
-    );
+    // A first frame says why it is drawn supersampled, unless the bake came back within it:
+    // another test's thread polling the one device completes its read-backs too. A fresh
+    // renderer then tries again.
+    let mut r = (0..5)
+        .find_map(|_| {
+            let mut r = renderer(PathDraw::OneDraw);
+            r.wait_for_checks(false);
+            r.render_image(&scene, W, H).unwrap();
+            let why = r
+                .substitutions()
+                .iter()
+                .map(|s| s.to_string())
+                .collect::<Vec<_>>();
+            if why.is_empty() {
+                assert!(!r.checking(), "drawn as baked while the bake runs");
+                return None;
+            }
+            assert!(
+                why.iter()
+                    .any(|w| w
+                        .starts_with("asked prefilter, drawn supersample: the prefilter's bake")),
+                "{why:?}"
+            );
+            Some(r)
+        })
+        .expect("a first frame drawn before its bake came back");
     frames_until_baked(&mut r, &scene);
     assert!(r.substitutions().is_empty());
     let before = r.render_image(&scene, W, H).unwrap();
