@@ -249,7 +249,8 @@ fn height_prefiltered(c: array<Cycles, 2>, dx: vec2<f32>, dy: vec2<f32>) -> f32 
 // taps alone shade the pixel; between the two it blends them, so the picture is continuous.
 // A rasteriser that runs both sides of a branch for a group of pixels paid for the taps at
 // every sampled pixel in one draw; the split draw (`filter_path`) shades the footprints
-// sampled whole on their own (on llvmpipe, `specular` 18.6 -> 13.4 ms, `fill` 26.9 -> 23.2).
+// sampled whole on their own (on llvmpipe, timed in turn: `specular` 16.4 -> 13.7 ms, `fill`
+// 25.4 -> 22.0).
 fn shade_prefiltered(
     p: vec2<f32>,
     dx: vec2<f32>,
