@@ -27,6 +27,13 @@ fn pattern_cycles(p: vec2<f32>) -> array<Cycles, 2> {
     return array<Cycles, 2>(cx, cy);
 }
 
+// The phases c moved by d repeats, d a point of a footprint against its centre: added to the
+// centre's reduced phases, so the point keeps their precision where p + o would round to the
+// f32 spacing of p, and takes one addition a phase where reducing p + o again takes seven.
+fn cycles_moved(c: array<Cycles, 2>, d: vec2<f32>) -> array<Cycles, 2> {
+    return array<Cycles, 2>(add_cycles(c[0], d.x), add_cycles(c[1], d.y));
+}
+
 // The phases at p within one repeat, in [0, 1).
 fn pattern_phase(p: vec2<f32>) -> vec2<f32> {
     let c = pattern_cycles(p);
@@ -132,13 +139,8 @@ fn tint_filtered(t: f32, whole: i32, width: f32, n: f32, seed: u32, v: f32) -> f
     return select(mean, tint_first, last == first);
 }
 
-// The yarn colour at p where the warp shows by `warp`, the tints averaged over boxes of
-// `widths` repeats along x and y (0: at the point).
-fn albedo_at(p: vec2<f32>, warp: f32, widths: vec2<f32>) -> vec3<f32> {
-    return albedo_of(pattern_cycles(p), warp, widths);
-}
-
-// The same from the phases at p.
+// The yarn colour at phases c where the warp shows by `warp`, the tints averaged over boxes
+// of `widths` repeats along x and y (0: at the point).
 fn albedo_of(c: array<Cycles, 2>, warp: f32, widths: vec2<f32>) -> vec3<f32> {
     if !thread_colors {
         return yarn_colour(true);

@@ -250,7 +250,10 @@ fn height_prefiltered(c: array<Cycles, 2>, dx: vec2<f32>, dy: vec2<f32>) -> f32 
 // A rasteriser that runs both sides of a branch for a group of pixels paid for the taps at
 // every sampled pixel in one draw; the split draw (`filter_path`) shades the footprints
 // sampled whole on their own (on llvmpipe, timed in turn: `specular` 16.4 -> 13.7 ms, `fill`
-// 25.4 -> 22.0).
+// 25.4 -> 22.0). Each point's phases are the centre's moved by its offset (`cycles_moved`),
+// not reduced again from its position: the same pictures, in 8-23 % less time (timed in turn
+// on llvmpipe: `fill` 19.9 -> 15.4 ms, the sphere 33.0 -> 26.0, `specular` 12.4 -> 9.8,
+// `dense` 3.9 -> 3.6).
 fn shade_prefiltered(
     p: vec2<f32>,
     dx: vec2<f32>,
@@ -272,13 +275,16 @@ fn shade_prefiltered(
     let grid = vec2<u32>(u32(along_x), u32(along_y));
     // A loop bound, not an `if`: a group of pixels none of which samples takes no pass.
     let points = select(0u, grid.x * grid.y, sampled > 0.0);
+    let centre = pattern_cycles(p);
+    let dx_repeats = dx * k;
+    let dy_repeats = dy * k;
     var sum = Shaded(vec3<f32>(0.0), vec3<f32>(0.0), 0.0);
     for (var i = 0u; i < points; i++) {
         let o = (vec2<f32>(f32(i % grid.x), f32(i / grid.x)) + 0.5) / vec2<f32>(grid) - 0.5;
-        let q = p + o.x * dx + o.y * dy;
-        let s = surface_sampled(q, k, geo);
+        let c = cycles_moved(centre, o.x * dx_repeats + o.y * dy_repeats);
+        let s = surface_sampled(c, k, geo);
         sum = Shaded(
-            sum.colour + shade_surface(s, material_at(q, s), light),
+            sum.colour + shade_surface(s, material_of(c, s), light),
             sum.n_avg + geo.tbn * s.n_tangent,
             sum.height + s.height,
         );
@@ -286,7 +292,7 @@ fn shade_prefiltered(
     let w = 1.0 / f32(max(points, 1u));
     var out = Shaded(sum.colour * w, sum.n_avg * w, sum.height * w);
     if sampled < 1.0 {
-        let t = shade_taps(p, dx, dy, geo, light);
+        let t = shade_taps(centre, dx, dy, geo, light);
         out = Shaded(
             mix(t.colour, out.colour, sampled),
             mix(t.n_avg, out.n_avg, sampled),
@@ -321,10 +327,10 @@ fn prefilter_sampled_share(edges: vec2<f32>) -> f32 {
     );
 }
 
-// The surface at pattern point q, the pattern sampled there, with the analytic or the flat
-// normal (`surface_at` would filter the pattern again).
-fn surface_sampled(q: vec2<f32>, k: vec2<f32>, geo: Geometry) -> Surface {
-    let y = yarn_at(q);
+// The surface at phases c, the pattern sampled there, with the analytic or the flat normal
+// (`surface_at` would filter the pattern again).
+fn surface_sampled(c: array<Cycles, 2>, k: vec2<f32>, geo: Geometry) -> Surface {
+    let y = weave_pattern(vec2<f32>(c[0].part, c[1].part));
     var n_t = vec3<f32>(0.0, 0.0, 1.0);
     if bump_mapping && normal_mode != NORMAL_MODE_FLAT {
         n_t = bump_normal(y.slope * k / geo.metric, params.bump);
@@ -340,19 +346,18 @@ fn surface_sampled(q: vec2<f32>, k: vec2<f32>, geo: Geometry) -> Surface {
 const PREFILTER_SAMPLED_UP_TO: f32 = 2.0;
 const PREFILTER_TAPS_FROM_THREADS: f32 = 2.6;
 
-// The footprint's taps shaded (analytic or flat normals): each tap's moments shaded at their
+// The taps of the footprint centred on phases c shaded (analytic or flat normals): each tap's moments shaded at their
 // sigma points (2 x 2 where the footprint has several taps: together they lay more normals
 // than the 4 x 4 of one), the threads' tints averaged over the footprint's spread along x, y.
 // Shading each tap apart keeps the two sides of a crease or a jump in a nearly resolved pixel
 // apart, where one pooled spread would shade a cloud of normals between them.
 fn shade_taps(
-    p: vec2<f32>,
+    c: array<Cycles, 2>,
     dx: vec2<f32>,
     dy: vec2<f32>,
     geo: Geometry,
     light: Light,
 ) -> Shaded {
-    let c = pattern_cycles(p);
     let taps = footprint_taps(c, dx, dy);
     let k = pattern_frequency();
     let t = vec2<f32>(c[0].part, c[1].part);

@@ -90,7 +90,12 @@ fn shade_surface(s: Surface, m: Material, light: Light) -> vec3<f32> {
 }
 
 fn material_at(p: vec2<f32>, s: Surface) -> Material {
-    var m = Material(albedo_at(p, s.warp, vec2<f32>(0.0)), vec3<f32>(0.0), s.height);
+    return material_of(pattern_cycles(p), s);
+}
+
+// The same at phases c.
+fn material_of(c: array<Cycles, 2>, s: Surface) -> Material {
+    var m = Material(albedo_of(c, s.warp, vec2<f32>(0.0)), vec3<f32>(0.0), s.height);
     if yarn_sheen {
         m.yarn = yarn_direction(s.warp);
     }
