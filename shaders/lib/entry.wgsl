@@ -198,6 +198,13 @@ fn fs_main_bits(in: VertexOut, @builtin(front_facing) front: bool) -> @location(
     return float_bits(shade_pixel(in, front));
 }
 
+// Whether the normal is the pattern's at the point alone (analytic, flat, or no bump), which
+// the filters and the samples of a grid evaluate themselves; central differences, the
+// screen's and the paper's take their own points.
+fn pointwise_normal() -> bool {
+    return !bump_mapping || normal_mode == NORMAL_MODE_ANALYTIC || normal_mode == NORMAL_MODE_FLAT;
+}
+
 fn shade_pixel(in: VertexOut, front: bool) -> vec4<f32> {
     // The pixel footprint in pattern space and in the world, taken first, in uniform
     // control flow.
@@ -229,12 +236,25 @@ fn shade_pixel(in: VertexOut, front: bool) -> vec4<f32> {
     var height = 0.0;
     if aa_mode == AA_MODE_SUPERSAMPLE {
         // n x n samples of the pattern on a grid over the footprint, shaded and averaged.
+        // Where the normal is the pattern's at the point alone, a sample is the general
+        // filter's, at phases moved from the centre's; the other normals take the point.
         let g = ss_grid_size();
+        let centre = pattern_cycles(p);
+        let k_repeats = pattern_frequency();
         for (var k = 0u; k < g * g; k++) {
             let o = ss_offset(k, g);
-            let q = p + o.x * dx + o.y * dy;
-            let s = surface_at(q, dx, dy, geo);
-            colour += shade_surface(s, material_at(q, s), light);
+            var s: Surface;
+            var m: Material;
+            if pointwise_normal() {
+                let c = footprint_cycles(centre, o, dx, dy);
+                s = surface_sampled(c, k_repeats, geo);
+                m = material_of(c, s);
+            } else {
+                let q = p + o.x * dx + o.y * dy;
+                s = surface_at(q, dx, dy, geo);
+                m = material_at(q, s);
+            }
+            colour += shade_surface(s, m, light);
             n_avg += tbn * s.n_tangent;
             height += s.height;
         }
@@ -242,16 +262,12 @@ fn shade_pixel(in: VertexOut, front: bool) -> vec4<f32> {
         colour *= w;
         n_avg *= w;
         height *= w;
-    } else if aa_mode == AA_MODE_BANDLIMIT
-        && (!bump_mapping || normal_mode == NORMAL_MODE_ANALYTIC
-        || normal_mode == NORMAL_MODE_FLAT) {
+    } else if aa_mode == AA_MODE_BANDLIMIT && pointwise_normal() {
         let s = shade_bandlimited(p, dx, dy, geo, light);
         colour = s.colour;
         n_avg = s.n_avg;
         height = s.height;
-    } else if aa_mode == AA_MODE_PREFILTER
-        && (!bump_mapping || normal_mode == NORMAL_MODE_ANALYTIC
-        || normal_mode == NORMAL_MODE_FLAT) {
+    } else if aa_mode == AA_MODE_PREFILTER && pointwise_normal() {
         let s = shade_prefiltered(p, dx, dy, geo, light);
         colour = s.colour;
         n_avg = s.n_avg;

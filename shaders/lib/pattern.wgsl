@@ -27,10 +27,17 @@ fn pattern_cycles(p: vec2<f32>) -> array<Cycles, 2> {
     return array<Cycles, 2>(cx, cy);
 }
 
-// The phases c moved by d repeats, d a point of a footprint against its centre: added to the
-// centre's reduced phases, so the point keeps their precision where p + o would round to the
-// f32 spacing of p, and takes one addition a phase where reducing p + o again takes seven.
-fn cycles_moved(c: array<Cycles, 2>, d: vec2<f32>) -> array<Cycles, 2> {
+// The phases at the point o (each coordinate in [-1/2, 1/2]) of the footprint spanned by dx,
+// dy around the point whose phases are c: the offset added in repeats to c, so the point
+// keeps c's precision where p + o.x dx + o.y dy would round to the f32 spacing of p, in one
+// addition a phase where reducing that point again takes seven.
+fn footprint_cycles(
+    c: array<Cycles, 2>,
+    o: vec2<f32>,
+    dx: vec2<f32>,
+    dy: vec2<f32>,
+) -> array<Cycles, 2> {
+    let d = (o.x * dx + o.y * dy) * pattern_frequency();
     return array<Cycles, 2>(add_cycles(c[0], d.x), add_cycles(c[1], d.y));
 }
 

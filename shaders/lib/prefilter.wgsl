@@ -250,7 +250,7 @@ fn height_prefiltered(c: array<Cycles, 2>, dx: vec2<f32>, dy: vec2<f32>) -> f32 
 // A rasteriser that runs both sides of a branch for a group of pixels paid for the taps at
 // every sampled pixel in one draw; the split draw (`filter_path`) shades the footprints
 // sampled whole on their own (on llvmpipe, timed in turn: `specular` 16.4 -> 13.7 ms, `fill`
-// 25.4 -> 22.0). Each point's phases are the centre's moved by its offset (`cycles_moved`),
+// 25.4 -> 22.0). Each point's phases are the centre's moved by its offset (`footprint_cycles`),
 // not reduced again from its position: the same pictures, in 8-23 % less time (timed in turn
 // on llvmpipe: `fill` 19.9 -> 15.4 ms, the sphere 33.0 -> 26.0, `specular` 12.4 -> 9.8,
 // `dense` 3.9 -> 3.6).
@@ -276,12 +276,10 @@ fn shade_prefiltered(
     // A loop bound, not an `if`: a group of pixels none of which samples takes no pass.
     let points = select(0u, grid.x * grid.y, sampled > 0.0);
     let centre = pattern_cycles(p);
-    let dx_repeats = dx * k;
-    let dy_repeats = dy * k;
     var sum = Shaded(vec3<f32>(0.0), vec3<f32>(0.0), 0.0);
     for (var i = 0u; i < points; i++) {
         let o = (vec2<f32>(f32(i % grid.x), f32(i / grid.x)) + 0.5) / vec2<f32>(grid) - 0.5;
-        let c = cycles_moved(centre, o.x * dx_repeats + o.y * dy_repeats);
+        let c = footprint_cycles(centre, o, dx, dy);
         let s = surface_sampled(c, k, geo);
         sum = Shaded(
             sum.colour + shade_surface(s, material_of(c, s), light),
@@ -325,17 +323,6 @@ fn prefilter_sampled_share(edges: vec2<f32>) -> f32 {
         min((taps_from - length_threads) / (taps_from - sampled_up_to), 1.0),
         length_threads < taps_from,
     );
-}
-
-// The surface at phases c, the pattern sampled there, with the analytic or the flat normal
-// (`surface_at` would filter the pattern again).
-fn surface_sampled(c: array<Cycles, 2>, k: vec2<f32>, geo: Geometry) -> Surface {
-    let y = weave_pattern(vec2<f32>(c[0].part, c[1].part));
-    var n_t = vec3<f32>(0.0, 0.0, 1.0);
-    if bump_mapping && normal_mode != NORMAL_MODE_FLAT {
-        n_t = bump_normal(y.slope * k / geo.metric, params.bump);
-    }
-    return Surface(n_t, y.height, y.warp);
 }
 
 // Footprint length (threads along its longer edge) up to which a prefiltered pixel samples

@@ -157,6 +157,20 @@ fn chebyshev_node(j: u32, k: u32) -> f32 {
     return side * select(select(0.0, 1.0, k == 2u), four, k == 4u);
 }
 
+// The surface at phases c, the pattern itself there, with the analytic or the flat normal:
+// a sample of supersampling or of the general filter's grid (`surface_at` would filter the
+// pattern again under a filter, and reduces its point's phases again).
+fn surface_sampled(c: array<Cycles, 2>, k: vec2<f32>, geo: Geometry) -> Surface {
+    let y = weave_pattern(vec2<f32>(c[0].part, c[1].part));
+    var n_t = vec3<f32>(0.0, 0.0, 1.0);
+    if bump_mapping && normal_mode != NORMAL_MODE_FLAT {
+        n_t = bump_normal(y.slope * k / geo.metric, params.bump);
+    }
+    return Surface(n_t, y.height, y.warp);
+}
+
+// The surface at p: the pattern point-sampled or filtered over the footprint (dx, dy), with
+// the normal `normal_mode` takes.
 fn surface_at(p: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>, g: Geometry) -> Surface {
     let pat = pattern_at(p, dx, dy);
     // The slopes per unit of surface length: pattern units are surface length only where

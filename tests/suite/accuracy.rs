@@ -222,11 +222,7 @@ fn bench_commands_print_their_figures_and_refuse_bad_input() {
 /// against 0.017-0.034; at 8x8 8x8's own up to 4 threads, then 0.0047 / 0.0084 / 0.0071 /
 /// 0.0067 at 4.5 / 5 / 5.5 / 6 threads against 8x8's 0.0061 / 0.0277 / 0.0129 / 0.0097. A
 /// blend that dropped or doubled a side, or taps off at the lengths where they take over,
-/// fails here. Where the filter samples the footprint on supersampling's own grid, its points
-/// take their phases from the pixel centre's (`cycles_moved`) where supersampling reduces each
-/// point's position again: the same samples but for the phases' rounding, which moves the
-/// RMSE by up to 2e-4 of itself here (0.006225 against 0.006224 at 3 threads), so the bound
-/// allows 1e-3 of it.
+/// fails here.
 #[test]
 fn the_general_filter_keeps_its_error_through_its_switch() {
     let layout = &common::shared().shader.layout;
@@ -268,10 +264,10 @@ fn the_general_filter_keeps_its_error_through_its_switch() {
         let eight = rmse(render(setting("ss8x8"), &mut r));
         let point = rmse(render(setting("analytic/none"), &mut r));
         let line = format!(
-            "{threads} threads: prefiltered {pre:.6}, 4x4 {four:.6}; prefiltered 8x8 \
-             {pre_eight:.6}, 8x8 {eight:.6}; point {point:.4}"
+            "{threads} threads: prefiltered {pre:.4}, 4x4 {four:.4}; prefiltered 8x8 \
+             {pre_eight:.4}, 8x8 {eight:.4}; point {point:.4}"
         );
-        if pre > four * 1.001 || pre_eight > eight * 1.001 {
+        if pre > four || pre_eight > eight {
             failures.push(line.clone());
         }
         lines.push(line);
