@@ -71,7 +71,8 @@ const PARALLAX_MIN_COS: f32 = 0.05;
 // depths of travel, so the shift stays bounded and finite at the horizon. The ray's run
 // along the surface becomes pattern units through the metric. Where the pixel is filtered
 // the ray meets the filtered height over the footprint (dx, dy), so the shift does not alias
-// where the shading does not.
+// where the shading does not. Each layer's phases are p's moved along the ray
+// (`cycles_moved`), not reduced again from its position.
 fn parallax_shift(
     p: vec2<f32>,
     g: Geometry,
@@ -84,16 +85,18 @@ fn parallax_shift(
     let steps = u32(clamp(round(params.parallax_steps), 1.0, 64.0));
     let layer = 1.0 / f32(steps);
     let delta = -v.xy / g.metric / max(v.z, PARALLAX_MIN_COS) * params.parallax_depth * layer;
+    let start = pattern_cycles(p);
     var q = p;
-    var gap = 1.0 - parallax_height(q, dx, dy);
+    var gap = 1.0 - parallax_height(start, dx, dy);
     var prev_q = p;
     var prev_gap = gap;
     for (var i = 1u; i <= steps; i++) {
         if gap > 0.0 {
             prev_q = q;
             prev_gap = gap;
-            q = p + f32(i) * delta;
-            gap = (1.0 - parallax_height(q, dx, dy)) - f32(i) * layer;
+            let run = f32(i) * delta;
+            q = p + run;
+            gap = (1.0 - parallax_height(cycles_moved(start, run), dx, dy)) - f32(i) * layer;
         }
     }
     if gap <= 0.0 && prev_gap > 0.0 {
@@ -102,16 +105,17 @@ fn parallax_shift(
     return q;
 }
 
-// The height the parallax ray meets at q: filtered over the footprint where the pixel is
-// filtered (band-limited or prefiltered), else the pattern's at the point.
-fn parallax_height(q: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> f32 {
+// The height the parallax ray meets at phases c: filtered over the footprint where the pixel
+// is filtered (band-limited or prefiltered), else the pattern's at the point.
+fn parallax_height(c: array<Cycles, 2>, dx: vec2<f32>, dy: vec2<f32>) -> f32 {
+    let t = vec2<f32>(c[0].part, c[1].part);
     if aa_mode == AA_MODE_BANDLIMIT {
-        return pattern_at(q, dx, dy).height;
+        return pattern_filtered(t, dx, dy, bandlimit_harmonics()).height;
     }
     if aa_mode == AA_MODE_PREFILTER {
-        return height_prefiltered(pattern_cycles(q), dx, dy);
+        return height_prefiltered(c, dx, dy);
     }
-    return weave_height(q);
+    return weave_pattern(t).height;
 }
 
 // Samples per axis of the supersampling option (`ss_grid` indexes 2x2 .. 8x8, 16x16, 32x32).

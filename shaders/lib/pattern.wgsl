@@ -27,18 +27,23 @@ fn pattern_cycles(p: vec2<f32>) -> array<Cycles, 2> {
     return array<Cycles, 2>(cx, cy);
 }
 
+// The phases at p + d, given those at p (c): d (pattern units) added in repeats to c, so the
+// point keeps c's precision where p + d would round to the f32 spacing of p, in one addition
+// a phase where reducing p + d again takes seven.
+fn cycles_moved(c: array<Cycles, 2>, d: vec2<f32>) -> array<Cycles, 2> {
+    let t = d * pattern_frequency();
+    return array<Cycles, 2>(add_cycles(c[0], t.x), add_cycles(c[1], t.y));
+}
+
 // The phases at the point o (each coordinate in [-1/2, 1/2]) of the footprint spanned by dx,
-// dy around the point whose phases are c: the offset added in repeats to c, so the point
-// keeps c's precision where p + o.x dx + o.y dy would round to the f32 spacing of p, in one
-// addition a phase where reducing that point again takes seven.
+// dy around the point whose phases are c.
 fn footprint_cycles(
     c: array<Cycles, 2>,
     o: vec2<f32>,
     dx: vec2<f32>,
     dy: vec2<f32>,
 ) -> array<Cycles, 2> {
-    let d = (o.x * dx + o.y * dy) * pattern_frequency();
-    return array<Cycles, 2>(add_cycles(c[0], d.x), add_cycles(c[1], d.y));
+    return cycles_moved(c, o.x * dx + o.y * dy);
 }
 
 // The phases at p within one repeat, in [0, 1).
@@ -57,10 +62,6 @@ fn yarn_at(p: vec2<f32>) -> Yarn {
 fn weave_sample(p: vec2<f32>) -> vec3<f32> {
     let y = yarn_at(p);
     return vec3<f32>(y.height, y.slope * pattern_frequency());
-}
-
-fn weave_height(p: vec2<f32>) -> f32 {
-    return yarn_at(p).height;
 }
 
 // What the shading needs from the pattern at one sample (or one footprint).
