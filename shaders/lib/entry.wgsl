@@ -250,7 +250,7 @@ fn shade_pixel(in: VertexOut, front: bool) -> vec4<f32> {
             var s: Surface;
             var m: Material;
             if pointwise_normal() {
-                let c = footprint_cycles(centre, o, dx, dy);
+                let c = footprint_point_cycles(centre, o, dx, dy);
                 s = surface_sampled(c, k_repeats, geo);
                 m = material_of(c, s);
             } else {

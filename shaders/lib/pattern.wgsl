@@ -37,7 +37,7 @@ fn cycles_moved(c: array<Cycles, 2>, d: vec2<f32>) -> array<Cycles, 2> {
 
 // The phases at the point o (each coordinate in [-1/2, 1/2]) of the footprint spanned by dx,
 // dy around the point whose phases are c.
-fn footprint_cycles(
+fn footprint_point_cycles(
     c: array<Cycles, 2>,
     o: vec2<f32>,
     dx: vec2<f32>,

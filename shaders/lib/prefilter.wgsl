@@ -250,10 +250,10 @@ fn height_prefiltered(c: array<Cycles, 2>, dx: vec2<f32>, dy: vec2<f32>) -> f32 
 // A rasteriser that runs both sides of a branch for a group of pixels paid for the taps at
 // every sampled pixel in one draw; the split draw (`filter_path`) shades the footprints
 // sampled whole on their own (on llvmpipe, timed in turn: `specular` 16.4 -> 13.7 ms, `fill`
-// 25.4 -> 22.0). Each point's phases are the centre's moved by its offset (`footprint_cycles`),
-// not reduced again from its position: the same pictures, in 8-23 % less time (timed in turn
-// on llvmpipe: `fill` 19.9 -> 15.4 ms, the sphere 33.0 -> 26.0, `specular` 12.4 -> 9.8,
-// `dense` 3.9 -> 3.6).
+// 25.4 -> 22.0). Each point's phases are the centre's moved by its offset
+// (`footprint_point_cycles`), not reduced again from its position: the same pictures, in
+// 8-23 % less time (timed in turn on llvmpipe: `fill` 19.9 -> 15.4 ms, the sphere 33.0 -> 26.0,
+// `specular` 12.4 -> 9.8, `dense` 3.9 -> 3.6).
 fn shade_prefiltered(
     p: vec2<f32>,
     dx: vec2<f32>,
@@ -279,7 +279,7 @@ fn shade_prefiltered(
     var sum = Shaded(vec3<f32>(0.0), vec3<f32>(0.0), 0.0);
     for (var i = 0u; i < points; i++) {
         let o = (vec2<f32>(f32(i % grid.x), f32(i / grid.x)) + 0.5) / vec2<f32>(grid) - 0.5;
-        let c = footprint_cycles(centre, o, dx, dy);
+        let c = footprint_point_cycles(centre, o, dx, dy);
         let s = surface_sampled(c, k, geo);
         sum = Shaded(
             sum.colour + shade_surface(s, material_of(c, s), light),
@@ -333,9 +333,10 @@ fn prefilter_sampled_share(edges: vec2<f32>) -> f32 {
 const PREFILTER_SAMPLED_UP_TO: f32 = 2.0;
 const PREFILTER_TAPS_FROM_THREADS: f32 = 2.6;
 
-// The taps of the footprint centred on phases c shaded (analytic or flat normals): each tap's moments shaded at their
-// sigma points (2 x 2 where the footprint has several taps: together they lay more normals
-// than the 4 x 4 of one), the threads' tints averaged over the footprint's spread along x, y.
+// The taps of the footprint centred on phases c shaded (analytic or flat normals): each tap's
+// moments shaded at their sigma points (2 x 2 where the footprint has several taps: together
+// they lay more normals than the 4 x 4 of one), the threads' tints averaged over the
+// footprint's spread along x, y.
 // Shading each tap apart keeps the two sides of a crease or a jump in a nearly resolved pixel
 // apart, where one pooled spread would shade a cloud of normals between them.
 fn shade_taps(
