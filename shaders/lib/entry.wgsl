@@ -66,9 +66,11 @@ const PARALLAX_MIN_COS: f32 = 0.05;
 
 // Parallax occlusion mapping: where the view ray through p first meets the height field
 // sunk `parallax_depth` below the surface, found in `parallax_steps` layers and refined
-// linearly between the last two. A fixed trip count keeps control flow uniform (the screen
-// normal needs derivatives later); rays beyond 87 degrees from the normal are limited to 20
-// depths of travel, so the shift stays bounded and finite at the horizon. The ray's run
+// linearly between the last two. The march stops at the first layer under the surface: a
+// group of pixels all of whose rays have met it takes no more layers (control flow
+// reconverges after a loop, as WGSL's uniformity analysis has it, so the screen normal's
+// derivatives after it stay uniform). Rays beyond 87 degrees from the normal are limited to
+// 20 depths of travel, so the shift stays bounded and finite at the horizon. The ray's run
 // along the surface becomes pattern units through the metric. Where the pixel is filtered
 // the ray meets the filtered height over the footprint (dx, dy), so the shift does not alias
 // where the shading does not. Each layer's phases are p's moved along the ray
@@ -91,13 +93,14 @@ fn parallax_shift(
     var prev_q = p;
     var prev_gap = gap;
     for (var i = 1u; i <= steps; i++) {
-        if gap > 0.0 {
-            prev_q = q;
-            prev_gap = gap;
-            let run = f32(i) * delta;
-            q = p + run;
-            gap = (1.0 - parallax_height(cycles_moved(start, run), dx, dy)) - f32(i) * layer;
+        if gap <= 0.0 {
+            break;
         }
+        prev_q = q;
+        prev_gap = gap;
+        let run = f32(i) * delta;
+        q = p + run;
+        gap = (1.0 - parallax_height(cycles_moved(start, run), dx, dy)) - f32(i) * layer;
     }
     if gap <= 0.0 && prev_gap > 0.0 {
         return mix(prev_q, q, prev_gap / (prev_gap - gap));
