@@ -163,6 +163,21 @@ pub fn reference_cycles(x: f64, offset: f64, k: DoubleDouble) -> (f64, f64) {
     )
 }
 
+/// The phase at x + d from the phase c at x, as the shader's `cycles_moved`: d k added in
+/// f32, k the frequency's pieces summed in f32 (`pattern_frequency`).
+pub fn cycles_moved(c: (i32, f32), d: f32, k: [f32; 4]) -> (i32, f32) {
+    let k32 = ((k[0] + k[1]) + k[2]) + k[3];
+    add_cycles(c, d * k32)
+}
+
+/// The bound on the error of [`cycles_moved`]'s phase at x + d, in cycles, where the phase at
+/// x is within [`phase_bound`]: the f32 frequency (its two roundings, 2 2^-24 of |d k|), the
+/// product (2^-24 of it), and `add_cycles` (the `fract` of a product in (-1/2, 0) by 2^-25,
+/// the sum by 2^-24).
+pub fn moved_phase_bound(xk: f64, dk: f64) -> f64 {
+    phase_bound(xk) + (3.0 * dk.abs() + 1.5 + 2f64.powi(-10)) * 2f64.powi(-24)
+}
+
 /// The bound on the reduced phase's error in cycles at |x k| cycles of the local coordinate
 /// (the offset's own size does not enter): c 2^-24 + (1 + 2^-9) 2^-48 |x k|, c 2^-24 for the
 /// f32 roundings of a part of a cycle:
@@ -476,6 +491,55 @@ mod tests {
             }
         }
         best
+    }
+
+    /// A sample of a footprint or a layer of the march at x + d takes the phase at x moved by d
+    /// k (`cycles_moved`): within [`moved_phase_bound`] at every frequency corner, |x k| from 4
+    /// to 2^26 cycles and d from a hundredth of a repeat to 400 repeats, either sign, each
+    /// stepped by ulps. Reduced again from the f32 sum x + d instead, the phase carries that
+    /// sum's rounding: at |x k| = 2^20 cycles and more, over a hundred times the bound.
+    #[test]
+    fn a_moved_phase_keeps_the_centres_precision() {
+        let mut worst: f64 = 0.0;
+        let mut again_worst: f64 = 0.0;
+        for (so, sa) in [
+            (1e-3f32, 1e-3f32),
+            (1e-3, 1e3),
+            (1e5, 1e-3),
+            (1e5, 1e3),
+            (40.0, 1.0),
+        ] {
+            let u = Uniforms::new(so, sa, 0.0);
+            let k = u.k.to_f64();
+            for xk in [4.0, 300.0, 4096.0, 1048576.0, 16777216.0, 67108864.0] {
+                for sign in [1.0, -1.0] {
+                    for step in 0..8u32 {
+                        let x = inwards((sign * xk / k) as f32, 5 * step);
+                        let centre = pattern_cycles(x, u.pieces, (0, 0.0));
+                        for dk in [0.01, 0.37, 1.0, 2.6, 5.2, 400.0] {
+                            for d_sign in [1.0, -1.0] {
+                                let d = inwards((d_sign * dk / k) as f32, step);
+                                let moved = cycles_moved(centre, d, u.pieces).1;
+                                let e = exact_error(x, d as f64, u.k, moved);
+                                let bound = moved_phase_bound(x as f64 * k, d as f64 * k);
+                                assert!(
+                                    e.abs() <= bound,
+                                    "x={x:e} d={d:e} k={k:e}: {e:e} > {bound:e}"
+                                );
+                                worst = worst.max(e.abs() / bound);
+                                if xk >= 1048576.0 {
+                                    let again = pattern_cycles(x + d, u.pieces, (0, 0.0)).1;
+                                    let e = exact_error(x, d as f64, u.k, again);
+                                    again_worst = again_worst.max(e.abs() / bound);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        eprintln!("moved: {worst:.3} of the bound at worst; reduced again: {again_worst:.1}x it");
+        assert!(again_worst > 100.0, "{again_worst}");
     }
 
     #[test]
