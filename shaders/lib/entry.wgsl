@@ -1,5 +1,5 @@
-// The entry points: the vertex stages, the fragment stages of a frame (and of a band-limited
-// frame drawn split, see `bandlimit_path`), parallax, supersampling, the debug views and the
+// The entry points: the vertex stages, the fragment stages of a frame (and of a filtered
+// frame drawn split, see `filter_path`), parallax, supersampling, the debug views and the
 // probes.
 
 struct VertexIn {

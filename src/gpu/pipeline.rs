@@ -126,7 +126,7 @@ const SPLIT_ONE_SURFACE: [DrawPass; 3] = [
 ];
 
 impl DrawPass {
-    /// The shader's `bandlimit_path` for this draw.
+    /// The shader's `filter_path` for this draw.
     fn path(self) -> f64 {
         match self {
             DrawPass::Long { .. } => 1.0,
