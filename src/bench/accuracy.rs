@@ -424,6 +424,45 @@ impl Report {
         out
     }
 
+    /// How many times point sampling's time (a single shaded sample a pixel) 4x4
+    /// supersampling (`four`) takes on a scene: what the speed goals leave a filter on this
+    /// adapter. The goals were set where 4x4 costs about 9x point sampling; a CPU rasteriser's
+    /// fixed cost per pixel is large, so there 4x4 costs less against it and the budgets
+    /// shrink toward one sample.
+    fn four_over_point(&self, scene: &str, four: &Row) -> Option<f64> {
+        self.row(scene, "analytic/none")
+            .map(|point| point.speedup_over(four))
+    }
+
+    /// Band-limiting's budget, a fifth of 4x4's time, against point sampling's.
+    fn bandlimit_budget(&self, scene: &str, four: &Row) -> String {
+        let Some(ratio) = self.four_over_point(scene, four) else {
+            return String::new();
+        };
+        let budget = ratio / 5.0;
+        let verdict = if budget < 1.0 {
+            ": under point sampling's own time, which no filter that shades a sample beats"
+        } else {
+            ""
+        };
+        format!(
+            " Here 4x4 takes {ratio:.1}x point sampling's time, so a fifth of it is {budget:.2}x point \
+             sampling's ({:.2} ms){verdict}.",
+            four.timing.best_ms() / 5.0
+        )
+    }
+
+    /// The general filter's budget, 1.5x point sampling's time, against 4x4's.
+    fn prefilter_budget(&self, scene: &str, four: &Row) -> String {
+        self.four_over_point(scene, four).map_or(String::new(), |ratio| {
+            format!(
+                " Here 4x4 takes {ratio:.1}x point sampling's time, so the goal asks for 4x4's error in \
+                 {:.1}x less than 4x4's time.",
+                ratio / 1.5
+            )
+        })
+    }
+
     /// How the timings were taken.
     pub fn timing_source(&self) -> &'static str {
         self.rows.first().map_or("none", |r| r.timing.source())
@@ -472,10 +511,11 @@ impl Report {
                 Some(_) => String::new(),
                 None => " No band-limited setting reaches 4x4's error.".to_string(),
             };
+            let budget = self.bandlimit_budget(scene, s);
             md += &format!(
                 "- Band-limiting vs 4x4 supersampling ({scene}): 1 - SSIM {:.4} vs {:.4}, RMSE {:.4} vs {:.4} \
                  ({}), at {:.1}x less time (the median of the rounds' ratios; {:.2} vs {:.2} ms): goal (same error, \
-                 >= 5x less time) {}{eight}.{best}\n",
+                 >= 5x less time) {}{eight}.{best}{budget}\n",
                 b.error.dssim,
                 s.error.dssim,
                 b.error.rmse,
@@ -519,10 +559,11 @@ impl Report {
                 at_eight.push(scene);
             }
             let cost = n.speedup_over(p);
+            let budget = self.prefilter_budget(scene, s);
             md += &format!(
                 "- The general filter vs 4x4 supersampling ({scene}): 1 - SSIM {:.4} vs {:.4}, RMSE {:.4} vs {:.4} \
                  ({}{eight_text}), at {cost:.1}x the time of point sampling ({:.2} vs {:.2} ms): goal (4x4's error at \
-                 <= 1.5x point sampling's time) {}.\n",
+                 <= 1.5x point sampling's time) {}.{budget}\n",
                 p.error.dssim,
                 s.error.dssim,
                 p.error.rmse,
@@ -692,5 +733,83 @@ mod tests {
         assert_eq!(fast.speedup_over(&base), 4.0);
         // Rounds that do not pair (the reference is timed once) fall back to the medians.
         assert_eq!(row(&[2.1]).speedup_over(&base), 2.0);
+    }
+
+    fn setting_row(scene: &'static str, setting: &str, ms: f64, dssim: f64) -> Row {
+        Row {
+            scene,
+            setting: setting.into(),
+            error: ErrorFigures { dssim, rmse: dssim },
+            ..row(&[ms])
+        }
+    }
+
+    fn report(scenes: &[&'static str], rows: Vec<Row>) -> Report {
+        Report {
+            adapter: "test".into(),
+            options: Options {
+                scenes: Vec::new(),
+                width: 1,
+                height: 1,
+                warmup: 0,
+                frames: 1,
+                rounds: 1,
+                quick: true,
+            },
+            scenes: scenes
+                .iter()
+                .map(|&name| BenchScene {
+                    name,
+                    description: "",
+                    scene: Scene::default(),
+                    reference: Setting::new("reference", &[]),
+                    extra: Vec::new(),
+                })
+                .collect(),
+            rows,
+            normal_cost: None,
+            prefilter_bake_ms: None,
+        }
+    }
+
+    #[test]
+    fn the_goals_say_what_their_budget_leaves_on_the_adapter() {
+        // On `cpu` 4x4 takes 4.5x point sampling: a fifth of it is under a single sample's
+        // time. On `gpu` it takes 12x, and a fifth of it is 2.4 samples.
+        let mut rows = Vec::new();
+        for (scene, point, four) in [("cpu", 1.0, 4.5), ("gpu", 1.0, 12.0)] {
+            rows.push(setting_row(scene, "analytic/none", point, 0.1));
+            rows.push(setting_row(scene, "ss4x4", four, 0.01));
+            rows.push(setting_row(scene, "analytic/bandlimit", four / 2.0, 0.005));
+            rows.push(setting_row(scene, "analytic/prefilter", four, 0.005));
+        }
+        let goals = report(&["cpu", "gpu"], rows).goals();
+        let line = |start: &str| {
+            goals
+                .lines()
+                .find(|l| l.starts_with(start))
+                .unwrap_or_else(|| panic!("no line {start} in {goals}"))
+                .to_string()
+        };
+        let cpu = line("- Band-limiting vs 4x4 supersampling (cpu)");
+        assert!(
+            cpu.contains("4x4 takes 4.5x point sampling's time, so a fifth of it is 0.90x"),
+            "{cpu}"
+        );
+        assert!(
+            cpu.contains("(0.90 ms): under point sampling's own time"),
+            "{cpu}"
+        );
+        let gpu = line("- Band-limiting vs 4x4 supersampling (gpu)");
+        assert!(
+            gpu.contains("a fifth of it is 2.40x point sampling's (2.40 ms)."),
+            "{gpu}"
+        );
+        assert!(!gpu.contains("under point sampling's own time"), "{gpu}");
+        let general = line("- The general filter vs 4x4 supersampling (gpu)");
+        assert!(
+            general.contains("4x4's error in 8.0x less than 4x4's time"),
+            "{general}"
+        );
     }
 }
