@@ -51,10 +51,12 @@ enum Command {
         /// The PNG, or with --turntable the folder for the frames.
         #[arg(long)]
         out: PathBuf,
-        #[arg(long, default_value_t = 800)]
-        width: u32,
-        #[arg(long, default_value_t = 600)]
-        height: u32,
+        /// [default: 800, or the picture's own with --from a PNG]
+        #[arg(long)]
+        width: Option<u32>,
+        /// [default: 600, or the picture's own with --from a PNG]
+        #[arg(long)]
+        height: Option<u32>,
         #[command(flatten)]
         turntable: TurntableArgs,
         #[command(flatten)]

@@ -20,20 +20,29 @@ pub fn read_points(
     file: &str,
     cycles_per_unit: [f64; 2],
 ) -> Result<Vec<[f32; 2]>, PointsError> {
-    read_rows::<2>(input, file, ["x", "y"], cycles_per_unit)
+    read_rows::<2>(input, file, ["x", "y"], cycles_per_unit, |_| Ok(()))
 }
 
 /// The footprint columns: the point, then the edges dx and dy (pattern units).
 pub const FOOTPRINT_COLUMNS: [&str; 6] = ["x", "y", "dx_x", "dx_y", "dy_x", "dy_y"];
 
-/// Reads `x,y,dx_x,dx_y,dy_x,dy_y` rows, checked as [`read_points`] checks its points (the
-/// edges need only be finite).
+/// Reads `x,y,dx_x,dx_y,dy_x,dy_y` rows, checked as [`read_points`] checks its points; so is
+/// each footprint's farthest reach from 0 along each axis (|x| + (|dx_x| + |dy_x|) / 2), since
+/// the filters take the pattern across the whole footprint.
 pub fn read_footprints(
     input: impl Read,
     file: &str,
     cycles_per_unit: [f64; 2],
 ) -> Result<Vec<[f32; 6]>, PointsError> {
-    read_rows::<6>(input, file, FOOTPRINT_COLUMNS, cycles_per_unit)
+    read_rows::<6>(input, file, FOOTPRINT_COLUMNS, cycles_per_unit, |row| {
+        for (axis, k) in cycles_per_unit.into_iter().enumerate() {
+            let reach = f64::from(row[axis]).abs()
+                + 0.5 * (f64::from(row[2 + axis]).abs() + f64::from(row[4 + axis]).abs());
+            let name = format!("the footprint's reach in {}", FOOTPRINT_COLUMNS[axis]);
+            crate::phase::check_phase_reach(&name, reach as f32, k).map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    })
 }
 
 fn read_rows<const N: usize>(
@@ -41,6 +50,7 @@ fn read_rows<const N: usize>(
     file: &str,
     columns: [&str; N],
     cycles_per_unit: [f64; 2],
+    check_row: impl Fn(&[f32; N]) -> Result<(), String>,
 ) -> Result<Vec<[f32; N]>, PointsError> {
     let err = |line: u64, message: String| PointsError {
         file: file.to_string(),
@@ -98,6 +108,7 @@ fn read_rows<const N: usize>(
             }
             row[i] = v32;
         }
+        check_row(&row).map_err(|message| err(line, message))?;
         rows.push(row);
     }
     Ok(rows)
@@ -128,6 +139,30 @@ mod tests {
         let text = "x,y,dx_x,dx_y,dy_x,dy_y\n1,2,0.1,0,0,0.2\n1,2,nan,0,0,1\n";
         let e = read_footprints(text.as_bytes(), "f.csv", K).unwrap_err();
         assert_eq!(e.to_string(), "f.csv:3: dx_x `nan` is not a finite f32");
+    }
+
+    #[test]
+    fn footprints_reaching_beyond_the_phase_precision_are_refused_by_line() {
+        // The point is near 0, but the footprint reaches 2^27 cycles and more along y.
+        let limit = crate::phase::MAX_PHASE_CYCLES as f32;
+        let text = format!(
+            "x,y,dx_x,dx_y,dy_x,dy_y\n0,0,1,0,0,1\n0,1,0,0,0,{}\n",
+            3.0 * limit
+        );
+        let e = read_footprints(text.as_bytes(), "f.csv", K).unwrap_err();
+        assert_eq!(e.line, 3, "{e}");
+        assert!(
+            e.message.starts_with("the footprint's reach in y = "),
+            "{e}"
+        );
+        // Within it: half of each edge reaches as far as the point itself may lie.
+        let text = format!(
+            "x,y,dx_x,dx_y,dy_x,dy_y\n0,0,{limit},0,{limit},{}\n",
+            2.0 * limit
+        );
+        assert!(read_footprints(text.as_bytes(), "f.csv", K).is_ok());
+        let text = "x,y,dx_x,dx_y,dy_x,dy_y\n0,0,3e38,0,0,3e38\n";
+        assert!(read_footprints(text.as_bytes(), "f.csv", K).is_err());
     }
 
     #[test]

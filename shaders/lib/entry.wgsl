@@ -408,20 +408,25 @@ fn probe_quadrature(@builtin(global_invocation_id) id: vec3<u32>) {
     let f = probe_footprint(id.x);
     let k = pattern_frequency();
     let n = PROBE_QUADRATURE_POINTS;
+    // The gradients' moments are taken about the centre's gradient: the covariance is then a
+    // difference of moments of the spread alone, not of the gradient's own size, so it does
+    // not cancel to a negative variance where the spread is small (a footprint of no area:
+    // exactly 0).
+    let shift = yarn_at(f[0]).slope * k;
     var first = vec4<f32>(0.0);
     var second = vec3<f32>(0.0);
     for (var i = 0u; i < n; i++) {
         let lattice = vec2<f32>(f32(i), f32((i * PROBE_QUADRATURE_STEP) % n)) + 0.5;
         let st = lattice / f32(n) - 0.5;
         let y = yarn_at(f[0] + st.x * f[1] + st.y * f[2]);
-        let g = y.slope * k;
-        first += vec4<f32>(y.height, g, y.warp);
-        second += vec3<f32>(g.x * g.x, g.x * g.y, g.y * g.y);
+        let d = y.slope * k - shift;
+        first += vec4<f32>(y.height, d, y.warp);
+        second += vec3<f32>(d.x * d.x, d.x * d.y, d.y * d.y);
     }
     let w = 1.0 / f32(n);
     let mean = first * w;
     let cov = second * w - vec3<f32>(mean.y * mean.y, mean.y * mean.z, mean.z * mean.z);
-    probe_values[3u * id.x] = mean;
+    probe_values[3u * id.x] = vec4<f32>(mean.x, mean.yz + shift, mean.w);
     probe_values[3u * id.x + 1u] = vec4<f32>(cov, 0.0);
 }
 

@@ -26,6 +26,8 @@ pub struct Editor {
 #[derive(Debug, PartialEq, Eq)]
 pub enum Action {
     Save,
+    /// Save the editor's text over a version of the file it has not shown.
+    SaveOver,
     TakeDisk,
 }
 
@@ -133,6 +135,13 @@ impl Editor {
                 ui.colored_label(ui.visuals().warn_fg_color, "The file changed on disk.");
                 if ui.button("Load it (drop my edits)").clicked() {
                     action = Some(Action::TakeDisk);
+                }
+                let over = ui.add_enabled(!self.saving, egui::Button::new("Save mine over it"));
+                if over
+                    .on_hover_text("the file's version is kept as FILE.bak")
+                    .clicked()
+                {
+                    action = Some(Action::SaveOver);
                 }
             });
         }

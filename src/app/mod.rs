@@ -263,7 +263,22 @@ impl PunosApp {
         self.ctx.request_repaint();
     }
 
+    /// Saves the editor's text, unless the file changed on disk since the editor's edits
+    /// began: that version, which the editor has not shown, is not overwritten unasked
+    /// ([`PunosApp::save_editor_over`] does).
     pub fn save_editor(&mut self) {
+        if self.editor.conflict.is_some() {
+            self.note(
+                "not saved: the file changed on disk while you edited it; Load it (drop my \
+                 edits) or Save mine over it (its version kept as FILE.bak)",
+            );
+            return;
+        }
+        self.save_editor_over();
+    }
+
+    /// Saves the editor's text over whatever the file holds now.
+    pub fn save_editor_over(&mut self) {
         let text = self.editor.text.clone();
         self.editor.saving = true;
         self.source.save(&text);
@@ -643,6 +658,7 @@ impl eframe::App for PunosApp {
                 .inner;
             match action {
                 Some(editor::Action::Save) => self.save_editor(),
+                Some(editor::Action::SaveOver) => self.save_editor_over(),
                 Some(editor::Action::TakeDisk) => {
                     if let Some(text) = self.editor.take_disk() {
                         self.apply_text(&text, Origin::File);

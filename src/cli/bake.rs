@@ -1,7 +1,7 @@
 //! `punos bake`: the loaded weave's material maps (and its glTF material) into a folder.
 
 use super::progress::Progress;
-use super::{gpu_with, load_shader, scene_from_file, ParamArgs, ShaderArg};
+use super::{gpu_with, load_shader, record_pattern, scene_from_file, ParamArgs, ShaderArg};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use punos::bake::maps::NormalConvention;
@@ -67,6 +67,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         Some(path) => scene_from_file(path, &shader)?,
         None => Scene::default(),
     };
+    record_pattern(&args.shader, &shader, &mut scene);
     args.params.apply(&shader, &mut scene)?;
     let (_gpu, mut renderer) = gpu_with(&shader)?;
     let started = Instant::now();

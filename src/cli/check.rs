@@ -138,7 +138,7 @@ fn check_goldens(
     let mut failed = 0;
     let mut progress = Progress::new("goldens", paths.len() as u64);
     for (i, path) in paths.iter().enumerate() {
-        let golden = match Golden::read(path, &shader.layout) {
+        let mut golden = match Golden::read(path, &shader.layout) {
             Ok(golden) => golden,
             // The shader no longer takes the golden's scene: the change broke it.
             Err(CheckError::Scene {
@@ -157,6 +157,9 @@ fn check_goldens(
             Err(e) => return Err(e.into()),
         };
         if args.bless {
+            // A blessed golden names the shipped weave it was drawn with, so `render --from`
+            // draws it with that weave again.
+            super::record_pattern(&args.shader, shader, &mut golden.meta.scene);
             check::bless(renderer, shader, &golden)?;
             progress.println(&format!("{}: blessed", path.display()));
         } else {

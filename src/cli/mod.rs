@@ -115,6 +115,27 @@ fn load_shader(arg: &ShaderArg) -> Result<CompiledShader> {
     shader::compile_beside(&label, &source).map_err(|diagnostics| not_compiled(&diagnostics))
 }
 
+/// Records in `scene` which shipped weave draws it where `--shader` named the file, so that
+/// `render --from` and the window draw the picture with that weave again: the shipped weave
+/// whose file this is or whose text it has, else none (the weave file loaded). Without
+/// `--shader` the scene keeps the weave it came with.
+fn record_pattern(arg: &ShaderArg, shader: &CompiledShader, scene: &mut Scene) {
+    let Some(path) = &arg.shader else {
+        return;
+    };
+    let same_file = |shipped: &str| {
+        let (Ok(a), Ok(b)) = (path.canonicalize(), Path::new(shipped).canonicalize()) else {
+            return false;
+        };
+        a == b
+    };
+    scene.pattern = punos::PATTERNS
+        .iter()
+        .find(|p| p.source == shader.user_source || same_file(p.path))
+        .filter(|p| p.path != punos::DEFAULT_SHADER_PATH)
+        .map(|p| p.name.to_string());
+}
+
 fn gpu_with(shader: &CompiledShader) -> Result<(Gpu, punos::gpu::Renderer)> {
     let gpu = Gpu::headless()?;
     println!("adapter: {}", gpu.describe());
@@ -125,6 +146,16 @@ fn gpu_with(shader: &CompiledShader) -> Result<(Gpu, punos::gpu::Renderer)> {
 
 /// The scene in a punos PNG or a TOML preset, checked against `shader`.
 fn scene_from_file(path: &Path, shader: &CompiledShader) -> Result<Scene> {
+    Ok(scene_file_read(path, shader)?.scene)
+}
+
+/// A scene file as read: its scene, and a picture's own size (a preset has none).
+struct SceneFile {
+    scene: Scene,
+    size: Option<[u32; 2]>,
+}
+
+fn scene_file_read(path: &Path, shader: &CompiledShader) -> Result<SceneFile> {
     let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
     let shown = path.display();
     if bytes.starts_with(b"\x89PNG") {
@@ -132,15 +163,22 @@ fn scene_from_file(path: &Path, shader: &CompiledShader) -> Result<Scene> {
             .with_context(|| format!("{shown}"))?;
         if meta.shader_hash != shader.hash {
             eprintln!(
-                "note: {shown} was drawn by another shader version ({}); using the current one",
+                "note: {shown} was drawn by another shader version ({}); drawing it with the one \
+                 loaded now (--shader FILE names another)",
                 punos::shader::short_hash(&meta.shader_hash)
             );
         }
-        Ok(meta.scene)
+        Ok(SceneFile {
+            scene: meta.scene,
+            size: Some([meta.width, meta.height]),
+        })
     } else {
         let text = String::from_utf8(bytes).with_context(|| format!("{shown}: not UTF-8"))?;
-        Ok(punos::scene_file::from_toml(&text, &shader.layout)
-            .with_context(|| format!("{shown}"))?)
+        Ok(SceneFile {
+            scene: punos::scene_file::from_toml(&text, &shader.layout)
+                .with_context(|| format!("{shown}"))?,
+            size: None,
+        })
     }
 }
 

@@ -81,6 +81,18 @@ pub fn run(
             (header, records)
         }
     };
+    // Refused rows aside, every value is finite; one that is not is a fault of punos, said
+    // here rather than written as NaN.
+    if let Some(row) = records
+        .iter()
+        .position(|r| r.iter().any(|v| !v.is_finite()))
+    {
+        anyhow::bail!(
+            "{name}: row {} of the input: the probe gave a non-finite value ({:?}); nothing written",
+            row + 1,
+            records[row]
+        );
+    }
     let mut writer =
         csv::Writer::from_path(out).with_context(|| format!("writing {}", out.display()))?;
     writer.write_record(&header)?;

@@ -1,7 +1,9 @@
 //! `punos render`: a scene into a PNG, or a turntable into a folder.
 
 use super::progress::Progress;
-use super::{gpu_with, load_shader, not_compiled, scene_from_file, ParamArgs, ShaderArg};
+use super::{
+    gpu_with, load_shader, not_compiled, record_pattern, scene_file_read, ParamArgs, ShaderArg,
+};
 use anyhow::{Context, Result};
 use clap::Args;
 use punos::mesh::{MeshKind, MeshSource};
@@ -36,11 +38,14 @@ pub(super) fn shader_for_scene(path: &Path) -> Result<CompiledShader> {
     shader::compile_beside(pattern.path, &source).map_err(|diagnostics| not_compiled(&diagnostics))
 }
 
+/// The picture's size where neither the command line nor a picture given says it.
+const DEFAULT_SIZE: [u32; 2] = [800, 600];
+
 pub fn run(
     from: Option<&Path>,
     mesh: Option<MeshSource>,
     out: &Path,
-    [width, height]: [u32; 2],
+    [width, height]: [Option<u32>; 2],
     turntable: &TurntableArgs,
     shader_arg: &ShaderArg,
     params: &ParamArgs,
@@ -49,14 +54,24 @@ pub fn run(
         (Some(path), None) => shader_for_scene(path)?,
         _ => load_shader(shader_arg)?,
     };
-    let mut scene = match from {
-        Some(path) => scene_from_file(path, &shader)?,
-        None => Scene::new(
-            mesh.as_ref()
-                .and_then(MeshSource::builtin)
-                .unwrap_or(MeshKind::Plane),
+    let (mut scene, own_size) = match from {
+        Some(path) => {
+            let file = scene_file_read(path, &shader)?;
+            (file.scene, file.size)
+        }
+        None => (
+            Scene::new(
+                mesh.as_ref()
+                    .and_then(MeshSource::builtin)
+                    .unwrap_or(MeshKind::Plane),
+            ),
+            None,
         ),
     };
+    // A picture is drawn again at its own size unless told otherwise.
+    let [own_width, own_height] = own_size.unwrap_or(DEFAULT_SIZE);
+    let (width, height) = (width.unwrap_or(own_width), height.unwrap_or(own_height));
+    record_pattern(shader_arg, &shader, &mut scene);
     // A mesh named on the command line is read from the working folder, as it is now; one
     // a scene file names, from the scene file's folder, as it was when saved.
     let base = match (&mesh, from) {

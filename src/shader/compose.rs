@@ -168,12 +168,10 @@ impl Composed {
         }
     }
 
-    /// The program's byte offset of the first `needle` in the user's file, else anywhere.
+    /// The program's byte offset of the first `needle` in the user's file, else anywhere,
+    /// outside line comments (the weave file's header names what it declares).
     pub fn find(&self, needle: &str) -> Option<usize> {
-        self.user()
-            .text
-            .find(needle)
-            .or_else(|| self.text.find(needle))
+        find_in_code(&self.user().text, needle).or_else(|| find_in_code(&self.text, needle))
     }
 
     /// A diagnostic at byte `offset` of the program, with no snippet.
@@ -232,6 +230,15 @@ fn floor_char_boundary(s: &str, mut i: usize) -> usize {
     i
 }
 
+/// The byte offset of the first `needle` in `text` that no `//` before it on its line
+/// comments out.
+fn find_in_code(text: &str, needle: &str) -> Option<usize> {
+    text.match_indices(needle).map(|(at, _)| at).find(|&at| {
+        let line_start = text[..at].rfind('\n').map_or(0, |n| n + 1);
+        !text[line_start..at].contains("//")
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -277,6 +284,25 @@ mod tests {
         assert_eq!(c.place(c.text.find("bc").unwrap() + 1).column, 2);
         let yz = at("yz");
         assert_eq!((yz.file, yz.line, yz.column), ("lib/x.wgsl", 3, 1));
+    }
+
+    #[test]
+    fn a_location_is_found_in_code_not_in_a_comment() {
+        let c = Composed::new(
+            file(
+                "user.wgsl",
+                "// fn weave_pattern: the weave\nstruct S {}\nfn weave_pattern() {}\n",
+            ),
+            vec![file("lib/x.wgsl", "// fn g\nfn g() {}\n")],
+        );
+        let at = |needle: &str| c.place(c.find(needle).unwrap());
+        assert_eq!(
+            (at("fn weave_pattern").line, at("fn weave_pattern").column),
+            (3, 1)
+        );
+        let g = at("fn g");
+        assert_eq!((g.file, g.line), ("lib/x.wgsl", 2));
+        assert!(c.find("fn h").is_none());
     }
 
     #[test]

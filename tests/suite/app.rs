@@ -239,6 +239,23 @@ fn editor_edits_apply_live_and_save_once() {
     source.push(SourceEvent::Changed(punos::DEFAULT_SHADER.to_string()));
     h.run();
     assert_eq!(h.state().editor_text(), "// mine\n");
+    // Nor do the edits overwrite that version of the file unasked: a save is refused...
+    h.state_mut().save_editor();
+    h.run();
+    assert_eq!(source.saved().len(), 1);
+    assert!(
+        h.state()
+            .messages()
+            .last()
+            .unwrap()
+            .starts_with("not saved: the file changed on disk"),
+        "{:?}",
+        h.state().messages()
+    );
+    // ...until the user saves them over it.
+    h.state_mut().save_editor_over();
+    h.run();
+    assert_eq!(source.saved().last().map(String::as_str), Some("// mine\n"));
 }
 
 #[test]

@@ -445,6 +445,46 @@ fn the_gpu_quadrature_is_the_footprint_average() {
     }
 }
 
+/// Over a footprint of no area the quadrature is the pattern at its point: the point's
+/// gradient and no spread, and its height within the quadrature's own 1e-3. Its moments are taken about the centre's gradient, so
+/// the covariance is not the difference of two squares of the gradient (at a gradient of
+/// about 40 a unit that difference had left variances of -0.03).
+#[test]
+fn the_gpu_quadrature_of_a_point_is_the_point() {
+    let scene = Scene::new(MeshKind::Plane);
+    let mut r = common::renderer();
+    let points = [
+        [0.1f32, 0.1],
+        [0.0, 0.0],
+        [0.37, -2.9],
+        [1234.5, -77.25],
+        [-0.021964615, 3.3],
+    ];
+    let footprints: Vec<PatternFootprint> = points
+        .iter()
+        .map(|&point| PatternFootprint {
+            point,
+            dx: [0.0; 2],
+            dy: [0.0; 2],
+        })
+        .collect();
+    let got = r
+        .probe_filtered(&scene, FootprintFilter::Quadrature, &footprints)
+        .unwrap();
+    let at = r.probe(&scene, &points).unwrap();
+    for ((p, q), s) in points.iter().zip(&got).zip(&at) {
+        // The height is the sum of n equal terms over n, rounded at each term.
+        assert!(
+            (q.height - s.height).abs() <= 1e-3,
+            "{p:?}: {} vs {}",
+            q.height,
+            s.height
+        );
+        assert_eq!(q.gradient, [s.dhdx, s.dhdy], "{p:?}");
+        assert_eq!(q.covariance, [0.0; 3], "{p:?}: {q:?}");
+    }
+}
+
 /// The GPU filters themselves, not their f64 twins: `probe_bandlimited` (the plain weave's
 /// analytic filter) and `probe_prefiltered` (the general filter, for every shipped weave)
 /// over `FILTER_FOOTPRINTS`, against the GPU quadrature of the weave file's own pattern.
