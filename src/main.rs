@@ -48,7 +48,7 @@ enum Command {
         /// --from].
         #[arg(long, value_parser = MeshSource::parse)]
         mesh: Option<MeshSource>,
-        /// The PNG, or with --turntable the folder for the frames.
+        /// The picture (a name ending in .png), or with --turntable the folder for the frames.
         #[arg(long)]
         out: PathBuf,
         /// [default: 800, or the picture's own with --from a PNG]

@@ -331,6 +331,50 @@ impl Scene {
         }
         Ok(())
     }
+
+    /// This scene with only the parameters and effects `layout` has: what a preset of it
+    /// holds, since a preset refuses the others ([`Scene::check_names`]).
+    pub fn known_to(&self, layout: &ParamLayout) -> Scene {
+        let mut out = self.clone();
+        out.params.retain(|name, _| layout.field(name).is_some());
+        out.effects.retain(|name, _| layout.effect(name).is_some());
+        out
+    }
+
+    /// Refuses parameters and effects `layout` does not have, as `--param` does. For scenes
+    /// written by hand (presets), where an unknown name is a typo; a screenshot's scene may
+    /// keep values an earlier shader had, and [`Scene::check`] lets them be.
+    pub fn check_names(&self, layout: &ParamLayout) -> Result<(), ParamError> {
+        let unknown = |name: &str, reason: String| {
+            Err(ParamError {
+                name: name.to_string(),
+                reason,
+            })
+        };
+        for name in self.params.keys() {
+            if layout.field(name).is_none() {
+                return unknown(
+                    name,
+                    match layout.effect(name) {
+                        Some(_) => "it is an effect: it goes under [effects]".into(),
+                        None => "the shader has no such parameter".into(),
+                    },
+                );
+            }
+        }
+        for name in self.effects.keys() {
+            if layout.effect(name).is_none() {
+                return unknown(
+                    name,
+                    match layout.field(name) {
+                        Some(_) => "it is a parameter: it goes under [params]".into(),
+                        None => "the shader has no such effect".into(),
+                    },
+                );
+            }
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]

@@ -2,7 +2,7 @@
 //! Both go through `Scene`'s serde and `Scene::check`, so a file cannot bring in a value the
 //! UI would refuse.
 
-use crate::scene::Scene;
+use crate::scene::{Light, OrbitCamera, Scene};
 use crate::shader::{ParamLayout, ParamValue};
 use serde::{Deserialize, Serialize};
 
@@ -16,6 +16,14 @@ pub enum SceneFileError {
     // Transparent: the message is the parameter error's own, not repeated as its source.
     #[error(transparent)]
     Invalid(#[from] crate::shader::ParamError),
+    /// A preset key punos does not read: `key` with its section (`camera.fov2`), `known` the
+    /// keys that section has.
+    #[error("unknown key `{key}` ({section} has {known})")]
+    UnknownKey {
+        key: String,
+        section: String,
+        known: String,
+    },
     #[error("the PNG carries no punos scene (no `{PNG_KEY}` text chunk)")]
     NoScene,
     #[error("PNG: {0}")]
@@ -106,16 +114,96 @@ pub fn pattern_named(bytes: &[u8]) -> Result<Option<String>, SceneFileError> {
     Ok(named.pattern)
 }
 
-/// A preset file's text.
+/// A preset file's text. A preset reads back only with the shader's own names: give it the
+/// scene [`Scene::known_to`] that shader.
 pub fn to_toml(scene: &Scene) -> String {
     toml::to_string(&tidy(scene)).expect("a scene serialises to TOML")
 }
 
-/// Reads a preset and checks it against `layout`; the error says where and what.
+/// Reads a preset and checks it against `layout`; the error says where and what. A preset is
+/// written by hand, so a key or a parameter punos does not know is a typo, refused rather
+/// than left out (a screenshot's scene is read as it was written, see [`scene_from_png`]).
 pub fn from_toml(text: &str, layout: &ParamLayout) -> Result<Scene, SceneFileError> {
-    let scene: Scene = toml::from_str(text).map_err(|e| SceneFileError::Syntax(e.to_string()))?;
+    let syntax = |e: toml::de::Error| SceneFileError::Syntax(e.to_string());
+    let scene: Scene = toml::from_str(text).map_err(syntax)?;
+    refuse_unknown_keys(&toml::from_str(text).map_err(syntax)?)?;
     scene.check(layout)?;
+    scene.check_names(layout)?;
     Ok(scene)
+}
+
+/// Reads a preset for the window, where the weave loaded may not be the one the preset was
+/// made for: the parameters and effects `layout` lacks are left out, and returned by name;
+/// everything else is checked as [`from_toml`] checks it.
+pub fn from_toml_leaving_out(
+    text: &str,
+    layout: &ParamLayout,
+) -> Result<(Scene, Vec<String>), SceneFileError> {
+    let syntax = |e: toml::de::Error| SceneFileError::Syntax(e.to_string());
+    let scene: Scene = toml::from_str(text).map_err(syntax)?;
+    refuse_unknown_keys(&toml::from_str(text).map_err(syntax)?)?;
+    scene.check(layout)?;
+    let known = scene.known_to(layout);
+    let left_out = scene
+        .params
+        .keys()
+        .filter(|n| !known.params.contains_key(*n))
+        .chain(
+            scene
+                .effects
+                .keys()
+                .filter(|n| !known.effects.contains_key(*n)),
+        )
+        .cloned()
+        .collect();
+    Ok((known, left_out))
+}
+
+/// The keys a preset may have, each with the keys of its section (an empty table for
+/// `[params]` and `[effects]`, whose keys are the shader's).
+fn preset_keys() -> toml::Table {
+    // Every field given (none skipped as unset), in full: a field added to `Scene` must be
+    // added here.
+    let every = Scene {
+        mesh: crate::mesh::MeshKind::Plane.into(),
+        mesh_hash: Some(String::new()),
+        uv_size: Some(1.0),
+        pattern: Some(String::new()),
+        camera: OrbitCamera::default(),
+        light: Light::default(),
+        params: Default::default(),
+        effects: Default::default(),
+    };
+    toml::Table::try_from(&every).expect("a scene serialises to TOML")
+}
+
+/// Refuses a key of `preset` at the top or in `[camera]` / `[light]` that a scene does not
+/// have; `[params]` and `[effects]` are checked against the shader (`Scene::check_names`).
+fn refuse_unknown_keys(preset: &toml::Table) -> Result<(), SceneFileError> {
+    let unknown = |key: String, section: String, known: &toml::Table| {
+        let known: Vec<&str> = known.keys().map(String::as_str).collect();
+        Err(SceneFileError::UnknownKey {
+            key,
+            section,
+            known: known.join(", "),
+        })
+    };
+    let keys = preset_keys();
+    for (key, value) in preset {
+        let Some(shape) = keys.get(key) else {
+            return unknown(key.clone(), "a preset".into(), &keys);
+        };
+        let (Some(section), Some(own)) = (value.as_table(), shape.as_table()) else {
+            continue;
+        };
+        if own.is_empty() {
+            continue;
+        }
+        if let Some(inner) = section.keys().find(|k| !own.contains_key(*k)) {
+            return unknown(format!("{key}.{inner}"), format!("[{key}]"), own);
+        }
+    }
+    Ok(())
 }
 
 /// Encodes `image` as PNG with `meta` in an iTXt chunk (before the pixels, so readers find
@@ -354,6 +442,13 @@ mod tests {
         );
         let back = from_toml(&text, &layout).unwrap();
         assert_eq!(layout.encode(&back.params), layout.encode(&scene.params));
+        // A value an earlier shader had is left out of the preset, which would refuse it.
+        let mut stale = scene.clone();
+        stale.params.insert("gone".into(), ParamValue::Number(1.0));
+        assert!(from_toml(&to_toml(&stale), &layout).is_err());
+        let known = from_toml(&to_toml(&stale.known_to(&layout)), &layout).unwrap();
+        assert!(!known.params.contains_key("gone"));
+        assert_eq!(layout.encode(&known.params), layout.encode(&scene.params));
         assert_eq!(back.effects, scene.effects);
         assert_eq!(back.mesh, scene.mesh);
         assert_eq!(back.camera, scene.camera);
@@ -378,12 +473,112 @@ mod tests {
                 "mesh = \"plane\"\n[effects]\naa_mode = \"fxaa\"\n",
                 "aa_mode",
             ),
-            ("mesh = \"plane\"\n[effects]\nparallax = 3\n", "parallax"),
+            (
+                "mesh = \"plane\"\n[effects]\nparallax = 3\n",
+                "parameter `parallax`: 3 is not true or false",
+            ),
+            // A value of the wrong type, said as the preset writes it.
+            (
+                "mesh = \"plane\"\n[params]\nso = \"big\"\n",
+                "parameter `so`: \"big\" is not a number",
+            ),
+            (
+                "mesh = \"plane\"\n[params]\nwarp_color = 0.5\n",
+                "parameter `warp_color`: 0.5 is not a colour",
+            ),
+            (
+                "mesh = \"plane\"\n[effects]\naa_mode = true\n",
+                "parameter `aa_mode`: true is not one of ",
+            ),
         ];
         for (text, needle) in cases {
             let err = from_toml(text, &layout).unwrap_err().to_string();
             assert!(err.contains(needle), "{text:?}: {err}");
         }
+    }
+
+    #[test]
+    fn the_window_leaves_out_what_its_weave_lacks_and_says_so() {
+        let layout = layout();
+        let text = "mesh = \"plane\"\n[params]\nso = 30.0\nnosuch = 1.0\n[effects]\ngone = true\n";
+        assert!(from_toml(text, &layout).is_err());
+        let (scene, left_out) = from_toml_leaving_out(text, &layout).unwrap();
+        assert_eq!(left_out, vec!["nosuch".to_string(), "gone".to_string()]);
+        assert_eq!(scene.params.get("so"), Some(&ParamValue::Number(30.0)));
+        assert!(!scene.params.contains_key("nosuch") && scene.effects.is_empty());
+        // A key that is no name of a shader is still refused, and a bad value.
+        assert!(from_toml_leaving_out("mesh = \"plane\"\nfoo = 3\n", &layout).is_err());
+        assert!(from_toml_leaving_out("mesh = \"plane\"\n[params]\nso = -1.0\n", &layout).is_err());
+    }
+
+    #[test]
+    fn presets_refuse_keys_and_names_punos_does_not_know() {
+        let layout = layout();
+        let cases = [
+            (
+                "mesh = \"plane\"\nfoo = 3\n",
+                "unknown key `foo` (a preset has camera, effects, light, mesh, mesh_hash, \
+                 params, pattern, uv_size)",
+            ),
+            (
+                "mesh = \"plane\"\n[camera]\nzoom = 2.0\n",
+                "unknown key `camera.zoom` ([camera] has distance, fov, pitch, target, yaw)",
+            ),
+            (
+                "mesh = \"plane\"\n[light]\ncolor = 1.0\n",
+                "unknown key `light.color` ([light] has azimuth, elevation, intensity)",
+            ),
+            // As `--param nosuch=1` is refused.
+            (
+                "mesh = \"plane\"\n[params]\nnosuch = 1.0\n",
+                "parameter `nosuch`: the shader has no such parameter",
+            ),
+            (
+                "mesh = \"plane\"\n[effects]\nnosuch = true\n",
+                "parameter `nosuch`: the shader has no such effect",
+            ),
+            (
+                "mesh = \"plane\"\n[params]\nparallax = true\n",
+                "parameter `parallax`: it is an effect: it goes under [effects]",
+            ),
+            (
+                "mesh = \"plane\"\n[effects]\nso = 40.0\n",
+                "parameter `so`: it is a parameter: it goes under [params]",
+            ),
+        ];
+        for (text, needle) in cases {
+            let err = from_toml(text, &layout).unwrap_err().to_string();
+            assert_eq!(err, needle, "{text:?}");
+        }
+        // A weave without the seed's parameters refuses them too.
+        let twill = crate::Pattern::named("twill_2_2").unwrap();
+        let twill = crate::shader::compile(twill.path, twill.source)
+            .unwrap()
+            .layout;
+        let err = from_toml("mesh = \"plane\"\n[params]\nso = 40.0\n", &twill).unwrap_err();
+        assert!(err.to_string().contains("parameter `so`"), "{err}");
+    }
+
+    #[test]
+    fn a_screenshot_keeps_values_of_an_earlier_shader() {
+        // A shader may lose a parameter a screenshot has: its scene still loads.
+        let layout = layout();
+        let mut meta = ShotMetadata {
+            scene: Scene::default(),
+            shader_hash: "abc123".into(),
+            width: 2,
+            height: 2,
+            drawn: Vec::new(),
+        };
+        meta.scene
+            .params
+            .insert("gone".into(), ParamValue::Number(1.0));
+        meta.scene
+            .effects
+            .insert("gone_too".into(), ParamValue::Bool(true));
+        let bytes = encode_png(&image::RgbaImage::new(2, 2), &meta).unwrap();
+        let back = scene_from_png(&bytes, &layout).unwrap();
+        assert_eq!(back.scene.params, meta.scene.params);
     }
 
     #[test]

@@ -44,6 +44,8 @@ pub fn frame_name(k: u32, frames: u32) -> String {
 pub enum TurntableError {
     #[error("{frames} frames: a turntable has 1..={MAX_FRAMES}")]
     Frames { frames: u32 },
+    #[error("{fps} frames per second: a turntable's animation shows 1..={MAX_FPS}")]
+    Fps { fps: u32 },
     #[error(transparent)]
     Render(#[from] RenderError),
     #[error(transparent)]
@@ -76,6 +78,18 @@ impl Spec {
 
 /// Frames per second of a turntable's animated PNG unless asked otherwise.
 pub const DEFAULT_FPS: u32 = 12;
+
+/// The most frames per second: the animation's frame delay is in whole milliseconds.
+pub const MAX_FPS: u32 = 1000;
+
+/// A frame rate in `1..=MAX_FPS`, checked before anything is drawn or written.
+pub fn check_fps(fps: u32) -> Result<(), TurntableError> {
+    if (1..=MAX_FPS).contains(&fps) {
+        Ok(())
+    } else {
+        Err(TurntableError::Fps { fps })
+    }
+}
 
 /// Draws every frame of `spec` in order (as `render_image` does a screenshot, tiled where
 /// large) and hands each to `on_frame` with its scene, so no more than one is kept.
@@ -123,10 +137,11 @@ impl Writer {
     ) -> Result<Writer, TurntableError> {
         use punos_files::FileError;
         spec.check()?;
+        check_fps(fps)?;
         std::fs::create_dir_all(dir).map_err(FileError::at(dir))?;
         let path = dir.join(ANIMATION_NAME);
         let file = std::fs::File::create(&path).map_err(FileError::at(&path))?;
-        let frame_ms = (1000 / fps.clamp(1, 1000)) as u16;
+        let frame_ms = (1000 / fps) as u16;
         let animation = crate::scene_file::PngFrames::new(
             std::io::BufWriter::new(file),
             &Self::meta(first, shader_hash, spec.width, spec.height),
@@ -200,6 +215,18 @@ mod tests {
             let turned = frame(&scene, k, n, Light::Camera);
             let expect = (scene.light.azimuth + 15.0 * k as f32) % 360.0;
             assert!((turned.light.azimuth - expect).abs() < 1e-3);
+        }
+    }
+
+    #[test]
+    fn frame_rates_outside_the_range_are_refused() {
+        for fps in [1, DEFAULT_FPS, MAX_FPS] {
+            assert!(check_fps(fps).is_ok(), "{fps}");
+        }
+        for fps in [0, MAX_FPS + 1] {
+            let e = check_fps(fps).unwrap_err().to_string();
+            assert!(e.contains(&format!("{fps} frames per second")), "{e}");
+            assert!(e.contains("1..=1000"), "{e}");
         }
     }
 

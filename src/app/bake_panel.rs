@@ -117,10 +117,12 @@ impl PunosApp {
             ));
         }
         #[cfg(target_arch = "wasm32")]
-        self.note(match download("punos-maps.zip", &set.zip()) {
-            Ok(()) => format!("baked {size}x{size} maps in {seconds:.1} s: punos-maps.zip"),
-            Err(e) => format!("baked, but the download failed: {e}"),
-        });
+        self.note(
+            match super::web_page::download("punos-maps.zip", "application/zip", &set.zip()) {
+                Ok(()) => format!("baked {size}x{size} maps in {seconds:.1} s: punos-maps.zip"),
+                Err(e) => format!("baked, but the download failed: {e}"),
+            },
+        );
     }
 }
 
@@ -130,29 +132,4 @@ pub fn default_options() -> BakeOptions {
         size: 1024,
         ..BakeOptions::default()
     }
-}
-
-#[cfg(target_arch = "wasm32")]
-/// Offers `bytes` to the user as a download named `name` (a Blob behind a clicked link).
-fn download(name: &str, bytes: &[u8]) -> Result<(), String> {
-    use wasm_bindgen::JsCast;
-    let why = |e: wasm_bindgen::JsValue| format!("{e:?}");
-    let parts = js_sys::Array::of1(&js_sys::Uint8Array::from(bytes));
-    let options = web_sys::BlobPropertyBag::new();
-    options.set_type("application/zip");
-    let blob =
-        web_sys::Blob::new_with_u8_array_sequence_and_options(&parts, &options).map_err(why)?;
-    let url = web_sys::Url::create_object_url_with_blob(&blob).map_err(why)?;
-    let document = web_sys::window()
-        .and_then(|w| w.document())
-        .ok_or("no document")?;
-    let link: web_sys::HtmlAnchorElement = document
-        .create_element("a")
-        .map_err(why)?
-        .dyn_into()
-        .map_err(|_| "not an anchor".to_string())?;
-    link.set_href(&url);
-    link.set_download(name);
-    link.click();
-    web_sys::Url::revoke_object_url(&url).map_err(why)
 }

@@ -13,6 +13,8 @@ mod viewport;
 
 #[cfg(not(target_arch = "wasm32"))]
 mod native;
+#[cfg(target_arch = "wasm32")]
+mod web_page;
 
 use crate::scene::Scene;
 use crate::scene_file::{self, ShotMetadata};
@@ -91,6 +93,11 @@ pub struct PunosApp {
     shown_hook: Option<ShownHook>,
     #[cfg(not(target_arch = "wasm32"))]
     writes: native::Writes,
+    /// A screenshot on its way back from the GPU (the page cannot wait for it).
+    #[cfg(target_arch = "wasm32")]
+    pending_shot: Option<web_page::PendingShot>,
+    #[cfg(target_arch = "wasm32")]
+    page: web_page::PageKeeping,
     /// The last "error against the reference" measurement, with the scene it was made for.
     #[cfg(not(target_arch = "wasm32"))]
     accuracy: Option<(
@@ -162,6 +169,10 @@ impl PunosApp {
             shown_hook: None,
             #[cfg(not(target_arch = "wasm32"))]
             writes: native::Writes::new(cc.egui_ctx.clone()),
+            #[cfg(target_arch = "wasm32")]
+            pending_shot: None,
+            #[cfg(target_arch = "wasm32")]
+            page: web_page::PageKeeping::new(),
             #[cfg(not(target_arch = "wasm32"))]
             accuracy: None,
             #[cfg(not(target_arch = "wasm32"))]
@@ -384,8 +395,8 @@ impl PunosApp {
                 }
             }
         }
-        match scene_file::from_toml(text, &self.reload.good().layout) {
-            Ok(mut scene) => {
+        match scene_file::from_toml_leaving_out(text, &self.reload.good().layout) {
+            Ok((mut scene, left_out)) => {
                 // A preset of the preset folder names its mesh file relative to that folder.
                 #[cfg(not(target_arch = "wasm32"))]
                 let origin = match name.contains(['/', '\\']) {
@@ -400,7 +411,13 @@ impl PunosApp {
                 }
                 self.scene = scene;
                 self.param_notes.clear();
-                self.note(format!("loaded preset `{name}`"));
+                self.note(match left_out.is_empty() {
+                    true => format!("loaded preset `{name}`"),
+                    false => format!(
+                        "loaded preset `{name}`, without {}: the weave loaded has no such names",
+                        left_out.join(", ")
+                    ),
+                });
             }
             Err(e) => self.note(format!("preset `{name}` not loaded: {e}; nothing changed")),
         }
@@ -486,28 +503,32 @@ impl PunosApp {
     }
 
     fn take_screenshot(&mut self) {
-        let [w, h] = self.shot_size();
-        let Some(v) = &mut self.viewport else {
-            return;
+        let [width, height] = self.shot_size();
+        let meta = ShotMetadata {
+            scene: self.scene.clone(),
+            shader_hash: self.reload.good().hash.clone(),
+            width,
+            height,
+            drawn: Vec::new(),
         };
-        let started = Instant::now();
-        match v.renderer.render_image(&self.scene, w, h) {
-            Ok(image) => {
-                let meta = ShotMetadata {
-                    scene: self.scene.clone(),
-                    shader_hash: self.reload.good().hash.clone(),
-                    width: image.width(),
-                    height: image.height(),
-                    drawn: Vec::new(),
-                };
-                let ms = started.elapsed().as_secs_f64() * 1e3;
-                self.note(format!("rendered {w}x{h} in {ms:.0} ms; writing the PNG"));
-                #[cfg(not(target_arch = "wasm32"))]
-                self.writes.screenshot(image, meta);
-                #[cfg(target_arch = "wasm32")]
-                let _ = (image, meta);
+        #[cfg(target_arch = "wasm32")]
+        self.start_screenshot(meta);
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            let Some(v) = &mut self.viewport else {
+                return;
+            };
+            let started = Instant::now();
+            match v.renderer.render_image(&self.scene, width, height) {
+                Ok(image) => {
+                    let ms = started.elapsed().as_secs_f64() * 1e3;
+                    self.note(format!(
+                        "rendered {width}x{height} in {ms:.0} ms; writing the PNG"
+                    ));
+                    self.writes.screenshot(image, meta);
+                }
+                Err(e) => self.note(format!("screenshot failed: {e}")),
             }
-            Err(e) => self.note(format!("screenshot failed: {e}")),
         }
     }
 
@@ -634,6 +655,11 @@ impl eframe::App for PunosApp {
         self.handle_input();
         self.open_inbox();
         self.step_bake(ctx);
+        #[cfg(target_arch = "wasm32")]
+        {
+            self.step_screenshot();
+            self.keep_unsaved();
+        }
         #[cfg(not(target_arch = "wasm32"))]
         self.poll_tangents();
     }

@@ -286,7 +286,7 @@ impl PunosApp {
                     .desired_width(120.0),
             );
             if ui.button("Save preset").clicked() {
-                let text = scene_file::to_toml(&self.scene);
+                let text = scene_file::to_toml(&self.scene.known_to(&self.reload.good().layout));
                 match native::save_preset(&self.preset_name, &text) {
                     Ok(path) => {
                         self.presets.retain(|(n, _)| *n != self.preset_name);

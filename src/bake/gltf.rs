@@ -83,7 +83,7 @@ pub fn material(
         "bufferViews": buffer.views,
         "accessors": buffer.accessors,
         "extras": { "punos": {
-            "scene": crate::scene_file::to_toml(scene),
+            "scene": crate::scene_file::to_toml(&scene.known_to(&shader.layout)),
             "shader_hash": shader.hash,
             "repeats_per_map": options.repeats,
             "map_world_size": span,

@@ -3,6 +3,7 @@
 use super::scene_from_file;
 use anyhow::{bail, Context, Result};
 use clap::Args;
+use punos::mesh::MeshSource;
 use std::path::PathBuf;
 
 #[derive(Args, Default)]
@@ -14,9 +15,11 @@ pub struct AppArgs {
     /// Open with the scene of a punos screenshot (PNG) or a preset (TOML).
     #[arg(long)]
     pub scene: Option<PathBuf>,
-    /// Open with this mesh file (.gltf, .glb or .obj) drawn, as "Open mesh..." does.
-    #[arg(long)]
-    pub mesh: Option<PathBuf>,
+    /// Open on this surface: plane, cylinder, sphere, torus, or a mesh file (.gltf, .glb,
+    /// .obj: a path, which is anything with an extension or a slash) drawn as "Open mesh..."
+    /// does [default: plane, or the one in --scene].
+    #[arg(long, value_parser = MeshSource::parse)]
+    pub mesh: Option<MeshSource>,
     /// Window inner size in points, WIDTHxHEIGHT.
     #[arg(long, default_value = "1400x860")]
     pub size: String,
@@ -85,8 +88,21 @@ pub fn run(args: AppArgs) -> Result<()> {
                 }
                 app.set_scene(scene)?;
             }
-            if let Some(mesh) = &args.mesh {
-                app.open_mesh(&mesh.display().to_string(), &[], Some(mesh));
+            match &args.mesh {
+                Some(MeshSource::File(path)) => {
+                    app.open_mesh(&path.display().to_string(), &[], Some(path))
+                }
+                Some(MeshSource::Builtin(kind)) => {
+                    let mut scene = app.scene().clone();
+                    scene.mesh = (*kind).into();
+                    scene.mesh_hash = None;
+                    // The camera of --scene stays, as `render --from --mesh` keeps it.
+                    if args.scene.is_none() {
+                        scene.camera = scene.home_camera(None);
+                    }
+                    app.set_scene(scene)?;
+                }
+                None => {}
             }
             if let Some(path) = args.ready_file.clone() {
                 app.on_shown(move |shown| {

@@ -81,12 +81,17 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         .with_context(|| format!("nothing written to {}", args.out.display()))?;
     let bytes: usize = set.files.iter().map(|(_, b)| b.len()).sum();
     println!(
-        "baked {} maps of {size}x{size} ({} repeats a side) into {} in {baked:.2} s, {:.1} MB: {}",
+        "baked {} maps of {size}x{size} ({} {} a side) into {} in {baked:.2} s, {:.1} MB: {}",
         set.files
             .iter()
             .filter(|(f, _)| f.ends_with(".png") || f.ends_with(".exr"))
             .count(),
         args.repeats,
+        if args.repeats == 1 {
+            "repeat"
+        } else {
+            "repeats"
+        },
         args.out.display(),
         bytes as f64 / 1e6,
         set.files

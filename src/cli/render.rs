@@ -4,7 +4,7 @@ use super::progress::Progress;
 use super::{
     gpu_with, load_shader, not_compiled, record_pattern, scene_file_read, ParamArgs, ShaderArg,
 };
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use clap::Args;
 use punos::mesh::{MeshKind, MeshSource};
 use punos::scene::Scene;
@@ -21,9 +21,16 @@ pub struct TurntableArgs {
     /// With --turntable: the light stays fixed, or turns with the camera.
     #[arg(long, value_enum, default_value_t = punos::turntable::Light::Fixed)]
     light: punos::turntable::Light,
-    /// With --turntable: frames per second of the animated PNG.
+    /// With --turntable: frames per second of the animated PNG (1..=1000).
     #[arg(long, default_value_t = punos::turntable::DEFAULT_FPS)]
     fps: u32,
+}
+
+/// Whether `out` names a PNG (`.png`, any case): a single picture is written as PNG whatever
+/// its name, so another name would mislead.
+fn is_png_name(out: &Path) -> bool {
+    out.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"))
 }
 
 /// The shader a scene file is drawn with where no `--shader` is given: the shipped weave it
@@ -50,6 +57,14 @@ pub fn run(
     shader_arg: &ShaderArg,
     params: &ParamArgs,
 ) -> Result<()> {
+    // Refused before anything is compiled or drawn; a turntable's --out is a folder.
+    punos::turntable::check_fps(turntable.fps)?;
+    if turntable.turntable.is_none() && !is_png_name(out) {
+        bail!(
+            "--out {}: the picture is written as PNG; give a name ending in .png",
+            out.display()
+        );
+    }
     let shader = match (from, &shader_arg.shader) {
         (Some(path), None) => shader_for_scene(path)?,
         _ => load_shader(shader_arg)?,

@@ -20,6 +20,7 @@ mod timing;
 
 pub use error::{BuildError, RenderError};
 pub use frame::{FrameUniform, MAX_PICTURE_SIDE};
+pub use picture::PendingImage;
 pub use pipeline::{BuildTiming, PathDraw, ShaderBuild};
 pub use probe::{FilteredSample, FootprintFilter, PatternFootprint, ProbeSample};
 pub use renderer::{DrawnWith, Offscreen, Renderer, Target};

@@ -4,9 +4,34 @@
 use super::error::RenderError;
 use super::frame::{TileWindow, MAX_PICTURE_SIDE};
 use super::pipeline::{scope_error, LINEAR_FORMAT};
-use super::readback::TextureReadback;
+use super::readback::{PendingRead, TextureReadback};
 use super::renderer::Renderer;
 use crate::scene::Scene;
+
+/// The format of the pictures [`Renderer::render_image`] returns.
+const PICTURE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+
+/// A picture on its way back from the GPU ([`Renderer::start_image`]).
+pub struct PendingImage {
+    read: PendingRead,
+    width: u32,
+    height: u32,
+}
+
+impl PendingImage {
+    /// The picture once it is back, None while it is not; `wait` blocks until it is (native
+    /// only).
+    pub fn poll(
+        &self,
+        renderer: &Renderer,
+        wait: bool,
+    ) -> Option<Result<image::RgbaImage, RenderError>> {
+        let rows = self.read.poll(renderer.device(), wait)?;
+        Some(rows.map(|texels| {
+            image::RgbaImage::from_raw(self.width, self.height, texels).expect("size matches")
+        }))
+    }
+}
 
 impl Renderer {
     /// Renders offscreen into `format` and returns the tightly packed texel rows.
@@ -28,6 +53,20 @@ impl Renderer {
         format: wgpu::TextureFormat,
         window: Option<&TileWindow>,
     ) -> Result<Vec<u8>, RenderError> {
+        self.draw_for_readback(scene, width, height, format, window)?
+            .read(self.device())
+    }
+
+    /// Draws offscreen and submits the copy of the picture into a read-back buffer, not yet
+    /// mapped.
+    fn draw_for_readback(
+        &mut self,
+        scene: &Scene,
+        width: u32,
+        height: u32,
+        format: wgpu::TextureFormat,
+        window: Option<&TileWindow>,
+    ) -> Result<TextureReadback, RenderError> {
         // A refused target or draw is the caller's error, not a picture of zeros.
         let out_of_memory = self
             .device()
@@ -51,7 +90,30 @@ impl Renderer {
         if let Some(err) = invalid.or(scope_error(out_of_memory)) {
             return Err(RenderError::Wgpu(err));
         }
-        readback.read(self.device())
+        Ok(readback)
+    }
+
+    /// Starts an sRGB picture of `scene` without waiting for it: what a browser, which
+    /// cannot wait for the GPU, takes screenshots with. One texture's worth (up to
+    /// [`Renderer::tile_side`] a side); [`PendingImage::poll`] it on later frames.
+    pub fn start_image(
+        &mut self,
+        scene: &Scene,
+        width: u32,
+        height: u32,
+    ) -> Result<PendingImage, RenderError> {
+        let side = self.tile_side();
+        if width == 0 || height == 0 || width > side || height > side {
+            return Err(RenderError::Size(format!(
+                "{width}x{height}: a picture read back without waiting is 1..{side} pixels a side here"
+            )));
+        }
+        let readback = self.draw_for_readback(scene, width, height, PICTURE_FORMAT, None)?;
+        Ok(PendingImage {
+            read: readback.start(),
+            width,
+            height,
+        })
     }
 
     /// The largest square tile one texture and one read-back buffer hold here.
@@ -105,7 +167,6 @@ impl Renderer {
         tile: u32,
         on_tile: &mut dyn FnMut(u32, u32),
     ) -> Result<image::RgbaImage, RenderError> {
-        const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
         if width == 0 || height == 0 || width > MAX_PICTURE_SIDE || height > MAX_PICTURE_SIDE {
             return Err(RenderError::Size(format!(
                 "{width}x{height}: pictures are 1..{MAX_PICTURE_SIDE} pixels a side"
@@ -113,7 +174,7 @@ impl Renderer {
         }
         let tile = tile.max(1);
         if width <= tile && height <= tile {
-            let texels = self.render_texels(scene, width, height, FORMAT)?;
+            let texels = self.render_texels(scene, width, height, PICTURE_FORMAT)?;
             return Ok(image::RgbaImage::from_raw(width, height, texels).expect("size matches"));
         }
         let mut out = image::RgbaImage::new(width, height);
@@ -123,7 +184,7 @@ impl Renderer {
             for x0 in (0..width).step_by(tile as usize) {
                 let (w, h) = (tile.min(width - x0), tile.min(height - y0));
                 let window = TileWindow::new(width, height, x0, y0, w, h);
-                let texels = self.render_texels_in(scene, w, h, FORMAT, Some(&window))?;
+                let texels = self.render_texels_in(scene, w, h, PICTURE_FORMAT, Some(&window))?;
                 let piece = image::RgbaImage::from_raw(w, h, texels).expect("size matches");
                 image::imageops::replace(&mut out, &piece, x0 as i64, y0 as i64);
                 done += 1;

@@ -85,6 +85,35 @@ pub enum ParamValue {
 
 pub type ParamValues = BTreeMap<String, ParamValue>;
 
+/// A value as a preset writes it (`"big"`, `0.5`, `[0.1, 0.5, 0.9]`), for messages.
+impl std::fmt::Display for ParamValue {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ParamValue::Bool(b) => write!(f, "{b}"),
+            ParamValue::Number(v) => write!(f, "{v}"),
+            ParamValue::Text(t) => write!(f, "{t:?}"),
+            ParamValue::Vector(vs) => {
+                let parts: Vec<String> = vs.iter().map(f64::to_string).collect();
+                write!(f, "[{}]", parts.join(", "))
+            }
+        }
+    }
+}
+
+impl ParamKind {
+    /// What a value of this kind is, for messages: `a number`, `true or false`.
+    fn expected(&self) -> String {
+        match self {
+            ParamKind::Float { .. } => "a number".into(),
+            ParamKind::Integer { .. } => "an integer".into(),
+            ParamKind::Toggle { .. } => "true or false".into(),
+            ParamKind::Choice { options, .. } => format!("one of {}", options.join(", ")),
+            ParamKind::Color { .. } => "a colour of 3 numbers in 0..1".into(),
+            ParamKind::Vector { default } => format!("a list of {} numbers", default.len()),
+        }
+    }
+}
+
 /// A value that was refused, naming the parameter and why.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("parameter `{name}`: {reason}")]
@@ -192,7 +221,7 @@ impl ParamField {
                 }
                 Ok(value.clone())
             }
-            (_, other) => Err(self.refuse(format!("{other:?} is not a value of this kind"))),
+            (kind, other) => Err(self.refuse(format!("{other} is not {}", kind.expected()))),
         }
     }
 

@@ -41,7 +41,7 @@ pub fn without_effect(
         .effect(name)
         .ok_or_else(|| fail("the shader has no such effect".into()))?;
     let literal = wgsl_value(&effect.field.kind, &effect.field.check(value)?)
-        .ok_or_else(|| fail(format!("{value:?} is not a value of this effect")))?;
+        .ok_or_else(|| fail(format!("{value} is not a value of this effect")))?;
     // `override NAME: T = V;` -> `const NAME: T = value;`
     let decl = format!("override {name}:");
     let start = shader

@@ -8,7 +8,7 @@ import { createServer } from "node:http";
 import { readFileSync, statSync } from "node:fs";
 import { join } from "node:path";
 import { BUNDLE, browser, open, serve, shaderStatus, shot, until, viewport, woven, sleep } from "./harness.mjs";
-import { decodePng, difference, measure, meanRgb } from "./pixels.mjs";
+import { decodePng, difference, looksWoven, measure, meanRgb } from "./pixels.mjs";
 
 /// The bytes of `name` in a zip whose entries are stored (uncompressed), by its local header.
 function storedEntry(zip, name) {
@@ -39,6 +39,9 @@ after(async () => {
 });
 
 const changed = (a, b) => difference(a, b, viewport(a)) > 2;
+
+// Where the page keeps the editor's unsaved edits between visits (src/app/web_page.rs).
+const UNSAVED_KEY = "punos.unsaved-edits";
 
 for (const [name, query, expected] of [
   ["WebGPU", "", "webgpu"],
@@ -117,6 +120,7 @@ const UI = {
   azimuthHandle: { x: 24, y: 61 },
   editorText: { x: 850, y: 300 },
   bake: { x: 630, y: 12 },
+  screenshot: { x: 566, y: 12 },
 };
 
 test("moving a slider and switching the mesh change the picture", async () => {
@@ -150,8 +154,38 @@ test("a save from the page's editor writes the file on disk", async () => {
   const saved = server.read();
   assert.ok(saved.includes("// saved from the page"), "the file on disk has the edit");
   assert.ok(saved.startsWith(original.trimEnd()), "and the rest of the text as it was");
+  // Saved, the edit is no longer kept for the next visit.
+  await page.waitForFunction((key) => localStorage.getItem(key) === null, UNSAVED_KEY, { timeout: 10000 });
   await page.close();
   server.write(original);
+});
+
+test("an edit left unsaved comes back after a reload, which the page asks about first", async () => {
+  const { page } = await open(chrome.context, server.url);
+  const shipped = server.read();
+  await page.mouse.click(UI.editorToggle.x, UI.editorToggle.y);
+  await sleep(500);
+  await page.mouse.click(UI.editorText.x, UI.editorText.y);
+  await page.keyboard.press("Control+End");
+  // An edit the page can be seen to hold: a broken line, named in the status.
+  await page.keyboard.type("\nlet kept = ;\n");
+  const line = (shipped + "\nlet kept = ;").split("\n").length;
+  const named = new RegExp(`weave\\.wgsl:${line}:\\d+: `);
+  await page.waitForFunction(() => document.querySelector("#shader-status.error"), null, { timeout: 60000 });
+  assert.match(await shaderStatus(page), named);
+  await page.waitForFunction((key) => localStorage.getItem(key) !== null, UNSAVED_KEY, { timeout: 10000 });
+  const asked = [];
+  page.on("dialog", (d) => {
+    asked.push(d.type());
+    d.accept();
+  });
+  await page.reload();
+  assert.deepEqual(asked, ["beforeunload"], "the page asks before it drops unsaved edits");
+  await page.waitForFunction(() => document.querySelector("#shader-status.error"), null, { timeout: 120000 });
+  assert.match(await shaderStatus(page), named, "the edit is back after the reload");
+  assert.equal(server.read(), shipped, "nothing was saved");
+  await page.evaluate((key) => localStorage.removeItem(key), UNSAVED_KEY);
+  await page.close();
 });
 
 test("the page follows the renderer's library on disk, and names a broken line in it", async () => {
@@ -298,6 +332,32 @@ for (const [name, query] of [["WebGPU", ""], ["WebGL2", "?backend=webgl"]]) {
     assert.ok(orm.rgb[0] === 255, `occlusion ${orm.rgb[0]}`);
     const base = measure(decodePng(storedEntry(zip, "basecolor.png")));
     assert.ok(base.mean > 60 && base.std > 2, `base colour ${JSON.stringify(base)}`);
+    assert.ok(!messages.some((m) => /error|panicked/i.test(m)), messages.join("\n"));
+    await page.close();
+  });
+}
+
+// The Screenshot button on the page: the picture read back between frames (a browser cannot
+// wait for the GPU) and downloaded as a PNG that carries its scene, on both backends.
+for (const [name, query] of [["WebGPU", ""], ["WebGL2", "?backend=webgl"]]) {
+  test(`the Screenshot button downloads the picture with its scene on ${name}`, async () => {
+    const { page, messages } = await open(chrome.context, server.url + query);
+    // The viewport as the page first showed the scene: the status lines below it may have
+    // taken a line or two of its height since.
+    const [, , w, h] = (await page.locator("#punos").getAttribute("data-viewport")).split(",").map(Number);
+    const download = page.waitForEvent("download", { timeout: 120000 });
+    await page.mouse.click(UI.screenshot.x, UI.screenshot.y);
+    const file = await download;
+    assert.match(file.suggestedFilename(), /^punos-\d+\.png$/);
+    const png = readFileSync(await file.path());
+    const picture = decodePng(png);
+    // At the viewport's size (the Screenshot section's default), the weave across it.
+    assert.equal(picture.width, w);
+    assert.ok(picture.height <= h && picture.height >= h - 40, `${picture.height} against ${h}`);
+    const centre = { x: Math.round(w * 0.3), y: Math.round(picture.height * 0.35), w: Math.round(w * 0.4), h: Math.round(picture.height * 0.3) };
+    assert.ok(looksWoven(measure(picture, centre)), `the weave: ${JSON.stringify(measure(picture, centre))}`);
+    const scene = png.toString("latin1").indexOf("punos:scene");
+    assert.ok(scene > 0, "the PNG carries its scene");
     assert.ok(!messages.some((m) => /error|panicked/i.test(m)), messages.join("\n"));
     await page.close();
   });

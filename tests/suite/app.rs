@@ -306,6 +306,23 @@ fn screenshots_and_presets_restore_scenes() {
     h.run();
     assert!(h.state().messages().last().unwrap().contains("tatami"));
     assert_ne!(h.state().scene(), &before);
+
+    // A preset of another weave brings that weave along, and a plain weave's preset brings
+    // the plain weave back: neither leaves out a name.
+    for (name, weave) in [("denim", "twill_2_2"), ("tatami", "plain")] {
+        h.get_by_label(name).scroll_to_me();
+        h.run();
+        h.get_by_label(name).click();
+        h.run();
+        let last = h.state().messages().last().unwrap().clone();
+        assert!(
+            last == format!("loaded preset `{name}`"),
+            "{:?}",
+            h.state().messages()
+        );
+        let pattern = punos::Pattern::named(weave).unwrap();
+        assert_eq!(h.state().editor_text(), pattern.source, "{name}");
+    }
 }
 
 #[test]

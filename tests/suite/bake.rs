@@ -292,6 +292,7 @@ fn the_cli_bakes_a_set_that_restores_its_scene_and_refuses_bad_input_leaving_not
         "r=0.5",
     ]);
     assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("(1 repeat a side)"), "{}", text(&o));
     let mut files: Vec<String> = std::fs::read_dir(&out)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())

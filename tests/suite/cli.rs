@@ -367,6 +367,109 @@ fn render_from_a_preset_and_from_its_png_gives_the_same_picture() {
 }
 
 #[test]
+fn a_preset_with_a_key_or_a_name_punos_does_not_know_is_refused() {
+    let out = temp("unknown-key.png");
+    let cases = [
+        (
+            "mesh = \"plane\"\nfoo = 3\n",
+            "unknown key `foo` (a preset has camera, effects, light, mesh,",
+        ),
+        (
+            "mesh = \"plane\"\n[params]\nnosuch = 1.0\n",
+            "parameter `nosuch`: the shader has no such parameter",
+        ),
+        (
+            "mesh = \"plane\"\n[params]\nso = \"big\"\n",
+            "parameter `so`: \"big\" is not a number",
+        ),
+    ];
+    for (body, needle) in cases {
+        let preset = temp("unknown-key.toml");
+        std::fs::write(&preset, body).unwrap();
+        let o = punos(&[
+            "render",
+            "--from",
+            preset.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(1), "{body}: {}", text(&o));
+        assert!(text(&o).contains(needle), "{body}: {}", text(&o));
+    }
+}
+
+/// A frame rate or a picture name that cannot be honoured is refused before anything is
+/// drawn or written (no adapter opened), naming what is accepted.
+#[test]
+fn render_refuses_a_zero_fps_and_a_picture_not_named_png_before_drawing() {
+    let dir = temp("zero-fps");
+    let _ = std::fs::remove_dir_all(&dir);
+    let o = punos(&[
+        "render",
+        "--turntable",
+        "3",
+        "--fps",
+        "0",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(
+        text(&o).contains("0 frames per second: a turntable's animation shows 1..=1000"),
+        "{}",
+        text(&o)
+    );
+    assert!(!text(&o).contains("adapter: "), "{}", text(&o));
+    assert!(!dir.exists(), "--fps 0 made {}", dir.display());
+
+    for name in ["shot.jpg", "shot", "shot.png.txt"] {
+        let out = temp(name);
+        let _ = std::fs::remove_file(&out);
+        let o = punos(&["render", "--out", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(1), "{name}: {}", text(&o));
+        assert!(
+            text(&o).contains("the picture is written as PNG; give a name ending in .png"),
+            "{name}: {}",
+            text(&o)
+        );
+        assert!(!text(&o).contains("adapter: "), "{name}: {}", text(&o));
+        assert!(!out.exists(), "{name} was written");
+    }
+    // The extension in any case.
+    let out = temp("SHOT.PNG");
+    let o = punos(&[
+        "render",
+        "--out",
+        out.to_str().unwrap(),
+        "--width",
+        "16",
+        "--height",
+        "16",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(out.exists());
+}
+
+#[test]
+fn app_takes_the_meshes_render_takes() {
+    let o = punos(&["app", "--help"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("plane, cylinder, sphere, torus, or a mesh file"),
+        "{}",
+        text(&o)
+    );
+    // Refused as `render --mesh` refuses it, before any window opens.
+    let o = punos(&["app", "--mesh", "teapot"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("\"teapot\" is neither a built-in mesh (plane, cylinder, sphere, torus)"),
+        "{}",
+        text(&o)
+    );
+}
+
+#[test]
 fn bench_reload_prints_its_split() {
     let o = punos(&[
         "bench", "reload", "--saves", "3", "--width", "64", "--height", "48",

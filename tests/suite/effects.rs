@@ -34,7 +34,18 @@ fn max_diff(a: &image::RgbaImage, b: &image::RgbaImage) -> u8 {
 fn every_preset_effect_set_renders_clean() {
     let mut r = common::renderer();
     for (name, text) in BUILTIN_PRESETS {
-        let scene = from_toml(text, layout()).unwrap_or_else(|e| panic!("{name}: {e}"));
+        // Read against the weave it names (a preset refuses parameters its shader lacks),
+        // drawn with the seed's: the effect set is what is tested.
+        let own = punos::scene_file::pattern_named(text.as_bytes())
+            .unwrap()
+            .map(|p| {
+                let pattern = punos::Pattern::named(&p).unwrap_or_else(|| panic!("{name}: {p}"));
+                punos::shader::compile(pattern.path, pattern.source)
+                    .unwrap()
+                    .layout
+            });
+        let scene = from_toml(text, own.as_ref().unwrap_or(layout()))
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
         assert!(!scene.effects.is_empty(), "{name} declares its effects");
         let linear = r.render_linear(&scene, W, H).unwrap();
         assert_eq!(

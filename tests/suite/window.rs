@@ -120,3 +120,46 @@ fn the_window_shows_what_the_headless_renderer_draws() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `app --mesh sphere` opens on the built-in sphere with its camera, as `render --mesh` draws
+/// it (it was taken for a file name once, and the plane opened).
+#[test]
+fn the_window_opens_on_a_built_in_mesh_named_on_the_command_line() {
+    if !have("xvfb-run") {
+        eprintln!("skipped: xvfb-run is not installed (Debian package `xvfb`)");
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("punos-window-mesh-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let ready = dir.join("ready.json");
+    let log = dir.join("app.log");
+    let script = format!(
+        "'{bin}' app --mesh sphere --size 400x300 --ready-file '{ready}' >'{log}' 2>&1 & pid=$!\n\
+         for i in $(seq 1 900); do [ -s '{ready}' ] && break; kill -0 $pid 2>/dev/null || break; sleep 0.1; done\n\
+         kill $pid; wait $pid 2>/dev/null; true",
+        bin = env!("CARGO_BIN_EXE_punos"),
+        ready = ready.display(),
+        log = log.display(),
+    );
+    let out = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 800x600x24", "sh", "-c", &script])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .output()
+        .expect("xvfb-run starts");
+    let app_log = std::fs::read_to_string(&log).unwrap_or_default();
+    let shown: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&ready).unwrap_or_else(|e| {
+            panic!(
+                "the window never showed the scene: {e}\n{}\n{app_log}",
+                String::from_utf8_lossy(&out.stderr)
+            )
+        }))
+        .unwrap();
+    let scene: punos::scene::Scene = serde_json::from_value(shown["scene"].clone()).unwrap();
+    let sphere = punos::scene::Scene::new(punos::mesh::MeshKind::Sphere);
+    assert_eq!(scene.mesh, sphere.mesh, "{app_log}");
+    assert_eq!(scene.camera, sphere.camera);
+    assert!(!app_log.contains("not a mesh"), "{app_log}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
