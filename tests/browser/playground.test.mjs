@@ -139,14 +139,19 @@ test("moving a slider and switching the mesh change the picture", async () => {
   await page.close();
 });
 
-test("a save from the page's editor writes the file on disk", async () => {
-  const { page } = await open(chrome.context, server.url);
-  const original = server.read();
+/// Opens the page's editor and types `text` at the end of the weave file.
+async function typeAtTheEnd(page, text) {
   await page.mouse.click(UI.editorToggle.x, UI.editorToggle.y);
   await sleep(500);
   await page.mouse.click(UI.editorText.x, UI.editorText.y);
   await page.keyboard.press("Control+End");
-  await page.keyboard.type("\n// saved from the page\n");
+  await page.keyboard.type(text);
+}
+
+test("a save from the page's editor writes the file on disk", async () => {
+  const { page } = await open(chrome.context, server.url);
+  const original = server.read();
+  await typeAtTheEnd(page, "\n// saved from the page\n");
   await page.keyboard.press("Control+s");
   await shot(page, "editor");
   const deadline = Date.now() + 10000;
@@ -163,12 +168,8 @@ test("a save from the page's editor writes the file on disk", async () => {
 test("an edit left unsaved comes back after a reload, which the page asks about first", async () => {
   const { page } = await open(chrome.context, server.url);
   const shipped = server.read();
-  await page.mouse.click(UI.editorToggle.x, UI.editorToggle.y);
-  await sleep(500);
-  await page.mouse.click(UI.editorText.x, UI.editorText.y);
-  await page.keyboard.press("Control+End");
   // An edit the page can be seen to hold: a broken line, named in the status.
-  await page.keyboard.type("\nlet kept = ;\n");
+  await typeAtTheEnd(page, "\nlet kept = ;\n");
   const line = (shipped + "\nlet kept = ;").split("\n").length;
   const named = new RegExp(`weave\\.wgsl:${line}:\\d+: `);
   await page.waitForFunction(() => document.querySelector("#shader-status.error"), null, { timeout: 60000 });
