@@ -3,6 +3,7 @@
 
 pub mod accuracy;
 pub mod effects;
+mod goals;
 pub mod mesh;
 pub mod phase;
 pub mod plot;
