@@ -31,7 +31,8 @@
 //   // @ui label="Text" options=first|second|third default=first    u32 combo box
 //   // @ui label="Text" toggle default=true                         u32 checkbox (0 / 1)
 //   // @ui label="Text" color default=R,G,B                         vec3<f32> colour picker
-// `range` is the documented valid range: values outside it are refused with a message.
+// `range` is the documented valid range: outside it a value is refused (command line, scene files)
+// or clamped (a control of the window), with a message.
 // `effect=NAME` (or `effect=NAME:option`) shows the control only while that effect is on.
 
 struct Weave {

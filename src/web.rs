@@ -113,11 +113,20 @@ fn query() -> Option<web_sys::UrlSearchParams> {
         .and_then(|q| web_sys::UrlSearchParams::new_with_str(&q).ok())
 }
 
-/// `?backend=webgl` forces WebGL2, to try the fallback in a browser that has WebGPU.
+/// `?backend=webgl` forces WebGL2, to try the fallback in a browser that has WebGPU;
+/// `?backend=webgpu` (or none) lets the page take WebGPU where it can. Any other value is
+/// said in the console, and the page goes on as without it.
 fn forced_webgl() -> bool {
-    query()
-        .and_then(|p| p.get("backend"))
-        .is_some_and(|b| b.eq_ignore_ascii_case("webgl") || b.eq_ignore_ascii_case("webgl2"))
+    let Some(asked) = query().and_then(|p| p.get("backend")) else {
+        return false;
+    };
+    let is = |name: &str| asked.eq_ignore_ascii_case(name);
+    if !(is("webgl") || is("webgl2") || is("webgpu")) {
+        log::error!(
+            "?backend={asked}: the page takes webgl (or webgl2) or webgpu; choosing as without it"
+        );
+    }
+    is("webgl") || is("webgl2")
 }
 
 /// Reads each file chosen in `<input id="mesh-file">` into `inbox` (tests set the input's
@@ -206,7 +215,11 @@ async fn run() {
                         wgpu::Backend::Gl => ("webgl2", "WebGL2"),
                         _ => ("other", "other"),
                     };
-                    log::info!("punos: rendering with {name} ({})", info.name);
+                    // A browser's WebGPU names no adapter (it would identify the machine).
+                    match info.name.as_str() {
+                        "" => log::info!("punos: rendering with {name}"),
+                        adapter => log::info!("punos: rendering with {name} ({adapter})"),
+                    }
                     set_backend(tag, name);
                 }
                 let source = WebSource::new(cc.egui_ctx.clone());

@@ -106,23 +106,34 @@ pub fn show(
             .value(&scene.params, &c.name)
             .expect("the control comes from this layout");
         let (new, note) = edit(ui, &c, &current);
-        if let Some(note) = note {
-            notes.insert(c.name.clone(), note);
-        }
-        if let Some(value) = new.filter(|v| *v != current) {
-            match scene.set_param(layout, &c.name, &value) {
-                Ok(()) => {
-                    if !notes.get(&c.name).is_some_and(|n| n.contains("clamped")) {
-                        notes.remove(&c.name);
-                    }
-                }
-                Err(e) => {
-                    notes.insert(c.name.clone(), e.reason);
-                }
-            }
-        }
+        let set = new.filter(|v| *v != current).map(|value| {
+            scene
+                .set_param(layout, &c.name, &value)
+                .map_err(|e| e.reason)
+        });
+        settle_note(notes, &c.name, note, set);
         show_note(ui, notes, &c.name);
     }
+}
+
+/// The note under control `name` after a frame: the edit's own (a clamp) where it made one,
+/// the refusal where the value it made was refused; a good change with no note of its own
+/// clears an earlier one, and no change keeps it.
+fn settle_note(
+    notes: &mut BTreeMap<String, String>,
+    name: &str,
+    edit_note: Option<String>,
+    set: Option<Result<(), String>>,
+) {
+    let note = match set {
+        Some(Err(reason)) => Some(reason),
+        Some(Ok(())) => edit_note,
+        None => edit_note.or_else(|| notes.get(name).cloned()),
+    };
+    match note {
+        Some(note) => notes.insert(name.to_string(), note),
+        None => notes.remove(name),
+    };
 }
 
 /// The note kept for control `name`, if any, under it.
@@ -310,6 +321,23 @@ fn edit_vector(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_note_stays_until_a_good_change_of_its_own_control() {
+        let mut notes = BTreeMap::new();
+        let clamp = || Some("5 is above 2; clamped to 2".to_string());
+        // Typed out of range: clamped, and said.
+        settle_note(&mut notes, "r", clamp(), Some(Ok(())));
+        assert_eq!(notes.get("r"), clamp().as_ref());
+        // Frames with no change keep it; a refusal replaces it.
+        settle_note(&mut notes, "r", None, None);
+        assert_eq!(notes.get("r"), clamp().as_ref());
+        settle_note(&mut notes, "r", None, Some(Err("refused".into())));
+        assert_eq!(notes.get("r").map(String::as_str), Some("refused"));
+        // Dragged to a good value afterwards: the note goes.
+        settle_note(&mut notes, "r", None, Some(Ok(())));
+        assert!(notes.is_empty());
+    }
 
     #[test]
     fn every_field_gets_its_widget_and_offset() {
