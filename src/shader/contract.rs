@@ -132,7 +132,10 @@ fn pattern_declaration(
             Some(ParamKind::Float { .. })
         )
     };
-    PatternDecl::parse(&text, is_float).map_err(|e| program.at(at, format!("@pattern: {e}")))
+    PatternDecl::parse(&text, is_float).map_err(|e| {
+        let place = at + e.offset_in(&text).unwrap_or(0);
+        program.at(place, format!("@pattern: {e}"))
+    })
 }
 
 /// Each of [`ENTRY_POINTS`] present, with its stage.

@@ -473,10 +473,19 @@ mod tests {
         assert!(errs[0].message.contains("@pattern"), "{errs:?}");
         // A renamed parameter that the frequency still names.
         let (errs, src) = drop("    so: f32,", "    scale: f32,");
+        let line = line_of(&src, "// @pattern frequency_x");
+        // At the name itself: the column of `so` in the line's first expression.
+        let column = src
+            .lines()
+            .nth(line as usize - 1)
+            .unwrap()
+            .find("\"so ")
+            .unwrap() as u32
+            + 2;
         assert!(
             errs.iter()
                 .any(|e| e.message.contains("`so` is not an f32 field")
-                    && e.line == line_of(&src, "// @pattern frequency_x")),
+                    && (e.line, e.column) == (line, column)),
             "{errs:?}"
         );
         // Renamed in both places, it compiles, and the frequency follows the new name.

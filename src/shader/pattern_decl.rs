@@ -56,6 +56,35 @@ pub enum PatternDeclError {
     Annotation(#[from] super::annotation::AnnotationError),
 }
 
+impl PatternDeclError {
+    /// Where in the line's text `text` the error lies, where it names a place: the key's
+    /// value for a bad name (the name itself) or expression, the key for an unknown one.
+    pub fn offset_in(&self, text: &str) -> Option<usize> {
+        let key_at = |key: &str| text.find(&format!("{key}="));
+        match self {
+            PatternDeclError::UnknownName { key, name } => {
+                let value = key_at(key)? + key.len() + 1;
+                let name_at = text[value..]
+                    .match_indices(name.as_str())
+                    .map(|(at, _)| value + at)
+                    .find(|&at| {
+                        let word = |c: char| c.is_alphanumeric() || c == '_';
+                        let before = text[..at].chars().next_back().is_none_or(|c| !word(c));
+                        let after = text[at + name.len()..]
+                            .chars()
+                            .next()
+                            .is_none_or(|c| !word(c));
+                        before && after
+                    });
+                Some(name_at.unwrap_or(value))
+            }
+            PatternDeclError::Expression { key, .. } => key_at(key).map(|at| at + key.len() + 1),
+            PatternDeclError::UnknownKey(key) => key_at(key),
+            _ => None,
+        }
+    }
+}
+
 /// The analytic filter a weave file claims.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Analytic {
