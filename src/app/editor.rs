@@ -146,7 +146,7 @@ impl Editor {
             });
         }
         let warn = ui.visuals().error_fg_color.gamma_multiply(0.35);
-        let mut layouter = |ui: &egui::Ui, buf: &dyn egui::TextBuffer, wrap: f32| {
+        let mut layouter = |ui: &egui::Ui, buf: &dyn egui::TextBuffer, _wrap: f32| {
             let font = egui::TextStyle::Monospace.resolve(ui.style());
             let colour = ui.visuals().text_color();
             let mut job = egui::text::LayoutJob::default();
@@ -157,19 +157,37 @@ impl Editor {
                 }
                 job.append(line, 0.0, format);
             }
-            job.wrap.max_width = wrap;
+            // Lines are not wrapped, so that each stays beside its number (the area scrolls).
+            job.wrap.max_width = f32::INFINITY;
             ui.fonts_mut(|f| f.layout_job(job))
         };
+        // The line numbers errors are given by, in a gutter beside the text.
+        let lines =
+            self.text.split_inclusive('\n').count().max(1) + usize::from(self.text.ends_with('\n'));
+        let gutter: String = (1..=lines).map(|n| format!("{n:>4}\n")).collect();
         let output = egui::ScrollArea::both()
             .id_salt("shader-editor")
             .show(ui, |ui| {
-                egui::TextEdit::multiline(&mut self.text)
-                    .id_salt("shader-text")
-                    .code_editor()
-                    .desired_width(f32::INFINITY)
-                    .desired_rows(40)
-                    .layouter(&mut layouter)
-                    .show(ui)
+                ui.horizontal_top(|ui| {
+                    let margin = egui::Margin::symmetric(4, 2);
+                    egui::Frame::new().inner_margin(margin).show(ui, |ui| {
+                        ui.add(
+                            egui::Label::new(
+                                egui::RichText::new(gutter.trim_end()).monospace().weak(),
+                            )
+                            .selectable(false),
+                        );
+                    });
+                    egui::TextEdit::multiline(&mut self.text)
+                        .id_salt("shader-text")
+                        .code_editor()
+                        .margin(margin)
+                        .desired_width(f32::INFINITY)
+                        .desired_rows(40)
+                        .layouter(&mut layouter)
+                        .show(ui)
+                })
+                .inner
             })
             .inner;
         if output.response.changed() {

@@ -674,9 +674,12 @@ impl eframe::App for PunosApp {
             .show(ui, |ui| self.side_panel(ui));
         if self.show_editor {
             let lines = self.error_lines();
+            // Wide enough for the weave file's lines, leaving the picture most of a small
+            // window.
+            let width = (ui.available_width() * 0.4).clamp(320.0, 560.0);
             let action = egui::Panel::right("editor")
                 .resizable(true)
-                .default_size(560.0)
+                .default_size(width)
                 .show(ui, |ui| {
                     let label = self.source.label();
                     self.editor.show(ui, &lines, &label, self.reload.library())

@@ -563,3 +563,23 @@ fn the_bake_button_writes_a_map_set() {
     let _ = std::fs::remove_dir_all(&dir);
     result.unwrap();
 }
+
+#[test]
+fn the_editor_numbers_its_lines() {
+    let (mut h, _source) = harness();
+    h.get_by_label("Shader editor").click();
+    let (broken, line) = broken_shader();
+    h.state_mut().type_in_editor(&broken);
+    h.run_steps(6);
+    // The gutter has a number for each line of the text, the error's among them.
+    let last = broken.lines().count();
+    let around = format!("{:>4}\n{line:>4}\n{:>4}", line - 1, line + 1);
+    assert!(
+        h.query_by_label_contains(&around).is_some(),
+        "no line {line} in the gutter"
+    );
+    assert!(h.query_by_label_contains(&format!("{last:>4}")).is_some());
+    assert!(h
+        .query_by_label_contains(&format!("{:>4}", last + 2))
+        .is_none());
+}
