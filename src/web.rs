@@ -84,7 +84,11 @@ impl eframe::App for WebApp {
             None => mesh_status,
         };
         let drawn = self.app.substitutions();
-        let drawn = if drawn.is_empty() {
+        let drawn = if self.app.building_pipelines() {
+            "building the program of these effects: the browser compiles it, holding the page \
+             (seconds on a software GPU); the picture shown stands until it is done"
+                .to_string()
+        } else if drawn.is_empty() {
             "drawn as asked".to_string()
         } else {
             drawn.join("; ")

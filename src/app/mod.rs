@@ -573,7 +573,7 @@ impl PunosApp {
             Ok(id) => {
                 // Drawn again when the check's answer is back; laid out again when what the
                 // status line says of the frame changed (it was laid out before the draw).
-                if v.renderer.checking() || v.renderer.substitutions() != shown {
+                if v.renderer.checking() || v.renderer.substitutions() != shown || v.building {
                     ui.ctx().request_repaint();
                 }
                 let response = ui.add(
@@ -616,6 +616,12 @@ impl PunosApp {
                 ui.colored_label(ui.visuals().error_fg_color, e.to_string());
             }
         }
+    }
+
+    /// Whether the picture shown stands while the next frame's pipelines are built (see
+    /// `Viewport::building`).
+    pub fn building_pipelines(&self) -> bool {
+        self.viewport.as_ref().is_some_and(|v| v.building)
     }
 
     /// What the last frame was drawn with instead of what the scene asks, and why (empty:

@@ -40,6 +40,9 @@ pub struct Viewport {
     /// A frame whose cost is known only from the time to the next frame (the browser does
     /// not wait for the GPU): its size.
     timed_by_next_frame: Option<[u32; 2]>,
+    /// Whether the frame shown stands while the next one's pipelines are built: a browser
+    /// builds them in that frame, holding the page, so the page says so a frame before.
+    pub building: bool,
 }
 
 /// The texture is stored as plain RGBA8 (what egui samples for native textures) and drawn
@@ -72,6 +75,7 @@ impl Viewport {
             drawn_size: [0, 0],
             previewing: false,
             timed_by_next_frame: None,
+            building: false,
         }
     }
 
@@ -135,6 +139,15 @@ impl Viewport {
                 return Ok(*id);
             }
         }
+        #[cfg(target_arch = "wasm32")]
+        if let Some((_, id)) = &self.texture {
+            if !self.building && self.renderer.pipelines_to_build(scene, DRAW)? > 0 {
+                // Shown with the frame before; the next frame builds and draws.
+                self.building = true;
+                return Ok(*id);
+            }
+        }
+        self.building = false;
         let resized = self
             .texture
             .as_ref()

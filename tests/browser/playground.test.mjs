@@ -121,6 +121,8 @@ const UI = {
   editorText: { x: 850, y: 300 },
   bake: { x: 630, y: 12 },
   screenshot: { x: 566, y: 12 },
+  antiAliasing: { x: 55, y: 406 },
+  prefilterOption: { x: 50, y: 502 },
 };
 
 test("moving a slider and switching the mesh change the picture", async () => {
@@ -363,3 +365,30 @@ for (const [name, query] of [["WebGPU", ""], ["WebGL2", "?backend=webgl"]]) {
     await page.close();
   });
 }
+
+// A browser builds a pipeline in the frame that makes it, holding the page meanwhile
+// (seconds on a software GPU): the status says so a frame before, and then what is drawn.
+test("the status says a new effect set's program is being built before the page waits for it", async () => {
+  const { page } = await open(chrome.context, server.url + "?backend=webgl");
+  await page.evaluate(() => {
+    window.punosStatuses = [];
+    const status = document.querySelector("#drawn-status");
+    new MutationObserver(() => window.punosStatuses.push(status.textContent)).observe(status, {
+      childList: true,
+      characterData: true,
+      subtree: true,
+    });
+  });
+  await page.mouse.click(UI.antiAliasing.x, UI.antiAliasing.y);
+  await sleep(500);
+  await page.mouse.click(UI.prefilterOption.x, UI.prefilterOption.y);
+  await page.waitForFunction(
+    () => window.punosStatuses.length > 0 && window.punosStatuses.at(-1) === "drawn as asked",
+    null,
+    { timeout: 120000 },
+  );
+  const seen = await page.evaluate(() => window.punosStatuses);
+  const building = seen.findIndex((s) => s.startsWith("building the program of these effects"));
+  assert.ok(building >= 0 && building < seen.length - 1, seen.join("\n"));
+  await page.close();
+});

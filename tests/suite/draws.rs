@@ -104,6 +104,9 @@ fn a_split_frame_builds_its_pipelines_once() {
     r.render_image(&plain, 32, 24).unwrap();
     let before = r.pipelines_built();
     let scene = band_limited(&plain);
+    // Said before the frame that builds them (the page says so while a browser compiles).
+    let picture = wgpu::TextureFormat::Rgba8UnormSrgb;
+    assert_eq!(r.pipelines_to_build(&scene, picture).unwrap(), 4);
     r.render_image(&scene, 32, 24).unwrap();
     assert_eq!(
         r.pipelines_built(),
@@ -111,11 +114,13 @@ fn a_split_frame_builds_its_pipelines_once() {
         "depth, classify, wide, cut"
     );
     r.render_image(&plain, 32, 24).unwrap();
+    assert_eq!(r.pipelines_to_build(&scene, picture).unwrap(), 0);
     r.render_image(&scene, 32, 24).unwrap();
     assert_eq!(r.pipelines_built(), before + 4, "reused");
     // The sphere from outside, its back faces culled, shows one surface: no depth draw.
     let sphere = band_limited(&Scene::new(MeshKind::Sphere));
     let start = r.pipelines_built();
+    assert_eq!(r.pipelines_to_build(&sphere, picture).unwrap(), 3);
     r.render_image(&sphere, 32, 24).unwrap();
     assert_eq!(r.pipelines_built(), start + 3, "classify, wide, cut");
     // Without band-limiting a frame is one draw whatever the renderer's choice.

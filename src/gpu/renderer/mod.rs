@@ -251,13 +251,13 @@ impl Renderer {
         &self.queue
     }
 
-    /// How many render pipelines have been created: a scene drawn again with an effect set
-    /// seen before builds none.
     /// What the last frame encoded was drawn with instead of what its scene asks, and why.
     pub fn substitutions(&self) -> &[Substitution] {
         &self.substituted
     }
 
+    /// How many render pipelines have been created: a scene drawn again with an effect set
+    /// seen before builds none.
     pub fn pipelines_built(&self) -> u64 {
         self.pipelines_built
     }
@@ -476,6 +476,46 @@ impl Renderer {
         self.encode_with(scene, target, encoder, None, None)
     }
 
+    /// The draw passes of a frame of `scene` drawn with `effects` into `format`, and the key
+    /// of each one's pipeline.
+    fn frame_pipelines(
+        &self,
+        effects: &ParamValues,
+        scene: &Scene,
+        format: wgpu::TextureFormat,
+    ) -> Result<(&'static [DrawPass], Vec<PipelineKey>), RenderError> {
+        let active = self.active.as_ref().ok_or(RenderError::NoShader)?;
+        let effect_key = active.shader.layout.effect_key(effects);
+        let surfaces = Surfaces::of(scene);
+        let passes: &'static [DrawPass] = match self.maps {
+            Some(_) => &[DrawPass::Textured],
+            None => self.paths.passes(&active.shader.layout, effects, surfaces),
+        };
+        let keys = passes
+            .iter()
+            .map(|&pass| pipeline_key(format, &effect_key, pass, surfaces.cull_back))
+            .collect();
+        Ok((passes, keys))
+    }
+
+    /// How many pipelines the next frame of `scene` into `format` builds: none where its
+    /// effect set was drawn before. A browser compiles a pipeline in the frame that makes
+    /// it, holding the page meanwhile (seconds on a software GPU), so the page says so a
+    /// frame before.
+    pub fn pipelines_to_build(
+        &mut self,
+        scene: &Scene,
+        format: wgpu::TextureFormat,
+    ) -> Result<usize, RenderError> {
+        let (effects, _) = self.drawn_effects(scene)?;
+        let (_, keys) = self.frame_pipelines(&effects, scene, format)?;
+        let active = self.active.as_ref().ok_or(RenderError::NoShader)?;
+        Ok(keys
+            .iter()
+            .filter(|k| !active.pipelines.contains_key(*k))
+            .count())
+    }
+
     /// [`Renderer::encode`] with timestamps written around the render pass, and optionally
     /// as one tile of a larger frame.
     pub(super) fn encode_with(
@@ -490,20 +530,12 @@ impl Renderer {
         let (effects, substituted) = self.drawn_effects(scene)?;
         self.last_drawn_with = Some(self.drawn_with_of(&effects, &substituted));
         self.substituted = substituted;
+        let (passes, keys) = self.frame_pipelines(&effects, scene, target.format)?;
+        let surfaces = Surfaces::of(scene);
         let Some(mut active) = self.active.take() else {
             return Err(RenderError::NoShader);
         };
-        let effect_key = active.shader.layout.effect_key(&effects);
-        let surfaces = Surfaces::of(scene);
-        let passes: &[DrawPass] = match self.maps {
-            Some(_) => &[DrawPass::Textured],
-            None => self.paths.passes(&active.shader.layout, &effects, surfaces),
-        };
         let tangents = active.shader.layout.needs_tangents(&effects) || self.maps.is_some();
-        let keys: Vec<PipelineKey> = passes
-            .iter()
-            .map(|&pass| pipeline_key(target.format, &effect_key, pass, surfaces.cull_back))
-            .collect();
         for (&pass, key) in passes.iter().zip(&keys) {
             if !active.pipelines.contains_key(key) {
                 let spec = PipelineSpec::new(
