@@ -117,7 +117,14 @@ impl PunosApp {
             let kept = storage()
                 .and_then(|s| s.get_item(UNSAVED_KEY).ok().flatten())
                 .and_then(|json| serde_json::from_str::<Unsaved>(&json).ok());
-            if let Some(kept) = kept.filter(|k| k.text != self.editor.disk) {
+            let kept = kept.filter(|k| k.text != self.editor.disk);
+            if kept.is_none() {
+                // Nothing left unsaved (or saved since): nothing to keep for a later visit.
+                if let Some(storage) = storage() {
+                    let _ = storage.remove_item(UNSAVED_KEY);
+                }
+            }
+            if let Some(kept) = kept {
                 let disk = std::mem::take(&mut self.editor.disk);
                 if kept.base != disk {
                     self.editor.conflict = Some(disk.clone());
