@@ -84,6 +84,7 @@ impl OrbitCamera {
             Err(ParamError {
                 name: format!("camera.{name}"),
                 reason,
+                effect: false,
             })
         };
         if !self.target.iter().all(|v| v.is_finite()) {
@@ -142,6 +143,7 @@ impl Light {
             Err(ParamError {
                 name: format!("light.{name}"),
                 reason,
+                effect: false,
             })
         };
         if !(self.azimuth.is_finite()) {
@@ -265,6 +267,7 @@ impl Scene {
         let field = layout.field(name).ok_or_else(|| ParamError {
             name: name.to_string(),
             reason: "the shader has no such parameter".into(),
+            effect: false,
         })?;
         self.params.insert(name.to_string(), field.check(value)?);
         Ok(())
@@ -280,9 +283,10 @@ impl Scene {
         let effect = layout.effect(name).ok_or_else(|| ParamError {
             name: name.to_string(),
             reason: "the shader has no such effect".into(),
+            effect: true,
         })?;
-        self.effects
-            .insert(name.to_string(), effect.field.check(value)?);
+        let value = effect.field.check(value).map_err(ParamError::of_effect)?;
+        self.effects.insert(name.to_string(), value);
         Ok(())
     }
 
@@ -295,12 +299,16 @@ impl Scene {
         text: &str,
     ) -> Result<(), ParamError> {
         if let Some(effect) = layout.effect(name) {
-            let value = effect.field.parse_text(text)?;
+            let value = effect
+                .field
+                .parse_text(text)
+                .map_err(ParamError::of_effect)?;
             return self.set_effect(layout, name, &value);
         }
         let field = layout.field(name).ok_or_else(|| ParamError {
             name: name.to_string(),
             reason: "the shader has no such parameter or effect".into(),
+            effect: false,
         })?;
         let value = field.parse_text(text)?;
         self.set_param(layout, name, &value)
@@ -316,6 +324,7 @@ impl Scene {
                 return Err(ParamError {
                     name: "uv_size".into(),
                     reason: format!("{size} is not in (0, 1e6]"),
+                    effect: false,
                 });
             }
         }
@@ -326,7 +335,7 @@ impl Scene {
         }
         for (name, value) in &self.effects {
             if let Some(effect) = layout.effect(name) {
-                effect.field.check(value)?;
+                effect.field.check(value).map_err(ParamError::of_effect)?;
             }
         }
         Ok(())
@@ -345,10 +354,12 @@ impl Scene {
     /// written by hand (presets), where an unknown name is a typo; a screenshot's scene may
     /// keep values an earlier shader had, and [`Scene::check`] lets them be.
     pub fn check_names(&self, layout: &ParamLayout) -> Result<(), ParamError> {
-        let unknown = |name: &str, reason: String| {
+        // Named as the preset has it: under [params] a parameter, under [effects] an effect.
+        let unknown = |name: &str, reason: String, effect: bool| {
             Err(ParamError {
                 name: name.to_string(),
                 reason,
+                effect,
             })
         };
         for name in self.params.keys() {
@@ -359,6 +370,7 @@ impl Scene {
                         Some(_) => "it is an effect: it goes under [effects]".into(),
                         None => "the shader has no such parameter".into(),
                     },
+                    false,
                 );
             }
         }
@@ -370,6 +382,7 @@ impl Scene {
                         Some(_) => "it is a parameter: it goes under [params]".into(),
                         None => "the shader has no such effect".into(),
                     },
+                    true,
                 );
             }
         }

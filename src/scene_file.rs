@@ -475,7 +475,7 @@ mod tests {
             ),
             (
                 "mesh = \"plane\"\n[effects]\nparallax = 3\n",
-                "parameter `parallax`: 3 is not true or false",
+                "effect `parallax`: 3 is not true or false",
             ),
             // A value of the wrong type, said as the preset writes it.
             (
@@ -488,7 +488,7 @@ mod tests {
             ),
             (
                 "mesh = \"plane\"\n[effects]\naa_mode = true\n",
-                "parameter `aa_mode`: true is not one of ",
+                "effect `aa_mode`: true is not one of ",
             ),
         ];
         for (text, needle) in cases {
@@ -535,7 +535,7 @@ mod tests {
             ),
             (
                 "mesh = \"plane\"\n[effects]\nnosuch = true\n",
-                "parameter `nosuch`: the shader has no such effect",
+                "effect `nosuch`: the shader has no such effect",
             ),
             (
                 "mesh = \"plane\"\n[params]\nparallax = true\n",
@@ -543,7 +543,7 @@ mod tests {
             ),
             (
                 "mesh = \"plane\"\n[effects]\nso = 40.0\n",
-                "parameter `so`: it is a parameter: it goes under [params]",
+                "effect `so`: it is a parameter: it goes under [params]",
             ),
         ];
         for (text, needle) in cases {

@@ -166,6 +166,7 @@ impl PunosApp {
         Err(ParamError {
             name: "mesh".into(),
             reason: format!("the mesh file {} is not loaded", scene.mesh),
+            effect: false,
         })
     }
 

@@ -114,12 +114,24 @@ impl ParamKind {
     }
 }
 
-/// A value that was refused, naming the parameter and why.
+/// A value that was refused, naming the parameter (or effect) and why.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("parameter `{name}`: {reason}")]
+#[error("{what} `{name}`: {reason}", what = if *.effect { "effect" } else { "parameter" })]
 pub struct ParamError {
     pub name: String,
     pub reason: String,
+    /// Whether `name` is an effect (an `override` of the shader), not a parameter.
+    pub effect: bool,
+}
+
+impl ParamError {
+    /// The same refusal, of an effect.
+    pub fn of_effect(self) -> ParamError {
+        ParamError {
+            effect: true,
+            ..self
+        }
+    }
 }
 
 impl ParamField {
@@ -142,6 +154,7 @@ impl ParamField {
         ParamError {
             name: self.name.clone(),
             reason: reason.into(),
+            effect: false,
         }
     }
 
