@@ -355,35 +355,25 @@ impl Scene {
     /// keep values an earlier shader had, and [`Scene::check`] lets them be.
     pub fn check_names(&self, layout: &ParamLayout) -> Result<(), ParamError> {
         // Named as the preset has it: under [params] a parameter, under [effects] an effect.
-        let unknown = |name: &str, reason: String, effect: bool| {
-            Err(ParamError {
-                name: name.to_string(),
-                reason,
-                effect,
-            })
-        };
-        for name in self.params.keys() {
-            if layout.field(name).is_none() {
-                return unknown(
-                    name,
-                    match layout.effect(name) {
-                        Some(_) => "it is an effect: it goes under [effects]".into(),
-                        None => "the shader has no such parameter".into(),
-                    },
-                    false,
-                );
-            }
-        }
-        for name in self.effects.keys() {
-            if layout.effect(name).is_none() {
-                return unknown(
-                    name,
-                    match layout.field(name) {
-                        Some(_) => "it is a parameter: it goes under [params]".into(),
-                        None => "the shader has no such effect".into(),
-                    },
-                    true,
-                );
+        for (effect, values) in [(false, &self.params), (true, &self.effects)] {
+            let (own, misplaced) = match effect {
+                false => ("parameter", "it is an effect: it goes under [effects]"),
+                true => ("effect", "it is a parameter: it goes under [params]"),
+            };
+            let is = |name: &str, effect: bool| match effect {
+                false => layout.field(name).is_some(),
+                true => layout.effect(name).is_some(),
+            };
+            if let Some(name) = values.keys().find(|n| !is(n, effect)) {
+                let reason = match is(name, !effect) {
+                    true => misplaced.to_string(),
+                    false => format!("the shader has no such {own}"),
+                };
+                return Err(ParamError {
+                    name: name.clone(),
+                    reason,
+                    effect,
+                });
             }
         }
         Ok(())
