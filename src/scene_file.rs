@@ -124,11 +124,18 @@ pub fn to_toml(scene: &Scene) -> String {
 /// written by hand, so a key or a parameter punos does not know is a typo, refused rather
 /// than left out (a screenshot's scene is read as it was written, see [`scene_from_png`]).
 pub fn from_toml(text: &str, layout: &ParamLayout) -> Result<Scene, SceneFileError> {
+    let scene = read_preset(text)?;
+    scene.check(layout)?;
+    scene.check_names(layout)?;
+    Ok(scene)
+}
+
+/// A preset's scene, its keys checked, its values not yet. Parsed twice, as a scene and as a
+/// table, so that a syntax or type error keeps its line (a table turned into a scene has none).
+fn read_preset(text: &str) -> Result<Scene, SceneFileError> {
     let syntax = |e: toml::de::Error| SceneFileError::Syntax(e.to_string());
     let scene: Scene = toml::from_str(text).map_err(syntax)?;
     refuse_unknown_keys(&toml::from_str(text).map_err(syntax)?)?;
-    scene.check(layout)?;
-    scene.check_names(layout)?;
     Ok(scene)
 }
 
@@ -139,9 +146,7 @@ pub fn from_toml_leaving_out(
     text: &str,
     layout: &ParamLayout,
 ) -> Result<(Scene, Vec<String>), SceneFileError> {
-    let syntax = |e: toml::de::Error| SceneFileError::Syntax(e.to_string());
-    let scene: Scene = toml::from_str(text).map_err(syntax)?;
-    refuse_unknown_keys(&toml::from_str(text).map_err(syntax)?)?;
+    let scene = read_preset(text)?;
     scene.check(layout)?;
     let known = scene.known_to(layout);
     let left_out = scene
